@@ -1,0 +1,136 @@
+"""The NLP layer: CasADi ``nlpsol`` problems built once and re-solved with new parameters.
+
+    minimise f(x, p)   s.t.  lbg ≤ g(x, p) ≤ ubg,  lbx ≤ x ≤ ubx
+
+:class:`NLPSolver` builds the solver in its constructor (the expensive part) and :meth:`solve`
+re-solves with new parameters, bounds and a warm start from the previous primal and dual solution.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InputError, NoSolutionFound, UnknownSolverError
+
+NLP_SOLVERS = ("ipopt", "sqpmethod", "fatrop")
+
+_QUIET: dict[str, dict[str, Any]] = {
+    "ipopt": {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False},
+    "sqpmethod": {"print_header": False, "print_iteration": False, "print_status": False,
+                  "print_time": False, "qpsol": "qrqp",
+                  "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
+                                    "error_on_fail": False}},
+    "fatrop": {"print_time": False, "fatrop.print_level": 0},
+}
+
+
+@functools.lru_cache(maxsize=1)
+def _probe_nlp_solvers() -> tuple[str, ...]:
+    out = []
+    for name in NLP_SOLVERS:
+        try:
+            if ca.has_nlpsol(name):
+                out.append(name)
+        except RuntimeError:
+            continue
+    return tuple(out)
+
+
+def available_nlp_solvers() -> list[str]:
+    """NLP solver plugins CasADi can load on this machine."""
+    return list(_probe_nlp_solvers())
+
+
+@dataclass
+class NLPSolution:
+    x: np.ndarray
+    f: float
+    g: np.ndarray
+    found: bool
+    status: str
+    solver: str
+    iterations: int
+    solve_time: float  # [s]
+    lam_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    lam_g: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+class NLPSolver:
+    """A CasADi NLP compiled once.
+
+    Args:
+        x: decision variables (SX/MX column).
+        f: objective expression.
+        g: constraint expressions (column) or ``None``.
+        p: parameter symbols or ``None``.
+        solver: one of :func:`available_nlp_solvers`.
+        options: solver options merged over quiet defaults.
+    """
+
+    def __init__(self, x: Any, f: Any, g: Any = None, p: Any = None, solver: str = "ipopt",
+                 options: dict[str, Any] | None = None) -> None:
+        avail = available_nlp_solvers()
+        if solver not in avail:
+            raise UnknownSolverError(solver, avail, "NLP")
+        self.solver_name = solver
+        self.nx = int(x.numel())
+        self.np = int(p.numel()) if p is not None else 0
+        self.ng = int(g.numel()) if g is not None else 0
+        nlp: dict[str, Any] = {"x": x, "f": f}
+        if g is not None:
+            nlp["g"] = g
+        if p is not None:
+            nlp["p"] = p
+        opts = dict(_QUIET.get(solver, {}))
+        opts.update(options or {})
+        self._solver = ca.nlpsol(f"nlp_{solver}", solver, nlp, opts)
+        self._x = np.zeros(self.nx)
+        self._lam_x = np.zeros(self.nx)
+        self._lam_g = np.zeros(self.ng)
+        self.solves = 0
+
+    def solve(self, x0: Any = None, p: Any = None, lbx: Any = -np.inf, ubx: Any = np.inf,
+              lbg: Any = -np.inf, ubg: Any = np.inf, warm: bool = True, raise_on_fail: bool = True) -> NLPSolution:
+        """Solve from ``x0`` (default: the previous solution) with parameters ``p``.
+
+        Raises NoSolutionFound (with the best iterate as ``.result``) unless ``raise_on_fail`` is False.
+        """
+        x0 = self._x if x0 is None else np.asarray(x0, dtype=float).ravel()
+        if x0.shape != (self.nx,) or not np.all(np.isfinite(x0)):
+            raise InputError(f"NLP x0 must be finite with shape ({self.nx},)")
+        args: dict[str, Any] = {"x0": x0, "lbx": lbx, "ubx": ubx}
+        if self.ng:
+            args.update(lbg=lbg, ubg=ubg)
+        if self.np:
+            pv = np.asarray(p, dtype=float).ravel()
+            if pv.shape != (self.np,) or not np.all(np.isfinite(pv)):
+                raise InputError(f"NLP parameters must be finite with shape ({self.np},)")
+            args["p"] = pv
+        if warm and self.solves:
+            args["lam_x0"] = self._lam_x
+            if self.ng:
+                args["lam_g0"] = self._lam_g
+        t0 = time.perf_counter()
+        res = self._solver(**args)
+        dt = time.perf_counter() - t0
+        stats = self._solver.stats()
+        x = np.asarray(res["x"]).ravel()
+        g = np.asarray(res["g"]).ravel() if self.ng else np.zeros(0)
+        found = bool(stats.get("success", False)) and bool(np.all(np.isfinite(x)))
+        sol = NLPSolution(x, float(res["f"]), g, found, str(stats.get("return_status", "")), self.solver_name,
+                          int(stats.get("iter_count", -1)), dt,
+                          np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel())
+        self.solves += 1
+        if found:
+            self._x, self._lam_x = x, sol.lam_x
+            if self.ng:
+                self._lam_g = sol.lam_g
+        elif raise_on_fail:
+            raise NoSolutionFound(self, sol, sol.status, self.solver_name)
+        return sol

@@ -1,0 +1,228 @@
+"""The QP layer: one problem type, solvers named by string, and a persistent warm-started OSQP.
+
+Problem (all arrays SI, dense or scipy sparse)::
+
+    minimise ½ xᵀ P x + qᵀ x   s.t.  G x ≤ h,  A x = b,  lb ≤ x ≤ ub
+
+:func:`solve_qp` dispatches to any solver qpsolvers finds on this machine; :class:`WarmOSQP` keeps
+one OSQP workspace alive across control cycles (fixed sparsity; only vectors and matrix values
+change), warm-started from the previous primal/dual solution.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import qpsolvers
+import scipy.sparse as sp
+
+from ..errors import InputError, NoSolutionFound, UnknownSolverError
+
+
+def available_qp_solvers() -> list[str]:
+    """QP solver names (qpsolvers' names) installed on this machine."""
+    return sorted(qpsolvers.available_solvers)
+
+
+def _arr(x: Any, name: str, shape: tuple[int, ...], allow_inf: bool = False) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape != shape:
+        raise InputError(f"QP {name} must have shape {shape}, got {a.shape}")
+    bad = np.isnan(a) if allow_inf else ~np.isfinite(a)
+    if np.any(bad):
+        raise InputError(f"QP {name} contains {'NaN' if allow_inf else 'NaN or inf'}")
+    return a
+
+
+@dataclass
+class QPProblem:
+    """A quadratic program; validated on construction (shapes, NaN; inf allowed in h, lb, ub)."""
+
+    P: Any
+    q: Any
+    G: Any = None
+    h: Any = None
+    A: Any = None
+    b: Any = None
+    lb: Any = None
+    ub: Any = None
+
+    def __post_init__(self) -> None:
+        self.q = np.asarray(self.q, dtype=float).ravel()
+        n = self.q.size
+        if not np.all(np.isfinite(self.q)):
+            raise InputError("QP q contains NaN or inf")
+        P = self.P.toarray() if sp.issparse(self.P) else np.asarray(self.P, dtype=float)
+        self.P = _arr(P, "P", (n, n))
+        if (self.G is None) != (self.h is None):
+            raise InputError("QP G and h must be given together")
+        if (self.A is None) != (self.b is None):
+            raise InputError("QP A and b must be given together")
+        if self.G is not None:
+            G = self.G.toarray() if sp.issparse(self.G) else np.atleast_2d(np.asarray(self.G, dtype=float))
+            m = G.shape[0]
+            self.G = _arr(G, "G", (m, n))
+            self.h = _arr(np.ravel(self.h), "h", (m,), allow_inf=True)
+        if self.A is not None:
+            A = self.A.toarray() if sp.issparse(self.A) else np.atleast_2d(np.asarray(self.A, dtype=float))
+            m = A.shape[0]
+            self.A = _arr(A, "A", (m, n))
+            self.b = _arr(np.ravel(self.b), "b", (m,))
+        if self.lb is not None:
+            self.lb = _arr(np.ravel(self.lb), "lb", (n,), allow_inf=True)
+        if self.ub is not None:
+            self.ub = _arr(np.ravel(self.ub), "ub", (n,), allow_inf=True)
+        if self.lb is not None and self.ub is not None and np.any(self.lb > self.ub):
+            i = int(np.argmax(self.lb > self.ub))
+            raise InputError(f"QP bounds are inconsistent: lb[{i}] = {self.lb[i]} > ub[{i}] = {self.ub[i]}")
+
+    @property
+    def n(self) -> int:
+        return int(self.q.size)
+
+    def objective(self, x: np.ndarray) -> float:
+        return float(0.5 * x @ self.P @ x + self.q @ x)
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest constraint violation at x (0 when feasible)."""
+        v = 0.0
+        if self.G is not None:
+            v = max(v, float(np.max(self.G @ x - self.h, initial=0.0)))
+        if self.A is not None:
+            v = max(v, float(np.max(np.abs(self.A @ x - self.b), initial=0.0)))
+        if self.lb is not None:
+            v = max(v, float(np.max(self.lb - x, initial=0.0)))
+        if self.ub is not None:
+            v = max(v, float(np.max(x - self.ub, initial=0.0)))
+        return v
+
+
+@dataclass
+class QPSolution:
+    """What a QP solver returned."""
+
+    x: np.ndarray
+    found: bool
+    status: str
+    solver: str
+    objective: float
+    solve_time: float  # [s] wall time of the solver call
+    violation: float = 0.0
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+# tight defaults so every solver returns the same answer to ~1e-7 (overridable per call)
+_SOLVER_DEFAULTS: dict[str, dict[str, Any]] = {
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 40000, "verbose": False},
+    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
+    "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9, "verbose": False},
+}
+_SPARSE_SOLVERS = {"osqp", "scs", "clarabel", "piqp", "highs", "qpalm"}
+
+
+def check_solver(name: str) -> str:
+    """Validate a QP solver name against those installed."""
+    avail = available_qp_solvers()
+    if name not in avail:
+        raise UnknownSolverError(name, avail, "QP")
+    return name
+
+
+def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | None = None,
+             feas_tol: float = 1e-6, **options: Any) -> QPSolution:
+    """Solve ``problem`` with the named solver.
+
+    Raises:
+        UnknownSolverError: the solver is not installed (the message lists those that are).
+        NoSolutionFound: the solver returned no solution, or one violating the constraints by more
+            than ``feas_tol``; ``.result`` carries the solver's best effort (may be ``None``).
+    """
+    check_solver(solver)
+    opts = dict(_SOLVER_DEFAULTS.get(solver, {}))
+    opts.update(options)
+    mats = [problem.P, problem.G, problem.A]
+    if solver in _SPARSE_SOLVERS:
+        mats = [sp.csc_matrix(m) if m is not None else None for m in mats]
+    prob = qpsolvers.Problem(mats[0], problem.q, mats[1], problem.h, mats[2], problem.b,
+                             problem.lb, problem.ub)
+    t0 = time.perf_counter()
+    try:
+        sol = qpsolvers.solve_problem(prob, solver=solver, initvals=initvals, **opts)
+    except Exception as exc:  # solver back-ends raise their own types
+        raise NoSolutionFound(problem, None, f"solver error: {exc}", solver) from exc
+    dt = time.perf_counter() - t0
+    if sol.x is None or not sol.found or not np.all(np.isfinite(sol.x)):
+        raise NoSolutionFound(problem, sol, "infeasible or not solved", solver)
+    x = np.asarray(sol.x, dtype=float)
+    viol = problem.violation(x)
+    out = QPSolution(x, True, "solved", solver, problem.objective(x), dt, viol,
+                     {"y": sol.y, "z": sol.z, "z_box": sol.z_box})
+    if viol > feas_tol * max(1.0, float(np.max(np.abs(x)))):
+        out.found = False
+        out.status = f"constraint violation {viol:.3g}"
+        raise NoSolutionFound(problem, out, out.status, solver)
+    return out
+
+
+class WarmOSQP:
+    """A persistent OSQP workspace for a QP whose sparsity pattern stays fixed.
+
+    The constraint matrix is stacked as ``[G; A; I]`` with bounds ``[-inf, h] / [b, b] / [lb, ub]``
+    (only the blocks present in the first problem). :meth:`solve` updates the numeric values,
+    warm-starts from the previous solution and re-solves without a new setup.
+    """
+
+    def __init__(self, problem: QPProblem, **settings: Any) -> None:
+        import osqp
+
+        self._layout = (problem.G is not None, problem.A is not None, problem.lb is not None or problem.ub is not None)
+        P, q, C, lo, hi = self._stack(problem)
+        self._P_pattern = P
+        self._C_pattern = C
+        opts = dict(verbose=False, eps_abs=1e-8, eps_rel=1e-8, polish=True, warm_starting=True, max_iter=20000)
+        opts.update(settings)
+        self._solver = osqp.OSQP()
+        self._solver.setup(P=P, q=q, A=C, l=lo, u=hi, **opts)
+        self.n = problem.n
+        self.solves = 0
+
+    def _stack(self, problem: QPProblem) -> tuple[sp.csc_matrix, np.ndarray, sp.csc_matrix, np.ndarray, np.ndarray]:
+        n = problem.n
+        has_G, has_A, has_box = self._layout
+        if (problem.G is not None, problem.A is not None,
+                problem.lb is not None or problem.ub is not None) != self._layout:
+            raise InputError("WarmOSQP: the problem's constraint blocks differ from the first problem's")
+        blocks, lo, hi = [], [], []
+        if has_G:
+            blocks.append(problem.G); lo.append(np.full(problem.h.size, -np.inf)); hi.append(problem.h)
+        if has_A:
+            blocks.append(problem.A); lo.append(problem.b); hi.append(problem.b)
+        if has_box:
+            blocks.append(np.eye(n))
+            lo.append(problem.lb if problem.lb is not None else np.full(n, -np.inf))
+            hi.append(problem.ub if problem.ub is not None else np.full(n, np.inf))
+        C = np.vstack(blocks) if blocks else np.zeros((0, n))
+        # keep a full dense pattern so value updates never change the sparsity
+        P = sp.csc_matrix(np.triu(problem.P) + np.triu(np.full((n, n), 1e-300)))
+        Cs = sp.csc_matrix(C + np.where(C == 0, 1e-300, 0.0)) if C.size else sp.csc_matrix(C)
+        return P, problem.q, Cs, np.concatenate(lo) if lo else np.zeros(0), np.concatenate(hi) if hi else np.zeros(0)
+
+    def solve(self, problem: QPProblem) -> QPSolution:
+        """Update values from ``problem`` (same shape/blocks as the first) and solve, warm-started."""
+        P, q, C, lo, hi = self._stack(problem)
+        self._solver.update(q=q, l=lo, u=hi, Px=P.data, Ax=C.data)
+        t0 = time.perf_counter()
+        res = self._solver.solve()
+        dt = time.perf_counter() - t0
+        self.solves += 1
+        status = str(res.info.status)
+        x = np.asarray(res.x, dtype=float) if res.x is not None else np.full(self.n, np.nan)
+        ok = status.startswith("solved") and np.all(np.isfinite(x))
+        sol = QPSolution(x, ok, status, "osqp-warm", problem.objective(x) if ok else np.inf, dt,
+                         problem.violation(x) if ok else np.inf, {"iterations": int(res.info.iter)})
+        if not ok:
+            raise NoSolutionFound(problem, sol, status, "osqp-warm")
+        return sol
