@@ -1,0 +1,99 @@
+"""The ``qpsoft`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata as md
+import json
+import sys
+import time
+from typing import Sequence
+
+import numpy as np
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from .params import models_dir
+    from .solvers import available_nlp_solvers, available_qp_solvers
+
+    versions = {}
+    for pkg in ("qpsoft", "casadi", "osqp", "qpsolvers", "daqp", "proxsuite", "pin", "numpy", "scipy"):
+        try:
+            versions[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            versions[pkg] = "not installed"
+    info = {
+        "python": sys.version.split()[0],
+        "versions": versions,
+        "qp_solvers": available_qp_solvers(),
+        "nlp_solvers": available_nlp_solvers(),
+        "models_dir": str(models_dir()),
+        "models": sorted(p.name for p in models_dir().glob("*.yaml")),
+    }
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"qpsoft {versions['qpsoft']} on Python {info['python']}")
+    for k, v in versions.items():
+        print(f"  {k:<10} {v}")
+    print(f"QP solvers : {', '.join(info['qp_solvers'])}")
+    print(f"NLP solvers: {', '.join(info['nlp_solvers'])}")
+    print(f"models in {info['models_dir']}: {', '.join(info['models'])}")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from . import lie
+    from .robots.hpn import HPNArm
+
+    arm = HPNArm.from_yaml(args.model)
+    q = arm.q0
+    T, J = arm.fk_jacobian(q)
+    np.set_printoptions(precision=4, suppress=True, linewidth=140)
+    print(f"{arm} (kinematics backend: {arm.backend})")
+    print("FK at the vertical configuration q0, user pose [mm, deg]:", lie.pose_to_user(T))
+    print("J_c at q0 (6×21, rows [v; ω] in the end-effector frame):")
+    print(J)
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        arm.fk_jacobian(q)
+    t_an = (time.perf_counter() - t0) / n
+    t0 = time.perf_counter()
+    for _ in range(n // 20):
+        arm.jacobian_fd(q)
+    t_fd = (time.perf_counter() - t0) / (n // 20)
+    print(f"FK + analytic J_c: {t_an * 1e6:.1f} µs/call; finite-difference J_c: {t_fd * 1e6:.1f} µs/call "
+          f"({t_fd / t_an:.0f}× slower)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="qpsoft", description=__doc__.strip() + " See README.md.")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    s = sub.add_parser("info", help="versions, solvers available on this machine, models found")
+    s.add_argument("--json", action="store_true", help="print as JSON")
+    s.set_defaults(func=_cmd_info)
+    s = sub.add_parser("demo", help="kinematics demo: FK at the initial configuration, J_c, timing")
+    s.add_argument("--model", default=None, help="HPN model YAML (default: the packaged model)")
+    s.set_defaults(func=_cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    from .errors import QpsoftError
+
+    try:
+        return int(args.func(args) or 0)
+    except QpsoftError as exc:
+        print(f"qpsoft: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
