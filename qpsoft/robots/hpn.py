@@ -379,6 +379,8 @@ class HPNArm:
         p = np.asarray(p, dtype=float)
         if p.shape != (4 * N_SEG,):
             raise InputError(f"arm pressures must have shape ({4 * N_SEG},), got {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise InputError(f"arm pressures contain NaN or inf: {p}")
         c = p.reshape(N_SEG, 4)
         return np.stack([c[:, 1] - c[:, 3], c[:, 2] - c[:, 0], c.mean(axis=1)], axis=1).ravel()
 
