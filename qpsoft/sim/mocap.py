@@ -1,0 +1,100 @@
+"""Motion capture (seed 000 Sec. V: OptiTrack Prime 13 at 60 Hz, ~0.2 mm static noise).
+
+Two rigid bodies are tracked: the end effector and the PRA rotor. Each frame adds isotropic
+Gaussian position noise and a rotation-vector orientation noise (right-multiplied, in the body
+frame); the PRA angle is read from the rotor body's noisy orientation (its heading about z), as
+the paper derives it. Frames are captured on the 60 Hz grid and delivered ``latency`` later; a
+frame may drop out (NaN). All noise comes from the plant's seeded ``numpy.random.Generator``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..lie import exp_so3, rot_z
+from .interface import Measurement
+
+
+@dataclass(frozen=True)
+class MocapParams:
+    """Motion-capture parameters (SI).
+
+    Attributes:
+        frame_rate: [Hz].
+        position_noise_rms: [m] RMS of the 3-D position error (per-axis σ = rms/√3).
+        orientation_noise_rms: [rad] RMS of the 3-D rotation-vector error of the end-effector body.
+        rotor_orientation_noise_rms: [rad] the same for the rotor body.
+        latency: [s] delivery delay of a frame.
+        dropout_probability: [-] chance that a frame is lost.
+    """
+
+    frame_rate: float
+    position_noise_rms: float
+    orientation_noise_rms: float
+    rotor_orientation_noise_rms: float
+    latency: float
+    dropout_probability: float
+
+
+def noisy_pose(T: np.ndarray, rng: np.random.Generator, pos_rms: float, rot_rms: float) -> np.ndarray:
+    """T with isotropic position noise (σ = pos_rms/√3 per axis) and body-frame rotation noise."""
+    out = np.array(T, dtype=float)
+    if pos_rms > 0.0:
+        out[:3, 3] += rng.normal(0.0, pos_rms / math.sqrt(3.0), 3)
+    if rot_rms > 0.0:
+        out[:3, :3] = out[:3, :3] @ noisy_rotation(rng, rot_rms)
+    return out
+
+
+def noisy_rotation(rng: np.random.Generator, rot_rms: float) -> np.ndarray:
+    """A random rotation exp(ω), ω ~ N(0, (rot_rms²/3) I) [rad]; identity when rot_rms = 0."""
+    if rot_rms <= 0.0:
+        return np.eye(3)
+    return exp_so3(rng.normal(0.0, rot_rms / math.sqrt(3.0), 3))
+
+
+def heading(R: np.ndarray) -> float:
+    """Rotation about world z of a body frame [rad], atan2(R₁₀, R₀₀) ∈ (−π, π]."""
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+def dropout_measurement(t: float) -> Measurement:
+    """A lost frame: NaN pose and angle."""
+    return Measurement(t=t, T_world_ee=np.full((4, 4), np.nan), theta_rot=math.nan, valid=False)
+
+
+class MotionCapture:
+    """Samples frames from the true poses and serves the latest one delivered by the current time."""
+
+    def __init__(self, params: MocapParams, rng: np.random.Generator) -> None:
+        self.params = params
+        self.rng = rng
+        self._frames: deque[tuple[float, Measurement]] = deque()
+        self._latest: Measurement | None = None
+
+    def reset(self) -> None:
+        self._frames.clear()
+        self._latest = None
+
+    def capture(self, t: float, T_world_ee: np.ndarray, theta_rot: float, available_now: bool = False) -> None:
+        """Record a frame captured at ``t`` [s] from the true pose and PRA angle."""
+        p = self.params
+        if p.dropout_probability > 0.0 and self.rng.random() < p.dropout_probability:
+            meas = dropout_measurement(t)
+        else:
+            T_meas = noisy_pose(T_world_ee, self.rng, p.position_noise_rms, p.orientation_noise_rms)
+            R_rotor = rot_z(theta_rot) @ noisy_rotation(self.rng, p.rotor_orientation_noise_rms)
+            meas = Measurement(t=t, T_world_ee=T_meas, theta_rot=heading(R_rotor), valid=True)
+        self._frames.append((t if available_now else t + p.latency, meas))
+
+    def latest(self, now: float) -> Measurement:
+        """The newest frame delivered by ``now`` [s]."""
+        while self._frames and self._frames[0][0] <= now + 1e-12:
+            self._latest = self._frames.popleft()[1]
+        if self._latest is None:
+            return dropout_measurement(now)
+        return self._latest

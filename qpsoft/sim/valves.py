@@ -1,0 +1,72 @@
+"""Proportional pressure valves: first-order lag with a slew-rate limit, output clipped to range."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ValveParams:
+    """Valve dynamics shared by every channel (SI).
+
+    Attributes:
+        valve_time_constant: [s] first-order lag τ_v (0: instant).
+        arm_rate_limit: [Pa/s] slew limit of the arm-chamber valves (inf: none).
+        pra_rate_limit: [Pa/s] slew limit of the PRA-chamber valves.
+        integration_rate: [Hz] rate at which valves and PRA are integrated.
+    """
+
+    valve_time_constant: float
+    arm_rate_limit: float
+    pra_rate_limit: float
+    integration_rate: float
+
+
+def valve_step(p: np.ndarray, p_cmd: np.ndarray, dt: float, tau: float, rate: np.ndarray,
+               lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """One step of τ ṗ = p_cmd − p (exact discretization), slew-limited to ±rate·dt, clipped.
+
+    Args:
+        p: (n,) valve outputs [Pa]; p_cmd: (n,) commands [Pa]; dt: [s]; tau: [s] lag (0: instant);
+        rate: (n,) [Pa/s]; lo, hi: (n,) output range [Pa].
+    """
+    gain = 1.0 if tau <= 0.0 else -np.expm1(-dt / tau)
+    step = np.clip(gain * (p_cmd - p), -rate * dt, rate * dt)
+    return np.clip(p + step, lo, hi)
+
+
+class ValveBank:
+    """n proportional valves with per-channel range and slew limit.
+
+    Args:
+        lo, hi: (n,) output range [Pa]; rate: (n,) slew limit [Pa/s]; tau: [s] lag.
+        p0: (n,) initial output (settled; also the initial command) [Pa].
+    """
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray, rate: np.ndarray, tau: float, p0: np.ndarray) -> None:
+        self.lo = np.asarray(lo, dtype=float)
+        self.hi = np.asarray(hi, dtype=float)
+        self.rate = np.asarray(rate, dtype=float)
+        self.tau = float(tau)
+        self.output = np.clip(np.asarray(p0, dtype=float), self.lo, self.hi).copy()
+        self.command = self.output.copy()
+
+    def reset(self, p0: np.ndarray) -> None:
+        """Settle every valve at ``p0`` [Pa] (output = command)."""
+        self.output = np.clip(np.asarray(p0, dtype=float), self.lo, self.hi).copy()
+        self.command = self.output.copy()
+
+    def set_command(self, p_cmd: np.ndarray) -> None:
+        """New set points [Pa], clipped to the valve range."""
+        self.command = np.clip(np.asarray(p_cmd, dtype=float), self.lo, self.hi)
+
+    def step(self, dt: float) -> np.ndarray:
+        """Advance by dt [s]; returns the outputs [Pa]."""
+        self.output = valve_step(self.output, self.command, dt, self.tau, self.rate, self.lo, self.hi)
+        return self.output
+
+    def settled(self, tol: float = 1.0) -> bool:
+        """Every output within ``tol`` Pa of its command."""
+        return bool(np.all(np.abs(self.output - self.command) <= tol))
