@@ -384,12 +384,14 @@ class HPNArm:
         c = p.reshape(N_SEG, 4)
         return np.stack([c[:, 1] - c[:, 3], c[:, 2] - c[:, 0], c.mean(axis=1)], axis=1).ravel()
 
-    def inputs_to_pressures(self, P: Any, tol: float = 1.0) -> np.ndarray:
+    def inputs_to_pressures(self, P: Any, tol: float = 1.0, strict: bool = True) -> np.ndarray:
         """Equivalent inputs P (12,) → chamber pressures (16,) [Pa].
 
         Four chambers and three inputs leave one null mode λ·[1, −1, 1, −1]; λ is set to the middle
         of its feasible interval, which keeps every chamber as far from its limits as possible.
-        Raises InputError if P lies outside the feasible polytope by more than ``tol`` Pa.
+        Raises InputError if P lies outside the feasible polytope by more than ``tol`` Pa, unless
+        ``strict`` is False: then each chamber is clipped to its range (what a valve does with an
+        out-of-range command), and :meth:`pressures_to_inputs` of the result tells what was applied.
         """
         P = self.check_inputs(P)
         lo, hi = self.params.p_min, self.params.p_max
@@ -400,12 +402,12 @@ class HPNArm:
             sgn = np.array([1.0, -1.0, 1.0, -1.0])
             lam_lo = np.max(np.where(sgn > 0, lo - base, base - hi))
             lam_hi = np.min(np.where(sgn > 0, hi - base, base - lo))
-            if lam_lo > lam_hi + tol:
+            if strict and lam_lo > lam_hi + tol:
                 raise InputError(
                     f"segment {i + 1}: equivalent inputs [Px, Py, Pz] = {P[3 * i: 3 * i + 3] / BAR} bar "
                     "lie outside the chamber-pressure polytope"
                 )
-            lam = 0.5 * (lam_lo + lam_hi) if lam_lo <= lam_hi else 0.5 * (lam_lo + lam_hi)
+            lam = 0.5 * (lam_lo + lam_hi)
             out[4 * i: 4 * i + 4] = np.clip(base + sgn * lam, lo, hi)
         return out
 
@@ -490,6 +492,12 @@ class HPNArm:
                         r_hi[col] = 4.0 / sd
                         rows.append(r_hi); rhs.append(4.0 * dP + 4.0 * d0 / sd)
                         names.append(f"seg{i + 1} d{k + 1}: bending at high common pressure")
+            # d1 and d2 are both driven by Pz (Eq. 8): (d1 − d1₀)/s₁ = (d2 − d2₀)/s₂, as two rows
+            tie = np.zeros(NQ)
+            tie[b], tie[b + 4] = 1.0 / s.dd1_dPz[i], -1.0 / s.dd2_dPz[i]
+            off = p.d1_rest[i] / s.dd1_dPz[i] - p.d2_rest[i] / s.dd2_dPz[i]
+            rows.extend([tie, -tie]); rhs.extend([off, -off])
+            names.extend([f"seg{i + 1}: d1/d2 tied by Pz (Eq. 8)"] * 2)
             for sx in (1.0, -1.0):
                 for sy in (1.0, -1.0):
                     r = np.zeros(NQ)

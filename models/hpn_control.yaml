@@ -1,0 +1,46 @@
+# System S controller settings (seed 000, Sec. IV). Shared by all four Table II presets.
+# The paper gives the structure (Alg. 1, Eq. 9-14) and k_min; it does not publish gains, step sizes or
+# thresholds, so those are ours (assumed), chosen on the nominal plant and kept fixed for every preset.
+name: hpn_control
+
+period_s: {value: 0.1, source: paper, reason: "Sec. V: controller updated at 10 Hz"}
+
+estimation:
+  step_size: {value: 1.0, source: assumed, reason: "full Gauss-Newton step; the paper-faithful preset overrides it with a small step"}
+  tol_pos_mm: {value: 0.001, source: assumed, reason: "1 um: far below the 0.2 mm mocap noise, so estimation never limits accuracy"}
+  tol_rot_deg: {value: 0.0005, source: assumed, reason: "same relative size as the position tolerance"}
+  max_iters: {value: 60, source: assumed, reason: "cap for a cold start from the vertical q0; Gauss-Newton needs < 15"}
+  damping: {value: 1.0e-6, source: assumed, reason: "Tikhonov term of the pseudoinverse, only active near rank loss"}
+
+global_ik:
+  step_size: {value: 1.0, source: assumed, reason: "full step with backtracking; the paper-faithful preset uses a small step"}
+  tol_pos_mm: {value: 0.001, source: assumed, reason: "IK residual threshold well below the 0.05 mm nominal-plant target"}
+  tol_rot_deg: {value: 0.0005, source: assumed, reason: "IK residual threshold well below the 0.01 deg nominal-plant target"}
+  max_iters: {value: 60, source: assumed, reason: "cap per control cycle (reinitialised from q_n every cycle)"}
+  damping: {value: 1.0e-6, source: assumed, reason: "Tikhonov term of the pseudoinverse"}
+  rotation_weight_m_per_rad: {value: 0.1, source: assumed,
+    reason: "task weight of orientation residuals in the bounded QP/NLP: 1 rad counts as 0.1 m (arm scale)"}
+  regularization: {value: 1.0e-6, source: assumed, reason: "step regularisation in the bounded QP"}
+
+pbks:
+  k_min: {value: 0.03, source: paper, reason: "Alg. 1 parameter"}
+  eps_phi_deg: {value: 0.5, source: assumed, reason: "below this remaining phase distance PBKS treats the arm as synchronised"}
+  eps_theta_deg: {value: 0.5, source: assumed, reason: "below this remaining PRA distance PBKS treats the PRA as synchronised"}
+  step_size: {value: 0.1, source: assumed, reason: "small pseudoinverse step of the real-time phase projection (Sec. IV-A.2)"}
+  max_iters: {value: 200, source: assumed, reason: "cap of the real-time phase projection per cycle"}
+  rho_min_mm: {value: 30.0, source: assumed,
+    reason: "below this arm-projection radius the phase is ill-defined; PBKS then releases the phase constraint"}
+
+arm:
+  kp: {value: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2], source: assumed,
+    reason: "incremental PID (Eq. 11) proportional gains on [x y z rx ry rz]; shared by all presets"}
+  ki: {value: [0.35, 0.35, 0.35, 0.35, 0.35, 0.35], source: assumed,
+    reason: "incremental PID integral gains: ~4 cycles time constant at 10 Hz, stable with model error"}
+  kd: {value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], source: assumed, reason: "no derivative action: mocap noise would be amplified"}
+  max_step_mm: {value: 40.0, source: assumed, reason: "per-cycle task-space step limit of the arm loop (keeps steps inside the linear range)"}
+  max_step_deg: {value: 8.0, source: assumed, reason: "per-cycle orientation step limit of the arm loop"}
+
+pra:
+  kp: {value: 0.05, source: assumed, reason: "incremental PID (Eq. 13) proportional gain [MPa/rad]"}
+  ki: {value: 0.12, source: assumed, reason: "incremental PID integral gain [MPa/rad per cycle]"}
+  kd: {value: 0.0, source: assumed, reason: "no derivative action on the noisy derived angle"}

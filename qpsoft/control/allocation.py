@@ -1,0 +1,126 @@
+"""Pressure allocation: arm (Eq. 12, pseudoinverse or bounded QP) and PRA (Eq. 14, antagonistic).
+
+Both keep every command inside its range and say when they had to cut a step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import NoSolutionFound
+from ..robots.hpn import HPNArm, PRAParams
+from ..solvers import QPProblem, solve_qp
+
+
+@dataclass
+class AllocationResult:
+    P: np.ndarray  # new equivalent inputs (12,) [Pa]
+    scale: float  # fraction of the requested step applied (1 = all of it)
+    clipped: bool
+    method: str
+    fallback: bool = False  # the QP failed and the scaled pseudoinverse step was used
+
+
+class ArmAllocator:
+    """ΔP = J_a⁺ Δq (Eq. 12), kept inside the chamber-pressure polytope and the rate limit.
+
+    ``method="pinv"``: the paper's pseudoinverse step (rate-limited); chamber pressures outside
+    their range are clipped, as valves do, and the inputs actually applied are read back.
+    ``method="qp:<solver>"``: the task-space bounded form (SoftRobots.Inverse style),
+    min ‖W (J_c,arm J_a ΔP − v)‖² + ε ‖ΔP‖² s.t. G (P + ΔP) ≤ h and |ΔP| ≤ rate·dt, so that when some
+    inputs saturate the others take over their share of the task step v. ``method="qp:<solver>"``: min ‖J_a ΔP − Δq‖² + ε‖ΔP‖² subject to the polytope at
+    """
+
+    def __init__(self, arm: HPNArm, period: float, method: str = "pinv", regularization: float = 1e-6,
+                 rotation_weight: float = 0.1) -> None:
+        self.arm = arm
+        self.method = method
+        self.J_a_pinv = np.linalg.pinv(arm.J_a)
+        self.G, self.h = arm.input_polytope()
+        self.h = self.h - 1e-6  # a hair inside, so rounding never leaves the polytope
+        # per-cycle rate limit on the equivalent inputs (a chamber moves by at most |dPx|/2 + |dPz|)
+        self.max_step = arm.params.p_rate_max * period
+        self.reg = regularization
+        self.W = np.array([1.0, 1.0, 1.0, rotation_weight, rotation_weight, rotation_weight])
+        self.solver = method.partition(":")[2] if method.startswith("qp:") else ""
+
+    def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray, v: np.ndarray) -> AllocationResult:
+        """New inputs from the current ones P (12,), the configuration step Δq_arm of Eq. (11) and,
+        for the QP form, the arm Jacobian J_c,arm (6, 20) and the task step v (6,)."""
+        dP = self.J_a_pinv @ dq_arm
+        if self.solver:
+            res = self._qp(P, J_arm, v)
+            if res is not None:
+                return res
+            fallback = True
+        else:
+            fallback = False
+        big = float(np.max(np.abs(dP)))
+        rate_scale = min(1.0, self.max_step / big) if big > 0 else 1.0
+        wanted = P + dP * rate_scale
+        applied = self.arm.pressures_to_inputs(self.arm.inputs_to_pressures(wanted, strict=False))
+        clipped = rate_scale < 1.0 or bool(np.max(np.abs(applied - wanted)) > 1.0)
+        step = float(np.linalg.norm(applied - P) / max(np.linalg.norm(dP), 1e-30))
+        return AllocationResult(applied, min(step, 1.0), clipped, "pinv", fallback)
+
+    def _qp(self, P: np.ndarray, J_arm: np.ndarray, v: np.ndarray) -> AllocationResult | None:
+        # scale columns to O(1) so the solver sees a well-conditioned problem (Pa are large numbers)
+        S = np.full(self.arm.J_a.shape[1], self.max_step)
+        A = (self.W[:, None] * J_arm) @ (self.arm.J_a * S)
+        H = A.T @ A + self.reg * np.eye(S.size) * max(float(np.mean(np.diag(A.T @ A))), 1e-12)
+        c = -A.T @ (self.W * v)
+        G = self.G * S
+        h = np.maximum(self.h - self.G @ P, 0.0)
+        try:
+            x = solve_qp(QPProblem(H, c, G, h, lb=-np.ones(S.size), ub=np.ones(S.size)), self.solver).x
+        except NoSolutionFound:
+            return None
+        dP = x * S
+        # a bound or polytope row active at the solution means the step was cut
+        active_box = bool(np.any(np.abs(x) > 1.0 - 1e-7))
+        active_poly = bool(np.any(G @ x >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
+        achieved = float(np.linalg.norm(A @ x) / max(np.linalg.norm(self.W * v), 1e-30))
+        return AllocationResult(P + dP, min(achieved, 1.0), active_box or active_poly, f"qp:{self.solver}")
+
+
+@dataclass
+class PRACommand:
+    p_r: float  # [Pa]
+    p_l: float  # [Pa]
+    clipped: bool
+
+
+def allocate_pra(p_r: float, p_l: float, dP_rot: float, pra: PRAParams) -> PRACommand:
+    """Eq. (14): p_r += ΔP/2, p_l −= ΔP/2, the differential limited so both stay in range.
+
+    The mean stays at its current value (the bias p_b from the start), so the chamber pair keeps
+    the compliance the bias sets.
+    """
+    mean = 0.5 * (p_r + p_l)
+    half_span = min(mean - pra.p_min, pra.p_max - mean)
+    diff = (p_r - p_l) + dP_rot
+    clipped = abs(diff) > 2.0 * half_span
+    diff = float(np.clip(diff, -2.0 * half_span, 2.0 * half_span))
+    return PRACommand(mean + 0.5 * diff, mean - 0.5 * diff, clipped)
+
+
+class IncrementalPID:
+    """Incremental (velocity-form) PID, Eq. (11)/(13): u_k = Kp Δe_k + Ki e_k + Kd δ²e_k."""
+
+    def __init__(self, kp: np.ndarray | float, ki: np.ndarray | float, kd: np.ndarray | float) -> None:
+        self.kp, self.ki, self.kd = np.asarray(kp, float), np.asarray(ki, float), np.asarray(kd, float)
+        self.e1: np.ndarray | None = None
+        self.e2: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.e1 = self.e2 = None
+
+    def __call__(self, e: np.ndarray | float) -> np.ndarray:
+        e = np.asarray(e, dtype=float)
+        e1 = e if self.e1 is None else self.e1
+        e2 = e1 if self.e2 is None else self.e2
+        u = self.kp * (e - e1) + self.ki * e + self.kd * (e - 2.0 * e1 + e2)
+        self.e2, self.e1 = e1, e
+        return u

@@ -1,0 +1,218 @@
+"""The small-step pseudoinverse iteration shared by state estimation, global IK and PBKS (Sec. IV),
+and its bounded (QP) and NLP forms.
+
+One routine, :func:`small_step_solve`, iterates ``q ← q + α J⁺ ξ`` with ξ = pose_error(T(q), T_target)
+(Eq. 5–6) over the columns a mask leaves free. Its ``method`` picks how each step is computed:
+
+* ``"pinv"``  – the paper's (damped) pseudoinverse step, no bounds;
+* ``"qp:<solver>"`` – the same least-squares step as a bounded QP: configuration limits (pressure
+  polytope through J_a, Table I bending limits, PRA stroke) hold at every iterate, and a target that
+  cannot be reached converges to the nearest reachable pose, with the binding limits reported;
+* ``"nlp:<solver>"`` is handled by :class:`PoseNLP` (whole problem at once, CasADi nlpsol).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from .. import lie
+from ..errors import InputError, NoSolutionFound
+from ..robots.hpn import ConfigLimits, HPNArm
+from ..solvers import NLPSolver, QPProblem, check_solver, solve_qp
+from ..solvers.nlp import available_nlp_solvers
+from .params import IterativeSettings
+
+MAX_JOINT_STEP = 0.5  # [rad or m] per iteration: keeps full Gauss-Newton steps in the linear range
+
+
+@dataclass
+class IterResult:
+    """Outcome of one iterative solve."""
+
+    q: np.ndarray
+    residual: np.ndarray  # final ξ (6,)
+    iterations: int
+    converged: bool
+    status: str
+    binding: list[str] = field(default_factory=list)
+
+    @property
+    def error_mm_deg(self) -> tuple[float, float]:
+        return lie.error_norms(self.residual)
+
+
+def parse_method(method: str) -> tuple[str, str]:
+    """``"pinv"`` | ``"qp:<solver>"`` | ``"nlp:<solver>"`` → (kind, solver); validates the solver name."""
+    if method == "pinv":
+        return "pinv", ""
+    kind, _, solver = method.partition(":")
+    if kind == "qp" and solver:
+        return "qp", check_solver(solver)
+    if kind == "nlp" and solver:
+        avail = available_nlp_solvers()
+        if solver not in avail:
+            from ..errors import UnknownSolverError
+
+            raise UnknownSolverError(solver, avail, "NLP")
+        return "nlp", solver
+    raise InputError(f"unknown optimisation method '{method}': use 'pinv', 'qp:<solver>' or 'nlp:<solver>'")
+
+
+def damped_pinv_step(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
+    """Jᵀ (J Jᵀ + λ² I)⁻¹ e: the pseudoinverse solution, regularised near rank loss."""
+    JJt = J @ J.T
+    JJt[np.diag_indices_from(JJt)] += damping
+    return J.T @ np.linalg.solve(JJt, e)
+
+
+def _converged(e: np.ndarray, s: IterativeSettings) -> bool:
+    return float(np.linalg.norm(e[:3])) < s.tol_pos and float(np.linalg.norm(e[3:])) < s.tol_rot
+
+
+class JacobianSource:
+    """FK + J_c at q, analytic (compiled) or the paper's finite differences."""
+
+    def __init__(self, arm: HPNArm, kind: str = "analytic") -> None:
+        if kind not in ("analytic", "fd"):
+            raise InputError(f"jacobian must be 'analytic' or 'fd', got {kind!r}")
+        self.arm = arm
+        self.kind = kind
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.kind == "analytic":
+            T, J = self.arm.fk_jacobian(q)
+            return T, J * self.arm.active_mask
+        return self.arm.fk(q), self.arm.jacobian_fd(q)
+
+
+def binding_constraints(limits: ConfigLimits, q: np.ndarray, free: np.ndarray, tol: float = 1e-7) -> list[str]:
+    """Names of the limits active at q (bounds on free coordinates and polytope rows)."""
+    out: list[str] = []
+    for j in np.flatnonzero(free):
+        if q[j] <= limits.lb[j] + tol:
+            out.append(f"q[{j}] at lower bound")
+        elif q[j] >= limits.ub[j] - tol:
+            out.append(f"q[{j}] at upper bound")
+    if limits.G.size:
+        act = limits.G @ q >= limits.h - tol * np.maximum(1.0, np.abs(limits.h))
+        out.extend(limits.names[i] for i in np.flatnonzero(act))
+    return out
+
+
+def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,
+                     settings: IterativeSettings, method: str = "pinv", limits: ConfigLimits | None = None,
+                     rotation_weight: float = 1.0, regularization: float = 1e-6,
+                     stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
+    """Iterate Δq = α J̃⁺ ξ from ``q_init`` toward ``T_target`` over the columns where ``free`` is 1.
+
+    Args:
+        jac: FK + Jacobian source (world frame; pass θ_rot = 0 and free[0] = 0 for arm-frame solves).
+        free: (21,) 0/1 mask of coordinates the iteration may move (Eq. 9 zeroes the torsion ones).
+        method: ``"pinv"`` or ``"qp:<solver>"`` (bounded step; needs ``limits``).
+        stop: optional predicate ``stop(q_prev, q)`` ending the iteration early (PBKS phase crossing).
+    """
+    kind, solver = parse_method(method)
+    if kind == "nlp":
+        raise InputError("small_step_solve takes 'pinv' or 'qp:<solver>'; use PoseNLP for 'nlp:<solver>'")
+    if kind == "qp" and limits is None:
+        raise InputError("a bounded ('qp:') step needs configuration limits")
+    q = np.array(q_init, dtype=float)
+    mask = free.astype(float)
+    W = np.array([1.0, 1.0, 1.0, rotation_weight, rotation_weight, rotation_weight])
+    e = np.zeros(6)
+    status = "max_iters"
+    it = 0
+    for it in range(1, settings.max_iters + 1):
+        T, J = jac(q)
+        e = lie.pose_error_unchecked(T, T_target)
+        if _converged(e, settings):
+            status = "converged"
+            it -= 1
+            break
+        Jm = J * mask
+        if kind == "pinv":
+            dq = settings.step_size * damped_pinv_step(Jm, e, settings.damping)
+        else:
+            dq = _bounded_step(Jm, settings.step_size * e, q, mask, limits, W, regularization, solver)
+            if dq is None:
+                status = "qp_failed"
+                break
+        big = float(np.max(np.abs(dq)))
+        if big > MAX_JOINT_STEP:
+            dq *= MAX_JOINT_STEP / big
+        if float(np.max(np.abs(dq))) < 1e-12:
+            status = "stalled"
+            break
+        q_prev = q
+        q = q + dq
+        if stop is not None and stop(q_prev, q):
+            status = "stopped"
+            break
+    else:
+        T, _ = jac(q)
+        e = lie.pose_error_unchecked(T, T_target)
+        if _converged(e, settings):
+            status = "converged"
+    binding = binding_constraints(limits, q, free) if (limits is not None and status != "converged") else []
+    return IterResult(q, e, it, status == "converged", status, binding)
+
+
+def _bounded_step(J: np.ndarray, target: np.ndarray, q: np.ndarray, mask: np.ndarray, limits: ConfigLimits,
+                  W: np.ndarray, reg: float, solver: str) -> np.ndarray | None:
+    """min ‖W(J Δq − target)‖² + reg ‖Δq‖²  s.t. limits at q + Δq, masked coordinates fixed."""
+    JW = J * W[:, None]
+    P = JW.T @ JW + reg * np.eye(q.size)
+    c = -JW.T @ (W * target)
+    lb = np.where(mask > 0, limits.lb - q, 0.0)
+    ub = np.where(mask > 0, limits.ub - q, 0.0)
+    lb = np.minimum(lb, 0.0)  # an iterate already outside a bound may only move back toward it
+    ub = np.maximum(ub, 0.0)
+    G = limits.G
+    h = np.maximum(limits.h - G @ q, 0.0)  # same for polytope rows: Δq = 0 is always feasible
+    try:
+        return solve_qp(QPProblem(P, c, G, h, lb=lb, ub=ub), solver).x
+    except NoSolutionFound:
+        return None
+
+
+class PoseNLP:
+    """Whole-problem IK as a CasADi NLP, built once per (arm, free mask) and re-solved each cycle.
+
+    minimise ‖W ξ(q)‖² + μ ‖q − q_n‖²  s.t. lb ≤ q ≤ ub, G q ≤ h, fixed coordinates at q_n,
+    with ξ(q) = pose_error(T(q), T_goal) (Eq. 5–6) and parameters (q_n, T_goal).
+    """
+
+    def __init__(self, arm: HPNArm, free: np.ndarray, limits: ConfigLimits, solver: str = "ipopt",
+                 rotation_weight: float = 0.1, regularization: float = 1e-6, arm_frame: bool = False) -> None:
+        self.arm = arm
+        self.arm_frame = arm_frame
+        self.free = free.astype(bool)
+        self.limits = limits
+        q = ca.SX.sym("q", arm.n_q)
+        qn = ca.SX.sym("qn", arm.n_q)
+        Tg = ca.SX.sym("Tg", 4, 4)
+        fk = arm._fk_arm if arm_frame else arm._fk
+        xi = lie.ca_pose_error(fk(q), Tg)
+        W = ca.DM([1, 1, 1, rotation_weight, rotation_weight, rotation_weight])
+        f = ca.sumsqr(W * xi) + regularization * ca.sumsqr(q - qn)
+        g = ca.mtimes(ca.DM(limits.G), q) if limits.G.size else None
+        self._nlp = NLPSolver(q, f, g, ca.vertcat(qn, ca.vec(Tg)), solver,
+                              {"ipopt.tol": 1e-14, "ipopt.max_iter": 200} if solver == "ipopt" else None)
+        self.solver = solver
+
+    def solve(self, q_n: np.ndarray, T_goal: np.ndarray, settings: IterativeSettings) -> IterResult:
+        lbx = np.where(self.free, self.limits.lb, q_n)
+        ubx = np.where(self.free, self.limits.ub, q_n)
+        x0 = np.clip(q_n, lbx, ubx)
+        sol = self._nlp.solve(x0, np.concatenate([q_n, T_goal.ravel(order="F")]), lbx, ubx,
+                              -np.inf, self.limits.h if self.limits.G.size else np.inf, raise_on_fail=False)
+        q = sol.x if np.all(np.isfinite(sol.x)) else x0
+        T = self.arm.fk_arm(q[1:]) if self.arm_frame else self.arm.fk(q)
+        e = lie.pose_error_unchecked(T, T_goal)
+        conv = _converged(e, settings)
+        binding = [] if conv else binding_constraints(self.limits, q, self.free.astype(float), tol=1e-6)
+        return IterResult(q, e, sol.iterations, conv, "converged" if conv else f"nlp:{sol.status}", binding)

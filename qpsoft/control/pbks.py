@@ -1,0 +1,203 @@
+"""Progress-based kinematic synchronization (PBKS), Alg. 1 of seed 000, with phase unwrapping.
+
+The progress coefficient κ (step 3) and mutual guidance (step 4) are implemented literally. Step 5,
+``q_d = argmin ‖q − q_n‖² s.t. Φ(q) = φ_d``, read literally never moves the arm toward the rest of
+its goal (the nearest point of the phase level set ignores q_g), so two readings are offered:
+
+* ``realtime`` (the paper's, Sec. IV-A.2): small pseudoinverse steps from q_n toward the arm goal
+  pose, returning the first iterate that reaches or crosses φ_d, then a min-norm correction onto
+  Φ(q) = φ_d; q_g itself once φ_d = φ_g;
+* ``exact``: the configuration closest to the interpolation between q_n and q_g at the current
+  phase progress, subject to Φ(q) = φ_d exactly (Newton projection on the constraint, or a CasADi NLP
+  with the configuration bounds).
+
+Invariants (tested): Φ(q_d) = φ_d whenever the constraint binds; q_d → q_g as φ_d → φ_g; with PBKS
+off, q_d = q_g and θ_d = θ_g.
+
+Phase unwrapping (beyond the paper): Φ is tracked continuously across the −y branch cut of atan2,
+and the goal phase is taken on the branch nearest the current phase. ``unwrap=False`` keeps the
+paper's principal values so its limitation can be shown.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..robots.hpn import TORSION_IDX_ARM, HPNArm
+from ..solvers import NLPSolver
+from .iterative import IterativeSettings, JacobianSource, small_step_solve
+from .params import PBKSSettings
+
+
+def wrap(a: float) -> float:
+    """Wrap an angle to (−π, π]."""
+    return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
+
+
+def unwrap_to(angle: float, reference: float) -> float:
+    """The branch of ``angle`` (mod 2π) nearest ``reference``."""
+    return reference + wrap(angle - reference)
+
+
+def kappa(delta: float, d: float, eps: float, k_min: float) -> float:
+    """Alg. 1 step 3: κ(δ, d; ε) = 1 if |d| < ε else clip(δ/d, k_min, 1)."""
+    if abs(d) < eps:
+        return 1.0
+    return float(np.clip(delta / d, k_min, 1.0))
+
+
+@dataclass
+class PBKSState:
+    """What PBKS carries from one control cycle to the next (index i − 1 of Alg. 1)."""
+
+    theta_n: float  # measured PRA angle at i − 1 [rad]
+    phi_n: float  # measured (unwrapped) arm phase at i − 1 [rad]
+    theta_d: float  # PRA reference at i − 1
+    phi_d: float  # arm phase reference at i − 1
+
+
+@dataclass
+class PBKSResult:
+    q_d_arm: np.ndarray
+    theta_d: float
+    phi_d: float
+    phi_g: float
+    phi_n: float
+    k_arm: float
+    k_rot: float
+    binding: bool  # the phase constraint was imposed on q_d
+    status: str
+
+
+class PBKS:
+    """Alg. 1 with state. Call :meth:`reset` when a new goal is set, then :meth:`step` every cycle."""
+
+    def __init__(self, arm: HPNArm, settings: PBKSSettings, mode: str = "realtime", unwrap: bool = True,
+                 jacobian: str = "analytic", nlp_solver: str | None = None) -> None:
+        if mode not in ("realtime", "exact"):
+            raise ValueError(f"PBKS mode must be 'realtime' or 'exact', got {mode!r}")
+        self.arm = arm
+        self.s = settings
+        self.mode = mode
+        self.unwrap = unwrap
+        self.jac = JacobianSource(arm, jacobian)
+        self.state: PBKSState | None = None
+        self._phi_track: float | None = None
+        self._free = arm.torsion_mask.copy()
+        self._free[0] = 0.0  # arm-frame solve: θ_rot held at 0
+        self._nlp = self._build_nlp(nlp_solver) if (mode == "exact" and nlp_solver) else None
+
+    # ------------------------------------------------------------------ phases
+    def measured_phase(self, q_arm: np.ndarray) -> float:
+        """Φ(q_n) unwrapped continuously across cycles (or principal value if unwrap is off)."""
+        raw = self.arm.phase(q_arm)
+        if not self.unwrap:
+            return raw
+        self._phi_track = raw if self._phi_track is None else unwrap_to(raw, self._phi_track)
+        return self._phi_track
+
+    def reset(self, q_n_arm: np.ndarray, theta_n: float) -> None:
+        """Start synchronising toward a new goal from the current measured state."""
+        self._phi_track = None
+        phi = self.measured_phase(q_n_arm)
+        self.state = PBKSState(theta_n, phi, theta_n, phi)
+
+    # ------------------------------------------------------------------ Alg. 1
+    def step(self, q_g_arm: np.ndarray, theta_g: float, q_n_arm: np.ndarray, theta_n: float) -> PBKSResult:
+        if self.state is None:
+            self.reset(q_n_arm, theta_n)
+        st = self.state
+        assert st is not None
+        s = self.s
+        phi_n = self.measured_phase(q_n_arm)  # step 1
+        phi_g_raw = self.arm.phase(q_g_arm)
+        phi_g = unwrap_to(phi_g_raw, phi_n) if self.unwrap else phi_g_raw
+        rho_n = float(np.hypot(*self.arm.fk_arm(q_n_arm)[:2, 3]))
+        rho_g = float(np.hypot(*self.arm.fk_arm(q_g_arm)[:2, 3]))
+        k_arm = kappa(phi_n - st.phi_n, phi_g - st.phi_n, s.eps_phi, s.k_min)  # step 3
+        k_rot = kappa(theta_n - st.theta_n, theta_g - st.theta_n, s.eps_theta, s.k_min)
+        phase_defined = min(rho_n, rho_g) >= s.rho_min
+        if not phase_defined:
+            k_arm = 1.0  # the phase of a near-vertical arm carries no sweep to synchronise
+        theta_d = st.theta_d + k_arm * (theta_g - st.theta_d)  # step 4
+        phi_d = st.phi_d + k_rot * (phi_g - st.phi_d) if phase_defined else phi_g
+        if not phase_defined or abs(phi_g - phi_d) < s.eps_phi:
+            q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
+            phi_d = phi_g if not phase_defined else phi_d
+        else:
+            q_d, status = (self._realtime_target if self.mode == "realtime" else self._exact_target)(
+                q_n_arm, q_g_arm, phi_n, phi_g, phi_d)
+            binding = True
+        self.state = PBKSState(theta_n, phi_n, theta_d, phi_d)
+        return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
+
+    # ------------------------------------------------------------------ step 5 readings
+    def _phase_of(self, q_arm: np.ndarray, ref: float) -> float:
+        raw = self.arm.phase(q_arm)
+        return unwrap_to(raw, ref) if self.unwrap else raw
+
+    def _project_phase(self, q_arm: np.ndarray, phi_d: float, ref: float, iters: int = 8) -> np.ndarray:
+        """Min-norm Newton correction onto Φ(q) = φ_d over the actuated coordinates."""
+        q = q_arm.copy()
+        for _ in range(iters):
+            raw, g = self.arm.phase_gradient(q)
+            phi = unwrap_to(raw, ref) if self.unwrap else raw
+            r = phi_d - phi
+            if abs(r) < 1e-10:
+                break
+            g = g.copy()
+            g[TORSION_IDX_ARM] = 0.0
+            gg = float(g @ g)
+            if gg < 1e-12:
+                break
+            q = q + g * (r / gg)
+            ref = phi
+        return q
+
+    def _realtime_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
+                         phi_d: float) -> tuple[np.ndarray, str]:
+        T_goal = self.arm.fk_arm(q_g)
+        side = np.sign(phi_d - phi_n)
+        track = {"ref": phi_n}
+
+        def crossed(_q_prev: np.ndarray, q: np.ndarray) -> bool:
+            phi = self._phase_of(q[1:], track["ref"])
+            track["ref"] = phi if self.unwrap else track["ref"]
+            return side == 0 or np.sign(phi_d - phi) != side or abs(phi_d - phi) < 1e-9
+
+        settings = IterativeSettings(self.s.step_size, 1e-9, 1e-9, self.s.max_iters, 1e-6)
+        res = small_step_solve(self.jac, np.concatenate([[0.0], q_n]), T_goal, self._free, settings, stop=crossed)
+        if res.status != "stopped":
+            return q_g.copy(), f"realtime:{res.status}"
+        return self._project_phase(res.q[1:], phi_d, track["ref"]), "realtime:crossed"
+
+    def _exact_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
+                      phi_d: float) -> tuple[np.ndarray, str]:
+        progress = float(np.clip((phi_d - phi_n) / (phi_g - phi_n), 0.0, 1.0)) if abs(phi_g - phi_n) > 1e-12 else 1.0
+        q_ref = q_n + progress * (q_g - q_n)
+        if self._nlp is not None:
+            sol = self._nlp.solve(q_ref, np.concatenate([q_ref, [np.cos(phi_d), np.sin(phi_d)]]),
+                                  self._lbx, self._ubx, np.array([0.0, 0.0]), np.array([0.0, np.inf]),
+                                  raise_on_fail=False)
+            if sol.found:
+                return sol.x, "exact:nlp"
+        return self._project_phase(q_ref, phi_d, phi_n + progress * (phi_g - phi_n)), "exact:projection"
+
+    def _build_nlp(self, solver: str) -> NLPSolver:
+        """min ‖q − q_ref‖² s.t. x cos φ_d − y sin φ_d = 0, x sin φ_d + y cos φ_d ≥ 0 (branch-free Φ = φ_d)."""
+        q = ca.SX.sym("q", self.arm.n_q_arm)
+        p = ca.SX.sym("p", self.arm.n_q_arm + 2)
+        q_ref, c, s = p[: self.arm.n_q_arm], p[-2], p[-1]
+        T = self.arm._fk_arm(ca.vertcat(0, q))
+        x, y = T[0, 3], T[1, 3]
+        g = ca.vertcat(x * c - y * s, x * s + y * c)
+        lim = self.arm.configuration_limits()
+        free = self._free[1:] > 0
+        self._lbx = np.where(free, lim.lb[1:], -np.inf)
+        self._ubx = np.where(free, lim.ub[1:], np.inf)
+        self._fixed = ~free
+        w = np.where(free, 1.0, 1e6)  # torsion coordinates stay where q_ref has them
+        return NLPSolver(q, ca.sumsqr(ca.DM(np.sqrt(w)) * (q - q_ref)), g, p, solver)
