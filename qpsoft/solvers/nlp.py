@@ -99,6 +99,9 @@ class NLPSolver:
               lbg: Any = -np.inf, ubg: Any = np.inf, warm: bool = True, raise_on_fail: bool = True) -> NLPSolution:
         """Solve from ``x0`` (default: the previous solution) with parameters ``p``.
 
+        With ``warm`` the previous multipliers seed the solver too; if that solve fails it is
+        repeated once from the primal start alone.
+
         Raises NoSolutionFound (with the best iterate as ``.result``) unless ``raise_on_fail`` is False.
         """
         x0 = self._x if x0 is None else np.asarray(x0, dtype=float).ravel()
@@ -118,8 +121,15 @@ class NLPSolver:
                 args["lam_g0"] = self._lam_g
         t0 = time.perf_counter()
         res = self._solver(**args)
-        dt = time.perf_counter() - t0
         stats = self._solver.stats()
+        if "lam_x0" in args and not stats.get("success", False):
+            # multipliers from other parameters can stall an active-set QP subsolver (qrqp inside
+            # sqpmethod hits its iteration limit on a singular KKT system): retry from x0 alone
+            args.pop("lam_x0")
+            args.pop("lam_g0", None)
+            res = self._solver(**args)
+            stats = self._solver.stats()
+        dt = time.perf_counter() - t0
         x = np.asarray(res["x"]).ravel()
         g = np.asarray(res["g"]).ravel() if self.ng else np.zeros(0)
         found = bool(stats.get("success", False)) and bool(np.all(np.isfinite(x)))
