@@ -246,6 +246,27 @@ def segment_rest_state(P: np.ndarray, hpn: HPNParams, arm: ArmPlantParams) -> tu
     return theta_x, theta_y, elong, scale
 
 
+def follower_wrench_stiffness(J_world: np.ndarray, T_tool: np.ndarray, wrench_local: np.ndarray) -> np.ndarray:
+    """∂(J_localᵀ w)/∂q for a wrench w fixed in the end-effector frame, on a chain of 1-DoF joints.
+
+    With the spatial Jacobian columns ξ_i = (v_i, ω_i) and the wrench in world coordinates about
+    the origin λ = (f, m), the term is D_ij = −λᵀ [ξ_j, ξ_i] for j > i and 0 otherwise
+    ([·,·] the Lie bracket of twists): joint j > i moves the wrench but not joint i's axis.
+    Non-symmetric, as a follower load's stiffness is.
+
+    Args:
+        J_world: (6, n) spatial Jacobian (Pinocchio WORLD) of the end-effector joint.
+        T_tool: (4, 4) end-effector pose; wrench_local: (6,) [f; τ] in the end-effector frame.
+    """
+    R, p = T_tool[:3, :3], T_tool[:3, 3]
+    f = R @ wrench_local[:3]
+    m = R @ wrench_local[3:] + np.cross(p, f)
+    V, W = J_world[:3], J_world[3:]
+    A = V.T @ np.cross(f, W.T).T  # A_ij = v_i · (f × ω_j)
+    M = A - A.T + W.T @ np.cross(m, W.T).T  # λᵀ [ξ_j, ξ_i]
+    return -np.triu(M, 1)
+
+
 @dataclass
 class Equilibrium:
     """One solved arm equilibrium.
@@ -400,9 +421,13 @@ class ArmStatics:
                     f"(tolerance {tol:.1e}), constraint {res_c:.3e}"
                 )
             H = np.diag(k)
+            q[1:] = x
             if self.has_gravity:
-                q[1:] = x
                 H += pin.computeGeneralizedGravityDerivatives(model, data, q)[1:, 1:]
+            if need_J:
+                pin.computeJointJacobians(model, data, q)
+                Jw = pin.getJointJacobian(model, data, tool, pin.ReferenceFrame.WORLD)
+                H -= follower_wrench_stiffness(Jw, data.oMi[tool].homogeneous, w + lam)[1:, 1:]
             if locked:
                 Jx = J[:, 1:]
                 KKT = np.block([[H, -Jx.T], [Jx, np.zeros((6, 6))]])
