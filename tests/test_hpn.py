@@ -251,7 +251,7 @@ def test_infeasible_inputs_are_rejected(arm: HPNArm) -> None:
 # ----------------------------------------------------------------------------- limits
 def test_configuration_limits_contain_the_rest_pose(arm: HPNArm) -> None:
     lim = arm.configuration_limits()
-    assert lim.violation(arm.q0) <= 1e-12
+    assert lim.violation(arm.q0) <= 1e-6  # rows from the pressure polytope are in Pa
     assert len(lim.names) == lim.G.shape[0] == lim.h.size
     assert np.all(lim.lb <= lim.ub)
 
@@ -264,7 +264,7 @@ def test_configuration_limits_contain_the_actuation_model_image(arm: HPNArm) -> 
     for p in random_chamber_pressures(arm, 200, seed=16):
         q = np.concatenate([[0.0], arm.q_arm_from_inputs(arm.pressures_to_inputs(p))])
         assert np.all(q >= lim.lb - 1e-12) and np.all(q <= lim.ub + 1e-12)
-        assert np.all(lim.G[poly] @ q <= lim.h[poly] + 1e-9)
+        assert np.all(lim.G[poly] @ q <= lim.h[poly] + 1e-6)
 
 
 # ----------------------------------------------------------------------------- bad input

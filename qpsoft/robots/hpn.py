@@ -20,6 +20,7 @@ The sparse actuation Jacobian J_a (Eq. 8) maps ΔP to Δq.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -282,7 +283,8 @@ class HPNArm:
         arr = np.asarray(q, dtype=float)
         if arr.shape != (NQ,):
             raise InputError(f"{name} must have shape ({NQ},) ordered [θ_rot, q¹..q⁴], got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
+        # NaN/inf propagate into the sum; one scalar test is ~1 µs cheaper than np.all(np.isfinite(·))
+        if not math.isfinite(arr.sum()):
             raise InputError(f"{name} contains NaN or inf: {arr}")
         return arr
 
