@@ -49,6 +49,8 @@ vehicle:
     reason: "first-order motor lag of the upper / lower rotor of a coaxial pair"}
   moment_constant_m: {value: [0.015, 0.005], source: public,
     reason: "rotor drag torque per unit thrust of the upper / lower rotor"}
+  upper_spin_sign: {value: [1, -1, 1, -1, 1, -1], source: assumed,
+    reason: "spin sense of each unit's upper rotor (lower one opposite), alternating so drag torques cancel in hover"}
   tilt_time_constant_s: {value: 0.03, source: assumed,
     reason: "tilt servo modelled first order; a hobby-class arm servo settles in ~0.1 s"}
   tilt_rate_max_rad_s: {value: 6.0, source: assumed,
@@ -80,6 +82,7 @@ sensing:
   gyro_noise_rad_s: {value: 0.005, source: assumed, reason: "MEMS gyro white noise per sample at 200-400 Hz"}
   accel_noise_m_s2: {value: 0.05, source: assumed, reason: "MEMS accelerometer white noise per sample"}
   servo_position_noise_rad: {value: 0.0015, source: assumed, reason: "Dynamixel encoder resolution 4096 counts/rev"}
+  servo_velocity_noise_rad_s: {value: 0.024, source: assumed, reason: "Dynamixel velocity report resolution 0.229 rpm"}
 
 control:
   rate_hz: {value: 200.0, source: paper, reason: "Sec. V-A: estimation, control and servo feedback at 200 Hz"}

@@ -1,0 +1,414 @@
+"""The simulated aerial manipulator (System A truth): tilt-rotor base + delta arm, fully coupled.
+
+Generalized accelerations [a_B (base origin, in F_B), ω̇_B, q̈_D] solve the 9-DoF Newton–Euler
+balance of the whole machine each RK4 stage:
+
+* base (vehicle + rigid delta base, CoM c off the F_B origin):
+  m (s + ω̇×c + ω×(ω×c)) = f_act + δ_f + f_ext,   I_o ω̇ + ω×I_o ω + m c×s = τ_act + δ_τ + τ_ext,
+  with s = a_B − R_Bᵀ g the specific force and δ the *complete* arm model's coupling wrench (Eq. 9);
+* servos: J_m q̈ + τ_D = τ_motor − b q̇, τ_D the torques the arm bodies demand.
+
+Actuators: each rotor a first-order lag to its clipped speed command; each tilt unit a first-order,
+rate-limited servo; each delta servo an internal PID with the XM430 torque–speed envelope
+(:mod:`qpsoft.sim.servo`). Gyroscopic and reaction effects of the rotors and tilt units on the
+airframe are not modelled. The whole step is one CasADi function (compiled to C when a compiler is
+available, cached on disk), so one step costs tens of microseconds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InputError
+from ..lie import exp_so3
+from ..params import ModelReader, model_path
+from ..robots.aerial_dynamics import ArmDynamics, pack_state
+from ..robots.omav import Omav
+from .servo import ServoParams, servo_torque
+
+MODEL_FILE = "delta_omav.yaml"
+
+# state layout
+P, QUAT, V, W, Q, QD, INT, WU, WL, TILT = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16),
+                                           slice(16, 19), slice(19, 22), slice(22, 28), slice(28, 34), slice(34, 40))
+NX = 40
+# input layout: q_ref, upper / lower rotor speed commands, tilt refs, world force, body torque, gravity
+U_QREF, U_WU, U_WL, U_TILT, U_F, U_TAU, U_G = (slice(0, 3), slice(3, 9), slice(9, 15), slice(15, 21), slice(21, 24),
+                                               slice(24, 27), slice(27, 28))
+NU = 28
+
+
+@dataclass(frozen=True)
+class AerialCommand:
+    """Actuator commands: servo positions [rad], rotor speeds [rad/s] (upper, lower), tilt angles [rad]."""
+
+    q_ref: np.ndarray
+    rotor_speed: np.ndarray  # (6,) both rotors, or (6, 2) (upper, lower)
+    tilt: np.ndarray
+
+
+@dataclass(frozen=True)
+class AerialMeasurement:
+    """State estimate with noise: base pose and twist, IMU, servo encoders (SI, F_B for body quantities)."""
+
+    t: float
+    p: np.ndarray
+    R: np.ndarray
+    v: np.ndarray
+    gyro: np.ndarray
+    accel: np.ndarray  # specific force at the F_B origin [m/s²]
+    q: np.ndarray
+    qd: np.ndarray
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Standard deviations of the estimate (SI)."""
+
+    position: float = 0.0
+    attitude: float = 0.0
+    velocity: float = 0.0
+    gyro: float = 0.0
+    accel: float = 0.0
+    servo: float = 0.0
+    servo_velocity: float = 0.0
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> "SensorNoise":
+        m = ModelReader(model_path(MODEL_FILE) if path is None else path)
+        return cls(*(m.scalar(f"sensing.{k}", lo=0.0) for k in (
+            "position_noise_m", "attitude_noise_rad", "velocity_noise_m_s", "gyro_noise_rad_s",
+            "accel_noise_m_s2", "servo_position_noise_rad", "servo_velocity_noise_rad_s")))
+
+
+def _quat_to_R(qt: Any) -> Any:
+    w, x, y, z = qt[0], qt[1], qt[2], qt[3]
+    return ca.vertcat(
+        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+def _R_to_quat(R: np.ndarray) -> np.ndarray:
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.zeros(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q = np.asarray(q, dtype=float)
+    return q / np.linalg.norm(q)
+
+
+def _cache_dir() -> Path:
+    env = os.environ.get("QPSOFT_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "qpsoft"
+
+
+def compile_function(fun: ca.Function) -> tuple[ca.Function, bool]:
+    """``fun`` generated as C and compiled (cached by content hash); the interpreted ``fun`` when no
+    C compiler works. Returns (function, compiled?)."""
+    name = fun.name()
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator(f"{name}.c")
+            cg.add(fun)
+            cg.generate(tmp + os.sep)
+            src = Path(tmp, f"{name}.c").read_text()
+        key = hashlib.sha1(src.encode()).hexdigest()[:16]
+        folder = _cache_dir()
+        lib = folder / f"{name}_{key}.so"
+        if not lib.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            c_file = folder / f"{name}_{key}.c"
+            c_file.write_text(src)
+            tmp_lib = folder / f"{name}_{key}.{os.getpid()}.so"
+            subprocess.run(["cc", "-O1", "-fPIC", "-shared", str(c_file), "-o", str(tmp_lib), "-lm"],
+                           check=True, capture_output=True, timeout=600)
+            os.replace(tmp_lib, lib)
+        return ca.external(name, str(lib)), True
+    except (OSError, subprocess.SubprocessError, RuntimeError):
+        return fun, False
+
+
+class AerialPlant:
+    """Tilt-rotor hexacopter with the delta arm: the simulated truth for System A.
+
+    Args:
+        arm: the arm's dynamics (the ``complete`` body set is the truth).
+        omav: the base (geometry, rotor and tilt constants, inertia).
+        servo: delta servo constants.
+        delta_base_kg: mass of the delta's mounting base, rigid on the airframe at B_p_D.
+        dt: step [s] (default 1/400 s).
+        noise: standard deviations of :meth:`measure`.
+        compiled: generate C and compile the step (falls back to the interpreter without a compiler).
+        gravity: [m/s²].
+    """
+
+    def __init__(self, arm: ArmDynamics, omav: Omav, servo: ServoParams, delta_base_kg: float, dt: float = 1 / 400,
+                 noise: SensorNoise | None = None, compiled: bool = True, gravity: float = 9.81) -> None:
+        if not dt > 0:
+            raise InputError(f"dt must be > 0, got {dt}")
+        self.arm, self.omav, self.servo, self.dt, self.gravity = arm, omav, servo, float(dt), float(gravity)
+        self.noise = noise or SensorNoise()
+        op = omav.params
+        m_db = float(delta_base_kg)
+        p_D = arm.mount.p_D
+        self.base_mass = op.mass + m_db
+        self.base_com = m_db * p_D / self.base_mass  # [m] in F_B
+        self.base_inertia = op.inertia + m_db * ((p_D @ p_D) * np.eye(3) - np.outer(p_D, p_D))  # about F_B origin
+        self._build()
+        self.rhs_fun, self.step_fun, self.acc_fun, self.momentum_fun = self._funs
+        if compiled:
+            self.step_fun, self.compiled = compile_function(self.step_fun)
+        else:
+            self.compiled = False
+        self.t = 0.0
+        self.x = np.zeros(NX)
+        self.x[QUAT] = [1.0, 0.0, 0.0, 0.0]
+        self._u = np.zeros(NU)
+        self._u[U_G] = self.gravity
+
+    def __repr__(self) -> str:
+        return (f"AerialPlant(dt={self.dt} s, base {self.base_mass:.3f} kg, arm {self.arm.moving_mass():.3f} kg "
+                f"[{self.arm.model}], compiled={self.compiled})")
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None, **kwargs: Any) -> "AerialPlant":
+        m = ModelReader(model_path(MODEL_FILE) if path is None else path)
+        kwargs.setdefault("dt", 1.0 / m.scalar("control.plant_rate_hz", positive=True))
+        kwargs.setdefault("noise", SensorNoise.from_yaml(path))
+        kwargs.setdefault("gravity", m.scalar("environment.gravity_m_s2", lo=0.0))
+        return cls(ArmDynamics.from_yaml("complete", path), Omav.from_yaml(path), ServoParams.from_yaml(path),
+                   m.scalar("masses.delta_base_kg", lo=0.0), **kwargs)
+
+    # ------------------------------------------------------------------ symbolic model
+    def _build(self) -> None:
+        op, sv = self.omav.params, self.servo
+        x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
+        R = _quat_to_R(x[QUAT])
+        w, q, qd = x[W], x[Q], x[QD]
+        g_B = ca.mtimes(R.T, ca.vertcat(0, 0, -u[U_G]))
+        # actuator wrench (forward model of the tilt units, Sec. IV-A)
+        tilt, wu, wl = x[TILT], x[WU], x[WL]
+        f_act, t_act = ca.SX.zeros(3), ca.SX.zeros(3)
+        for k in range(6):
+            Tu, Tl = op.k_f * wu[k] ** 2, op.k_f * wl[k] ** 2
+            d = ca.cos(tilt[k]) * ca.DM([0, 0, 1]) + ca.sin(tilt[k]) * ca.DM(self.omav.e_t[k])
+            F = (Tu + Tl) * d
+            f_act += F
+            t_act += ca.cross(ca.DM(self.omav.positions[k]), F) \
+                - op.spin[k] * (op.moment_const[0] * Tu - op.moment_const[1] * Tl) * d
+        tau_m, dint = servo_torque(sv, u[U_QREF], q, qd, x[INT])
+        # 9-DoF balance, affine in the accelerations
+        acc = ca.SX.sym("acc", 9)
+        aB, dw, qdd = acc[0:3], acc[3:6], acc[6:9]
+        s = aB - g_B
+        dl, tau_D = self.arm.symbolic(ca.vertcat(s, w, dw, q, qd, qdd))
+        m, c, I = self.base_mass, ca.DM(self.base_com), ca.DM(self.base_inertia)
+        f_ext_B = ca.mtimes(R.T, u[U_F])
+        res = ca.vertcat(
+            m * (s + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))) - f_act - dl[0:3] - f_ext_B,
+            ca.mtimes(I, dw) + ca.cross(w, ca.mtimes(I, w)) + m * ca.cross(c, s) - t_act - dl[3:6] - u[U_TAU],
+            sv.rotor_inertia * qdd + tau_D + sv.viscous * qd - tau_m)
+        M = ca.jacobian(res, acc)
+        h = ca.substitute(res, acc, ca.SX.zeros(9))
+        sol = -ca.solve(M, h)
+        aB, dw, qdd = sol[0:3], sol[3:6], sol[6:9]
+        qt = x[QUAT]
+        dquat = 0.5 * ca.vertcat(-qt[1] * w[0] - qt[2] * w[1] - qt[3] * w[2],
+                                 qt[0] * w[0] + qt[2] * w[2] - qt[3] * w[1],
+                                 qt[0] * w[1] + qt[3] * w[0] - qt[1] * w[2],
+                                 qt[0] * w[2] + qt[1] * w[1] - qt[2] * w[0])
+        clip = lambda v: ca.fmin(op.rotor_speed_max, ca.fmax(0.0, v))  # noqa: E731
+        dtilt = ca.fmin(op.tilt_rate_max, ca.fmax(-op.tilt_rate_max, (u[U_TILT] - tilt) / op.tilt_tau))
+        xdot = ca.vertcat(x[V], dquat, ca.mtimes(R, aB), dw, qd, qdd, dint,
+                          (clip(u[U_WU]) - wu) / op.motor_tau[0], (clip(u[U_WL]) - wl) / op.motor_tau[1], dtilt)
+        rhs = ca.Function("aerial_rhs", [x, u], [xdot])
+        # RK4 in one function of z = [x; u; dt]
+        z = ca.MX.sym("z", NX + NU + 1)
+        xm, um, dt = z[:NX], z[NX:NX + NU], z[NX + NU]
+        k1 = rhs(xm, um)
+        k2 = rhs(xm + 0.5 * dt * k1, um)
+        k3 = rhs(xm + 0.5 * dt * k2, um)
+        k4 = rhs(xm + dt * k3, um)
+        xn = xm + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        qn = xn[QUAT] / ca.norm_2(xn[QUAT])
+        xn = ca.vertcat(xn[0:3], qn, xn[7:NX])
+        step = ca.Function("aerial_step", [z], [xn])
+        accf = ca.Function("aerial_acc", [x, u], [ca.vertcat(aB, dw, qdd, aB - g_B)])
+        # total momentum of the machine in F_W (linear; angular about the world origin)
+        p_W, v_W = x[P], x[V]
+        kin = self.arm.kinematics_fun(ca.vertcat(ca.SX.zeros(9), q, qd, ca.SX.zeros(3)))
+        rc = p_W + ca.mtimes(R, c)
+        vc = v_W + ca.mtimes(R, ca.cross(w, c))
+        I_c = I - m * (ca.dot(c, c) * ca.DM.eye(3) - ca.mtimes(c, c.T))
+        Pm = m * vc
+        L = ca.cross(rc, m * vc) + ca.mtimes([R, I_c, w])
+        for k, body in enumerate(self.arm.bodies):
+            o, do, Rk, wr = kin[0:3, k], kin[3:6, k], ca.reshape(kin[9:18, k], 3, 3), kin[18:21, k]
+            cb = ca.mtimes(Rk, ca.DM(body.com))
+            r, dr = o + cb, do + ca.cross(wr, cb)
+            vk = v_W + ca.mtimes(R, ca.cross(w, r) + dr)
+            Ik = ca.mtimes([Rk, ca.DM(body.inertia), Rk.T])
+            Pm += body.mass * vk
+            L += ca.cross(p_W + ca.mtimes(R, r), body.mass * vk) + ca.mtimes([R, Ik, w + wr])
+        mom = ca.Function("aerial_momentum", [x], [ca.vertcat(Pm, L)])
+        self._funs = (rhs, step, accf, mom)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def p(self) -> np.ndarray:
+        return self.x[P].copy()
+
+    @property
+    def R(self) -> np.ndarray:
+        return np.asarray(ca.DM(_quat_to_R(ca.DM(self.x[QUAT])))).reshape(3, 3)
+
+    @property
+    def v(self) -> np.ndarray:
+        return self.x[V].copy()
+
+    @property
+    def omega(self) -> np.ndarray:
+        return self.x[W].copy()
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.x[Q].copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self.x[QD].copy()
+
+    @property
+    def tilt(self) -> np.ndarray:
+        return self.x[TILT].copy()
+
+    @property
+    def rotor_speed(self) -> np.ndarray:
+        """(6, 2) upper and lower rotor speeds [rad/s]."""
+        return np.column_stack([self.x[WU], self.x[WL]])
+
+    def ee_position(self) -> np.ndarray:
+        """World end-effector point [m] (Eq. 3)."""
+        return self.arm.mount.ee_position(self.arm.delta, self.p, self.R, self.q)
+
+    def momentum(self) -> tuple[np.ndarray, np.ndarray]:
+        """Total linear momentum [kg m/s] and angular momentum about the world origin [kg m²/s], in F_W."""
+        h = np.asarray(self.momentum_fun(self.x)).ravel()
+        return h[:3], h[3:]
+
+    def static_loads(self, R: Any, q: Any) -> tuple[np.ndarray, np.ndarray]:
+        """At rest in attitude R with the arm at q: body wrench the rotors must give, and servo torques."""
+        R = np.asarray(R, dtype=float)
+        g_B = R.T @ [0.0, 0.0, -self.gravity]
+        d, tau = self.arm.wrench(-g_B, np.zeros(3), np.zeros(3), q, np.zeros(3), np.zeros(3))
+        f = -self.base_mass * g_B - d[:3]
+        t = -self.base_mass * np.cross(self.base_com, g_B) - d[3:]
+        return np.concatenate([f, t]), tau
+
+    def reset(self, p: Any, R: Any, q: Any, v: Any | None = None, omega: Any | None = None,
+              hover: bool = True) -> AerialCommand:
+        """Place the machine at rest (or with the given twist) and return the command that holds it.
+
+        With ``hover`` the rotors and tilts start at the allocation of the static load and the servo
+        integrators at the gravity torques, so the open-loop hover command is an equilibrium.
+        """
+        from ..lie import as_rotation
+
+        R = as_rotation(R)
+        q = np.asarray(q, dtype=float)
+        self.arm.delta.fk(q)  # validates q
+        self.t = 0.0
+        self.x = np.zeros(NX)
+        self.x[P] = np.asarray(p, dtype=float)
+        self.x[QUAT] = _R_to_quat(R)
+        self.x[V] = np.zeros(3) if v is None else np.asarray(v, dtype=float)
+        self.x[W] = np.zeros(3) if omega is None else np.asarray(omega, dtype=float)
+        self.x[Q] = q
+        cmd = AerialCommand(q.copy(), np.zeros(6), np.zeros(6))
+        if hover:
+            wrench, tau = self.static_loads(R, q)
+            alloc = self.omav.allocate_pinv(wrench)
+            self.x[INT] = tau / self.servo.ki if self.servo.ki > 0 else 0.0
+            self.x[WU] = self.x[WL] = alloc.rotor_speed
+            self.x[TILT] = alloc.tilt
+            cmd = AerialCommand(q.copy(), alloc.rotor_speed.copy(), alloc.tilt.copy())
+        return cmd
+
+    # ------------------------------------------------------------------ stepping
+    def _pack(self, cmd: AerialCommand, f_ext: Any | None, tau_ext: Any | None) -> np.ndarray:
+        u = self._u
+        qr = np.asarray(cmd.q_ref, dtype=float)
+        ws = np.asarray(cmd.rotor_speed, dtype=float)
+        tl = np.asarray(cmd.tilt, dtype=float)
+        if qr.shape != (3,) or tl.shape != (6,) or ws.shape not in ((6,), (6, 2)):
+            raise InputError(f"command shapes: q_ref (3,), tilt (6,), rotor_speed (6,) or (6, 2); got "
+                             f"{qr.shape}, {tl.shape}, {ws.shape}")
+        if not (np.all(np.isfinite(qr)) and np.all(np.isfinite(ws)) and np.all(np.isfinite(tl))):
+            raise InputError("command contains NaN or inf")
+        u[U_QREF] = qr
+        if ws.ndim == 1:
+            u[U_WU] = u[U_WL] = ws
+        else:
+            u[U_WU], u[U_WL] = ws[:, 0], ws[:, 1]
+        u[U_TILT] = tl
+        u[U_F] = 0.0 if f_ext is None else f_ext
+        u[U_TAU] = 0.0 if tau_ext is None else tau_ext
+        return u
+
+    def step(self, cmd: AerialCommand, f_ext: Any | None = None, tau_ext: Any | None = None) -> None:
+        """Advance one ``dt`` under ``cmd``, an external force f_ext [N] (F_W, at the F_B origin) and
+        torque tau_ext [N m] (F_B). Rotor commands are clipped to [0, ω_max] by the motors themselves."""
+        u = self._pack(cmd, f_ext, tau_ext)
+        z = np.concatenate([self.x, u, [self.dt]])
+        self.x = np.asarray(self.step_fun(z)).ravel()
+        self.t += self.dt
+
+    def set_gravity(self, gravity: float) -> None:
+        """Change gravity [m/s²] (0 for free-floating tests)."""
+        self.gravity = float(gravity)
+        self._u[U_G] = self.gravity
+
+    def accelerations(self, cmd: AerialCommand) -> dict[str, np.ndarray]:
+        """Base (F_B) and servo accelerations and the specific force at the current state under cmd."""
+        a = np.asarray(self.acc_fun(self.x, self._pack(cmd, None, None))).ravel()
+        return dict(a_B=a[0:3], domega=a[3:6], qdd=a[6:9], specific_force=a[9:12])
+
+    def measure(self, rng: np.random.Generator, cmd: AerialCommand) -> AerialMeasurement:
+        """State estimate with the configured noise; the IMU reads the specific force at the F_B origin."""
+        n = self.noise
+        acc = self.accelerations(cmd)
+        return AerialMeasurement(
+            t=self.t,
+            p=self.p + rng.normal(0.0, n.position, 3),
+            R=self.R @ exp_so3(rng.normal(0.0, n.attitude, 3)),
+            v=self.v + rng.normal(0.0, n.velocity, 3),
+            gyro=self.omega + rng.normal(0.0, n.gyro, 3),
+            accel=acc["specific_force"] + rng.normal(0.0, n.accel, 3),
+            q=self.q + rng.normal(0.0, n.servo, 3),
+            qd=self.qd + rng.normal(0.0, n.servo_velocity, 3),
+        )
+
+
+def pack_arm_state(plant: AerialPlant, cmd: AerialCommand) -> np.ndarray:
+    """The 18-vector ``[s, ω, ω̇, q, q̇, q̈]`` of the plant's current motion (for the arm models)."""
+    a = plant.accelerations(cmd)
+    return pack_state(a["specific_force"], plant.omega, a["domega"], plant.q, plant.qd, a["qdd"])
