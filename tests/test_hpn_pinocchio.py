@@ -151,3 +151,11 @@ def test_loading_a_missing_or_foreign_urdf_fails(tmp_path: Path) -> None:
 
 def test_repr(twin: hp.HPNPinocchio) -> None:
     assert "nq=21" in repr(twin)
+
+
+def test_command_line_export(tmp_path: Path, arm: HPNArm, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cli.urdf"
+    assert hp.main([str(out)]) == 0
+    assert str(out) in capsys.readouterr().out
+    q = arm.q0 + 0.1
+    np.testing.assert_allclose(hp.HPNPinocchio.from_urdf(out).fk(q), arm.fk(q), atol=TOL)

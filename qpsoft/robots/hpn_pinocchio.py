@@ -120,6 +120,11 @@ _JOINT_MODELS = {
 _AXES = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
 
 
+def _num(x: float) -> str:
+    """A float as URDF text, exact to the last bit."""
+    return f"{float(x):.17g}"
+
+
 def _placeholder_inertia() -> pin.Inertia:
     return pin.Inertia(PLACEHOLDER_MASS, np.zeros(3), PLACEHOLDER_INERTIA * np.eye(3))
 
@@ -137,7 +142,8 @@ def build_model(params: HPNParams | None = None) -> pin.Model:
             np.zeros(1), np.zeros(1), np.array([j.lower]), np.array([j.upper]),
         )
         model.appendBodyToJoint(parent, _placeholder_inertia(), pin.SE3.Identity())
-    model.addFrame(pin.Frame(EE_FRAME, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    last_joint_frame = model.addJointFrame(parent)
+    model.addFrame(pin.Frame(EE_FRAME, parent, last_joint_frame, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     return model
 
 
@@ -151,8 +157,8 @@ def urdf_string(params: HPNParams | None = None) -> str:
         link = ET.SubElement(robot, "link", name=j.link)
         inertial = ET.SubElement(link, "inertial")
         ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
-        ET.SubElement(inertial, "mass", value=repr(PLACEHOLDER_MASS))
-        i = repr(PLACEHOLDER_INERTIA)
+        ET.SubElement(inertial, "mass", value=_num(PLACEHOLDER_MASS))
+        i = _num(PLACEHOLDER_INERTIA)
         ET.SubElement(inertial, "inertia", ixx=i, ixy="0", ixz="0", iyy=i, iyz="0", izz=i)
         joint = ET.SubElement(robot, "joint", name=j.name, type=j.kind)
         ET.SubElement(joint, "parent", link=parent)
@@ -160,7 +166,7 @@ def urdf_string(params: HPNParams | None = None) -> str:
         ET.SubElement(joint, "origin", xyz="0 0 0", rpy="0 0 0")
         ET.SubElement(joint, "axis", xyz=_AXES[j.axis])
         # kinematic twin: effort and velocity limits are not modelled
-        ET.SubElement(joint, "limit", lower=repr(j.lower), upper=repr(j.upper), effort="0", velocity="0")
+        ET.SubElement(joint, "limit", lower=_num(j.lower), upper=_num(j.upper), effort="0", velocity="0")
         parent = j.link
     ET.SubElement(robot, "link", name=EE_FRAME)
     ee = ET.SubElement(robot, "joint", name=f"{EE_FRAME}_joint", type="fixed")
@@ -237,3 +243,19 @@ class HPNPinocchio:
 
     def __repr__(self) -> str:
         return f"HPNPinocchio(model={self.model.name!r}, nq={self.model.nq}, frame={EE_FRAME!r})"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write the URDF of a model file: ``python -m qpsoft.robots.hpn_pinocchio OUT.urdf [--model YAML]``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Export the HPN arm + PRA chain as a URDF file.")
+    parser.add_argument("out", type=Path, help="URDF file to write")
+    parser.add_argument("--model", type=Path, default=None, help="arm model file (default: the packaged one)")
+    args = parser.parse_args(argv)
+    print(export_urdf(load_hpn_params(args.model), args.out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
