@@ -41,6 +41,9 @@ arm:
   max_step_deg: {value: 8.0, source: assumed, reason: "per-cycle orientation step limit of the arm loop"}
 
 pra:
-  kp: {value: 0.05, source: assumed, reason: "incremental PID (Eq. 13) proportional gain [MPa/rad]"}
-  ki: {value: 0.12, source: assumed, reason: "incremental PID integral gain [MPa/rad per cycle]"}
-  kd: {value: 0.0, source: assumed, reason: "no derivative action on the noisy derived angle"}
+  kp: {value: 0.05, source: assumed,
+    reason: "incremental PID (Eq. 13) gain on the error change [MPa/rad]; chosen on a 60 deg step of the default plant's PRA alone"}
+  ki: {value: 0.0015, source: assumed,
+    reason: "gain on the error [MPa/rad per cycle]: slow enough that breakaway (~0.4 N m) is crossed without stick-slip hunting"}
+  kd: {value: 0.3, source: assumed,
+    reason: "gain on the second difference [MPa/rad]: the damping the low-friction vane rotor lacks at 10 Hz"}

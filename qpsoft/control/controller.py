@@ -51,7 +51,9 @@ def get_preset(name: str) -> Preset:
 
 @dataclass(frozen=True)
 class SolverConfig:
-    """How each optimisation step is computed.
+    """How each optimisation step is computed. The default is the bounded QP form of each step
+    (configuration and pressure limits hold at every iterate); :meth:`paper_faithful` is Sec. IV as
+    published.
 
     Attributes:
         ik: global IK method, ``"pinv"`` (paper), ``"qp:<solver>"`` or ``"nlp:<solver>"``.
@@ -63,8 +65,8 @@ class SolverConfig:
         unwrap_phase: continuous phase across the −y cut (False: the paper's principal values).
     """
 
-    ik: str = "pinv"
-    allocation: str = "pinv"
+    ik: str = "qp:daqp"
+    allocation: str = "qp:daqp"
     jacobian: str = "analytic"
     estimation_warm_start: bool = True
     step_size: float | None = None
