@@ -48,8 +48,7 @@ def test_fk_at_rest_is_a_straight_arm_along_z(arm: HPNArm) -> None:
 
 def test_fk_matches_the_product_of_eq2_segments(arm: HPNArm) -> None:
     for q in random_configs(arm, 5, seed=3):
-        T = lie.rot_z(q[0])
-        T = lie.transform(T)
+        T = lie.transform(lie.rot_z(q[0]))  # Eq. (4)
         for i in range(N_SEG):
             d1, tx, ty, tz, d2 = q[seg_index(i, 0): seg_index(i, 0) + 5]
             R = lie.rot_y(ty) @ lie.rot_x(tx) @ lie.rot_z(tz)

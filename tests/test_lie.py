@@ -11,6 +11,9 @@ from hypothesis import strategies as st
 from qpsoft import lie
 from qpsoft.errors import InputError, NotARotationError
 
+# CasADi's first evaluation of a function can take longer than hypothesis' default deadline
+no_deadline = settings(deadline=None)
+
 # ----------------------------------------------------------------------------- strategies
 finite = st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False)
 
@@ -63,6 +66,7 @@ def np_of(x: ca.DM) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- hat / vee
+@no_deadline
 @given(vec3, vec3)
 def test_hat_is_cross_product_and_vee_inverts_it(w: np.ndarray, v: np.ndarray) -> None:
     W = lie.hat(w)
@@ -72,6 +76,7 @@ def test_hat_is_cross_product_and_vee_inverts_it(w: np.ndarray, v: np.ndarray) -
 
 
 # ----------------------------------------------------------------------------- exp / Log SO(3)
+@no_deadline
 @given(rotvecs())
 def test_log_of_exp_round_trip(w: np.ndarray) -> None:
     R = lie.exp_so3(w)
@@ -79,6 +84,7 @@ def test_log_of_exp_round_trip(w: np.ndarray) -> None:
     np.testing.assert_allclose(lie.log_so3(R), w, atol=1e-9)
 
 
+@no_deadline
 @given(rotations())
 def test_exp_of_log_round_trip(R: np.ndarray) -> None:
     w = lie.log_so3(R)
@@ -86,12 +92,14 @@ def test_exp_of_log_round_trip(R: np.ndarray) -> None:
     np.testing.assert_allclose(lie.exp_so3(w), R, atol=1e-12)
 
 
+@no_deadline
 @given(rotvecs(np.pi - 1e-9, np.pi))
 def test_log_near_pi(w: np.ndarray) -> None:
     # an angle just below π still has a unique Log: it must come back with its sign
     np.testing.assert_allclose(lie.log_so3(lie.exp_so3(w)), w, atol=1e-7)
 
 
+@no_deadline
 @given(unit_axes())
 def test_log_exactly_pi(n: np.ndarray) -> None:
     R = lie.exp_so3(np.pi * n)
@@ -102,6 +110,7 @@ def test_log_exactly_pi(n: np.ndarray) -> None:
     np.testing.assert_allclose(lie.exp_so3(w), R, atol=1e-12)
 
 
+@no_deadline
 @given(rotvecs(0.0, 1e-6))
 def test_log_at_and_near_identity(w: np.ndarray) -> None:
     np.testing.assert_allclose(lie.log_so3(lie.exp_so3(w)), w, atol=1e-15)
@@ -122,12 +131,14 @@ def test_elementary_rotations_are_exp_of_axes(axis: int, fn) -> None:
 
 
 # ----------------------------------------------------------------------------- SE(3)
+@no_deadline
 @given(rotvecs(0.0, 3.0), vec3)
 def test_se3_log_of_exp_round_trip(w: np.ndarray, v: np.ndarray) -> None:
     xi = np.concatenate([v, w])
     np.testing.assert_allclose(lie.log_se3(lie.exp_se3(xi)), xi, atol=1e-9)
 
 
+@no_deadline
 @given(transforms())
 def test_se3_exp_of_log_and_inverse(T: np.ndarray) -> None:
     np.testing.assert_allclose(lie.exp_se3(lie.log_se3(T)), T, atol=1e-9)
@@ -135,11 +146,13 @@ def test_se3_exp_of_log_and_inverse(T: np.ndarray) -> None:
 
 
 # ----------------------------------------------------------------------------- pose error (Eq. 5–6)
+@no_deadline
 @given(transforms())
 def test_pose_error_of_a_pose_with_itself_is_zero(T: np.ndarray) -> None:
     np.testing.assert_allclose(lie.pose_error(T, T), np.zeros(6), atol=1e-12)
 
 
+@no_deadline
 @given(transforms(), rotvecs(0.0, 3.0), vec3)
 def test_pose_error_reads_the_relative_motion_in_the_from_frame(T: np.ndarray, w: np.ndarray,
                                                                p: np.ndarray) -> None:
@@ -148,12 +161,14 @@ def test_pose_error_reads_the_relative_motion_in_the_from_frame(T: np.ndarray, w
     np.testing.assert_allclose(lie.pose_error(T, T_to), np.concatenate([p, w]), atol=1e-9)
 
 
+@no_deadline
 @given(rotations(), rotations())
 def test_pose_error_swapped_for_pure_rotations(Ra: np.ndarray, Rb: np.ndarray) -> None:
     A, B = lie.transform(Ra), lie.transform(Rb)
     np.testing.assert_allclose(lie.pose_error(B, A), -lie.pose_error(A, B), atol=1e-8)
 
 
+@no_deadline
 @given(transforms(), transforms())
 def test_pose_error_swapped_is_adjoint_consistent(A: np.ndarray, B: np.ndarray) -> None:
     # with [R p] = A⁻¹B: B⁻¹A = [Rᵀ, −Rᵀp] and Rᵀ Log(R) = Log(R), so e(B, A) = −diag(Rᵀ, Rᵀ) e(A, B)
@@ -173,6 +188,7 @@ def test_error_norms_units() -> None:
 
 
 # ----------------------------------------------------------------------------- user poses
+@no_deadline
 @given(st.builds(lambda p, w: np.concatenate([1e3 * p, np.degrees(w)]), vec3, rotvecs(0.0, 3.1)))
 def test_user_pose_round_trip(x: np.ndarray) -> None:
     T = lie.pose_from_user(x)
@@ -187,12 +203,14 @@ def test_paper_initial_pose() -> None:
 
 
 # ----------------------------------------------------------------------------- CasADi twins
+@no_deadline
 @given(vec3)
 def test_ca_hat_equals_numpy(w: np.ndarray) -> None:
     np.testing.assert_array_equal(np_of(CA_HAT(w)), lie.hat(w))
     np.testing.assert_allclose(np_of(lie.ca_vee(ca.DM(lie.hat(w)))).ravel(), w)
 
 
+@no_deadline
 @given(st.one_of(rotvecs(), rotvecs(0.0, 1e-5), rotvecs(np.pi - 1e-6, np.pi)))
 def test_ca_exp_and_log_equal_numpy(w: np.ndarray) -> None:
     R = lie.exp_so3(w)
@@ -200,6 +218,7 @@ def test_ca_exp_and_log_equal_numpy(w: np.ndarray) -> None:
     np.testing.assert_allclose(np_of(CA_LOG(R)).ravel(), lie.log_so3(R), atol=1e-12)
 
 
+@no_deadline
 @given(unit_axes())
 def test_ca_log_at_exactly_pi_is_a_logarithm(n: np.ndarray) -> None:
     R = lie.exp_so3(np.pi * n)
@@ -207,6 +226,7 @@ def test_ca_log_at_exactly_pi_is_a_logarithm(n: np.ndarray) -> None:
     np.testing.assert_allclose(lie.exp_so3(w), R, atol=1e-12)
 
 
+@no_deadline
 @given(transforms(), transforms())
 def test_ca_pose_error_equals_numpy(A: np.ndarray, B: np.ndarray) -> None:
     np.testing.assert_allclose(np_of(CA_POSE_ERROR(A, B)).ravel(), lie.pose_error(A, B), atol=1e-10)
@@ -277,7 +297,7 @@ def test_user_pose_bad_input(x) -> None:
         lie.pose_from_user(x)
 
 
-@settings(max_examples=20)
+@settings(max_examples=20, deadline=None)
 @given(rotations())
 def test_user_pose_rejects_non_rotation_transforms(R: np.ndarray) -> None:
     T = lie.transform(R * 1.01)
