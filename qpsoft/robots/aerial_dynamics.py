@@ -236,6 +236,16 @@ class ArmDynamics:
         out = np.asarray(self.wrench_fun(x)).ravel()
         return out[:6], out[6:]
 
+    def wrench_batch(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
+        """δ (N, 6) and τ_D (N, 3) for N packed states (rows of X, see :func:`pack_state`)."""
+        X = np.asarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[1] != 18:
+            raise InputError(f"X must have shape (N, 18), got {X.shape}")
+        if not np.all(np.isfinite(X)):
+            raise InputError("X contains NaN or inf")
+        out = np.asarray(self.wrench_fun.map(X.shape[0])(X.T)).T
+        return out[:, :6], out[:, 6:]
+
     def body_states(self, x: Any) -> list[dict[str, np.ndarray]]:
         """Per body, in F_B: frame origin ``o`` and its rate and acceleration relative to the base,
         rotation ``R``, relative body rate ``w`` and its derivative ``dw``."""

@@ -314,6 +314,15 @@ class Delta:
         """p̈ = J q̈ + J̇ q̇ [m/s²] in F_D."""
         return self.jacobian(q) @ np.asarray(qdd, dtype=float) + self.jacobian_dot(q, qd) @ np.asarray(qd)
 
+    def joint_motion(self, p: Any, pd: Any, pdd: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, q̇, q̈) realising an EE point p [m], velocity ṗ and acceleration p̈ in F_D:
+        q̇ = J⁻¹ ṗ, q̈ = J⁻¹ (p̈ − J̇ q̇)."""
+        q = self.ik(p)
+        J = self.jacobian(q)
+        qd = np.linalg.solve(J, np.asarray(pd, dtype=float))
+        qdd = np.linalg.solve(J, np.asarray(pdd, dtype=float) - self.jacobian_dot(q, qd) @ qd)
+        return q, qd, qdd
+
     # ------------------------------------------------------------------ inverse kinematics
     def _ik_chain(self, i: int, p: tuple[float, float, float]) -> float:
         # rotate p into the chain plane; E cos q + F sin q = G, solved with t = tan(q/2)
