@@ -256,14 +256,25 @@ def test_configuration_limits_contain_the_rest_pose(arm: HPNArm) -> None:
 
 
 def test_configuration_limits_contain_the_actuation_model_image(arm: HPNArm) -> None:
+    """q_arm_from_inputs(P) of feasible P satisfies every limit that comes from the pressures; the
+    Table I bending limits (box and magnitude) are physical limits on top and may cut it further."""
     lim = arm.configuration_limits()
-    # the Table I bending-magnitude rows are a physical limit on top of the pressure polytope:
-    # diagonal bending at full differential pressure is reachable by P but exceeds them
-    poly = np.array(["bending magnitude" not in n for n in lim.names])
-    for p in random_chamber_pressures(arm, 200, seed=16):
+    from_pressures = np.array(["bending magnitude" not in n for n in lim.names])
+    bend = np.concatenate([[1 + Q_PER_SEG * i + 1, 1 + Q_PER_SEG * i + 2] for i in range(N_SEG)])
+    max_bend = np.repeat(arm.params.max_bending, 2)
+    n_inside = 0
+    for p in random_chamber_pressures(arm, 300, seed=16):
         q = np.concatenate([[0.0], arm.q_arm_from_inputs(arm.pressures_to_inputs(p))])
-        assert np.all(q >= lim.lb - 1e-12) and np.all(q <= lim.ub + 1e-12)
-        assert np.all(lim.G[poly] @ q <= lim.h[poly] + 1e-6)
+        assert np.all(lim.G[from_pressures] @ q <= lim.h[from_pressures] + 1e-6)
+        others = np.setdiff1d(np.arange(NQ), bend)
+        assert np.all(q[others] >= lim.lb[others] - 1e-12) and np.all(q[others] <= lim.ub[others] + 1e-12)
+        within_table_i = np.all(np.abs(q[bend]) <= max_bend) and all(
+            abs(q[bend[2 * i]]) + abs(q[bend[2 * i + 1]]) <= np.sqrt(2.0) * arm.params.max_bending[i]
+            for i in range(N_SEG))
+        if within_table_i:
+            n_inside += 1
+            assert lim.violation(q) <= 1e-6
+    assert n_inside > 30
 
 
 # ----------------------------------------------------------------------------- bad input
