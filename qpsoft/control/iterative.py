@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import lie
 from ..errors import InputError, NoSolutionFound
-from ..robots.hpn import ConfigLimits, HPNArm
+from ..robots.hpn import COORDINATE_NAMES, ConfigLimits, HPNArm
 from ..solvers import NLPSolver, QPProblem, check_solver, solve_qp
 from ..solvers.nlp import available_nlp_solvers
 from .params import IterativeSettings
@@ -93,14 +93,15 @@ def binding_constraints(limits: ConfigLimits, q: np.ndarray, free: np.ndarray, t
     """Names of the limits active at q (bounds on free coordinates and polytope rows)."""
     out: list[str] = []
     for j in np.flatnonzero(free):
+        name = COORDINATE_NAMES[j] if q.size == len(COORDINATE_NAMES) else f"q[{j}]"
         if q[j] <= limits.lb[j] + tol:
-            out.append(f"q[{j}] at lower bound")
+            out.append(f"{name} at lower bound")
         elif q[j] >= limits.ub[j] - tol:
-            out.append(f"q[{j}] at upper bound")
+            out.append(f"{name} at upper bound")
     if limits.G.size:
         act = limits.G @ q >= limits.h - tol * np.maximum(1.0, np.abs(limits.h))
-        out.extend(limits.names[i] for i in np.flatnonzero(act))
-    return out
+        out.extend(limits.names[i] for i in np.flatnonzero(act) if "tied" not in limits.names[i])
+    return list(dict.fromkeys(out))  # unique, in order
 
 
 def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,

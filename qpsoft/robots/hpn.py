@@ -39,6 +39,7 @@ NQ = 1 + Q_PER_SEG * N_SEG  # 21
 NQ_ARM = Q_PER_SEG * N_SEG  # 20
 TORSION_IDX = np.array([1 + Q_PER_SEG * i + 3 for i in range(N_SEG)])  # 0-based 4, 9, 14, 19
 TORSION_IDX_ARM = TORSION_IDX - 1
+COORDINATE_NAMES = ["theta_rot"] + [f"seg{i + 1} {c}" for i in range(N_SEG) for c in ("d1", "θx", "θy", "θz", "d2")]
 BAR = 1e5  # Pa
 MPA = 1e6  # Pa
 

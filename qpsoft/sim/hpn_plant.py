@@ -593,6 +593,12 @@ class HPNPlant:
             at_end_stop=self.pra.at_stop, T_world_segments=segs,
         )
 
+    @property
+    def pra_inertia(self) -> float:
+        """Inertia the PRA drives [kg·m²]: rotor + arm about the axis at its current shape
+        (a third of the arm's when the end is locked)."""
+        return self._inertia
+
     # ------------------------------------------------------------------ internals
     def _solve_arm(self) -> None:
         st = self.statics
