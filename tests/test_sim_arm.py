@@ -1,0 +1,207 @@
+"""The plant's quasi-static arm: Table I geometry and stiffness, torsion, payload sag, Newton residual."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from qpsoft.robots.hpn import HPNArm
+from qpsoft.sim.hpn_plant import (
+    ArmStatics,
+    follower_wrench_stiffness,
+    load_plant_params,
+    segment_rest_state,
+    with_overrides,
+)
+
+BAR = 1e5
+
+
+@pytest.fixture(scope="module")
+def params():
+    return load_plant_params()
+
+
+@pytest.fixture(scope="module")
+def arm(params) -> HPNArm:
+    return HPNArm(params.hpn)
+
+
+def statics(params, **overrides) -> ArmStatics:
+    p = with_overrides(params, **overrides)
+    return ArmStatics(p.hpn, p.arm)
+
+
+def solve(st: ArmStatics, arm: HPNArm, p16: np.ndarray, theta: float = 0.0, **kw):
+    x_rest, k = st.rest_and_stiffness(arm.pressures_to_inputs(p16))
+    eq = st.solve(theta, x_rest, k, **kw)
+    T, segs = st.poses(theta, eq.x)
+    return eq, T, segs
+
+
+def tip_bending(T_rel: np.ndarray) -> float:
+    """Angle between a segment's base and end axes [rad]."""
+    return math.acos(max(-1.0, min(1.0, T_rel[2, 2])))
+
+
+def test_straight_unpressurised_arm_is_055_m(params, arm) -> None:
+    st = statics(params, gravity=False)
+    eq, T, _ = solve(st, arm, np.zeros(16))
+    assert np.allclose(T[:3, :3], np.eye(3), atol=1e-12)
+    assert T[:3, 3] == pytest.approx([0.0, 0.0, 0.55], abs=1e-12)
+    assert eq.residual <= params.arm.residual_tol
+
+
+def test_model_has_at_least_four_sub_elements_per_segment(params) -> None:
+    st = statics(params)
+    assert st.m >= 4
+    assert st.nq == 1 + 4 * (4 * st.m + 1)
+    with pytest.raises(Exception):
+        with_overrides(params, sub_elements=3)
+
+
+@pytest.mark.parametrize("seg", range(4))
+def test_full_common_pressure_gives_table_i_elongation(params, arm, seg) -> None:
+    st = statics(params, gravity=False)
+    p = np.zeros(16)
+    p[4 * seg: 4 * seg + 4] = 3.0 * BAR
+    _, _, segs = solve(st, arm, p)
+    length = np.linalg.norm(segs[seg + 1][:3, 3] - segs[seg][:3, 3])
+    L0 = params.hpn.length[seg]
+    assert length / L0 - 1.0 == pytest.approx(params.hpn.elongation[seg], rel=0.02)
+
+
+@pytest.mark.parametrize("seg", range(4))
+@pytest.mark.parametrize("chamber", [1, 2, 3, 0])
+def test_full_differential_pressure_gives_table_i_bending(params, arm, seg, chamber) -> None:
+    st = statics(params, gravity=False)
+    p = np.full(16, 1.5 * BAR)
+    p[4 * seg + chamber] = 3.0 * BAR
+    p[4 * seg + (chamber + 2) % 4] = 0.0
+    _, T, segs = solve(st, arm, p)
+    T_rel = np.linalg.solve(segs[seg], segs[seg + 1])
+    assert tip_bending(T_rel) == pytest.approx(params.hpn.max_bending[seg], rel=0.02)
+    # shared chamber convention: the segment bends away from the pressurised chamber
+    away = -np.array([math.cos(math.radians(90 * chamber)), math.sin(math.radians(90 * chamber))])
+    tip_dir = T_rel[:2, 2] / np.linalg.norm(T_rel[:2, 2])
+    assert tip_dir @ away == pytest.approx(1.0, abs=1e-9)
+
+
+def test_bending_map_is_mildly_nonlinear_and_saturating(params) -> None:
+    levels = np.linspace(0.0, 1.0, 11)
+    theta_x = np.array([
+        segment_rest_state(np.tile([u * 3.0 * BAR, 0.0, 1.5 * BAR], (4, 1)), params.hpn, params.arm)[0][0]
+        for u in levels
+    ])
+    slopes = np.diff(theta_x)
+    assert np.all(slopes > 0) and np.all(np.diff(slopes) < 0)  # monotone, concave
+    linear = levels * params.hpn.max_bending[0]
+    deviation = np.max(np.abs(theta_x - linear)) / params.hpn.max_bending[0]
+    assert 0.02 < deviation < 0.10  # mild: within 10 % of the straight line
+
+
+def test_stiffness_equals_table_i_at_15_bar(params, arm) -> None:
+    st = statics(params, gravity=False)
+    p = np.full(16, 1.5 * BAR)
+    tau = 0.05  # small moment about the tool x axis on the straight arm
+    _, T, _ = solve(st, arm, p, wrench_local=np.array([0, 0, 0, tau, 0, 0]))
+    bend = math.atan2(T[2, 1], T[1, 1])
+    assert bend == pytest.approx(tau * np.sum(1.0 / params.hpn.k_bend), rel=0.01)
+
+
+@pytest.mark.parametrize("tau", [0.2, 1.0, -2.0])
+def test_pure_tool_torque_twists_by_series_torsional_compliance(params, arm, tau) -> None:
+    st = statics(params, gravity=False)
+    _, T, _ = solve(st, arm, np.full(16, 1.5 * BAR), wrench_local=np.array([0, 0, 0, 0, 0, tau]))
+    twist = math.atan2(T[1, 0], T[0, 0])
+    assert twist == pytest.approx(tau * np.sum(1.0 / params.hpn.k_torsion), rel=0.01)
+    assert T[:2, 3] == pytest.approx([0.0, 0.0], abs=1e-9)  # pure twist, no bending
+
+
+def test_stiffness_grows_with_mean_pressure(params, arm) -> None:
+    st = statics(params, gravity=False)
+    twists = []
+    for level in (0.5, 1.5, 2.5):
+        _, T, _ = solve(st, arm, np.full(16, level * BAR), wrench_local=np.array([0, 0, 0, 0, 0, 0.5]))
+        twists.append(math.atan2(T[1, 0], T[0, 0]))
+    assert twists[0] > twists[1] > twists[2] > 0
+
+
+def test_sag_grows_monotonically_with_payload(params, arm) -> None:
+    st = statics(params)
+    p = np.zeros(16)
+    p[[1, 5, 9]] = 2.0 * BAR  # bent toward -y, so gravity acts across the arm
+    z, x0 = [], None
+    for mass in (0.0, 0.1, 0.2, 0.35, 0.5):
+        st.set_payload(mass)
+        eq, T, _ = solve(st, arm, p, x0=x0)
+        assert eq.residual <= params.arm.residual_tol
+        z.append(T[2, 3])
+        x0 = eq.x
+    assert np.all(np.diff(z) < 0)
+    assert z[0] - z[-1] > 0.005  # 0.5 kg visibly sags the bent arm
+
+
+def test_gravity_axis_is_configurable(params, arm) -> None:
+    up = statics(params)
+    hang = statics(params, gravity_direction=np.array([0.0, 0.0, 1.0]))
+    _, T_up, _ = solve(up, arm, np.zeros(16))
+    _, T_hang, _ = solve(hang, arm, np.zeros(16))
+    assert T_up[2, 3] < 0.55 < T_hang[2, 3]  # compressed standing, stretched hanging
+
+
+def test_gravity_torque_on_pra_vanishes_about_a_vertical_axis(params, arm) -> None:
+    st = statics(params)
+    p = np.zeros(16)
+    p[[2, 6]] = 3.0 * BAR
+    eq, _, _ = solve(st, arm, p, theta=0.7)
+    assert abs(eq.tau_load) < 1e-9
+    side = statics(params, gravity_direction=np.array([1.0, 0.0, 0.0]))
+    eq_side, _, _ = solve(side, arm, p, theta=0.7)
+    assert abs(eq_side.tau_load) > 1e-3
+
+
+def test_warm_start_needs_few_newton_iterations(params, arm) -> None:
+    st = statics(params)
+    rng = np.random.default_rng(3)
+    p = rng.uniform(0.0, 3.0 * BAR, 16)
+    eq, _, _ = solve(st, arm, p)
+    p2 = p + rng.uniform(-0.05, 0.05, 16) * BAR
+    x_rest, k = st.rest_and_stiffness(arm.pressures_to_inputs(np.clip(p2, 0, 3 * BAR)))
+    eq2 = st.solve(0.0, x_rest, k, x0=eq.x)
+    assert eq2.iterations <= 3 and eq2.residual <= params.arm.residual_tol
+
+
+def test_follower_wrench_stiffness_matches_finite_differences(params) -> None:
+    st = statics(params)
+    rng = np.random.default_rng(1)
+    q = np.r_[0.3, st.rest_and_stiffness(rng.uniform(0, 1e5, 12))[0] + rng.normal(0, 0.05, st.nq - 1)]
+    w = rng.normal(size=6)
+    model, data = st.model, st.data
+
+    def gen_force(qq: np.ndarray) -> np.ndarray:
+        pin.computeJointJacobians(model, data, qq)
+        return pin.getJointJacobian(model, data, st.tool, pin.ReferenceFrame.LOCAL).T @ w
+
+    h = 1e-6
+    fd = np.stack([(gen_force(q + h * e) - gen_force(q - h * e)) / (2 * h) for e in np.eye(st.nq)], axis=1)
+    pin.computeJointJacobians(model, data, q)
+    Jw = pin.getJointJacobian(model, data, st.tool, pin.ReferenceFrame.WORLD)
+    D = follower_wrench_stiffness(Jw, data.oMi[st.tool].homogeneous, w)
+    assert np.max(np.abs(D - fd)) < 1e-7
+
+
+def test_locked_end_returns_reaction_wrench(params, arm) -> None:
+    st = statics(params, gravity=False)
+    x_rest, k = st.rest_and_stiffness(arm.pressures_to_inputs(np.zeros(16)))
+    T_lock, _ = st.poses(0.0, x_rest)
+    theta = 0.2
+    eq = st.solve(theta, x_rest, k, T_lock=T_lock)
+    T, _ = st.poses(theta, eq.x)
+    assert np.allclose(T, T_lock, atol=1e-9)
+    k_eq = 1.0 / np.sum(1.0 / (params.hpn.k_torsion * (1 - params.arm.stiffness_pressure_gain)))
+    assert eq.lam[5] == pytest.approx(-k_eq * theta, rel=0.01)  # ground resists the twist
+    assert eq.tau_load == pytest.approx(-k_eq * theta, rel=0.01)
