@@ -236,6 +236,13 @@ class ArmDynamics:
         out = np.asarray(self.wrench_fun(x)).ravel()
         return out[:6], out[6:]
 
+    def center_of_mass(self, q: Any) -> np.ndarray:
+        """CoM [m] of the moving bodies in F_B at servo angles q."""
+        z = np.zeros(3)
+        states = self.body_states(pack_state(z, z, z, q, z, z))
+        r = sum(b.mass * (st["o"] + st["R"] @ b.com) for b, st in zip(self.bodies, states))
+        return np.asarray(r) / self.moving_mass()
+
     def wrench_batch(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
         """δ (N, 6) and τ_D (N, 3) for N packed states (rows of X, see :func:`pack_state`)."""
         X = np.asarray(X, dtype=float)
