@@ -1,0 +1,178 @@
+"""The plant interface: commands, time, measurements, truth; bad input; the nominal plant."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from qpsoft.errors import InputError
+from qpsoft.robots.hpn import HPNArm
+from qpsoft.sim.hpn_plant import HPNPlant, NominalHPNPlant, make_plant
+from qpsoft.sim.interface import Measurement, PlantTruth, SoftArmPlant
+
+BAR, MPA = 1e5, 1e6
+BIAS = [0.225 * MPA, 0.225 * MPA]
+
+
+@pytest.fixture(params=["default", "nominal"])
+def plant(request):
+    return make_plant(request.param, seed=0)
+
+
+def test_plants_implement_the_interface(plant) -> None:
+    assert isinstance(plant, SoftArmPlant)
+    assert isinstance(plant.measure(), Measurement)
+    assert isinstance(plant.truth(), PlantTruth)
+
+
+def test_reset_state_is_vertical_and_at_rest(plant) -> None:
+    tr = plant.truth()
+    assert tr.t == 0.0 and tr.theta_rot == 0.0
+    assert tr.T_world_ee[:2, 3] == pytest.approx([0, 0], abs=1e-12)
+    assert 0.54 < tr.T_world_ee[2, 3] <= 0.55
+    m = plant.measure()
+    assert m.valid and np.linalg.norm(m.T_world_ee[:3, 3] - tr.T_world_ee[:3, 3]) < 2e-3
+
+
+BAD = [
+    (np.full(15, 1e5), BIAS, "shape"),
+    (np.full(16, 1e5), [0.1e6], "shape"),
+    (np.r_[np.nan, np.zeros(15)], BIAS, "NaN"),
+    (np.zeros(16), [np.inf, 0.0], "NaN or inf"),
+    (np.r_[3.2 * BAR, np.zeros(15)], BIAS, "outside"),
+    (np.r_[-0.1 * BAR, np.zeros(15)], BIAS, "outside"),
+    (np.zeros(16), [0.5 * MPA, 0.0], "outside"),
+    (np.zeros((4, 4)), BIAS, "shape"),
+]
+
+
+@pytest.mark.parametrize("arm_p, pra_p, why", BAD)
+def test_bad_commands_raise_typed_errors_and_apply_nothing(plant, arm_p, pra_p, why) -> None:
+    plant.command(np.full(16, 1.0 * BAR), [0.3 * MPA, 0.15 * MPA])
+    plant.advance(0.5)
+    before = plant.truth()
+    with pytest.raises(InputError, match=why):
+        plant.command(arm_p, pra_p)
+    after = plant.truth()
+    assert np.array_equal(before.arm_commands_Pa, after.arm_commands_Pa)
+    assert np.array_equal(before.pra_commands_Pa, after.pra_commands_Pa)
+    assert after.t == before.t
+
+
+@pytest.mark.parametrize("d", [-0.1, math.nan, "x"])
+def test_bad_durations_raise(plant, d) -> None:
+    with pytest.raises(InputError):
+        plant.advance(d)
+    assert plant.truth().t == 0.0
+
+
+def test_reset_validates(plant) -> None:
+    with pytest.raises(InputError):
+        plant.reset(theta_rot=math.radians(200))
+    with pytest.raises(InputError):
+        plant.reset(arm_pressures_Pa=np.full(16, 4 * BAR))
+
+
+def test_factory_rejects_unknown_kind_and_parameter() -> None:
+    with pytest.raises(InputError, match="unknown plant kind"):
+        make_plant("rigid")
+    with pytest.raises(InputError, match="unknown plant parameter"):
+        make_plant(stifness=3.0)
+
+
+def test_rounding_outside_range_is_clipped_not_rejected() -> None:
+    plant = make_plant()
+    plant.command(np.full(16, 3 * BAR + 0.5), [0.45 * MPA + 0.5, -0.5])
+    assert np.all(plant.truth().arm_commands_Pa == 3 * BAR)
+
+
+def test_default_plant_is_not_the_controllers_model() -> None:
+    """Same pressures, different poses: gravity, curved segments and the saturating map."""
+    p = np.zeros(16)
+    p[[1, 6, 9, 14]] = 2.5 * BAR
+    real, nominal = make_plant(noise=False), make_plant("nominal")
+    for pl in (real, nominal):
+        pl.command(p, BIAS)
+        pl.advance(2.0)
+    gap = np.linalg.norm(real.truth().T_world_ee[:3, 3] - nominal.truth().T_world_ee[:3, 3])
+    assert gap > 0.01
+
+
+def test_default_plant_settles_through_valve_dynamics() -> None:
+    plant = make_plant(noise=False)
+    p = np.full(16, 2.0 * BAR)
+    plant.command(p, BIAS)
+    plant.advance(0.05)
+    assert np.all(plant.truth().arm_pressures_Pa < 1.5 * BAR)  # lag + slew limit
+    plant.advance(2.0)
+    tr = plant.truth()
+    assert tr.arm_pressures_Pa == pytest.approx(p, abs=1.0)
+    assert tr.equilibrium_residual <= plant.params.arm.residual_tol
+
+
+def test_equilibrium_residual_below_tolerance_at_every_frame() -> None:
+    plant = make_plant(noise=False)
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        plant.command(rng.uniform(0, 3 * BAR, 16), rng.uniform(0, 0.45 * MPA, 2))
+        plant.advance(0.1)
+        assert plant.truth().equilibrium_residual <= plant.params.arm.residual_tol
+    assert len(plant.newton_log) >= 60
+
+
+def test_payload_lowers_the_bent_arm() -> None:
+    p = np.zeros(16)
+    p[[1, 5]] = 3 * BAR
+    z = []
+    for mass in (0.0, 0.2, 0.5):
+        plant = make_plant(noise=False, payload_kg=mass)
+        plant.reset(arm_pressures_Pa=p)
+        z.append(plant.truth().T_world_ee[2, 3])
+    assert z[0] > z[1] > z[2]
+
+
+def test_nominal_plant_equals_the_controller_model() -> None:
+    arm = HPNArm.from_yaml()
+    plant = make_plant("nominal")
+    assert isinstance(plant, NominalHPNPlant)
+    rng = np.random.default_rng(0)
+    p = rng.uniform(0, 3 * BAR, 16)
+    dp = 0.2 * MPA
+    plant.command(p, [0.225 * MPA + dp / 2, 0.225 * MPA - dp / 2])
+    plant.advance(0.1)
+    q_arm = arm.q0[1:] + arm.J_a @ arm.pressures_to_inputs(p)
+    theta = arm.params.pra.k_tau * dp / plant.params.nominal_pra_stiffness
+    T = arm.fk(np.r_[theta, q_arm])
+    m = plant.measure()
+    assert np.array_equal(m.T_world_ee, T) and m.theta_rot == pytest.approx(theta)
+    assert np.all(plant.truth().q[[4, 9, 14, 19]] == 0.0)  # torsion zero
+    assert plant.truth().T_world_segments[-1] == pytest.approx(T, abs=1e-12)
+    # full differential reaches the stroke end, and the map clips there
+    plant.command(p, [0.45 * MPA, 0.0])
+    assert plant.measure().theta_rot == pytest.approx(arm.params.pra.stroke[1], rel=1e-3)
+    plant.reset(theta_rot=0.5)
+    plant.command(p, [0.45 * MPA, 0.0])
+    assert plant.measure().theta_rot == arm.params.pra.stroke[1]
+
+
+def test_truth_segments_chain_to_the_end_effector() -> None:
+    plant = make_plant()
+    assert isinstance(plant, HPNPlant)
+    tr = plant.truth()
+    assert tr.T_world_segments.shape == (5, 4, 4)
+    assert np.allclose(tr.T_world_segments[-1], tr.T_world_ee)
+
+
+def test_locked_end_reports_reaction_wrench_and_release() -> None:
+    plant = make_plant(noise=False)
+    assert np.all(np.isnan(plant.truth().reaction_wrench))
+    plant.lock_end()
+    plant.command(np.zeros(16), [0.35 * MPA, 0.1 * MPA])
+    plant.advance(1.5)
+    tr = plant.truth()
+    assert tr.reaction_wrench[5] == pytest.approx(tr.pra_torque_Nm, abs=plant.params.pra.breakaway_friction + 1e-6)
+    plant.lock_end(False)
+    plant.advance(0.5)
+    assert np.all(np.isnan(plant.truth().reaction_wrench))
