@@ -37,7 +37,7 @@ def run(seconds: float, seed: int, kind: str, mode: str) -> dict[str, float]:
     if hasattr(plant, "newton_log"):
         plant.newton_log.clear()
     period = 0.1
-    steps = int(round(seconds / period))
+    steps = round(seconds / period)
     t0 = time.perf_counter()
     for k in range(steps):
         plant.measure()

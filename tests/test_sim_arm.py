@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from qpsoft.errors import InputError
 from qpsoft.robots.hpn import HPNArm
 from qpsoft.sim.hpn_plant import (
     ArmStatics,
@@ -59,7 +60,7 @@ def test_model_has_at_least_four_sub_elements_per_segment(params) -> None:
     st = statics(params)
     assert st.m >= 4
     assert st.nq == 1 + 4 * (4 * st.m + 1)
-    with pytest.raises(Exception):
+    with pytest.raises(InputError):
         with_overrides(params, sub_elements=3)
 
 
@@ -81,7 +82,7 @@ def test_full_differential_pressure_gives_table_i_bending(params, arm, seg, cham
     p = np.full(16, 1.5 * BAR)
     p[4 * seg + chamber] = 3.0 * BAR
     p[4 * seg + (chamber + 2) % 4] = 0.0
-    _, T, segs = solve(st, arm, p)
+    _, _, segs = solve(st, arm, p)
     T_rel = np.linalg.solve(segs[seg], segs[seg + 1])
     assert tip_bending(T_rel) == pytest.approx(params.hpn.max_bending[seg], rel=0.02)
     # shared chamber convention: the segment bends away from the pressurised chamber

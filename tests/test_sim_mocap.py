@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from qpsoft.lie import log_so3, rot_z, transform
-from qpsoft.sim.mocap import MocapParams, MotionCapture, heading
 from qpsoft.sim.hpn_plant import make_plant
+from qpsoft.sim.mocap import MocapParams, MotionCapture, heading
 
 
 def frames(params: MocapParams, n: int, seed: int = 0, theta: float = 0.4):

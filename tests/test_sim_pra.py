@@ -20,7 +20,7 @@ def params():
 
 def run_pra(pra: PRA, seconds: float, p_r: float, p_l: float, tau_load: float = 0.0, inertia: float = 0.01) -> None:
     dt = 1.0 / 600.0
-    for _ in range(int(round(seconds / dt))):
+    for _ in range(round(seconds / dt)):
         pra.step(dt, p_r, p_l, inertia, tau_load)
 
 

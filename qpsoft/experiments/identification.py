@@ -189,10 +189,11 @@ def write_results(result: IdentificationResult, out_dir: Path, model_file: Path 
     n_seg = result.data["Px"].shape[0]
     with open(paths["csv"], "w", encoding="utf-8") as fh:
         fh.write("segment,input,level_pct,input_bar,quantity,value\n")
-        for name in INPUTS:
-            for s in range(n_seg):
-                for lv, xb, v in zip(result.levels, result.inputs_bar, result.data[name][s]):
-                    fh.write(f"{s + 1},{name},{100 * lv:.1f},{xb:.4f},{_QUANTITY[name]},{v:.6f}\n")
+        fh.writelines(
+            f"{s + 1},{name},{100 * lv:.1f},{xb:.4f},{_QUANTITY[name]},{v:.6f}\n"
+            for name in INPUTS for s in range(n_seg)
+            for lv, xb, v in zip(result.levels, result.inputs_bar, result.data[name][s])
+        )
     with open(paths["json"], "w", encoding="utf-8") as fh:
         json.dump(result.to_json(), fh, indent=1)
     fig, axes = plt.subplots(3, n_seg, figsize=(3.2 * n_seg, 8.5), sharex=True, squeeze=False)

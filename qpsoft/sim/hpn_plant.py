@@ -485,7 +485,7 @@ class HPNPlant:
         self.statics = ArmStatics(params.hpn, params.arm)
         hpn, v = params.hpn, params.valves
         self.dt = 1.0 / v.integration_rate
-        self.steps_per_frame = int(round(v.integration_rate / params.mocap.frame_rate))
+        self.steps_per_frame = round(v.integration_rate / params.mocap.frame_rate)
         lo = np.r_[np.full(N_ARM_CHAMBERS, hpn.p_min), np.full(N_PRA_CHAMBERS, hpn.pra.p_min)]
         hi = np.r_[np.full(N_ARM_CHAMBERS, hpn.p_max), np.full(N_PRA_CHAMBERS, hpn.pra.p_max)]
         rate = np.r_[np.full(N_ARM_CHAMBERS, v.arm_rate_limit), np.full(N_PRA_CHAMBERS, v.pra_rate_limit)]
@@ -560,7 +560,7 @@ class HPNPlant:
         """Integrate ``duration_s`` [s]: valves + PRA every step, arm equilibrium + mocap every frame."""
         d = check_duration(duration_s)
         self.t += d
-        k_end = int(math.floor(self.t / self.dt + 1e-9))
+        k_end = math.floor(self.t / self.dt + 1e-9)
         dt, pra, valves = self.dt, self.pra, self.valves
         while self._k < k_end:
             p = valves.step(dt)
