@@ -1,0 +1,120 @@
+"""Speed benchmark for System A (issue targets: delta FK + Jacobian ≤ 20 µs per call; one plant step
+≤ 100 µs, so 30 s at 400 Hz simulate in ≤ 2 s).
+
+Measures, on the same machine in one run, the per-call median [µs] of:
+
+* delta FK, Jacobian, FK + Jacobian in one call (``Delta.fk_jacobian``), IK;
+* the coupling wrench δ of the complete and the simplified model (one packed call);
+* the pseudoinverse and QP (daqp) wrench allocation of the tilt-rotor base;
+* one step of the aerial plant (compiled step; the interpreted fallback for comparison);
+
+and the wall time of a 30 s open-loop hover at 400 Hz (12 000 steps, commands re-packed every step).
+
+Usage::
+
+    python benchmarks/bench_aerial.py --repeat 2000 --out benchmarks/bench_aerial.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from qpsoft.robots.aerial_dynamics import ArmDynamics, pack_state
+from qpsoft.robots.delta import Delta
+from qpsoft.robots.omav import Omav
+from qpsoft.sim.aerial_plant import AerialPlant, SensorNoise
+
+FK_J_TARGET_US = 20.0
+STEP_TARGET_US = 100.0
+SIM30_TARGET_S = 2.0
+
+
+def per_call_median_us(fn: Callable[[Any], Any], args: list[Any], repeat: int, inner: int = 10) -> float:
+    """Median over ``repeat`` rounds of the mean time [µs] of ``inner`` calls (cycling over args)."""
+    for a in args[:20]:
+        fn(a)
+    n = len(args)
+    batches = [[args[(r * inner + j) % n] for j in range(inner)] for r in range(min(repeat, n))]
+    rounds = []
+    for r in range(repeat):
+        batch = batches[r % len(batches)]
+        t0 = time.perf_counter()
+        for a in batch:
+            fn(a)
+        rounds.append((time.perf_counter() - t0) / inner)
+    return 1e6 * statistics.median(rounds)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=2000, help="timing rounds per entry")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
+    args = ap.parse_args(argv)
+    rng = np.random.default_rng(args.seed)
+    rows: list[tuple[str, float, str]] = []
+
+    delta = Delta.from_yaml()
+    pts = delta.sample_workspace(200, rng)
+    qs = [delta.ik(p) for p in pts]
+    rows.append(("delta FK", per_call_median_us(delta.fk, qs, args.repeat), "µs/call"))
+    rows.append(("delta Jacobian", per_call_median_us(delta.jacobian, qs, args.repeat), "µs/call"))
+    fkj = per_call_median_us(delta.fk_jacobian, qs, args.repeat)
+    rows.append(("delta FK + Jacobian", fkj, f"µs/call (target ≤ {FK_J_TARGET_US:g})"))
+    rows.append(("delta IK", per_call_median_us(delta.ik, list(pts), args.repeat), "µs/call"))
+
+    xs = [pack_state(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3), q, rng.normal(size=3),
+                     rng.normal(size=3)) for q in qs]
+    for model in ("complete", "simplified"):
+        arm = ArmDynamics.from_yaml(model)
+        rows.append((f"coupling wrench δ ({model})", per_call_median_us(arm.wrench_fun, xs, args.repeat), "µs/call"))
+
+    omav = Omav.from_yaml()
+    ws = [np.r_[rng.normal(0, 5, 3) + [0, 0, 53.0], rng.normal(0, 1, 3)] for _ in range(200)]
+    rows.append(("allocation pinv", per_call_median_us(omav.allocate_pinv, ws, args.repeat), "µs/call"))
+    rows.append(("allocation QP (daqp)", per_call_median_us(omav.allocate_qp, ws, max(args.repeat // 10, 50)),
+                 "µs/call"))
+
+    t0 = time.perf_counter()
+    plant = AerialPlant.from_yaml(noise=SensorNoise())
+    build_s = time.perf_counter() - t0
+    q0 = delta.ik([0.0, 0.0, 0.24])
+    cmd = plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)
+    step = per_call_median_us(lambda _: plant.step(cmd), [None], args.repeat)
+    rows.append((f"plant step ({'compiled' if plant.compiled else 'interpreted'})", step,
+                 f"µs/step (target ≤ {STEP_TARGET_US:g})"))
+    interp = AerialPlant.from_yaml(noise=SensorNoise(), compiled=False)
+    interp.reset([0.0, 0.0, 1.0], np.eye(3), q0)
+    rows.append(("plant step (interpreted)", per_call_median_us(lambda _: interp.step(cmd), [None],
+                                                                max(args.repeat // 10, 50)), "µs/step"))
+    cmd = plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)
+    n = int(round(30.0 / plant.dt))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        plant.step(cmd)
+    sim30 = time.perf_counter() - t0
+    rows.append((f"30 s at {1 / plant.dt:.0f} Hz ({n} steps)", sim30, f"s wall (target ≤ {SIM30_TARGET_S:g})"))
+    rows.append(("plant build (incl. C compile or cache load)", build_s, "s"))
+
+    print(f"System A speed — {platform.processor() or platform.machine()}, Python {sys.version.split()[0]}")
+    w = max(len(r[0]) for r in rows)
+    for name, val, unit in rows:
+        print(f"  {name:<{w}}  {val:10.2f}  {unit}")
+    ok = fkj <= FK_J_TARGET_US and step <= STEP_TARGET_US and sim30 <= SIM30_TARGET_S
+    print("targets met" if ok else "targets NOT met")
+    if args.out is not None:
+        args.out.write_text(json.dumps({name: val for name, val, _ in rows}, indent=2))
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
