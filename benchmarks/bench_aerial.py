@@ -23,8 +23,9 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -97,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(("plant step (interpreted)", per_call_median_us(lambda _: interp.step(cmd), [None],
                                                                 max(args.repeat // 10, 50)), "µs/step"))
     cmd = plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)
-    n = int(round(30.0 / plant.dt))
+    n = round(30.0 / plant.dt)
     t0 = time.perf_counter()
     for _ in range(n):
         plant.step(cmd)

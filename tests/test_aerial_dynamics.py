@@ -31,9 +31,9 @@ def both() -> tuple[ArmDynamics, ArmDynamics]:
 
 def _random_motion(arm: ArmDynamics, rng: np.random.Generator):
     p = arm.delta.sample_workspace(1, rng)[0]
-    return dict(R_B=exp_so3(rng.normal(size=3)), v_B=rng.normal(size=3), a_B=3 * rng.normal(size=3),
-                omega=2 * rng.normal(size=3), domega=10 * rng.normal(size=3), q=arm.delta.ik(p),
-                qd=3 * rng.normal(size=3), qdd=50 * rng.normal(size=3))
+    return {"R_B": exp_so3(rng.normal(size=3)), "v_B": rng.normal(size=3), "a_B": 3 * rng.normal(size=3),
+            "omega": 2 * rng.normal(size=3), "domega": 10 * rng.normal(size=3), "q": arm.delta.ik(p),
+            "qd": 3 * rng.normal(size=3), "qdd": 50 * rng.normal(size=3)}
 
 
 def test_body_sets(both) -> None:
@@ -157,7 +157,7 @@ def test_simplified_vs_complete_on_fast_trajectory(both) -> None:
     X = _fast_trajectory(comp)
     dc, _ = comp.wrench_batch(X)
     ds, _ = simp.wrench_batch(X)
-    rms = lambda a: np.sqrt(np.mean(a * a, axis=0))  # noqa: E731
+    rms = lambda a: np.sqrt(np.mean(a * a, axis=0))
     diff, rc = rms(dc - ds), rms(dc)
     print("\nTable I layout, complete vs simplified coupling wrench over 27 s at 200 Hz (fast EE figure-eight):")
     print("          force [N]: x      y      z    | torque [N m]: x      y      z")
@@ -166,7 +166,7 @@ def test_simplified_vs_complete_on_fast_trajectory(both) -> None:
     assert np.all(diff > 0)
     assert np.all(diff < 0.25 * rc)  # the simplification stays small next to the wrench itself
     # and the batch evaluation is the pointwise one
-    d0, t0 = comp.wrench(*(X[100, 3 * k:3 * k + 3] for k in range(6)))
+    d0, _ = comp.wrench(*(X[100, 3 * k:3 * k + 3] for k in range(6)))
     np.testing.assert_allclose(dc[100], d0, atol=1e-12)
 
 

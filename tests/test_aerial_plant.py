@@ -111,7 +111,7 @@ def test_rotor_lag_and_speed_limit(plant: AerialPlant, q0: np.ndarray) -> None:
     w0 = plant.rotor_speed.copy()
     up = AerialCommand(q0, cmd.rotor_speed + 100.0, cmd.tilt)
     tau_u, tau_l = plant.omav.params.motor_tau
-    n = int(round(tau_u / plant.dt))
+    n = round(tau_u / plant.dt)
     _run(plant, up, n)
     rise = (plant.rotor_speed - w0) / 100.0
     np.testing.assert_allclose(rise[:, 0], 1 - math.exp(-n * plant.dt / tau_u), atol=1e-4)

@@ -80,9 +80,9 @@ def test_jacobian_dot_and_acceleration(delta: Delta, points: np.ndarray) -> None
         Jdn = (delta.jacobian(q + h * qd) - delta.jacobian(q - h * qd)) / (2 * h)
         assert np.max(np.abs(Jd - Jdn)) < 1e-7
         # p̈ along q(t) = q + qd t + qdd t²/2
-        pt = lambda t: delta.fk(q + qd * t + 0.5 * qdd * t * t)  # noqa: E731
         hh = 1e-4
-        acc_n = (pt(hh) - 2 * pt(0.0) + pt(-hh)) / hh**2
+        pt = [delta.fk(q + qd * t + 0.5 * qdd * t * t) for t in (-hh, 0.0, hh)]
+        acc_n = (pt[2] - 2 * pt[1] + pt[0]) / hh**2
         np.testing.assert_allclose(delta.ee_acceleration(q, qd, qdd), acc_n, atol=1e-5)
 
 

@@ -118,7 +118,7 @@ def test_omnidirectional_with_arm_extended(omav: Omav) -> None:
     m_tot = omav.params.mass + m_db + m_arm
     com = (m_db * arm.mount.p_D + m_arm * arm.center_of_mass(q)) / m_tot  # airframe CoG at the F_B origin
     assert np.linalg.norm(com) > 0.02
-    worst, direction = omav.hover_utilisation(m_tot, com)
+    worst, _ = omav.hover_utilisation(m_tot, com)
     print(f"\nhover in any orientation, arm extended: worst unit thrust {100 * worst:.1f} % of its limit")
     assert worst < 1.0
 

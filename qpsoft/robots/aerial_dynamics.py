@@ -23,16 +23,20 @@ accelerometer at the F_B origin reads), its body rate ω and ω̇, so every func
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
+import subprocess
+import tempfile
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from ..errors import InputError
-from ..lie import ca_hat, ca_rot_y, ca_rot_z, ca_vee
+from ..lie import ca_rot_y, ca_rot_z, ca_vee
 from ..params import ModelReader, model_path
 from .delta import GAMMA, MODEL_FILE, Delta, DeltaMount
 
@@ -48,7 +52,7 @@ class Body:
     com: np.ndarray = field(default_factory=lambda: np.zeros(3))
     inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
-    def merged(self, other: "Body", at: np.ndarray, name: str | None = None) -> "Body":
+    def merged(self, other: Body, at: np.ndarray, name: str | None = None) -> Body:
         """This body with ``other`` rigidly attached, ``other``'s frame origin at ``at`` (same axes)."""
         m = self.mass + other.mass
         c_o = np.asarray(at, dtype=float) + other.com
@@ -73,7 +77,7 @@ class ArmInertia:
     delta_base_kg: float
 
     @classmethod
-    def from_yaml(cls, delta: Delta, path: str | os.PathLike[str] | None = None) -> "ArmInertia":
+    def from_yaml(cls, delta: Delta, path: str | os.PathLike[str] | None = None) -> ArmInertia:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
         mp = m.scalar("masses.proximal_kg", positive=True)
         w = m.scalar("masses.proximal_width_m", positive=True)
@@ -151,9 +155,12 @@ class ArmDynamics:
         mount: F_D in F_B (Sec. II: hanging below the base, π about x).
         inertia: the moving bodies' mass properties.
         model: ``"complete"`` or ``"simplified"``.
+        compiled: generate C for the numeric wrench function and compile it (cached on disk);
+            without a working C compiler the interpreted function is kept (``self.compiled`` says).
     """
 
-    def __init__(self, delta: Delta, mount: DeltaMount, inertia: ArmInertia, model: str = "complete") -> None:
+    def __init__(self, delta: Delta, mount: DeltaMount, inertia: ArmInertia, model: str = "complete",
+                 compiled: bool = False) -> None:
         if model not in MODELS:
             raise InputError(f"unknown arm model '{model}'; choose one of {MODELS}")
         self.delta, self.mount, self.inertia, self.model = delta, mount, inertia, model
@@ -207,21 +214,26 @@ class ArmDynamics:
         self._delta_expr, self._tau_expr = delta_w, tau
         self.wrench_fun = ca.Function(f"delta_{model}", [x], [ca.vertcat(delta_w, tau)], ["x"], ["delta_tau"])
         self.kinematics_fun = ca.Function(f"bodies_{model}", [x], [ca.horzcat(*kin)], ["x"], ["kin"])
+        self._symbolic_fun = self.wrench_fun
+        self.compiled = False
+        if compiled:
+            self.wrench_fun, self.compiled = compile_function(self.wrench_fun)
 
     def __repr__(self) -> str:
         return f"ArmDynamics(model={self.model!r}, bodies={len(self.bodies)}, moving mass={self.moving_mass():.4f} kg)"
 
     @classmethod
-    def from_yaml(cls, model: str = "complete", path: str | os.PathLike[str] | None = None) -> "ArmDynamics":
+    def from_yaml(cls, model: str = "complete", path: str | os.PathLike[str] | None = None,
+                  compiled: bool = False) -> ArmDynamics:
         delta = Delta.from_yaml(path)
-        return cls(delta, DeltaMount.from_yaml(path), ArmInertia.from_yaml(delta, path), model)
+        return cls(delta, DeltaMount.from_yaml(path), ArmInertia.from_yaml(delta, path), model, compiled)
 
     def moving_mass(self) -> float:
         return float(sum(b.mass for b in self.bodies))
 
     def symbolic(self, x: Any) -> tuple[Any, Any]:
         """(δ, τ_D) as expressions of an 18-element SX ``[s, ω, ω̇, q, q̇, q̈]`` (for plant builders)."""
-        out = self.wrench_fun(x)
+        out = self._symbolic_fun(x)
         return out[:6], out[6:]
 
     def wrench(self, s: Any, omega: Any, domega: Any, q: Any, qd: Any, qdd: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -250,15 +262,46 @@ class ArmDynamics:
             raise InputError(f"X must have shape (N, 18), got {X.shape}")
         if not np.all(np.isfinite(X)):
             raise InputError("X contains NaN or inf")
-        out = np.asarray(self.wrench_fun.map(X.shape[0])(X.T)).T
+        out = np.asarray(self._symbolic_fun.map(X.shape[0])(X.T)).T
         return out[:, :6], out[:, 6:]
 
     def body_states(self, x: Any) -> list[dict[str, np.ndarray]]:
         """Per body, in F_B: frame origin ``o`` and its rate and acceleration relative to the base,
         rotation ``R``, relative body rate ``w`` and its derivative ``dw``."""
         K = np.asarray(self.kinematics_fun(np.asarray(x, dtype=float)))
-        return [dict(o=K[0:3, k], do=K[3:6, k], ddo=K[6:9, k], R=K[9:18, k].reshape(3, 3, order="F"),
-                     w=K[18:21, k], dw=K[21:24, k]) for k in range(K.shape[1])]
+        return [{"o": K[0:3, k], "do": K[3:6, k], "ddo": K[6:9, k], "R": K[9:18, k].reshape(3, 3, order="F"),
+                 "w": K[18:21, k], "dw": K[21:24, k]} for k in range(K.shape[1])]
+
+
+def _cache_dir() -> Path:
+    env = os.environ.get("QPSOFT_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "qpsoft"
+
+
+def compile_function(fun: ca.Function) -> tuple[ca.Function, bool]:
+    """``fun`` generated as C and compiled (cached by content hash); the interpreted ``fun`` when no
+    C compiler works. Returns (function, compiled?)."""
+    name = fun.name()
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator(f"{name}.c")
+            cg.add(fun)
+            cg.generate(tmp + os.sep)
+            src = Path(tmp, f"{name}.c").read_text()
+        key = hashlib.sha1(src.encode()).hexdigest()[:16]
+        folder = _cache_dir()
+        lib = folder / f"{name}_{key}.so"
+        if not lib.is_file():
+            folder.mkdir(parents=True, exist_ok=True)
+            c_file = folder / f"{name}_{key}.c"
+            c_file.write_text(src)
+            tmp_lib = folder / f"{name}_{key}.{os.getpid()}.so"
+            subprocess.run(["cc", "-O1", "-fPIC", "-shared", str(c_file), "-o", str(tmp_lib), "-lm"],
+                           check=True, capture_output=True, timeout=600)
+            os.replace(tmp_lib, lib)
+        return ca.external(name, str(lib)), True
+    except (OSError, subprocess.SubprocessError, RuntimeError):
+        return fun, False
 
 
 def pack_state(s: Any, omega: Any, domega: Any, q: Any, qd: Any, qdd: Any) -> np.ndarray:

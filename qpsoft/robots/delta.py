@@ -173,8 +173,8 @@ class Delta:
     def __init__(self, r_B: float, r_T: float, l_P: float, l_D: float, q_min: float = -math.pi / 3,
                  q_max: float = 2 * math.pi / 3, buffer_angle: float = math.radians(10.0),
                  swing_max: float = math.radians(45.0), elbow_angle_max: float = math.radians(150.0)) -> None:
-        vals = dict(r_B=r_B, r_T=r_T, l_P=l_P, l_D=l_D, q_min=q_min, q_max=q_max, buffer_angle=buffer_angle,
-                    swing_max=swing_max, elbow_angle_max=elbow_angle_max)
+        vals = {"r_B": r_B, "r_T": r_T, "l_P": l_P, "l_D": l_D, "q_min": q_min, "q_max": q_max,
+                "buffer_angle": buffer_angle, "swing_max": swing_max, "elbow_angle_max": elbow_angle_max}
         for k, v in vals.items():
             if not math.isfinite(float(v)):
                 raise InputError(f"Delta: {k} must be finite, got {v}")
@@ -196,7 +196,7 @@ class Delta:
                 f"q_range=[{self.q_min:.4f}, {self.q_max:.4f}] rad)")
 
     @classmethod
-    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> "Delta":
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> Delta:
         """The delta of a model file (default: the packaged ``delta_omav.yaml``)."""
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
         return cls(
@@ -464,7 +464,7 @@ class DeltaMount:
     R_D: np.ndarray
 
     @classmethod
-    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> "DeltaMount":
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> DeltaMount:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
         return cls(p_D=m.array("delta.mount_offset_m", shape=(3,)),
                    R_D=rot_x(math.radians(m.scalar("delta.mount_rotation_x_deg"))))

@@ -46,7 +46,7 @@ class OmavParams:
     regularization: float
 
     @classmethod
-    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> "OmavParams":
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> OmavParams:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
         off = math.radians(m.scalar("vehicle.arm_yaw_offset_deg"))
         spin = m.array("vehicle.upper_spin_sign", shape=(6,))
@@ -141,7 +141,7 @@ class Omav:
         return f"Omav(mass={self.params.mass} kg, units=6, unit thrust max={self.params.unit_thrust_max:.1f} N)"
 
     @classmethod
-    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> "Omav":
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> Omav:
         return cls(OmavParams.from_yaml(path))
 
     # ------------------------------------------------------------------ forces ↔ actuators

@@ -17,12 +17,8 @@ available, cached on disk), so one step costs tens of microseconds.
 
 from __future__ import annotations
 
-import hashlib
 import os
-import subprocess
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -31,7 +27,7 @@ import numpy as np
 from ..errors import InputError
 from ..lie import exp_so3
 from ..params import ModelReader, model_path
-from ..robots.aerial_dynamics import ArmDynamics, pack_state
+from ..robots.aerial_dynamics import ArmDynamics, compile_function, pack_state
 from ..robots.omav import Omav
 from .servo import ServoParams, servo_torque
 
@@ -83,7 +79,7 @@ class SensorNoise:
     servo_velocity: float = 0.0
 
     @classmethod
-    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> "SensorNoise":
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> SensorNoise:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
         return cls(*(m.scalar(f"sensing.{k}", lo=0.0) for k in (
             "position_noise_m", "attitude_noise_rad", "velocity_noise_m_s", "gyro_noise_rad_s",
@@ -114,37 +110,6 @@ def _R_to_quat(R: np.ndarray) -> np.ndarray:
         q[1 + k] = (R[k, i] + R[i, k]) / s
     q = np.asarray(q, dtype=float)
     return q / np.linalg.norm(q)
-
-
-def _cache_dir() -> Path:
-    env = os.environ.get("QPSOFT_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "qpsoft"
-
-
-def compile_function(fun: ca.Function) -> tuple[ca.Function, bool]:
-    """``fun`` generated as C and compiled (cached by content hash); the interpreted ``fun`` when no
-    C compiler works. Returns (function, compiled?)."""
-    name = fun.name()
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            cg = ca.CodeGenerator(f"{name}.c")
-            cg.add(fun)
-            cg.generate(tmp + os.sep)
-            src = Path(tmp, f"{name}.c").read_text()
-        key = hashlib.sha1(src.encode()).hexdigest()[:16]
-        folder = _cache_dir()
-        lib = folder / f"{name}_{key}.so"
-        if not lib.is_file():
-            folder.mkdir(parents=True, exist_ok=True)
-            c_file = folder / f"{name}_{key}.c"
-            c_file.write_text(src)
-            tmp_lib = folder / f"{name}_{key}.{os.getpid()}.so"
-            subprocess.run(["cc", "-O1", "-fPIC", "-shared", str(c_file), "-o", str(tmp_lib), "-lm"],
-                           check=True, capture_output=True, timeout=600)
-            os.replace(tmp_lib, lib)
-        return ca.external(name, str(lib)), True
-    except (OSError, subprocess.SubprocessError, RuntimeError):
-        return fun, False
 
 
 class AerialPlant:
@@ -190,7 +155,7 @@ class AerialPlant:
                 f"[{self.arm.model}], compiled={self.compiled})")
 
     @classmethod
-    def from_yaml(cls, path: str | os.PathLike[str] | None = None, **kwargs: Any) -> "AerialPlant":
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None, **kwargs: Any) -> AerialPlant:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
         kwargs.setdefault("dt", 1.0 / m.scalar("control.plant_rate_hz", positive=True))
         kwargs.setdefault("noise", SensorNoise.from_yaml(path))
@@ -236,7 +201,7 @@ class AerialPlant:
                                  qt[0] * w[0] + qt[2] * w[2] - qt[3] * w[1],
                                  qt[0] * w[1] + qt[3] * w[0] - qt[1] * w[2],
                                  qt[0] * w[2] + qt[1] * w[1] - qt[2] * w[0])
-        clip = lambda v: ca.fmin(op.rotor_speed_max, ca.fmax(0.0, v))  # noqa: E731
+        clip = lambda v: ca.fmin(op.rotor_speed_max, ca.fmax(0.0, v))
         dtilt = ca.fmin(op.tilt_rate_max, ca.fmax(-op.tilt_rate_max, (u[U_TILT] - tilt) / op.tilt_tau))
         xdot = ca.vertcat(x[V], dquat, ca.mtimes(R, aB), dw, qd, qdd, dint,
                           (clip(u[U_WU]) - wu) / op.motor_tau[0], (clip(u[U_WL]) - wl) / op.motor_tau[1], dtilt)
@@ -390,7 +355,7 @@ class AerialPlant:
     def accelerations(self, cmd: AerialCommand) -> dict[str, np.ndarray]:
         """Base (F_B) and servo accelerations and the specific force at the current state under cmd."""
         a = np.asarray(self.acc_fun(self.x, self._pack(cmd, None, None))).ravel()
-        return dict(a_B=a[0:3], domega=a[3:6], qdd=a[6:9], specific_force=a[9:12])
+        return {"a_B": a[0:3], "domega": a[3:6], "qdd": a[6:9], "specific_force": a[9:12]}
 
     def measure(self, rng: np.random.Generator, cmd: AerialCommand) -> AerialMeasurement:
         """State estimate with the configured noise; the IMU reads the specific force at the F_B origin."""

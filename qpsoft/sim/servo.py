@@ -31,7 +31,7 @@ class ServoParams:
     viscous: float  # [N m s/rad]
 
     @classmethod
-    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> "ServoParams":
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> ServoParams:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
         return cls(
             stall_torque=m.scalar("servo.stall_torque_Nm", positive=True),
