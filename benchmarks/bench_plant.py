@@ -44,8 +44,9 @@ def run(seconds: float, seed: int, kind: str, mode: str) -> dict[str, float]:
         plant.command(*command_stream(k * period))
         plant.advance(period)
     wall = time.perf_counter() - t0
-    its = np.array(getattr(plant, "newton_log", [0]), dtype=float)
-    return {"wall": wall, "rtf": seconds / wall, "solves": len(its), "it_mean": its.mean(), "it_max": its.max()}
+    its = np.array(getattr(plant, "newton_log", []), dtype=float)  # the nominal plant solves nothing
+    return {"wall": wall, "rtf": seconds / wall, "solves": len(its),
+            "it_mean": its.mean() if its.size else float("nan"), "it_max": its.max() if its.size else float("nan")}
 
 
 def main() -> None:

@@ -7,6 +7,9 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st_
+from hypothesis.extra import numpy as hnp
 
 from qpsoft.errors import InputError
 from qpsoft.robots.hpn import HPNArm
@@ -206,3 +209,17 @@ def test_locked_end_returns_reaction_wrench(params, arm) -> None:
     k_eq = 1.0 / np.sum(1.0 / (params.hpn.k_torsion * (1 - params.arm.stiffness_pressure_gain)))
     assert eq.lam[5] == pytest.approx(-k_eq * theta, rel=0.01)  # ground resists the twist
     assert eq.tau_load == pytest.approx(-k_eq * theta, rel=0.01)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    p=hnp.arrays(np.float64, 16, elements=st_.floats(0.0, 3.0 * BAR)),
+    theta=st_.floats(-2.3, 2.3),
+    payload=st_.sampled_from([0.0, 0.2, 0.5]),
+)
+def test_equilibrium_converges_below_tolerance_anywhere(params, arm, p, theta, payload) -> None:
+    st = statics(params)
+    st.set_payload(payload)
+    eq, T, _ = solve(st, arm, p, theta=theta)
+    assert eq.residual <= params.arm.residual_tol
+    assert np.all(np.isfinite(T)) and np.linalg.norm(T[:3, 3]) < 0.8

@@ -15,7 +15,10 @@ The **default** plant is the truth the controllers face, deliberately not their 
   by warm-started Newton (H = K + ∂g/∂q from Pinocchio). With the end locked, the end-effector pose
   is held by a constraint and the multiplier is the reaction wrench.
 * **PRA** — a dynamic rotor (:mod:`.pra`) with air compliance, stick-slip friction and end stops,
-  carrying the arm's inertia about the axis (from its current shape, Pinocchio CRBA).
+  carrying the arm's inertia about the axis (from its current shape, Pinocchio CRBA; the arm rides
+  on the rotor as a rigid body between frames, its torsion is quasi-static). The slewing bearing
+  takes the radial loads, so only the gravity torque about the axis (zero when it is vertical)
+  and the arm's reaction reach the rotor.
 * **Valves** — 16 + 2 proportional valves (:mod:`.valves`), integrated with the PRA at 600 Hz.
 * **Motion capture** — 60 Hz frames with noise, latency, dropouts (:mod:`.mocap`).
 
@@ -499,7 +502,10 @@ class HPNPlant:
 
     # ------------------------------------------------------------------ setup
     def reset(self, arm_pressures_Pa: Any = None, pra_pressures_Pa: Any = None, theta_rot: float = 0.0) -> None:
-        """Start at rest at t = 0 with settled pressures (default: arm vented, PRA at the bias)."""
+        """Start at rest at t = 0 with settled pressures (default: arm vented, PRA at the bias).
+
+        Releases a locked end and removes an external wrench; the payload stays.
+        """
         hpn = self.params.hpn
         p_arm = np.zeros(N_ARM_CHAMBERS) if arm_pressures_Pa is None else arm_pressures_Pa
         p_pra = np.full(N_PRA_CHAMBERS, hpn.pra.bias) if pra_pressures_Pa is None else pra_pressures_Pa
@@ -514,6 +520,7 @@ class HPNPlant:
         self.t = 0.0
         self._k = 0
         self.T_lock = None
+        self.wrench_local = None
         self.newton_log = []
         self._eq: Equilibrium | None = None
         self._solve_arm()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,9 +33,10 @@ def valve_step(p: np.ndarray, p_cmd: np.ndarray, dt: float, tau: float, rate: np
         p: (n,) valve outputs [Pa]; p_cmd: (n,) commands [Pa]; dt: [s]; tau: [s] lag (0: instant);
         rate: (n,) [Pa/s]; lo, hi: (n,) output range [Pa].
     """
-    gain = 1.0 if tau <= 0.0 else -np.expm1(-dt / tau)
-    step = np.clip(gain * (p_cmd - p), -rate * dt, rate * dt)
-    return np.clip(p + step, lo, hi)
+    gain = 1.0 if tau <= 0.0 else -math.expm1(-dt / tau)
+    limit = rate * dt
+    step = np.minimum(np.maximum(gain * (p_cmd - p), -limit), limit)  # (np.clip is slower here)
+    return np.minimum(np.maximum(p + step, lo), hi)
 
 
 class ValveBank:
