@@ -13,7 +13,7 @@ One routine, :func:`small_step_solve`, iterates ``q ← q + α J⁺ ξ`` with ξ
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import casadi as ca
@@ -124,6 +124,7 @@ def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarr
     q = np.array(q_init, dtype=float)
     mask = free.astype(float)
     W = np.array([1.0, 1.0, 1.0, rotation_weight, rotation_weight, rotation_weight])
+    qp_limits = _row_normalized(limits) if kind == "qp" else None
     e = np.zeros(6)
     status = "max_iters"
     it = 0
@@ -138,7 +139,7 @@ def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarr
         if kind == "pinv":
             dq = settings.step_size * damped_pinv_step(Jm, e, settings.damping)
         else:
-            dq = _bounded_step(Jm, settings.step_size * e, q, mask, limits, W, regularization, solver)
+            dq = _bounded_step(Jm, settings.step_size * e, q, mask, qp_limits, W, regularization, solver)
             if dq is None:
                 status = "qp_failed"
                 break
@@ -160,6 +161,20 @@ def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarr
             status = "converged"
     binding = binding_constraints(limits, q, free) if (limits is not None and status != "converged") else []
     return IterResult(q, e, it, status == "converged", status, binding)
+
+
+def _row_normalized(limits: ConfigLimits) -> ConfigLimits:
+    """The same limits with every row of G q ≤ h scaled to unit norm.
+
+    The polytope rows mapped through J_a carry 1/slope coefficients (up to ~1e8 against ~1 for the
+    bending rows); unscaled, an active-set solver misreads the degenerate vertex of the vented
+    state (every "needs common pressure" row active) as infeasible.
+    """
+    if not limits.G.size:
+        return limits
+    n = np.linalg.norm(limits.G, axis=1)
+    n[n == 0] = 1.0
+    return replace(limits, G=limits.G / n[:, None], h=limits.h / n)
 
 
 def _bounded_step(J: np.ndarray, target: np.ndarray, q: np.ndarray, mask: np.ndarray, limits: ConfigLimits,
