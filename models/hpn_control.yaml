@@ -41,9 +41,9 @@ arm:
   max_step_deg: {value: 8.0, source: assumed, reason: "per-cycle orientation step limit of the arm loop"}
 
 pra:
-  kp: {value: 0.05, source: assumed,
-    reason: "incremental PID (Eq. 13) gain on the error change [MPa/rad]; chosen on a 60 deg step of the default plant's PRA alone"}
+  kp: {value: 0.03, source: assumed,
+    reason: "incremental PID (Eq. 13) gain on the error change [MPa/rad]; chosen on +60/-75 deg steps of the default plant's PRA from three arm shapes"}
   ki: {value: 0.0015, source: assumed,
     reason: "gain on the error [MPa/rad per cycle]: slow enough that breakaway (~0.4 N m) is crossed without stick-slip hunting"}
-  kd: {value: 0.3, source: assumed,
-    reason: "gain on the second difference [MPa/rad]: the damping the low-friction vane rotor lacks at 10 Hz"}
+  kd: {value: 0.05, source: assumed,
+    reason: "gain on the second difference [MPa/rad]: damping for the low-friction rotor; larger values over-correct at 10 Hz when the arm is near vertical (low inertia)"}
