@@ -76,8 +76,11 @@ def main(argv: list[str] | None = None) -> int:
     xs = [pack_state(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3), q, rng.normal(size=3),
                      rng.normal(size=3)) for q in qs]
     for model in ("complete", "simplified"):
-        arm = ArmDynamics.from_yaml(model)
-        rows.append((f"coupling wrench δ ({model})", per_call_median_us(arm.wrench_fun, xs, args.repeat), "µs/call"))
+        for compiled in (False, True):
+            arm = ArmDynamics.from_yaml(model, compiled=compiled)
+            kind = "compiled" if arm.compiled else "interpreted"
+            rows.append((f"coupling wrench δ ({model}, {kind})", per_call_median_us(arm.wrench_fun, xs, args.repeat),
+                         "µs/call"))
 
     omav = Omav.from_yaml()
     ws = [np.r_[rng.normal(0, 5, 3) + [0, 0, 53.0], rng.normal(0, 1, 3)] for _ in range(200)]

@@ -189,3 +189,14 @@ def test_body_merge_parallel_axis() -> None:
     m = a.merged(b, np.array([2.0, 0.0, 0.0]))
     np.testing.assert_allclose(m.com, [1.0, 0.0, 0.0])
     np.testing.assert_allclose(m.inertia, np.diag([0.0, 2.0, 2.0]))
+
+
+def test_compiled_wrench_equals_interpreted(both) -> None:
+    comp, _ = both
+    fast = ArmDynamics.from_yaml("complete", compiled=True)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        m = _random_motion(comp, rng)
+        args = (specific_force(m["R_B"], m["a_B"], G), m["omega"], m["domega"], m["q"], m["qd"], m["qdd"])
+        for a, b in zip(comp.wrench(*args), fast.wrench(*args)):
+            np.testing.assert_allclose(a, b, atol=1e-12)

@@ -182,3 +182,13 @@ def test_floating_base_kinematics(delta: Delta) -> None:
         plus = mount.ee_position(delta, p_B + h * dx[:3], R_B @ exp_so3(h * dx[3:6]), q + h * dx[6:])
         minus = mount.ee_position(delta, p_B - h * dx[:3], R_B @ exp_so3(-h * dx[3:6]), q - h * dx[6:])
         np.testing.assert_allclose(JE @ dx, (plus - minus) / (2 * h), atol=1e-8)
+
+
+def test_joint_motion_realises_ee_motion(delta: Delta, points: np.ndarray) -> None:
+    rng = np.random.default_rng(4)
+    for p in points[:10]:
+        pd, pdd = rng.normal(size=3), rng.normal(size=3)
+        q, qd, qdd = delta.joint_motion(p, pd, pdd)
+        np.testing.assert_allclose(delta.fk(q), p, atol=1e-10)
+        np.testing.assert_allclose(delta.jacobian(q) @ qd, pd, atol=1e-10)
+        np.testing.assert_allclose(delta.ee_acceleration(q, qd, qdd), pdd, atol=1e-9)

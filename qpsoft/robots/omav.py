@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, NoSolutionFound
+from ..errors import InputError, ModelFileError, NoSolutionFound
 from ..params import ModelReader, model_path
 from ..solvers import QPProblem, check_solver, solve_qp
 from .delta import MODEL_FILE
@@ -51,8 +51,6 @@ class OmavParams:
         off = math.radians(m.scalar("vehicle.arm_yaw_offset_deg"))
         spin = m.array("vehicle.upper_spin_sign", shape=(6,))
         if not np.all(np.abs(spin) == 1):
-            from ..errors import ModelFileError
-
             raise ModelFileError(m.path, "vehicle.upper_spin_sign", "entries must be +1 or -1")
         sides = m.scalar("vehicle.thrust_polygon_sides", lo=4)
         return cls(

@@ -24,7 +24,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, UnreachableError
 from ..lie import exp_so3
 from ..params import ModelReader, model_path
 from ..robots.aerial_dynamics import ArmDynamics, compile_function, pack_state
@@ -312,6 +312,8 @@ class AerialPlant:
         if hover:
             wrench, tau = self.static_loads(R, q)
             alloc = self.omav.allocate_pinv(wrench)
+            if alloc.saturated:
+                raise UnreachableError(f"the rotors cannot hold this attitude and arm pose (needs {wrench.round(2)})")
             self.x[INT] = tau / self.servo.ki if self.servo.ki > 0 else 0.0
             self.x[WU] = self.x[WL] = alloc.rotor_speed
             self.x[TILT] = alloc.tilt
