@@ -209,11 +209,8 @@ class ArmDynamics:
         ddp_e = ca.mtimes(J_e, qdd) + ca.jtimes(dp_e, q, qd)
         inner = ca.Function("inner", [x, P, dP, ddP, _J], [delta_w, tau, ca.horzcat(*kin)])
         delta_w, tau, kin_all = inner(x, p_e, dp_e, ddp_e, J_e)
-        kin = [kin_all]
-        self._x = x
-        self._delta_expr, self._tau_expr = delta_w, tau
         self.wrench_fun = ca.Function(f"delta_{model}", [x], [ca.vertcat(delta_w, tau)], ["x"], ["delta_tau"])
-        self.kinematics_fun = ca.Function(f"bodies_{model}", [x], [ca.horzcat(*kin)], ["x"], ["kin"])
+        self.kinematics_fun = ca.Function(f"bodies_{model}", [x], [kin_all], ["x"], ["kin"])
         self._symbolic_fun = self.wrench_fun
         self.compiled = False
         if compiled:

@@ -19,6 +19,7 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from ..errors import InputError, ModelFileError, NoSolutionFound
@@ -134,6 +135,8 @@ class Omav:
         ang = 2.0 * np.pi * np.arange(n) / n
         self._poly = np.column_stack([np.sin(ang), np.cos(ang)])  # normals in (lat, vert)
         self._poly_h = p.unit_thrust_max * math.cos(math.pi / n) * np.ones(n)  # inscribed n-gon
+        tilt, wu, wl = ca.SX.sym("tilt", 6), ca.SX.sym("wu", 6), ca.SX.sym("wl", 6)
+        self._wrench_fun = ca.Function("omav_wrench", [tilt, wu, wl], [self.symbolic_wrench(tilt, wu, wl)])
 
     def __repr__(self) -> str:
         return f"Omav(mass={self.params.mass} kg, units=6, unit thrust max={self.params.unit_thrust_max:.1f} N)"
@@ -150,17 +153,26 @@ class Omav:
         speed = np.sqrt(np.hypot(f[:, 0], f[:, 1]) / (2.0 * self.params.k_f))
         return tilt, speed
 
-    def wrench(self, tilt: Any, speed_upper: Any, speed_lower: Any | None = None) -> np.ndarray:
-        """Body wrench [N, N m] of actuator states (forward model, rotor speeds may differ per pair)."""
-        tilt = np.asarray(tilt, dtype=float)
-        wu = np.asarray(speed_upper, dtype=float)
-        wl = wu if speed_lower is None else np.asarray(speed_lower, dtype=float)
+    def symbolic_wrench(self, tilt: Any, speed_upper: Any, speed_lower: Any) -> Any:
+        """Body wrench [N, N m] of actuator states as a CasADi expression (6-vectors in, 6-vector out):
+        thrust k_f ω² per rotor along d_k(α_k), arm moments, and each pair's net drag torque."""
         p = self.params
-        Tu, Tl = p.k_f * wu ** 2, p.k_f * wl ** 2
-        d = np.cos(tilt)[:, None] * [0.0, 0.0, 1.0] + np.sin(tilt)[:, None] * self.e_t
-        F = (Tu + Tl)[:, None] * d
-        drag = (-p.spin * (p.moment_const[0] * Tu - p.moment_const[1] * Tl))[:, None] * d
-        return np.concatenate([F.sum(0), (np.cross(self.positions, F) + drag).sum(0)])
+        f, t = ca.SX.zeros(3), ca.SX.zeros(3)
+        for k in range(6):
+            Tu, Tl = p.k_f * speed_upper[k] ** 2, p.k_f * speed_lower[k] ** 2
+            d = ca.cos(tilt[k]) * ca.DM([0.0, 0.0, 1.0]) + ca.sin(tilt[k]) * ca.DM(self.e_t[k])
+            F = (Tu + Tl) * d
+            f += F
+            t += ca.cross(ca.DM(self.positions[k]), F) - p.spin[k] * (p.moment_const[0] * Tu - p.moment_const[1] * Tl) * d
+        return ca.vertcat(f, t)
+
+    def wrench(self, tilt: Any, speed_upper: Any, speed_lower: Any | None = None) -> np.ndarray:
+        """Body wrench [N, N m] of actuator states (forward model; the rotors of a pair may differ)."""
+        wl = speed_upper if speed_lower is None else speed_lower
+        args = [np.asarray(v, dtype=float) for v in (tilt, speed_upper, wl)]
+        if any(a.shape != (6,) or not np.all(np.isfinite(a)) for a in args):
+            raise InputError("tilt and rotor speeds must be finite (6,) arrays")
+        return np.asarray(self._wrench_fun(*args)).ravel()
 
     def _result(self, x: np.ndarray, w: np.ndarray, status: str, method: str,
                 tilt_prev: np.ndarray | None = None) -> Allocation:

@@ -11,7 +11,8 @@ balance of the whole machine each RK4 stage:
 Actuators: each rotor a first-order lag to its clipped speed command; each tilt unit a first-order,
 rate-limited servo; each delta servo an internal PID with the XM430 torque–speed envelope
 (:mod:`qpsoft.sim.servo`). Gyroscopic and reaction effects of the rotors and tilt units on the
-airframe are not modelled. The whole step is one CasADi function (compiled to C when a compiler is
+airframe are not modelled, nor the servo rotors' own reaction (J_rotor·N ≈ 4e-6 kg m² per servo).
+The whole step is one CasADi function (compiled to C when a compiler is
 available, cached on disk), so one step costs tens of microseconds.
 """
 
@@ -172,14 +173,8 @@ class AerialPlant:
         g_B = ca.mtimes(R.T, ca.vertcat(0, 0, -u[U_G]))
         # actuator wrench (forward model of the tilt units, Sec. IV-A)
         tilt, wu, wl = x[TILT], x[WU], x[WL]
-        f_act, t_act = ca.SX.zeros(3), ca.SX.zeros(3)
-        for k in range(6):
-            Tu, Tl = op.k_f * wu[k] ** 2, op.k_f * wl[k] ** 2
-            d = ca.cos(tilt[k]) * ca.DM([0, 0, 1]) + ca.sin(tilt[k]) * ca.DM(self.omav.e_t[k])
-            F = (Tu + Tl) * d
-            f_act += F
-            t_act += ca.cross(ca.DM(self.omav.positions[k]), F) \
-                - op.spin[k] * (op.moment_const[0] * Tu - op.moment_const[1] * Tl) * d
+        w_act = self.omav.symbolic_wrench(tilt, wu, wl)
+        f_act, t_act = w_act[0:3], w_act[3:6]
         tau_m, dint = servo_torque(sv, u[U_QREF], q, qd, x[INT])
         # 9-DoF balance, affine in the accelerations
         acc = ca.SX.sym("acc", 9)
