@@ -312,15 +312,17 @@ class Delta:
 
     def ee_acceleration(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
         """p̈ = J q̈ + J̇ q̇ [m/s²] in F_D."""
-        return self.jacobian(q) @ np.asarray(qdd, dtype=float) + self.jacobian_dot(q, qd) @ np.asarray(qd)
+        qdd_ = np.array(_vec3(qdd, "qdd"))
+        return self.jacobian(q) @ qdd_ + self.jacobian_dot(q, qd) @ np.array(_vec3(qd, "qd"))
 
     def joint_motion(self, p: Any, pd: Any, pdd: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, q̇, q̈) realising an EE point p [m], velocity ṗ and acceleration p̈ in F_D:
         q̇ = J⁻¹ ṗ, q̈ = J⁻¹ (p̈ − J̇ q̇)."""
+        pd_, pdd_ = np.array(_vec3(pd, "pd")), np.array(_vec3(pdd, "pdd"))
         q = self.ik(p)
         J = self.jacobian(q)
-        qd = np.linalg.solve(J, np.asarray(pd, dtype=float))
-        qdd = np.linalg.solve(J, np.asarray(pdd, dtype=float) - self.jacobian_dot(q, qd) @ qd)
+        qd = np.linalg.solve(J, pd_)
+        qdd = np.linalg.solve(J, pdd_ - self.jacobian_dot(q, qd) @ qd)
         return q, qd, qdd
 
     # ------------------------------------------------------------------ inverse kinematics
