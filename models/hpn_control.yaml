@@ -43,7 +43,13 @@ arm:
 pra:
   kp: {value: 0.03, source: assumed,
     reason: "incremental PID (Eq. 13) gain on the error change [MPa/rad]; chosen on +60/-75 deg steps of the default plant's PRA from three arm shapes"}
-  ki: {value: 0.0015, source: assumed,
-    reason: "gain on the error [MPa/rad per cycle]: slow enough that breakaway (~0.4 N m) is crossed without stick-slip hunting"}
+  ki: {value: 0.004, source: assumed,
+    reason: "gain on the error [MPa/rad per cycle]: with the friction feed-forward below, fast enough to leave stiction within a few cycles without stick-slip hunting"}
   kd: {value: 0.05, source: assumed,
     reason: "gain on the second difference [MPa/rad]: damping for the low-friction rotor; larger values over-correct at 10 Hz when the arm is near vertical (low inertia)"}
+  friction_feedforward_Nm: {value: 0.3, source: assumed,
+    reason: "beyond the paper: the controller's estimate of the vane seal's Coulomb friction (~4 % of the 7.5 N m rating), added in the direction of the angle error so a small correction is not lost in stiction"}
+  friction_band_deg: {value: 0.5, source: assumed,
+    reason: "the feed-forward fades in as tanh(error / band): ~3x the angle noise, so noise alone cannot break the rotor free"}
+  handoff_deg: {value: 4.0, source: assumed,
+    reason: "beyond the paper: when global IK asks the PRA for less than this, the PRA holds and IK re-solves with theta_rot fixed, so the arm takes the remainder instead of the PRA stick-slipping (Sec. IV-A.1 names the problem)"}

@@ -161,8 +161,11 @@ class SoftArmController:
         self._free_est = self.arm.active_mask.copy()
         self._free_est[0] = 0.0
         self._free_ik = self.arm.torsion_mask.copy()
-        self._ik_nlp = PoseNLP(self.arm, self._free_ik, self.limits, self._ik_solver, p.rotation_weight,
-                               p.ik_regularization) if self._ik_kind == "nlp" else None
+        self._free_ik_hold = self._free_ik.copy()
+        self._free_ik_hold[0] = 0.0
+        self._ik_nlp, self._ik_nlp_hold = (
+            (PoseNLP(self.arm, free, self.limits, self._ik_solver, p.rotation_weight, p.ik_regularization)
+             for free in (self._free_ik, self._free_ik_hold)) if self._ik_kind == "nlp" else (None, None))
         self.pbks = PBKS(self.arm, p.pbks, cfg.pbks_mode, cfg.unwrap_phase, cfg.jacobian,
                          self._ik_solver if (cfg.pbks_mode == "exact" and self._ik_kind == "nlp") else None)
         self.allocator = ArmAllocator(self.arm, p.period, cfg.allocation, rotation_weight=p.rotation_weight)
@@ -170,7 +173,8 @@ class SoftArmController:
         self.pra_pid = IncrementalPID(p.pra_kp, p.pra_ki, p.pra_kd)
         pra = self.arm.params.pra
         self.P = np.zeros(12)
-        self.p_pra = np.array([pra.bias, pra.bias])
+        self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14)
+        self.p_pra_cmd = self.p_pra.copy()  # what was sent (state + friction feed-forward)
         self.T_goal: np.ndarray | None = None
         self.q_est: np.ndarray | None = None
         self.theta_ref: float | None = None
@@ -187,6 +191,7 @@ class SoftArmController:
                                                                 self.arm.params.p_max, "arm pressures"))
         self.p_pra = self._check_range(pra_pressures if pra_pressures is not None else [pra.bias, pra.bias], 2,
                                        pra.p_min, pra.p_max, "PRA pressures").copy()
+        self.p_pra_cmd = self.p_pra.copy()
         self.arm_pid.reset()
         self.pra_pid.reset()
         self.q_est = None
@@ -210,7 +215,7 @@ class SoftArmController:
 
     # ------------------------------------------------------------------ helpers
     def _hold(self, status: StepStatus) -> Command:
-        return Command(self.arm.inputs_to_pressures(self.P), self.p_pra.copy(), status)
+        return Command(self.arm.inputs_to_pressures(self.P), self.p_pra_cmd.copy(), status)
 
     @staticmethod
     def measurement_ok(m: Any) -> bool:
@@ -230,12 +235,16 @@ class SoftArmController:
             res = small_step_solve(self.jac, self.arm.q0.copy(), T_arm, self._free_est, self.est_settings)
         return res
 
-    def global_ik(self, q_n: np.ndarray, T_goal: np.ndarray) -> IterResult:
-        """IV-A.1: goal configuration q_g in the actuated subspace (Eq. 9), reinitialised from q_n."""
+    def global_ik(self, q_n: np.ndarray, T_goal: np.ndarray, hold_rot: bool = False) -> IterResult:
+        """IV-A.1: goal configuration q_g in the actuated subspace (Eq. 9), reinitialised from q_n.
+
+        ``hold_rot`` keeps θ_rot at its measured value (the PRA hand-off)."""
         if self._ik_nlp is not None:
-            return self._ik_nlp.solve(q_n, T_goal, self.ik_settings)
+            nlp = self._ik_nlp_hold if hold_rot else self._ik_nlp
+            return nlp.solve(q_n, T_goal, self.ik_settings)
         method = "pinv" if self._ik_kind == "pinv" else f"qp:{self._ik_solver}"
-        return small_step_solve(self.jac, q_n, T_goal, self._free_ik, self.ik_settings, method,
+        free = self._free_ik_hold if hold_rot else self._free_ik
+        return small_step_solve(self.jac, q_n, T_goal, free, self.ik_settings, method,
                                 self.limits if self._ik_kind == "qp" else None, self.params.rotation_weight,
                                 self.params.ik_regularization)
 
@@ -272,6 +281,12 @@ class SoftArmController:
         if self.preset.global_ik:
             tic = time.perf_counter()
             ik = self.global_ik(q_n, self.T_goal)
+            if 0.0 < abs(ik.q[0] - theta_n) < self.params.pra_handoff:
+                # a PRA increment this small would stick-slip: hold the PRA, the arm takes the rest
+                held = self.global_ik(q_n, self.T_goal, hold_rot=True)
+                if held.converged or lie.error_norms(held.residual) <= lie.error_norms(ik.residual):
+                    ik = held
+                    status.fallbacks.append("pra_handoff")
             status.ik_status, status.ik_iters, status.ik_converged = ik.status, ik.iterations, ik.converged
             status.ik_binding = ik.binding
             q_g = ik.q
@@ -319,10 +334,16 @@ class SoftArmController:
         status.timings["arm"] = time.perf_counter() - tic
         tic = time.perf_counter()
         theta_d = float(np.clip(theta_d, *stroke))
-        dP_rot = float(self.pra_pid(theta_d - theta_n))  # Eq. (13)
-        pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.arm.params.pra)  # Eq. (14)
+        e_rot = theta_d - theta_n
+        dP_rot = float(self.pra_pid(e_rot))  # Eq. (13)
+        pra_params = self.arm.params.pra
+        pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, pra_params)  # Eq. (14)
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
-        status.pra_clipped = pra_cmd.clipped
+        # friction feed-forward on top of the PID state (not integrated): breaks stiction for small e
+        ff = self.params.pra_friction_ff / pra_params.k_tau * float(np.tanh(e_rot / self.params.pra_friction_band))
+        sent = allocate_pra(pra_cmd.p_r, pra_cmd.p_l, ff, pra_params)
+        self.p_pra_cmd = np.array([sent.p_r, sent.p_l])
+        status.pra_clipped = pra_cmd.clipped or sent.clipped
         status.timings["pra"] = time.perf_counter() - tic
         self.last = {"theta_d": theta_d, "e_arm": e, "q_n": q_n}
         return self._hold(status)

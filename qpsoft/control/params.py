@@ -51,6 +51,9 @@ class ControlParams:
     pra_kp: float  # [Pa/rad] Eq. (13)
     pra_ki: float
     pra_kd: float
+    pra_friction_ff: float  # [N·m] friction feed-forward (0: off), beyond the paper
+    pra_friction_band: float  # [rad] error over which the feed-forward fades in (tanh)
+    pra_handoff: float  # [rad] PRA goal increments below this are handed to the arm (0: off)
     source: str = ""
 
 
@@ -90,5 +93,8 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_kp=r.scalar("pra.kp", lo=0.0) * MPA,
         pra_ki=r.scalar("pra.ki", lo=0.0) * MPA,
         pra_kd=r.scalar("pra.kd", lo=0.0) * MPA,
+        pra_friction_ff=r.scalar("pra.friction_feedforward_Nm", lo=0.0),
+        pra_friction_band=np.radians(r.scalar("pra.friction_band_deg", positive=True)),
+        pra_handoff=np.radians(r.scalar("pra.handoff_deg", lo=0.0)),
         source=str(path),
     )

@@ -81,19 +81,30 @@ class InitialState:
 
 
 def sample_targets(cfg: Table2Config) -> list[np.ndarray]:
-    """Reachable target poses of the plant (seeded), at least ``min_distance_mm`` from the start."""
+    """Target poses (seeded): reachable by the plant, at least ``min_distance_mm`` from the start,
+    and reached by the controller model's bounded global IK from the start configuration.
+
+    The last filter stands in for the paper's hand-guided target set (poses the arm was physically
+    moved through): it drops plant poses that the controller's kinematic model places beyond its
+    limits or on another IK branch than the one reachable from the start.
+    """
+    from ..control.planning import plan_target
     from ..sim.workspace import sample_workspace
 
     T0 = lie.pose_from_user(INITIAL_POSE)
+    arm = _arm()
+    q_start = plan_target(arm, T0, restarts=0).q
     lim = np.radians(cfg.theta_range_deg)
     out: list[np.ndarray] = []
     batch = 0
     while len(out) < cfg.n_targets:
         ws = sample_workspace(4 * cfg.n_targets, seed=cfg.seed * 1000 + batch, modes=("uniform",))
         for T, th in zip(ws.T_world_ee, ws.theta_rot):
-            if abs(th - 0.5 * sum(HPNArm.from_yaml().params.pra.stroke)) > lim:
+            if abs(th - 0.5 * sum(arm.params.pra.stroke)) > lim:
                 continue
             if np.linalg.norm(T[:3, 3] - T0[:3, 3]) * 1e3 < cfg.min_distance_mm:
+                continue
+            if not plan_target(arm, T, q_start=q_start, restarts=0, tol_mm=1.0, tol_deg=0.5).reachable:
                 continue
             out.append(T)
             if len(out) == cfg.n_targets:
