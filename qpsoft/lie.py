@@ -215,6 +215,16 @@ def pose_to_user(T: Any) -> np.ndarray:
     return np.concatenate([T[:3, 3] * 1e3, np.degrees(_log_so3_unchecked(T[:3, :3]))])
 
 
+def wrap_angle(a: float) -> float:
+    """Wrap an angle [rad] to (−π, π]."""
+    return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
+
+
+def unwrap_to(angle: float, reference: float) -> float:
+    """The branch of ``angle`` (mod 2π) nearest ``reference`` [rad]: continuity across a branch cut."""
+    return reference + wrap_angle(angle - reference)
+
+
 # ----------------------------------------------------------------------------- CasADi twins
 def ca_hat(w: Any) -> Any:
     """Symbolic :func:`hat`."""

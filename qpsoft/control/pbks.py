@@ -26,20 +26,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..lie import unwrap_to
 from ..robots.hpn import TORSION_IDX_ARM, HPNArm
 from ..solvers import NLPSolver
 from .iterative import IterativeSettings, JacobianSource, small_step_solve
 from .params import PBKSSettings
-
-
-def wrap(a: float) -> float:
-    """Wrap an angle to (−π, π]."""
-    return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
-
-
-def unwrap_to(angle: float, reference: float) -> float:
-    """The branch of ``angle`` (mod 2π) nearest ``reference``."""
-    return reference + wrap(angle - reference)
 
 
 def kappa(delta: float, d: float, eps: float, k_min: float) -> float:

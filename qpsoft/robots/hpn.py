@@ -360,6 +360,11 @@ class HPNArm:
         """Arm phase Φ(q_arm) = atan2(T_x, T_y) of the arm-relative tip position, from +y toward +x [rad]."""
         return float(self._all(self.full_q(q_arm))[_SL_PHI][0])
 
+    def phase_unwrapped(self, q_arm: Any, reference: float) -> float:
+        """Φ(q_arm) on the branch nearest ``reference`` [rad]: continuous across the −y cut of atan2,
+        which the paper's principal value is not (Sec. IV-A.2)."""
+        return lie.unwrap_to(self.phase(q_arm), reference)
+
     def phase_gradient(self, q_arm: Any) -> tuple[float, np.ndarray]:
         """(Φ, ∂Φ/∂q_arm (20,)) in one call."""
         out = self._all(self.full_q(q_arm))

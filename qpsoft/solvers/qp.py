@@ -114,9 +114,21 @@ class QPSolution:
     extras: dict[str, Any] = field(default_factory=dict)
 
 
+def _osqp_polish_key() -> str:
+    """OSQP renamed 'polish' to 'polishing' in 1.0."""
+    try:
+        import osqp
+
+        return "polish" if str(getattr(osqp, "__version__", "1")).startswith("0.") else "polishing"
+    except ImportError:  # pragma: no cover
+        return "polishing"
+
+
+_POLISH = _osqp_polish_key()
+
 # tight defaults so every solver returns the same answer to ~1e-7 (overridable per call)
 _SOLVER_DEFAULTS: dict[str, dict[str, Any]] = {
-    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True, "max_iter": 40000, "verbose": False},
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, _POLISH: True, "max_iter": 40000, "verbose": False},
     "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
     "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9, "verbose": False},
 }
@@ -182,7 +194,8 @@ class WarmOSQP:
         P, q, C, lo, hi = self._stack(problem)
         self._P_pattern = P
         self._C_pattern = C
-        opts = dict(verbose=False, eps_abs=1e-8, eps_rel=1e-8, polish=True, warm_starting=True, max_iter=20000)
+        opts: dict[str, Any] = dict(verbose=False, eps_abs=1e-8, eps_rel=1e-8, warm_starting=True, max_iter=20000)
+        opts[_POLISH] = True
         opts.update(settings)
         self._solver = osqp.OSQP()
         self._solver.setup(P=P, q=q, A=C, l=lo, u=hi, **opts)
