@@ -1,0 +1,94 @@
+"""Table II machinery: metrics on synthetic series, and a short end-to-end run of the protocol."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from qpsoft.control.controller import SolverConfig
+from qpsoft.errors import InputError
+from qpsoft.experiments.metrics import mean_std, overshoot, steady_state, threshold_time, trial_metrics
+from qpsoft.experiments.table2 import PAPER_TABLE2, Table2Config, markdown_table, run_table2, write_outputs
+
+
+def test_overshoot_is_clipped_at_zero_and_measured_from_t0():
+    assert overshoot(np.array([10.0, 8.0, 3.0])) == 0.0
+    assert overshoot(np.array([10.0, 14.0, 3.0])) == pytest.approx(4.0)
+
+
+def test_steady_state_averages_the_final_window():
+    t = np.arange(0, 30.01, 0.1)
+    e = np.where(t > 25.0, 2.0, 100.0)
+    assert steady_state(t, e, 5.0) == pytest.approx(2.0)
+
+
+def test_threshold_time_needs_both_curves_to_enter_and_stay():
+    t = np.arange(0, 10.01, 1.0)
+    p = np.array([60, 40, 40, 60, 40, 40, 40, 40, 40, 40, 40], float)  # re-enters at t = 4
+    r = np.array([20, 5, 5, 5, 5, 5, 12, 5, 5, 5, 5], float)  # leaves again at t = 6
+    assert threshold_time(t, p, r, 50.0, 10.0) == pytest.approx(7.0)
+    assert threshold_time(t, p * 10, r, 50.0, 10.0) == float("inf")
+
+
+def test_failure_criteria_at_30_s():
+    t = np.arange(0, 30.01, 0.1)
+    m = trial_metrics(t, np.full(t.size, 4.0), np.full(t.size, 1.5))
+    assert not m.fail_5mm_2deg and m.fail_2mm_1deg
+    m = trial_metrics(t, np.full(t.size, 6.0), np.full(t.size, 0.5))
+    assert m.fail_5mm_2deg
+
+
+def test_mean_std_is_the_sample_std():
+    m, s = mean_std(np.array([1.0, 2.0, 3.0]))
+    assert (m, s) == (pytest.approx(2.0), pytest.approx(1.0))
+
+
+def test_bad_configs_are_rejected():
+    with pytest.raises(InputError):
+        Table2Config(n_targets=0)
+    with pytest.raises(InputError):
+        Table2Config(presets=("full", "nonsense"))
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    cfg = Table2Config(n_targets=2, seed=3, presets=("full", "incremental"), regulation_s=6.0, return_s=1.0,
+                       settle_s=25.0)
+    return run_table2(cfg, workers=1, progress=False)
+
+
+def test_short_protocol_runs_and_reports_every_trial(short_run, tmp_path):
+    res = short_run
+    assert len(res.trials) == 4
+    s = res.summary()
+    for p in ("full", "incremental"):
+        assert s[p]["n"] == 2
+        assert np.isfinite(s[p]["overshoot_mm"]) and s[p]["steady_mm"][0] >= 0.0
+    for tr in res.trials:
+        assert tr["t"][0] == 0.0 and tr["t"].size == tr["e_pos_mm"].size == 61
+        # regulation makes progress from the initial error on the default plant
+        assert tr["e_pos_mm"][-1] < tr["e_pos_mm"][0]
+    paths = write_outputs(res, tmp_path)
+    doc = json.loads(paths["json"].read_text())
+    assert set(doc["ours"]) == {"full", "incremental"} and doc["paper"]["full"]["failures"] == 0
+    assert paths["fig"].stat().st_size > 1000
+    lines = paths["trials"].read_text().splitlines()
+    assert len(lines) == 1 + 4
+    assert "8.06" in markdown_table(res)  # the paper's value sits beside ours
+
+
+def test_results_do_not_depend_on_worker_count(short_run):
+    cfg = short_run.config
+    again = run_table2(Table2Config(**{**cfg.__dict__, "presets": ("full",)}), workers=2, progress=False)
+    a = {tr["target"]: tr["e_pos_mm"] for tr in short_run.by_preset("full")}
+    b = {tr["target"]: tr["e_pos_mm"] for tr in again.by_preset("full")}
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+
+
+def test_paper_values_are_the_published_table():
+    assert PAPER_TABLE2["no_pbks"]["overshoot_mm"] == 211.51
+    assert PAPER_TABLE2["torsion_free"]["failures"] == 16 and PAPER_TABLE2["incremental"]["failures"] == 13
+    assert SolverConfig().ik.startswith("qp:")
