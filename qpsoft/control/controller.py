@@ -179,6 +179,7 @@ class SoftArmController:
         self.q_est: np.ndarray | None = None
         self.theta_ref: float | None = None
         self._goal_fresh = False
+        self._arm_saturated = False
         self.last: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ set-up
@@ -197,6 +198,7 @@ class SoftArmController:
         self.q_est = None
         self.theta_ref = None
         self._goal_fresh = True
+        self._arm_saturated = False
 
     @staticmethod
     def _check_range(x: Any, n: int, lo: float, hi: float, name: str) -> np.ndarray:
@@ -281,8 +283,9 @@ class SoftArmController:
         if self.preset.global_ik:
             tic = time.perf_counter()
             ik = self.global_ik(q_n, self.T_goal)
-            if 0.0 < abs(ik.q[0] - theta_n) < self.params.pra_handoff:
+            if 0.0 < abs(ik.q[0] - theta_n) < self.params.pra_handoff and not self._arm_saturated:
                 # a PRA increment this small would stick-slip: hold the PRA, the arm takes the rest
+                # (unless the arm's pressures already saturate: then only the PRA can help)
                 held = self.global_ik(q_n, self.T_goal, hold_rot=True)
                 if held.converged or lie.error_norms(held.residual) <= lie.error_norms(ik.residual):
                     ik = held
@@ -329,6 +332,7 @@ class SoftArmController:
         alloc = self.allocator.allocate(self.P, dq_arm, J_arm, v_arm)  # Eq. (12)
         self.P = alloc.P
         status.arm_clipped, status.arm_scale = alloc.clipped, alloc.scale
+        self._arm_saturated = alloc.clipped
         if alloc.fallback:
             status.fallbacks.append("allocation_qp_failed_pinv_used")
         status.timings["arm"] = time.perf_counter() - tic
