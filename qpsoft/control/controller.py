@@ -144,7 +144,7 @@ class SoftArmController:
                  solvers: SolverConfig | None = None) -> None:
         self.preset = get_preset(preset)
         base = arm if arm is not None else HPNArm.from_yaml()
-        self.arm = base if (self.preset.torsion and base.torsion) else (base if not base.torsion else base.torsion_free())
+        self.arm = base.torsion_free() if (base.torsion and not self.preset.torsion) else base
         self.params = params if params is not None else load_control_params()
         self.solvers = solvers if solvers is not None else SolverConfig()
         cfg = self.solvers
