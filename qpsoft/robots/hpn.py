@@ -250,6 +250,7 @@ class HPNArm:
         self._all = FastFunction(ca.Function(f"{tag}_all", [q], [packed]))
         self._fk_fast = FastFunction(ca.Function(f"{tag}_fk_fast", [q], [ca.densify(ca.vec(T))]))
         self.backend = self._all.backend
+        self._batch: dict[int, ca.Function] = {}
         self.torsion_mask = np.ones(NQ)
         self.torsion_mask[TORSION_IDX] = 0.0
         self.active_mask = np.ones(NQ) if torsion else self.torsion_mask.copy()
@@ -352,8 +353,11 @@ class HPNArm:
         if not np.all(np.isfinite(Q)):
             raise InputError("Q contains NaN or inf")
         n = Q.shape[0]
-        out = np.asarray(self._fk.map(n, "serial")(Q.T))  # (4, 4N)
-        return out.reshape(4, n, 4).transpose(1, 0, 2)
+        mapped = self._batch.get(n)
+        if mapped is None:  # the compiled FK mapped over n columns, built once per batch size
+            mapped = self._batch[n] = self._fk_fast.function.map(n, "serial")
+        out = np.asarray(mapped(Q.T))  # (16, N): vec(T) per column
+        return out.T.reshape(n, 4, 4).transpose(0, 2, 1)
 
     # ------------------------------------------------------------------ phase (Eq. 10)
     def phase(self, q_arm: Any) -> float:
