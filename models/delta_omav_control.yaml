@@ -1,0 +1,49 @@
+# System A controller settings (seed 001, Sec. III): delta servo IK (Eq. 6) / velocity mode (Eq. 7-8)
+# and the base inverse dynamics + PID with the coupling feed-forward (Eq. 10-13).
+# The paper gives the structure and the 200 Hz rate; it publishes no gains or filter settings, so those
+# are ours (assumed), chosen once on the default plant and shared by every experiment and arm mode.
+name: delta_omav_control
+
+rate_hz: {value: 200.0, source: paper, reason: "Sec. V-A: state estimation, control and servo feedback at 200 Hz"}
+
+base:
+  # Eq. (11): per-axis PID on the base pose error, as accelerations (the gains multiply e_B of Eq. 12-13)
+  kp_position_s2: {value: [36.0, 36.0, 36.0], source: assumed,
+    reason: "6 rad/s position bandwidth, well below the ~30 rad/s of the rotor and tilt lags"}
+  kd_position_s: {value: [10.8, 10.8, 10.8], source: assumed, reason: "damping ratio 0.9 at 6 rad/s"}
+  ki_position_s3: {value: [20.0, 20.0, 20.0], source: assumed,
+    reason: "removes a 10 N push in about 2 s while keeping the PID phase margin above 45 deg"}
+  kp_attitude_s2: {value: [144.0, 144.0, 144.0], source: assumed,
+    reason: "12 rad/s attitude bandwidth: twice the position loop, below the actuator lags"}
+  kd_attitude_s: {value: [21.6, 21.6, 21.6], source: assumed, reason: "damping ratio 0.9 at 12 rad/s"}
+  ki_attitude_s3: {value: [60.0, 60.0, 60.0], source: assumed,
+    reason: "removes the arm's CoM torque offset in about 2 s"}
+  integral_limit_linear_m_s2: {value: 4.0, source: assumed,
+    reason: "anti-windup: the integral may contribute at most this acceleration (10 N push is 2 m/s^2)"}
+  integral_limit_angular_rad_s2: {value: 20.0, source: assumed,
+    reason: "anti-windup: at most this angular acceleration (covers the arm's CoM torque with margin)"}
+
+arm:
+  nominal_point_m: {value: [0.0, 0.0, 0.24], source: assumed,
+    reason: "EE point in F_D at the centre of the heights where a 0.2 m cube fits (Delta.cube_centre_range: 0.234-0.244 m)"}
+  kp_velocity_mode_s: {value: [40.0, 40.0, 40.0], source: assumed,
+    reason: "K_P^D of Eq. (7): 40 rad/s per rad corrects joint drift within a few 5 ms cycles"}
+  projection_iterations: {value: 30, source: assumed,
+    reason: "bisection steps projecting an unreachable EE target onto the workspace boundary (1e-9 of the segment)"}
+
+estimation:
+  # Sec. III-B: accelerations come from the accelerometer and from differentiated gyro and servo rates,
+  # low-pass filtered (the delay the paper blames for the loss of compensation near 2 Hz)
+  accel_cutoff_hz: {value: 10.0, source: assumed,
+    reason: "second-order Butterworth cutoff on accelerometer and differentiated rates: noise ~1 rad/s^2, 2 Hz phase lag ~17 deg"}
+
+compensation:
+  mode: measured   # none (delta = 0), static (arm weight only), measured (paper), reference (planned accelerations)
+  model: simplified  # arm body set used for delta: simplified (Sec. II-B) or complete
+
+allocation:
+  method: qp       # pinv or qp
+  solver: daqp     # any qpsolvers name installed here
+  # true adds the tilt-rate sectors of Omav.allocate_qp; with estimate noise the sectors bind every few
+  # cycles and the exact wrench is then met by near-zero rotor speeds the motors cannot follow, so off
+  tilt_rate_limit: false
