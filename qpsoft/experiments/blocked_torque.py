@@ -1,0 +1,266 @@
+"""Fig. 10 of seed 000: blocked-output roll torque with the end effector locked.
+
+Protocol (Sec. V-B.2): the arm is brought to a bent posture whose tool axis makes the deflection
+angle β with the world z-axis; the end effector is then fixed to the ground (plant ``lock_end``)
+and the roll torque it exerts on the fixture about the tool axis is read from the constraint's
+reaction wrench. From t = 0 the controller follows discretised references of a 60° roll command at
+6°/s (6° goal steps every second), holds the last one, and the torque is read at t = 15 s.
+
+* (a) β ∈ {0, 45, 90, 135}°: the full framework, and a PRA-only baseline: arm chambers vented
+  after locking, PRA differential ramped over the same 10 s to its saturation (0.45 MPa → 7.5 N·m).
+* (b) β = 90° on a slightly more distal posture: full framework vs the torsion-free model,
+  ``n_trials`` trials each (noise seeds), mean ± std of the torque time series.
+
+Postures: per-segment bending β/4 about the arm's x-axis (tool tilting towards +y) at a common
+extension fraction, projected onto the controller model's reachable set (:func:`plan_target`).
+Each posture is reached from the Table II settled start with the preset under test (the full
+framework for the baseline) and locked once the error has stayed below 1 mm / 0.5° for 1 s.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import lie
+from ..control.controller import SolverConfig
+from ..control.planning import plan_target
+from ..control.runner import run_closed_loop
+from ..errors import InputError
+from .fig8 import parallel_map, pyplot, settle_at, start_from, write_json
+from .roll import track_roll
+from .table2 import INITIAL_POSE, InitialState, _arm
+
+#: Fig. 10 numbers stated in Sec. V-B.2 (torques [N·m] at t = 15 s).
+PAPER_FIG10: dict[str, Any] = {
+    "beta_deg": [0, 45, 90, 135],
+    "pra_only_at_0_Nm": 7.5,
+    "full_min_Nm": 6.0,
+    "full_at_45_Nm": 10.5,
+    "ratio_full_to_pra_only": [1.01, 1.78, 2.13, 2.53],
+    "torsion_free_at_90_Nm": "< ~3, fluctuating",
+    "full_at_90_Nm_b": "~10",
+}
+MODES = ("full", "torsion_free", "pra_only")
+
+
+def deflection_pose(beta_deg: float, extension: float = 0.3) -> np.ndarray:
+    """A reachable pose (4×4 [m]) whose tool axis is ``beta_deg`` [deg] from the world z-axis.
+
+    Built from equal bending β/4 per segment about x at the common ``extension`` fraction of the
+    elongation range, then projected on the model's reachable set (nearest pose of bounded IK)."""
+    if not 0.0 <= beta_deg <= 180.0 or not 0.0 <= extension <= 1.0:
+        raise InputError("beta must lie in [0, 180] deg and extension in [0, 1]")
+    arm = _arm()
+    lim = arm.configuration_limits()
+    q = arm.q0.copy()
+    for i in range(len(arm.params.length)):
+        b = 1 + 5 * i
+        for col in (b, b + 4):
+            q[col] = lim.lb[col] + extension * (lim.ub[col] - lim.lb[col])
+        q[b + 1] = -np.radians(beta_deg) / len(arm.params.length)
+    return plan_target(arm, arm.fk(q), q_start=q, restarts=0).T_nearest
+
+
+def tool_axis_torque(truth: Any, axis: np.ndarray) -> float:
+    """Roll torque [N·m] the locked end effector exerts on its fixture about the unit ``axis`` (world)."""
+    return float(np.asarray(truth.reaction_wrench)[3:] @ axis)
+
+
+@dataclass(frozen=True)
+class BlockedConfig:
+    """Settings of one Fig. 10 run (defaults: the paper's protocol)."""
+
+    betas_deg: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0)
+    extension_a: float = 0.3  # posture sweep (a): closer to the base
+    extension_b: float = 0.5  # comparison (b): slightly more distal
+    roll_deg: float = 60.0
+    rate_deg_s: float = 6.0
+    step_deg: float = 6.0
+    t_read_s: float = 15.0
+    n_trials: int = 5
+    seed: int = 0
+    settle_s: float = 40.0
+    start_settle_s: float = 40.0
+    plant: str = "default"
+    solvers: SolverConfig = field(default_factory=SolverConfig)
+
+    def __post_init__(self) -> None:
+        if self.t_read_s < self.roll_deg / self.rate_deg_s:
+            raise InputError("t_read_s must cover the roll command")
+        if self.n_trials < 1 or self.settle_s <= 0:
+            raise InputError("n_trials >= 1 and settle_s > 0 are required")
+
+
+def establish_and_lock(plant: Any, ctrl: Any, T_goal: np.ndarray, settle_s: float, tol_mm: float = 1.0,
+                       tol_deg: float = 0.5, hold_s: float = 1.0) -> tuple[float, float]:
+    """Regulate to ``T_goal`` until the error stays below the tolerances for ``hold_s`` (at most
+    ``settle_s`` [s]), then lock the end. Returns the true (mm, deg) error at the lock."""
+    period = ctrl.params.period
+    inside = 0
+    for _ in range(int(round(settle_s / period))):
+        tr = run_closed_loop(ctrl, plant, T_goal, period)
+        inside = inside + 1 if (tr.err_pos_mm[-1] < tol_mm and tr.err_rot_deg[-1] < tol_deg) else 0
+        if inside * period >= hold_s:
+            break
+    plant.lock_end()
+    return lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))
+
+
+def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str, int]) -> dict[str, Any]:
+    """One blocked-output test: posture β [deg] at ``extension``, ``mode`` in MODES, seed index ``i``."""
+    cfg, init, beta, extension, mode, i = task
+    preset = "full" if mode == "pra_only" else mode
+    T_b = deflection_pose(beta, extension)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 10, int(round(beta)), int(round(extension * 100)), i],
+                             0.0, preset, cfg.solvers)
+    lock_err = establish_and_lock(plant, ctrl, T_b, cfg.settle_s)
+    axis = plant.truth().T_world_ee[:3, 2].copy()
+    t_lock = plant.t
+    log: dict[str, list[float]] = {"t": [], "tau": [], "theta": [], "tau_pra": []}
+
+    def record(p: Any) -> None:
+        tr = p.truth()
+        log["t"].append(tr.t - t_lock)
+        log["tau"].append(tool_axis_torque(tr, axis))
+        log["theta"].append(float(np.degrees(tr.theta_rot)))
+        log["tau_pra"].append(float(tr.pra_torque_Nm))
+
+    n = int(round(cfg.t_read_s / ctrl.params.period))
+    if mode == "pra_only":
+        pra = _arm().params.pra
+        ramp_s = cfg.roll_deg / cfg.rate_deg_s
+        for k in range(n):
+            dp = pra.p_max * min(1.0, (k + 1) * ctrl.params.period / ramp_s)
+            p_r = min(pra.p_max, pra.bias + dp / 2)
+            p_l = max(pra.p_min, pra.bias - dp / 2)
+            plant.command(np.zeros(16), np.array([p_r, p_l]))
+            plant.advance(ctrl.params.period)
+            record(plant)
+    else:
+        t_roll = cfg.roll_deg / cfg.rate_deg_s
+        track_roll(ctrl, plant, T_b, 0.0, cfg.roll_deg, cfg.rate_deg_s, cfg.step_deg,
+                   hold_s=max(0.0, cfg.t_read_s - t_roll), on_cycle=record)
+    t = np.array(log["t"])
+    tau = np.array(log["tau"])
+    k = int(np.argmin(np.abs(t - cfg.t_read_s)))
+    late = t >= cfg.t_read_s - 5.0
+    return {"beta_deg": beta, "extension": extension, "mode": mode, "trial": i, "t": t, "tau": tau,
+            "theta_deg": np.array(log["theta"]), "tau_pra": np.array(log["tau_pra"]),
+            "tau_at_read": float(tau[k]), "tau_pra_at_read": float(log["tau_pra"][k]),
+            "tau_late_std": float(np.std(tau[late])), "lock_error": lock_err}
+
+
+@dataclass
+class BlockedResult:
+    config: BlockedConfig
+    trials: list[dict[str, Any]]
+
+    def select(self, mode: str, beta: float, extension: float) -> list[dict[str, Any]]:
+        return [tr for tr in self.trials if tr["mode"] == mode and tr["beta_deg"] == beta
+                and tr["extension"] == extension]
+
+    def summary(self) -> dict[str, Any]:
+        """(a) torque at t_read per β for the full framework and the PRA-only baseline and their
+        ratio; (b) mean ± std over trials for full and torsion-free at β = 90°."""
+        cfg = self.config
+        a = []
+        for b in cfg.betas_deg:
+            full = self.select("full", b, cfg.extension_a)
+            base = self.select("pra_only", b, cfg.extension_a)
+            tf, tb = (full[0]["tau_at_read"] if full else float("nan")), (base[0]["tau_at_read"] if base else float("nan"))
+            a.append({"beta_deg": b, "full_Nm": tf, "pra_only_Nm": tb, "ratio": tf / tb if tb else float("nan"),
+                      "full_lock_error": full[0]["lock_error"] if full else None,
+                      "pra_only_pneumatic_Nm": base[0]["tau_pra_at_read"] if base else float("nan")})
+        b_out = {}
+        for mode in ("full", "torsion_free"):
+            trs = self.select(mode, 90.0, cfg.extension_b)
+            if trs:
+                x = np.array([tr["tau_at_read"] for tr in trs])
+                b_out[mode] = {"mean_Nm": float(x.mean()), "std_Nm": float(x.std(ddof=1)) if x.size > 1 else 0.0,
+                               "n": int(x.size), "mean_late_fluctuation_Nm": float(np.mean([tr["tau_late_std"] for tr in trs])),
+                               "lock_errors": [tr["lock_error"] for tr in trs]}
+        return {"a": a, "b": b_out}
+
+
+def run_fig10(cfg: BlockedConfig, workers: int | None = None, progress: bool = True,
+              parts: tuple[str, ...] = ("a", "b")) -> BlockedResult:
+    """Settle the common start once, then every (a) and (b) test in the process pool."""
+    init = settle_at(lie.pose_from_user(INITIAL_POSE), [cfg.seed, 999_999, 0], cfg.start_settle_s, cfg.plant,
+                     cfg.solvers)
+    tasks: list[Any] = []
+    if "a" in parts:
+        tasks += [(cfg, init, b, cfg.extension_a, m, 0) for b in cfg.betas_deg for m in ("full", "pra_only")]
+    if "b" in parts:
+        tasks += [(cfg, init, 90.0, cfg.extension_b, m, i) for m in ("full", "torsion_free") for i in range(cfg.n_trials)]
+    return BlockedResult(cfg, parallel_map(run_blocked_trial, tasks, workers, progress, "Fig. 10 tests"))
+
+
+def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
+    """Write torque.csv (every time series), fig10.json, fig10.md and fig10.png into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {k: out / v for k, v in (("csv", "torque.csv"), ("json", "fig10.json"), ("md", "fig10.md"),
+                                       ("fig", "fig10.png"))}
+    with open(paths["csv"], "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["mode", "beta_deg", "extension", "trial", "t_s", "tau_axis_Nm", "tau_pra_Nm", "theta_rot_deg"])
+        for tr in result.trials:
+            for k in range(tr["t"].size):
+                w.writerow([tr["mode"], tr["beta_deg"], tr["extension"], tr["trial"], f"{tr['t'][k]:.2f}",
+                            f"{tr['tau'][k]:.4f}", f"{tr['tau_pra'][k]:.4f}", f"{tr['theta_deg'][k]:.3f}"])
+    s = result.summary()
+    write_json(paths["json"], {"config": asdict(result.config), "ours": s, "paper": PAPER_FIG10,
+                               "trials": [{k: v for k, v in tr.items() if k not in ("t", "tau", "theta_deg", "tau_pra")}
+                                          for tr in result.trials]})
+    cfg = result.config
+    lines = ["# Fig. 10: blocked-output roll torque (ours beside the paper's)", "",
+             f"Torque about the tool axis at t = {cfg.t_read_s:g} s after a {cfg.roll_deg:g}° roll command at "
+             f"{cfg.rate_deg_s:g}°/s.", "", "## (a) posture sweep", "",
+             "| β [°] | full [N·m] | PRA-only [N·m] | ratio (ours / paper) | lock error [mm, °] |", "|---|---|---|---|---|"]
+    ratios = dict(zip(PAPER_FIG10["beta_deg"], PAPER_FIG10["ratio_full_to_pra_only"]))
+    for row in s["a"]:
+        pr = ratios.get(int(row["beta_deg"]))
+        le = row["full_lock_error"]
+        lines.append(f"| {row['beta_deg']:g} | {row['full_Nm']:.2f} | {row['pra_only_Nm']:.2f} | {row['ratio']:.2f} / "
+                     f"{pr if pr is not None else '–'} | {'' if le is None else f'{le[0]:.2f}, {le[1]:.2f}'} |")
+    lines += ["", f"Paper: PRA-only {PAPER_FIG10['pra_only_at_0_Nm']} N·m at β = 0 decreasing with β; full > "
+              f"{PAPER_FIG10['full_min_Nm']} N·m at every β, {PAPER_FIG10['full_at_45_Nm']} N·m at 45°.", "",
+              "## (b) β = 90°, full vs torsion-free", "", "| preset | torque mean ± std [N·m] | fluctuation (std over the last 5 s) [N·m] | paper |",
+              "|---|---|---|---|"]
+    for mode, paper in (("full", PAPER_FIG10["full_at_90_Nm_b"]), ("torsion_free", PAPER_FIG10["torsion_free_at_90_Nm"])):
+        r = s["b"].get(mode)
+        if r:
+            lines.append(f"| {mode} | {r['mean_Nm']:.2f} ± {r['std_Nm']:.2f} (n = {r['n']}) | "
+                         f"{r['mean_late_fluctuation_Nm']:.3f} | {paper} |")
+    paths["md"].write_text("\n".join(lines) + "\n", encoding="utf-8")
+    plt = pyplot()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    for b in cfg.betas_deg:
+        for mode, ls in (("full", "-"), ("pra_only", ":")):
+            for tr in result.select(mode, b, cfg.extension_a):
+                ax[0].plot(tr["t"], tr["tau"], ls=ls, label=f"{mode}, β = {b:g}°")
+    ax[0].axvline(cfg.t_read_s, color="k", lw=0.6)
+    ax[0].set_title("(a) posture sweep")
+    for mode in ("full", "torsion_free"):
+        trs = result.select(mode, 90.0, cfg.extension_b)
+        if not trs:
+            continue
+        Y = np.array([tr["tau"] for tr in trs])
+        mu, sd = Y.mean(axis=0), Y.std(axis=0, ddof=1) if len(trs) > 1 else np.zeros(Y.shape[1])
+        line, = ax[1].plot(trs[0]["t"], mu, label=f"{mode} (n = {len(trs)})")
+        ax[1].fill_between(trs[0]["t"], mu - sd, mu + sd, color=line.get_color(), alpha=0.25, lw=0)
+    ax[1].set_title("(b) β = 90°, mean ± std")
+    for a in ax:
+        a.set_xlabel("time since lock [s]")
+        a.set_ylabel("roll torque about tool axis [N·m]")
+        a.grid(True, alpha=0.3)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(paths["fig"], dpi=120)
+    plt.close(fig)
+    return paths
