@@ -47,3 +47,35 @@ allocation:
   # true adds the tilt-rate sectors of Omav.allocate_qp; with estimate noise the sectors bind every few
   # cycles and the exact wrench is then met by near-zero rotor speeds the motors cannot follow, so off
   tilt_rate_limit: false
+
+# Protocols of the Sec. V experiments (qpsoft.experiments.aerial). The paper fixes the shapes and sizes;
+# durations, windows and the excitation of the validation run are not given, so those are ours.
+experiments:
+  seed: {value: 0, source: assumed, reason: "base seed of every experiment's noise (each run offsets it)"}
+  disturbance:
+    pitch_max_deg: {value: 45.0, source: paper, reason: "Sec. V-B.1: base pitching arc up to 45 deg"}
+    force_N: {value: 10.0, source: paper, reason: "Sec. V-B.1: 10 N virtual force on the base along x of F_W"}
+    phases_s: {value: [2.0, 8.0, 8.0, 8.0, 4.0], source: assumed,
+      reason: "hover, pitch up, hold at 45 deg, pitch down, hold (Fig. 5 spans about 30 s)"}
+    force_windows_s: {value: [[4.0, 7.0], [12.0, 15.0], [20.0, 23.0]], source: assumed,
+      reason: "one 3 s push while pitching up, one at 45 deg, one pitching down (Fig. 5 red blocks)"}
+  cube:
+    edge_m: {value: 0.1, source: paper, reason: "Sec. V-B.2: edges of a 0.1 m cube"}
+    edge_times_s: {value: [1.0, 0.5], source: paper, reason: "Sec. V-B.2: 1 s and 0.5 s per edge, stopping at each vertex"}
+    settle_s: {value: 2.0, source: assumed, reason: "hover before the first edge"}
+  chirp:
+    f_start_hz: {value: 0.5, source: paper, reason: "Sec. V-C.2: chirp from 0.5 Hz"}
+    f_end_hz: {value: 2.0, source: paper, reason: "Sec. V-C.2: chirp to 2 Hz"}
+    amplitude_m: {value: 0.1, source: paper, reason: "Sec. V-C.2: 0.1 m amplitude"}
+    duration_s: {value: 20.0, source: assumed, reason: "linear sweep duration (Fig. 9 spans about 20 s)"}
+    ramp_s: {value: 1.0, source: assumed, reason: "smooth amplitude fade in and out so the EE trajectory is smooth to acceleration"}
+    settle_s: {value: 1.0, source: assumed, reason: "hover before the sweep"}
+  validation:
+    duration_s: {value: 27.0, source: paper, reason: "Table I: 27 s at 200 Hz"}
+    edge_time_s: {value: 0.5, source: paper, reason: "Sec. V-C.1: fast cube for the EE while the base moves"}
+    base_amplitude_m: {value: 0.03, source: assumed, reason: "hand-like base translation per axis, keeps the cube inside the workspace"}
+    base_angle_deg: {value: 10.0, source: assumed, reason: "hand-like base rotation amplitude about a fixed tilted axis"}
+    base_frequencies_hz: {value: [0.31, 0.53, 0.87, 1.37], source: assumed,
+      reason: "incommensurate frequencies of the base excitation (hand motion is below 2 Hz)"}
+    ft_force_noise_N: {value: 0.05, source: assumed, reason: "6-axis F/T sensor force noise per sample at 200 Hz"}
+    ft_torque_noise_Nm: {value: 0.002, source: assumed, reason: "6-axis F/T sensor torque noise per sample at 200 Hz"}

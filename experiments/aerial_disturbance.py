@@ -1,0 +1,14 @@
+"""Disturbance rejection of seed 001 (Sec. V-B.1, Fig. 4-5): pitching arc to 45 deg, fixed EE point,
+10 N push on the base along x of F_W; fixed vs active arm.
+
+    python experiments/aerial_disturbance.py --out results/aerial_disturbance
+
+A thin wrapper; the machinery is qpsoft.experiments.aerial.
+"""
+
+import sys
+
+from qpsoft.experiments.aerial import main
+
+if __name__ == "__main__":
+    raise SystemExit(main("disturbance", sys.argv[1:]))
