@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..errors import InputError
 from ..lie import unwrap_to
 from ..robots.hpn import TORSION_IDX_ARM, HPNArm
 from ..solvers import NLPSolver
@@ -69,7 +70,7 @@ class PBKS:
     def __init__(self, arm: HPNArm, settings: PBKSSettings, mode: str = "realtime", unwrap: bool = True,
                  jacobian: str = "analytic", nlp_solver: str | None = None) -> None:
         if mode not in ("realtime", "exact"):
-            raise ValueError(f"PBKS mode must be 'realtime' or 'exact', got {mode!r}")
+            raise InputError(f"PBKS mode must be 'realtime' or 'exact', got {mode!r}")
         self.arm = arm
         self.s = settings
         self.mode = mode
