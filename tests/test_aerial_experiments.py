@@ -1,0 +1,117 @@
+"""System A experiments (seed 001, Sec. V): trajectories, and short smoke runs of each protocol."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from qpsoft.errors import InputError
+from qpsoft.experiments import aerial as A
+from qpsoft.sim.aerial_plant import AerialPlant
+
+
+@pytest.fixture(scope="module")
+def plant() -> AerialPlant:
+    return AerialPlant.from_yaml()
+
+
+# ----------------------------------------------------------------------------- trajectories
+def _fd_check(traj, ts, h: float = 1e-5) -> None:
+    for t in ts:
+        p_m, p_0, p_p = (traj(t + k * h)[0] for k in (-1, 0, 1))
+        _, v, a = traj(t)
+        np.testing.assert_allclose(v, (p_p - p_m) / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(a, (p_p - 2 * p_0 + p_m) / h ** 2, atol=2e-3)
+
+
+def test_cube_route_covers_every_edge_and_stops_at_vertices() -> None:
+    edges = {frozenset((a, b)) for a, b in zip(A.CUBE_ROUTE, A.CUBE_ROUTE[1:])}
+    assert len(edges) == 12  # all edges of the cube
+    assert all(sum(x != y for x, y in zip(a, b)) == 1 for a, b in zip(A.CUBE_ROUTE, A.CUBE_ROUTE[1:]))
+    c = A.CubeTrajectory(np.array([0.1, -0.2, 1.0]), 0.1, 0.5, start=1.0)
+    for k, w in enumerate(c.waypoints):
+        p, v, a = c(1.0 + 0.5 * k)
+        np.testing.assert_allclose(p, w, atol=1e-12)
+        np.testing.assert_allclose(v, 0.0, atol=1e-12)
+        np.testing.assert_allclose(a, 0.0, atol=1e-12)
+    assert np.ptp(c.waypoints, axis=0) == pytest.approx([0.1, 0.1, 0.1])
+    _fd_check(c, [1.13, 2.4, 5.77])
+    with pytest.raises(InputError):
+        A.CubeTrajectory(np.zeros(3), 0.1, 0.5, n_edges=0)
+
+
+def test_chirp_sweeps_and_is_smooth() -> None:
+    ch = A.ChirpTrajectory(np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.1, 0.5, 2.0, 10.0, 1.0, start=1.0)
+    assert ch.frequency(1.0) == pytest.approx(0.5) and ch.frequency(11.0) == pytest.approx(2.0)
+    assert ch.frequency(6.0) == pytest.approx(1.25)
+    _fd_check(ch, [1.3, 4.2, 7.7, 10.6])
+    xs = np.array([ch(t)[0][0] for t in np.linspace(3.0, 9.0, 3000)])
+    assert 0.095 < np.abs(xs).max() <= 0.1 + 1e-12
+    for t in (0.5, 1.0, 11.0, 12.0):  # at rest outside the sweep
+        _, v, a = ch(t)
+        assert np.abs(v).max() < 1e-9 and np.abs(a).max() < 1e-6
+
+
+# ----------------------------------------------------------------------------- smoke runs
+def test_disturbance_smoke(plant: AerialPlant, tmp_path) -> None:
+    res = A.run_disturbance(plant, phases=[0.3, 1.2, 0.6, 1.2, 0.2], windows=[[0.8, 2.2]], progress=False)
+    s = res["summary"]
+    assert not s["fixed"]["unstable"] and not s["position"]["unstable"]
+    # the push moves the base; the active arm keeps the EE much closer to its point than the fixed arm
+    assert s["fixed"]["base_max_mm"] > 10.0
+    assert s["position"]["ee_rmse_mm"] < 0.3 * s["fixed"]["ee_rmse_mm"]
+    out = A.write_disturbance(res, tmp_path / "dist")
+    for f in ("timeseries.csv", "summary.json", "summary.md", "disturbance.png"):
+        assert (out / f).stat().st_size > 0
+    assert json.loads((out / "summary.json").read_text())["force_N"] == 10.0
+
+
+def test_cube_smoke(plant: AerialPlant, tmp_path) -> None:
+    res = A.run_cube(plant, edge_times=[0.5], n_edges=2, progress=False)
+    rows = {r["arm"]: r for r in res["rows"]}
+    assert rows["position"]["rmse_mm"] < rows["fixed"]["rmse_mm"]
+    assert rows["position"]["paper_rmse_mm"] == 17.8
+    out = A.write_cube(res, tmp_path / "cube")
+    text = (out / "cube.md").read_text()
+    assert "17.8" in text and "unstable (not achievable)" in text
+    assert (out / "cube.png").stat().st_size > 0
+
+
+def test_chirp_compensation_reduces_base_acceleration(plant: AerialPlant, tmp_path) -> None:
+    res = A.run_chirp(plant, duration=3.0, axes=("x",), compensations=("none", "measured", "reference"),
+                      progress=False)
+    rows = {r["compensation"]: r for r in res["rows"]}
+    assert not any(r["unstable"] for r in rows.values())
+    assert rows["measured"]["acc_rms_m_s2"] < 0.95 * rows["none"]["acc_rms_m_s2"]
+    assert rows["reference"]["acc_rms_m_s2"] < 0.8 * rows["none"]["acc_rms_m_s2"]
+    assert res["filter_delay_ms"]["2Hz"] > 0.0
+    out = A.write_chirp(res, tmp_path / "chirp")
+    assert (out / "chirp.png").stat().st_size > 0 and (out / "chirp.csv").stat().st_size > 0
+
+
+def test_model_validation_smoke(plant: AerialPlant, tmp_path) -> None:
+    res = A.run_model_validation(plant, duration=2.5, progress=False)
+    tab = res["table"]
+    for stat in ("RMS", "mean", "std"):
+        for model in ("simp", "comp"):
+            vals = np.asarray(tab[stat][model])
+            assert vals.shape == (6,) and np.all(np.isfinite(vals))
+    # Sec. V-C.1's conclusion: the simplification error (simp vs comp) is small next to the remaining
+    # error, which here comes from estimating the motion (filtered, differentiated measurements)
+    simp, diff = np.asarray(tab["RMS"]["simp"]), np.asarray(tab["RMS"]["diff"])
+    assert np.all(diff[[0, 1, 3, 4]] < 0.5 * simp[[0, 1, 3, 4]])
+    true_motion = np.asarray(res["extra_rows"]["RMS simp, true motion"])
+    assert np.all(true_motion[[0, 1, 3, 4]] < 0.5 * simp[[0, 1, 3, 4]])
+    out = A.write_model_validation(res, tmp_path / "val")
+    md = (out / "table1.md").read_text()
+    assert "2.523" in md  # the paper's figure beside ours
+    assert (out / "table1.png").stat().st_size > 0
+
+
+def test_unknown_experiment_and_axis(plant: AerialPlant) -> None:
+    with pytest.raises(InputError):
+        A.main("nope", [])
+    with pytest.raises(InputError):
+        A.run_chirp(plant, duration=1.0, axes=("w",), progress=False)
