@@ -102,7 +102,7 @@ def establish_and_lock(plant: Any, ctrl: Any, T_goal: np.ndarray, settle_s: floa
     ``settle_s`` [s]), then lock the end. Returns the true (mm, deg) error at the lock."""
     period = ctrl.params.period
     inside = 0
-    for _ in range(int(round(settle_s / period))):
+    for _ in range(round(settle_s / period)):
         tr = run_closed_loop(ctrl, plant, T_goal, period)
         inside = inside + 1 if (tr.err_pos_mm[-1] < tol_mm and tr.err_rot_deg[-1] < tol_deg) else 0
         if inside * period >= hold_s:
@@ -116,7 +116,7 @@ def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str
     cfg, init, beta, extension, mode, i = task
     preset = "full" if mode == "pra_only" else mode
     T_b = deflection_pose(beta, extension)
-    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 10, int(round(beta)), int(round(extension * 100)), i],
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 10, round(beta), round(extension * 100), i],
                              0.0, preset, cfg.solvers)
     lock_err = establish_and_lock(plant, ctrl, T_b, cfg.settle_s)
     axis = plant.truth().T_world_ee[:3, 2].copy()
@@ -130,7 +130,7 @@ def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str
         log["theta"].append(float(np.degrees(tr.theta_rot)))
         log["tau_pra"].append(float(tr.pra_torque_Nm))
 
-    n = int(round(cfg.t_read_s / ctrl.params.period))
+    n = round(cfg.t_read_s / ctrl.params.period)
     if mode == "pra_only":
         pra = _arm().params.pra
         ramp_s = cfg.roll_deg / cfg.rate_deg_s
@@ -219,8 +219,8 @@ def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
                                           for tr in result.trials]})
     cfg = result.config
     lines = ["# Fig. 10: blocked-output roll torque (ours beside the paper's)", "",
-             f"Torque about the tool axis at t = {cfg.t_read_s:g} s after a {cfg.roll_deg:g}° roll command at "
-             f"{cfg.rate_deg_s:g}°/s.", "", "## (a) posture sweep", "",
+             (f"Torque about the tool axis at t = {cfg.t_read_s:g} s after a {cfg.roll_deg:g}° roll command at "
+             f"{cfg.rate_deg_s:g}°/s."), "", "## (a) posture sweep", "",
              "| β [°] | full [N·m] | PRA-only [N·m] | ratio (ours / paper) | lock error [mm, °] |", "|---|---|---|---|---|"]
     ratios = dict(zip(PAPER_FIG10["beta_deg"], PAPER_FIG10["ratio_full_to_pra_only"]))
     for row in s["a"]:
@@ -228,8 +228,8 @@ def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
         le = row["full_lock_error"]
         lines.append(f"| {row['beta_deg']:g} | {row['full_Nm']:.2f} | {row['pra_only_Nm']:.2f} | {row['ratio']:.2f} / "
                      f"{pr if pr is not None else '–'} | {'' if le is None else f'{le[0]:.2f}, {le[1]:.2f}'} |")
-    lines += ["", f"Paper: PRA-only {PAPER_FIG10['pra_only_at_0_Nm']} N·m at β = 0 decreasing with β; full > "
-              f"{PAPER_FIG10['full_min_Nm']} N·m at every β, {PAPER_FIG10['full_at_45_Nm']} N·m at 45°.", "",
+    lines += ["", (f"Paper: PRA-only {PAPER_FIG10['pra_only_at_0_Nm']} N·m at β = 0 decreasing with β; full > "
+              f"{PAPER_FIG10['full_min_Nm']} N·m at every β, {PAPER_FIG10['full_at_45_Nm']} N·m at 45°."), "",
               "## (b) β = 90°, full vs torsion-free", "", "| preset | torque mean ± std [N·m] | fluctuation (std over the last 5 s) [N·m] | paper |",
               "|---|---|---|---|"]
     for mode, paper in (("full", PAPER_FIG10["full_at_90_Nm_b"]), ("torsion_free", PAPER_FIG10["torsion_free_at_90_Nm"])):

@@ -22,10 +22,11 @@ from __future__ import annotations
 import csv
 import json
 import os
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -218,7 +219,7 @@ def run_fig8(cfg: Fig8Config, workers: int | None = None, progress: bool = True)
     """Settle one start state per payload, then run every (preset × trial) and (payload × trial)."""
     T0 = lie.pose_from_user(INITIAL_POSE)
     payloads = sorted(set(cfg.payloads_kg) | {0.0})
-    starts = {m: settle_at(T0, [cfg.seed, 999_999, int(round(m * 1e3))], cfg.settle_s, cfg.plant, cfg.solvers, m)
+    starts = {m: settle_at(T0, [cfg.seed, 999_999, round(m * 1e3)], cfg.settle_s, cfg.plant, cfg.solvers, m)
               for m in payloads}
     conds = [(p, 0.0) for p in cfg.presets] + [("full", m) for m in cfg.payloads_kg if m != 0.0]
     if 0.0 in cfg.payloads_kg and "full" not in cfg.presets:
@@ -233,8 +234,8 @@ def markdown_summary(result: Fig8Result) -> str:
     s = result.summary()
     ev = result.config.eval_s
     paper20 = PAPER_FIG8["full_error_at_20s_mm"]
-    lines = [f"| Condition | Overshoot [mm] | Peak of mean curve [mm] (t) | e_p at {ev:g} s [mm] | e_R at {ev:g} s [°] "
-             f"| e_p final [mm] | Paper |", "|---|---|---|---|---|---|---|"]
+    lines = [(f"| Condition | Overshoot [mm] | Peak of mean curve [mm] (t) | e_p at {ev:g} s [mm] | e_R at {ev:g} s [°] "
+             f"| e_p final [mm] | Paper |"), "|---|---|---|---|---|---|---|"]
     for key, r in s.items():
         paper = ""
         if r["preset"] == "no_pbks":

@@ -22,9 +22,10 @@ orientation error = angle between the true and the commanded tool axis, and the 
 from __future__ import annotations
 
 import csv
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -76,7 +77,7 @@ class RollTrace:
     def e_roll_deg(self) -> np.ndarray:
         return self.roll_deg - self.phi_ref_deg
 
-    def extend(self, other: "RollTrace") -> "RollTrace":
+    def extend(self, other: RollTrace) -> RollTrace:
         return RollTrace(*(np.concatenate([getattr(self, k), getattr(other, k)]) for k in
                            ("t", "phi_ref_deg", "roll_deg", "e_pos_mm", "e_tilt_deg", "theta_rot_deg")),
                          flags=self.flags + other.flags)
@@ -108,7 +109,7 @@ def track_roll(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, phi_from
     period = ctrl.params.period
     span = phi_to_deg - phi_from_deg
     n_steps = max(1, int(np.ceil(abs(span) / step_deg - 1e-9)))
-    cycles_per_step = max(1, int(round(abs(span) / n_steps / rate_deg_s / period))) if span else 1
+    cycles_per_step = max(1, round(abs(span) / n_steps / rate_deg_s / period)) if span else 1
     if span == 0.0:
         n_steps = 0
     roll_now = roll_and_tilt(T_base, plant.truth().T_world_ee)[0]
@@ -134,7 +135,7 @@ def track_roll(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, phi_from
 
     goals = [phi_from_deg + span * (i + 1) / n_steps for i in range(n_steps)]
     segments = [(phi, cycles_per_step) for phi in goals]
-    n_hold = int(round(hold_s / period))
+    n_hold = round(hold_s / period)
     if n_hold:
         segments.append((phi_to_deg, n_hold))
     for phi, n in segments:
@@ -272,7 +273,7 @@ def write_fig9(result: RollResult, out_dir: str | Path) -> dict[str, Path]:
     doc = {"config": asdict(result.config), "start_error": result.start_error, "ours": s, "paper": PAPER_FIG9,
            "trials": [{k: v for k, v in r.items() if k != "trace"} for r in result.trials]}
     write_json(paths["json"], doc)
-    m = lambda k: f"{s[k][0]:.2f} ± {s[k][1]:.2f}"  # noqa: E731
+    m = lambda k: f"{s[k][0]:.2f} ± {s[k][1]:.2f}"
     paths["md"].write_text(
         "# Fig. 9: independent roll (ours beside the paper's)\n\n"
         f"Roll {result.config.phi_from_deg:+.0f}° → {result.config.phi_to_deg:+.0f}° about the initial pose at "
