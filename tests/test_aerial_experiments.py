@@ -69,10 +69,12 @@ def test_disturbance_smoke(plant: AerialPlant, tmp_path) -> None:
 
 
 def test_cube_smoke(plant: AerialPlant, tmp_path) -> None:
-    res = A.run_cube(plant, edge_times=[0.5], n_edges=2, progress=False)
+    res = A.run_cube(plant, edge_times=[0.5], n_edges=2, progress=False,
+                     variants=(("fixed", "none"), ("position", "none"), ("position", "reference")))
     rows = {r["arm"]: r for r in res["rows"]}
     assert rows["position"]["rmse_mm"] < rows["fixed"]["rmse_mm"]
-    assert rows["position"]["paper_rmse_mm"] == 17.8
+    assert rows["position+reference"]["rmse_mm"] < rows["fixed"]["rmse_mm"]
+    assert rows["position"]["paper_rmse_mm"] == 17.8 and rows["position+reference"]["paper_rmse_mm"] is None
     out = A.write_cube(res, tmp_path / "cube")
     text = (out / "cube.md").read_text()
     assert "17.8" in text and "unstable (not achievable)" in text
@@ -115,3 +117,20 @@ def test_unknown_experiment_and_axis(plant: AerialPlant) -> None:
         A.main("nope", [])
     with pytest.raises(InputError):
         A.run_chirp(plant, duration=1.0, axes=("w",), progress=False)
+
+
+def test_design_optimization_smoke(tmp_path) -> None:
+    from qpsoft.robots.delta import Delta
+
+    res = A.run_design_optimization(side=0.2, maxiter=2, popsize=4, progress=False)
+    assert res["fits_fine_grid"]  # the returned design holds the cube on the fine grid
+    base = Delta.from_yaml()
+    best = Delta(base.r_B, base.r_T, res["l_P_m"], res["l_D_m"], base.q_min, base.q_max, base.buffer_angle,
+                 base.swing_max, base.elbow_angle_max)
+    lo, hi = res["centre_range_m"]
+    assert best.cube_fits([0.0, 0.0, 0.5 * (lo + hi)], 0.2)
+    # a design too short for the cube is rejected by the feasibility measure
+    tiny = Delta(base.r_B, base.r_T, 0.08, 0.12, base.q_min, base.q_max)
+    assert A.cube_infeasibility(tiny, 0.2, np.arange(0.05, 0.5, 0.01))[0] > 0.0
+    out = A.write_design_optimization(res, tmp_path / "design")
+    assert "published" in (out / "design.md").read_text() and (out / "design.png").stat().st_size > 0

@@ -409,12 +409,19 @@ def _plot_disturbance(result: dict[str, Any], path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- cube trajectory
+#: (arm mode, δ mode) of the cube runs: the paper's pair (δ = 0), the velocity-mode servo law, and
+#: the active arm with compensation (Fig. 10's comparison; in simulation here).
+CUBE_VARIANTS = (("fixed", "none"), ("position", "none"), ("velocity", "none"), ("position", "measured"),
+                 ("position", "reference"))
+
+
 def run_cube(plant: AerialPlant | None = None, edge_times: Any | None = None, edge: float | None = None,
-             n_edges: int = len(CUBE_ROUTE) - 1, arm_modes: tuple[str, ...] = ("fixed", "position"),
-             seed: int | None = None, compensation: str = "none", control_path: Any | None = None,
-             progress: bool = True) -> dict[str, Any]:
+             n_edges: int = len(CUBE_ROUTE) - 1, variants: tuple[tuple[str, str], ...] = CUBE_VARIANTS,
+             seed: int | None = None, control_path: Any | None = None, progress: bool = True) -> dict[str, Any]:
     """Sec. V-B.2: the EE traces the cube edges; the base reference follows so the EE reference stays
-    at the arm's nominal point (footnote 6). δ = 0 by default, as in the paper's test."""
+    at the arm's nominal point (footnote 6). The paper's runs have δ = 0; each variant is an
+    (arm mode, compensation) pair, labelled by the arm mode alone when δ = 0. Every variant of one
+    edge time shares its noise seed (a paired comparison)."""
     m = _reader(control_path)
     times = list(edge_times if edge_times is not None else m.array("experiments.cube.edge_times_s"))
     edge = float(edge if edge is not None else m.scalar("experiments.cube.edge_m", positive=True))
@@ -424,8 +431,9 @@ def run_cube(plant: AerialPlant | None = None, edge_times: Any | None = None, ed
     runs: dict[tuple[str, float], SimResult] = {}
     rows = []
     for j, T in enumerate(times):
-        for i, mode in enumerate(arm_modes):
-            ctl = _controller(mode, control_path, compensation=compensation)
+        for mode, comp in variants:
+            label = mode if comp == "none" else f"{mode}+{comp}"
+            ctl = _controller(mode, control_path, compensation=comp)
             cube = CubeTrajectory(_start_point(ctl, P_B0, np.eye(3)), edge, float(T), settle, n_edges)
 
             def reference(t: float, ctl: AerialController = ctl, cube: CubeTrajectory = cube) -> AerialReference:
@@ -433,20 +441,21 @@ def run_cube(plant: AerialPlant | None = None, edge_times: Any | None = None, ed
                 z = np.zeros(3)
                 return base_reference_for_ee(ctl.mount, ctl.params.nominal_point, p, v, a, np.eye(3), z, z)
 
-            r = simulate(plant, ctl, reference, cube.end + 1.0, np.random.default_rng(seed + 10 * j + i),
-                         progress=progress, desc=f"cube {T:g} s {mode}")
-            runs[(mode, float(T))] = r
+            r = simulate(plant, ctl, reference, cube.end + 1.0, np.random.default_rng(seed + 10 * j),
+                         progress=progress, desc=f"cube {T:g} s {label}")
+            runs[(label, float(T))] = r
             w = r.window(*cube.route_window)
             e = r.ee_error[w] * 1e3
-            key = ("active" if mode != "fixed" else "fixed", float(T))
-            rows.append({"arm": mode, "edge_time_s": float(T), "rmse_mm": _rms(e) if not r.unstable else float("nan"),
+            key = ({"fixed": "fixed", "position": "active"}.get(mode, ""), float(T)) if comp == "none" else ("", 0.0)
+            rows.append({"arm": label, "arm_mode": mode, "compensation": comp, "edge_time_s": float(T),
+                         "rmse_mm": _rms(e) if not r.unstable else float("nan"),
                          "median_mm": float(np.median(e)) if len(e) else float("nan"),
                          "max_mm": float(e.max()) if len(e) else float("nan"),
                          "base_rmse_mm": _rms(r.base_error[w] * 1e3), "unstable": r.unstable,
                          "unstable_at_s": r.unstable_at, "saturated_fraction": float(r.saturated[w].mean()) if w.any() else 0.0,
                          "unreachable_fraction": float(1.0 - r.reachable[w].mean()) if w.any() else 0.0,
                          "paper_rmse_mm": PAPER_CUBE_RMSE_MM.get(key), "paper_note": PAPER_CUBE_NOTE.get(key, "")})
-    return {"runs": runs, "rows": rows, "edge_m": edge, "compensation": compensation, "seed": seed, "n_edges": n_edges}
+    return {"runs": runs, "rows": rows, "edge_m": edge, "seed": seed, "n_edges": n_edges}
 
 
 def write_cube(result: dict[str, Any], out: str | os.PathLike[str]) -> Path:
@@ -466,7 +475,8 @@ def write_cube(result: dict[str, Any], out: str | os.PathLike[str]) -> Path:
                              *(f"{v * 1e3:.3f}" for v in r.p_E_ref[k]), f"{r.ee_error[k] * 1e3:.3f}"])
     (out / "cube.json").write_text(json.dumps({k: v for k, v in result.items() if k != "runs"}, indent=2))
     lines = ["# Cube trajectory (seed 001, Sec. V-B.2, Fig. 6-7)", "",
-             f"0.1 m cube edges, delta = {result['compensation']}; norm RMSE over the edge traversals.", "",
+             ("0.1 m cube edges; norm RMSE over the edge traversals. Labels: arm mode (delta = 0, the paper's "
+              "runs) or arm mode + delta mode."), "",
              "| arm | s/edge | ours RMSE [mm] | paper RMSE [mm] | ours max [mm] | base RMSE [mm] | unreachable | unstable |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -704,9 +714,16 @@ def run_model_validation(plant: AerialPlant | None = None, duration: float | Non
         table["mean"][name] = err.mean(axis=0).tolist()
         table["std"][name] = err.std(axis=0).tolist()
     table["RMS"]["diff"] = np.sqrt(np.mean((ex["simp"] - ex["comp"]) ** 2, axis=0)).tolist()
+    def low(x: np.ndarray) -> np.ndarray:  # both signals through the same causal 5 Hz low-pass
+        lp = LowPass(5.0, ctl.params.rate_hz, 6)
+        lp.reset(x[0])
+        return np.array([lp(row) for row in x])
+
     extra_rows = {
         "RMS simp, true motion": np.sqrt(np.mean((ex["simp_true_motion"] - ex["measured"]) ** 2, axis=0)).tolist(),
+        "RMS comp, both low-passed 5 Hz": np.sqrt(np.mean((low(ex["comp"]) - low(ex["measured"])) ** 2, axis=0)).tolist(),
         "RMS measured wrench": np.sqrt(np.mean(ex["measured"] ** 2, axis=0)).tolist(),
+        "std measured wrench": ex["measured"].std(axis=0).tolist(),
     }
     return {"run": r, "wrenches": ex, "table": table, "extra_rows": extra_rows, "duration_s": T, "seed": seed,
             "unreachable_fraction": float(1.0 - r.reachable.mean()), "unstable": r.unstable,
@@ -762,8 +779,119 @@ def write_model_validation(result: dict[str, Any], out: str | os.PathLike[str]) 
     return out
 
 
+# ----------------------------------------------------------------------------- design optimization
+def cube_infeasibility(delta: Any, side: float, z_grid: np.ndarray, n: int = 3) -> tuple[float, float | None]:
+    """Smallest fraction of an n×n×n grid of the axis-aligned cube (edge ``side`` [m], centred on the
+    delta axis) outside the workspace, over centre heights ``z_grid`` [m]; and a height where it is 0."""
+    ticks = np.linspace(-0.5 * side, 0.5 * side, n)
+    pts = np.array([[a, b, c] for a in ticks for b in ticks for c in ticks])
+    corners_first = np.argsort(-np.abs(pts).sum(axis=1), kind="stable")  # corners fail first: test them early
+    best, best_z = 1.0, None
+    for z in z_grid:
+        out = 0
+        for k in corners_first:
+            if not delta.in_workspace(pts[k] + [0.0, 0.0, z]):
+                out += 1
+                if out / len(pts) >= best:
+                    break
+        frac = out / len(pts)
+        best = min(best, frac)
+        if frac == 0.0:
+            return 0.0, float(z)
+    return best, best_z
+
+
+def run_design_optimization(side: float = 0.2, bounds: Any = ((0.08, 0.30), (0.12, 0.40)), maxiter: int = 30,
+                            popsize: int = 10, seed: int | None = None, robot_path: Any | None = None,
+                            control_path: Any | None = None, progress: bool = True) -> dict[str, Any]:
+    """Sec. IV-B.1: link lengths (l_P, l_D) [m] of the shortest delta whose workspace holds a cube of
+    edge ``side`` (0.2 m in the paper), by differential evolution (an evolutionary optimizer).
+
+    Cost: l_P + l_D when the cube fits (on a 3×3×3 grid at some height on the delta axis), else
+    1 + l_P + l_D + the fraction of grid points outside. The other parameters (r_B, r_T, servo range,
+    buffer, swing and folding limits) stay those of the model file. The winner is re-checked on a
+    5×5×5 grid with 2 mm height steps. The paper's design also had to reach a landing retraction
+    point, which is not modelled here.
+    """
+    from scipy.optimize import differential_evolution
+
+    from ..robots.delta import Delta
+
+    base = Delta.from_yaml(robot_path)
+    seed = int(seed if seed is not None else _reader(control_path).scalar("experiments.seed"))
+    z_grid = np.arange(0.05, 0.50, 0.01)
+    evals = [0]
+    bar = _progress(maxiter, progress, "design optimization")
+
+    def make(x: np.ndarray) -> Delta:
+        return Delta(base.r_B, base.r_T, float(x[0]), float(x[1]), base.q_min, base.q_max, base.buffer_angle,
+                     base.swing_max, base.elbow_angle_max)
+
+    def cost(x: np.ndarray) -> float:
+        evals[0] += 1
+        frac, _ = cube_infeasibility(make(x), side, z_grid)
+        return float(x[0] + x[1] + (0.0 if frac == 0.0 else 1.0 + frac))
+
+    def step(*_: Any, **__: Any) -> bool:
+        bar.update(1)
+        return False
+
+    res = differential_evolution(cost, bounds=list(bounds), maxiter=maxiter, popsize=popsize, seed=seed, tol=1e-6,
+                                 polish=False, callback=step)
+    bar.close()
+    best = make(res.x)
+    fits = best.cube_centre_range(side, step=0.002, n=5)
+    paper = base.cube_centre_range(side, step=0.002, n=5)
+    return {"side_m": side, "l_P_m": float(res.x[0]), "l_D_m": float(res.x[1]), "cost": float(res.fun),
+            "evaluations": evals[0], "fits_fine_grid": fits is not None, "centre_range_m": fits,
+            "published": {"l_P_m": base.l_P, "l_D_m": base.l_D, "centre_range_m": paper},
+            "seed": seed, "maxiter": maxiter, "popsize": popsize, "bounds": [list(b) for b in bounds]}
+
+
+def write_design_optimization(result: dict[str, Any], out: str | os.PathLike[str]) -> Path:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "design.json").write_text(json.dumps(result, indent=2))
+    pub = result["published"]
+    lines = ["# Delta design optimization (seed 001, Sec. IV-B.1)", "",
+             (f"Shortest links (l_P + l_D) whose workspace holds a {result['side_m']:g} m cube; differential evolution, "
+             f"{result['evaluations']} evaluations, seed {result['seed']}."), "",
+             "| design | l_P [m] | l_D [m] | l_P + l_D [m] | cube centre heights [m] |", "|---|---|---|---|---|",
+             (f"| ours | {result['l_P_m']:.4f} | {result['l_D_m']:.4f} | {result['l_P_m'] + result['l_D_m']:.4f} | "
+             f"{result['centre_range_m']} |"),
+             (f"| published | {pub['l_P_m']:.4f} | {pub['l_D_m']:.4f} | {pub['l_P_m'] + pub['l_D_m']:.4f} | "
+             f"{pub['centre_range_m']} |"), "",
+             "The published design also reaches a landing retraction point (not modelled here)."]
+    (out / "design.md").write_text("\n".join(lines) + "\n")
+    plt = _plt()
+    from ..robots.delta import Delta
+
+    base = Delta.from_yaml()
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4.5))
+    rng = np.random.default_rng(result["seed"])
+    for a, (name, lp, ld) in zip(ax, (("ours", result["l_P_m"], result["l_D_m"]),
+                                       ("published", pub["l_P_m"], pub["l_D_m"]))):
+        d = Delta(base.r_B, base.r_T, lp, ld, base.q_min, base.q_max, base.buffer_angle, base.swing_max,
+                  base.elbow_angle_max)
+        pts = d.sample_workspace(3000, rng)
+        sel = np.abs(pts[:, 1]) < 0.02
+        a.scatter(pts[sel, 0], pts[sel, 2], s=2, alpha=0.5)
+        rng_z = result["centre_range_m"] if name == "ours" else pub["centre_range_m"]
+        if rng_z:
+            zc, h = 0.5 * (rng_z[0] + rng_z[1]), 0.5 * result["side_m"]
+            a.plot([-h, h, h, -h, -h], [zc - h, zc - h, zc + h, zc + h, zc - h], "r-")
+        a.set_title(f"{name}: l_P={lp:.3f} m, l_D={ld:.3f} m (slice |y| < 2 cm)", fontsize=9)
+        a.set_xlabel("x [m]")
+        a.set_ylabel("z [m] (F_D)")
+        a.set_aspect("equal")
+    fig.tight_layout()
+    fig.savefig(out / "design.png", dpi=110)
+    plt.close(fig)
+    return out
+
+
 # ----------------------------------------------------------------------------- command line
-EXPERIMENTS = ("disturbance", "cube", "chirp", "model_validation")
+EXPERIMENTS = ("disturbance", "cube", "chirp", "model_validation", "design_optimization")
 
 
 def main(name: str, argv: list[str] | None = None) -> int:
@@ -778,7 +906,8 @@ def main(name: str, argv: list[str] | None = None) -> int:
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     if name == "cube":
         ap.add_argument("--edge-times", type=float, nargs="+", default=None, help="seconds per edge")
-        ap.add_argument("--compensation", default="none", help="delta mode (paper: none)")
+    if name == "design_optimization":
+        ap.add_argument("--maxiter", type=int, default=30, help="generations of the evolutionary optimizer")
     if name in ("chirp", "model_validation"):
         ap.add_argument("--duration", type=float, default=None, help="run length [s]")
     args = ap.parse_args(argv)
@@ -788,13 +917,17 @@ def main(name: str, argv: list[str] | None = None) -> int:
         out = write_disturbance(res, args.out)
         print((out / "summary.md").read_text())
     elif name == "cube":
-        res = run_cube(edge_times=args.edge_times, seed=args.seed, compensation=args.compensation, progress=prog)
+        res = run_cube(edge_times=args.edge_times, seed=args.seed, progress=prog)
         out = write_cube(res, args.out)
         print((out / "cube.md").read_text())
     elif name == "chirp":
         res = run_chirp(duration=args.duration, seed=args.seed, progress=prog)
         out = write_chirp(res, args.out)
         print((out / "chirp.md").read_text())
+    elif name == "design_optimization":
+        res = run_design_optimization(maxiter=args.maxiter, seed=args.seed, progress=prog)
+        out = write_design_optimization(res, args.out)
+        print((out / "design.md").read_text())
     else:
         res = run_model_validation(duration=args.duration, seed=args.seed, progress=prog)
         out = write_model_validation(res, args.out)
