@@ -265,3 +265,20 @@ def test_active_arm_tracks_better_than_fixed(plant: AerialPlant) -> None:
         rmse[mode] = float(np.sqrt(np.mean(r.ee_error[r.window(*cube.route_window)] ** 2)))
     assert rmse["position"] < 0.5 * rmse["fixed"], rmse
     assert rmse["velocity"] < 0.5 * rmse["fixed"], rmse
+
+
+def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant, monkeypatch) -> None:
+    from qpsoft.errors import NoSolutionFound
+
+    c = AerialController.from_yaml(allocation="qp")
+    ref = _hover_ref(c)
+    cmd = plant.reset(ref.p_B, ref.R_B, c.q_nominal)
+    m = plant.measure(np.random.default_rng(0), cmd)
+
+    def fail(*args, **kwargs):
+        raise NoSolutionFound(None, None, "infeasible", "daqp")
+
+    monkeypatch.setattr(c.omav, "allocate_qp", fail)
+    cmd, st = c.step(m, ref)
+    assert st.fallback is not None and "pseudoinverse" in st.fallback and not st.ok
+    np.testing.assert_allclose(cmd.rotor_speed, c.omav.allocate_pinv(st.u_B).rotor_speed)

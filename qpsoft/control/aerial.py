@@ -16,7 +16,8 @@ Per 200 Hz cycle (:meth:`AerialController.step`):
    * ``reference``: the planned accelerations (beyond the paper): base from the PID virtual
      acceleration q̈*_B, arm from the planned EE motion through the delta's acceleration kinematics;
 
-5. allocation of the body wrench through :class:`~qpsoft.robots.omav.Omav` (pinv or bounded QP).
+5. allocation of the body wrench through :class:`~qpsoft.robots.omav.Omav` (pinv or bounded QP;
+   a QP that finds no solution falls back to the scaled pseudoinverse, reported in the status).
 
 Everything a step clips, projects or substitutes is reported in its :class:`AerialStepStatus`.
 Frames and units: world F_W (z up), base F_B (body rates and wrenches about its origin), delta F_D;
@@ -35,6 +36,7 @@ import numpy as np
 from ..errors import (
     InputError,
     ModelFileError,
+    NoSolutionFound,
     NotARotationError,
     SingularConfigurationError,
     UnreachableError,
@@ -588,7 +590,12 @@ class AerialController:
         u_B = self.base.inverse_dynamics(R, meas.gyro, qdd_star[:3], qdd_star[3:], self.gravity) - delta_w
         u_B[:3] -= R.T @ fv
 
-        alloc = self._allocate(u_B)
+        try:
+            alloc = self._allocate(u_B)
+        except NoSolutionFound as exc:  # documented fallback: the pseudoinverse, scaled to the thrust limit
+            alloc = self.omav.allocate_pinv(u_B)
+            st.fallback = f"allocation QP failed ({exc.status}): pseudoinverse allocation used"
+            st.messages.append(st.fallback)
         st.allocation, st.allocation_residual = alloc.status, alloc.residual
         if alloc.saturated:
             st.messages.append(f"allocation saturated (residual {alloc.residual:.3g})")
