@@ -41,15 +41,17 @@ arm:
   max_step_deg: {value: 8.0, source: assumed, reason: "per-cycle orientation step limit of the arm loop"}
 
 pra:
-  kp: {value: 0.03, source: assumed,
-    reason: "incremental PID (Eq. 13) gain on the error change [MPa/rad]; chosen on +60/-75 deg steps of the default plant's PRA from three arm shapes"}
-  ki: {value: 0.004, source: assumed,
-    reason: "gain on the error [MPa/rad per cycle]: with the friction feed-forward below, fast enough to leave stiction within a few cycles without stick-slip hunting"}
+  kp: {value: 0.05, source: assumed,
+    reason: "incremental PID (Eq. 13) gain on the error change [MPa/rad]; chosen with ki, kd and the stiction measures below on 8 hard Table II targets of seed 0, the same for all presets"}
+  ki: {value: 0.01, source: assumed,
+    reason: "gain on the error [MPa/rad per cycle]: with the friction feed-forward and slip release below, leaves stiction within a few cycles without stick-slip hunting"}
   kd: {value: 0.05, source: assumed,
     reason: "gain on the second difference [MPa/rad]: damping for the low-friction rotor; larger values over-correct at 10 Hz when the arm is near vertical (low inertia)"}
-  friction_feedforward_Nm: {value: 0.3, source: assumed,
-    reason: "beyond the paper: the controller's estimate of the vane seal's Coulomb friction (~4 % of the 7.5 N m rating), added in the direction of the angle error so a small correction is not lost in stiction"}
+  friction_feedforward_Nm: {value: 0.2, source: assumed,
+    reason: "beyond the paper: the controller's estimate of the vane seal's Coulomb friction (below a typical ~0.25 N m, ~3 % of the 7.5 N m rating, so it never drives the rotor on its own), added in the direction of the angle error so a small correction is not lost in stiction"}
   friction_band_deg: {value: 0.5, source: assumed,
     reason: "the feed-forward fades in as tanh(error / band): ~3x the angle noise, so noise alone cannot break the rotor free"}
   handoff_deg: {value: 4.0, source: assumed,
     reason: "beyond the paper: when global IK asks the PRA for less than this, the PRA holds and IK re-solves with theta_rot fixed, so the arm takes the remainder instead of the PRA stick-slipping (Sec. IV-A.1 names the problem)"}
+  slip_release_threshold_deg: {value: 0.5, source: assumed,
+    reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; the torque built up against stiction is then dropped so it does not overshoot"}

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import lie
 from ..errors import InputError
-from ..robots.hpn import HPNArm
+from ..robots.hpn import ConfigLimits, HPNArm
 from .allocation import ArmAllocator, IncrementalPID, allocate_pra
 from .iterative import IterResult, JacobianSource, PoseNLP, damped_pinv_step, parse_method, small_step_solve
 from .params import ControlParams, IterativeSettings, load_control_params
@@ -63,6 +63,9 @@ class SolverConfig:
         step_size: overrides α of estimation and global IK (the paper's small step, e.g. 0.1).
         pbks_mode: ``"realtime"`` (paper's reading) or ``"exact"``.
         unwrap_phase: continuous phase across the −y cut (False: the paper's principal values).
+        ik_limits: bounded IK limits, ``"actuation"`` (the pressure headroom left from the applied
+            pressures, through J_a, around the estimate) or ``"model"`` (absolute limits of the
+            model: pressure polytope from q0, Table I bending, PRA stroke).
     """
 
     ik: str = "qp:daqp"
@@ -72,6 +75,7 @@ class SolverConfig:
     step_size: float | None = None
     pbks_mode: str = "realtime"
     unwrap_phase: bool = True
+    ik_limits: str = "actuation"
 
     @classmethod
     def paper_faithful(cls) -> "SolverConfig":
@@ -157,7 +161,11 @@ class SoftArmController:
         self.est_settings = p.estimation if cfg.step_size is None else replace(p.estimation, step_size=cfg.step_size)
         self.ik_settings = p.ik if cfg.step_size is None else replace(p.ik, step_size=cfg.step_size)
         self.jac = JacobianSource(self.arm, cfg.jacobian)
-        self.limits = self.arm.configuration_limits()
+        if cfg.ik_limits not in ("actuation", "model"):
+            raise InputError(f"ik_limits must be 'actuation' or 'model', got '{cfg.ik_limits}'")
+        # the NLP is built on the constraint matrix; 'actuation' limits share it and change only h
+        self.limits = (self.arm.actuation_limits(self.arm.q0, np.zeros(12)) if cfg.ik_limits == "actuation"
+                       else self.arm.configuration_limits())
         self._free_est = self.arm.active_mask.copy()
         self._free_est[0] = 0.0
         self._free_ik = self.arm.torsion_mask.copy()
@@ -180,6 +188,7 @@ class SoftArmController:
         self.theta_ref: float | None = None
         self._goal_fresh = False
         self._arm_saturated = False
+        self._theta_prev: float | None = None
         self.last: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ set-up
@@ -199,6 +208,7 @@ class SoftArmController:
         self.theta_ref = None
         self._goal_fresh = True
         self._arm_saturated = False
+        self._theta_prev = None
 
     @staticmethod
     def _check_range(x: Any, n: int, lo: float, hi: float, name: str) -> np.ndarray:
@@ -237,17 +247,23 @@ class SoftArmController:
             res = small_step_solve(self.jac, self.arm.q0.copy(), T_arm, self._free_est, self.est_settings)
         return res
 
+    def ik_limits(self, q_n: np.ndarray) -> ConfigLimits:
+        """The bounded IK's limits this cycle (see :attr:`SolverConfig.ik_limits`)."""
+        if self.solvers.ik_limits == "actuation":
+            return self.arm.actuation_limits(q_n, self.P)
+        return self.limits
+
     def global_ik(self, q_n: np.ndarray, T_goal: np.ndarray, hold_rot: bool = False) -> IterResult:
         """IV-A.1: goal configuration q_g in the actuated subspace (Eq. 9), reinitialised from q_n.
 
         ``hold_rot`` keeps θ_rot at its measured value (the PRA hand-off)."""
         if self._ik_nlp is not None:
             nlp = self._ik_nlp_hold if hold_rot else self._ik_nlp
-            return nlp.solve(q_n, T_goal, self.ik_settings)
+            return nlp.solve(q_n, T_goal, self.ik_settings, self.ik_limits(q_n))
         method = "pinv" if self._ik_kind == "pinv" else f"qp:{self._ik_solver}"
         free = self._free_ik_hold if hold_rot else self._free_ik
         return small_step_solve(self.jac, q_n, T_goal, free, self.ik_settings, method,
-                                self.limits if self._ik_kind == "qp" else None, self.params.rotation_weight,
+                                self.ik_limits(q_n) if self._ik_kind == "qp" else None, self.params.rotation_weight,
                                 self.params.ik_regularization)
 
     def _limit_task_step(self, v: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -339,8 +355,18 @@ class SoftArmController:
         tic = time.perf_counter()
         theta_d = float(np.clip(theta_d, *stroke))
         e_rot = theta_d - theta_n
-        dP_rot = float(self.pra_pid(e_rot))  # Eq. (13)
         pra_params = self.arm.params.pra
+        moved = theta_n - self._theta_prev if self._theta_prev is not None else 0.0
+        self._theta_prev = theta_n
+        push = self.p_pra[0] - self.p_pra[1]
+        if (self.params.pra_slip_threshold > 0.0 and abs(moved) > self.params.pra_slip_threshold
+                and moved * e_rot > 0.0 and push * e_rot > 0.0):
+            # the rotor broke free toward the reference: drop the torque built up against stiction,
+            # which would otherwise carry it past the reference (stick-slip hunting)
+            mean = 0.5 * (self.p_pra[0] + self.p_pra[1])
+            self.p_pra = np.array([mean, mean])
+            status.fallbacks.append("pra_slip_release")
+        dP_rot = float(self.pra_pid(e_rot))  # Eq. (13)
         pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, pra_params)  # Eq. (14)
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
         # friction feed-forward on top of the PID state (not integrated): breaks stiction for small e

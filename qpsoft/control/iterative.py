@@ -220,15 +220,21 @@ class PoseNLP:
                               {"ipopt.tol": 1e-14, "ipopt.max_iter": 200} if solver == "ipopt" else None)
         self.solver = solver
 
-    def solve(self, q_n: np.ndarray, T_goal: np.ndarray, settings: IterativeSettings) -> IterResult:
-        lbx = np.where(self.free, self.limits.lb, q_n)
-        ubx = np.where(self.free, self.limits.ub, q_n)
+    def solve(self, q_n: np.ndarray, T_goal: np.ndarray, settings: IterativeSettings,
+              limits: ConfigLimits | None = None) -> IterResult:
+        """Solve from q_n; ``limits`` may update the bounds and right-hand sides h (same G as built)."""
+        lim = self.limits if limits is None else limits
+        if lim.G.shape != self.limits.G.shape:
+            raise InputError("PoseNLP: the limits' constraint matrix differs from the one it was built with")
+        lbx = np.where(self.free, lim.lb, q_n)
+        ubx = np.where(self.free, lim.ub, q_n)
         x0 = np.clip(q_n, lbx, ubx)
         sol = self._nlp.solve(x0, np.concatenate([q_n, T_goal.ravel(order="F")]), lbx, ubx,
-                              -np.inf, self.limits.h if self.limits.G.size else np.inf, raise_on_fail=False)
+                              -np.inf, np.maximum(lim.h, lim.G @ x0) if lim.G.size else np.inf,
+                              raise_on_fail=False)
         q = sol.x if np.all(np.isfinite(sol.x)) else x0
         T = self.arm.fk_arm(q[1:]) if self.arm_frame else self.arm.fk(q)
         e = lie.pose_error_unchecked(T, T_goal)
         conv = _converged(e, settings)
-        binding = [] if conv else binding_constraints(self.limits, q, self.free.astype(float), tol=1e-6)
+        binding = [] if conv else binding_constraints(lim, q, self.free.astype(float), tol=1e-6)
         return IterResult(q, e, sol.iterations, conv, "converged" if conv else f"nlp:{sol.status}", binding)

@@ -54,6 +54,7 @@ class ControlParams:
     pra_friction_ff: float  # [N·m] friction feed-forward (0: off), beyond the paper
     pra_friction_band: float  # [rad] error over which the feed-forward fades in (tanh)
     pra_handoff: float  # [rad] PRA goal increments below this are handed to the arm (0: off)
+    pra_slip_threshold: float  # [rad] per-cycle motion that counts as breaking free (0: off)
     source: str = ""
 
 
@@ -96,5 +97,6 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_friction_ff=r.scalar("pra.friction_feedforward_Nm", lo=0.0),
         pra_friction_band=np.radians(r.scalar("pra.friction_band_deg", positive=True)),
         pra_handoff=np.radians(r.scalar("pra.handoff_deg", lo=0.0)),
+        pra_slip_threshold=np.radians(r.scalar("pra.slip_release_threshold_deg", lo=0.0)),
         source=str(path),
     )

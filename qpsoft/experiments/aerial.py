@@ -615,7 +615,7 @@ def _plot_chirp(result: dict[str, Any], path: Path) -> None:
         ax[i].grid(alpha=0.3)
     axis = axes[0]
     i = "xyz".index(axis)
-    for j, (fa, fb) in enumerate(((0.95, 1.05), (1.9, 2.0))):
+    for j, (fa, fb) in enumerate(((0.95, 1.05), (1.8, 1.9))):
         a = ax[len(axes) + j]
         for c in comps:
             r = runs[(axis, c)]

@@ -256,6 +256,7 @@ class HPNArm:
         self.active_mask = np.ones(NQ) if torsion else self.torsion_mask.copy()
         self.q0 = self._vertical()
         self.J_a = self._actuation_jacobian()
+        self._polytope_names: list[str] = []
         self._polytope = self._input_polytope()
 
     # ------------------------------------------------------------------ construction
@@ -439,7 +440,15 @@ class HPNArm:
         """
         lo, hi = self.params.p_min, self.params.p_max
         rows, rhs = [], []
+        names: list[str] = []
         for i in range(N_SEG):
+            names += [f"seg{i + 1}: {n}" for n in ("+Px at full differential", "+Py at full differential",
+                                                   "+Px+Py needs common pressure", "+Px+Py at high common pressure",
+                                                   "+Px-Py needs common pressure", "+Px-Py at high common pressure",
+                                                   "-Px at full differential", "-Py at full differential",
+                                                   "-Px+Py needs common pressure", "-Px+Py at high common pressure",
+                                                   "-Px-Py needs common pressure", "-Px-Py at high common pressure")]
+
             def row(px: float, py: float, pz: float) -> np.ndarray:
                 r = np.zeros(3 * N_SEG)
                 r[3 * i: 3 * i + 3] = [px, py, pz]
@@ -450,6 +459,7 @@ class HPNArm:
                 for sy in (1.0, -1.0):
                     rows.append(row(sx, sy, -4.0)); rhs.append(-4.0 * lo)
                     rows.append(row(sx, sy, 4.0)); rhs.append(4.0 * hi)
+        self._polytope_names = names
         return np.array(rows), np.array(rhs)
 
     def input_polytope(self) -> tuple[np.ndarray, np.ndarray]:
@@ -520,6 +530,42 @@ class HPNArm:
             lb[TORSION_IDX] = 0.0
             ub[TORSION_IDX] = 0.0
         return ConfigLimits(lb, ub, np.array(rows), np.array(rhs), names)
+
+    def actuation_limits(self, q_n: Any, P: Any, torsion_limit: float = np.pi / 2) -> ConfigLimits:
+        """Limits of configurations reachable from the current state, for bounded IK.
+
+        Unlike :meth:`configuration_limits` (absolute, assuming the model's q0 ↔ P = 0), these are
+        relative to the estimated configuration ``q_n`` (21,) and the equivalent inputs ``P`` (12,)
+        applied now: a configuration q is reachable when q_arm − q_n,arm = J_a ΔP (Eq. 8) with
+        P + ΔP inside the chamber-pressure polytope. So when the real arm runs out of pressure
+        headroom the IK knows it, whatever the model error in q_n. Rows: the polytope through J_a⁺,
+        and d1/d2 tied by Pz relative to q_n (as two inequalities); bounds: the PRA stroke.
+        """
+        q_n = self.check_q(q_n, "q_n")
+        P = self.check_inputs(P)
+        G_P, h_P = self._polytope
+        Jp = np.linalg.pinv(self.J_a)  # (12, 20)
+        G = np.zeros((G_P.shape[0], NQ))
+        G[:, 1:] = G_P @ Jp
+        h = h_P - G_P @ P + G[:, 1:] @ q_n[1:]
+        names = list(self._polytope_names)
+        s = self.params.slopes
+        rows, rhs = [G], [h]
+        for i in range(N_SEG):
+            b = 1 + Q_PER_SEG * i
+            tie = np.zeros(NQ)
+            tie[b], tie[b + 4] = 1.0 / s.dd1_dPz[i], -1.0 / s.dd2_dPz[i]
+            off = float(tie @ q_n)
+            rows.append(np.stack([tie, -tie]))
+            rhs.append(np.array([off, -off]))
+            names.extend([f"seg{i + 1}: d1/d2 tied by Pz (Eq. 8)"] * 2)
+        lb = np.full(NQ, -np.inf)
+        ub = np.full(NQ, np.inf)
+        lb[0], ub[0] = self.params.pra.stroke
+        lb[TORSION_IDX], ub[TORSION_IDX] = -torsion_limit, torsion_limit
+        if not self.torsion:
+            lb[TORSION_IDX] = ub[TORSION_IDX] = 0.0
+        return ConfigLimits(lb, ub, np.vstack(rows), np.concatenate(rhs), names)
 
     def __repr__(self) -> str:
         return f"HPNArm(segments={N_SEG}, torsion={self.torsion}, source={self.params.source!r})"
