@@ -172,7 +172,8 @@ def test_low_pass_gain_and_delay() -> None:
 def test_bad_settings_raise_typed_errors(tmp_path) -> None:
     with pytest.raises(InputError):
         AerialController.from_yaml(arm_mode="wobble")
-    for kw in ({"compensation": "magic"}, {"allocation": "lp"}, {"arm_model": "rough"}, {"accel_cutoff_hz": 150.0}):
+    for kw in ({"compensation": "magic"}, {"allocation": "lp"}, {"arm_model": "rough"}, {"accel_cutoff_hz": 150.0},
+               {"kp": np.ones(5)}, {"kd": -np.ones(6)}, {"nominal_point": [0.0, np.nan, 0.2]}):
         with pytest.raises(InputError):
             AerialControlParams.from_yaml(**kw)
     with pytest.raises(UnknownSolverError):

@@ -92,6 +92,14 @@ class AerialControlParams:
     tilt_rate_limit: bool = False
 
     def __post_init__(self) -> None:
+        for name, n in (("kp", 6), ("kd", 6), ("ki", 6), ("integral_limit", 6), ("nominal_point", 3),
+                        ("kp_velocity", 3)):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.shape != (n,) or not np.all(np.isfinite(a)):
+                raise InputError(f"{name} must be a finite ({n},) array, got {a}")
+            if name != "nominal_point" and np.any(a < 0):
+                raise InputError(f"{name} must be >= 0, got {a}")
+            object.__setattr__(self, name, a)
         if self.compensation not in COMPENSATION_MODES:
             raise InputError(f"unknown compensation '{self.compensation}'; choose one of {COMPENSATION_MODES}")
         if self.arm_model not in ("simplified", "complete"):
