@@ -493,23 +493,28 @@ def _plot_cube(result: dict[str, Any], path: Path) -> None:
     plt = _plt()
     runs = result["runs"]
     keys = list(runs)
-    fig = plt.figure(figsize=(4.5 * len(keys), 8))
-    for i, key in enumerate(keys):
+    labels = list(dict.fromkeys(k[0] for k in keys))
+    times = list(dict.fromkeys(k[1] for k in keys))
+    nc, nr = len(labels), len(times)
+    fig = plt.figure(figsize=(3.3 * nc, 3.3 * nr + 3.0))
+    for key in keys:
         r = runs[key]
-        ax = fig.add_subplot(2, len(keys), i + 1, projection="3d")
-        sc = ax.scatter(*(r.p_E * 1e3).T, c=r.ee_error * 1e3, s=2, cmap="viridis")
-        ax.plot(*(r.p_E_ref * 1e3).T, "k-", lw=0.5)
+        ax = fig.add_subplot(nr + 1, nc, times.index(key[1]) * nc + labels.index(key[0]) + 1, projection="3d")
+        sc = ax.scatter(*(r.p_E * 1e3).T, c=r.ee_error * 1e3, s=1, cmap="viridis")
+        ax.plot(*(r.p_E_ref * 1e3).T, "k-", lw=0.4)
         row = next(x for x in result["rows"] if x["arm"] == key[0] and x["edge_time_s"] == key[1])
         ours = "unstable" if row["unstable"] else f"{row['rmse_mm']:.1f} mm"
         paper = row["paper_note"] or (f"{row['paper_rmse_mm']} mm" if row["paper_rmse_mm"] is not None else "-")
-        ax.set_title(f"{key[0]}, {key[1]:g} s/edge\nours {ours}, paper {paper}", fontsize=9)
-        fig.colorbar(sc, ax=ax, shrink=0.5, label="err [mm]")
-    ax2 = fig.add_subplot(2, 1, 2)
+        ax.set_title(f"{key[0]}, {key[1]:g} s/edge\nRMSE ours {ours}, paper {paper}", fontsize=8)
+        ax.tick_params(labelsize=6)
+        fig.colorbar(sc, ax=ax, shrink=0.5, pad=0.12).ax.tick_params(labelsize=6)
+    ax2 = fig.add_subplot(nr + 1, 1, nr + 1)
     ax2.violinplot([runs[k].ee_error * 1e3 for k in keys], showmedians=True)
-    ax2.set_xticks(range(1, len(keys) + 1), [f"{k[0]} {k[1]:g} s" for k in keys])
+    ax2.set_xticks(range(1, len(keys) + 1), [f"{k[0]}\n{k[1]:g} s" for k in keys], fontsize=7)
     ax2.set_ylabel("EE error [mm]")
+    fig.suptitle("Cube trajectory: EE path colored by error [mm]; reference in black")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
