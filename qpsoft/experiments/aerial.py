@@ -813,7 +813,9 @@ def run_design_optimization(side: float = 0.2, bounds: Any = ((0.08, 0.30), (0.1
     edge ``side`` (0.2 m in the paper), by differential evolution (an evolutionary optimizer).
 
     Cost: l_P + l_D when the cube fits (on a 3×3×3 grid at some height on the delta axis), else
-    1 + l_P + l_D + the fraction of grid points outside. The other parameters (r_B, r_T, servo range,
+    1 + l_P + l_D + the fraction of grid points outside. If the coarse optimum fails the fine check
+    below, both links are scaled up by the smallest factor (bisection, 0.03 % resolution) that passes it.
+    The other parameters (r_B, r_T, servo range,
     buffer, swing and folding limits) stay those of the model file. The winner is re-checked on a
     5×5×5 grid with 2 mm height steps. The paper's design also had to reach a landing retraction
     point, which is not modelled here.
@@ -844,10 +846,26 @@ def run_design_optimization(side: float = 0.2, bounds: Any = ((0.08, 0.30), (0.1
     res = differential_evolution(cost, bounds=list(bounds), maxiter=maxiter, popsize=popsize, seed=seed, tol=1e-6,
                                  polish=False, callback=step)
     bar.close()
-    best = make(res.x)
-    fits = best.cube_centre_range(side, step=0.002, n=5)
+    x = np.asarray(res.x, dtype=float)
+    fits = make(x).cube_centre_range(side, step=0.002, n=5)
+    scale = 1.0
+    if fits is None:  # the coarse grid let a boundary point slip: grow both links until the fine grid holds
+        lo, hi = 1.0, 1.0
+        while fits is None and hi < 1.5:
+            lo, hi = hi, hi + 0.02
+            fits = make(hi * x).cube_centre_range(side, step=0.002, n=5)
+        for _ in range(6):
+            mid = 0.5 * (lo + hi)
+            f_mid = make(mid * x).cube_centre_range(side, step=0.002, n=5)
+            if f_mid is None:
+                lo = mid
+            else:
+                hi, fits = mid, f_mid
+        scale = hi
     paper = base.cube_centre_range(side, step=0.002, n=5)
-    return {"side_m": side, "l_P_m": float(res.x[0]), "l_D_m": float(res.x[1]), "cost": float(res.fun),
+    x_best = scale * x
+    return {"side_m": side, "l_P_m": float(x_best[0]), "l_D_m": float(x_best[1]), "cost": float(res.fun),
+            "coarse_optimum_m": x.tolist(), "repair_scale": scale,
             "evaluations": evals[0], "fits_fine_grid": fits is not None, "centre_range_m": fits,
             "published": {"l_P_m": base.l_P, "l_D_m": base.l_D, "centre_range_m": paper},
             "seed": seed, "maxiter": maxiter, "popsize": popsize, "bounds": [list(b) for b in bounds]}
@@ -860,7 +878,8 @@ def write_design_optimization(result: dict[str, Any], out: str | os.PathLike[str
     pub = result["published"]
     lines = ["# Delta design optimization (seed 001, Sec. IV-B.1)", "",
              (f"Shortest links (l_P + l_D) whose workspace holds a {result['side_m']:g} m cube; differential evolution, "
-             f"{result['evaluations']} evaluations, seed {result['seed']}."), "",
+             f"{result['evaluations']} evaluations, seed {result['seed']}; coarse optimum {np.round(result['coarse_optimum_m'], 4).tolist()} m "
+              f"scaled by {result['repair_scale']:.4f} to pass the fine 5x5x5 check."), "",
              "| design | l_P [m] | l_D [m] | l_P + l_D [m] | cube centre heights [m] |", "|---|---|---|---|---|",
              (f"| ours | {result['l_P_m']:.4f} | {result['l_D_m']:.4f} | {result['l_P_m'] + result['l_D_m']:.4f} | "
              f"{result['centre_range_m']} |"),
