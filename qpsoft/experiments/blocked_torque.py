@@ -14,7 +14,8 @@ reaction wrench. From t = 0 the controller follows discretised references of a 6
 Postures: per-segment bending β/4 about the arm's x-axis (tool tilting towards +y) at a common
 extension fraction, projected onto the controller model's reachable set (:func:`plan_target`).
 Each posture is reached from the Table II settled start with the preset under test (the full
-framework for the baseline) and locked once the error has stayed below 1 mm / 0.5° for 1 s.
+framework for the baseline) and locked once the error has stayed below 1 mm / 0.5° for 1 s;
+β = 0 is the straight arm at its vented rest, locked where it stands.
 """
 
 from __future__ import annotations
@@ -115,10 +116,19 @@ def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str
     """One blocked-output test: posture β [deg] at ``extension``, ``mode`` in MODES, seed index ``i``."""
     cfg, init, beta, extension, mode, i = task
     preset = "full" if mode == "pra_only" else mode
-    T_b = deflection_pose(beta, extension)
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 10, round(beta), round(extension * 100), i],
                              0.0, preset, cfg.solvers)
-    lock_err = establish_and_lock(plant, ctrl, T_b, cfg.settle_s)
+    if beta == 0.0:
+        # the straight arm: the vented rest, locked where it stands (a vertical tool axis is the
+        # singularity of the arm phase, and regulating onto it from a bent start is not reliable)
+        plant.reset()
+        ctrl.reset()
+        T_b = plant.truth().T_world_ee.copy()
+        plant.lock_end()
+        lock_err = (0.0, 0.0)
+    else:
+        T_b = deflection_pose(beta, extension)
+        lock_err = establish_and_lock(plant, ctrl, T_b, cfg.settle_s)
     axis = plant.truth().T_world_ee[:3, 2].copy()
     t_lock = plant.t
     log: dict[str, list[float]] = {"t": [], "tau": [], "theta": [], "tau_pra": []}
