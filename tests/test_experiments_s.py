@@ -1,0 +1,161 @@
+"""System S experiments beyond Table II (Fig. 8–11): geometry, plans, and short closed-loop runs.
+
+The closed-loop tests are smoke versions of the protocols (one trial, seconds of simulated time)
+that assert behaviour: errors finite and shrinking, the roll reached, the blocked torque rising
+with the command and matching the PRA's rating minus friction, roll plans inside the stroke.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from qpsoft import lie
+from qpsoft.errors import InputError
+from qpsoft.experiments import blocked_torque as bt
+from qpsoft.experiments import fig8, roll, tasks
+from qpsoft.experiments.table2 import INITIAL_POSE, _arm
+from qpsoft.sim.hpn_plant import load_plant_params
+
+T0 = lie.pose_from_user(INITIAL_POSE)
+
+
+@pytest.fixture(scope="module")
+def start() -> fig8.InitialState:
+    """The settled initial pose every smoke run starts from (as in Table II)."""
+    return fig8.settle_at(T0, [0, 999_999, 0], settle_s=30.0)
+
+
+# ----------------------------------------------------------------------------- geometry and plans
+def test_fig8_target_is_200_mm_and_60_deg_of_roll_from_the_start():
+    T = fig8.fig8_target()
+    mm, deg = lie.error_norms(lie.pose_error(T0, T))
+    assert np.linalg.norm(T[:3, 3] - T0[:3, 3]) * 1e3 == pytest.approx(200.0)
+    assert deg == pytest.approx(60.0, abs=1e-6)
+    assert roll.roll_and_tilt(T0, T) == pytest.approx((60.0, 0.0), abs=1e-6)
+
+
+@pytest.mark.parametrize("phi", [-170.0, -45.0, 0.0, 30.0, 179.0])
+def test_roll_and_tilt_split_a_roll_from_a_tilt(phi: float):
+    assert roll.roll_and_tilt(T0, roll.rolled(T0, phi)) == pytest.approx((phi, 0.0), abs=1e-9)
+    tilted = T0 @ lie.transform(lie.rot_x(np.radians(7.0)) @ lie.rot_z(np.radians(phi)))
+    r, tilt = roll.roll_and_tilt(T0, tilted)
+    assert tilt == pytest.approx(7.0, abs=1e-9)
+    assert abs(r - phi) < 1.0  # a small swing barely changes the twist
+
+
+@pytest.mark.parametrize("beta", [0.0, 45.0, 90.0, 135.0])
+def test_deflection_poses_have_the_requested_tool_axis_angle(beta: float):
+    T = bt.deflection_pose(beta)
+    assert np.degrees(np.arccos(np.clip(T[2, 2], -1, 1))) == pytest.approx(beta, abs=0.5)
+    assert T[1, 3] >= -1e-6  # the tool tilts towards +y, away from the -y phase cut
+
+
+def test_the_180_deg_sweep_fits_one_pra_stroke_and_a_longer_one_is_refused():
+    plan = roll.check_roll_fits(T0, -90.0, 90.0)
+    lo, hi = _arm().params.pra.stroke
+    assert len(plan.strokes) == 1
+    assert lo <= plan.moves[0].theta_to <= hi and plan.total_roll > 0
+    with pytest.raises(InputError):  # 350° of tool roll at this pose would need the PRA beyond its stops
+        roll.check_roll_fits(T0, -175.0, 175.0)
+
+
+def test_lightbulb_plan_is_at_least_three_strokes_inside_the_pra_stroke():
+    cfg = tasks.TaskConfig()
+    plan, (lo, hi) = tasks.plan_bulb(cfg, T0)
+    strokes = plan.strokes
+    assert len(strokes) >= 3
+    assert sum(np.degrees(s.tool_roll) for s in strokes) == pytest.approx(cfg.bulb_total_deg)
+    kinds = [m.kind for m in plan.moves]
+    assert all(a != b for a, b in zip(kinds, kinds[1:]))  # strokes and resets alternate
+    pra_lo, pra_hi = np.degrees(_arm().params.pra.stroke)
+    for s in strokes:  # every stroke's PRA path (model IK) stays the margin inside the end stops
+        assert lo <= np.degrees(s.theta_from) <= hi and lo <= np.degrees(s.theta_to) <= hi
+        th = np.degrees(roll.pra_path(T0, np.degrees(s.theta_from), np.degrees(s.theta_to), 10.0))
+        assert th.min() >= pra_lo + cfg.pra_margin_deg - 6.0 and th.max() <= pra_hi - cfg.pra_margin_deg + 6.0
+
+
+def test_bad_configurations_are_rejected():
+    with pytest.raises(InputError):
+        fig8.Fig8Config(n_trials=0)
+    with pytest.raises(InputError):
+        fig8.Fig8Config(payloads_kg=(2.0,))
+    with pytest.raises(InputError):
+        roll.RollConfig(step_deg=120.0)
+    with pytest.raises(InputError):
+        bt.BlockedConfig(t_read_s=5.0)  # shorter than the 10 s roll command
+    with pytest.raises(InputError):
+        bt.deflection_pose(200.0)
+    with pytest.raises(InputError):
+        tasks.run_tasks(tasks.TaskConfig(), ("juggling",), workers=1, progress=False)
+
+
+# ----------------------------------------------------------------------------- closed loop (smoke)
+def test_fig8_trials_are_identical_whatever_the_number_of_workers(start):
+    cfg = fig8.Fig8Config(n_trials=2, presets=("full",), payloads_kg=(0.0,), duration_s=2.0, eval_s=2.0)
+    tasks_ = [(cfg, start, "full", 0.0, i) for i in range(2)]
+    serial = fig8.parallel_map(fig8.run_trial, tasks_, workers=1, progress=False)
+    pooled = fig8.parallel_map(fig8.run_trial, tasks_, workers=2, progress=False)
+    for a, b in zip(serial, pooled):
+        assert np.array_equal(a["e_pos_mm"], b["e_pos_mm"]) and np.array_equal(a["e_rot_deg"], b["e_rot_deg"])
+    assert not np.array_equal(serial[0]["e_pos_mm"], serial[1]["e_pos_mm"])  # different noise seeds
+
+
+def test_fig8_full_framework_closes_the_200_mm_gap(start):
+    cfg = fig8.Fig8Config(n_trials=1, presets=("full",), payloads_kg=(0.0,), duration_s=10.0, eval_s=10.0)
+    r = fig8.run_trial((cfg, start, "full", 0.0, 0))
+    assert np.all(np.isfinite(r["e_pos_mm"])) and np.all(np.isfinite(r["e_rot_deg"]))
+    assert r["e_pos_mm"][0] == pytest.approx(200.0, abs=5.0) and r["e_rot_deg"][0] == pytest.approx(60.0, abs=2.0)
+    assert r["final_mm"] < 10.0 and r["final_deg"] < 2.0
+
+
+def test_roll_sweep_reaches_the_roll_and_holds_the_other_dofs(start):
+    cfg = roll.RollConfig(phi_from_deg=0.0, phi_to_deg=24.0, rate_deg_s=6.0, hold_s=8.0, n_trials=1)
+    r = roll.run_roll_trial((cfg, start, 0))
+    tr = r["trace"]
+    assert np.all(np.isfinite(tr.e_pos_mm)) and np.all(np.isfinite(tr.e_tilt_deg))
+    assert r["roll_achieved_deg"] == pytest.approx(24.0, abs=2.0)
+    assert r["mean_pos_mm"] < 60.0 and r["mean_tilt_deg"] < 10.0  # transients while the PRA breaks free
+    assert tr.e_pos_mm[-1] < 5.0 and abs(tr.e_roll_deg[-1]) < 2.0
+    assert np.all(np.diff(tr.phi_ref_deg) >= 0) and np.max(np.diff(tr.phi_ref_deg)) <= cfg.step_deg + 1e-9
+
+
+def test_pra_only_blocked_torque_is_the_rating_minus_friction_at_beta_0(start):
+    cfg = bt.BlockedConfig(roll_deg=30.0, rate_deg_s=6.0, t_read_s=8.0, settle_s=30.0)
+    r = bt.run_blocked_trial((cfg, start, 0.0, cfg.extension_a, "pra_only", 0))
+    pra = load_plant_params().pra
+    rating = pra.displacement * (_arm().params.pra.p_max - 0.0)
+    assert r["tau_pra_at_read"] == pytest.approx(rating, rel=1e-3)  # the PRA is at saturation
+    assert rating - pra.breakaway_friction - 0.05 <= r["tau_at_read"] <= rating + 0.05
+    k = np.searchsorted(r["t"], 2.0)
+    assert 0.0 < r["tau"][k] < r["tau_at_read"]  # rises with the PRA command
+
+
+def test_blocked_torque_of_the_full_framework_rises_with_the_roll_command(start):
+    cfg = bt.BlockedConfig(roll_deg=30.0, rate_deg_s=6.0, t_read_s=8.0, settle_s=30.0)
+    r = bt.run_blocked_trial((cfg, start, 90.0, cfg.extension_a, "full", 0))
+    assert max(r["lock_error"]) < 2.0  # the posture was established before locking
+    t, tau = r["t"], r["tau"]
+    assert np.all(np.isfinite(tau))
+    assert abs(tau[0]) < 0.5  # nothing commanded yet
+    early, late = tau[np.searchsorted(t, 2.0)], r["tau_at_read"]
+    assert late > early > 0.0 and late > 2.0
+
+
+def test_door_handle_turns_in_place_against_its_spring():
+    cfg = tasks.TaskConfig(turn_deg=18.0, rate_deg_s=6.0, hold_s=8.0, pull_mm=10.0, settle_s=30.0)
+    d = tasks.run_door(cfg)
+    assert d["roll_reached_deg"] == pytest.approx(18.0, abs=2.0)
+    assert d["spring_torque_held_Nm"] == pytest.approx(cfg.door_spring_Nm_per_rad * np.radians(18.0), rel=0.15)
+    assert d["hold_pos_mm"] < 5.0 and np.isfinite(d["turn_mean_pos_mm"])
+    assert d["pull_final_mm"] < 5.0 and d["pull_roll_deg"] == pytest.approx(18.0, abs=3.0)
+
+
+def test_pouring_carries_the_payload_and_rolls_holding_position():
+    cfg = tasks.TaskConfig(translate_mm=100.0, translate_s=10.0, pour_deg=18.0, rate_deg_s=6.0, hold_s=8.0,
+                           settle_s=30.0)
+    p = tasks.run_pouring(cfg)
+    assert p["move_initial_mm"] == pytest.approx(100.0, abs=5.0)
+    assert p["move_final_mm"] < p["move_initial_mm"] / 10
+    assert p["pour_roll_reached_deg"] == pytest.approx(18.0, abs=2.0)
+    assert p["pour_final_pos_mm"] < 5.0 and np.isfinite(p["pour_mean_pos_mm"])
