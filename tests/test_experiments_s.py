@@ -7,6 +7,8 @@ with the command and matching the PRA's rating minus friction, roll plans inside
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -29,7 +31,7 @@ def start() -> fig8.InitialState:
 # ----------------------------------------------------------------------------- geometry and plans
 def test_fig8_target_is_200_mm_and_60_deg_of_roll_from_the_start():
     T = fig8.fig8_target()
-    mm, deg = lie.error_norms(lie.pose_error(T0, T))
+    _, deg = lie.error_norms(lie.pose_error(T0, T))
     assert np.linalg.norm(T[:3, 3] - T0[:3, 3]) * 1e3 == pytest.approx(200.0)
     assert deg == pytest.approx(60.0, abs=1e-6)
     assert roll.roll_and_tilt(T0, T) == pytest.approx((60.0, 0.0), abs=1e-6)
@@ -67,7 +69,7 @@ def test_lightbulb_plan_is_at_least_three_strokes_inside_the_pra_stroke():
     assert len(strokes) >= 3
     assert sum(np.degrees(s.tool_roll) for s in strokes) == pytest.approx(cfg.bulb_total_deg)
     kinds = [m.kind for m in plan.moves]
-    assert all(a != b for a, b in zip(kinds, kinds[1:]))  # strokes and resets alternate
+    assert all(a != b for a, b in itertools.pairwise(kinds))  # strokes and resets alternate
     pra_lo, pra_hi = np.degrees(_arm().params.pra.stroke)
     for s in strokes:  # every stroke's PRA path (model IK) stays the margin inside the end stops
         assert lo <= np.degrees(s.theta_from) <= hi and lo <= np.degrees(s.theta_to) <= hi
