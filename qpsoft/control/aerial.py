@@ -56,6 +56,11 @@ COMPENSATION_MODES = ("none", "static", "measured", "reference")
 ALLOCATION_METHODS = ("pinv", "qp")
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (np.cross costs tens of microseconds per call; this loop runs at 200 Hz)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 # ----------------------------------------------------------------------------- parameters
 @dataclass(frozen=True)
 class AerialControlParams:
@@ -203,8 +208,8 @@ def relative_ee_motion(mount: DeltaMount, ref: AerialReference) -> tuple[np.ndar
     R, w, dw = ref.R_B, ref.omega_B, ref.domega_B
     d = R.T @ (ref.p_E - ref.p_B)
     dv = R.T @ (ref.v_E - ref.v_B)
-    d_dot = dv - np.cross(w, d)
-    d_ddot = R.T @ (ref.a_E - ref.a_B) - 2.0 * np.cross(w, dv) - np.cross(dw, d) + np.cross(w, np.cross(w, d))
+    d_dot = dv - _cross(w, d)
+    d_ddot = R.T @ (ref.a_E - ref.a_B) - 2.0 * _cross(w, dv) - _cross(dw, d) + _cross(w, _cross(w, d))
     RD = mount.R_D.T
     return RD @ (d - mount.p_D), RD @ d_dot, RD @ d_ddot
 
@@ -218,8 +223,8 @@ def base_reference_for_ee(mount: DeltaMount, nominal_point: Any, p_E: Any, v_E: 
     r = mount.p_D + mount.R_D @ np.asarray(nominal_point, float)
     p_E, v_E, a_E = (np.asarray(x, float) for x in (p_E, v_E, a_E))
     p_B = p_E - R @ r
-    v_B = v_E - R @ np.cross(w, r)
-    a_B = a_E - R @ (np.cross(dw, r) + np.cross(w, np.cross(w, r)))
+    v_B = v_E - R @ _cross(w, r)
+    a_B = a_E - R @ (_cross(dw, r) + _cross(w, _cross(w, r)))
     return AerialReference(p_E, v_E, a_E, p_B, v_B, a_B, R, w, dw)
 
 
@@ -307,8 +312,8 @@ class BaseInertia:
         """
         m, c, I = self.mass, self.com, self.inertia
         s = R.T @ (a_world + np.array([0.0, 0.0, gravity]))
-        f = m * (s + np.cross(domega, c) + np.cross(omega, np.cross(omega, c)))
-        tau = I @ domega + np.cross(omega, I @ omega) + m * np.cross(c, s)
+        f = m * (s + _cross(domega, c) + _cross(omega, _cross(omega, c)))
+        tau = I @ domega + _cross(omega, I @ omega) + m * _cross(c, s)
         return np.concatenate([f, tau])
 
 
