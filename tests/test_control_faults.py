@@ -5,7 +5,7 @@ typed error."""
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
@@ -13,7 +13,7 @@ import pytest
 import qpsoft.control.controller as controller_mod
 from qpsoft import lie
 from qpsoft.control.controller import SoftArmController, SolverConfig
-from qpsoft.control.params import load_control_params
+from qpsoft.control.params import ControlParams, load_control_params
 from qpsoft.control.runner import run_closed_loop
 from qpsoft.errors import InputError, QpsoftError, UnknownSolverError
 from qpsoft.robots.hpn import HPNArm
@@ -29,10 +29,17 @@ def arm() -> HPNArm:
     return HPNArm.from_yaml()
 
 
+# the nominal plant's PRA is a frictionless static spring: integral-dominated gains, and the
+# stiction/friction compensations of the packaged settings (chosen for the dynamic vane rotor of the
+# default plant) switched off, where the settings have them
+NOMINAL_PRA = {"pra_kp": 0.05e6, "pra_ki": 0.12e6, "pra_kd": 0.0, "pra_friction_ff": 0.0, "pra_handoff": 0.0,
+               "pra_slip_threshold": 0.0}
+
+
 def nominal_params():
     """Packaged settings; PRA loop for the nominal plant's static PRA (see test_control_pbks)."""
-    return replace(load_control_params(), pra_kp=0.05e6, pra_ki=0.12e6, pra_kd=0.0, pra_friction_ff=0.0,
-                   pra_handoff=0.0)
+    names = {f.name for f in fields(ControlParams)}
+    return replace(load_control_params(), **{k: v for k, v in NOMINAL_PRA.items() if k in names})
 
 
 def random_reachable(arm: HPNArm, rng: np.random.Generator) -> np.ndarray:

@@ -7,14 +7,14 @@ unwrapped phase and fails with the paper's principal values.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
 
 from qpsoft import lie
 from qpsoft.control.controller import SoftArmController, SolverConfig
-from qpsoft.control.params import load_control_params
+from qpsoft.control.params import ControlParams, load_control_params
 from qpsoft.control.pbks import PBKS, PBKSState, kappa
 from qpsoft.robots.hpn import TORSION_IDX_ARM, HPNArm
 from qpsoft.sim.hpn_plant import make_plant
@@ -32,12 +32,19 @@ def params():
     return load_control_params()
 
 
+# the nominal plant's PRA is a frictionless static spring: integral-dominated gains, and the
+# stiction/friction compensations of the packaged settings (chosen for the dynamic vane rotor of the
+# default plant) switched off, where the settings have them
+NOMINAL_PRA = {"pra_kp": 0.05e6, "pra_ki": 0.12e6, "pra_kd": 0.0, "pra_friction_ff": 0.0, "pra_handoff": 0.0,
+               "pra_slip_threshold": 0.0}
+
+
 def nominal_params():
     """Packaged settings with the PRA loop for the nominal plant's static PRA (a spring, no rotor
     dynamics or friction): the packaged PRA gains, friction feed-forward and hand-off are chosen
     for the dynamic vane rotor of the default plant. Arm gains, limits and period are unchanged."""
-    return replace(load_control_params(), pra_kp=0.05e6, pra_ki=0.12e6, pra_kd=0.0, pra_friction_ff=0.0,
-                   pra_handoff=0.0)
+    names = {f.name for f in fields(ControlParams)}
+    return replace(load_control_params(), **{k: v for k, v in NOMINAL_PRA.items() if k in names})
 
 
 def bent_inputs(alpha: float, r: float = 1.2e5, pz: float = 1.5e5) -> np.ndarray:
@@ -136,12 +143,23 @@ def test_pbks_off_gives_global_ik_goal(arm: HPNArm) -> None:
         ctrl = SoftArmController(arm, p, preset=preset)
         ctrl.reset(plant.truth().arm_commands_Pa, plant.truth().pra_commands_Pa)
         ctrl.set_goal(T_goal)
+        solved = []
+        inner = ctrl.global_ik
+
+        def recording_ik(*args, **kwargs):
+            res = inner(*args, **kwargs)
+            solved.append(res)
+            return res
+
+        ctrl.global_ik = recording_ik  # records the q_g each cycle used
         gaps = []
         for _ in range(6):
             m = plant.measure()
+            solved.clear()
             cmd = ctrl.step(m)
+            assert len(solved) == 1  # no PRA hand-off re-solve with these settings
             q_n = ctrl.last["q_n"]
-            q_g = ctrl.global_ik(q_n, T_goal).q  # deterministic: the same q_g the cycle used
+            q_g = solved[0].q
             T_n_arm = lie.transform(lie.rot_z(q_n[0]).T) @ np.asarray(m.T_world_ee)
             e_g = lie.pose_error_unchecked(T_n_arm, arm.fk_arm(q_g[1:]))
             theta_g = float(np.clip(q_g[0], *arm.params.pra.stroke))

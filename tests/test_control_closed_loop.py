@@ -1,0 +1,194 @@
+"""Closed-loop regulation (issue 4 checks): the `full` preset on the nominal plant for the paper's
+pseudoinverse, a bounded-QP and an NLP configuration, and the four Table II presets on the default
+plant from the paper's initial pose.
+
+Nominal plant: start settled at the initial pose [0, 450, 300, −90, 0, 0] (mm, deg) with `full` from
+the vented state; targets are poses of random feasible equivalent inputs (inside the pressure
+polytope and the configuration limits) and PRA angles inside the stroke; 30 s per target; success
+is ≤ 0.05 mm / 0.01° at the end of the run and over its last second.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+
+import numpy as np
+import pytest
+
+from qpsoft import lie
+from qpsoft.control.controller import PRESETS, SoftArmController, SolverConfig
+from qpsoft.control.params import ControlParams, load_control_params
+from qpsoft.control.runner import Trace, run_closed_loop
+from qpsoft.robots.hpn import HPNArm
+from qpsoft.sim.hpn_plant import make_plant
+
+INITIAL_POSE = [0.0, 450.0, 300.0, -90.0, 0.0, 0.0]
+T_INITIAL = lie.pose_from_user(INITIAL_POSE)
+TOL_MM, TOL_DEG = 0.05, 0.01
+DURATION_S = 30.0
+N_QP, N_PINV, N_NLP = 20, 10, 3
+
+# the nominal plant's PRA is a frictionless static spring: integral-dominated gains, and the
+# stiction/friction compensations of the packaged settings (chosen for the dynamic vane rotor of the
+# default plant) switched off, where the settings have them
+NOMINAL_PRA = {"pra_kp": 0.05e6, "pra_ki": 0.12e6, "pra_kd": 0.0, "pra_friction_ff": 0.0, "pra_handoff": 0.0,
+               "pra_slip_threshold": 0.0}
+
+CONFIGS = {
+    "pinv": SolverConfig(ik="pinv", allocation="pinv"),
+    "qp": SolverConfig(),
+    "nlp": SolverConfig(ik="nlp:ipopt"),
+}
+
+
+def nominal_params() -> ControlParams:
+    names = {f.name for f in fields(ControlParams)}
+    return replace(load_control_params(), **{k: v for k, v in NOMINAL_PRA.items() if k in names})
+
+
+@pytest.fixture(scope="module")
+def arm() -> HPNArm:
+    return HPNArm.from_yaml()
+
+
+def sample_targets(arm: HPNArm, n: int, seed: int = 0, shrink: float = 0.6) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    lim = arm.configuration_limits()
+    row_norm = np.linalg.norm(lim.G, axis=1)
+    G, h = arm.input_polytope()
+    lo, hi = arm.params.p_min, arm.params.p_max
+    out = []
+    while len(out) < n:
+        P = []
+        for _ in range(4):
+            pz = rng.uniform(lo, hi)
+            r = shrink * min(4.0 * min(pz - lo, hi - pz), hi - lo)
+            px, py = rng.uniform(-r, r, 2)
+            s = max(1.0, (abs(px) + abs(py)) / r)
+            P += [px / s, py / s, pz]
+        P = np.array(P)
+        assert np.all(G @ P <= h)
+        q = arm.full_q(arm.q_arm_from_inputs(P), rng.uniform(*(0.85 * np.array(arm.params.pra.stroke))))
+        if (np.all(q >= lim.lb) and np.all(q <= lim.ub)
+                and np.all((lim.G @ q - lim.h) / row_norm <= 1e-9)):
+            out.append(arm.fk(q))
+    return out
+
+
+@pytest.fixture(scope="module")
+def nominal_start(arm: HPNArm) -> dict:
+    """`full` (default solvers) regulates the vented nominal plant to the initial pose."""
+    plant = make_plant("nominal")
+    plant.reset()
+    ctrl = SoftArmController(arm, nominal_params(), preset="full")
+    ctrl.reset()
+    tr = run_closed_loop(ctrl, plant, T_INITIAL, DURATION_S)
+    t = plant.truth()
+    return {"trace": tr, "arm": t.arm_commands_Pa.copy(), "pra": t.pra_commands_Pa.copy(),
+            "theta": float(t.theta_rot)}
+
+
+@pytest.fixture(scope="module")
+def targets(arm: HPNArm) -> list[np.ndarray]:
+    return sample_targets(arm, N_QP, seed=0)
+
+
+def regulate(arm: HPNArm, start: dict, solvers: SolverConfig, T_goal: np.ndarray) -> Trace:
+    plant = make_plant("nominal")
+    plant.reset(start["arm"], start["pra"], start["theta"])
+    ctrl = SoftArmController(arm, nominal_params(), preset="full", solvers=solvers)
+    ctrl.reset(start["arm"], start["pra"])
+    return run_closed_loop(ctrl, plant, T_goal, DURATION_S)
+
+
+def converged(tr: Trace) -> bool:
+    last = slice(-10, None)  # the last second
+    return bool(np.all(tr.err_pos_mm[last] <= TOL_MM) and np.all(tr.err_rot_deg[last] <= TOL_DEG))
+
+
+def summary(tr: Trace) -> str:
+    return f"{tr.err_pos_mm[-1]:.3g} mm / {tr.err_rot_deg[-1]:.3g} deg"
+
+
+def test_full_settles_at_initial_pose_from_vented_state(nominal_start: dict) -> None:
+    tr = nominal_start["trace"]
+    assert tr.t.size == int(DURATION_S / 0.1)
+    assert converged(tr), summary(tr)
+    assert tr.err_pos_mm[0] > 100.0  # it really had to move
+
+
+def test_sampled_targets_are_spread_out(targets: list[np.ndarray]) -> None:
+    d = [lie.error_norms(lie.pose_error_unchecked(T_INITIAL, T))[0] for T in targets]
+    assert len(targets) == N_QP and min(d) > 20.0 and np.median(d) > 100.0, d
+
+
+@pytest.mark.slow
+def test_full_qp_converges_on_20_targets(arm: HPNArm, nominal_start: dict, targets: list[np.ndarray]) -> None:
+    failed = []
+    for k, T in enumerate(targets):
+        tr = regulate(arm, nominal_start, CONFIGS["qp"], T)
+        if not converged(tr):
+            failed.append(f"target {k}: {summary(tr)}; last flags {tr.flags[-1]!r}")
+    assert not failed, failed
+
+
+@pytest.mark.slow
+def test_full_nlp_converges(arm: HPNArm, nominal_start: dict, targets: list[np.ndarray]) -> None:
+    failed = []
+    for k, T in enumerate(targets[:N_NLP]):
+        tr = regulate(arm, nominal_start, CONFIGS["nlp"], T)
+        if not converged(tr):
+            failed.append(f"target {k}: {summary(tr)}; last flags {tr.flags[-1]!r}")
+    assert not failed, failed
+
+
+@pytest.mark.slow
+def test_full_pinv_converges_where_its_unbounded_ik_allows(arm: HPNArm, nominal_start: dict,
+                                                          targets: list[np.ndarray]) -> None:
+    """The paper's pseudoinverse IK + allocation: every target it reaches meets the tolerance; the
+    targets it misses end saturated (its unbounded IK asks for configurations the chamber
+    pressures cannot produce), and the saturation is reported in every one of its last cycles."""
+    reached, missed = [], []
+    for k, T in enumerate(targets[:N_PINV]):
+        tr = regulate(arm, nominal_start, CONFIGS["pinv"], T)
+        if converged(tr):
+            reached.append(k)
+        else:
+            missed.append(k)
+            assert all("arm_clipped" in f for f in tr.flags[-10:]), (k, summary(tr), tr.flags[-10:])
+            assert tr.err_pos_mm[-1] > 1.0  # stuck, not slowly converging
+    assert reached, "pinv reached none of the targets"
+    # recorded figure: 3 of the first 10 seeded targets (5 of 20) at the time of writing
+    assert len(reached) >= 2, (reached, missed)
+
+
+# ----------------------------------------------------------------------------- default plant smoke
+@pytest.fixture(scope="module")
+def default_protocol():
+    """The Table II protocol of the project: settled start at the initial pose, seeded targets."""
+    from qpsoft.experiments.table2 import Table2Config, sample_targets as protocol_targets, settle_initial_state
+
+    cfg = Table2Config(n_targets=3, seed=0, return_s=0.0)
+    return protocol_targets(cfg), settle_initial_state(cfg)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", list(PRESETS))
+def test_default_plant_presets_run_the_protocol(arm: HPNArm, default_protocol, preset: str) -> None:
+    goals, init = default_protocol
+    hpn = arm.params
+    n = len(goals) if preset == "full" else 2
+    finals = []
+    for k, T in enumerate(goals[:n]):
+        plant = make_plant("default", seed=np.random.default_rng([0, k]))
+        plant.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
+        ctrl = SoftArmController(arm, preset=preset)
+        ctrl.reset(init.arm_commands, init.pra_commands)
+        tr = run_closed_loop(ctrl, plant, T, DURATION_S)
+        assert tr.t.size == int(DURATION_S / 0.1)
+        assert np.all(np.isfinite(tr.err_pos_mm)) and np.all(np.isfinite(tr.err_rot_deg))
+        assert np.all(tr.arm_pressures >= hpn.p_min) and np.all(tr.arm_pressures <= hpn.p_max)
+        assert np.all(tr.pra_pressures >= hpn.pra.p_min) and np.all(tr.pra_pressures <= hpn.pra.p_max)
+        finals.append((k, round(float(tr.err_pos_mm[-1]), 3), round(float(tr.err_rot_deg[-1]), 3)))
+    if preset == "full":
+        assert all(mm <= 5.0 and deg <= 2.0 for _, mm, deg in finals), finals
