@@ -519,11 +519,16 @@ def _plot_cube(result: dict[str, Any], path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- chirp
+#: δ modes of the chirp runs; ``measured@f`` uses an f Hz acceleration filter (a delay sweep).
+CHIRP_VARIANTS = ("none", "measured", "reference", "measured@5", "measured@20")
+
 def run_chirp(plant: AerialPlant | None = None, duration: float | None = None, amplitude: float | None = None,
-              axes: tuple[str, ...] = ("x", "z"), compensations: tuple[str, ...] = ("none", "measured", "reference"),
+              axes: tuple[str, ...] = ("x", "z"), compensations: tuple[str, ...] = CHIRP_VARIANTS,
               seed: int | None = None, control_path: Any | None = None, progress: bool = True) -> dict[str, Any]:
     """Sec. V-C.2: base reference fixed and level; EE chirp along world x, then z; base acceleration
-    along the excited axis per compensation mode (same noise seed for every mode: a paired comparison)."""
+    along the excited axis per compensation mode (same noise seed for every mode: a paired comparison).
+    A mode ``"measured@<f>"`` estimates the accelerations with a low-pass cutoff of f Hz instead of the
+    model file's (the filter delay the paper blames for the loss of compensation near 2 Hz)."""
     m = _reader(control_path)
     f0, f1 = m.scalar("experiments.chirp.f_start_hz", positive=True), m.scalar("experiments.chirp.f_end_hz", positive=True)
     amp = float(amplitude if amplitude is not None else m.scalar("experiments.chirp.amplitude_m", positive=True))
@@ -534,12 +539,17 @@ def run_chirp(plant: AerialPlant | None = None, duration: float | None = None, a
     plant = plant or AerialPlant.from_yaml()
     runs: dict[tuple[str, str], SimResult] = {}
     rows = []
+    delays: dict[str, dict[str, float]] = {}
     for j, axis in enumerate(axes):
         if axis not in ("x", "y", "z"):
             raise InputError(f"unknown chirp axis '{axis}'")
         e_ax = np.eye(3)["xyz".index(axis)]
         for comp in compensations:
-            ctl = _controller("position", control_path, compensation=comp)
+            mode, _, fc = comp.partition("@")
+            extra_kw = {"accel_cutoff_hz": float(fc)} if fc else {}
+            ctl = _controller("position", control_path, compensation=mode, **extra_kw)
+            delays[comp] = {f"{f:g}Hz": 1e3 * LowPass(ctl.params.accel_cutoff_hz, ctl.params.rate_hz, 1).phase_delay(
+                f, ctl.params.rate_hz) for f in (0.5, 1.0, 2.0)}
             chirp = ChirpTrajectory(_start_point(ctl, P_B0, np.eye(3)), e_ax, amp, f0, f1, T, ramp, settle)
 
             def reference(t: float, chirp: ChirpTrajectory = chirp, ctl: AerialController = ctl) -> AerialReference:
@@ -563,10 +573,9 @@ def run_chirp(plant: AerialPlant | None = None, duration: float | None = None, a
     for r in rows:
         b = base.get(r["axis"])
         r["acc_rms_vs_none"] = r["acc_rms_m_s2"] / b["acc_rms_m_s2"] if b and b["acc_rms_m_s2"] > 0 else float("nan")
-    lp = LowPass(ctl.params.accel_cutoff_hz, ctl.params.rate_hz, 1)
     return {"runs": runs, "rows": rows, "f0_hz": f0, "f1_hz": f1, "amplitude_m": amp, "duration_s": T, "seed": seed,
             "settle_s": settle, "base_mass_kg": ctl.base.mass,
-            "filter_delay_ms": {f"{f:g}Hz": 1e3 * lp.phase_delay(f, ctl.params.rate_hz) for f in (0.5, 1.0, 2.0)}}
+            "filter_delay_ms": delays.get("measured", next(iter(delays.values()))), "filter_delay_by_variant_ms": delays}
 
 
 def write_chirp(result: dict[str, Any], out: str | os.PathLike[str]) -> Path:
@@ -597,7 +606,9 @@ def write_chirp(result: dict[str, Any], out: str | os.PathLike[str]) -> Path:
     for r in rows:
         lines.append(f"| {r['axis']} | {r['compensation']} | {r['acc_rms_m_s2']:.3f} | {r['acc_rms_vs_none']:.2f} | "
                      f"{r['acc_rms_0.9_1.1Hz']:.3f} | {r['acc_rms_1.8_2Hz']:.3f} | {r['base_rmse_mm']:.2f} | {r['ee_rmse_mm']:.2f} |")
-    lines += ["", f"Filter delay of the acceleration estimates (2nd-order low-pass): {result['filter_delay_ms']} ms.",
+    delay_txt = "; ".join(f"{k}: " + ", ".join(f"{f} {v:.1f} ms" for f, v in d.items())
+                          for k, d in result["filter_delay_by_variant_ms"].items() if k.startswith("measured"))
+    lines += ["", f"Delay of the acceleration estimates (2nd-order low-pass, phase lag as time): {delay_txt}.",
               ("Paper (Fig. 9, no numbers): compensation reduces the base acceleration, mostly at lower frequencies; "
               "near 2 Hz it becomes less effective (blamed on differentiation and filtering delay).")]
     (out / "chirp.md").write_text("\n".join(lines) + "\n")
@@ -609,7 +620,7 @@ def _plot_chirp(result: dict[str, Any], path: Path) -> None:
     plt = _plt()
     runs = result["runs"]
     axes = sorted({a for a, _ in runs}, key="xyz".index)
-    comps = [c for c in ("none", "measured", "reference", "static") if any(k[1] == c for k in runs)]
+    comps = [c for c in ("none", "measured", "reference") if any(k[1] == c for k in runs)]
     fig, ax = plt.subplots(len(axes) + 2, 1, figsize=(10, 3 * (len(axes) + 2)))
     for i, axis in enumerate(axes):
         for c in comps:
