@@ -14,7 +14,7 @@ reaction wrench. From t = 0 the controller follows discretised references of a 6
 Postures: per-segment bending β/4 about the arm's x-axis (tool tilting towards +y) at a common
 extension fraction, projected onto the controller model's reachable set (:func:`plan_target`).
 Each posture is reached from the Table II settled start with the preset under test (the full
-framework for the baseline) and locked once the error has stayed below 1 mm / 0.5° for 1 s;
+framework for the baseline) and locked once the error has stayed below 2 mm / 1° (the paper's high-accuracy criterion) for 1 s;
 β = 0 is the straight arm at its vented rest, locked where it stands.
 """
 
@@ -97,8 +97,8 @@ class BlockedConfig:
             raise InputError("n_trials >= 1 and settle_s > 0 are required")
 
 
-def establish_and_lock(plant: Any, ctrl: Any, T_goal: np.ndarray, settle_s: float, tol_mm: float = 1.0,
-                       tol_deg: float = 0.5, hold_s: float = 1.0) -> tuple[float, float]:
+def establish_and_lock(plant: Any, ctrl: Any, T_goal: np.ndarray, settle_s: float, tol_mm: float = 2.0,
+                       tol_deg: float = 1.0, hold_s: float = 1.0) -> tuple[float, float]:
     """Regulate to ``T_goal`` until the error stays below the tolerances for ``hold_s`` (at most
     ``settle_s`` [s]), then lock the end. Returns the true (mm, deg) error at the lock."""
     period = ctrl.params.period

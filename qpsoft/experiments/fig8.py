@@ -20,6 +20,7 @@ settled start anywhere, with a payload) and :func:`parallel_map` (the reproducib
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 from collections.abc import Callable, Sequence
@@ -116,9 +117,17 @@ def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | 
     return out
 
 
+def provenance() -> dict[str, str]:
+    """SHA-256 (first 16 hex digits) of the model files a run used: plant, arm and controller settings."""
+    from ..params import model_path
+
+    return {name: hashlib.sha256(model_path(name).read_bytes()).hexdigest()[:16]
+            for name in ("hpn_arm.yaml", "hpn_plant.yaml", "hpn_control.yaml")}
+
+
 def write_json(path: Path, doc: dict[str, Any]) -> None:
-    """JSON with NaN/inf as null and arrays as lists."""
-    path.write_text(json.dumps(_jsonable(doc), indent=2), encoding="utf-8")
+    """JSON with NaN/inf as null and arrays as lists, with the model files' :func:`provenance`."""
+    path.write_text(json.dumps(_jsonable({**doc, "model_files_sha256": provenance()}), indent=2), encoding="utf-8")
 
 
 def pyplot() -> Any:
