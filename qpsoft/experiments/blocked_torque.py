@@ -250,10 +250,10 @@ def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
     paths["md"].write_text("\n".join(lines) + "\n", encoding="utf-8")
     plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-    for b in cfg.betas_deg:
+    for j, b in enumerate(cfg.betas_deg):
         for mode, ls in (("full", "-"), ("pra_only", ":")):
             for tr in result.select(mode, b, cfg.extension_a):
-                ax[0].plot(tr["t"], tr["tau"], ls=ls, label=f"{mode}, β = {b:g}°")
+                ax[0].plot(tr["t"], tr["tau"], ls=ls, color=f"C{j}", label=f"{mode}, β = {b:g}°")
     ax[0].axvline(cfg.t_read_s, color="k", lw=0.6)
     ax[0].set_title("(a) posture sweep")
     for mode in ("full", "torsion_free"):
