@@ -166,7 +166,8 @@ def test_full_pinv_converges_where_its_unbounded_ik_allows(arm: HPNArm, nominal_
 @pytest.fixture(scope="module")
 def default_protocol():
     """The Table II protocol of the project: settled start at the initial pose, seeded targets."""
-    from qpsoft.experiments.table2 import Table2Config, sample_targets as protocol_targets, settle_initial_state
+    from qpsoft.experiments.table2 import Table2Config, settle_initial_state
+    from qpsoft.experiments.table2 import sample_targets as protocol_targets
 
     cfg = Table2Config(n_targets=3, seed=0, return_s=0.0)
     return protocol_targets(cfg), settle_initial_state(cfg)

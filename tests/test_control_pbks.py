@@ -7,6 +7,7 @@ unwrapped phase and fails with the paper's principal values.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import fields, replace
 
 import numpy as np
@@ -127,7 +128,7 @@ def test_target_tends_to_goal_as_phase_reference_reaches_goal_phase(arm: HPNArm,
     # and on the way there the target approaches the goal (the real-time reading's path is a
     # pseudoinverse path, so it approaches the goal pose; the exact reading approaches q_g itself)
     dist = dist_q if mode == "exact" else dist_pose
-    assert all(b <= a + 1e-9 for a, b in zip(dist[:-1], dist[1:])), dist
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(dist)), dist
     assert dist[-2] < 0.1 * dist[0], dist
 
 
@@ -146,9 +147,9 @@ def test_pbks_off_gives_global_ik_goal(arm: HPNArm) -> None:
         solved = []
         inner = ctrl.global_ik
 
-        def recording_ik(*args, **kwargs):
-            res = inner(*args, **kwargs)
-            solved.append(res)
+        def recording_ik(*args, _inner=inner, _solved=solved, **kwargs):
+            res = _inner(*args, **kwargs)
+            _solved.append(res)
             return res
 
         ctrl.global_ik = recording_ik  # records the q_g each cycle used

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
 from qpsoft import lie
 from qpsoft.control.planning import plan_roll, plan_target
 from qpsoft.errors import InputError
-from qpsoft.robots.hpn import HPNArm, Q_PER_SEG
+from qpsoft.robots.hpn import Q_PER_SEG, HPNArm
 
 N_REACHABLE = 6
 
@@ -123,7 +125,7 @@ def test_600_deg_roll_is_three_or_more_strokes_with_resets(arm: HPNArm, theta_no
         theta = m.theta_to
     # between two strokes there is always a reset (the gripper releases and the PRA returns)
     kinds = [m.kind for m in plan.moves]
-    for a, b in zip(kinds[:-1], kinds[1:]):
+    for a, b in itertools.pairwise(kinds):
         assert not (a == "stroke" and b == "stroke")
     assert len(plan.describe()) == len(plan.moves)
 
