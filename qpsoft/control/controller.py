@@ -133,6 +133,12 @@ class Command:
     status: StepStatus
 
 
+def _ik_score(res: IterResult) -> float:
+    """Weighted residual for comparing IK results: mm + deg."""
+    mm, deg = lie.error_norms(res.residual)
+    return mm + deg
+
+
 class SoftArmController:
     """The System S pose controller.
 
@@ -164,8 +170,9 @@ class SoftArmController:
         if cfg.ik_limits not in ("actuation", "model"):
             raise InputError(f"ik_limits must be 'actuation' or 'model', got '{cfg.ik_limits}'")
         # the NLP is built on the constraint matrix; 'actuation' limits share it and change only h
+        self.model_limits = self.arm.configuration_limits()
         self.limits = (self.arm.actuation_limits(self.arm.q0, np.zeros(12)) if cfg.ik_limits == "actuation"
-                       else self.arm.configuration_limits())
+                       else self.model_limits)
         self._free_est = self.arm.active_mask.copy()
         self._free_est[0] = 0.0
         self._free_ik = self.arm.torsion_mask.copy()
@@ -251,7 +258,7 @@ class SoftArmController:
         """The bounded IK's limits this cycle (see :attr:`SolverConfig.ik_limits`)."""
         if self.solvers.ik_limits == "actuation":
             return self.arm.actuation_limits(q_n, self.P)
-        return self.limits
+        return self.model_limits
 
     def global_ik(self, q_n: np.ndarray, T_goal: np.ndarray, hold_rot: bool = False) -> IterResult:
         """IV-A.1: goal configuration q_g in the actuated subspace (Eq. 9), reinitialised from q_n.
@@ -260,11 +267,21 @@ class SoftArmController:
         if self._ik_nlp is not None:
             nlp = self._ik_nlp_hold if hold_rot else self._ik_nlp
             return nlp.solve(q_n, T_goal, self.ik_settings, self.ik_limits(q_n))
-        method = "pinv" if self._ik_kind == "pinv" else f"qp:{self._ik_solver}"
         free = self._free_ik_hold if hold_rot else self._free_ik
-        return small_step_solve(self.jac, q_n, T_goal, free, self.ik_settings, method,
-                                self.ik_limits(q_n) if self._ik_kind == "qp" else None, self.params.rotation_weight,
-                                self.params.ik_regularization)
+        if self._ik_kind == "pinv":
+            return small_step_solve(self.jac, q_n, T_goal, free, self.ik_settings)
+        method = f"qp:{self._ik_solver}"
+        res = small_step_solve(self.jac, q_n, T_goal, free, self.ik_settings, method, self.ik_limits(q_n),
+                               self.params.rotation_weight, self.params.ik_regularization)
+        if not res.converged and self.solvers.ik_limits == "actuation":
+            # the estimate q_n is one of many configurations with the measured pose, so its pressure
+            # headroom can be too strict: the model's absolute limits are the second opinion
+            alt = small_step_solve(self.jac, q_n, T_goal, free, self.ik_settings, method, self.model_limits,
+                                   self.params.rotation_weight, self.params.ik_regularization)
+            if _ik_score(alt) < _ik_score(res):
+                alt.status = f"{alt.status} (model limits)"
+                return alt
+        return res
 
     def _limit_task_step(self, v: np.ndarray) -> tuple[np.ndarray, bool]:
         p = self.params
