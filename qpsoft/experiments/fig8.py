@@ -102,7 +102,8 @@ def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | 
     depend on the number of workers."""
     workers = workers or os.cpu_count() or 1
     bar = _progress(len(tasks), progress)
-    bar.set_description(desc) if hasattr(bar, "set_description") else None
+    if hasattr(bar, "set_description"):
+        bar.set_description(desc)
     out: list[Any] = []
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
