@@ -201,14 +201,18 @@ def run_across_cut(arm: HPNArm, unwrap: bool) -> dict[str, float]:
     ctrl = SoftArmController(arm, p, preset="full", solvers=SolverConfig(unwrap_phase=unwrap))
     ctrl.reset(plant.truth().arm_commands_Pa, plant.truth().pra_commands_Pa)
     ctrl.set_goal(T_goal)
-    min_abs_phase = np.inf
+    e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))[0]
+    min_abs_phase, peak = np.inf, 0.0
     for _ in range(300):  # 30 s
         cmd = ctrl.step(plant.measure())
         plant.command(cmd.arm_pressures, cmd.pra_pressures)
         plant.advance(p.period)
-        min_abs_phase = min(min_abs_phase, abs(arm.phase(plant.truth().q[1:])))
+        truth = plant.truth()
+        min_abs_phase = min(min_abs_phase, abs(arm.phase(truth.q[1:])))
+        peak = max(peak, lie.error_norms(lie.pose_error_unchecked(truth.T_world_ee, T_goal))[0])
     mm, deg = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))
-    return {"mm": mm, "deg": deg, "min_abs_phase_deg": float(np.degrees(min_abs_phase))}
+    return {"mm": mm, "deg": deg, "min_abs_phase_deg": float(np.degrees(min_abs_phase)), "initial_mm": e0,
+            "peak_mm": peak}
 
 
 @pytest.mark.slow
@@ -216,12 +220,16 @@ def test_target_across_the_cut_converges_with_unwrapping(arm: HPNArm) -> None:
     r = run_across_cut(arm, unwrap=True)
     assert r["mm"] <= TOL_MM and r["deg"] <= TOL_DEG, r
     assert r["min_abs_phase_deg"] > 165.0, r  # the arm crossed −y the short way (~20° of phase)
+    assert r["peak_mm"] <= r["initial_mm"] + 1.0, r  # and never moved away from the goal
 
 
 @pytest.mark.slow
-def test_principal_value_phase_fails_across_the_cut(arm: HPNArm) -> None:
-    """The paper's principal value sees a −340° phase distance: the phase reference sweeps the long
-    way round, the arm swings through +y and the run ends far from the goal."""
+def test_principal_value_phase_goes_the_long_way_across_the_cut(arm: HPNArm) -> None:
+    """The paper's principal value sees a −340° phase distance instead of +20°: the phase reference
+    sweeps the long way round, so the arm first swings away from −y toward +y and the pose error
+    grows far beyond the initial error. (Whether the loop recovers afterwards depends on the IK: with
+    the bounded IK falling back to the model limits it re-converges on another branch within the
+    30 s; what is asserted is the detour, which unwrapping removes.)"""
     r = run_across_cut(arm, unwrap=False)
-    assert r["min_abs_phase_deg"] < 120.0, r
-    assert r["mm"] > 50.0, r
+    assert r["min_abs_phase_deg"] < 150.0, r  # ≥ 20° the wrong way from the start phase (~170°)
+    assert r["peak_mm"] > 1.5 * r["initial_mm"], r
