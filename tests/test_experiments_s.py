@@ -161,3 +161,15 @@ def test_pouring_carries_the_payload_and_rolls_holding_position():
     assert p["move_final_mm"] < p["move_initial_mm"] / 10
     assert p["pour_roll_reached_deg"] == pytest.approx(18.0, abs=2.0)
     assert p["pour_final_pos_mm"] < 5.0 and np.isfinite(p["pour_mean_pos_mm"])
+
+
+def test_straight_locked_arm_transmits_the_pra_torque_once_slip_release_is_off(start):
+    """At β = 0 only the PRA can roll the tool: with the controller's slip release off its PID winds
+    up against the lock until the transmitted torque is the PRA's rating less friction."""
+    cfg = bt.BlockedConfig(roll_deg=30.0, rate_deg_s=6.0, t_read_s=10.0, settle_s=30.0, slip_release=False)
+    r = bt.run_blocked_trial((cfg, start, 0.0, cfg.extension_a, "full", 0))
+    pra = load_plant_params().pra
+    rating = pra.displacement * _arm().params.pra.p_max
+    assert r["lock_error"] == (0.0, 0.0)
+    assert rating - pra.breakaway_friction - 0.05 <= r["tau_at_read"] <= rating + 0.05
+    assert np.all(np.diff(r["tau"][: np.searchsorted(r["t"], 5.0)]) > -0.3)  # winds up, no release drops

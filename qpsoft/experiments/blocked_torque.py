@@ -11,6 +11,11 @@ reaction wrench. From t = 0 the controller follows discretised references of a 6
 * (b) β = 90° on a slightly more distal posture: full framework vs the torsion-free model,
   ``n_trials`` trials each (noise seeds), mean ± std of the torque time series.
 
+Against a locked end the rotor only creeps (it twists the arm), and the controller's PRA slip
+release (``pra.slip_release_threshold_deg``, beyond the paper) reads each creep as breaking free
+and drops the torque built up against stiction; ``slip_release=False`` runs the same protocol with
+it off, to separate that controller feature from the arm's contribution.
+
 Postures: per-segment bending β/4 about the arm's x-axis (tool tilting towards +y) at a common
 extension fraction, projected onto the controller model's reachable set (:func:`plan_target`).
 Each posture is reached from the Table II settled start with the preset under test (the full
@@ -21,7 +26,7 @@ framework for the baseline) and locked once the error has stayed below 2 mm / 1�
 from __future__ import annotations
 
 import csv
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +34,7 @@ import numpy as np
 
 from .. import lie
 from ..control.controller import SolverConfig
+from ..control.params import load_control_params
 from ..control.planning import plan_target
 from ..control.runner import run_closed_loop
 from ..errors import InputError
@@ -89,6 +95,7 @@ class BlockedConfig:
     start_settle_s: float = 40.0
     plant: str = "default"
     solvers: SolverConfig = field(default_factory=SolverConfig)
+    slip_release: bool = True  # False: the controller's PRA slip release off (a sensitivity run)
 
     def __post_init__(self) -> None:
         if self.t_read_s < self.roll_deg / self.rate_deg_s:
@@ -116,8 +123,9 @@ def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str
     """One blocked-output test: posture β [deg] at ``extension``, ``mode`` in MODES, seed index ``i``."""
     cfg, init, beta, extension, mode, i = task
     preset = "full" if mode == "pra_only" else mode
+    params = None if cfg.slip_release else replace(load_control_params(), pra_slip_threshold=0.0)
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 10, round(beta), round(extension * 100), i],
-                             0.0, preset, cfg.solvers)
+                             0.0, preset, cfg.solvers, params)
     if beta == 0.0:
         # the straight arm: the vented rest, locked where it stands (a vertical tool axis is the
         # singularity of the arm phase, and regulating onto it from a bent start is not reliable)

@@ -33,6 +33,7 @@ import numpy as np
 
 from .. import lie
 from ..control.controller import PRESETS, SoftArmController, SolverConfig, get_preset
+from ..control.params import ControlParams
 from ..control.runner import run_closed_loop
 from ..errors import InputError
 from .metrics import mean_std, overshoot
@@ -84,13 +85,15 @@ def settle_at(T_goal: np.ndarray, seed: Any, settle_s: float = 40.0, plant: str 
 
 
 def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.0, preset: str = "full",
-               solvers: SolverConfig | None = None) -> tuple[Any, SoftArmController]:
-    """A fresh plant (noise ``seed``, payload [kg]) and controller, both reset to the settled ``init``."""
+               solvers: SolverConfig | None = None,
+               params: ControlParams | None = None) -> tuple[Any, SoftArmController]:
+    """A fresh plant (noise ``seed``, payload [kg]) and controller (``params``: default settings),
+    both reset to the settled ``init``."""
     p = _make_plant(plant, seed)
     if payload_kg:
         p.set_payload(payload_kg)
     p.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
-    ctrl = SoftArmController(_arm(), preset=preset, solvers=solvers)
+    ctrl = SoftArmController(_arm(), params=params, preset=preset, solvers=solvers)
     ctrl.reset(init.arm_commands, init.pra_commands)
     return p, ctrl
 
