@@ -238,7 +238,8 @@ def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
     cfg = result.config
     lines = ["# Fig. 10: blocked-output roll torque (ours beside the paper's)", "",
              (f"Torque about the tool axis at t = {cfg.t_read_s:g} s after a {cfg.roll_deg:g}° roll command at "
-             f"{cfg.rate_deg_s:g}°/s."), "", "## (a) posture sweep", "",
+             f"{cfg.rate_deg_s:g}°/s; controller PRA slip release {'on' if cfg.slip_release else 'off'}."), "",
+             "## (a) posture sweep", "",
              "| β [°] | full [N·m] | PRA-only [N·m] | ratio (ours / paper) | lock error [mm, °] |", "|---|---|---|---|---|"]
     ratios = dict(zip(PAPER_FIG10["beta_deg"], PAPER_FIG10["ratio_full_to_pra_only"]))
     for row in s["a"]:
