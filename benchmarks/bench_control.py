@@ -38,6 +38,8 @@ def configurations(with_nlp: bool) -> dict[str, SolverConfig]:
         "pinv, analytic J, cold estimation": SolverConfig(ik="pinv", allocation="pinv", estimation_warm_start=False),
         "qp:daqp (default), warm estimation": SolverConfig(),
         "qp:daqp, cold estimation": SolverConfig(estimation_warm_start=False),
+        "qp:daqp, cold estimation, warm IK": SolverConfig(estimation_warm_start=False, ik_warm_start=True),
+        "qp:daqp, warm estimation, warm IK": SolverConfig(ik_warm_start=True),
         "qp:daqp, fd J": SolverConfig(jacobian="fd"),
     }
     if with_nlp:

@@ -66,6 +66,8 @@ class SolverConfig:
         ik_limits: bounded IK limits, ``"actuation"`` (the pressure headroom left from the applied
             pressures, through J_a, around the estimate) or ``"model"`` (absolute limits of the
             model: pressure polytope from q0, Table I bending, PRA stroke).
+        ik_warm_start: start global IK from the previous cycle's q_g (torsion from q_n) instead of
+            reinitialising it from q_n as the paper does; near convergence it then needs ~1 step.
     """
 
     ik: str = "qp:daqp"
@@ -76,6 +78,7 @@ class SolverConfig:
     pbks_mode: str = "realtime"
     unwrap_phase: bool = True
     ik_limits: str = "actuation"
+    ik_warm_start: bool = False
 
     @classmethod
     def paper_faithful(cls) -> "SolverConfig":
@@ -196,6 +199,7 @@ class SoftArmController:
         self._goal_fresh = False
         self._arm_saturated = False
         self._theta_prev: float | None = None
+        self._q_g_prev: np.ndarray | None = None
         self.last: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ set-up
@@ -230,6 +234,7 @@ class SoftArmController:
         """A new goal pose (4×4, world frame [m]); restarts PBKS synchronisation."""
         self.T_goal = lie.as_transform(T_goal, "T_goal").copy()
         self._goal_fresh = True
+        self._q_g_prev = None
         self.theta_ref = None
 
     # ------------------------------------------------------------------ helpers
@@ -268,10 +273,13 @@ class SoftArmController:
             nlp = self._ik_nlp_hold if hold_rot else self._ik_nlp
             return nlp.solve(q_n, T_goal, self.ik_settings, self.ik_limits(q_n))
         free = self._free_ik_hold if hold_rot else self._free_ik
+        q_init = q_n
+        if self.solvers.ik_warm_start and self._q_g_prev is not None:
+            q_init = np.where(free > 0, self._q_g_prev, q_n)  # torsion (and a held θ_rot) from q_n
         if self._ik_kind == "pinv":
-            return small_step_solve(self.jac, q_n, T_goal, free, self.ik_settings)
+            return small_step_solve(self.jac, q_init, T_goal, free, self.ik_settings)
         method = f"qp:{self._ik_solver}"
-        res = small_step_solve(self.jac, q_n, T_goal, free, self.ik_settings, method, self.ik_limits(q_n),
+        res = small_step_solve(self.jac, q_init, T_goal, free, self.ik_settings, method, self.ik_limits(q_n),
                                self.params.rotation_weight, self.params.ik_regularization)
         if not res.converged and self.solvers.ik_limits == "actuation":
             # the estimate q_n is one of many configurations with the measured pose, so its pressure
@@ -324,6 +332,7 @@ class SoftArmController:
                     ik = held
                     status.fallbacks.append("pra_handoff")
             status.ik_status, status.ik_iters, status.ik_converged = ik.status, ik.iterations, ik.converged
+            self._q_g_prev = ik.q.copy() if ik.converged else None
             status.ik_binding = ik.binding
             q_g = ik.q
             theta_g = float(np.clip(q_g[0], *stroke))

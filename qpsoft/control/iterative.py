@@ -190,7 +190,7 @@ def _bounded_step(J: np.ndarray, target: np.ndarray, q: np.ndarray, mask: np.nda
     G = limits.G
     h = np.maximum(limits.h - G @ q, 0.0)  # same for polytope rows: Δq = 0 is always feasible
     try:
-        return solve_qp(QPProblem(P, c, G, h, lb=lb, ub=ub), solver).x
+        return solve_qp(QPProblem.unchecked(P, c, G, h, lb=lb, ub=ub), solver).x
     except NoSolutionFound:
         return None
 

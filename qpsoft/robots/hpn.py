@@ -258,6 +258,7 @@ class HPNArm:
         self.J_a = self._actuation_jacobian()
         self._polytope_names: list[str] = []
         self._polytope = self._input_polytope()
+        self._act_cache: tuple[Any, ...] | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -406,22 +407,22 @@ class HPNArm:
         ``strict`` is False: then each chamber is clipped to its range (what a valve does with an
         out-of-range command), and :meth:`pressures_to_inputs` of the result tells what was applied.
         """
-        P = self.check_inputs(P)
+        P = self.check_inputs(P).reshape(N_SEG, 3)
         lo, hi = self.params.p_min, self.params.p_max
-        out = np.empty(4 * N_SEG)
-        for i in range(N_SEG):
-            px, py, pz = P[3 * i: 3 * i + 3]
-            base = np.array([pz - py / 2, pz + px / 2, pz + py / 2, pz - px / 2])
-            sgn = np.array([1.0, -1.0, 1.0, -1.0])
-            lam_lo = np.max(np.where(sgn > 0, lo - base, base - hi))
-            lam_hi = np.min(np.where(sgn > 0, hi - base, base - lo))
-            if strict and lam_lo > lam_hi + tol:
-                raise InputError(
-                    f"segment {i + 1}: equivalent inputs [Px, Py, Pz] = {P[3 * i: 3 * i + 3] / BAR} bar "
-                    "lie outside the chamber-pressure polytope"
-                )
-            lam = 0.5 * (lam_lo + lam_hi)
-            out[4 * i: 4 * i + 4] = np.clip(base + sgn * lam, lo, hi)
+        px, py, pz = P[:, 0:1], P[:, 1:2], P[:, 2:3]
+        base = np.hstack([pz - py / 2, pz + px / 2, pz + py / 2, pz - px / 2])  # (4 seg, 4 chambers)
+        sgn = np.array([1.0, -1.0, 1.0, -1.0])
+        lam_lo = np.max(np.where(sgn > 0, lo - base, base - hi), axis=1)
+        lam_hi = np.min(np.where(sgn > 0, hi - base, base - lo), axis=1)
+        bad = np.flatnonzero(lam_lo > lam_hi + tol)
+        if strict and bad.size:
+            i = int(bad[0])
+            raise InputError(
+                f"segment {i + 1}: equivalent inputs [Px, Py, Pz] = {P[i] / BAR} bar "
+                "lie outside the chamber-pressure polytope"
+            )
+        lam = 0.5 * (lam_lo + lam_hi)
+        out = np.clip(base + sgn * lam[:, None], lo, hi).ravel()
         return out
 
     def check_inputs(self, P: Any) -> np.ndarray:
@@ -544,28 +545,28 @@ class HPNArm:
         q_n = self.check_q(q_n, "q_n")
         P = self.check_inputs(P)
         G_P, h_P = self._polytope
-        Jp = np.linalg.pinv(self.J_a)  # (12, 20)
-        G = np.zeros((G_P.shape[0], NQ))
-        G[:, 1:] = G_P @ Jp
-        h = h_P - G_P @ P + G[:, 1:] @ q_n[1:]
-        names = list(self._polytope_names)
-        s = self.params.slopes
-        rows, rhs = [G], [h]
-        for i in range(N_SEG):
-            b = 1 + Q_PER_SEG * i
-            tie = np.zeros(NQ)
-            tie[b], tie[b + 4] = 1.0 / s.dd1_dPz[i], -1.0 / s.dd2_dPz[i]
-            off = float(tie @ q_n)
-            rows.append(np.stack([tie, -tie]))
-            rhs.append(np.array([off, -off]))
-            names.extend([f"seg{i + 1}: d1/d2 tied by Pz (Eq. 8)"] * 2)
-        lb = np.full(NQ, -np.inf)
-        ub = np.full(NQ, np.inf)
-        lb[0], ub[0] = self.params.pra.stroke
-        lb[TORSION_IDX], ub[TORSION_IDX] = -torsion_limit, torsion_limit
-        if not self.torsion:
-            lb[TORSION_IDX] = ub[TORSION_IDX] = 0.0
-        return ConfigLimits(lb, ub, np.vstack(rows), np.concatenate(rhs), names)
+        if self._act_cache is None:  # constant parts, built once
+            Jp = np.linalg.pinv(self.J_a)  # (12, 20)
+            G = np.zeros((G_P.shape[0], NQ))
+            G[:, 1:] = G_P @ Jp
+            s = self.params.slopes
+            ties = np.zeros((2 * N_SEG, NQ))
+            for i in range(N_SEG):
+                b = 1 + Q_PER_SEG * i
+                ties[2 * i, b], ties[2 * i, b + 4] = 1.0 / s.dd1_dPz[i], -1.0 / s.dd2_dPz[i]
+                ties[2 * i + 1] = -ties[2 * i]
+            names = list(self._polytope_names) + [f"seg{i + 1}: d1/d2 tied by Pz (Eq. 8)"
+                                                  for i in range(N_SEG) for _ in range(2)]
+            lb = np.full(NQ, -np.inf)
+            ub = np.full(NQ, np.inf)
+            lb[0], ub[0] = self.params.pra.stroke
+            lb[TORSION_IDX], ub[TORSION_IDX] = -torsion_limit, torsion_limit
+            if not self.torsion:
+                lb[TORSION_IDX] = ub[TORSION_IDX] = 0.0
+            self._act_cache = (np.vstack([G, ties]), G, G_P, ties, lb, ub, names)
+        G_all, G, G_P, ties, lb, ub, names = self._act_cache
+        h = np.concatenate([h_P - G_P @ P + G @ q_n, ties @ q_n])
+        return ConfigLimits(lb.copy(), ub.copy(), G_all, h, names)
 
     def __repr__(self) -> str:
         return f"HPNArm(segments={N_SEG}, torsion={self.torsion}, source={self.params.source!r})"

@@ -79,6 +79,15 @@ class QPProblem:
             i = int(np.argmax(self.lb > self.ub))
             raise InputError(f"QP bounds are inconsistent: lb[{i}] = {self.lb[i]} > ub[{i}] = {self.ub[i]}")
 
+    @classmethod
+    def unchecked(cls, P: np.ndarray, q: np.ndarray, G: np.ndarray | None = None, h: np.ndarray | None = None,
+                  A: np.ndarray | None = None, b: np.ndarray | None = None, lb: np.ndarray | None = None,
+                  ub: np.ndarray | None = None) -> "QPProblem":
+        """A problem from trusted float arrays of the right shapes, without validation (inner loops)."""
+        obj = cls.__new__(cls)
+        obj.P, obj.q, obj.G, obj.h, obj.A, obj.b, obj.lb, obj.ub = P, q, G, h, A, b, lb, ub
+        return obj
+
     @property
     def n(self) -> int:
         return int(self.q.size)
@@ -153,6 +162,8 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
             than ``feas_tol``; ``.result`` carries the solver's best effort (may be ``None``).
     """
     check_solver(solver)
+    if solver == "daqp" and not options and initvals is None:
+        return _solve_daqp(problem, feas_tol)
     opts = dict(_SOLVER_DEFAULTS.get(solver, {}))
     opts.update(options)
     mats = [problem.P, problem.G, problem.A]
@@ -176,6 +187,50 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
         out.found = False
         out.status = f"constraint violation {viol:.3g}"
         raise NoSolutionFound(problem, out, out.status, solver)
+    return out
+
+
+def _solve_daqp(problem: QPProblem, feas_tol: float) -> QPSolution:
+    """DAQP called directly: the small dense QPs of the control loop, without the generic wrapper.
+
+    Box bounds go first (DAQP's simple bounds), then G x ≤ h, then A x = b (sense 5).
+    """
+    import daqp
+
+    n = problem.n
+    blocks, up, lo, sense = [], [], [], []
+    if problem.lb is not None or problem.ub is not None:
+        up.append(problem.ub if problem.ub is not None else np.full(n, np.inf))
+        lo.append(problem.lb if problem.lb is not None else np.full(n, -np.inf))
+        sense.append(np.zeros(n, dtype=np.int32))
+    if problem.G is not None:
+        blocks.append(problem.G)
+        up.append(problem.h)
+        lo.append(np.full(problem.h.size, -np.inf))
+        sense.append(np.zeros(problem.h.size, dtype=np.int32))
+    if problem.A is not None:
+        blocks.append(problem.A)
+        up.append(problem.b)
+        lo.append(problem.b)
+        sense.append(np.full(problem.b.size, 5, dtype=np.int32))
+    A = np.ascontiguousarray(np.vstack(blocks)) if blocks else np.zeros((0, n))
+    bu = np.ascontiguousarray(np.concatenate(up)) if up else np.zeros(0)
+    bl = np.ascontiguousarray(np.concatenate(lo)) if lo else np.zeros(0)
+    sn = np.ascontiguousarray(np.concatenate(sense)) if sense else np.zeros(0, dtype=np.int32)
+    bu = np.where(np.isinf(bu), 1e30, bu)
+    bl = np.where(np.isinf(bl), -1e30, bl)
+    t0 = time.perf_counter()
+    x, fval, flag, info = daqp.solve(np.ascontiguousarray(problem.P), np.ascontiguousarray(problem.q), A, bu, bl, sn)
+    dt = time.perf_counter() - t0
+    x = np.asarray(x, dtype=float)
+    if flag < 1 or not np.all(np.isfinite(x)):
+        raise NoSolutionFound(problem, None, f"daqp exit flag {flag}", "daqp")
+    viol = problem.violation(x)
+    out = QPSolution(x, True, "solved", "daqp", problem.objective(x), dt, viol, {"info": info})
+    if viol > feas_tol * max(1.0, float(np.max(np.abs(x)))):
+        out.found = False
+        out.status = f"constraint violation {viol:.3g}"
+        raise NoSolutionFound(problem, out, out.status, "daqp")
     return out
 
 
