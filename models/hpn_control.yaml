@@ -54,4 +54,6 @@ pra:
   handoff_deg: {value: 4.0, source: assumed,
     reason: "beyond the paper: when global IK asks the PRA for less than this, the PRA holds and IK re-solves with theta_rot fixed, so the arm takes the remainder instead of the PRA stick-slipping (Sec. IV-A.1 names the problem)"}
   slip_release_threshold_deg: {value: 0.5, source: assumed,
-    reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; the torque built up against stiction is then dropped so it does not overshoot"}
+    reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; if at that pace it reaches the reference within the look-ahead below, the torque built up against stiction is dropped so it does not overshoot"}
+  slip_release_lookahead_cycles: {value: 3.0, source: assumed,
+    reason: "release only when the remaining error is under 3 cycles of the current motion: a breakaway about to overshoot, not a rotor winding up a held load (locked end) with its error still large"}

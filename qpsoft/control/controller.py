@@ -386,9 +386,10 @@ class SoftArmController:
         self._theta_prev = theta_n
         push = self.p_pra[0] - self.p_pra[1]
         if (self.params.pra_slip_threshold > 0.0 and abs(moved) > self.params.pra_slip_threshold
-                and moved * e_rot > 0.0 and push * e_rot > 0.0):
-            # the rotor broke free toward the reference: drop the torque built up against stiction,
-            # which would otherwise carry it past the reference (stick-slip hunting)
+                and moved * e_rot > 0.0 and push * e_rot > 0.0 and abs(e_rot) < self.params.pra_slip_lookahead * abs(moved)):
+            # the rotor broke free toward the reference and, at this pace, passes it within a few cycles:
+            # drop the torque built up against stiction, which would carry it past (stick-slip
+            # hunting). A rotor winding up a held load keeps a large error and is left alone.
             mean = 0.5 * (self.p_pra[0] + self.p_pra[1])
             self.p_pra = np.array([mean, mean])
             status.fallbacks.append("pra_slip_release")

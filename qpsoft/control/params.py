@@ -55,6 +55,7 @@ class ControlParams:
     pra_friction_band: float  # [rad] error over which the feed-forward fades in (tanh)
     pra_handoff: float  # [rad] PRA goal increments below this are handed to the arm (0: off)
     pra_slip_threshold: float  # [rad] per-cycle motion that counts as breaking free (0: off)
+    pra_slip_lookahead: float  # [cycles] release only if the reference is this few cycles away
     source: str = ""
 
 
@@ -98,5 +99,6 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_friction_band=np.radians(r.scalar("pra.friction_band_deg", positive=True)),
         pra_handoff=np.radians(r.scalar("pra.handoff_deg", lo=0.0)),
         pra_slip_threshold=np.radians(r.scalar("pra.slip_release_threshold_deg", lo=0.0)),
+        pra_slip_lookahead=r.scalar("pra.slip_release_lookahead_cycles", positive=True),
         source=str(path),
     )
