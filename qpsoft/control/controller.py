@@ -19,7 +19,7 @@ from ..errors import InputError
 from ..robots.hpn import ConfigLimits, HPNArm
 from .allocation import ArmAllocator, IncrementalPID, allocate_pra
 from .iterative import IterResult, JacobianSource, PoseNLP, damped_pinv_step, parse_method, small_step_solve
-from .params import ControlParams, IterativeSettings, load_control_params
+from .params import ControlParams, load_control_params
 from .pbks import PBKS
 
 

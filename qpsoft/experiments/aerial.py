@@ -41,6 +41,7 @@ from ..lie import exp_so3, log_so3, rot_y
 from ..params import ModelReader, model_path
 from ..robots.aerial_dynamics import ArmDynamics
 from ..sim.aerial_plant import AerialCommand, AerialMeasurement, AerialPlant, pack_arm_state
+from .progress import progress_bar
 
 CONTROL_FILE = "delta_omav_control.yaml"
 
@@ -193,18 +194,6 @@ class SimResult:
         return (self.t >= t0) & (self.t <= t1)
 
 
-def _progress(total: int, enabled: bool, desc: str) -> Any:
-    try:
-        from tqdm import tqdm
-
-        return tqdm(total=total, desc=desc, disable=not enabled, unit="step", mininterval=0.5, leave=False)
-    except ImportError:  # pragma: no cover
-        class _Null:
-            def update(self, n: int) -> None: ...
-            def close(self) -> None: ...
-        return _Null()
-
-
 def simulate(plant: AerialPlant, controller: AerialController, reference: Callable[[float], AerialReference],
              duration: float, rng: np.random.Generator, f_ext: Callable[[float], np.ndarray] | None = None,
              on_step: Callable[[AerialPlant, AerialCommand, AerialMeasurement, AerialStepStatus], dict] | None = None,
@@ -228,7 +217,7 @@ def simulate(plant: AerialPlant, controller: AerialController, reference: Callab
                                              "delta", "sat", "reach")}
     extra: dict[str, list] = {}
     unstable_at = None
-    bar = _progress(n, progress, desc)
+    bar = progress_bar(n, progress, desc, "step", mininterval=0.5, leave=False)
     for k in range(n):
         t = k * dt
         ref = reference(t)
@@ -839,7 +828,7 @@ def run_design_optimization(side: float = 0.2, bounds: Any = ((0.08, 0.30), (0.1
     seed = int(seed if seed is not None else _reader(control_path).scalar("experiments.seed"))
     z_grid = np.arange(0.05, 0.50, 0.01)
     evals = [0]
-    bar = _progress(maxiter, progress, "design optimization")
+    bar = progress_bar(maxiter, progress, "design optimization", "step", mininterval=0.5, leave=False)
 
     def make(x: np.ndarray) -> Delta:
         return Delta(base.r_B, base.r_T, float(x[0]), float(x[1]), base.q_min, base.q_max, base.buffer_angle,

@@ -37,7 +37,8 @@ from ..control.params import ControlParams
 from ..control.runner import run_closed_loop
 from ..errors import InputError
 from .metrics import mean_std, overshoot
-from .table2 import INITIAL_POSE, InitialState, _arm, _jsonable, _make_plant, _progress
+from .progress import progress_bar
+from .table2 import INITIAL_POSE, InitialState, _arm, _jsonable, _make_plant
 
 #: Representative target: this offset [mm] (world) and roll [deg] about the tool axis from the start.
 FIG8_OFFSET_MM = (-200.0, 0.0, 0.0)
@@ -104,9 +105,7 @@ def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | 
     in task order, with a progress bar. Every task carries its own seeds, so the result does not
     depend on the number of workers."""
     workers = workers or os.cpu_count() or 1
-    bar = _progress(len(tasks), progress)
-    if hasattr(bar, "set_description"):
-        bar.set_description(desc)
+    bar = progress_bar(len(tasks), progress, desc, "trial")
     out: list[Any] = []
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:

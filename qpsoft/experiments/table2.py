@@ -30,6 +30,7 @@ from ..control.runner import run_closed_loop
 from ..errors import InputError
 from ..robots.hpn import HPNArm
 from .metrics import mean_std, threshold_time, trial_metrics
+from .progress import progress_bar
 
 #: Table II of seed 000 (mean overshoot, steady state mean ± std, thresholds [s], failures of 30).
 PAPER_TABLE2: dict[str, dict[str, Any]] = {
@@ -218,7 +219,7 @@ def run_table2(cfg: Table2Config, workers: int | None = None, progress: bool = T
     init = settle_initial_state(cfg)
     tasks = [(cfg, init, k, T, p) for k, T in enumerate(targets) for p in cfg.presets]
     workers = workers or os.cpu_count() or 1
-    bar = _progress(len(tasks), progress)
+    bar = progress_bar(len(tasks), progress, "Table II trials", "trial")
     trials: list[dict[str, Any]] = []
     if workers <= 1:
         for task in tasks:
@@ -231,18 +232,6 @@ def run_table2(cfg: Table2Config, workers: int | None = None, progress: bool = T
                 bar.update(1)
     bar.close()
     return Table2Result(cfg, init, trials)
-
-
-def _progress(total: int, enabled: bool) -> Any:
-    try:
-        from tqdm import tqdm
-
-        return tqdm(total=total, desc="Table II trials", disable=not enabled, unit="trial")
-    except ImportError:  # pragma: no cover
-        class _Null:
-            def update(self, n: int) -> None: ...
-            def close(self) -> None: ...
-        return _Null()
 
 
 # ----------------------------------------------------------------------------- outputs
