@@ -34,12 +34,12 @@ REGULATED = (5.0, 2.0)  # [mm, deg] a configuration "regulates" when it ends the
 
 def configurations(with_nlp: bool) -> dict[str, SolverConfig]:
     out = {
-        "pinv, analytic J, warm estimation": SolverConfig(ik="pinv", allocation="pinv"),
+        "pinv, analytic J, warm estimation": SolverConfig(ik="pinv", allocation="pinv", estimation_warm_start=True),
         "pinv, analytic J, cold estimation": SolverConfig(ik="pinv", allocation="pinv", estimation_warm_start=False),
-        "qp:daqp (default), warm estimation": SolverConfig(),
-        "qp:daqp, cold estimation": SolverConfig(estimation_warm_start=False),
+        "qp:daqp, warm estimation": SolverConfig(estimation_warm_start=True),
+        "qp:daqp (default), cold estimation": SolverConfig(),
         "qp:daqp, cold estimation, warm IK": SolverConfig(estimation_warm_start=False, ik_warm_start=True),
-        "qp:daqp, warm estimation, warm IK": SolverConfig(ik_warm_start=True),
+        "qp:daqp, warm estimation, warm IK": SolverConfig(estimation_warm_start=True, ik_warm_start=True),
         "qp:daqp, fd J": SolverConfig(jacobian="fd"),
     }
     if with_nlp:

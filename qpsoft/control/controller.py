@@ -59,7 +59,8 @@ class SolverConfig:
         ik: global IK method, ``"pinv"`` (paper), ``"qp:<solver>"`` or ``"nlp:<solver>"``.
         allocation: arm pressure allocation, ``"pinv"`` (paper) or ``"qp:<solver>"``.
         jacobian: ``"analytic"`` (compiled CasADi) or ``"fd"`` (the paper's finite differences).
-        estimation_warm_start: start estimation from the previous estimate instead of the vertical q0.
+        estimation_warm_start: start estimation from the previous estimate instead of the vertical q0
+            (the paper's cold start is the default: a warm start drifts along the arm's redundancy).
         step_size: overrides α of estimation and global IK (the paper's small step, e.g. 0.1).
         pbks_mode: ``"realtime"`` (paper's reading) or ``"exact"``.
         unwrap_phase: continuous phase across the −y cut (False: the paper's principal values).
@@ -73,7 +74,7 @@ class SolverConfig:
     ik: str = "qp:daqp"
     allocation: str = "qp:daqp"
     jacobian: str = "analytic"
-    estimation_warm_start: bool = True
+    estimation_warm_start: bool = False
     step_size: float | None = None
     pbks_mode: str = "realtime"
     unwrap_phase: bool = True
