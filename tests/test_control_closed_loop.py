@@ -21,6 +21,7 @@ from qpsoft.control.params import ControlParams, load_control_params
 from qpsoft.control.runner import Trace, run_closed_loop
 from qpsoft.robots.hpn import HPNArm
 from qpsoft.sim.hpn_plant import make_plant
+from sampling import sample_feasible_configs
 
 INITIAL_POSE = [0.0, 450.0, 300.0, -90.0, 0.0, 0.0]
 T_INITIAL = lie.pose_from_user(INITIAL_POSE)
@@ -52,27 +53,8 @@ def arm() -> HPNArm:
 
 
 def sample_targets(arm: HPNArm, n: int, seed: int = 0, shrink: float = 0.6) -> list[np.ndarray]:
-    rng = np.random.default_rng(seed)
-    lim = arm.configuration_limits()
-    row_norm = np.linalg.norm(lim.G, axis=1)
-    G, h = arm.input_polytope()
-    lo, hi = arm.params.p_min, arm.params.p_max
-    out = []
-    while len(out) < n:
-        P = []
-        for _ in range(4):
-            pz = rng.uniform(lo, hi)
-            r = shrink * min(4.0 * min(pz - lo, hi - pz), hi - lo)
-            px, py = rng.uniform(-r, r, 2)
-            s = max(1.0, (abs(px) + abs(py)) / r)
-            P += [px / s, py / s, pz]
-        P = np.array(P)
-        assert np.all(G @ P <= h)
-        q = arm.full_q(arm.q_arm_from_inputs(P), rng.uniform(*(0.85 * np.array(arm.params.pra.stroke))))
-        if (np.all(q >= lim.lb) and np.all(q <= lim.ub)
-                and np.all((lim.G @ q - lim.h) / row_norm <= 1e-9)):
-            out.append(arm.fk(q))
-    return out
+    """Poses of random feasible equivalent inputs inside the limits, PRA inside the stroke."""
+    return [arm.fk(q) for q in sample_feasible_configs(arm, n, seed, shrink)]
 
 
 @pytest.fixture(scope="module")

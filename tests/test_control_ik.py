@@ -11,6 +11,7 @@ from qpsoft.control.controller import SoftArmController, SolverConfig
 from qpsoft.control.iterative import JacobianSource, parse_method, small_step_solve
 from qpsoft.errors import InputError, UnknownSolverError
 from qpsoft.robots.hpn import TORSION_IDX, HPNArm
+from sampling import sample_feasible_configs
 
 N_TARGETS = 6
 IK_TOL_MM, IK_TOL_DEG = 1e-3, 5e-4  # the model file's IK threshold (1 µm / 0.0005°)
@@ -21,31 +22,9 @@ def arm() -> HPNArm:
     return HPNArm.from_yaml()
 
 
-def violation(lim, q: np.ndarray) -> float:
-    """Largest violation of the configuration limits, polytope rows scaled to unit norm [rad or m]."""
-    n = np.linalg.norm(lim.G, axis=1)
-    rows = float(np.max((lim.G @ q - lim.h) / n, initial=0.0))
-    return max(rows, float(np.max(lim.lb - q, initial=0.0)), float(np.max(q - lim.ub, initial=0.0)))
-
-
 def sample_configs(arm: HPNArm, n: int, seed: int, shrink: float = 0.6) -> list[np.ndarray]:
     """Actuated configurations of random feasible equivalent inputs, PRA inside the stroke."""
-    rng = np.random.default_rng(seed)
-    lim = arm.configuration_limits()
-    lo, hi = arm.params.p_min, arm.params.p_max
-    out = []
-    while len(out) < n:
-        P = []
-        for _ in range(4):
-            pz = rng.uniform(lo, hi)
-            r = shrink * min(4.0 * min(pz - lo, hi - pz), hi - lo)
-            px, py = rng.uniform(-r, r, 2)
-            s = max(1.0, (abs(px) + abs(py)) / r)
-            P += [px / s, py / s, pz]
-        q = arm.full_q(arm.q_arm_from_inputs(np.array(P)), rng.uniform(*(0.85 * np.array(arm.params.pra.stroke))))
-        if violation(lim, q) <= 1e-9:
-            out.append(q)
-    return out
+    return sample_feasible_configs(arm, n, seed, shrink)
 
 
 def random_inputs(arm: HPNArm, rng: np.random.Generator, shrink: float = 0.6) -> np.ndarray:

@@ -11,6 +11,7 @@ from qpsoft import lie
 from qpsoft.control.planning import plan_roll, plan_target
 from qpsoft.errors import InputError
 from qpsoft.robots.hpn import Q_PER_SEG, HPNArm
+from sampling import limits_violation as violation, sample_feasible_configs
 
 N_REACHABLE = 6
 
@@ -20,35 +21,9 @@ def arm() -> HPNArm:
     return HPNArm.from_yaml()
 
 
-def violation(lim, q: np.ndarray) -> float:
-    """Largest violation of the configuration limits, polytope rows scaled to unit norm [rad or m]."""
-    n = np.linalg.norm(lim.G, axis=1)
-    rows = float(np.max((lim.G @ q - lim.h) / n, initial=0.0))
-    return max(rows, float(np.max(lim.lb - q, initial=0.0)), float(np.max(q - lim.ub, initial=0.0)))
-
-
 def sample_reachable(arm: HPNArm, n: int, seed: int, shrink: float = 0.6) -> list[np.ndarray]:
-    """Poses of random feasible equivalent inputs (inside the pressure polytope and the
-    configuration limits) and PRA angles inside the stroke."""
-    rng = np.random.default_rng(seed)
-    G, h = arm.input_polytope()
-    lim = arm.configuration_limits()
-    lo, hi = arm.params.p_min, arm.params.p_max
-    out = []
-    while len(out) < n:
-        P = []
-        for _ in range(4):
-            pz = rng.uniform(lo, hi)
-            r = shrink * min(4.0 * min(pz - lo, hi - pz), hi - lo)
-            px, py = rng.uniform(-r, r, 2)
-            s = max(1.0, (abs(px) + abs(py)) / r)
-            P += [px / s, py / s, pz]
-        P = np.array(P)
-        assert np.all(G @ P <= h)
-        q = arm.full_q(arm.q_arm_from_inputs(P), rng.uniform(*(0.85 * np.array(arm.params.pra.stroke))))
-        if violation(lim, q) <= 1e-9:
-            out.append(arm.fk(q))
-    return out
+    """Poses of random feasible equivalent inputs and PRA angles inside the stroke."""
+    return [arm.fk(q) for q in sample_feasible_configs(arm, n, seed, shrink)]
 
 
 def test_sampled_reachable_poses_are_reachable(arm: HPNArm) -> None:
