@@ -201,6 +201,7 @@ class SoftArmController:
         self._arm_saturated = False
         self._theta_prev: float | None = None
         self._q_g_prev: np.ndarray | None = None
+        self._handoff_active = False
         self.last: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ set-up
@@ -221,6 +222,7 @@ class SoftArmController:
         self._goal_fresh = True
         self._arm_saturated = False
         self._theta_prev = None
+        self._handoff_active = False
 
     @staticmethod
     def _check_range(x: Any, n: int, lo: float, hi: float, name: str) -> np.ndarray:
@@ -236,6 +238,7 @@ class SoftArmController:
         self.T_goal = lie.as_transform(T_goal, "T_goal").copy()
         self._goal_fresh = True
         self._q_g_prev = None
+        self._handoff_active = False
         self.theta_ref = None
 
     # ------------------------------------------------------------------ helpers
@@ -324,14 +327,24 @@ class SoftArmController:
 
         if self.preset.global_ik:
             tic = time.perf_counter()
-            ik = self.global_ik(q_n, self.T_goal)
-            if 0.0 < abs(ik.q[0] - theta_n) < self.params.pra_handoff and not self._arm_saturated:
-                # a PRA increment this small would stick-slip: hold the PRA, the arm takes the rest
-                # (unless the arm's pressures already saturate: then only the PRA can help)
+            ik = None
+            if self._handoff_active and not self._arm_saturated:
+                # the arm took over the last PRA increment: keep the PRA held while the arm can
                 held = self.global_ik(q_n, self.T_goal, hold_rot=True)
-                if held.converged or lie.error_norms(held.residual) <= lie.error_norms(ik.residual):
+                if held.converged:
                     ik = held
                     status.fallbacks.append("pra_handoff")
+            if ik is None:
+                self._handoff_active = False
+                ik = self.global_ik(q_n, self.T_goal)
+                if 0.0 < abs(ik.q[0] - theta_n) < self.params.pra_handoff and not self._arm_saturated:
+                    # a PRA increment this small would stick-slip: hold the PRA, the arm takes the rest
+                    # (unless the arm's pressures already saturate: then only the PRA can help)
+                    held = self.global_ik(q_n, self.T_goal, hold_rot=True)
+                    if held.converged or lie.error_norms(held.residual) <= lie.error_norms(ik.residual):
+                        ik = held
+                        self._handoff_active = held.converged
+                        status.fallbacks.append("pra_handoff")
             status.ik_status, status.ik_iters, status.ik_converged = ik.status, ik.iterations, ik.converged
             self._q_g_prev = ik.q.copy() if ik.converged else None
             status.ik_binding = ik.binding
