@@ -11,7 +11,7 @@ from qpsoft.control.controller import SoftArmController, SolverConfig
 from qpsoft.control.iterative import JacobianSource, parse_method, small_step_solve
 from qpsoft.errors import InputError, UnknownSolverError
 from qpsoft.robots.hpn import TORSION_IDX, HPNArm
-from sampling import sample_feasible_configs
+from sampling import random_feasible_inputs, sample_feasible_configs
 
 N_TARGETS = 6
 IK_TOL_MM, IK_TOL_DEG = 1e-3, 5e-4  # the model file's IK threshold (1 µm / 0.0005°)
@@ -25,18 +25,6 @@ def arm() -> HPNArm:
 def sample_configs(arm: HPNArm, n: int, seed: int, shrink: float = 0.6) -> list[np.ndarray]:
     """Actuated configurations of random feasible equivalent inputs, PRA inside the stroke."""
     return sample_feasible_configs(arm, n, seed, shrink)
-
-
-def random_inputs(arm: HPNArm, rng: np.random.Generator, shrink: float = 0.6) -> np.ndarray:
-    lo, hi = arm.params.p_min, arm.params.p_max
-    P = []
-    for _ in range(4):
-        pz = rng.uniform(lo, hi)
-        r = shrink * min(4.0 * min(pz - lo, hi - pz), hi - lo)
-        px, py = rng.uniform(-r, r, 2)
-        s = max(1.0, (abs(px) + abs(py)) / r)
-        P += [px / s, py / s, pz]
-    return np.array(P)
 
 
 def pressure_violation(arm: HPNArm, q: np.ndarray, P_start: np.ndarray, q_start: np.ndarray) -> float:
@@ -54,7 +42,7 @@ def pressure_violation(arm: HPNArm, q: np.ndarray, P_start: np.ndarray, q_start:
 @pytest.fixture(scope="module")
 def start(arm: HPNArm) -> tuple[np.ndarray, np.ndarray]:
     """A start state (applied inputs P, configuration q = q0 + J_a P) the IK solves from."""
-    P = random_inputs(arm, np.random.default_rng(99))
+    P = random_feasible_inputs(arm, np.random.default_rng(99))
     return P, arm.full_q(arm.q_arm_from_inputs(P), 0.3)
 
 
