@@ -7,8 +7,11 @@ a C compiler is available, generates C code once, compiles it to a shared librar
 folder keyed by the code's hash, and loads it with ``casadi.external``. Without a compiler it falls
 back to CasADi's virtual machine (same results, slower) and says so in :attr:`FastFunction.backend`.
 
+:func:`compile_function` is the one compile path of the package: every CasADi function that runs
+compiled (kinematics, arm dynamics, the aerial plant's step) goes through it.
+
 Environment: ``QPSOFT_COMPILE=0`` disables compilation; ``QPSOFT_CACHE`` sets the cache folder
-(default ``~/.cache/qpsoft``).
+(default ``~/.cache/qpsoft``); ``CC`` picks the C compiler.
 """
 
 from __future__ import annotations
@@ -24,10 +27,19 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from .errors import InputError
+
 log = logging.getLogger(__name__)
+
+BACKEND_COMPILED = "compiled-c"
+BACKEND_VM = "casadi-vm"
+# -O2 without -ffast-math: the generated code keeps IEEE evaluation order, so compiled results equal
+# the virtual machine's bit for bit
+CFLAGS = ("-O2", "-fPIC", "-shared")
 
 
 def cache_dir() -> Path:
+    """Folder of the compiled shared libraries: ``$QPSOFT_CACHE`` or ``~/.cache/qpsoft``."""
     return Path(os.environ.get("QPSOFT_CACHE", Path.home() / ".cache" / "qpsoft"))
 
 
@@ -38,36 +50,41 @@ def _compiler() -> str | None:
     return None
 
 
-def compile_function(f: ca.Function) -> tuple[ca.Function, str]:
-    """Compile ``f`` to C (cached by code hash) and load it; returns (function, backend name)."""
+def _shared_library(f: ca.Function, cc: str) -> Path:
+    """Generate C for ``f`` and compile it into the cache, once per code hash and CasADi version."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cname = f"{f.name()}.c"
+        cg = ca.CodeGenerator(cname, {"with_header": False})
+        cg.add(f)
+        cg.generate(tmp + os.sep)
+        code = Path(tmp, cname).read_bytes()
+        digest = hashlib.sha1(code + ca.__version__.encode()).hexdigest()[:16]
+        out_dir = cache_dir()
+        out_dir.mkdir(parents=True, exist_ok=True)
+        so = out_dir / f"{f.name()}_{digest}.so"
+        if not so.is_file():
+            # built beside its final name and renamed: another process never loads a half-written file
+            tmp_so = out_dir / f"{so.stem}.{os.getpid()}.so"
+            subprocess.run([cc, *CFLAGS, str(Path(tmp, cname)), "-o", str(tmp_so), "-lm"],
+                           check=True, capture_output=True, timeout=600)
+            os.replace(tmp_so, so)
+    return so
+
+
+def compile_function(f: ca.Function) -> tuple[ca.Function, bool]:
+    """``f`` compiled to C and loaded (cached by code hash), or ``f`` itself when compilation is off
+    (``QPSOFT_COMPILE=0``) or no C compiler works. Returns (function, compiled?); the results are the same."""
     if os.environ.get("QPSOFT_COMPILE", "1") == "0":
-        return f, "casadi-vm"
+        return f, False
     cc = _compiler()
     if cc is None:
         log.warning("no C compiler found; %s runs on the CasADi virtual machine", f.name())
-        return f, "casadi-vm"
+        return f, False
     try:
-        with tempfile.TemporaryDirectory() as tmp:
-            cname = f"{f.name()}.c"
-            cg = ca.CodeGenerator(cname, {"with_header": False})
-            cg.add(f)
-            cg.generate(tmp + os.sep)
-            code = Path(tmp, cname).read_bytes()
-            digest = hashlib.sha1(code + ca.__version__.encode()).hexdigest()[:16]
-            out_dir = cache_dir()
-            out_dir.mkdir(parents=True, exist_ok=True)
-            so = out_dir / f"{f.name()}_{digest}.so"
-            if not so.is_file():
-                tmp_so = Path(tmp, so.name)
-                subprocess.run(
-                    [cc, "-O2", "-fPIC", "-shared", str(Path(tmp, cname)), "-o", str(tmp_so), "-lm"],
-                    check=True, capture_output=True, timeout=300,
-                )
-                shutil.move(str(tmp_so), so)  # atomic within one file system after the copy
-        return ca.external(f.name(), str(so)), "compiled-c"
+        return ca.external(f.name(), str(_shared_library(f, cc))), True
     except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
         log.warning("compiling %s failed (%s); using the CasADi virtual machine", f.name(), exc)
-        return f, "casadi-vm"
+        return f, False
 
 
 class FastFunction:
@@ -78,12 +95,14 @@ class FastFunction:
 
     def __init__(self, f: ca.Function, compile: bool = True) -> None:
         if f.n_in() != 1 or f.n_out() != 1:
-            raise ValueError("FastFunction wraps functions with exactly one input and one output")
+            raise InputError(f"{f.name()}: FastFunction wraps functions with exactly one input and one output, "
+                             f"got {f.n_in()} and {f.n_out()}")
         if not (f.sparsity_in(0).is_dense() and f.sparsity_out(0).is_dense()):
-            raise ValueError(f"{f.name()}: input and output must be dense (wrap them in casadi.densify)")
+            raise InputError(f"{f.name()}: input and output must be dense (wrap them in casadi.densify)")
         self.n_in = f.numel_in(0)
         self.n_out = f.numel_out(0)
-        self.function, self.backend = compile_function(f) if compile else (f, "casadi-vm")
+        self.function, compiled = compile_function(f) if compile else (f, False)
+        self.backend = BACKEND_COMPILED if compiled else BACKEND_VM
         self._in = np.zeros(self.n_in)
         self._out = np.zeros(self.n_out)
         buf, self._eval = self.function.buffer()

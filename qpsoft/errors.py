@@ -8,9 +8,25 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
+
+def _rebuilt(cls: type[QpsoftError], args: tuple[Any, ...]) -> QpsoftError:
+    """An instance of ``cls`` with ``args`` set and ``__init__`` skipped (pickle fills the attributes)."""
+    return cls.__new__(cls, *args)
+
 
 class QpsoftError(Exception):
-    """Base class of every error qpsoft raises on purpose."""
+    """Base class of every error qpsoft raises on purpose.
+
+    Every subclass pickles with its message and attributes, whatever its ``__init__`` takes, so an
+    error raised in a worker process reaches the caller with its own type.
+    """
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # the default (type(self), self.args) calls __init__ with the message alone, which fails for
+        # subclasses whose __init__ takes the parts the message is built from
+        return _rebuilt, (type(self), self.args), self.__dict__
 
 
 class InputError(QpsoftError, ValueError):
@@ -63,5 +79,18 @@ class UnreachableError(QpsoftError, ValueError):
     """A requested target (pose, point) lies outside the reachable set under the bounds."""
 
 
+class ChainUnreachableError(UnreachableError):
+    """One kinematic chain of the delta arm cannot reach the requested point; ``chain`` is its 1-based index."""
+
+    def __init__(self, chain: int, point: Any, problem: str) -> None:
+        self.chain = chain
+        self.point = np.asarray(point, dtype=float)
+        super().__init__(f"delta chain {chain} cannot reach p = {self.point.round(5).tolist()} m: {problem}")
+
+
 class SingularConfigurationError(QpsoftError, ValueError):
     """A configuration is at (or numerically too close to) a kinematic singularity."""
+
+
+class EquilibriumError(QpsoftError):
+    """The arm's quasi-static equilibrium did not converge (the residual is reported)."""

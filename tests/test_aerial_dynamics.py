@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -191,12 +193,20 @@ def test_body_merge_parallel_axis() -> None:
     np.testing.assert_allclose(m.inertia, np.diag([0.0, 2.0, 2.0]))
 
 
-def test_compiled_wrench_equals_interpreted(both) -> None:
+def test_compiled_wrench_equals_interpreted_bit_for_bit(both) -> None:
     comp, _ = both
     fast = ArmDynamics.from_yaml("complete", compiled=True)
+    assert fast.compiled or shutil.which("cc") is None
     rng = np.random.default_rng(5)
     for _ in range(5):
         m = _random_motion(comp, rng)
         args = (specific_force(m["R_B"], m["a_B"], G), m["omega"], m["domega"], m["q"], m["qd"], m["qdd"])
         for a, b in zip(comp.wrench(*args), fast.wrench(*args)):
-            np.testing.assert_allclose(a, b, atol=1e-12)
+            np.testing.assert_array_equal(a, b)
+
+
+def test_compiling_goes_through_the_one_compile_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("QPSOFT_COMPILE", "0")  # the package-wide switch also holds for the arm dynamics
+    arm = ArmDynamics.from_yaml("simplified", compiled=True)
+    assert not arm.compiled
+    assert arm.wrench_fun is arm._symbolic_fun

@@ -23,18 +23,15 @@ accelerometer at the F_B origin reads), its body rate ω and ω̇, so every func
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
-import subprocess
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from ..compiled import compile_function
 from ..errors import InputError
 from ..lie import ca_rot_y, ca_rot_z, ca_vee
 from ..params import ModelReader, model_path
@@ -155,8 +152,9 @@ class ArmDynamics:
         mount: F_D in F_B (Sec. II: hanging below the base, π about x).
         inertia: the moving bodies' mass properties.
         model: ``"complete"`` or ``"simplified"``.
-        compiled: generate C for the numeric wrench function and compile it (cached on disk);
-            without a working C compiler the interpreted function is kept (``self.compiled`` says).
+        compiled: compile the numeric wrench function through :func:`qpsoft.compiled.compile_function`;
+            without a working C compiler, or with ``QPSOFT_COMPILE=0``, the interpreted function is
+            kept (``self.compiled`` says which).
     """
 
     def __init__(self, delta: Delta, mount: DeltaMount, inertia: ArmInertia, model: str = "complete",
@@ -268,37 +266,6 @@ class ArmDynamics:
         K = np.asarray(self.kinematics_fun(np.asarray(x, dtype=float)))
         return [{"o": K[0:3, k], "do": K[3:6, k], "ddo": K[6:9, k], "R": K[9:18, k].reshape(3, 3, order="F"),
                  "w": K[18:21, k], "dw": K[21:24, k]} for k in range(K.shape[1])]
-
-
-def _cache_dir() -> Path:
-    env = os.environ.get("QPSOFT_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "qpsoft"
-
-
-def compile_function(fun: ca.Function) -> tuple[ca.Function, bool]:
-    """``fun`` generated as C and compiled (cached by content hash); the interpreted ``fun`` when no
-    C compiler works. Returns (function, compiled?)."""
-    name = fun.name()
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            cg = ca.CodeGenerator(f"{name}.c")
-            cg.add(fun)
-            cg.generate(tmp + os.sep)
-            src = Path(tmp, f"{name}.c").read_text()
-        key = hashlib.sha1(src.encode()).hexdigest()[:16]
-        folder = _cache_dir()
-        lib = folder / f"{name}_{key}.so"
-        if not lib.is_file():
-            folder.mkdir(parents=True, exist_ok=True)
-            c_file = folder / f"{name}_{key}.c"
-            c_file.write_text(src)
-            tmp_lib = folder / f"{name}_{key}.{os.getpid()}.so"
-            subprocess.run(["cc", "-O1", "-fPIC", "-shared", str(c_file), "-o", str(tmp_lib), "-lm"],
-                           check=True, capture_output=True, timeout=600)
-            os.replace(tmp_lib, lib)
-        return ca.external(name, str(lib)), True
-    except (OSError, subprocess.SubprocessError, RuntimeError):
-        return fun, False
 
 
 def pack_state(s: Any, omega: Any, domega: Any, q: Any, qd: Any, qdd: Any) -> np.ndarray:

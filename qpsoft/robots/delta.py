@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, SingularConfigurationError, UnreachableError
+from ..errors import ChainUnreachableError, InputError, SingularConfigurationError, UnreachableError
 from ..lie import rot_x
 from ..params import ModelReader, model_path
 
@@ -68,15 +68,6 @@ def _sphere_intersection(c: tuple, r: float, ops: _Ops) -> tuple:
     z = ops.flip(ops.sqrt(r * r - x * x - y * y), ez[2])  # sqrt of a negative: the loop cannot close
     return (c1[0] + x * ex[0] + y * ey[0] + z * ez[0], c1[1] + x * ex[1] + y * ey[1] + z * ez[1],
             c1[2] + x * ex[2] + y * ey[2] + z * ez[2])
-
-
-class ChainUnreachableError(UnreachableError):
-    """One kinematic chain cannot reach the requested point; ``chain`` is its 1-based index."""
-
-    def __init__(self, chain: int, point: Any, problem: str) -> None:
-        self.chain = chain
-        self.point = np.asarray(point, dtype=float)
-        super().__init__(f"delta chain {chain} cannot reach p = {self.point.round(5).tolist()} m: {problem}")
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import lie
-from ..errors import InputError, ModelFileError, QpsoftError
+from ..errors import EquilibriumError, InputError, ModelFileError
 from ..params import ModelReader, model_path
 from ..robots.hpn import BAR, Q_PER_SEG, HPNArm, HPNParams, load_hpn_params
 from .interface import (
@@ -57,10 +57,6 @@ from .valves import ValveBank, ValveParams
 _P, _RY, _RX, _RZ = 0, 1, 2, 3  # kinds of arm coordinates
 _LOCK_TOL = 1e-10  # [m, rad] locked-end constraint tolerance
 _FD_THETA = 1e-4  # [rad] step for the locked-end torque slope
-
-
-class EquilibriumError(QpsoftError):
-    """The arm's quasi-static equilibrium did not converge (the residual is reported)."""
 
 
 # ----------------------------------------------------------------------------- parameters
