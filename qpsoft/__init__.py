@@ -2,16 +2,28 @@
 
 System S (seed 000): a pneumatic soft arm on a rotary base — :class:`HPNArm`,
 :class:`SoftArmController`, :func:`make_plant`. System A (seed 001): a delta arm on an
-omnidirectional tilt-rotor — :class:`Delta`, :class:`Omav`, :class:`ArmDynamics`, :class:`AerialPlant`.
-Submodules: ``lie`` (SO(3)/SE(3), pose_error), ``solvers`` (QP/NLP layer), ``robots``, ``control``,
-``sim`` (the simulated plants), ``experiments`` (protocols, metrics, tables).
+omnidirectional tilt-rotor — :class:`Delta`, :class:`Omav`, :class:`ArmDynamics`, :class:`AerialPlant`,
+:class:`AerialController`.
+
+Subpackages and modules, lowest layer first (tests/test_layering.py enforces it): ``errors``,
+``params`` (tagged model files, :func:`model_path`), ``compiled`` (the one CasADi compile path),
+``lie`` (SO(3)/SE(3), pose_error); ``robots`` (kinematics and dynamics of both systems);
+``solvers`` (the QP/NLP layer); ``control`` (the controllers); ``sim`` (the simulated plants,
+beside ``solvers``/``control``: it uses ``robots`` only); ``experiments`` (protocols, metrics,
+tables and figures) and ``cli`` (the ``qpsoft`` command).
+
+The errors load with the package; every other name loads its module on first use (CasADi builds,
+Pinocchio and the QP solvers are slow to import).
 """
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 from .errors import (
+    ChainUnreachableError,
+    EquilibriumError,
     InputError,
     ModelFileError,
     NoSolutionFound,
@@ -24,54 +36,39 @@ from .errors import (
 
 __version__ = "0.1.0"
 
-# Heavy submodules (CasADi builds, Pinocchio) load on first use of their names.
-_LAZY = {
-    "HPNArm": ("qpsoft.robots.hpn", "HPNArm"),
-    "HPNParams": ("qpsoft.robots.hpn", "HPNParams"),
-    "load_hpn_params": ("qpsoft.robots.hpn", "load_hpn_params"),
-    "HPNPinocchio": ("qpsoft.robots.hpn_pinocchio", "HPNPinocchio"),
-    "SoftArmController": ("qpsoft.control.controller", "SoftArmController"),
-    "SolverConfig": ("qpsoft.control.controller", "SolverConfig"),
-    "PRESETS": ("qpsoft.control.controller", "PRESETS"),
-    "run_closed_loop": ("qpsoft.control.runner", "run_closed_loop"),
-    "plan_target": ("qpsoft.control.planning", "plan_target"),
-    "plan_roll": ("qpsoft.control.planning", "plan_roll"),
-    "make_plant": ("qpsoft.sim.hpn_plant", "make_plant"),
-    "HPNPlant": ("qpsoft.sim.hpn_plant", "HPNPlant"),
-    "NominalHPNPlant": ("qpsoft.sim.hpn_plant", "NominalHPNPlant"),
-    "Measurement": ("qpsoft.sim.interface", "Measurement"),
-    "PlantTruth": ("qpsoft.sim.interface", "PlantTruth"),
-    "SoftArmPlant": ("qpsoft.sim.interface", "SoftArmPlant"),
-    "sample_workspace": ("qpsoft.sim.workspace", "sample_workspace"),
-    "Delta": ("qpsoft.robots.delta", "Delta"),
-    "DeltaMount": ("qpsoft.robots.delta", "DeltaMount"),
-    "ChainUnreachableError": ("qpsoft.robots.delta", "ChainUnreachableError"),
-    "Omav": ("qpsoft.robots.omav", "Omav"),
-    "OmavParams": ("qpsoft.robots.omav", "OmavParams"),
-    "ArmDynamics": ("qpsoft.robots.aerial_dynamics", "ArmDynamics"),
-    "AerialPlant": ("qpsoft.sim.aerial_plant", "AerialPlant"),
-    "AerialController": ("qpsoft.control.aerial", "AerialController"),
-    "AerialControlParams": ("qpsoft.control.aerial", "AerialControlParams"),
-    "AerialReference": ("qpsoft.control.aerial", "AerialReference"),
-    "QPProblem": ("qpsoft.solvers", "QPProblem"),
-    "solve_qp": ("qpsoft.solvers", "solve_qp"),
-    "WarmOSQP": ("qpsoft.solvers", "WarmOSQP"),
-    "NLPSolver": ("qpsoft.solvers", "NLPSolver"),
+_EXPORTS = {
+    "qpsoft.params": ("ModelReader", "model_path", "models_dir"),
+    "qpsoft.robots.hpn": ("HPNArm", "HPNParams", "load_hpn_params"),
+    "qpsoft.robots.hpn_pinocchio": ("HPNPinocchio",),
+    "qpsoft.robots.delta": ("Delta", "DeltaMount"),
+    "qpsoft.robots.omav": ("Omav", "OmavParams"),
+    "qpsoft.robots.aerial_dynamics": ("ArmDynamics",),
+    "qpsoft.solvers": ("QPProblem", "solve_qp", "WarmOSQP", "NLPSolver"),
+    "qpsoft.control.controller": ("SoftArmController", "SolverConfig", "PRESETS"),
+    "qpsoft.control.runner": ("run_closed_loop",),
+    "qpsoft.control.planning": ("plan_target", "plan_roll"),
+    "qpsoft.control.aerial": ("AerialController", "AerialControlParams", "AerialReference"),
+    "qpsoft.sim.hpn_plant": ("make_plant", "HPNPlant", "NominalHPNPlant"),
+    "qpsoft.sim.interface": ("Measurement", "PlantTruth", "SoftArmPlant"),
+    "qpsoft.sim.workspace": ("sample_workspace",),
+    "qpsoft.sim.aerial_plant": ("AerialPlant",),
 }
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 
 def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
+    if name not in _MODULE_OF:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(_MODULE_OF[name]), name)
 
-        module, attr = _LAZY[name]
-        value = getattr(importlib.import_module(module), attr)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'qpsoft' has no attribute {name!r}")
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
 
 
 __all__ = [
+    "ChainUnreachableError",
+    "EquilibriumError",
     "InputError",
     "ModelFileError",
     "NoSolutionFound",
@@ -81,5 +78,5 @@ __all__ = [
     "UnknownSolverError",
     "UnreachableError",
     "__version__",
-    *_LAZY,
+    *_MODULE_OF,
 ]

@@ -1,4 +1,4 @@
-"""Loading tagged parameter files from ``models/``.
+"""Loading tagged parameter files from ``models/`` (shipped in the wheel as ``qpsoft/models/``).
 
 Every number in a model file is a *tagged leaf*::
 
@@ -26,18 +26,24 @@ SOURCES = ("paper", "public", "assumed")
 
 
 def models_dir() -> Path:
-    """The folder holding the packaged robot descriptions.
+    """The folder holding the robot description files (YAML model files, URDF).
 
-    ``$QPSOFT_MODELS`` overrides it; otherwise the ``models/`` folder of the source checkout.
+    ``$QPSOFT_MODELS`` overrides it. An installed package carries them as its package data
+    ``qpsoft/models/``; a source tree imported without installing it (or installed editable) keeps
+    them in its top-level ``models/`` folder, the one the wheel is built from and the one the
+    identification experiment writes to.
     """
     env = os.environ.get("QPSOFT_MODELS")
     if env:
         return Path(env)
+    packaged = Path(__file__).resolve().parent / "models"
+    if packaged.is_dir():
+        return packaged
     return Path(__file__).resolve().parents[1] / "models"
 
 
 def model_path(name: str) -> Path:
-    """Path of a packaged model file by file name (e.g. ``"hpn_arm.yaml"``)."""
+    """Path of a model file in :func:`models_dir` by file name (e.g. ``"hpn_arm.yaml"``)."""
     path = models_dir() / name
     if not path.is_file():
         raise ModelFileError(path, "<file>", "model file not found")

@@ -1,0 +1,149 @@
+"""The package's layering, read from the import graph of every module under ``qpsoft/``.
+
+    base (errors, params, compiled) ← lie ← interface ← robots ← solvers ← control ← experiments ← cli
+
+``sim`` sits beside ``solvers`` and ``control``: it uses lie, robots and the base modules
+(interface, errors, params, compiled), never solvers, control or experiments. A layer may import
+its own modules and any layer below it. Every import counts, including those inside functions.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+import qpsoft
+
+PACKAGE_DIR = Path(qpsoft.__file__).resolve().parent
+BASE = frozenset({"errors", "params", "compiled", "lie", "interface"})
+
+# what each layer may import besides itself (a top-level name: subpackage or module of qpsoft)
+ALLOWED: dict[str, frozenset[str]] = {
+    "errors": frozenset(),
+    "params": frozenset({"errors"}),
+    "compiled": frozenset({"errors"}),
+    "lie": frozenset({"errors"}),
+    "interface": frozenset({"errors", "params", "compiled", "lie"}),
+    "robots": BASE,
+    "solvers": BASE | {"robots"},
+    "sim": BASE | {"robots"},
+    "control": BASE | {"robots", "solvers"},
+    "experiments": BASE | {"robots", "solvers", "control", "sim"},
+    "cli": BASE | {"robots", "solvers", "control", "sim", "experiments"},
+    "__main__": frozenset({"cli"}),
+    "__init__": BASE | {"robots", "solvers", "control", "sim", "experiments", "cli"},
+}
+
+# Imports that break the target rules today and are being removed on other branches; once they are
+# gone the check below fails and names the entry to delete (then delete this allow-list).
+KNOWN_VIOLATIONS = frozenset({
+    ("qpsoft.robots.omav", "qpsoft.solvers"),  # the base allocation QP moves out of robots/
+    ("qpsoft.control.aerial", "qpsoft.sim.aerial_plant"),  # control talks to plants through qpsoft.interface
+})
+
+
+@dataclass(frozen=True)
+class Import:
+    importer: str  # dotted module name
+    imported: str  # dotted module name inside qpsoft
+    line: int
+
+    @property
+    def where(self) -> str:
+        return f"{self.importer} (line {self.line}) imports {self.imported}"
+
+
+def _module_name(path: Path) -> str:
+    parts = ("qpsoft", *path.relative_to(PACKAGE_DIR).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {_module_name(p): p for p in sorted(PACKAGE_DIR.rglob("*.py"))}
+
+
+def _resolve(importer: str, is_package: bool, node: ast.ImportFrom) -> str:
+    """The absolute module an ``ImportFrom`` names, relative levels resolved against ``importer``."""
+    if node.level == 0:
+        return node.module or ""
+    base = importer.split(".")
+    if not is_package:
+        base = base[:-1]
+    base = base[:len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def imports_of(name: str, path: Path) -> list[Import]:
+    """Every import of a qpsoft module in the module ``name`` (``from x import submodule`` included)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            module = _resolve(name, path.name == "__init__.py", node)
+            targets = [f"{module}.{a.name}" if f"{module}.{a.name}" in MODULES else module for a in node.names]
+        else:
+            continue
+        out += [Import(name, t, node.lineno) for t in dict.fromkeys(targets) if t == "qpsoft" or t.startswith("qpsoft.")]
+    return out
+
+
+def layer(module: str) -> str:
+    """The layer of a qpsoft module: its top-level name under the package (``__init__`` for the package)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def forbidden(imp: Import) -> bool:
+    """True when ``imp`` goes against the rules (an import inside one layer is always allowed)."""
+    own, target = layer(imp.importer), layer(imp.imported)
+    assert own in ALLOWED, f"{imp.importer}: a new top-level module or subpackage; give it a layer in ALLOWED"
+    return target != own and target not in ALLOWED[own]
+
+
+def violations() -> list[Import]:
+    return [imp for name, path in MODULES.items() for imp in imports_of(name, path) if forbidden(imp)]
+
+
+def test_the_import_graph_was_read() -> None:
+    graph = {name: imports_of(name, path) for name, path in MODULES.items()}
+    assert "qpsoft.robots.hpn" in graph and "qpsoft.cli" in graph
+    assert any(imp.imported == "qpsoft.lie" for imp in graph["qpsoft.robots.hpn"])  # `from ..lie import`
+    assert any(imp.imported == "qpsoft.lie" for imp in graph["qpsoft.sim.hpn_plant"])  # `from .. import lie`
+
+
+def test_layers_import_only_downwards() -> None:
+    found = [imp for imp in violations() if (imp.importer, imp.imported) not in KNOWN_VIOLATIONS]
+    message = "\n".join(
+        f"  {imp.where}: layer '{layer(imp.importer)}' may import only "
+        f"{sorted(ALLOWED[layer(imp.importer)])} and itself" for imp in found)
+    assert not found, "imports against the layering:\n" + message
+
+
+@pytest.mark.parametrize("known", sorted(KNOWN_VIOLATIONS), ids=lambda k: f"{k[0]}->{k[1]}")
+def test_known_violations_are_still_there(known: tuple[str, str]) -> None:
+    present = {(imp.importer, imp.imported) for imp in violations()}
+    assert known in present, (f"{known[0]} no longer imports {known[1]}: delete this entry from "
+                              "KNOWN_VIOLATIONS in tests/test_layering.py")
+
+
+def test_an_upward_import_is_caught_with_its_line(tmp_path: Path) -> None:
+    probe = tmp_path / "probe.py"
+    probe.write_text("from ..lie import exp_so3\n\n\ndef late():\n    from ..control import controller\n",
+                     encoding="utf-8")
+    found = imports_of("qpsoft.robots.probe", probe)
+    assert [(imp.imported, imp.line) for imp in found] == [("qpsoft.lie", 1), ("qpsoft.control.controller", 5)]
+    assert [forbidden(imp) for imp in found] == [False, True]
+    assert found[1].where == "qpsoft.robots.probe (line 5) imports qpsoft.control.controller"
+
+
+@pytest.mark.parametrize("package", ["qpsoft", "qpsoft.robots"])
+def test_every_exported_name_resolves(package: str) -> None:
+    module = importlib.import_module(package)
+    assert module.__doc__ and module.__all__
+    missing = [name for name in module.__all__ if not hasattr(module, name)]
+    assert not missing, f"{package}.__all__ names what it does not export: {missing}"
