@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
+from qpsoft import params
 from qpsoft.errors import ModelFileError
-from qpsoft.params import SOURCES, ModelReader, model_path, tag
+from qpsoft.params import SOURCES, ModelReader, model_path, models_dir, tag
 from qpsoft.robots.hpn import load_hpn_params
 
 
@@ -62,6 +63,38 @@ def test_hpn_params_are_si() -> None:
     assert p.p_max == pytest.approx(3e5)  # 3 bar in Pa
     np.testing.assert_allclose(p.max_bending, np.radians([45, 55, 57, 70]))
     np.testing.assert_allclose(p.d1_rest + p.d2_rest, p.length)
+
+
+def test_initial_pose_is_read_from_the_model_file() -> None:
+    np.testing.assert_array_equal(load_hpn_params().initial_user_pose, [0, 450, 300, -90, 0, 0])  # Sec. V-A
+
+
+# ----------------------------------------------------------------------------- where the files are
+def test_models_dir_prefers_the_installed_package_data(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("QPSOFT_MODELS", raising=False)
+    package = tmp_path / "site" / "qpsoft"
+    (package / "models").mkdir(parents=True)
+    monkeypatch.setattr(params, "__file__", str(package / "params.py"))
+    assert models_dir() == (package / "models").resolve()  # a wheel: qpsoft/models/
+    (package / "models").rmdir()
+    assert models_dir() == (tmp_path / "site" / "models").resolve()  # a source tree: models/ beside qpsoft/
+
+
+def test_models_dir_environment_override(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("QPSOFT_MODELS", str(tmp_path))
+    assert models_dir() == tmp_path
+    with pytest.raises(ModelFileError, match="not found") as exc:
+        model_path("hpn_arm.yaml")
+    assert exc.value.path == str(tmp_path / "hpn_arm.yaml")
+
+
+def test_this_checkout_reads_its_top_level_models_folder(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("QPSOFT_MODELS", raising=False)
+    repo = Path(__file__).resolve().parents[1]
+    if Path(params.__file__).resolve().parent != repo / "qpsoft":
+        pytest.skip("qpsoft is imported from an installed copy, not from this checkout")
+    assert models_dir() == repo / "models"
+    assert model_path("hpn_arm.yaml") == repo / "models" / "hpn_arm.yaml"
 
 
 # ----------------------------------------------------------------------------- malformed files
