@@ -111,9 +111,9 @@ def violations() -> list[Import]:
 
 def test_the_import_graph_was_read() -> None:
     graph = {name: imports_of(name, path) for name, path in MODULES.items()}
-    assert "qpsoft.robots.hpn" in graph and "qpsoft.cli" in graph
-    assert any(imp.imported == "qpsoft.lie" for imp in graph["qpsoft.robots.hpn"])  # `from ..lie import`
-    assert any(imp.imported == "qpsoft.lie" for imp in graph["qpsoft.sim.hpn_plant"])  # `from .. import lie`
+    assert {"qpsoft", "qpsoft.lie", "qpsoft.robots", "qpsoft.robots.hpn", "qpsoft.cli"} <= set(graph)
+    assert all(imp.imported in MODULES for imps in graph.values() for imp in imps), "an import resolved to no module"
+    assert sum(map(len, graph.values())) > 100
 
 
 def test_layers_import_only_downwards() -> None:
@@ -131,14 +131,19 @@ def test_known_violations_are_still_there(known: tuple[str, str]) -> None:
                               "KNOWN_VIOLATIONS in tests/test_layering.py")
 
 
-def test_an_upward_import_is_caught_with_its_line(tmp_path: Path) -> None:
+def test_relative_imports_resolve_and_an_upward_one_is_caught_with_its_line(tmp_path: Path) -> None:
     probe = tmp_path / "probe.py"
-    probe.write_text("from ..lie import exp_so3\n\n\ndef late():\n    from ..control import controller\n",
-                     encoding="utf-8")
+    probe.write_text("from .. import lie\nfrom . import delta\nfrom ..params import tag\n\n\n"
+                     "def late():\n    from ..control import controller\n", encoding="utf-8")
     found = imports_of("qpsoft.robots.probe", probe)
-    assert [(imp.imported, imp.line) for imp in found] == [("qpsoft.lie", 1), ("qpsoft.control.controller", 5)]
-    assert [forbidden(imp) for imp in found] == [False, True]
-    assert found[1].where == "qpsoft.robots.probe (line 5) imports qpsoft.control.controller"
+    assert [(imp.imported, imp.line) for imp in found] == [
+        ("qpsoft.lie", 1), ("qpsoft.robots.delta", 2), ("qpsoft.params", 3), ("qpsoft.control.controller", 7)]
+    assert [forbidden(imp) for imp in found] == [False, False, False, True]
+    assert found[-1].where == "qpsoft.robots.probe (line 7) imports qpsoft.control.controller"
+    package_init = tmp_path / "__init__.py"
+    package_init.write_text("from .hpn import HPNArm\nfrom ..solvers import qp\n", encoding="utf-8")
+    assert [imp.imported for imp in imports_of("qpsoft.robots", package_init)] == [
+        "qpsoft.robots.hpn", "qpsoft.solvers.qp"]
 
 
 @pytest.mark.parametrize("package", ["qpsoft", "qpsoft.robots"])
