@@ -91,6 +91,15 @@ def venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root
 
 
+def test_pyproject_lists_every_package() -> None:
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+    config = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
+    packages = {".".join(p.parent.relative_to(REPO).parts) for p in (REPO / "qpsoft").rglob("__init__.py")}
+    assert set(config["packages"]) == packages | {"qpsoft.models"}, (
+        f"[tool.setuptools] packages in pyproject.toml should be {sorted(packages | {'qpsoft.models'})}")
+    assert config["package-dir"] == {"qpsoft.models": "models"}
+
+
 def test_the_wheel_holds_every_module_and_model_file(wheel: Path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     modules = {p.relative_to(REPO).as_posix() for p in (REPO / "qpsoft").rglob("*.py")}
