@@ -95,8 +95,8 @@ class FastFunction:
 
     def __init__(self, f: ca.Function, compile: bool = True) -> None:
         if f.n_in() != 1 or f.n_out() != 1:
-            raise InputError(f"{f.name()}: FastFunction wraps functions with exactly one input and one output, "
-                             f"got {f.n_in()} and {f.n_out()}")
+            raise InputError(f"{f.name()}: FastFunction wraps functions with exactly one input and one "
+                             f"output, got {f.n_in()} and {f.n_out()}")
         if not (f.sparsity_in(0).is_dense() and f.sparsity_out(0).is_dense()):
             raise InputError(f"{f.name()}: input and output must be dense (wrap them in casadi.densify)")
         self.n_in = f.numel_in(0)

@@ -80,7 +80,7 @@ class UnreachableError(QpsoftError, ValueError):
 
 
 class ChainUnreachableError(UnreachableError):
-    """One kinematic chain of the delta arm cannot reach the requested point; ``chain`` is its 1-based index."""
+    """One chain of the delta arm cannot reach the requested point; ``chain`` is its 1-based index."""
 
     def __init__(self, chain: int, point: Any, problem: str) -> None:
         self.chain = chain

@@ -85,10 +85,13 @@ def imports_of(name: str, path: Path) -> list[Import]:
             targets = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             module = _resolve(name, path.name == "__init__.py", node)
-            targets = [f"{module}.{a.name}" if f"{module}.{a.name}" in MODULES else module for a in node.names]
+            # `from . import delta` names the submodule; `from .delta import Delta` names the module
+            targets = [f"{module}.{a.name}" if f"{module}.{a.name}" in MODULES else module
+                       for a in node.names]
         else:
             continue
-        out += [Import(name, t, node.lineno) for t in dict.fromkeys(targets) if t == "qpsoft" or t.startswith("qpsoft.")]
+        out += [Import(name, t, node.lineno) for t in dict.fromkeys(targets)
+                if t == "qpsoft" or t.startswith("qpsoft.")]
     return out
 
 
@@ -112,7 +115,8 @@ def violations() -> list[Import]:
 def test_the_import_graph_was_read() -> None:
     graph = {name: imports_of(name, path) for name, path in MODULES.items()}
     assert {"qpsoft", "qpsoft.lie", "qpsoft.robots", "qpsoft.robots.hpn", "qpsoft.cli"} <= set(graph)
-    assert all(imp.imported in MODULES for imps in graph.values() for imp in imps), "an import resolved to no module"
+    unresolved = [imp.where for imps in graph.values() for imp in imps if imp.imported not in MODULES]
+    assert not unresolved, f"imports that resolved to no module: {unresolved}"
     assert sum(map(len, graph.values())) > 100
 
 

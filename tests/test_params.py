@@ -70,7 +70,8 @@ def test_initial_pose_is_read_from_the_model_file() -> None:
 
 
 # ----------------------------------------------------------------------------- where the files are
-def test_models_dir_prefers_the_installed_package_data(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_models_dir_prefers_the_installed_package_data(tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.delenv("QPSOFT_MODELS", raising=False)
     package = tmp_path / "site" / "qpsoft"
     (package / "models").mkdir(parents=True)

@@ -57,7 +57,8 @@ def _builds_without_isolation() -> bool:
     from importlib.metadata import version
 
     major, minor = (int(part) for part in version("setuptools").split(".")[:2])
-    return (major, minor) >= (70, 1) or ((major, minor) >= (68, 0) and importlib.util.find_spec("wheel") is not None)
+    has_wheel = importlib.util.find_spec("wheel") is not None
+    return (major, minor) >= (70, 1) or ((major, minor) >= (68, 0) and has_wheel)
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +72,8 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
         else:
             shutil.copy2(REPO / name, src / name)
     isolation = ["--no-build-isolation"] if _builds_without_isolation() else []
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", *isolation, "-w", str(dist), str(src)], src, 300.0)
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", *isolation, "-w", str(dist), str(src)], src,
+         timeout=300.0)
     (found,) = dist.glob("qpsoft-*.whl")
     return found
 
@@ -103,7 +105,8 @@ def test_pyproject_lists_every_package() -> None:
 def test_the_wheel_holds_every_module_and_model_file(wheel: Path) -> None:
     names = set(zipfile.ZipFile(wheel).namelist())
     modules = {p.relative_to(REPO).as_posix() for p in (REPO / "qpsoft").rglob("*.py")}
-    models = {f"qpsoft/models/{p.name}" for p in (REPO / "models").iterdir() if p.suffix in (".yaml", ".urdf")}
+    models = {f"qpsoft/models/{p.name}" for p in (REPO / "models").iterdir()
+              if p.suffix in (".yaml", ".urdf")}
     assert "qpsoft/models/hpn_arm.yaml" in models
     missing = sorted((modules | models | {"qpsoft/py.typed"}) - names)
     assert not missing, f"the wheel lacks {missing}: list new subpackages under [tool.setuptools] packages"
