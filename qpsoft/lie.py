@@ -1,4 +1,5 @@
-"""SO(3) and SE(3) for qpsoft: hat/vee, exp, Log, the pose error of Eq. (5)–(6), user 6-vectors.
+"""SO(3) and SE(3) for qpsoft: hat/vee, exp, Log, the pose error of Eq. (5)–(6), user 6-vectors,
+unit quaternions.
 
 Two twins of each map: the plain functions take and return numpy arrays; the ``ca_`` functions take
 CasADi ``SX``/``MX`` expressions and are what the symbolic robot models are built from. Both are
@@ -225,6 +226,60 @@ def unwrap_to(angle: float, reference: float) -> float:
     return reference + wrap_angle(angle - reference)
 
 
+# ----------------------------------------------------------------------------- unit quaternions
+# Quaternions are [w, x, y, z] (scalar first, Hamilton product). The two term builders use only
+# +, − and ×, so the same formula builds numpy values and CasADi expressions.
+def _quat_product_terms(a: Any, b: Any) -> tuple[Any, Any, Any, Any]:
+    """Terms of a ⊗ b; each sum is ordered with b's scalar term last, so a pure quaternion b
+    (b[0] = 0) gives the kinematics q̇ = ½ q ⊗ (0, ω) term by term."""
+    return (a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[2] * b[3] - a[3] * b[2] + a[1] * b[0],
+            a[0] * b[2] + a[3] * b[1] - a[1] * b[3] + a[2] * b[0],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
+
+
+def _quat_rotation_terms(q: Any) -> tuple[tuple[Any, Any, Any], ...]:
+    """Rows of the rotation matrix of a unit quaternion [w, x, y, z]."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+
+def quat_multiply(a: Any, b: Any) -> np.ndarray:
+    """Hamilton product a ⊗ b of quaternions [w, x, y, z]; R(a ⊗ b) = R(a) R(b)."""
+    return np.array(_quat_product_terms(_vec(a, 4, "a"), _vec(b, 4, "b")))
+
+
+def quat_to_rot(q: Any) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion [w, x, y, z]. The norm is not checked, and NaN
+    propagates (a simulator's diverged state still reads back)."""
+    arr = np.asarray(q, dtype=float)
+    if arr.shape != (4,):
+        raise InputError(f"q must have shape (4,) ordered [w, x, y, z], got {arr.shape}")
+    return np.array(_quat_rotation_terms(arr))
+
+
+def rot_to_quat(R: Any) -> np.ndarray:
+    """Unit quaternion [w, x, y, z] of a rotation matrix (Shepperd's method: the largest of w, x, y, z
+    is taken from the diagonal, the others from sums and differences, so no branch divides by ~0)."""
+    R = as_rotation(R)
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.zeros(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    return q / np.linalg.norm(q)
+
+
 # ----------------------------------------------------------------------------- CasADi twins
 def ca_hat(w: Any) -> Any:
     """Symbolic :func:`hat`."""
@@ -317,3 +372,13 @@ def ca_transform(R: Any = None, p: Any = None) -> Any:
 
 def ca_trans_z(d: Any) -> Any:
     return ca_transform(None, ca.vertcat(0, 0, d))
+
+
+def ca_quat_multiply(a: Any, b: Any) -> Any:
+    """Symbolic :func:`quat_multiply` (a column of 4)."""
+    return ca.vertcat(*_quat_product_terms(a, b))
+
+
+def ca_quat_to_rot(q: Any) -> Any:
+    """Symbolic :func:`quat_to_rot`."""
+    return ca.vertcat(*(ca.horzcat(*row) for row in _quat_rotation_terms(q)))

@@ -41,12 +41,12 @@ from ..errors import (
     SingularConfigurationError,
     UnreachableError,
 )
+from ..interface import AerialCommand, AerialMeasurement
 from ..lie import as_rotation, hat, vee
 from ..params import ModelReader, model_path
 from ..robots.aerial_dynamics import ArmDynamics, ArmInertia
 from ..robots.delta import Delta, DeltaMount
 from ..robots.omav import Allocation, Omav
-from ..sim.aerial_plant import AerialCommand, AerialMeasurement
 from ..solvers import check_solver
 
 CONTROL_FILE = "delta_omav_control.yaml"

@@ -1,8 +1,13 @@
-"""Closed-loop runner: a controller against any plant that implements the plant interface.
+"""Closed-loop runner: a controller against any plant of :mod:`qpsoft.interface`, for both systems.
 
-Each control period: read the latest measurement, run one controller cycle, send the commands,
-let the plant advance. Logged per cycle: time, measured and true pose errors to the goal, commands,
-solver status and the step's flags (clipping, fallback, infeasibility, lost measurement).
+Each control period (:func:`run_cycles`): read the latest measurement, run one controller cycle,
+send the command, let the plant advance in ``substeps`` equal steps (under an optional external
+force), then call the per-cycle hook, which may stop the run. The cycles are returned as a log.
+
+:func:`run_closed_loop` is the System S regulation built on it, logging per cycle the time,
+measured and true pose errors to the goal, commands, solver status and the step's flags (clipping,
+fallback, infeasibility, lost measurement) into a :class:`Trace`. :class:`TrackingController`
+turns a controller that follows a reference (System A) into the one-argument form the runner runs.
 """
 
 from __future__ import annotations
@@ -17,9 +22,96 @@ import numpy as np
 
 from .. import lie
 from ..errors import InputError
+from ..interface import Controller, Plant
 from .controller import SoftArmController
 
 
+@dataclass(frozen=True)
+class Cycle:
+    """One control cycle as the runner saw it.
+
+    Attributes:
+        k: cycle index; t: [s] its start, k · period (the plant's own clock may drift from it).
+        measurement: what the controller read; command: what it sent.
+        compute_s: [s] wall time of the controller's ``step``.
+    """
+
+    k: int
+    t: float
+    measurement: Any
+    command: Any
+    compute_s: float
+
+
+def run_cycles(plant: Plant[Any, Any], controller: Controller[Any, Any], n_cycles: int, period_s: float,
+               substeps: int = 1, disturbance: Callable[[float], Any] | None = None,
+               on_command: Callable[[Cycle], None] | None = None,
+               on_cycle: Callable[[Cycle], bool | None] | None = None) -> list[Cycle]:
+    """Run ``n_cycles`` control periods of ``period_s`` [s] and return their log.
+
+    Args:
+        plant: takes ``command(cmd)``, ``advance(duration_s)`` and ``measure()``.
+        controller: ``step(measurement) → command``.
+        substeps: the plant advances in this many equal steps per period.
+        disturbance: external force [N] at the cycle start time, handed to every substep as
+            ``plant.advance(h, f_ext=...)`` (held over the period); ``None`` for none.
+        on_command: called after the command is sent, before the plant advances (the state the
+            command was computed from).
+        on_cycle: called after the plant advanced; a true return stops the run after this cycle.
+    """
+    if n_cycles < 0 or not period_s > 0 or substeps < 1:
+        raise InputError(f"need n_cycles >= 0, period_s > 0 and substeps >= 1; got {n_cycles}, {period_s}, "
+                         f"{substeps}")
+    h = period_s / substeps
+    log: list[Cycle] = []
+    for k in range(n_cycles):
+        t = k * period_s
+        m = plant.measure()
+        tic = time.perf_counter()
+        cmd = controller.step(m)
+        cycle = Cycle(k, t, m, cmd, time.perf_counter() - tic)
+        plant.command(cmd)
+        log.append(cycle)
+        if on_command is not None:
+            on_command(cycle)
+        if disturbance is None:
+            for _ in range(substeps):
+                plant.advance(h)
+        else:
+            f_ext = disturbance(t)
+            for _ in range(substeps):
+                plant.advance(h, f_ext=f_ext)  # type: ignore[call-arg]
+        if on_cycle is not None and on_cycle(cycle):
+            break
+    return log
+
+
+class TrackingController:
+    """A controller ``step(measurement, reference) → (command, status)`` on a reference trajectory,
+    as a :class:`~qpsoft.interface.Controller`: cycle k follows ``reference(k · period_s)``.
+
+    Attributes:
+        reference: the reference of the last cycle; status: the status the last cycle returned.
+    """
+
+    def __init__(self, controller: Any, reference: Callable[[float], Any], period_s: float) -> None:
+        self.controller, self._reference, self.period_s = controller, reference, float(period_s)
+        self.k = 0
+        self.reference: Any = None
+        self.status: Any = None
+
+    def step(self, measurement: Any) -> Any:
+        """One cycle of the wrapped controller on this cycle's reference; returns the command."""
+        self.reference = self._reference(self.k * self.period_s)
+        self.k += 1
+        cmd, self.status = self.controller.step(measurement, self.reference)
+        return cmd
+
+    def __repr__(self) -> str:
+        return f"TrackingController({self.controller!r}, cycle {self.k}, period {self.period_s} s)"
+
+
+# ----------------------------------------------------------------------------- System S regulation
 @dataclass
 class Trace:
     """Per-cycle log of one closed-loop run (arrays have one row per control cycle)."""
@@ -60,21 +152,17 @@ def run_closed_loop(controller: SoftArmController, plant: Any, T_goal: np.ndarra
     """Regulate ``plant`` to ``T_goal`` (4×4, world [m]) for ``duration_s`` [s].
 
     The controller keeps its integrator and command state from earlier calls (so a return phase can
-    follow a regulation phase); call ``controller.reset(...)`` before a fresh trial.
+    follow a regulation phase); call ``controller.reset(...)`` before a fresh trial. ``on_cycle(k,
+    err_pos_mm)`` is called after each cycle with the true position error.
     """
     period = controller.params.period if period_s is None else float(period_s)
     if not (np.isfinite(duration_s) and duration_s > 0 and period > 0):
         raise InputError("duration and period must be positive")
     controller.set_goal(T_goal)
-    n = int(round(duration_s / period))
     cols: dict[str, list[Any]] = {k: [] for k in ("t", "ep", "er", "mp", "mr", "th", "thd", "pa", "pp", "fl", "ik", "ct")}
-    for k in range(n):
-        m = plant.measure()
-        tic = time.perf_counter()
-        cmd = controller.step(m)
-        dt = time.perf_counter() - tic
-        plant.command(cmd.arm_pressures, cmd.pra_pressures)
-        plant.advance(period)
+
+    def record(c: Cycle) -> None:
+        m, cmd = c.measurement, c.command
         tr = plant.truth()
         ep, er = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T_goal))
         if cmd.status.measurement_lost:
@@ -84,10 +172,12 @@ def run_closed_loop(controller: SoftArmController, plant: Any, T_goal: np.ndarra
         for key, val in (("t", tr.t), ("ep", ep), ("er", er), ("mp", mp), ("mr", mr), ("th", tr.theta_rot),
                          ("thd", controller.last.get("theta_d", np.nan)), ("pa", cmd.arm_pressures),
                          ("pp", cmd.pra_pressures), ("fl", cmd.status.flags()), ("ik", cmd.status.ik_status),
-                         ("ct", dt)):
+                         ("ct", c.compute_s)):
             cols[key].append(val)
         if on_cycle is not None:
-            on_cycle(k, ep)
+            on_cycle(c.k, ep)
+
+    run_cycles(plant, controller, int(round(duration_s / period)), period, on_cycle=record)
     return Trace(np.array(cols["t"]), np.array(cols["ep"]), np.array(cols["er"]), np.array(cols["mp"]),
                  np.array(cols["mr"]), np.array(cols["th"]), np.array(cols["thd"]), np.array(cols["pa"]),
                  np.array(cols["pp"]), cols["fl"], cols["ik"], np.array(cols["ct"]))

@@ -36,11 +36,13 @@ from ..control.aerial import (
     LowPass,
     base_reference_for_ee,
 )
+from ..control.runner import Cycle, TrackingController, run_cycles
 from ..errors import InputError
+from ..interface import AerialCommand, AerialMeasurement
 from ..lie import exp_so3, log_so3, rot_y
 from ..params import ModelReader, model_path
 from ..robots.aerial_dynamics import ArmDynamics
-from ..sim.aerial_plant import AerialCommand, AerialMeasurement, AerialPlant, pack_arm_state
+from ..sim.aerial_plant import AerialPlant, pack_arm_state
 from .progress import progress_bar
 
 CONTROL_FILE = "delta_omav_control.yaml"
@@ -201,9 +203,9 @@ def simulate(plant: AerialPlant, controller: AerialController, reference: Callab
              max_attitude_error_deg: float = 60.0) -> SimResult:
     """Run the closed loop from a hover at the reference's start for ``duration`` [s].
 
-    The plant steps at its own rate (400 Hz), the controller at its rate (200 Hz) on noisy estimates.
-    The run stops early, flagged ``unstable``, when the base leaves its reference by more than
-    ``max_base_error`` [m] or ``max_attitude_error_deg``, or the state stops being finite.
+    The plant steps at its own rate (400 Hz), the controller at its rate (200 Hz) on noisy estimates
+    drawn from ``rng``. The run stops early, flagged ``unstable``, when the base leaves its reference
+    by more than ``max_base_error`` [m] or ``max_attitude_error_deg``, or the state stops being finite.
     """
     dt = controller.params.dt
     n_sub = round(dt / plant.dt)
@@ -211,48 +213,41 @@ def simulate(plant: AerialPlant, controller: AerialController, reference: Callab
         raise InputError(f"the control period {dt} s must be a multiple of the plant step {plant.dt} s")
     n = round(duration / dt)
     ref = reference(0.0)
-    cmd = plant.reset(ref.p_B, ref.R_B, controller.q_nominal)
-    controller.reset(plant.measure(rng, cmd))
+    plant.reset(ref.p_B, ref.R_B, controller.q_nominal, rng=rng)
+    controller.reset(plant.measure())
+    tracker = TrackingController(controller, reference, dt)
     logs: dict[str, list] = {k: [] for k in ("t", "p_B", "p_B_ref", "att", "v_B", "p_E", "p_E_ref", "q", "pid",
                                              "delta", "sat", "reach")}
     extra: dict[str, list] = {}
-    unstable_at = None
+    unstable_at = []
     bar = progress_bar(n, progress, desc, "step", mininterval=0.5, leave=False)
-    for k in range(n):
-        t = k * dt
-        ref = reference(t)
-        meas = plant.measure(rng, cmd)
-        cmd, st = controller.step(meas, ref)
-        R = plant.R
-        logs["t"].append(t)
-        logs["p_B"].append(plant.p)
-        logs["p_B_ref"].append(ref.p_B)
-        logs["att"].append(math.degrees(float(np.linalg.norm(log_so3(ref.R_B.T @ R)))))
-        logs["v_B"].append(plant.v)
-        logs["p_E"].append(plant.ee_position())
-        logs["p_E_ref"].append(ref.p_E)
-        logs["q"].append(plant.q)
-        logs["pid"].append(st.pid)
-        logs["delta"].append(st.delta)
-        logs["sat"].append(st.saturated)
-        logs["reach"].append(st.arm_reachable)
+
+    def record(c: Cycle) -> None:
+        ref, st, tr = tracker.reference, tracker.status, plant.truth()
+        att = math.degrees(float(np.linalg.norm(log_so3(ref.R_B.T @ tr.R))))
+        for key, val in (("t", c.t), ("p_B", tr.p), ("p_B_ref", ref.p_B), ("att", att), ("v_B", tr.v),
+                         ("p_E", tr.p_E), ("p_E_ref", ref.p_E), ("q", tr.q), ("pid", st.pid), ("delta", st.delta),
+                         ("sat", st.saturated), ("reach", st.arm_reachable)):
+            logs[key].append(val)
         if on_step is not None:
-            for key, val in on_step(plant, cmd, meas, st).items():
+            for key, val in on_step(plant, c.command, c.measurement, st).items():
                 extra.setdefault(key, []).append(val)
-        fe = None if f_ext is None else f_ext(t)
-        for _ in range(n_sub):
-            plant.step(cmd, f_ext=fe)
+
+    def diverged(c: Cycle) -> bool:
         bar.update(1)
-        bad = (not np.all(np.isfinite(plant.x)) or np.linalg.norm(plant.p - ref.p_B) > max_base_error
+        bad = (not np.all(np.isfinite(plant.x)) or np.linalg.norm(plant.p - tracker.reference.p_B) > max_base_error
                or logs["att"][-1] > max_attitude_error_deg)
         if bad:
-            unstable_at = t
-            break
+            unstable_at.append(c.t)
+        return bad
+
+    run_cycles(plant, tracker, n, dt, n_sub, f_ext, on_command=record, on_cycle=diverged)
     bar.close()
     arr = {k: np.asarray(v) for k, v in logs.items()}
     return SimResult(arr["t"], arr["p_B"], arr["p_B_ref"], arr["att"], arr["v_B"], arr["p_E"], arr["p_E_ref"],
                      arr["q"], arr["pid"], arr["delta"], arr["sat"].astype(bool), arr["reach"].astype(bool),
-                     unstable_at is not None, unstable_at, {k: np.asarray(v) for k, v in extra.items()})
+                     bool(unstable_at), unstable_at[0] if unstable_at else None,
+                     {k: np.asarray(v) for k, v in extra.items()})
 
 
 def _rms(x: np.ndarray) -> float:

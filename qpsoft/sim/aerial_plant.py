@@ -14,6 +14,11 @@ rate-limited servo; each delta servo an internal PID with the XM430 torque–spe
 airframe are not modelled, nor the servo rotors' own reaction (J_rotor·N ≈ 4e-6 kg m² per servo).
 The whole step is one CasADi function (compiled to C when a compiler is
 available, cached on disk), so one step costs tens of microseconds.
+
+The plant follows :class:`qpsoft.interface.Plant`: :meth:`AerialPlant.command` takes an
+:class:`~qpsoft.interface.AerialCommand`, :meth:`~AerialPlant.advance` integrates (optionally under an
+external force), :meth:`~AerialPlant.measure` draws the noisy estimate from the plant's own
+generator and :meth:`~AerialPlant.truth` gives the true state.
 """
 
 from __future__ import annotations
@@ -25,8 +30,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .. import lie
 from ..errors import InputError, UnreachableError
-from ..lie import exp_so3
+from ..interface import AerialCommand, AerialMeasurement, AerialTruth, check_duration
 from ..params import ModelReader, model_path
 from ..robots.aerial_dynamics import ArmDynamics, compile_function, pack_state
 from ..robots.omav import Omav
@@ -42,29 +48,6 @@ NX = 40
 U_QREF, U_WU, U_WL, U_TILT, U_F, U_TAU, U_G = (slice(0, 3), slice(3, 9), slice(9, 15), slice(15, 21), slice(21, 24),
                                                slice(24, 27), slice(27, 28))
 NU = 28
-
-
-@dataclass(frozen=True)
-class AerialCommand:
-    """Actuator commands: servo positions [rad], rotor speeds [rad/s] (upper, lower), tilt angles [rad]."""
-
-    q_ref: np.ndarray
-    rotor_speed: np.ndarray  # (6,) both rotors, or (6, 2) (upper, lower)
-    tilt: np.ndarray
-
-
-@dataclass(frozen=True)
-class AerialMeasurement:
-    """State estimate with noise: base pose and twist, IMU, servo encoders (SI, F_B for body quantities)."""
-
-    t: float
-    p: np.ndarray
-    R: np.ndarray
-    v: np.ndarray
-    gyro: np.ndarray
-    accel: np.ndarray  # specific force at the F_B origin [m/s²]
-    q: np.ndarray
-    qd: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -87,32 +70,6 @@ class SensorNoise:
             "accel_noise_m_s2", "servo_position_noise_rad", "servo_velocity_noise_rad_s")))
 
 
-def _quat_to_R(qt: Any) -> Any:
-    w, x, y, z = qt[0], qt[1], qt[2], qt[3]
-    return ca.vertcat(
-        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
-
-
-def _R_to_quat(R: np.ndarray) -> np.ndarray:
-    tr = np.trace(R)
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = np.zeros(4)
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (R[j, i] + R[i, j]) / s
-        q[1 + k] = (R[k, i] + R[i, k]) / s
-    q = np.asarray(q, dtype=float)
-    return q / np.linalg.norm(q)
-
-
 class AerialPlant:
     """Tilt-rotor hexacopter with the delta arm: the simulated truth for System A.
 
@@ -123,16 +80,20 @@ class AerialPlant:
         delta_base_kg: mass of the delta's mounting base, rigid on the airframe at B_p_D.
         dt: step [s] (default 1/400 s).
         noise: standard deviations of :meth:`measure`.
+        rng: the generator every measurement noise sample comes from (default: seed 0);
+            :meth:`reset` can replace it for a fresh seeded trial.
         compiled: generate C and compile the step (falls back to the interpreter without a compiler).
         gravity: [m/s²].
     """
 
     def __init__(self, arm: ArmDynamics, omav: Omav, servo: ServoParams, delta_base_kg: float, dt: float = 1 / 400,
-                 noise: SensorNoise | None = None, compiled: bool = True, gravity: float = 9.81) -> None:
+                 noise: SensorNoise | None = None, compiled: bool = True, gravity: float = 9.81,
+                 rng: np.random.Generator | None = None) -> None:
         if not dt > 0:
             raise InputError(f"dt must be > 0, got {dt}")
         self.arm, self.omav, self.servo, self.dt, self.gravity = arm, omav, servo, float(dt), float(gravity)
         self.noise = noise or SensorNoise()
+        self.rng = rng if rng is not None else np.random.default_rng(0)
         op = omav.params
         m_db = float(delta_base_kg)
         p_D = arm.mount.p_D
@@ -150,6 +111,7 @@ class AerialPlant:
         self.x[QUAT] = [1.0, 0.0, 0.0, 0.0]
         self._u = np.zeros(NU)
         self._u[U_G] = self.gravity
+        self._cmd = AerialCommand(np.zeros(3), np.zeros(6), np.zeros(6))
 
     def __repr__(self) -> str:
         return (f"AerialPlant(dt={self.dt} s, base {self.base_mass:.3f} kg, arm {self.arm.moving_mass():.3f} kg "
@@ -168,7 +130,7 @@ class AerialPlant:
     def _build(self) -> None:
         op, sv = self.omav.params, self.servo
         x, u = ca.SX.sym("x", NX), ca.SX.sym("u", NU)
-        R = _quat_to_R(x[QUAT])
+        R = lie.ca_quat_to_rot(x[QUAT])
         w, q, qd = x[W], x[Q], x[QD]
         g_B = ca.mtimes(R.T, ca.vertcat(0, 0, -u[U_G]))
         # actuator wrench (forward model of the tilt units, Sec. IV-A)
@@ -192,10 +154,7 @@ class AerialPlant:
         sol = -ca.solve(M, h)
         aB, dw, qdd = sol[0:3], sol[3:6], sol[6:9]
         qt = x[QUAT]
-        dquat = 0.5 * ca.vertcat(-qt[1] * w[0] - qt[2] * w[1] - qt[3] * w[2],
-                                 qt[0] * w[0] + qt[2] * w[2] - qt[3] * w[1],
-                                 qt[0] * w[1] + qt[3] * w[0] - qt[1] * w[2],
-                                 qt[0] * w[2] + qt[1] * w[1] - qt[2] * w[0])
+        dquat = 0.5 * lie.ca_quat_multiply(qt, [0, w[0], w[1], w[2]])  # q̇ = ½ q ⊗ (0, ω)
         clip = lambda v: ca.fmin(op.rotor_speed_max, ca.fmax(0.0, v))
         dtilt = ca.fmin(op.tilt_rate_max, ca.fmax(-op.tilt_rate_max, (u[U_TILT] - tilt) / op.tilt_tau))
         xdot = ca.vertcat(x[V], dquat, ca.mtimes(R, aB), dw, qd, qdd, dint,
@@ -239,7 +198,7 @@ class AerialPlant:
 
     @property
     def R(self) -> np.ndarray:
-        return np.asarray(ca.DM(_quat_to_R(ca.DM(self.x[QUAT])))).reshape(3, 3)
+        return lie.quat_to_rot(self.x[QUAT])
 
     @property
     def v(self) -> np.ndarray:
@@ -285,21 +244,23 @@ class AerialPlant:
         return np.concatenate([f, t]), tau
 
     def reset(self, p: Any, R: Any, q: Any, v: Any | None = None, omega: Any | None = None,
-              hover: bool = True) -> AerialCommand:
-        """Place the machine at rest (or with the given twist) and return the command that holds it.
+              hover: bool = True, rng: np.random.Generator | None = None) -> AerialCommand:
+        """Place the machine at rest (or with the given twist), apply the command that holds it and
+        return that command.
 
         With ``hover`` the rotors and tilts start at the allocation of the static load and the servo
         integrators at the gravity torques, so the open-loop hover command is an equilibrium.
+        ``rng`` replaces the measurement-noise generator (a fresh seeded trial on the same plant).
         """
-        from ..lie import as_rotation
-
-        R = as_rotation(R)
+        R = lie.as_rotation(R)
         q = np.asarray(q, dtype=float)
         self.arm.delta.fk(q)  # validates q
+        if rng is not None:
+            self.rng = rng
         self.t = 0.0
         self.x = np.zeros(NX)
         self.x[P] = np.asarray(p, dtype=float)
-        self.x[QUAT] = _R_to_quat(R)
+        self.x[QUAT] = lie.rot_to_quat(R)
         self.x[V] = np.zeros(3) if v is None else np.asarray(v, dtype=float)
         self.x[W] = np.zeros(3) if omega is None else np.asarray(omega, dtype=float)
         self.x[Q] = q
@@ -313,11 +274,57 @@ class AerialPlant:
             self.x[WU] = self.x[WL] = alloc.rotor_speed
             self.x[TILT] = alloc.tilt
             cmd = AerialCommand(q.copy(), alloc.rotor_speed.copy(), alloc.tilt.copy())
+        self.command(cmd)
         return cmd
 
-    # ------------------------------------------------------------------ stepping
-    def _pack(self, cmd: AerialCommand, f_ext: Any | None, tau_ext: Any | None) -> np.ndarray:
+    # ------------------------------------------------------------------ interface
+    def command(self, cmd: AerialCommand) -> None:
+        """Set the actuator commands; InputError (and no effect) on a wrong shape or a non-finite entry.
+        Rotor commands are clipped to [0, ω_max] by the motors themselves."""
+        self._pack_command(self._u, cmd)
+        self._cmd = cmd
+
+    def advance(self, duration_s: float, f_ext: Any | None = None, tau_ext: Any | None = None) -> None:
+        """Integrate ``duration_s`` [s] (a multiple of :attr:`dt`) under the current command, an
+        external force f_ext [N] (F_W, at the F_B origin) and torque tau_ext [N m] (F_B)."""
+        d = check_duration(duration_s)
+        n = round(d / self.dt)
+        if abs(n * self.dt - d) > 1e-9:
+            raise InputError(f"duration {d} s must be a multiple of the plant step {self.dt} s")
         u = self._u
+        u[U_F] = 0.0 if f_ext is None else _external(f_ext, "f_ext")
+        u[U_TAU] = 0.0 if tau_ext is None else _external(tau_ext, "tau_ext")
+        for _ in range(n):
+            z = np.concatenate([self.x, u, [self.dt]])
+            self.x = np.asarray(self.step_fun(z)).ravel()
+            self.t += self.dt
+
+    def measure(self) -> AerialMeasurement:
+        """State estimate with the configured noise; the IMU reads the specific force at the F_B origin
+        under the current command."""
+        n, rng = self.noise, self.rng
+        acc = self.accelerations()
+        return AerialMeasurement(
+            t=self.t,
+            p=self.p + rng.normal(0.0, n.position, 3),
+            R=self.R @ lie.exp_so3(rng.normal(0.0, n.attitude, 3)),
+            v=self.v + rng.normal(0.0, n.velocity, 3),
+            gyro=self.omega + rng.normal(0.0, n.gyro, 3),
+            accel=acc["specific_force"] + rng.normal(0.0, n.accel, 3),
+            q=self.q + rng.normal(0.0, n.servo, 3),
+            qd=self.qd + rng.normal(0.0, n.servo_velocity, 3),
+        )
+
+    def truth(self) -> AerialTruth:
+        """The true state at the current time."""
+        R = self.R
+        return AerialTruth(t=self.t, p=self.p, R=R, v=self.v, omega=self.omega, q=self.q, qd=self.qd,
+                           tilt=self.tilt, rotor_speed=self.rotor_speed,
+                           p_E=self.arm.mount.ee_position(self.arm.delta, self.p, R, self.q))
+
+    # ------------------------------------------------------------------ internals
+    @staticmethod
+    def _pack_command(u: np.ndarray, cmd: AerialCommand) -> None:
         qr = np.asarray(cmd.q_ref, dtype=float)
         ws = np.asarray(cmd.rotor_speed, dtype=float)
         tl = np.asarray(cmd.tilt, dtype=float)
@@ -332,45 +339,32 @@ class AerialPlant:
         else:
             u[U_WU], u[U_WL] = ws[:, 0], ws[:, 1]
         u[U_TILT] = tl
-        u[U_F] = 0.0 if f_ext is None else f_ext
-        u[U_TAU] = 0.0 if tau_ext is None else tau_ext
-        return u
-
-    def step(self, cmd: AerialCommand, f_ext: Any | None = None, tau_ext: Any | None = None) -> None:
-        """Advance one ``dt`` under ``cmd``, an external force f_ext [N] (F_W, at the F_B origin) and
-        torque tau_ext [N m] (F_B). Rotor commands are clipped to [0, ω_max] by the motors themselves."""
-        u = self._pack(cmd, f_ext, tau_ext)
-        z = np.concatenate([self.x, u, [self.dt]])
-        self.x = np.asarray(self.step_fun(z)).ravel()
-        self.t += self.dt
 
     def set_gravity(self, gravity: float) -> None:
         """Change gravity [m/s²] (0 for free-floating tests)."""
         self.gravity = float(gravity)
         self._u[U_G] = self.gravity
 
-    def accelerations(self, cmd: AerialCommand) -> dict[str, np.ndarray]:
-        """Base (F_B) and servo accelerations and the specific force at the current state under cmd."""
-        a = np.asarray(self.acc_fun(self.x, self._pack(cmd, None, None))).ravel()
+    def accelerations(self, cmd: AerialCommand | None = None) -> dict[str, np.ndarray]:
+        """Base (F_B) and servo accelerations and the specific force at the current state under ``cmd``
+        (default: the current command), without external loads."""
+        u = self._u.copy()
+        u[U_F] = u[U_TAU] = 0.0
+        if cmd is not None:
+            self._pack_command(u, cmd)
+        a = np.asarray(self.acc_fun(self.x, u)).ravel()
         return {"a_B": a[0:3], "domega": a[3:6], "qdd": a[6:9], "specific_force": a[9:12]}
 
-    def measure(self, rng: np.random.Generator, cmd: AerialCommand) -> AerialMeasurement:
-        """State estimate with the configured noise; the IMU reads the specific force at the F_B origin."""
-        n = self.noise
-        acc = self.accelerations(cmd)
-        return AerialMeasurement(
-            t=self.t,
-            p=self.p + rng.normal(0.0, n.position, 3),
-            R=self.R @ exp_so3(rng.normal(0.0, n.attitude, 3)),
-            v=self.v + rng.normal(0.0, n.velocity, 3),
-            gyro=self.omega + rng.normal(0.0, n.gyro, 3),
-            accel=acc["specific_force"] + rng.normal(0.0, n.accel, 3),
-            q=self.q + rng.normal(0.0, n.servo, 3),
-            qd=self.qd + rng.normal(0.0, n.servo_velocity, 3),
-        )
+
+def _external(value: Any, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be a finite (3,) vector, got {value!r}")
+    return arr
 
 
-def pack_arm_state(plant: AerialPlant, cmd: AerialCommand) -> np.ndarray:
-    """The 18-vector ``[s, ω, ω̇, q, q̇, q̈]`` of the plant's current motion (for the arm models)."""
+def pack_arm_state(plant: AerialPlant, cmd: AerialCommand | None = None) -> np.ndarray:
+    """The 18-vector ``[s, ω, ω̇, q, q̇, q̈]`` of the plant's current motion under ``cmd`` (default: the
+    current command), for the arm models."""
     a = plant.accelerations(cmd)
     return pack_state(a["specific_force"], plant.omega, a["domega"], plant.q, plant.qd, a["qdd"])

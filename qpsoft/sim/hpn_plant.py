@@ -42,13 +42,14 @@ from .. import lie
 from ..errors import InputError, ModelFileError, QpsoftError
 from ..params import ModelReader, model_path
 from ..robots.hpn import BAR, Q_PER_SEG, HPNArm, HPNParams, load_hpn_params
-from .interface import (
+from ..interface import (
     N_ARM_CHAMBERS,
     N_PRA_CHAMBERS,
     Measurement,
     PlantTruth,
     check_duration,
     check_pressures,
+    pressure_arrays,
 )
 from .mocap import MocapParams, MotionCapture
 from .pra import PRA, PRAPlantParams
@@ -556,8 +557,10 @@ class HPNPlant:
         self._solve_arm()
 
     # ------------------------------------------------------------------ interface
-    def command(self, arm_pressures_Pa: Any, pra_pressures_Pa: Any) -> None:
-        """Valve commands (16,) and [p_r, p_l] (2,) [Pa]; typed InputError and no effect when invalid."""
+    def command(self, arm_pressures_Pa: Any, pra_pressures_Pa: Any = None) -> None:
+        """Valve commands (16,) and [p_r, p_l] (2,) [Pa], or one command carrying both (a
+        :class:`~qpsoft.interface.PressureCommand`); typed InputError and no effect when invalid."""
+        arm_pressures_Pa, pra_pressures_Pa = pressure_arrays(arm_pressures_Pa, pra_pressures_Pa)
         hpn = self.params.hpn
         p_arm = check_pressures(arm_pressures_Pa, N_ARM_CHAMBERS, hpn.p_min, hpn.p_max, "arm pressures")
         p_pra = check_pressures(pra_pressures_Pa, N_PRA_CHAMBERS, hpn.pra.p_min, hpn.pra.p_max, "PRA pressures")
@@ -666,7 +669,9 @@ class NominalHPNPlant:
         self._dp_ref = float(p_pra[0] - p_pra[1])
         self.command(p_arm, p_pra)
 
-    def command(self, arm_pressures_Pa: Any, pra_pressures_Pa: Any) -> None:
+    def command(self, arm_pressures_Pa: Any, pra_pressures_Pa: Any = None) -> None:
+        """As :meth:`HPNPlant.command`; the arm and the PRA take their new shape at once."""
+        arm_pressures_Pa, pra_pressures_Pa = pressure_arrays(arm_pressures_Pa, pra_pressures_Pa)
         hpn = self.params.hpn
         p_arm = check_pressures(arm_pressures_Pa, N_ARM_CHAMBERS, hpn.p_min, hpn.p_max, "arm pressures")
         p_pra = check_pressures(pra_pressures_Pa, N_PRA_CHAMBERS, hpn.pra.p_min, hpn.pra.p_max, "PRA pressures")
