@@ -23,7 +23,8 @@ from qpsoft.errors import InputError, ModelFileError, UnknownSolverError, Unreac
 from qpsoft.experiments.aerial import CubeTrajectory, simulate
 from qpsoft.lie import exp_so3, log_so3, rot_y
 from qpsoft.robots.aerial_dynamics import ArmDynamics
-from qpsoft.sim.aerial_plant import AerialMeasurement, AerialPlant
+from qpsoft.interface import AerialMeasurement
+from qpsoft.sim.aerial_plant import AerialPlant
 
 P0 = np.array([0.0, 0.0, 1.5])
 
@@ -194,8 +195,8 @@ def test_bad_measurements_and_references(plant: AerialPlant) -> None:
     c = AerialController.from_yaml()
     rng = np.random.default_rng(3)
     ref = _hover_ref(c)
-    cmd = plant.reset(ref.p_B, ref.R_B, c.q_nominal)
-    m = plant.measure(rng, cmd)
+    plant.reset(ref.p_B, ref.R_B, c.q_nominal, rng=rng)
+    m = plant.measure()
     nan = dataclasses.replace(m, p=np.array([np.nan, 0.0, 0.0]))
     with pytest.raises(InputError, match="first measurement"):
         c.step(nan, ref)
@@ -221,8 +222,8 @@ def test_status_reports_saturation_and_projection(plant: AerialPlant) -> None:
     for alloc in ("qp", "pinv"):
         c = AerialController.from_yaml(allocation=alloc)
         ref = _hover_ref(c)
-        cmd = plant.reset(ref.p_B, ref.R_B, c.q_nominal)
-        m = plant.measure(np.random.default_rng(0), cmd)
+        plant.reset(ref.p_B, ref.R_B, c.q_nominal, rng=np.random.default_rng(0))
+        m = plant.measure()
         c.reset(m)
         cmd, st = c.step(m, ref, f_virtual=[0.0, 0.0, 400.0])  # beyond the rotors' thrust
         assert st.saturated and not st.ok and st.allocation_residual > 1.0
@@ -273,8 +274,8 @@ def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant,
 
     c = AerialController.from_yaml(allocation="qp")
     ref = _hover_ref(c)
-    cmd = plant.reset(ref.p_B, ref.R_B, c.q_nominal)
-    m = plant.measure(np.random.default_rng(0), cmd)
+    plant.reset(ref.p_B, ref.R_B, c.q_nominal, rng=np.random.default_rng(0))
+    m = plant.measure()
 
     def fail(*args, **kwargs):
         raise NoSolutionFound(None, None, "infeasible", "daqp")

@@ -9,7 +9,8 @@ import pytest
 
 from qpsoft.errors import InputError
 from qpsoft.lie import exp_so3, log_so3, rot_y
-from qpsoft.sim.aerial_plant import AerialCommand, AerialPlant, SensorNoise
+from qpsoft.interface import AerialCommand, AerialTruth, Plant
+from qpsoft.sim.aerial_plant import AerialPlant, SensorNoise
 
 
 @pytest.fixture(scope="module")
@@ -23,14 +24,15 @@ def q0(plant: AerialPlant) -> np.ndarray:
 
 
 def _run(plant: AerialPlant, cmd: AerialCommand, n: int, **kw) -> None:
-    for _ in range(n):
-        plant.step(cmd, **kw)
+    plant.command(cmd)
+    plant.advance(n * plant.dt, **kw)
 
 
 def test_rate_and_model(plant: AerialPlant) -> None:
     assert plant.dt == pytest.approx(1 / 400)
     assert plant.arm.model == "complete"
     assert plant.base_mass == pytest.approx(4.585 + 0.46)
+    assert isinstance(plant, Plant)
 
 
 @pytest.mark.parametrize("attitude", [np.zeros(3), np.array([0.0, 0.6, 0.0]), np.array([1.2, -0.4, 0.3])])
@@ -97,8 +99,9 @@ def test_servo_tracks_within_torque_speed_limits(plant: AerialPlant, q0: np.ndar
     target = q0 + np.array([0.8, 0.0, 0.0])
     step_cmd = AerialCommand(target, cmd.rotor_speed, cmd.tilt)
     peak = 0.0
+    plant.command(step_cmd)
     for _ in range(400):
-        plant.step(step_cmd)
+        plant.advance(plant.dt)
         peak = max(peak, abs(plant.qd[0]))
     sv = plant.servo
     assert peak <= sv.no_load_speed * 1.02  # the torque–speed envelope caps the speed
@@ -133,7 +136,7 @@ def test_tilt_servo_rate_limit(plant: AerialPlant, q0: np.ndarray) -> None:
 def test_measurement_and_imu(plant: AerialPlant, q0: np.ndarray) -> None:
     R0 = rot_y(0.5)
     cmd = plant.reset([0.0, 0.0, 1.0], R0, q0)
-    m = plant.measure(np.random.default_rng(0), cmd)  # noise-free plant: the truth
+    m = plant.measure()  # noise-free plant: the truth
     np.testing.assert_allclose(m.p, plant.p)
     np.testing.assert_allclose(m.R, plant.R, atol=1e-12)
     np.testing.assert_allclose(m.q, q0)
@@ -142,8 +145,32 @@ def test_measurement_and_imu(plant: AerialPlant, q0: np.ndarray) -> None:
     noisy = AerialPlant.from_yaml()  # default noise from the model file
     assert noisy.noise.position > 0
     noisy.x = plant.x.copy()
-    ps = np.array([noisy.measure(np.random.default_rng(k), cmd).p for k in range(200)])
+    noisy.command(cmd)
+    ps = np.array([noisy.measure().p for _ in range(200)])  # the plant's own generator
     assert 0.5 * noisy.noise.position < ps.std(axis=0).mean() < 2 * noisy.noise.position
+
+
+def test_plant_owns_its_seeded_generator(q0: np.ndarray) -> None:
+    noisy = AerialPlant.from_yaml()
+    noisy.reset([0.0, 0.0, 1.0], np.eye(3), q0, rng=np.random.default_rng(7))
+    first = noisy.measure()
+    assert not np.array_equal(noisy.measure().p, first.p)  # the next draw, not the same one
+    noisy.reset([0.0, 0.0, 1.0], np.eye(3), q0, rng=np.random.default_rng(7))
+    np.testing.assert_array_equal(noisy.measure().p, first.p)  # same seed, same noise
+    noisy.reset([0.0, 0.0, 1.0], np.eye(3), q0, rng=np.random.default_rng(8))
+    assert not np.array_equal(noisy.measure().p, first.p)
+
+
+def test_truth_is_the_state(plant: AerialPlant, q0: np.ndarray) -> None:
+    cmd = plant.reset([0.1, 0.0, 1.0], rot_y(0.2), q0)
+    _run(plant, cmd, 4)
+    tr = plant.truth()
+    assert isinstance(tr, AerialTruth)
+    assert tr.t == pytest.approx(4 * plant.dt)
+    np.testing.assert_array_equal(tr.p, plant.p)
+    np.testing.assert_array_equal(tr.R, plant.R)
+    np.testing.assert_array_equal(tr.p_E, plant.ee_position())
+    np.testing.assert_array_equal(tr.rotor_speed, plant.rotor_speed)
 
 
 def test_simplified_model_predicts_plant_wrench_on_fast_motion(plant: AerialPlant, q0: np.ndarray) -> None:
@@ -162,7 +189,8 @@ def test_simplified_model_predicts_plant_wrench_on_fast_motion(plant: AerialPlan
         ds = np.asarray(simp.wrench_fun(x)).ravel()[:6]
         err.append(dc - ds)
         mag.append(dc)
-        plant.step(c)
+        plant.command(c)
+        plant.advance(plant.dt)
     err, mag = np.array(err), np.array(mag)
     assert np.sqrt(np.mean(err**2)) < 0.2 * np.sqrt(np.mean(mag**2))
 
@@ -170,9 +198,15 @@ def test_simplified_model_predicts_plant_wrench_on_fast_motion(plant: AerialPlan
 def test_bad_commands(plant: AerialPlant, q0: np.ndarray) -> None:
     cmd = plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)
     with pytest.raises(InputError):
-        plant.step(AerialCommand(q0[:2], cmd.rotor_speed, cmd.tilt))
+        plant.command(AerialCommand(q0[:2], cmd.rotor_speed, cmd.tilt))
     with pytest.raises(InputError):
-        plant.step(AerialCommand(q0, cmd.rotor_speed, np.full(6, np.nan)))
+        plant.command(AerialCommand(q0, cmd.rotor_speed, np.full(6, np.nan)))
+    with pytest.raises(InputError, match="multiple"):
+        plant.advance(0.7 * plant.dt)
+    with pytest.raises(InputError, match="f_ext"):
+        plant.advance(plant.dt, f_ext=[1.0, np.nan, 0.0])
+    with pytest.raises(InputError):
+        plant.advance(-plant.dt)
     with pytest.raises(InputError):
         plant.reset([0.0, 0.0, 1.0], np.ones((3, 3)), q0)
     with pytest.raises(InputError):
@@ -185,7 +219,7 @@ def test_compiled_step_equals_interpreted(plant: AerialPlant, q0: np.ndarray) ->
     cmd = plant.reset([0.0, 0.0, 1.0], rot_y(0.3), q0, omega=np.array([0.2, -0.1, 0.3]))
     interp.reset([0.0, 0.0, 1.0], rot_y(0.3), q0, omega=np.array([0.2, -0.1, 0.3]))
     c = AerialCommand(q0 + 0.2, cmd.rotor_speed * 1.01, cmd.tilt + 0.05)
-    for _ in range(20):
-        plant.step(c, f_ext=np.array([1.0, 2.0, 0.0]))
-        interp.step(c, f_ext=np.array([1.0, 2.0, 0.0]))
+    for p in (plant, interp):
+        p.command(c)
+        p.advance(20 * p.dt, f_ext=np.array([1.0, 2.0, 0.0]))
     np.testing.assert_allclose(plant.x, interp.x, atol=1e-10)

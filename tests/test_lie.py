@@ -303,3 +303,68 @@ def test_user_pose_rejects_non_rotation_transforms(R: np.ndarray) -> None:
     T = lie.transform(R * 1.01)
     with pytest.raises(NotARotationError):
         lie.pose_to_user(T)
+
+
+# ----------------------------------------------------------------------------- unit quaternions
+@st.composite
+def unit_quaternions(draw: st.DrawFn) -> np.ndarray:
+    q = np.array([draw(finite) for _ in range(4)])
+    n = np.linalg.norm(q)
+    if n < 1e-3:
+        q, n = np.array([1.0, 0.0, 0.0, 0.0]), 1.0
+    return q / n
+
+
+_qa, _qb = ca.SX.sym("qa", 4), ca.SX.sym("qb", 4)
+CA_QUAT_MUL = ca.Function("qmul", [_qa, _qb], [lie.ca_quat_multiply(_qa, _qb)])
+CA_QUAT_ROT = ca.Function("qrot", [_qa], [lie.ca_quat_to_rot(_qa)])
+
+
+@given(unit_quaternions())
+def test_quaternion_rotation_is_a_rotation(q: np.ndarray) -> None:
+    assert is_rotation(lie.quat_to_rot(q), tol=1e-12)
+
+
+@given(rotations())
+def test_rotation_to_quaternion_has_unit_norm_and_round_trips(R: np.ndarray) -> None:
+    q = lie.rot_to_quat(R)
+    assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-14)
+    np.testing.assert_allclose(lie.quat_to_rot(q), R, atol=1e-12)
+
+
+@given(unit_quaternions())
+def test_quaternion_to_rotation_to_quaternion_up_to_sign(q: np.ndarray) -> None:
+    back = lie.rot_to_quat(lie.quat_to_rot(q))
+    sign = 1.0 if back @ q >= 0 else -1.0  # q and −q are the same rotation
+    np.testing.assert_allclose(sign * back, q, atol=1e-12)
+
+
+@given(unit_quaternions(), unit_quaternions())
+def test_quaternion_product_is_the_matrix_product(a: np.ndarray, b: np.ndarray) -> None:
+    ab = lie.quat_multiply(a, b)
+    assert np.linalg.norm(ab) == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(lie.quat_to_rot(ab), lie.quat_to_rot(a) @ lie.quat_to_rot(b), atol=1e-12)
+
+
+@given(rotvecs())
+def test_quaternion_of_an_axis_angle_is_exp(w: np.ndarray) -> None:
+    th = np.linalg.norm(w)
+    q = np.r_[np.cos(th / 2), np.sin(th / 2) * (w / th if th > 0 else np.zeros(3))]
+    np.testing.assert_allclose(lie.quat_to_rot(q), lie.exp_so3(w), atol=1e-12)
+
+
+@no_deadline
+@given(unit_quaternions(), unit_quaternions())
+def test_ca_quaternion_twins_equal_numpy(a: np.ndarray, b: np.ndarray) -> None:
+    np.testing.assert_array_equal(np_of(CA_QUAT_MUL(a, b)).ravel(), lie.quat_multiply(a, b))
+    np.testing.assert_array_equal(np_of(CA_QUAT_ROT(a)), lie.quat_to_rot(a))
+
+
+def test_quaternion_validation() -> None:
+    with pytest.raises(InputError, match="shape"):
+        lie.quat_to_rot(np.zeros(3))
+    with pytest.raises(InputError):
+        lie.quat_multiply([1.0, 0.0, 0.0, np.nan], [1.0, 0.0, 0.0, 0.0])
+    with pytest.raises(NotARotationError):
+        lie.rot_to_quat(np.diag([1.0, -1.0, 1.0]))
+    assert np.all(np.isnan(lie.quat_to_rot(np.full(4, np.nan))))  # a diverged state still reads back
