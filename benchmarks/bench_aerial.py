@@ -92,19 +92,19 @@ def main(argv: list[str] | None = None) -> int:
     plant = AerialPlant.from_yaml(noise=SensorNoise())
     build_s = time.perf_counter() - t0
     q0 = delta.ik([0.0, 0.0, 0.24])
-    cmd = plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)
-    step = per_call_median_us(lambda _: plant.step(cmd), [None], args.repeat)
+    plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)  # applies the hover command
+    step = per_call_median_us(lambda _: plant.advance(plant.dt), [None], args.repeat)
     rows.append((f"plant step ({'compiled' if plant.compiled else 'interpreted'})", step,
                  f"µs/step (target ≤ {STEP_TARGET_US:g})"))
     interp = AerialPlant.from_yaml(noise=SensorNoise(), compiled=False)
     interp.reset([0.0, 0.0, 1.0], np.eye(3), q0)
-    rows.append(("plant step (interpreted)", per_call_median_us(lambda _: interp.step(cmd), [None],
+    rows.append(("plant step (interpreted)", per_call_median_us(lambda _: interp.advance(interp.dt), [None],
                                                                 max(args.repeat // 10, 50)), "µs/step"))
-    cmd = plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)
+    plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)
     n = round(30.0 / plant.dt)
     t0 = time.perf_counter()
     for _ in range(n):
-        plant.step(cmd)
+        plant.advance(plant.dt)
     sim30 = time.perf_counter() - t0
     rows.append((f"30 s at {1 / plant.dt:.0f} Hz ({n} steps)", sim30, f"s wall (target ≤ {SIM30_TARGET_S:g})"))
     rows.append(("plant build (incl. C compile or cache load)", build_s, "s"))

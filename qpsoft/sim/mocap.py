@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..lie import exp_so3, rot_z
-from .interface import Measurement
+from ..interface import Measurement
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..robots.hpn import HPNArm
-from .hpn_plant import ArmStatics, EquilibriumError, HPNPlantParams, load_plant_params, with_overrides
+from .arm_statics import ArmStatics, EquilibriumError
+from .hpn_params import HPNPlantParams, load_plant_params, with_overrides
 
 PAPER_LATERAL_MM = 1100.0  # Fig. 3(a), "approximately 1100 mm laterally"
 PAPER_LONGITUDINAL_MM = 890.0  # Fig. 3(a), "890 mm longitudinally"

@@ -1,0 +1,285 @@
+"""The simulated HPN arm's statics (DESIGN §5): the arm discretized into m sub-elements per segment as
+a Pinocchio chain, its rest shape and stiffness from the chamber pressures, and the quasi-static
+equilibrium ∇U(q) = K(P) (q − q_rest(P)) + g(q) − Jᵀ f_ext = 0 solved by warm-started Newton
+(with the end effector optionally locked, the multiplier being the reaction wrench).
+
+Plant configuration ``q`` (Pinocchio, nq = 1 + n_seg (4m + 1)): ``q[0] = θ_rot``; per segment
+``[ℓ_0, (θy_k, θx_k, θz_k, ℓ_{k+1}) for k < m]`` with piece lengths ℓ [m] (rest h/2, h, …, h, h/2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .. import lie
+from ..errors import InputError, QpsoftError
+from ..robots.hpn import HPNParams
+from .hpn_params import ArmPlantParams
+
+_P, _RY, _RX, _RZ = 0, 1, 2, 3  # kinds of arm coordinates
+_LOCK_TOL = 1e-10  # [m, rad] locked-end constraint tolerance
+
+
+class EquilibriumError(QpsoftError):
+    """The arm's quasi-static equilibrium did not converge (the residual is reported)."""
+
+
+# ----------------------------------------------------------------------------- rest shape and stiffness
+def saturating(u: np.ndarray, a: float) -> np.ndarray:
+    """σ(u) = tanh(a u)/tanh(a): odd, σ(1) = 1, slope a/tanh a at 0 falling to a(1 − tanh²a)/tanh a."""
+    return np.tanh(a * u) / math.tanh(a)
+
+
+def segment_rest_state(P: np.ndarray, hpn: HPNParams, arm: ArmPlantParams) -> tuple[np.ndarray, ...]:
+    """Per-segment rest bending, elongation and stiffness scale from the equivalent inputs.
+
+    Args:
+        P: (n_seg, 3) equivalent inputs [Px, Py, Pz] [Pa].
+
+    Returns:
+        (θx, θy) [rad] total rest bending, ε [-] rest elongation ratio, s [-] stiffness scale; (n_seg,) each.
+        The bending vector keeps the direction of (Px, Py) and saturates in its magnitude, so full
+        differential pressure gives the Table I max bending and full common pressure the Table I
+        elongation.
+    """
+    span = hpn.p_max - hpn.p_min
+    ux, uy = P[:, 0] / span, P[:, 1] / span
+    mag = np.hypot(ux, uy)
+    safe = np.where(mag > 1e-12, mag, 1.0)
+    gain = np.where(mag > 1e-12, hpn.max_bending * saturating(mag, arm.bending_saturation) / safe,
+                    hpn.max_bending * arm.bending_saturation / math.tanh(arm.bending_saturation))
+    theta_x, theta_y = gain * ux, gain * uy
+    uz = np.clip((P[:, 2] - hpn.p_min) / span, 0.0, 1.0)
+    elong = hpn.elongation * saturating(uz, arm.extension_saturation)
+    scale = 1.0 + arm.stiffness_pressure_gain * (P[:, 2] - hpn.p_stiffness_ref) / hpn.p_stiffness_ref
+    return theta_x, theta_y, elong, scale
+
+
+def follower_wrench_stiffness(J_world: np.ndarray, T_tool: np.ndarray, wrench_local: np.ndarray) -> np.ndarray:
+    """∂(J_localᵀ w)/∂q for a wrench w fixed in the end-effector frame, on a chain of 1-DoF joints.
+
+    With the spatial Jacobian columns ξ_i = (v_i, ω_i) and the wrench in world coordinates about
+    the origin λ = (f, m), the term is D_ij = −λᵀ [ξ_j, ξ_i] for j > i and 0 otherwise
+    ([·,·] the Lie bracket of twists): joint j > i moves the wrench but not joint i's axis.
+    Non-symmetric, as a follower load's stiffness is.
+
+    Args:
+        J_world: (6, n) spatial Jacobian (Pinocchio WORLD) of the end-effector joint.
+        T_tool: (4, 4) end-effector pose; wrench_local: (6,) [f; τ] in the end-effector frame.
+    """
+    R, p = T_tool[:3, :3], T_tool[:3, 3]
+    f = R @ wrench_local[:3]
+    m = R @ wrench_local[3:] + np.cross(p, f)
+    V, W = J_world[:3], J_world[3:]
+    A = V.T @ np.cross(f, W.T).T  # A_ij = v_i · (f × ω_j)
+    M = A - A.T + W.T @ np.cross(m, W.T).T  # λᵀ [ξ_j, ξ_i]
+    return -np.triu(M, 1)
+
+
+# ----------------------------------------------------------------------------- equilibrium
+@dataclass
+class Equilibrium:
+    """One solved arm equilibrium.
+
+    Attributes:
+        x: arm coordinates q[1:]; residual: ‖∇U‖∞ [N·m or N]; iterations: Newton steps;
+        lam: (6,) constraint wrench on the end effector, LOCAL frame [f; τ] (zeros when free);
+        tau_load: [N·m] torque the arm exerts on the PRA rotor about its axis.
+    """
+
+    x: np.ndarray
+    residual: float
+    iterations: int
+    lam: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    tau_load: float = 0.0
+
+
+class ArmStatics:
+    """The discretized arm as a Pinocchio model and its quasi-static equilibrium solver."""
+
+    def __init__(self, hpn: HPNParams, arm: ArmPlantParams) -> None:
+        self.hpn, self.arm = hpn, arm
+        self.n_seg = len(hpn.length)
+        self.m = arm.sub_elements
+        self.model, self.tool, self.segment_ends = self._build()
+        self.data = self.model.createData()
+        self.nq = self.model.nq
+        self._tool_inertia = self.model.inertias[self.tool].copy()
+        self.payload = 0.0
+        self.set_gravity(arm.gravity, arm.gravity_direction)
+        self._index()
+
+    # ------------------------------------------------------------------ construction
+    def _build(self) -> tuple[pin.Model, int, list[int]]:
+        hpn, arm, m = self.hpn, self.arm, self.m
+        model = pin.Model()
+        eye = pin.SE3.Identity()
+        parent = model.addJoint(0, pin.JointModelRZ(), eye, "pra")
+        ends = []
+        for i in range(self.n_seg):
+            h = hpn.length[i] / m
+            ms = arm.segment_mass[i] / m
+            R = arm.segment_radius[i]
+            slab = np.diag([ms * (3 * R**2 + h**2) / 12.0, ms * (3 * R**2 + h**2) / 12.0, ms * R**2 / 2.0])
+            parent = model.addJoint(parent, pin.JointModelPZ(), eye, f"seg{i + 1}_p0")
+            for k in range(m):
+                jy = model.addJoint(parent, pin.JointModelRY(), eye, f"seg{i + 1}_ry{k}")
+                jx = model.addJoint(jy, pin.JointModelRX(), eye, f"seg{i + 1}_rx{k}")
+                jz = model.addJoint(jx, pin.JointModelRZ(), eye, f"seg{i + 1}_rz{k}")
+                model.appendBodyToJoint(jz, pin.Inertia(ms, np.zeros(3), slab), eye)  # midpoint lump
+                parent = model.addJoint(jz, pin.JointModelPZ(), eye, f"seg{i + 1}_p{k + 1}")
+            ends.append(parent)
+        ee = pin.Inertia(arm.end_effector_mass, np.array([0.0, 0.0, arm.end_effector_com]), np.zeros((3, 3)))
+        model.appendBodyToJoint(parent, ee, eye)
+        return model, parent, ends
+
+    def _index(self) -> None:
+        m, n_seg = self.m, self.n_seg
+        kinds, segs, base_len = [], [], []
+        for i in range(n_seg):
+            h = self.hpn.length[i] / m
+            kinds.append(_P); segs.append(i); base_len.append(h / 2)
+            for k in range(m):
+                kinds += [_RY, _RX, _RZ, _P]
+                segs += [i] * 4
+                base_len += [0.0, 0.0, 0.0, h if k < m - 1 else h / 2]
+        self.kind = np.array(kinds)
+        self.seg = np.array(segs)
+        self.base_len = np.array(base_len)
+        is_p = self.kind == _P
+        # series split: m bending/torsion springs per segment, axial springs ∝ 1/piece length
+        k_ref = np.where(self.kind == _RZ, m * self.hpn.k_torsion[self.seg], m * self.hpn.k_bend[self.seg])
+        k_ref[is_p] = self.arm.axial_stiffness[self.seg[is_p]] * self.hpn.length[self.seg[is_p]] / self.base_len[is_p]
+        self.k_ref = k_ref
+
+    def set_gravity(self, magnitude: float, direction: np.ndarray) -> None:
+        """Gravity [m/s²] along the unit ``direction`` (world)."""
+        direction = np.asarray(direction, dtype=float)
+        self.model.gravity = pin.Motion(magnitude * direction / np.linalg.norm(direction), np.zeros(3))
+        self.has_gravity = magnitude > 0.0
+
+    def set_payload(self, mass_kg: float) -> None:
+        """A point mass [kg] at ``payload_com`` along the tool axis."""
+        mass = float(mass_kg)
+        if not np.isfinite(mass) or mass < 0.0:
+            raise InputError(f"payload mass must be finite and >= 0 kg, got {mass_kg}")
+        point = pin.Inertia(mass, np.array([0.0, 0.0, self.arm.payload_com]), np.zeros((3, 3)))
+        self.model.inertias[self.tool] = self._tool_inertia + point
+        self.payload = mass
+
+    # ------------------------------------------------------------------ rest shape
+    def rest_and_stiffness(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) from the equivalent inputs (12,)."""
+        tx, ty, elong, scale = segment_rest_state(P.reshape(self.n_seg, 3), self.hpn, self.arm)
+        s = self.seg
+        x_rest = np.where(self.kind == _P, self.base_len * (1.0 + elong[s]), 0.0)
+        x_rest += np.where(self.kind == _RY, ty[s] / self.m, 0.0) + np.where(self.kind == _RX, tx[s] / self.m, 0.0)
+        return x_rest, self.k_ref * scale[s]
+
+    def full_q(self, theta: float, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([[theta], x])
+
+    # ------------------------------------------------------------------ equilibrium
+    def solve(self, theta: float, x_rest: np.ndarray, k: np.ndarray, x0: np.ndarray | None = None,
+              wrench_local: np.ndarray | None = None, T_lock: np.ndarray | None = None,
+              lam0: np.ndarray | None = None) -> Equilibrium:
+        """Newton on K(x − x_rest) + g(q) − J_xᵀ (w + λ) = 0 (+ pose constraint when ``T_lock`` is set).
+
+        Args:
+            theta: [rad] PRA angle (held fixed); x_rest, k: rest shape and stiffness;
+            x0: warm start (default x_rest); wrench_local: (6,) [f; τ] applied at the end effector in
+            its own frame; T_lock: (4, 4) locked end-effector pose; lam0: multiplier warm start.
+
+        Raises:
+            EquilibriumError: no convergence to ``residual_tol`` within the iteration cap.
+        """
+        model, data, tool = self.model, self.data, self.tool
+        locked = T_lock is not None
+        need_J = locked or wrench_local is not None
+        x = (x_rest if x0 is None else x0).copy()
+        lam = np.zeros(6) if lam0 is None or not locked else lam0.copy()
+        w = np.zeros(6) if wrench_local is None else wrench_local
+        q = np.empty(self.nq)
+        q[0] = theta
+        tol = self.arm.residual_tol
+
+        def evaluate(x_: np.ndarray, lam_: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+            q[1:] = x_
+            g = pin.computeGeneralizedGravity(model, data, q) if self.has_gravity else np.zeros(self.nq)
+            F = k * (x_ - x_rest) + g[1:]
+            c = np.zeros(0)
+            J = np.zeros((6, self.nq))
+            if need_J:
+                pin.computeJointJacobians(model, data, q)  # also refreshes data.oMi
+                J = pin.getJointJacobian(model, data, tool, pin.ReferenceFrame.LOCAL)
+                F -= J[:, 1:].T @ (w + lam_)
+                if locked:
+                    c = lie.pose_error_unchecked(T_lock, data.oMi[tool].homogeneous)
+            return F, c, g, J
+
+        F, c, g, J = evaluate(x, lam)
+        it = 0
+        while True:
+            res_f = float(np.max(np.abs(F)))
+            res_c = float(np.max(np.abs(c))) if locked else 0.0
+            if res_f <= tol and res_c <= _LOCK_TOL:
+                break
+            if it >= self.arm.newton_max_iterations:
+                raise EquilibriumError(
+                    f"arm equilibrium did not converge in {it} Newton steps: residual {res_f:.3e} "
+                    f"(tolerance {tol:.1e}), constraint {res_c:.3e}"
+                )
+            q[1:] = x
+            H = self._hessian(q, k, w + lam if need_J else None)
+            dx, dlam = _newton_step(H, F, c, J) if locked else (np.linalg.solve(H, -F), np.zeros(6))
+            merit = res_f + res_c
+            alpha = 1.0
+            for _ in range(12):  # backtracking on the residual
+                F_new, c_new, g_new, J_new = evaluate(x + alpha * dx, lam + alpha * dlam)
+                new = float(np.max(np.abs(F_new))) + (float(np.max(np.abs(c_new))) if locked else 0.0)
+                if new < merit or alpha < 1e-3:
+                    break
+                alpha *= 0.5
+            x, lam = x + alpha * dx, lam + alpha * dlam
+            F, c, g, J = F_new, c_new, g_new, J_new
+            it += 1
+        tau = -float(g[0])
+        if need_J:
+            tau += float(J[:, 0] @ (w + lam))
+        return Equilibrium(x=x, residual=res_f, iterations=it, lam=lam, tau_load=tau)
+
+    def _hessian(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None) -> np.ndarray:
+        """∂(∇U)/∂x at q: K + ∂g/∂x, minus the stiffness of the follower wrench [f; τ] (LOCAL) if any."""
+        H = np.diag(k)
+        if self.has_gravity:
+            H += pin.computeGeneralizedGravityDerivatives(self.model, self.data, q)[1:, 1:]
+        if follower is not None:
+            pin.computeJointJacobians(self.model, self.data, q)
+            Jw = pin.getJointJacobian(self.model, self.data, self.tool, pin.ReferenceFrame.WORLD)
+            H -= follower_wrench_stiffness(Jw, self.data.oMi[self.tool].homogeneous, follower)[1:, 1:]
+        return H
+
+    # ------------------------------------------------------------------ kinematics
+    def poses(self, theta: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T_world_ee (4, 4), T_world_segments (n_seg + 1, 4, 4)) at q = [θ, x]."""
+        pin.forwardKinematics(self.model, self.data, self.full_q(theta, x))
+        oMi = self.data.oMi
+        segs = np.stack([oMi[1].homogeneous] + [oMi[j].homogeneous for j in self.segment_ends])
+        return oMi[self.tool].homogeneous.copy(), segs
+
+    def axis_inertia(self, theta: float, x: np.ndarray) -> float:
+        """Arm inertia about the PRA axis at its current shape, M₀₀ from the CRBA [kg·m²]."""
+        return float(pin.crba(self.model, self.data, self.full_q(theta, x))[0, 0])
+
+
+def _newton_step(H: np.ndarray, F: np.ndarray, c: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Δx, Δλ) of the locked-end KKT system [[H, −J_xᵀ], [J_x, 0]] [Δx; Δλ] = −[F; c]."""
+    n = H.shape[0]
+    Jx = J[:, 1:]
+    KKT = np.block([[H, -Jx.T], [Jx, np.zeros((6, 6))]])
+    step = np.linalg.solve(KKT, -np.concatenate([F, c]))
+    return step[:n], step[n:]
