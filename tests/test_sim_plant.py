@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from qpsoft import lie
 from qpsoft.errors import InputError
 from qpsoft.robots.hpn import HPNArm
 from qpsoft.sim.hpn_plant import HPNPlant, NominalHPNPlant, make_plant
-from qpsoft.sim.interface import Measurement, PlantTruth, SoftArmPlant
+from qpsoft.interface import Measurement, PlantTruth, SoftArmPlant
 
 BAR, MPA = 1e5, 1e6
 BIAS = [0.225 * MPA, 0.225 * MPA]
@@ -155,6 +156,22 @@ def test_nominal_plant_equals_the_controller_model() -> None:
     plant.reset(theta_rot=0.5)
     plant.command(p, [0.45 * MPA, 0.0])
     assert plant.measure().theta_rot == arm.params.pra.stroke[1]
+
+
+def test_nominal_segments_are_the_model_fk_of_the_leading_segments() -> None:
+    plant = make_plant("nominal")
+    plant.command(np.linspace(0.5, 2.5, 16) * BAR, [0.3 * MPA, 0.15 * MPA])
+    tr = plant.truth()
+    arm = plant.arm
+    assert tr.T_world_segments.shape == (5, 4, 4)
+    np.testing.assert_allclose(tr.T_world_segments[0][:3, :3], lie.rot_z(tr.theta_rot), atol=1e-15)
+    np.testing.assert_array_equal(tr.T_world_segments[0][:3, 3], 0.0)
+    for i in range(1, 5):  # the pose of segment i's end frame relative to segment i − 1's is Eq. (2) alone
+        q = np.zeros(21)
+        q[1:6] = tr.q[1 + 5 * (i - 1): 1 + 5 * i]
+        rel = lie.inverse(tr.T_world_segments[i - 1]) @ tr.T_world_segments[i]
+        np.testing.assert_allclose(rel, arm.fk(q), atol=1e-12)
+    np.testing.assert_allclose(tr.T_world_segments[-1], tr.T_world_ee, atol=1e-12)
 
 
 def test_truth_segments_chain_to_the_end_effector() -> None:
