@@ -12,8 +12,8 @@ The **default** plant is the truth the controllers face, deliberately not their 
 
       ∇U(q) = K(P) (q − q_rest(P)) + g(q) − Jᵀ f_ext = 0                       (DESIGN §5)
 
-  by warm-started Newton (H = K + ∂g/∂q from Pinocchio). With the end locked, the end-effector pose
-  is held by a constraint and the multiplier is the reaction wrench.
+  by warm-started Newton (H = K + ∂g/∂q from Pinocchio; :mod:`.arm_statics`). With the end locked,
+  the end-effector pose is held by a constraint and the multiplier is the reaction wrench.
 * **PRA** — a dynamic rotor (:mod:`.pra`) with air compliance, stick-slip friction and end stops,
   carrying the arm's inertia about the axis (from its current shape, Pinocchio CRBA; the arm rides
   on the rotor as a rigid body between frames, its torsion is quasi-static). The slewing bearing
@@ -22,10 +22,9 @@ The **default** plant is the truth the controllers face, deliberately not their 
 * **Valves** — 16 + 2 proportional valves (:mod:`.valves`), integrated with the PRA at 600 Hz.
 * **Motion capture** — 60 Hz frames with noise, latency, dropouts (:mod:`.mocap`).
 
-The **nominal** plant (:class:`NominalHPNPlant`) is exactly the controller's model, for tests.
-
-Plant configuration ``q`` (Pinocchio, nq = 1 + n_seg (4m + 1)): ``q[0] = θ_rot``; per segment
-``[ℓ_0, (θy_k, θx_k, θz_k, ℓ_{k+1}) for k < m]`` with piece lengths ℓ [m] (rest h/2, h, …, h, h/2).
+The **nominal** plant (:class:`~.nominal_plant.NominalHPNPlant`) is exactly the controller's model,
+for tests. :func:`make_plant` builds either from the parameters of :mod:`.hpn_params`; both follow
+:class:`qpsoft.interface.SoftArmPlant`.
 """
 
 from __future__ import annotations
@@ -179,6 +178,7 @@ class HPNPlant:
         return self.mocap.latest(self.t)
 
     def truth(self) -> PlantTruth:
+        """Ground truth at the current time (metrics and tests)."""
         eq = self._eq
         T, segs = self.statics.poses(self.pra.theta, eq.x)
         if self.T_lock is not None:

@@ -28,6 +28,8 @@ class NominalHPNPlant:
         self.reset()
 
     def reset(self, arm_pressures_Pa: Any = None, pra_pressures_Pa: Any = None, theta_rot: float = 0.0) -> None:
+        """Start at t = 0 under these pressures [Pa] (default: arm vented, PRA at the bias), the PRA at
+        ``theta_rot`` [rad], which becomes the spring's angle at this pressure difference."""
         hpn = self.params.hpn
         p_arm = np.zeros(N_ARM_CHAMBERS) if arm_pressures_Pa is None else arm_pressures_Pa
         p_pra = np.full(N_PRA_CHAMBERS, hpn.pra.bias) if pra_pressures_Pa is None else pra_pressures_Pa
@@ -55,12 +57,15 @@ class NominalHPNPlant:
         self._q = self.arm.full_q(q_arm, min(max(theta, lo), hi))
 
     def advance(self, duration_s: float) -> None:
+        """Let ``duration_s`` [s] pass; the model is static, so only the clock moves."""
         self.t += check_duration(duration_s)
 
     def measure(self) -> Measurement:
+        """The exact pose at the current time (no noise, latency or dropouts)."""
         return Measurement(t=self.t, T_world_ee=self.arm.fk(self._q), theta_rot=float(self._q[0]), valid=True)
 
     def truth(self) -> PlantTruth:
+        """Ground truth; the segment poses are the model's FK like the end-effector pose."""
         T = self.arm.fk(self._q)
         lo, hi = self.params.hpn.pra.stroke
         return PlantTruth(
