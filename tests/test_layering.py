@@ -42,7 +42,6 @@ ALLOWED: dict[str, frozenset[str]] = {
 # gone the check below fails and names the entry to delete (then delete this allow-list).
 KNOWN_VIOLATIONS = frozenset({
     ("qpsoft.robots.omav", "qpsoft.solvers"),  # the base allocation QP moves out of robots/
-    ("qpsoft.control.aerial", "qpsoft.sim.aerial_plant"),  # control talks to plants through qpsoft.interface
 })
 
 
