@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from qpsoft.errors import InputError, SingularConfigurationError, UnreachableError
+from qpsoft.robots import delta as delta_module
+from qpsoft.robots import delta_floating, delta_geometry, delta_workspace
 from qpsoft.robots.delta import ChainUnreachableError, Delta, DeltaMount
 
 
@@ -129,7 +131,8 @@ def test_serial_singularity_is_flagged(delta: Delta) -> None:
     assert np.max(np.abs(delta.jacobian(q)[:, 0])) < 1e-6  # actuator 1 no longer moves the EE
     # a regular point is not flagged and its conditioning is reported
     ok = delta.singularity(delta.ik([0.0, 0.0, 0.22]))
-    assert not ok.singular and not ok.within_buffer and 1.0 <= ok.cond_A < 10 and ok.cond_B == pytest.approx(1.0)
+    assert not ok.singular and not ok.within_buffer
+    assert 1.0 <= ok.cond_A < 10 and ok.cond_B == pytest.approx(1.0)
 
 
 def test_parallel_singularity_raises(delta: Delta) -> None:
@@ -192,3 +195,19 @@ def test_joint_motion_realises_ee_motion(delta: Delta, points: np.ndarray) -> No
         np.testing.assert_allclose(delta.fk(q), p, atol=1e-10)
         np.testing.assert_allclose(delta.jacobian(q) @ qd, pd, atol=1e-10)
         np.testing.assert_allclose(delta.ee_acceleration(q, qd, qdd), pdd, atol=1e-9)
+
+
+def test_delta_still_exports_the_names_of_its_parts() -> None:
+    """Kernel, workspace and floating base live in their own modules; every public name stays
+    importable from ``qpsoft.robots.delta`` and is the same object there."""
+    for part in (delta_geometry, delta_workspace, delta_floating):
+        shared = [name for name in delta_module.__all__ if hasattr(part, name)]
+        assert shared and all(getattr(delta_module, name) is getattr(part, name) for name in shared)
+    assert all(hasattr(delta_module, name) for name in delta_module.__all__)
+
+
+def test_workspace_functions_answer_as_the_delta_methods(delta: Delta, points: np.ndarray) -> None:
+    assert all(delta_workspace.in_workspace(delta, p) == delta.in_workspace(p) for p in points[:20])
+    np.testing.assert_array_equal(delta_workspace.sample_workspace(delta, 5, np.random.default_rng(3)),
+                                  delta.sample_workspace(5, np.random.default_rng(3)))
+    assert delta_workspace.cube_fits(delta, [0.0, 0.0, 0.25], 0.05) == delta.cube_fits([0.0, 0.0, 0.25], 0.05)

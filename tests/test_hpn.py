@@ -7,6 +7,7 @@ import pytest
 
 from qpsoft import lie
 from qpsoft.errors import InputError
+from qpsoft.robots import hpn, hpn_actuation, hpn_params
 from qpsoft.robots.hpn import N_SEG, NQ, NQ_ARM, Q_PER_SEG, TORSION_IDX, HPNArm
 
 N_RANDOM = 25
@@ -275,6 +276,61 @@ def test_configuration_limits_contain_the_actuation_model_image(arm: HPNArm) -> 
             n_inside += 1
             assert lim.violation(q) <= 1e-6
     assert n_inside > 30
+
+
+def test_actuation_functions_build_the_arms_limits_from_its_parameters(arm: HPNArm, arm_nt: HPNArm) -> None:
+    for a in (arm, arm_nt):
+        lim, ref = hpn_actuation.configuration_limits(a.params, a.torsion), a.configuration_limits()
+        for f in ("lb", "ub", "G", "h"):
+            np.testing.assert_array_equal(getattr(lim, f), getattr(ref, f))
+        assert lim.names == ref.names
+    G, h, names = hpn_actuation.input_polytope(arm.params.p_min, arm.params.p_max)
+    G_arm, h_arm = arm.input_polytope()
+    np.testing.assert_array_equal(G, G_arm)
+    np.testing.assert_array_equal(h, h_arm)
+    assert len(names) == G.shape[0] == 12 * N_SEG
+    np.testing.assert_array_equal(hpn_actuation.actuation_jacobian(arm.params.slopes), arm.J_a)
+
+
+def test_actuation_limits_admit_exactly_the_pressure_steps_that_stay_feasible(arm: HPNArm) -> None:
+    """From (q_n, P), q_n + [0, J_a ΔP] satisfies the limits iff P + ΔP lies in the polytope (Eq. 8),
+    whatever the model error in q_n; samples within 10 Pa of the polytope's boundary are skipped."""
+    rng = np.random.default_rng(18)
+    G_P, h_P = arm.input_polytope()
+    d = arm.params.p_max - arm.params.p_min
+    P = arm.pressures_to_inputs(random_chamber_pressures(arm, 1, seed=18)[0])
+    q_n = np.concatenate([[0.1], arm.q_arm_from_inputs(P) + 1e-3 * rng.standard_normal(NQ_ARM)])
+    lim = arm.actuation_limits(q_n, P)
+    assert len(lim.names) == lim.G.shape[0] == lim.h.size
+    n_in = n_out = 0
+    for _ in range(300):
+        dP = rng.uniform(-0.3 * d, 0.3 * d, 3 * N_SEG)
+        slack = np.min(h_P - G_P @ (P + dP))
+        if abs(slack) < 10.0:
+            continue
+        q = q_n + np.concatenate([[0.0], arm.J_a @ dP])
+        if slack > 0:
+            n_in += 1
+            assert lim.violation(q) <= 1.0
+        else:
+            n_out += 1
+            assert lim.violation(q) > 1.0
+    assert n_in > 20 and n_out > 20
+
+
+def test_torsion_free_actuation_limits_pin_the_torsion(arm_nt: HPNArm) -> None:
+    lim = arm_nt.actuation_limits(arm_nt.q0, np.zeros(3 * N_SEG))
+    np.testing.assert_array_equal(lim.lb[TORSION_IDX], 0.0)
+    np.testing.assert_array_equal(lim.ub[TORSION_IDX], 0.0)
+
+
+def test_hpn_still_exports_the_names_of_its_parts() -> None:
+    """The parameters and the actuation live in their own modules; every public name stays importable
+    from ``qpsoft.robots.hpn`` and is the same object there."""
+    for part in (hpn_params, hpn_actuation):
+        shared = [name for name in hpn.__all__ if hasattr(part, name)]
+        assert shared and all(getattr(hpn, name) is getattr(part, name) for name in shared)
+    assert all(hasattr(hpn, name) for name in hpn.__all__)
 
 
 # ----------------------------------------------------------------------------- bad input

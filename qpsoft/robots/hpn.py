@@ -11,17 +11,16 @@ FK and the task Jacobian J_c (Eq. 7) are CasADi SX expressions compiled once int
 ``pose_error(T(q_n), T(q))`` at q = q_n, i.e. the body (LOCAL-frame) Jacobian; the paper's
 column-by-column finite-difference version is kept as :meth:`HPNArm.jacobian_fd`.
 
-Actuation (Sec. III-C): each segment has four airbag arrays at azimuths 0/90/180/270°. The
-equivalent inputs ``Pⁱ = [Px, Py, Pz]`` are the differentials ``Px = p(90°) − p(270°)``,
-``Py = p(180°) − p(0°)`` and the common mode ``Pz = mean(p)``. Pressurising a chamber lengthens
-that side, so Px > 0 gives θx > 0 (tip toward −y) and Py > 0 gives θy > 0 (tip toward +x).
-The sparse actuation Jacobian J_a (Eq. 8) maps ΔP to Δq.
+The parameters and the configuration layout live in :mod:`~qpsoft.robots.hpn_params`; the
+actuation (chamber pressures ↔ equivalent inputs, J_a of Eq. 8, the input polytope and the limits
+it implies) in :mod:`~qpsoft.robots.hpn_actuation`. :class:`HPNArm` puts them together, and every
+public name of those modules is importable from here as well.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,20 +28,31 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
-from ..errors import InputError
 from ..compiled import FastFunction
-from ..params import ModelReader, model_path
+from ..errors import InputError
+from . import hpn_actuation as actuation
+from .hpn_actuation import ConfigLimits, ReachableLimits
+from .hpn_params import (
+    BAR,
+    COORDINATE_NAMES,
+    MPA,
+    N_SEG,
+    NQ,
+    NQ_ARM,
+    Q_PER_SEG,
+    TORSION_IDX,
+    TORSION_IDX_ARM,
+    ActuationSlopes,
+    HPNParams,
+    PRAParams,
+    load_hpn_params,
+)
 
-N_SEG = 4
-Q_PER_SEG = 5
-NQ = 1 + Q_PER_SEG * N_SEG  # 21
-NQ_ARM = Q_PER_SEG * N_SEG  # 20
-TORSION_IDX = np.array([1 + Q_PER_SEG * i + 3 for i in range(N_SEG)])  # 0-based 4, 9, 14, 19
-TORSION_IDX_ARM = TORSION_IDX - 1
-COORDINATE_NAMES = ["theta_rot"] + [f"seg{i + 1} {c}" for i in range(N_SEG) for c in ("d1", "θx", "θy", "θz", "d2")]
-BAR = 1e5  # Pa
-MPA = 1e6  # Pa
-
+__all__ = [
+    "BAR", "COORDINATE_NAMES", "MPA", "N_SEG", "NQ", "NQ_ARM", "Q_PER_SEG", "TORSION_IDX", "TORSION_IDX_ARM",
+    "ActuationSlopes", "ConfigLimits", "HPNArm", "HPNParams", "KinematicsEval", "PRAParams",
+    "load_hpn_params",
+]
 
 _SL_T = slice(0, 16)
 _SL_J = slice(16, 142)
@@ -62,128 +72,6 @@ class KinematicsEval:
     phase_gradient: np.ndarray  # (20,) ∂Φ/∂q_arm
 
 
-# ----------------------------------------------------------------------------- parameters
-@dataclass(frozen=True)
-class PRAParams:
-    """Pneumatic rotary actuator (Festo DRVS-32-270-P) as the controller sees it (SI)."""
-
-    stroke: tuple[float, float]  # [rad] end stops of θ_rot
-    k_tau: float  # [N·m/Pa] torque per differential pressure
-    p_min: float  # [Pa] chamber pressure range
-    p_max: float
-    bias: float  # [Pa] bias pressure p_b of Eq. (14)
-
-
-@dataclass(frozen=True)
-class ActuationSlopes:
-    """Nonzero entries of J_a (Eq. 8) per segment, SI."""
-
-    dtheta_x_dPx: np.ndarray  # [rad/Pa] (4,)
-    dtheta_y_dPy: np.ndarray  # [rad/Pa]
-    dd1_dPz: np.ndarray  # [m/Pa]
-    dd2_dPz: np.ndarray  # [m/Pa]
-
-
-@dataclass(frozen=True)
-class HPNParams:
-    """Geometry, limits and stiffness of the HPN arm (Table I) in SI units."""
-
-    length: np.ndarray  # [m] undeformed segment lengths (4,)
-    elongation: np.ndarray  # [-] elongation ratio at full common pressure (4,)
-    max_bending: np.ndarray  # [rad] (4,)
-    k_bend: np.ndarray  # [N·m/rad] bending stiffness at the reference pressure (4,)
-    k_torsion: np.ndarray  # [N·m/rad] torsional stiffness at the reference pressure (4,)
-    d1_fraction: float  # [-] fraction of the segment length before the spherical joint
-    chamber_azimuth: np.ndarray  # [rad] (4,)
-    p_min: float  # [Pa] chamber pressure range
-    p_max: float
-    p_rate_max: float  # [Pa/s]
-    p_stiffness_ref: float  # [Pa]
-    pra: PRAParams
-    slopes: ActuationSlopes
-    initial_user_pose: np.ndarray  # [mm, deg] (6,)
-    control_period: float  # [s]
-    source: str = ""  # file it was loaded from
-
-    @property
-    def d1_rest(self) -> np.ndarray:
-        return self.length * self.d1_fraction
-
-    @property
-    def d2_rest(self) -> np.ndarray:
-        return self.length * (1.0 - self.d1_fraction)
-
-
-def load_hpn_params(path: str | Path | None = None) -> HPNParams:
-    """Load ``models/hpn_arm.yaml`` (or ``path``) and its actuation-Jacobian file into SI dataclasses."""
-    path = Path(path) if path is not None else model_path("hpn_arm.yaml")
-    r = ModelReader(path)
-    n = int(r.scalar("segments.count", lo=1))
-    if n != N_SEG:
-        raise InputError(f"{path}: segments.count = {n}; this model is built for {N_SEG} segments")
-    s = (N_SEG,)
-    ja_path = path.parent / r.text("actuation_jacobian_file")
-    ja = ModelReader(ja_path)
-    slopes = ActuationSlopes(
-        dtheta_x_dPx=np.radians(ja.array("dtheta_x_dPx_deg_per_bar", s)) / BAR,
-        dtheta_y_dPy=np.radians(ja.array("dtheta_y_dPy_deg_per_bar", s)) / BAR,
-        dd1_dPz=ja.array("dd1_dPz_mm_per_bar", s) * 1e-3 / BAR,
-        dd2_dPz=ja.array("dd2_dPz_mm_per_bar", s) * 1e-3 / BAR,
-    )
-    stroke = np.radians(r.array("pra.stroke_deg", (2,)))
-    if not stroke[0] < stroke[1]:
-        raise InputError(f"{path}: pra.stroke_deg must be increasing, got {np.degrees(stroke)}")
-    pra = PRAParams(
-        stroke=(float(stroke[0]), float(stroke[1])),
-        k_tau=r.scalar("pra.torque_Nm", positive=True) / (r.scalar("pra.torque_pressure_MPa", positive=True) * MPA),
-        p_min=r.scalar("pra.p_min_MPa", lo=0.0) * MPA,
-        p_max=r.scalar("pra.p_max_MPa", positive=True) * MPA,
-        bias=r.scalar("pra.bias_MPa", lo=0.0) * MPA,
-    )
-    if not pra.p_min <= pra.bias <= pra.p_max:
-        raise InputError(f"{path}: pra.bias_MPa must lie inside [p_min_MPa, p_max_MPa]")
-    p_min = r.scalar("chambers.p_min_bar", lo=0.0) * BAR
-    p_max = r.scalar("chambers.p_max_bar", positive=True) * BAR
-    if not p_min < p_max:
-        raise InputError(f"{path}: chambers.p_min_bar must be below p_max_bar")
-    return HPNParams(
-        length=r.array("segments.length_cm", s, positive=True) * 1e-2,
-        elongation=r.array("segments.elongation_ratio_pct", s, lo=0.0) * 1e-2,
-        max_bending=np.radians(r.array("segments.max_bending_deg", s, positive=True, hi=180.0)),
-        k_bend=np.degrees(r.array("segments.bending_stiffness_Nm_per_deg", s, positive=True)),
-        k_torsion=np.degrees(r.array("segments.torsional_stiffness_Nm_per_deg", s, positive=True)),
-        d1_fraction=r.scalar("segments.d1_fraction", lo=0.0, hi=1.0),
-        chamber_azimuth=np.radians(r.array("chambers.azimuth_deg", s)),
-        p_min=p_min,
-        p_max=p_max,
-        p_rate_max=r.scalar("chambers.p_rate_max_bar_per_s", positive=True) * BAR,
-        p_stiffness_ref=r.scalar("chambers.stiffness_reference_bar", positive=True) * BAR,
-        pra=pra,
-        slopes=slopes,
-        initial_user_pose=r.array("initial_pose.user_pose_mm_deg", (6,)),
-        control_period=r.scalar("control.period_s", positive=True),
-        source=str(path),
-    )
-
-
-@dataclass(frozen=True)
-class ConfigLimits:
-    """Configuration limits in q-space: ``lb ≤ q ≤ ub`` and ``G q ≤ h`` (from the pressure polytope)."""
-
-    lb: np.ndarray
-    ub: np.ndarray
-    G: np.ndarray
-    h: np.ndarray
-    names: list[str] = field(default_factory=list)  # one per row of G, for reporting binding constraints
-
-    def violation(self, q: np.ndarray) -> float:
-        """Largest violation [SI units of the row] of any bound or inequality (0 if feasible)."""
-        v = max(float(np.max(self.lb - q, initial=0.0)), float(np.max(q - self.ub, initial=0.0)))
-        if self.G.size:
-            v = max(v, float(np.max(self.G @ q - self.h, initial=0.0)))
-        return v
-
-
 # ----------------------------------------------------------------------------- symbolic model
 def _segment_transform(qi: Any) -> Any:
     """Eq. (2): T = Tz(d1) Ry(θy) Rx(θx) Rz(θz) Tz(d2)."""
@@ -201,7 +89,7 @@ def _arm_transform(q_arm: Any) -> Any:
 
 
 def _body_jacobian(T: Any, q: Any) -> Any:
-    """Eq. (7) at q = q_n: d/dq pose_error(T(q_n), T(q)) = [Rᵀ ∂p/∂q; vee(Rᵀ ∂R/∂q)] (LOCAL frame)."""
+    """Eq. (7) at q = q_n: d/dq pose_error(T(q_n), T(q)) = [Rᵀ ∂p/∂q; vee(Rᵀ ∂R/∂q)], LOCAL frame."""
     R = T[:3, :3]
     p = T[:3, 3]
     Jp = ca.mtimes(R.T, ca.jacobian(p, q))
@@ -255,10 +143,10 @@ class HPNArm:
         self.torsion_mask[TORSION_IDX] = 0.0
         self.active_mask = np.ones(NQ) if torsion else self.torsion_mask.copy()
         self.q0 = self._vertical()
-        self.J_a = self._actuation_jacobian()
-        self._polytope_names: list[str] = []
-        self._polytope = self._input_polytope()
-        self._act_cache: tuple[Any, ...] | None = None
+        self.J_a = actuation.actuation_jacobian(params.slopes)
+        G_P, h_P, self._polytope_names = actuation.input_polytope(params.p_min, params.p_max)
+        self._polytope = (G_P, h_P)
+        self._reachable: ReachableLimits | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -376,92 +264,20 @@ class HPNArm:
         out = self._all(self.full_q(q_arm))
         return float(out[_SL_PHI][0]), out[_SL_DPHI] * self.active_mask[1:]
 
-    # ------------------------------------------------------------------ actuation (Eq. 8)
-    def _actuation_jacobian(self) -> np.ndarray:
-        s = self.params.slopes
-        J = np.zeros((NQ_ARM, 3 * N_SEG))
-        for i in range(N_SEG):
-            r, c = Q_PER_SEG * i, 3 * i
-            J[r + 0, c + 2] = s.dd1_dPz[i]
-            J[r + 1, c + 0] = s.dtheta_x_dPx[i]
-            J[r + 2, c + 1] = s.dtheta_y_dPy[i]
-            J[r + 4, c + 2] = s.dd2_dPz[i]
-        return J
-
+    # ------------------------------------------------------------------ actuation (Eq. 8), see hpn_actuation
     def pressures_to_inputs(self, p: Any) -> np.ndarray:
-        """Chamber pressures (16,) [Pa], segment-major, azimuths [0, 90, 180, 270]° → P (12,) = [Px, Py, Pz]×4."""
-        p = np.asarray(p, dtype=float)
-        if p.shape != (4 * N_SEG,):
-            raise InputError(f"arm pressures must have shape ({4 * N_SEG},), got {p.shape}")
-        if not np.all(np.isfinite(p)):
-            raise InputError(f"arm pressures contain NaN or inf: {p}")
-        c = p.reshape(N_SEG, 4)
-        return np.stack([c[:, 1] - c[:, 3], c[:, 2] - c[:, 0], c.mean(axis=1)], axis=1).ravel()
+        """Chamber pressures (16,) [Pa] → equivalent inputs P (12,) [Pa]
+        (:func:`.hpn_actuation.pressures_to_inputs`)."""
+        return actuation.pressures_to_inputs(p)
 
     def inputs_to_pressures(self, P: Any, tol: float = 1.0, strict: bool = True) -> np.ndarray:
-        """Equivalent inputs P (12,) → chamber pressures (16,) [Pa].
-
-        Four chambers and three inputs leave one null mode λ·[1, −1, 1, −1]; λ is set to the middle
-        of its feasible interval, which keeps every chamber as far from its limits as possible.
-        Raises InputError if P lies outside the feasible polytope by more than ``tol`` Pa, unless
-        ``strict`` is False: then each chamber is clipped to its range (what a valve does with an
-        out-of-range command), and :meth:`pressures_to_inputs` of the result tells what was applied.
-        """
-        P = self.check_inputs(P).reshape(N_SEG, 3)
-        lo, hi = self.params.p_min, self.params.p_max
-        px, py, pz = P[:, 0:1], P[:, 1:2], P[:, 2:3]
-        base = np.hstack([pz - py / 2, pz + px / 2, pz + py / 2, pz - px / 2])  # (4 seg, 4 chambers)
-        sgn = np.array([1.0, -1.0, 1.0, -1.0])
-        lam_lo = np.max(np.where(sgn > 0, lo - base, base - hi), axis=1)
-        lam_hi = np.min(np.where(sgn > 0, hi - base, base - lo), axis=1)
-        bad = np.flatnonzero(lam_lo > lam_hi + tol)
-        if strict and bad.size:
-            i = int(bad[0])
-            raise InputError(
-                f"segment {i + 1}: equivalent inputs [Px, Py, Pz] = {P[i] / BAR} bar "
-                "lie outside the chamber-pressure polytope"
-            )
-        lam = 0.5 * (lam_lo + lam_hi)
-        out = np.clip(base + sgn * lam[:, None], lo, hi).ravel()
-        return out
+        """Equivalent inputs P (12,) → chamber pressures (16,) [Pa] in this arm's chamber range;
+        ``tol`` [Pa] and ``strict`` as in :func:`.hpn_actuation.inputs_to_pressures`."""
+        return actuation.inputs_to_pressures(P, self.params.p_min, self.params.p_max, tol, strict)
 
     def check_inputs(self, P: Any) -> np.ndarray:
-        P = np.asarray(P, dtype=float).ravel()
-        if P.shape != (3 * N_SEG,):
-            raise InputError(f"equivalent inputs must have {3 * N_SEG} entries [Px, Py, Pz]×4, got {P.shape}")
-        if not np.all(np.isfinite(P)):
-            raise InputError("equivalent inputs contain NaN or inf")
-        return P
-
-    def _input_polytope(self) -> tuple[np.ndarray, np.ndarray]:
-        """Feasible equivalent inputs {P : G P ≤ h}: the projection of the chamber box onto P.
-
-        Per segment, with Δ = p_max − p_min: |Px| ≤ Δ, |Py| ≤ Δ,
-        |Px| + |Py| ≤ 4 (Pz − p_min) and |Px| + |Py| ≤ 4 (p_max − Pz).
-        """
-        lo, hi = self.params.p_min, self.params.p_max
-        rows, rhs = [], []
-        names: list[str] = []
-        for i in range(N_SEG):
-            names += [f"seg{i + 1}: {n}" for n in ("+Px at full differential", "+Py at full differential",
-                                                   "+Px+Py needs common pressure", "+Px+Py at high common pressure",
-                                                   "+Px-Py needs common pressure", "+Px-Py at high common pressure",
-                                                   "-Px at full differential", "-Py at full differential",
-                                                   "-Px+Py needs common pressure", "-Px+Py at high common pressure",
-                                                   "-Px-Py needs common pressure", "-Px-Py at high common pressure")]
-
-            def row(px: float, py: float, pz: float) -> np.ndarray:
-                r = np.zeros(3 * N_SEG)
-                r[3 * i: 3 * i + 3] = [px, py, pz]
-                return r
-            for sx in (1.0, -1.0):
-                rows.append(row(sx, 0, 0)); rhs.append(hi - lo)
-                rows.append(row(0, sx, 0)); rhs.append(hi - lo)
-                for sy in (1.0, -1.0):
-                    rows.append(row(sx, sy, -4.0)); rhs.append(-4.0 * lo)
-                    rows.append(row(sx, sy, 4.0)); rhs.append(4.0 * hi)
-        self._polytope_names = names
-        return np.array(rows), np.array(rhs)
+        """Validate equivalent inputs P (12,) [Pa] (:func:`.hpn_actuation.check_inputs`)."""
+        return actuation.check_inputs(P)
 
     def input_polytope(self) -> tuple[np.ndarray, np.ndarray]:
         """(G, h) with G P ≤ h the feasible equivalent inputs, SI (Pa)."""
@@ -469,104 +285,35 @@ class HPNArm:
         return G.copy(), h.copy()
 
     def inputs_feasible(self, P: Any, tol: float = 1.0) -> bool:
+        """Whether P (12,) lies in the input polytope, within ``tol`` [Pa] on every row."""
         G, h = self._polytope
-        return bool(np.all(G @ self.check_inputs(P) <= h + tol))
+        return bool(np.all(G @ actuation.check_inputs(P) <= h + tol))
 
     def q_arm_from_inputs(self, P: Any) -> np.ndarray:
         """The controller's actuation model q_arm = q0_arm + J_a P (Eq. 8 integrated from vertical)."""
-        return self.q0[1:] + self.J_a @ self.check_inputs(P)
+        return self.q0[1:] + self.J_a @ actuation.check_inputs(P)
 
     # ------------------------------------------------------------------ limits
     def configuration_limits(self, torsion_limit: float = np.pi / 2) -> ConfigLimits:
-        """Configuration limits for bounded IK, from the pressure polytope mapped through J_a, the
-        Table I bending limits and the PRA stroke.
-
-        Per segment (s = J_a slopes): |θx|/s_x + |θy|/s_y ≤ 4 (d_k − d_k0)/s_k and ≤ 4 (Δ − (d_k − d_k0)/s_k)
-        for k = 1, 2 (the polytope of :meth:`input_polytope` with p_min = 0 at the vertical rest),
-        |θx|, |θy| ≤ min(Table I max bending, s Δ), and the octagon |θx| + |θy| ≤ √2 θ_max that bounds
-        the bending magnitude.
-        """
-        p = self.params
-        dP = p.p_max - p.p_min
-        s = p.slopes
-        lb = np.full(NQ, -np.inf)
-        ub = np.full(NQ, np.inf)
-        lb[0], ub[0] = p.pra.stroke
-        rows, rhs, names = [], [], []
-        for i in range(N_SEG):
-            b = 1 + Q_PER_SEG * i
-            th_max = min(p.max_bending[i], s.dtheta_x_dPx[i] * dP, s.dtheta_y_dPy[i] * dP)
-            lb[b + 1], ub[b + 1] = -th_max, th_max
-            lb[b + 2], ub[b + 2] = -th_max, th_max
-            lb[b + 3], ub[b + 3] = -torsion_limit, torsion_limit
-            for k, (d0, sd) in enumerate(((p.d1_rest[i], s.dd1_dPz[i]), (p.d2_rest[i], s.dd2_dPz[i]))):
-                col = b + (0 if k == 0 else 4)
-                lb[col], ub[col] = d0, d0 + sd * dP
-                for sx in (1.0, -1.0):
-                    for sy in (1.0, -1.0):
-                        r = np.zeros(NQ)
-                        r[b + 1] = sx / s.dtheta_x_dPx[i]
-                        r[b + 2] = sy / s.dtheta_y_dPy[i]
-                        r_lo = r.copy()
-                        r_lo[col] = -4.0 / sd
-                        rows.append(r_lo); rhs.append(-4.0 * d0 / sd)
-                        names.append(f"seg{i + 1} d{k + 1}: bending needs common pressure")
-                        r_hi = r.copy()
-                        r_hi[col] = 4.0 / sd
-                        rows.append(r_hi); rhs.append(4.0 * dP + 4.0 * d0 / sd)
-                        names.append(f"seg{i + 1} d{k + 1}: bending at high common pressure")
-            # d1 and d2 are both driven by Pz (Eq. 8): (d1 − d1₀)/s₁ = (d2 − d2₀)/s₂, as two rows
-            tie = np.zeros(NQ)
-            tie[b], tie[b + 4] = 1.0 / s.dd1_dPz[i], -1.0 / s.dd2_dPz[i]
-            off = p.d1_rest[i] / s.dd1_dPz[i] - p.d2_rest[i] / s.dd2_dPz[i]
-            rows.extend([tie, -tie]); rhs.extend([off, -off])
-            names.extend([f"seg{i + 1}: d1/d2 tied by Pz (Eq. 8)"] * 2)
-            for sx in (1.0, -1.0):
-                for sy in (1.0, -1.0):
-                    r = np.zeros(NQ)
-                    r[b + 1], r[b + 2] = sx, sy
-                    rows.append(r); rhs.append(np.sqrt(2.0) * p.max_bending[i])
-                    names.append(f"seg{i + 1}: bending magnitude (Table I)")
-        if not self.torsion:
-            lb[TORSION_IDX] = 0.0
-            ub[TORSION_IDX] = 0.0
-        return ConfigLimits(lb, ub, np.array(rows), np.array(rhs), names)
+        """Absolute configuration limits for bounded IK (:func:`.hpn_actuation.configuration_limits`);
+        ``torsion_limit`` [rad] bounds the torsion coordinates."""
+        return actuation.configuration_limits(self.params, self.torsion, torsion_limit)
 
     def actuation_limits(self, q_n: Any, P: Any, torsion_limit: float = np.pi / 2) -> ConfigLimits:
         """Limits of configurations reachable from the current state, for bounded IK.
 
         Unlike :meth:`configuration_limits` (absolute, assuming the model's q0 ↔ P = 0), these are
         relative to the estimated configuration ``q_n`` (21,) and the equivalent inputs ``P`` (12,)
-        applied now: a configuration q is reachable when q_arm − q_n,arm = J_a ΔP (Eq. 8) with
-        P + ΔP inside the chamber-pressure polytope. So when the real arm runs out of pressure
-        headroom the IK knows it, whatever the model error in q_n. Rows: the polytope through J_a⁺,
-        and d1/d2 tied by Pz relative to q_n (as two inequalities); bounds: the PRA stroke.
+        applied now (:func:`.hpn_actuation.reachable_limits`). So when the real arm runs out of pressure
+        headroom the IK knows it, whatever the model error in q_n. The constant parts are built on
+        the first call, with that call's ``torsion_limit`` [rad].
         """
         q_n = self.check_q(q_n, "q_n")
-        P = self.check_inputs(P)
-        G_P, h_P = self._polytope
-        if self._act_cache is None:  # constant parts, built once
-            Jp = np.linalg.pinv(self.J_a)  # (12, 20)
-            G = np.zeros((G_P.shape[0], NQ))
-            G[:, 1:] = G_P @ Jp
-            s = self.params.slopes
-            ties = np.zeros((2 * N_SEG, NQ))
-            for i in range(N_SEG):
-                b = 1 + Q_PER_SEG * i
-                ties[2 * i, b], ties[2 * i, b + 4] = 1.0 / s.dd1_dPz[i], -1.0 / s.dd2_dPz[i]
-                ties[2 * i + 1] = -ties[2 * i]
-            names = list(self._polytope_names) + [f"seg{i + 1}: d1/d2 tied by Pz (Eq. 8)"
-                                                  for i in range(N_SEG) for _ in range(2)]
-            lb = np.full(NQ, -np.inf)
-            ub = np.full(NQ, np.inf)
-            lb[0], ub[0] = self.params.pra.stroke
-            lb[TORSION_IDX], ub[TORSION_IDX] = -torsion_limit, torsion_limit
-            if not self.torsion:
-                lb[TORSION_IDX] = ub[TORSION_IDX] = 0.0
-            self._act_cache = (np.vstack([G, ties]), G, G_P, ties, lb, ub, names)
-        G_all, G, G_P, ties, lb, ub, names = self._act_cache
-        h = np.concatenate([h_P - G_P @ P + G @ q_n, ties @ q_n])
-        return ConfigLimits(lb.copy(), ub.copy(), G_all, h, names)
+        P = actuation.check_inputs(P)
+        if self._reachable is None:
+            self._reachable = actuation.reachable_limits(self.params, self.torsion, self.J_a, self._polytope,
+                                                         self._polytope_names, torsion_limit)
+        return self._reachable.at(q_n, P)
 
     def __repr__(self) -> str:
         return f"HPNArm(segments={N_SEG}, torsion={self.torsion}, source={self.params.source!r})"

@@ -1,0 +1,90 @@
+"""The plain-float kernel of the delta kinematics (seed 001, Sec. II-A.2), shared by its modules.
+
+The chain azimuths γ_i, the closed-form solution of the loop closure Γ = 0 (Eq. 1) written once for
+plain floats and for CasADi SX, and the small checks and 3×3 algebra the kernel runs on (no numpy
+per call: one FK + Jacobian of :class:`~qpsoft.robots.delta.Delta` is a few microseconds).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError, SingularConfigurationError
+
+MODEL_FILE = "delta_omav.yaml"
+GAMMA = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
+COS_GAMMA = tuple(math.cos(g) for g in GAMMA)
+SIN_GAMMA = tuple(math.sin(g) for g in GAMMA)
+
+
+class ScalarOps:
+    """The few scalar functions the FK kernel needs, for floats or CasADi SX."""
+
+    def __init__(self, sqrt: Any, flip: Any) -> None:
+        self.sqrt, self.flip = sqrt, flip
+
+
+def _float_flip(value: float, negative_if: float) -> float:
+    return -value if negative_if < 0.0 else value
+
+
+FLOAT_OPS = ScalarOps(math.sqrt, _float_flip)
+
+
+def casadi_ops() -> ScalarOps:
+    """The kernel's scalar functions on CasADi SX (CasADi is imported only here, when asked for)."""
+    import casadi as ca
+
+    return ScalarOps(ca.sqrt, lambda value, negative_if: ca.if_else(negative_if < 0, -value, value))
+
+
+def sphere_intersection(c: tuple, r: float, ops: ScalarOps) -> tuple:
+    """Point at distance r from the three centres c (closed form of Eq. 1), root with the larger z."""
+    c1, c2, c3 = c
+    d21 = (c2[0] - c1[0], c2[1] - c1[1], c2[2] - c1[2])
+    d31 = (c3[0] - c1[0], c3[1] - c1[1], c3[2] - c1[2])
+    d = ops.sqrt(d21[0] * d21[0] + d21[1] * d21[1] + d21[2] * d21[2])
+    ex = (d21[0] / d, d21[1] / d, d21[2] / d)
+    ii = ex[0] * d31[0] + ex[1] * d31[1] + ex[2] * d31[2]
+    w = (d31[0] - ii * ex[0], d31[1] - ii * ex[1], d31[2] - ii * ex[2])
+    j = ops.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    ey = (w[0] / j, w[1] / j, w[2] / j)
+    ez = (ex[1] * ey[2] - ex[2] * ey[1], ex[2] * ey[0] - ex[0] * ey[2], ex[0] * ey[1] - ex[1] * ey[0])
+    x = 0.5 * d
+    y = (ii * ii + j * j - 2.0 * ii * x) / (2.0 * j)
+    z = ops.flip(ops.sqrt(r * r - x * x - y * y), ez[2])  # sqrt of a negative: the loop cannot close
+    return (c1[0] + x * ex[0] + y * ey[0] + z * ez[0], c1[1] + x * ex[1] + y * ey[1] + z * ez[1],
+            c1[2] + x * ex[2] + y * ey[2] + z * ez[2])
+
+
+def vec3(x: Any, name: str) -> tuple[float, float, float]:
+    """Validate a 3-vector (shape (3,), finite) and return it as three floats."""
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (3,):
+        raise InputError(f"{name} must have shape (3,), got {arr.shape}")
+    a, b, c = float(arr[0]), float(arr[1]), float(arr[2])
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        raise InputError(f"{name} contains NaN or inf: {arr}")
+    return a, b, c
+
+
+def inv3(m: list[list[float]], scale: float) -> tuple[list[list[float]], float]:
+    """Inverse and determinant of a 3×3 matrix by cofactors (plain floats).
+
+    Raises when |det| / scale³ falls below 1e-6 (``scale``: the size of one row).
+    """
+    (a, b, c), (d, e, f), (g, h, i) = m
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    if abs(det) < 1e-6 * scale ** 3:
+        raise SingularConfigurationError("delta: A = dΓ/dp is singular (parallel singularity)")
+    r = 1.0 / det
+    return [
+        [A * r, (c * h - b * i) * r, (b * f - c * e) * r],
+        [B * r, (a * i - c * g) * r, (c * d - a * f) * r],
+        [C * r, (b * g - a * h) * r, (a * e - b * d) * r],
+    ], det
+
