@@ -2,13 +2,15 @@
 without and with coupling compensation (filtered measurements, planned accelerations).
 
     python experiments/aerial_chirp.py --out results/aerial_chirp
+    python experiments/aerial_chirp.py --quick --out results/aerial_chirp_quick
 
-A thin wrapper; the machinery is qpsoft.experiments.aerial.
+A thin wrapper; the machinery is qpsoft.experiments.aerial_chirp.
 """
 
 import sys
 
-from qpsoft.experiments.aerial import main
+from qpsoft.experiments.aerial_chirp import COMMAND
+from qpsoft.experiments.cli_args import run_command
 
 if __name__ == "__main__":
-    raise SystemExit(main("chirp", sys.argv[1:]))
+    raise SystemExit(run_command(COMMAND, sys.argv[1:]))

@@ -2,13 +2,15 @@
 active arm, norm RMSE beside the paper's.
 
     python experiments/aerial_cube.py --out results/aerial_cube
+    python experiments/aerial_cube.py --quick --out results/aerial_cube_quick
 
-A thin wrapper; the machinery is qpsoft.experiments.aerial.
+A thin wrapper; the machinery is qpsoft.experiments.aerial_cube.
 """
 
 import sys
 
-from qpsoft.experiments.aerial import main
+from qpsoft.experiments.aerial_cube import COMMAND
+from qpsoft.experiments.cli_args import run_command
 
 if __name__ == "__main__":
-    raise SystemExit(main("cube", sys.argv[1:]))
+    raise SystemExit(run_command(COMMAND, sys.argv[1:]))

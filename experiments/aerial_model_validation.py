@@ -2,13 +2,15 @@
 models against the measured wrench, RMS / mean / std per axis.
 
     python experiments/aerial_model_validation.py --out results/aerial_model_validation
+    python experiments/aerial_model_validation.py --quick --out results/aerial_model_validation_quick
 
-A thin wrapper; the machinery is qpsoft.experiments.aerial.
+A thin wrapper; the machinery is qpsoft.experiments.aerial_model_validation.
 """
 
 import sys
 
-from qpsoft.experiments.aerial import main
+from qpsoft.experiments.aerial_model_validation import COMMAND
+from qpsoft.experiments.cli_args import run_command
 
 if __name__ == "__main__":
-    raise SystemExit(main("model_validation", sys.argv[1:]))
+    raise SystemExit(run_command(COMMAND, sys.argv[1:]))

@@ -1,13 +1,15 @@
 """Reproduce Table II of seed 000 (6-DoF pose regulation, four control configurations).
 
     python experiments/table2.py --targets 30 --out results/table2
+    python experiments/table2.py --quick --out results/table2_quick
 
-A thin wrapper of ``qpsoft table2`` (same options); the machinery is qpsoft.experiments.table2.
+The same command as ``qpsoft table2`` (same options); the machinery is qpsoft.experiments.table2.
 """
 
 import sys
 
-from qpsoft.cli import main
+from qpsoft.experiments.cli_args import run_command
+from qpsoft.experiments.table2 import COMMAND
 
 if __name__ == "__main__":
-    raise SystemExit(main(["table2", *sys.argv[1:]]))
+    raise SystemExit(run_command(COMMAND, sys.argv[1:]))

@@ -7,7 +7,7 @@ import importlib.metadata as md
 import json
 import sys
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -68,24 +68,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_table2(args: argparse.Namespace) -> int:
-    from .control.controller import SolverConfig
-    from .experiments.table2 import Table2Config, markdown_table, run_table2, write_outputs
-
-    cfg = Table2Config(n_targets=args.targets, seed=args.seed, presets=tuple(args.presets),
-                       regulation_s=args.regulation_s, return_s=args.return_s, plant=args.plant,
-                       solvers=SolverConfig(ik=args.ik, allocation=args.allocation))
-    print(f"Table II: {cfg.n_targets} targets × {len(cfg.presets)} presets on the '{cfg.plant}' plant "
-          f"(seed {cfg.seed}, IK {args.ik}, allocation {args.allocation})")
-    result = run_table2(cfg, workers=args.workers, progress=not args.no_progress)
-    paths = write_outputs(result, args.out)
-    print(markdown_table(result))
-    print("written:", ", ".join(str(p) for p in paths.values()))
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="qpsoft", description=__doc__.strip() + " See README.md.")
+    from .experiments.cli_args import ArgumentParser, add_command_arguments, execute
+    from .experiments.table2 import COMMAND as TABLE2
+
+    p = ArgumentParser(prog="qpsoft", description=__doc__.strip() + " See README.md.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     s = sub.add_parser("info", help="versions, solvers available on this machine, models found")
     s.add_argument("--json", action="store_true", help="print as JSON")
@@ -93,37 +80,22 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("demo", help="kinematics demo: FK at the initial configuration, J_c, timing")
     s.add_argument("--model", default=None, help="HPN model YAML (default: the packaged model)")
     s.set_defaults(func=_cmd_demo)
-    from .control.controller import PRESETS
-
-    s = sub.add_parser("table2", help="reproduce Table II (4 presets × workspace targets) on the simulated robot")
-    s.add_argument("--targets", type=int, default=30, help="number of targets (paper: 30)")
-    s.add_argument("--seed", type=int, default=0, help="seed of targets and noise")
-    s.add_argument("--presets", nargs="+", default=list(PRESETS), choices=list(PRESETS))
-    s.add_argument("--workers", type=int, default=None, help="parallel processes (default: all cores)")
-    s.add_argument("--plant", default="default", choices=["default", "nominal"])
-    s.add_argument("--ik", default="qp:daqp", help="global IK: pinv | qp:<solver> | nlp:<solver>")
-    s.add_argument("--allocation", default="qp:daqp", help="arm allocation: pinv | qp:<solver>")
-    s.add_argument("--regulation-s", type=float, default=30.0, help="regulation time per target [s]")
-    s.add_argument("--return-s", type=float, default=20.0, help="return time to the initial pose [s]")
-    s.add_argument("--out", default="results/table2", help="output folder (CSV, JSON, Markdown, PNG)")
-    s.add_argument("--no-progress", action="store_true", help="no progress bar")
-    s.set_defaults(func=_cmd_table2)
+    for cmd in (TABLE2,):
+        s = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+        add_command_arguments(s, cmd)
+        s.set_defaults(func=lambda args, cmd=cmd: execute(cmd, args))
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from .experiments.cli_args import report_errors
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    from .errors import QpsoftError
-
-    try:
-        return int(args.func(args) or 0)
-    except QpsoftError as exc:
-        print(f"qpsoft: error: {exc}", file=sys.stderr)
-        return 2
+    return report_errors("qpsoft", lambda: args.func(args))
 
 
 if __name__ == "__main__":

@@ -12,33 +12,24 @@ As in Table II the start state is established once per condition (the plant regu
 pose by the full framework, with the payload already attached); every trial is reset to it, so
 trials are independent, run in a process pool and are bit-identical whatever the number of workers.
 Trial ``i`` uses the noise seed ``[seed, 8, i]`` in every condition (a paired comparison).
-
-This module also holds the pieces the other System S experiments share: :func:`settle_at` (a
-settled start anywhere, with a payload) and :func:`parallel_map` (the reproducible process pool).
 """
 
 from __future__ import annotations
 
-import csv
-import hashlib
-import json
-import os
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from .. import lie
-from ..control.controller import PRESETS, SoftArmController, SolverConfig, get_preset
-from ..control.params import ControlParams
-from ..control.runner import run_closed_loop
+from ..control.controller import PRESETS, get_preset
 from ..errors import InputError
+from .cli_args import ExperimentCommand, build_config, float_list, given, positive_int, word_list
+from .common import INITIAL_POSE, InitialState, SoftArmProtocol, parallel_map, regulate, settle_at, start_from
 from .metrics import mean_std, overshoot
-from .progress import progress_bar
-from .table2 import INITIAL_POSE, InitialState, _arm, _jsonable, _make_plant
+from .output import SOFT_ARM_MODELS, Plot, Report, Table, write_report
 
 #: Representative target: this offset [mm] (world) and roll [deg] about the tool axis from the start.
 FIG8_OFFSET_MM = (-200.0, 0.0, 0.0)
@@ -61,105 +52,22 @@ def fig8_target(offset_mm: Sequence[float] = FIG8_OFFSET_MM, roll_deg: float = F
     return T
 
 
-# ----------------------------------------------------------------------------- shared machinery
-def settle_at(T_goal: np.ndarray, seed: Any, settle_s: float = 40.0, plant: str = "default",
-              solvers: SolverConfig | None = None, payload_kg: float = 0.0, tol_mm: float = 5.0,
-              tol_deg: float = 2.0) -> InitialState:
-    """Regulate the plant from the vented rest to ``T_goal`` with the full framework (with the payload
-    [kg] attached) and return the state every trial is reset to.
-
-    Raises:
-        InputError: the pose was not reached within ``tol_mm`` / ``tol_deg``.
-    """
-    p = _make_plant(plant, seed)
-    if payload_kg:
-        p.set_payload(payload_kg)
-    ctrl = SoftArmController(_arm(), preset="full", solvers=solvers)
-    ctrl.reset()
-    run_closed_loop(ctrl, p, T_goal, settle_s)
-    tr = p.truth()
-    mm, deg = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T_goal))
-    if mm > tol_mm or deg > tol_deg:
-        raise InputError(f"could not settle at {lie.pose_to_user(T_goal).round(1)} ({mm:.1f} mm, {deg:.2f} deg)")
-    return InitialState(tr.arm_pressures_Pa.copy(), tr.pra_pressures_Pa.copy(), float(tr.theta_rot),
-                        tr.arm_commands_Pa.copy(), tr.pra_commands_Pa.copy(), mm, deg)
-
-
-def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.0, preset: str = "full",
-               solvers: SolverConfig | None = None,
-               params: ControlParams | None = None) -> tuple[Any, SoftArmController]:
-    """A fresh plant (noise ``seed``, payload [kg]) and controller (``params``: default settings),
-    both reset to the settled ``init``."""
-    p = _make_plant(plant, seed)
-    if payload_kg:
-        p.set_payload(payload_kg)
-    p.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
-    ctrl = SoftArmController(_arm(), params=params, preset=preset, solvers=solvers)
-    ctrl.reset(init.arm_commands, init.pra_commands)
-    return p, ctrl
-
-
-def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | None = None,
-                 progress: bool = True, desc: str = "trials") -> list[Any]:
-    """``[fn(t) for t in tasks]`` in a process pool (``workers``: default all cores, 1 = in process),
-    in task order, with a progress bar. Every task carries its own seeds, so the result does not
-    depend on the number of workers."""
-    workers = workers or os.cpu_count() or 1
-    bar = progress_bar(len(tasks), progress, desc, "trial")
-    out: list[Any] = []
-    if workers <= 1 or len(tasks) <= 1:
-        for task in tasks:
-            out.append(fn(task))
-            bar.update(1)
-    else:
-        with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
-            for res in pool.map(fn, tasks, chunksize=1):
-                out.append(res)
-                bar.update(1)
-    bar.close()
-    return out
-
-
-def provenance() -> dict[str, str]:
-    """SHA-256 (first 16 hex digits) of the model files a run used: plant, arm and controller settings."""
-    from ..params import model_path
-
-    return {name: hashlib.sha256(model_path(name).read_bytes()).hexdigest()[:16]
-            for name in ("hpn_arm.yaml", "hpn_plant.yaml", "hpn_control.yaml")}
-
-
-def write_json(path: Path, doc: dict[str, Any]) -> None:
-    """JSON with NaN/inf as null and arrays as lists, with the model files' :func:`provenance`."""
-    path.write_text(json.dumps(_jsonable({**doc, "model_files_sha256": provenance()}), indent=2), encoding="utf-8")
-
-
-def pyplot() -> Any:
-    """matplotlib.pyplot on the non-interactive backend."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 # ----------------------------------------------------------------------------- the protocol
 @dataclass(frozen=True)
-class Fig8Config:
+class Fig8Config(SoftArmProtocol):
     """Settings of one Fig. 8 run (defaults: the paper's protocol; ``duration_s`` covers the 20 s
     evaluation time and the Table II 30 s regulation)."""
 
     n_trials: int = 10
-    seed: int = 0
     presets: tuple[str, ...] = tuple(PRESETS)
     payloads_kg: tuple[float, ...] = (0.0, 0.2, 0.5)
     duration_s: float = 30.0
     eval_s: float = 20.0
-    settle_s: float = 40.0
-    plant: str = "default"
-    solvers: SolverConfig = field(default_factory=SolverConfig)
+
+    QUICK: ClassVar[dict[str, Any]] = {"n_trials": 2, "duration_s": 22.0}
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.n_trials < 1:
             raise InputError("n_trials must be >= 1")
         for p in self.presets:
@@ -179,11 +87,7 @@ def run_trial(task: tuple[Fig8Config, InitialState, str, float, int]) -> dict[st
     cfg, init, preset, payload, i = task
     T_goal = fig8_target()
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 8, i], payload, preset, cfg.solvers)
-    e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))
-    tr = run_closed_loop(ctrl, plant, T_goal, cfg.duration_s)
-    t = np.concatenate([[0.0], tr.t - tr.t[0] + ctrl.params.period])
-    ep = np.concatenate([[e0[0]], tr.err_pos_mm])
-    er = np.concatenate([[e0[1]], tr.err_rot_deg])
+    t, ep, er, _ = regulate(ctrl, plant, T_goal, cfg.duration_s)
     k = int(np.argmin(np.abs(t - cfg.eval_s)))
     return {"preset": preset, "payload_kg": payload, "trial": i, "t": t, "e_pos_mm": ep, "e_rot_deg": er,
             "overshoot_mm": overshoot(ep), "overshoot_deg": overshoot(er), "max_mm": float(np.max(ep)),
@@ -265,9 +169,8 @@ def markdown_summary(result: Fig8Result) -> str:
     return "\n".join(lines)
 
 
-def plot_fig8(result: Fig8Result, path: str | Path) -> None:
+def plot_fig8(result: Fig8Result, plt: Any) -> Any:
     """(a) the presets, (b) the payloads: mean position / orientation error with +1 std bands."""
-    plt = pyplot()
     fig, ax = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True)
     cfg = result.config
     groups = [[(p, 0.0) for p in cfg.presets], [("full", m) for m in sorted(set(cfg.payloads_kg))]]
@@ -294,39 +197,55 @@ def plot_fig8(result: Fig8Result, path: str | Path) -> None:
     ax[1, 0].set_ylabel("orientation error [deg]")
     ax[0, 0].set_title(f"(a) presets, {cfg.n_trials} trials each (mean, +1 std)")
     ax[0, 1].set_title("(b) full framework with payloads")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
 
-def write_outputs(result: Fig8Result, out_dir: str | Path) -> dict[str, Path]:
-    """Write trials.csv, curves.csv (mean and std per condition), fig8.json, fig8.md and fig8.png."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {k: out / v for k, v in (("trials", "trials.csv"), ("curves", "curves.csv"), ("json", "fig8.json"),
-                                       ("md", "fig8.md"), ("fig", "fig8.png"))}
+def _curve_rows(result: Fig8Result) -> list[list[Any]]:
+    rows = []
+    for preset, m in result.conditions():
+        trs = result.condition(preset, m)
+        P = np.array([tr["e_pos_mm"] for tr in trs])
+        R = np.array([tr["e_rot_deg"] for tr in trs])
+        dd = 1 if len(trs) > 1 else 0
+        rows += [[preset, m, f"{t:.2f}", f"{P[:, k].mean():.4f}", f"{P[:, k].std(ddof=dd):.4f}",
+                  f"{R[:, k].mean():.4f}", f"{R[:, k].std(ddof=dd):.4f}"] for k, t in enumerate(trs[0]["t"])]
+    return rows
+
+
+def fig8_report(result: Fig8Result) -> Report:
+    """trials.csv, curves.csv (mean and std per condition), fig8.json, fig8.md and fig8.png."""
     keys = ["overshoot_mm", "overshoot_deg", "max_mm", "at_eval_mm", "at_eval_deg", "final_mm", "final_deg"]
-    with open(paths["trials"], "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["preset", "payload_kg", "trial"] + keys)
-        for tr in result.trials:
-            w.writerow([tr["preset"], tr["payload_kg"], tr["trial"]] + [f"{tr[k]:.4f}" for k in keys])
-    with open(paths["curves"], "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["preset", "payload_kg", "t_s", "mean_e_pos_mm", "std_e_pos_mm", "mean_e_rot_deg", "std_e_rot_deg"])
-        for preset, m in result.conditions():
-            trs = result.condition(preset, m)
-            P = np.array([tr["e_pos_mm"] for tr in trs])
-            R = np.array([tr["e_rot_deg"] for tr in trs])
-            dd = 1 if len(trs) > 1 else 0
-            for k, t in enumerate(trs[0]["t"]):
-                w.writerow([preset, m, f"{t:.2f}", f"{P[:, k].mean():.4f}", f"{P[:, k].std(ddof=dd):.4f}",
-                            f"{R[:, k].mean():.4f}", f"{R[:, k].std(ddof=dd):.4f}"])
-    cfg = asdict(result.config)
-    doc = {"config": cfg, "target_pose": lie.pose_to_user(fig8_target()).tolist(),
+    trials = Table(["preset", "payload_kg", "trial"] + keys,
+                   [[tr["preset"], tr["payload_kg"], tr["trial"]] + [f"{tr[k]:.4f}" for k in keys] for tr in result.trials])
+    curves = Table(["preset", "payload_kg", "t_s", "mean_e_pos_mm", "std_e_pos_mm", "mean_e_rot_deg", "std_e_rot_deg"],
+                   _curve_rows(result))
+    doc = {"config": asdict(result.config), "target_pose": lie.pose_to_user(fig8_target()).tolist(),
            "starts": {f"{m:g}": {"error_mm": s.error_mm, "error_deg": s.error_deg} for m, s in result.starts.items()},
            "ours": result.summary(), "paper": PAPER_FIG8}
-    write_json(paths["json"], doc)
-    paths["md"].write_text("# Fig. 8 (ours beside the paper's)\n\n" + markdown_summary(result) + "\n", encoding="utf-8")
-    plot_fig8(result, paths["fig"])
-    return paths
+    return Report(tables={"trials.csv": trials, "curves.csv": curves}, documents={"fig8.json": doc},
+                  markdown={"fig8.md": "# Fig. 8 (ours beside the paper's)\n\n" + markdown_summary(result) + "\n"},
+                  figures={"fig8.png": Plot(lambda plt: plot_fig8(result, plt))}, provenance=SOFT_ARM_MODELS)
+
+
+def write_fig8(result: Fig8Result, out_dir: str | Path) -> dict[str, Path]:
+    """Write :func:`fig8_report` into ``out_dir``; the written files by name."""
+    return write_report(fig8_report(result), out_dir)
+
+
+# ----------------------------------------------------------------------------- command line
+def _arguments(p: Any) -> None:
+    p.add_argument("--trials", type=positive_int, default=None, help="trials per condition (noise seeds; paper: 10)")
+    p.add_argument("--presets", type=word_list, default=None, help="comma-separated presets for panel (a)")
+    p.add_argument("--payloads", type=float_list, default=None, help="comma-separated payloads [kg] for panel (b)")
+    p.add_argument("--duration", type=float, default=None, help="regulation time per trial [s] (default 30)")
+
+
+def _configure(args: Any) -> Fig8Config:
+    return build_config(Fig8Config, args, **given(args, n_trials="trials", presets="presets",
+                                                  payloads_kg="payloads", duration_s="duration"))
+
+
+COMMAND = ExperimentCommand(
+    "fig8", "Reproduce Fig. 8 of seed 000: repeated regulation at one representative target (200 mm, 60° roll).",
+    "results/fig8", _configure, lambda cfg, a: run_fig8(cfg, workers=a.workers, progress=not a.no_progress),
+    write_fig8, "fig8.md", _arguments)

@@ -7,30 +7,39 @@ plant there with the full framework; every trial is reset to that state, so tria
 and can run in parallel, and the result is bit-identical whatever the number of workers. Each target
 has its own noise seed, shared by the four presets (a paired comparison).
 
-Outputs (``write_outputs``): ``trials.csv`` (every trial's metrics), ``curves.csv`` (every error
+Outputs (:func:`write_table2`): ``trials.csv`` (every trial's metrics), ``curves.csv`` (every error
 time series), ``table2.json`` and ``table2.md`` (our table beside the paper's), ``fig7b.png``
 (across-target mean error curves, the paper's Fig. 7(b)).
 """
 
 from __future__ import annotations
 
-import csv
-import json
-import os
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field, replace
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, ClassVar
 
 import numpy as np
 
 from .. import lie
-from ..control.controller import PRESETS, SoftArmController, SolverConfig, get_preset
+from ..control.controller import PRESETS, SolverConfig, get_preset
 from ..control.runner import run_closed_loop
 from ..errors import InputError
-from ..robots.hpn import HPNArm
+from .cli_args import ExperimentCommand, build_config, given, positive_int
+from .common import (
+    INITIAL_POSE,
+    PLANTS,
+    InitialState,
+    SoftArmProtocol,
+    check_solvers,
+    controller_arm,
+    parallel_map,
+    regulate,
+    settle_at,
+    start_from,
+)
 from .metrics import mean_std, threshold_time, trial_metrics
-from .progress import progress_bar
+from .output import Plot, Report, Table, write_report
 
 #: Table II of seed 000 (mean overshoot, steady state mean ± std, thresholds [s], failures of 30).
 PAPER_TABLE2: dict[str, dict[str, Any]] = {
@@ -43,42 +52,31 @@ PAPER_TABLE2: dict[str, dict[str, Any]] = {
     "incremental": {"overshoot_mm": 20.27, "overshoot_deg": 8.66, "steady_mm": (6.15, 5.26),
                     "steady_deg": (2.22, 2.16), "T_50mm_10deg": 16.7, "T_5mm_2deg": float("inf"), "failures": 13},
 }
-INITIAL_POSE = (0.0, 450.0, 300.0, -90.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
-class Table2Config:
+class Table2Config(SoftArmProtocol):
     """Settings of one Table II run (defaults: the paper's protocol)."""
 
     n_targets: int = 30
-    seed: int = 0
     presets: tuple[str, ...] = tuple(PRESETS)
     regulation_s: float = 30.0
     return_s: float = 20.0
-    settle_s: float = 40.0
-    plant: str = "default"
-    solvers: SolverConfig = field(default_factory=SolverConfig)
     theta_range_deg: float = 90.0  # targets' PRA angles within ± this of the stroke centre
     min_distance_mm: float = 50.0  # targets at least this far from the initial pose
 
+    QUICK: ClassVar[dict[str, Any]] = {"n_targets": 2, "regulation_s": 10.0, "return_s": 2.0}
+
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.n_targets < 1:
             raise InputError("n_targets must be >= 1")
         for p in self.presets:
             get_preset(p)
         if self.regulation_s < 5.0:
             raise InputError("regulation_s must be >= 5 s (the steady-state window)")
-
-
-@dataclass(frozen=True)
-class InitialState:
-    arm_pressures: np.ndarray  # (16,) applied [Pa]
-    pra_pressures: np.ndarray  # (2,)
-    theta_rot: float  # [rad]
-    arm_commands: np.ndarray
-    pra_commands: np.ndarray
-    error_mm: float
-    error_deg: float
+        if self.return_s < 0.0:
+            raise InputError("return_s must be >= 0 s")
 
 
 def sample_targets(cfg: Table2Config) -> list[np.ndarray]:
@@ -93,7 +91,7 @@ def sample_targets(cfg: Table2Config) -> list[np.ndarray]:
     from ..sim.workspace import sample_workspace
 
     T0 = lie.pose_from_user(INITIAL_POSE)
-    arm = _arm()
+    arm = controller_arm()
     q_start = plan_target(arm, T0, restarts=0).q
     lim = np.radians(cfg.theta_range_deg)
     out: list[np.ndarray] = []
@@ -116,56 +114,23 @@ def sample_targets(cfg: Table2Config) -> list[np.ndarray]:
     return out
 
 
-def _make_plant(kind: str, seed: Any) -> Any:
-    from ..sim.hpn_plant import make_plant
-
-    return make_plant(kind, seed=np.random.default_rng(seed))
-
-
 def settle_initial_state(cfg: Table2Config) -> InitialState:
     """Regulate the plant from the vented rest to the initial pose with the full framework."""
-    plant = _make_plant(cfg.plant, [cfg.seed, 999_999])
-    ctrl = SoftArmController(_arm(), preset="full", solvers=cfg.solvers)
-    ctrl.reset()
-    T0 = lie.pose_from_user(INITIAL_POSE)
-    run_closed_loop(ctrl, plant, T0, cfg.settle_s)
-    tr = plant.truth()
-    mm, deg = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T0))
-    if mm > 5.0 or deg > 2.0:
-        raise InputError(f"could not settle at the initial pose ({mm:.1f} mm, {deg:.2f} deg)")
-    return InitialState(tr.arm_pressures_Pa.copy(), tr.pra_pressures_Pa.copy(), float(tr.theta_rot),
-                        tr.arm_commands_Pa.copy(), tr.pra_commands_Pa.copy(), mm, deg)
-
-
-_ARM: HPNArm | None = None
-
-
-def _arm() -> HPNArm:
-    global _ARM
-    if _ARM is None:
-        _ARM = HPNArm.from_yaml()
-    return _ARM
+    return settle_at(lie.pose_from_user(INITIAL_POSE), [cfg.seed, 999_999], cfg.settle_s, cfg.plant, cfg.solvers)
 
 
 def run_trial(task: tuple[Table2Config, InitialState, int, np.ndarray, str]) -> dict[str, Any]:
     """One preset on one target: 30 s regulation + 20 s return. Returns metrics and the time series."""
     cfg, init, k, T_goal, preset = task
-    plant = _make_plant(cfg.plant, [cfg.seed, k])
-    plant.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
-    ctrl = SoftArmController(_arm(), preset=preset, solvers=cfg.solvers)
-    ctrl.reset(init.arm_commands, init.pra_commands)
-    e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))
-    tr = run_closed_loop(ctrl, plant, T_goal, cfg.regulation_s)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, k], 0.0, preset, cfg.solvers)
+    t, ep, er, tr = regulate(ctrl, plant, T_goal, cfg.regulation_s)
     T0 = lie.pose_from_user(INITIAL_POSE)
     back = run_closed_loop(ctrl, plant, T0, cfg.return_s) if cfg.return_s > 0 else None
-    t = np.concatenate([[0.0], tr.t - tr.t[0] + ctrl.params.period])
-    ep = np.concatenate([[e0[0]], tr.err_pos_mm])
-    er = np.concatenate([[e0[1]], tr.err_rot_deg])
     m = trial_metrics(t, ep, er, cfg.regulation_s)
     flags = [f for f in tr.flags if f]
     return {
         "target": k, "preset": preset, "metrics": m.as_dict(), "t": t, "e_pos_mm": ep, "e_rot_deg": er,
-        "target_pose": lie.pose_to_user(T_goal).tolist(), "initial_error": e0,
+        "target_pose": lie.pose_to_user(T_goal).tolist(), "initial_error": (float(ep[0]), float(er[0])),
         "return_final": lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T0)) if back else None,
         "cycles_flagged": len(flags), "median_cycle_ms": float(np.median(tr.cycle_time_s) * 1e3),
         "flag_counts": _count_flags(flags),
@@ -218,19 +183,7 @@ def run_table2(cfg: Table2Config, workers: int | None = None, progress: bool = T
     targets = sample_targets(cfg)
     init = settle_initial_state(cfg)
     tasks = [(cfg, init, k, T, p) for k, T in enumerate(targets) for p in cfg.presets]
-    workers = workers or os.cpu_count() or 1
-    bar = progress_bar(len(tasks), progress, "Table II trials", "trial")
-    trials: list[dict[str, Any]] = []
-    if workers <= 1:
-        for task in tasks:
-            trials.append(run_trial(task))
-            bar.update(1)
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for res in pool.map(run_trial, tasks, chunksize=1):
-                trials.append(res)
-                bar.update(1)
-    bar.close()
+    trials = parallel_map(run_trial, tasks, workers, progress, "Table II trials")
     return Table2Result(cfg, init, trials)
 
 
@@ -263,13 +216,8 @@ def markdown_table(result: Table2Result) -> str:
     return "\n".join(lines)
 
 
-def plot_fig7b(result: Table2Result, path: str | Path) -> None:
+def plot_fig7b(result: Table2Result, plt: Any) -> Any:
     """Across-target mean position and orientation error per preset (Fig. 7(b))."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for p in result.config.presets:
         trs = result.by_preset(p)
@@ -284,50 +232,69 @@ def plot_fig7b(result: Table2Result, path: str | Path) -> None:
         a.grid(True, which="both", alpha=0.3)
     ax[0].legend()
     ax[0].set_title(f"Table II protocol, {result.config.n_targets} targets, plant '{result.config.plant}'")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
 
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, float)):
-        return None if not np.isfinite(x) else float(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    return x
-
-
-def write_outputs(result: Table2Result, out_dir: str | Path) -> dict[str, Path]:
-    """Write trials.csv, curves.csv, table2.json, table2.md and fig7b.png into ``out_dir``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {k: out / v for k, v in (("trials", "trials.csv"), ("curves", "curves.csv"), ("json", "table2.json"),
-                                       ("md", "table2.md"), ("fig", "fig7b.png"))}
+def _trial_rows(result: Table2Result) -> list[list[Any]]:
     keys = list(result.trials[0]["metrics"].keys())
-    with open(paths["trials"], "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["preset", "target", "x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg",
-                    "initial_error_mm", "initial_error_deg"] + keys + ["cycles_flagged", "median_cycle_ms"])
-        for tr in sorted(result.trials, key=lambda r: (r["preset"], r["target"])):
-            w.writerow([tr["preset"], tr["target"]] + [f"{v:.2f}" for v in tr["target_pose"]]
-                       + [f"{tr['initial_error'][0]:.2f}", f"{tr['initial_error'][1]:.2f}"]
-                       + [tr["metrics"][k] for k in keys] + [tr["cycles_flagged"], f"{tr['median_cycle_ms']:.3f}"])
-    with open(paths["curves"], "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["preset", "target", "t_s", "e_pos_mm", "e_rot_deg"])
-        for tr in sorted(result.trials, key=lambda r: (r["preset"], r["target"])):
-            for t, a, b in zip(tr["t"], tr["e_pos_mm"], tr["e_rot_deg"]):
-                w.writerow([tr["preset"], tr["target"], f"{t:.2f}", f"{a:.4f}", f"{b:.4f}"])
-    cfg = asdict(replace(result.config))
-    doc = {"config": cfg, "initial_state": {"error_mm": result.initial.error_mm, "error_deg": result.initial.error_deg},
+    return [[tr["preset"], tr["target"]] + [f"{v:.2f}" for v in tr["target_pose"]]
+            + [f"{tr['initial_error'][0]:.2f}", f"{tr['initial_error'][1]:.2f}"]
+            + [tr["metrics"][k] for k in keys] + [tr["cycles_flagged"], f"{tr['median_cycle_ms']:.3f}"]
+            for tr in sorted(result.trials, key=lambda r: (r["preset"], r["target"]))]
+
+
+def _curve_rows(result: Table2Result) -> list[list[Any]]:
+    return [[tr["preset"], tr["target"], f"{t:.2f}", f"{a:.4f}", f"{b:.4f}"]
+            for tr in sorted(result.trials, key=lambda r: (r["preset"], r["target"]))
+            for t, a, b in zip(tr["t"], tr["e_pos_mm"], tr["e_rot_deg"])]
+
+
+def table2_report(result: Table2Result) -> Report:
+    """trials.csv, curves.csv, table2.json, table2.md and fig7b.png."""
+    keys = list(result.trials[0]["metrics"].keys())
+    trials = Table(["preset", "target", "x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg", "initial_error_mm",
+                    "initial_error_deg"] + keys + ["cycles_flagged", "median_cycle_ms"], _trial_rows(result))
+    doc = {"config": asdict(result.config),
+           "initial_state": {"error_mm": result.initial.error_mm, "error_deg": result.initial.error_deg},
            "ours": result.summary(), "paper": PAPER_TABLE2}
-    paths["json"].write_text(json.dumps(_jsonable(doc), indent=2), encoding="utf-8")
-    paths["md"].write_text("# Table II (ours / paper)\n\n" + markdown_table(result) + "\n", encoding="utf-8")
-    plot_fig7b(result, paths["fig"])
-    return paths
+    return Report(tables={"trials.csv": trials,
+                          "curves.csv": Table(["preset", "target", "t_s", "e_pos_mm", "e_rot_deg"], _curve_rows(result))},
+                  documents={"table2.json": doc},
+                  markdown={"table2.md": "# Table II (ours / paper)\n\n" + markdown_table(result) + "\n"},
+                  figures={"fig7b.png": Plot(lambda plt: plot_fig7b(result, plt))})
+
+
+def write_table2(result: Table2Result, out_dir: str | Path) -> dict[str, Path]:
+    """Write :func:`table2_report` into ``out_dir``; the written files by name."""
+    return write_report(table2_report(result), out_dir)
+
+
+# ----------------------------------------------------------------------------- command line
+def _arguments(p: Any) -> None:
+    p.add_argument("--targets", type=positive_int, default=None, help="number of targets (paper: 30)")
+    p.add_argument("--presets", nargs="+", default=None, choices=list(PRESETS), help="presets (default: all four)")
+    p.add_argument("--plant", default=None, choices=list(PLANTS), help="plant (default: the physical simulator)")
+    p.add_argument("--ik", default=None, help="global IK: pinv | qp:<solver> | nlp:<solver> (default qp:daqp)")
+    p.add_argument("--allocation", default=None, help="arm allocation: pinv | qp:<solver> (default qp:daqp)")
+    p.add_argument("--regulation-s", type=float, default=None, help="regulation time per target [s] (paper: 30)")
+    p.add_argument("--return-s", type=float, default=None, help="return time to the initial pose [s] (paper: 20)")
+
+
+def _configure(args: Any) -> Table2Config:
+    solvers = SolverConfig(**given(args, ik="ik", allocation="allocation"))
+    cfg = build_config(Table2Config, args, solvers=solvers, **given(args, n_targets="targets", plant="plant",
+                       regulation_s="regulation_s", return_s="return_s"),
+                       **({"presets": tuple(args.presets)} if args.presets else {}))
+    check_solvers(cfg.solvers)
+    return cfg
+
+
+def _run(cfg: Table2Config, args: Any) -> Table2Result:
+    print(f"Table II: {cfg.n_targets} targets × {len(cfg.presets)} presets on the '{cfg.plant}' plant "
+          f"(seed {cfg.seed}, IK {cfg.solvers.ik}, allocation {cfg.solvers.allocation})")
+    return run_table2(cfg, workers=args.workers, progress=not args.no_progress)
+
+
+COMMAND = ExperimentCommand("table2", "Reproduce Table II of seed 000 (4 presets × workspace targets) and Fig. 7(b) "
+                            "on the simulated robot.", "results/table2", _configure, _run, write_table2, "table2.md",
+                            _arguments)

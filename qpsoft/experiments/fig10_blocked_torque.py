@@ -25,22 +25,29 @@ framework for the baseline) and locked once the error has stayed below 2 mm / 1�
 
 from __future__ import annotations
 
-import csv
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from .. import lie
-from ..control.controller import SolverConfig
 from ..control.params import load_control_params
 from ..control.planning import plan_target
 from ..control.runner import run_closed_loop
 from ..errors import InputError
-from .fig8 import parallel_map, pyplot, settle_at, start_from, write_json
+from .cli_args import ExperimentCommand, build_config, float_list, given, positive_int, word_list
+from .common import (
+    INITIAL_POSE,
+    InitialState,
+    SoftArmProtocol,
+    controller_arm,
+    parallel_map,
+    settle_at,
+    start_from,
+)
+from .output import SOFT_ARM_MODELS, Plot, Report, Table, markdown_table, write_report
 from .roll import track_roll
-from .table2 import INITIAL_POSE, InitialState, _arm
 
 #: Fig. 10 numbers stated in Sec. V-B.2 (torques [N·m] at t = 15 s).
 PAPER_FIG10: dict[str, Any] = {
@@ -62,7 +69,7 @@ def deflection_pose(beta_deg: float, extension: float = 0.3) -> np.ndarray:
     elongation range, then projected on the model's reachable set (nearest pose of bounded IK)."""
     if not 0.0 <= beta_deg <= 180.0 or not 0.0 <= extension <= 1.0:
         raise InputError("beta must lie in [0, 180] deg and extension in [0, 1]")
-    arm = _arm()
+    arm = controller_arm()
     lim = arm.configuration_limits()
     q = arm.q0.copy()
     for i in range(len(arm.params.length)):
@@ -79,7 +86,7 @@ def tool_axis_torque(truth: Any, axis: np.ndarray) -> float:
 
 
 @dataclass(frozen=True)
-class BlockedConfig:
+class BlockedConfig(SoftArmProtocol):
     """Settings of one Fig. 10 run (defaults: the paper's protocol)."""
 
     betas_deg: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0)
@@ -90,14 +97,13 @@ class BlockedConfig:
     step_deg: float = 6.0
     t_read_s: float = 15.0
     n_trials: int = 5
-    seed: int = 0
-    settle_s: float = 40.0
     start_settle_s: float = 40.0
-    plant: str = "default"
-    solvers: SolverConfig = field(default_factory=SolverConfig)
     slip_release: bool = True  # False: the controller's PRA slip release off (a sensitivity run)
 
+    QUICK: ClassVar[dict[str, Any]] = {"betas_deg": (0.0, 90.0), "n_trials": 2}
+
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.t_read_s < self.roll_deg / self.rate_deg_s:
             raise InputError("t_read_s must cover the roll command")
         if self.n_trials < 1 or self.settle_s <= 0:
@@ -150,7 +156,7 @@ def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str
 
     n = round(cfg.t_read_s / ctrl.params.period)
     if mode == "pra_only":
-        pra = _arm().params.pra
+        pra = controller_arm().params.pra
         ramp_s = cfg.roll_deg / cfg.rate_deg_s
         for k in range(n):
             dp = pra.p_max * min(1.0, (k + 1) * ctrl.params.period / ramp_s)
@@ -218,46 +224,36 @@ def run_fig10(cfg: BlockedConfig, workers: int | None = None, progress: bool = T
     return BlockedResult(cfg, parallel_map(run_blocked_trial, tasks, workers, progress, "Fig. 10 tests"))
 
 
-def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
-    """Write torque.csv (every time series), fig10.json, fig10.md and fig10.png into ``out_dir``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {k: out / v for k, v in (("csv", "torque.csv"), ("json", "fig10.json"), ("md", "fig10.md"),
-                                       ("fig", "fig10.png"))}
-    with open(paths["csv"], "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["mode", "beta_deg", "extension", "trial", "t_s", "tau_axis_Nm", "tau_pra_Nm", "theta_rot_deg"])
-        for tr in result.trials:
-            for k in range(tr["t"].size):
-                w.writerow([tr["mode"], tr["beta_deg"], tr["extension"], tr["trial"], f"{tr['t'][k]:.2f}",
-                            f"{tr['tau'][k]:.4f}", f"{tr['tau_pra'][k]:.4f}", f"{tr['theta_deg'][k]:.3f}"])
-    s = result.summary()
-    write_json(paths["json"], {"config": asdict(result.config), "ours": s, "paper": PAPER_FIG10,
-                               "trials": [{k: v for k, v in tr.items() if k not in ("t", "tau", "theta_deg", "tau_pra")}
-                                          for tr in result.trials]})
-    cfg = result.config
+def markdown_fig10(result: BlockedResult) -> str:
+    """Our Fig. 10 numbers beside the paper's."""
+    s, cfg = result.summary(), result.config
+    ratios = dict(zip(PAPER_FIG10["beta_deg"], PAPER_FIG10["ratio_full_to_pra_only"]))
+    rows_a = []
+    for row in s["a"]:
+        pr, le = ratios.get(int(row["beta_deg"])), row["full_lock_error"]
+        rows_a.append([f"{row['beta_deg']:g}", f"{row['full_Nm']:.2f}", f"{row['pra_only_Nm']:.2f}",
+                       f"{row['ratio']:.2f} / {pr if pr is not None else '–'}",
+                       "" if le is None else f"{le[0]:.2f}, {le[1]:.2f}"])
+    rows_b = [[mode, f"{r['mean_Nm']:.2f} ± {r['std_Nm']:.2f} (n = {r['n']})", f"{r['mean_late_fluctuation_Nm']:.3f}",
+               paper] for mode, paper in (("full", PAPER_FIG10["full_at_90_Nm_b"]),
+                                          ("torsion_free", PAPER_FIG10["torsion_free_at_90_Nm"]))
+              for r in (s["b"].get(mode),) if r]
     lines = ["# Fig. 10: blocked-output roll torque (ours beside the paper's)", "",
              (f"Torque about the tool axis at t = {cfg.t_read_s:g} s after a {cfg.roll_deg:g}° roll command at "
-             f"{cfg.rate_deg_s:g}°/s; controller PRA slip release {'on' if cfg.slip_release else 'off'}."), "",
+              f"{cfg.rate_deg_s:g}°/s; controller PRA slip release {'on' if cfg.slip_release else 'off'}."), "",
              "## (a) posture sweep", "",
-             "| β [°] | full [N·m] | PRA-only [N·m] | ratio (ours / paper) | lock error [mm, °] |", "|---|---|---|---|---|"]
-    ratios = dict(zip(PAPER_FIG10["beta_deg"], PAPER_FIG10["ratio_full_to_pra_only"]))
-    for row in s["a"]:
-        pr = ratios.get(int(row["beta_deg"]))
-        le = row["full_lock_error"]
-        lines.append(f"| {row['beta_deg']:g} | {row['full_Nm']:.2f} | {row['pra_only_Nm']:.2f} | {row['ratio']:.2f} / "
-                     f"{pr if pr is not None else '–'} | {'' if le is None else f'{le[0]:.2f}, {le[1]:.2f}'} |")
-    lines += ["", (f"Paper: PRA-only {PAPER_FIG10['pra_only_at_0_Nm']} N·m at β = 0 decreasing with β; full > "
-              f"{PAPER_FIG10['full_min_Nm']} N·m at every β, {PAPER_FIG10['full_at_45_Nm']} N·m at 45°."), "",
-              "## (b) β = 90°, full vs torsion-free", "", "| preset | torque mean ± std [N·m] | fluctuation (std over the last 5 s) [N·m] | paper |",
-              "|---|---|---|---|"]
-    for mode, paper in (("full", PAPER_FIG10["full_at_90_Nm_b"]), ("torsion_free", PAPER_FIG10["torsion_free_at_90_Nm"])):
-        r = s["b"].get(mode)
-        if r:
-            lines.append(f"| {mode} | {r['mean_Nm']:.2f} ± {r['std_Nm']:.2f} (n = {r['n']}) | "
-                         f"{r['mean_late_fluctuation_Nm']:.3f} | {paper} |")
-    paths["md"].write_text("\n".join(lines) + "\n", encoding="utf-8")
-    plt = pyplot()
+             *markdown_table(["β [°]", "full [N·m]", "PRA-only [N·m]", "ratio (ours / paper)", "lock error [mm, °]"], rows_a),
+             "", (f"Paper: PRA-only {PAPER_FIG10['pra_only_at_0_Nm']} N·m at β = 0 decreasing with β; full > "
+                  f"{PAPER_FIG10['full_min_Nm']} N·m at every β, {PAPER_FIG10['full_at_45_Nm']} N·m at 45°."), "",
+             "## (b) β = 90°, full vs torsion-free", "",
+             *markdown_table(["preset", "torque mean ± std [N·m]", "fluctuation (std over the last 5 s) [N·m]", "paper"],
+                             rows_b)]
+    return "\n".join(lines) + "\n"
+
+
+def plot_fig10(result: BlockedResult, plt: Any) -> Any:
+    """(a) torque against time per posture, (b) mean ± std of full and torsion-free at β = 90°."""
+    cfg = result.config
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     for j, b in enumerate(cfg.betas_deg):
         for mode, ls in (("full", "-"), ("pra_only", ":")):
@@ -279,7 +275,45 @@ def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
         a.set_ylabel("roll torque about tool axis [N·m]")
         a.grid(True, alpha=0.3)
         a.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(paths["fig"], dpi=120)
-    plt.close(fig)
-    return paths
+    return fig
+
+
+def fig10_report(result: BlockedResult) -> Report:
+    """torque.csv (every time series), fig10.json, fig10.md and fig10.png."""
+    rows = [[tr["mode"], tr["beta_deg"], tr["extension"], tr["trial"], f"{tr['t'][k]:.2f}", f"{tr['tau'][k]:.4f}",
+             f"{tr['tau_pra'][k]:.4f}", f"{tr['theta_deg'][k]:.3f}"] for tr in result.trials for k in range(tr["t"].size)]
+    series = ("t", "tau", "theta_deg", "tau_pra")
+    doc = {"config": asdict(result.config), "ours": result.summary(), "paper": PAPER_FIG10,
+           "trials": [{k: v for k, v in tr.items() if k not in series} for tr in result.trials]}
+    torque = Table(["mode", "beta_deg", "extension", "trial", "t_s", "tau_axis_Nm", "tau_pra_Nm", "theta_rot_deg"], rows)
+    return Report(tables={"torque.csv": torque}, documents={"fig10.json": doc},
+                  markdown={"fig10.md": markdown_fig10(result)},
+                  figures={"fig10.png": Plot(lambda plt: plot_fig10(result, plt))}, provenance=SOFT_ARM_MODELS)
+
+
+def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
+    """Write :func:`fig10_report` into ``out_dir``; the written files by name."""
+    return write_report(fig10_report(result), out_dir)
+
+
+# ----------------------------------------------------------------------------- command line
+def _arguments(p: Any) -> None:
+    p.add_argument("--betas", type=float_list, default=None, help="deflection angles [deg] of panel (a) (default 0,45,90,135)")
+    p.add_argument("--trials", type=positive_int, default=None, help="trials per preset in panel (b) (default 5)")
+    p.add_argument("--parts", type=word_list, default=("a", "b"), help="panels to run: a, b or a,b")
+    p.add_argument("--no-slip-release", action="store_true",
+                   help="sensitivity run with the controller's PRA slip release off")
+
+
+def _configure(args: Any) -> BlockedConfig:
+    if not set(args.parts) <= {"a", "b"} or not args.parts:
+        raise InputError(f"--parts takes a, b or a,b, got {','.join(args.parts)}")
+    return build_config(BlockedConfig, args, slip_release=not args.no_slip_release,
+                        **given(args, betas_deg="betas", n_trials="trials"))
+
+
+COMMAND = ExperimentCommand(
+    "fig10_blocked_torque", "Reproduce Fig. 10 of seed 000: blocked-output roll torque with the end effector locked.",
+    "results/fig10", _configure,
+    lambda cfg, a: run_fig10(cfg, workers=a.workers, progress=not a.no_progress, parts=tuple(a.parts)),
+    write_fig10, "fig10.md", _arguments)

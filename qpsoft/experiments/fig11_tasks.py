@@ -22,21 +22,20 @@ default plant with the full framework, and what the paper only shows is measured
 
 from __future__ import annotations
 
-import csv
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from .. import lie
-from ..control.controller import SolverConfig
 from ..control.planning import RollPlan, plan_roll
 from ..control.runner import run_closed_loop
 from ..errors import InputError
-from .fig8 import parallel_map, pyplot, settle_at, start_from, write_json
+from .cli_args import ExperimentCommand, build_config, word_list
+from .common import INITIAL_POSE, SoftArmProtocol, controller_arm, parallel_map, settle_at, start_from
+from .output import SOFT_ARM_MODELS, Plot, Report, Table, write_report
 from .roll import RollTrace, pra_path, roll_and_tilt, rolled, track_roll
-from .table2 import INITIAL_POSE, _arm
 
 #: What Sec. V-C states (qualitative demonstrations).
 PAPER_TASKS: dict[str, str] = {
@@ -48,16 +47,12 @@ TASKS = ("door", "lightbulb", "pouring")
 
 
 @dataclass(frozen=True)
-class TaskConfig:
+class TaskConfig(SoftArmProtocol):
     """Settings of the three tasks (angles [deg], rates [deg/s], lengths [mm], torques [N·m])."""
 
-    seed: int = 0
     rate_deg_s: float = 3.0
     step_deg: float = 6.0
-    settle_s: float = 40.0
     hold_s: float = 5.0
-    plant: str = "default"
-    solvers: SolverConfig = field(default_factory=SolverConfig)
     # door
     turn_deg: float = 45.0
     door_spring_Nm_per_rad: float = 1.5  # assumed: lever-handle return spring (~1.2 N·m at 45°)
@@ -76,7 +71,11 @@ class TaskConfig:
     translate_s: float = 20.0
     pour_deg: float = 90.0
 
+    QUICK: ClassVar[dict[str, Any]] = {"turn_deg": 30.0, "bulb_total_deg": 300.0, "pour_deg": 45.0, "hold_s": 2.0, "translate_s": 12.0,
+             "settle_s": 30.0}
+
     def __post_init__(self) -> None:
+        super().__post_init__()
         if min(self.rate_deg_s, self.bulb_rate_deg_s, self.step_deg, self.reset_rate_deg_s, self.translate_s) <= 0:
             raise InputError("rates, step and durations must be positive")
         if self.bulb_total_deg <= 0 or self.payload_kg < 0:
@@ -135,7 +134,7 @@ def tool_roll_stroke(T_socket: np.ndarray, margin_deg: float, limit_deg: float =
                      step_deg: float = 5.0) -> tuple[float, float]:
     """The tool-roll interval [deg] about ``T_socket`` over which the model's IK keeps the PRA at
     least ``margin_deg`` inside its end stops (searched outwards in ``step_deg`` steps)."""
-    lo_s, hi_s = np.degrees(_arm().params.pra.stroke)
+    lo_s, hi_s = np.degrees(controller_arm().params.pra.stroke)
     out = []
     for sign in (1.0, -1.0):
         try:
@@ -252,57 +251,60 @@ def run_tasks(cfg: TaskConfig, tasks: tuple[str, ...] = TASKS, workers: int | No
     return parallel_map(_run_one, [(cfg, t) for t in tasks], workers, progress, "Fig. 11 tasks")
 
 
-def write_tasks(cfg: TaskConfig, results: list[dict[str, Any]], out_dir: str | Path) -> dict[str, Path]:
-    """Write traces.csv, tasks.json, tasks.md and fig11_tasks.png into ``out_dir``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {k: out / v for k, v in (("csv", "traces.csv"), ("json", "tasks.json"), ("md", "tasks.md"),
-                                       ("fig", "fig11_tasks.png"))}
-    with open(paths["csv"], "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["task", "phase", "t_s", "phi_ref_deg", "roll_deg", "e_pos_mm", "e_tilt_deg", "theta_rot_deg"])
-        for r in results:
-            for phase, tr in r["traces"].items():
-                w.writerows(_trace_rows(r["task"], phase, tr))
-    scalars = [{k: v for k, v in r.items() if k not in ("traces", "move_t", "move_err_mm")} for r in results]
-    write_json(paths["json"], {"config": asdict(cfg), "ours": scalars, "paper": PAPER_TASKS})
+def _door_lines(cfg: TaskConfig, d: dict[str, Any]) -> list[str]:
+    lines = ["## Door handle", "", f"Paper: {PAPER_TASKS['door']}.", "",
+              (f"- turned {d['roll_reached_deg']:.1f}° of {d['turn_deg']:g}° against a "
+              f"{cfg.door_spring_Nm_per_rad:g} N·m/rad spring (holding {d['spring_torque_held_Nm']:.2f} N·m)"),
+              (f"- position deviation while turning: mean {d['turn_mean_pos_mm']:.2f} mm, max {d['turn_max_pos_mm']:.2f} mm; "
+              f"non-roll orientation {d['turn_mean_tilt_deg']:.2f}° mean"),
+              f"- after the hold: {d['hold_pos_mm']:.2f} mm, roll error {d['hold_roll_err_deg']:.2f}°",
+              (f"- pulled back {cfg.pull_mm:g} mm: final error {d['pull_final_mm']:.2f} mm / {d['pull_final_deg']:.2f}°, "
+              f"handle still at {d['pull_roll_deg']:.1f}°"), ""]
+    return lines
+
+
+def _lightbulb_lines(cfg: TaskConfig, b: dict[str, Any]) -> list[str]:
+    lines = ["## Lightbulb", "", f"Paper: {PAPER_TASKS['lightbulb']}.", "",
+              (f"- tool-roll interval at the socket (PRA ≥ {cfg.pra_margin_deg:g}° inside its stops): "
+              f"[{b['tool_roll_interval_deg'][0]:.0f}°, {b['tool_roll_interval_deg'][1]:.0f}°]"),
+              f"- plan ({b['n_strokes']} strokes): " + "; ".join(b["plan"]),
+              f"- bulb roll {b['bulb_roll_deg']:.1f}° of {b['bulb_roll_target_deg']:g}°",
+              (f"- coaxiality during strokes: radial offset mean {b['mean_radial_mm']:.2f} mm (max {b['max_radial_mm']:.2f}), "
+              f"axis tilt mean {b['mean_tilt_deg']:.2f}° (max {b['max_tilt_deg']:.2f}°)"), "",
+              "| stroke | from → to [°] | roll gained [°] | radial mean / max [mm] | tilt mean / max [°] |",
+              "|---|---|---|---|---|"]
+    for j, s in enumerate(b["strokes"]):
+        lines.append(f"| {j + 1} | {s['from_deg']:.0f} → {s['to_deg']:.0f} | {s['roll_gained_deg']:.1f} | "
+                     f"{s['mean_radial_mm']:.2f} / {s['max_radial_mm']:.2f} | {s['mean_tilt_deg']:.2f} / {s['max_tilt_deg']:.2f} |")
+    lines.append("")
+    return lines
+
+
+def _pouring_lines(cfg: TaskConfig, p: dict[str, Any]) -> list[str]:
+    lines = ["## Water pouring", "", f"Paper: {PAPER_TASKS['pouring']}.", "",
+              (f"- {cfg.payload_kg:g} kg carried {p['translation_mm']:.0f} mm: overshoot {p['move_overshoot_mm']:.1f} mm, "
+              f"error after {cfg.translate_s:g} s {p['move_final_mm']:.2f} mm / {p['move_final_deg']:.2f}°"),
+              (f"- rolled {p['pour_roll_reached_deg']:.1f}° of {cfg.pour_deg:g}°: position deviation mean "
+              f"{p['pour_mean_pos_mm']:.2f} mm, max {p['pour_max_pos_mm']:.2f} mm; non-roll orientation "
+              f"{p['pour_mean_tilt_deg']:.2f}° mean; final {p['pour_final_pos_mm']:.2f} mm"), ""]
+    return lines
+
+
+_SECTIONS = {"door": _door_lines, "lightbulb": _lightbulb_lines, "pouring": _pouring_lines}
+
+
+def markdown_tasks(cfg: TaskConfig, results: list[dict[str, Any]]) -> str:
+    """What each task measured beside what the paper shows, in the order of :data:`TASKS`."""
     by = {r["task"]: r for r in results}
     lines = ["# Fig. 11 tasks in simulation (the paper shows them qualitatively)", ""]
-    if "door" in by:
-        d = by["door"]
-        lines += ["## Door handle", "", f"Paper: {PAPER_TASKS['door']}.", "",
-                  (f"- turned {d['roll_reached_deg']:.1f}° of {d['turn_deg']:g}° against a "
-                  f"{cfg.door_spring_Nm_per_rad:g} N·m/rad spring (holding {d['spring_torque_held_Nm']:.2f} N·m)"),
-                  (f"- position deviation while turning: mean {d['turn_mean_pos_mm']:.2f} mm, max {d['turn_max_pos_mm']:.2f} mm; "
-                  f"non-roll orientation {d['turn_mean_tilt_deg']:.2f}° mean"),
-                  f"- after the hold: {d['hold_pos_mm']:.2f} mm, roll error {d['hold_roll_err_deg']:.2f}°",
-                  (f"- pulled back {cfg.pull_mm:g} mm: final error {d['pull_final_mm']:.2f} mm / {d['pull_final_deg']:.2f}°, "
-                  f"handle still at {d['pull_roll_deg']:.1f}°"), ""]
-    if "lightbulb" in by:
-        b = by["lightbulb"]
-        lines += ["## Lightbulb", "", f"Paper: {PAPER_TASKS['lightbulb']}.", "",
-                  (f"- tool-roll interval at the socket (PRA ≥ {cfg.pra_margin_deg:g}° inside its stops): "
-                  f"[{b['tool_roll_interval_deg'][0]:.0f}°, {b['tool_roll_interval_deg'][1]:.0f}°]"),
-                  f"- plan ({b['n_strokes']} strokes): " + "; ".join(b["plan"]),
-                  f"- bulb roll {b['bulb_roll_deg']:.1f}° of {b['bulb_roll_target_deg']:g}°",
-                  (f"- coaxiality during strokes: radial offset mean {b['mean_radial_mm']:.2f} mm (max {b['max_radial_mm']:.2f}), "
-                  f"axis tilt mean {b['mean_tilt_deg']:.2f}° (max {b['max_tilt_deg']:.2f}°)"), "",
-                  "| stroke | from → to [°] | roll gained [°] | radial mean / max [mm] | tilt mean / max [°] |",
-                  "|---|---|---|---|---|"]
-        for j, s in enumerate(b["strokes"]):
-            lines.append(f"| {j + 1} | {s['from_deg']:.0f} → {s['to_deg']:.0f} | {s['roll_gained_deg']:.1f} | "
-                         f"{s['mean_radial_mm']:.2f} / {s['max_radial_mm']:.2f} | {s['mean_tilt_deg']:.2f} / {s['max_tilt_deg']:.2f} |")
-        lines.append("")
-    if "pouring" in by:
-        p = by["pouring"]
-        lines += ["## Water pouring", "", f"Paper: {PAPER_TASKS['pouring']}.", "",
-                  (f"- {cfg.payload_kg:g} kg carried {p['translation_mm']:.0f} mm: overshoot {p['move_overshoot_mm']:.1f} mm, "
-                  f"error after {cfg.translate_s:g} s {p['move_final_mm']:.2f} mm / {p['move_final_deg']:.2f}°"),
-                  (f"- rolled {p['pour_roll_reached_deg']:.1f}° of {cfg.pour_deg:g}°: position deviation mean "
-                  f"{p['pour_mean_pos_mm']:.2f} mm, max {p['pour_max_pos_mm']:.2f} mm; non-roll orientation "
-                  f"{p['pour_mean_tilt_deg']:.2f}° mean; final {p['pour_final_pos_mm']:.2f} mm"), ""]
-    paths["md"].write_text("\n".join(lines), encoding="utf-8")
-    plt = pyplot()
+    for name in TASKS:
+        if name in by:
+            lines += _SECTIONS[name](cfg, by[name])
+    return "\n".join(lines)
+
+
+def plot_tasks(results: list[dict[str, Any]], plt: Any) -> Any:
+    """Tool roll and position error of every phase of every task."""
     fig, ax = plt.subplots(2, len(results), figsize=(4.5 * len(results), 6), squeeze=False)
     for c, r in enumerate(results):
         t0 = min(tr.t[0] for tr in r["traces"].values())
@@ -318,7 +320,39 @@ def write_tasks(cfg: TaskConfig, results: list[dict[str, Any]], out_dir: str | P
             ax[0, c].legend(fontsize=6)
         for a in ax[:, c]:
             a.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(paths["fig"], dpi=120)
-    plt.close(fig)
-    return paths
+    return fig
+
+
+def tasks_report(cfg: TaskConfig, results: list[dict[str, Any]]) -> Report:
+    """traces.csv, tasks.json, tasks.md and fig11_tasks.png."""
+    rows = [row for r in results for phase, tr in r["traces"].items() for row in _trace_rows(r["task"], phase, tr)]
+    traces = Table(["task", "phase", "t_s", "phi_ref_deg", "roll_deg", "e_pos_mm", "e_tilt_deg", "theta_rot_deg"], rows)
+    scalars = [{k: v for k, v in r.items() if k not in ("traces", "move_t", "move_err_mm")} for r in results]
+    return Report(tables={"traces.csv": traces},
+                  documents={"tasks.json": {"config": asdict(cfg), "ours": scalars, "paper": PAPER_TASKS}},
+                  markdown={"tasks.md": markdown_tasks(cfg, results)},
+                  figures={"fig11_tasks.png": Plot(lambda plt: plot_tasks(results, plt))}, provenance=SOFT_ARM_MODELS)
+
+
+def write_tasks(cfg: TaskConfig, results: list[dict[str, Any]], out_dir: str | Path) -> dict[str, Path]:
+    """Write :func:`tasks_report` into ``out_dir``; the written files by name."""
+    return write_report(tasks_report(cfg, results), out_dir)
+
+
+# ----------------------------------------------------------------------------- command line
+def _arguments(p: Any) -> None:
+    p.add_argument("--tasks", type=word_list, default=TASKS, help="comma-separated: door, lightbulb, pouring")
+
+
+def _configure(args: Any) -> TaskConfig:
+    unknown = [t for t in args.tasks if t not in TASKS]
+    if unknown or not args.tasks:
+        raise InputError(f"unknown task(s) {', '.join(unknown) or '(none given)'}; choose from {', '.join(TASKS)}")
+    return build_config(TaskConfig, args)
+
+
+COMMAND = ExperimentCommand(
+    "fig11_tasks", "The three roll-critical tasks of seed 000, Fig. 11, in simulation: door handle, lightbulb, pouring.",
+    "results/fig11_tasks", _configure,
+    lambda cfg, a: (cfg, run_tasks(cfg, tuple(a.tasks), workers=a.workers, progress=not a.no_progress)),
+    lambda res, out: write_tasks(*res, out), "tasks.md", _arguments)

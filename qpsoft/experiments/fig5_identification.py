@@ -20,7 +20,7 @@ import json
 import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from ..params import model_path, tag
 from ..robots.hpn import BAR
 from ..sim.hpn_plant import HPNPlant, make_plant
 from ..sim.mocap import noisy_pose
+from .cli_args import ExperimentCommand, build_config, given, positive_int
+from .common import ProtocolConfig
+from .output import Plot, Report, Table, markdown_table, write_report
 
 INPUTS = ("Px", "Py", "Pz")
 _CHAMBER = {"Px": [1], "Py": [2], "Pz": [0, 1, 2, 3]}  # chambers raised, azimuth order [0, 90, 180, 270]°
@@ -166,7 +169,7 @@ def actuation_jacobian_document(result: IdentificationResult, command: str) -> s
     }
     lines = [
         "# Sparse actuation Jacobian J_a (Eq. 8) slopes per segment, for the equivalent inputs P = [Px, Py, Pz].",
-        "# Identified by experiments/fig5_identification.py (qpsoft.experiments.identification) on the",
+        "# Identified by experiments/fig5_identification.py (qpsoft.experiments.fig5_identification) on the",
         "# simulated plant: independent inputs 0-100 % of 0-3 bar from the vertical configuration.",
     ]
     for key, (values, reason) in entries.items():
@@ -176,26 +179,33 @@ def actuation_jacobian_document(result: IdentificationResult, command: str) -> s
     return "\n".join(lines) + "\n"
 
 
-def write_results(result: IdentificationResult, out_dir: Path, model_file: Path | None, command: str) -> dict[str, Path]:
-    """Write the fit plot (PNG), the data (CSV) and fits (JSON); rewrite the model file if given."""
-    import matplotlib
+@dataclass(frozen=True)
+class IdentificationConfig(ProtocolConfig):
+    """Settings of the Fig. 5 run: input ``levels`` in [0, 1] of the 0–3 bar range, ``settle_s`` [s]
+    per level, ``frames`` noisy motion-capture frames averaged per read."""
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    levels: tuple[float, ...] = tuple(np.linspace(0.0, 1.0, 11).tolist())
+    settle_s: float = 2.0
+    frames: int = 30
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {"png": out_dir / "fig5_identification.png", "csv": out_dir / "fig5_identification.csv",
-             "json": out_dir / "fig5_identification.json"}
+    QUICK: ClassVar[dict[str, Any]] = {"levels": (0.0, 0.5, 1.0), "settle_s": 1.0, "frames": 5}
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if len(self.levels) < 2 or any(not 0.0 <= lv <= 1.0 for lv in self.levels):
+            raise InputError("levels must be at least 2 values in [0, 1]")
+        if self.settle_s <= 0 or self.frames < 1:
+            raise InputError("settle_s must be > 0 and frames >= 1")
+
+
+def run_fig5(cfg: IdentificationConfig) -> IdentificationResult:
+    """:func:`identify_actuation_jacobian` with ``cfg``'s settings."""
+    return identify_actuation_jacobian(cfg.seed, np.array(cfg.levels), cfg.settle_s, cfg.frames)
+
+
+def plot_fig5(result: IdentificationResult, plt: Any) -> Any:
+    """Measured coordinates and fitted lines, one panel per input and segment."""
     n_seg = result.data["Px"].shape[0]
-    with open(paths["csv"], "w", encoding="utf-8") as fh:
-        fh.write("segment,input,level_pct,input_bar,quantity,value\n")
-        fh.writelines(
-            f"{s + 1},{name},{100 * lv:.1f},{xb:.4f},{_QUANTITY[name]},{v:.6f}\n"
-            for name in INPUTS for s in range(n_seg)
-            for lv, xb, v in zip(result.levels, result.inputs_bar, result.data[name][s])
-        )
-    with open(paths["json"], "w", encoding="utf-8") as fh:
-        json.dump(result.to_json(), fh, indent=1)
     fig, axes = plt.subplots(3, n_seg, figsize=(3.2 * n_seg, 8.5), sharex=True, squeeze=False)
     ylabels = {"Px": r"$\theta_x$ under $P_x$ [deg]", "Py": r"$\theta_y$ under $P_y$ [deg]",
                "Pz": r"$d_1 = d_2$ under $P_z$ [mm]"}
@@ -216,15 +226,62 @@ def write_results(result: IdentificationResult, out_dir: Path, model_file: Path 
             if r == 2:
                 ax.set_xlabel("input [% of 0-3 bar]")
     fig.suptitle(f"Actuation-Jacobian identification on the simulated plant (Fig. 5 protocol, seed {result.seed})")
-    fig.tight_layout()
-    fig.savefig(paths["png"], dpi=120)
-    plt.close(fig)
+    return fig
+
+
+def fig5_report(result: IdentificationResult) -> Report:
+    """fig5_identification.csv (every read), .json (data and fits), .md (the fits) and .png."""
+    n_seg = result.data["Px"].shape[0]
+    rows = [[s + 1, name, f"{100 * lv:.1f}", f"{xb:.4f}", _QUANTITY[name], f"{v:.6f}"]
+            for name in INPUTS for s in range(n_seg)
+            for lv, xb, v in zip(result.levels, result.inputs_bar, result.data[name][s])]
+    return Report(tables={"fig5_identification.csv": Table(["segment", "input", "level_pct", "input_bar", "quantity",
+                                                            "value"], rows)},
+                  documents={"fig5_identification.json": result.to_json()},
+                  markdown={"fig5_identification.md": markdown_fig5(result)},
+                  figures={"fig5_identification.png": Plot(lambda plt: plot_fig5(result, plt))})
+
+
+def write_fig5(result: IdentificationResult, out_dir: str | Path, model_file: Path | None = None,
+               command: str = "") -> dict[str, Path]:
+    """Write :func:`fig5_report` into ``out_dir``; rewrite ``model_file`` (if given) with the
+    identified slopes, naming ``command`` as their origin. The written files by name."""
+    paths = write_report(fig5_report(result), out_dir)
     if model_file is not None:
         model_file.write_text(actuation_jacobian_document(result, command), encoding="utf-8")
-        paths["model"] = model_file
+        paths[model_file.name] = model_file
     return paths
 
 
 def default_model_file() -> Path:
     """``models/hpn_actuation_jacobian.yaml``."""
     return model_path("hpn_actuation_jacobian.yaml")
+
+
+# ----------------------------------------------------------------------------- command line
+def _arguments(p: Any) -> None:
+    p.add_argument("--settle", type=float, default=None, help="settling time per level [s] (default 2)")
+    p.add_argument("--frames", type=positive_int, default=None, help="mocap frames averaged per read (default 30)")
+    p.add_argument("--dry-run", action="store_true", help="do not rewrite the model file (implied by --quick)")
+
+
+def _run(cfg: IdentificationConfig, args: Any) -> tuple[IdentificationResult, Path | None, str]:
+    command = f"python experiments/fig5_identification.py --seed {cfg.seed} --settle {cfg.settle_s:g}"
+    model = None if (args.dry_run or args.quick) else default_model_file()
+    return run_fig5(cfg), model, command
+
+
+def markdown_fig5(result: IdentificationResult) -> str:
+    """The identified J_a entries (slopes), intercepts and R² per input and segment."""
+    units = {"Px": "deg/bar", "Py": "deg/bar", "Pz": "mm/bar"}
+    rows = [[name, s + 1, f"{f.slope:.4f}", units[name], f"{f.intercept:.4f}", f"{f.r2:.5f}"]
+            for name in INPUTS for s, f in enumerate(result.fits[name])]
+    return "\n".join([f"# Fig. 5: actuation-Jacobian identification on the simulated plant (seed {result.seed})", "",
+                      *markdown_table(["input", "segment", "slope", "unit", "intercept", "R²"], rows)]) + "\n"
+
+
+COMMAND = ExperimentCommand(
+    "fig5_identification", "Fig. 5: identify the actuation Jacobian J_a on the simulated plant and write it to models/.",
+    "results/fig5", lambda a: build_config(IdentificationConfig, a, **given(a, settle_s="settle", frames="frames")),
+    _run, lambda res, out: write_fig5(res[0], out, res[1], res[2]), "fig5_identification.md", _arguments,
+    parallel=False)

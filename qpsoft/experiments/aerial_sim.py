@@ -1,0 +1,116 @@
+"""The System A closed loop (seed 001, Sec. V): :func:`simulate` runs the aerial plant and
+controller against a reference and logs a :class:`SimResult` at the control rate."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.aerial import AerialController, AerialReference, AerialStepStatus
+from ..errors import InputError
+from ..lie import log_so3
+from ..sim.aerial_plant import AerialCommand, AerialMeasurement, AerialPlant
+from .progress import progress_bar
+
+
+@dataclass
+class SimResult:
+    """Logged closed-loop run at the control rate (arrays with one row per control step, SI)."""
+
+    t: np.ndarray
+    p_B: np.ndarray
+    p_B_ref: np.ndarray
+    att_err_deg: np.ndarray
+    v_B: np.ndarray
+    p_E: np.ndarray
+    p_E_ref: np.ndarray
+    q: np.ndarray
+    pid: np.ndarray
+    delta: np.ndarray
+    saturated: np.ndarray
+    reachable: np.ndarray
+    unstable: bool
+    unstable_at: float | None
+    extra: dict[str, np.ndarray]
+
+    @property
+    def ee_error(self) -> np.ndarray:
+        """‖p_E − p_E^d‖ [m] per step."""
+        return np.linalg.norm(self.p_E - self.p_E_ref, axis=1)
+
+    @property
+    def base_error(self) -> np.ndarray:
+        return np.linalg.norm(self.p_B - self.p_B_ref, axis=1)
+
+    def base_acceleration(self) -> np.ndarray:
+        """True world acceleration of the base origin [m/s²] (central differences of its velocity)."""
+        if len(self.t) < 3:
+            return np.zeros_like(self.v_B)
+        return np.gradient(self.v_B, self.t, axis=0)
+
+    def window(self, t0: float, t1: float) -> np.ndarray:
+        return (self.t >= t0) & (self.t <= t1)
+
+
+def simulate(plant: AerialPlant, controller: AerialController, reference: Callable[[float], AerialReference],
+             duration: float, rng: np.random.Generator, f_ext: Callable[[float], np.ndarray] | None = None,
+             on_step: Callable[[AerialPlant, AerialCommand, AerialMeasurement, AerialStepStatus], dict] | None = None,
+             progress: bool = False, desc: str = "simulate", max_base_error: float = 0.5,
+             max_attitude_error_deg: float = 60.0) -> SimResult:
+    """Run the closed loop from a hover at the reference's start for ``duration`` [s].
+
+    The plant steps at its own rate (400 Hz), the controller at its rate (200 Hz) on noisy estimates.
+    The run stops early, flagged ``unstable``, when the base leaves its reference by more than
+    ``max_base_error`` [m] or ``max_attitude_error_deg``, or the state stops being finite.
+    """
+    dt = controller.params.dt
+    n_sub = round(dt / plant.dt)
+    if n_sub < 1 or abs(n_sub * plant.dt - dt) > 1e-9:
+        raise InputError(f"the control period {dt} s must be a multiple of the plant step {plant.dt} s")
+    n = round(duration / dt)
+    ref = reference(0.0)
+    cmd = plant.reset(ref.p_B, ref.R_B, controller.q_nominal)
+    controller.reset(plant.measure(rng, cmd))
+    logs: dict[str, list] = {k: [] for k in ("t", "p_B", "p_B_ref", "att", "v_B", "p_E", "p_E_ref", "q", "pid",
+                                             "delta", "sat", "reach")}
+    extra: dict[str, list] = {}
+    unstable_at = None
+    bar = progress_bar(n, progress, desc, "step", mininterval=0.5, leave=False)
+    for k in range(n):
+        t = k * dt
+        ref = reference(t)
+        meas = plant.measure(rng, cmd)
+        cmd, st = controller.step(meas, ref)
+        R = plant.R
+        logs["t"].append(t)
+        logs["p_B"].append(plant.p)
+        logs["p_B_ref"].append(ref.p_B)
+        logs["att"].append(math.degrees(float(np.linalg.norm(log_so3(ref.R_B.T @ R)))))
+        logs["v_B"].append(plant.v)
+        logs["p_E"].append(plant.ee_position())
+        logs["p_E_ref"].append(ref.p_E)
+        logs["q"].append(plant.q)
+        logs["pid"].append(st.pid)
+        logs["delta"].append(st.delta)
+        logs["sat"].append(st.saturated)
+        logs["reach"].append(st.arm_reachable)
+        if on_step is not None:
+            for key, val in on_step(plant, cmd, meas, st).items():
+                extra.setdefault(key, []).append(val)
+        fe = None if f_ext is None else f_ext(t)
+        for _ in range(n_sub):
+            plant.step(cmd, f_ext=fe)
+        bar.update(1)
+        bad = (not np.all(np.isfinite(plant.x)) or np.linalg.norm(plant.p - ref.p_B) > max_base_error
+               or logs["att"][-1] > max_attitude_error_deg)
+        if bad:
+            unstable_at = t
+            break
+    bar.close()
+    arr = {k: np.asarray(v) for k, v in logs.items()}
+    return SimResult(arr["t"], arr["p_B"], arr["p_B_ref"], arr["att"], arr["v_B"], arr["p_E"], arr["p_E_ref"],
+                     arr["q"], arr["pid"], arr["delta"], arr["sat"].astype(bool), arr["reach"].astype(bool),
+                     unstable_at is not None, unstable_at, {k: np.asarray(v) for k, v in extra.items()})

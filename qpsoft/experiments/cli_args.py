@@ -1,0 +1,146 @@
+"""The command line every experiment shares (the ``experiments/`` scripts and ``qpsoft table2``).
+
+Each experiment module describes its command as an :class:`ExperimentCommand`: its own options,
+how they make its config, how it runs and writes. :func:`run_command` adds ``--seed``, ``--out``,
+``--quick`` (and ``--workers``, ``--no-progress``), builds the config and checks the output folder
+before any work, and reports a bad argument or a failed run as one line ``<prog>: error: …`` with
+exit status 2, like the ``qpsoft`` command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import QpsoftError
+from .output import check_out_dir
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line on stderr with exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{v} is negative")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    v = non_negative_int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return v
+
+
+def float_list(text: str) -> tuple[float, ...]:
+    """An argparse type: comma-separated numbers."""
+    try:
+        return tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a comma-separated list of numbers") from None
+
+
+def word_list(text: str) -> tuple[str, ...]:
+    """An argparse type: comma-separated names."""
+    return tuple(x.strip() for x in text.split(",") if x.strip())
+
+
+def given(args: argparse.Namespace, **names: str) -> dict[str, Any]:
+    """Config settings from the options the user gave: ``{field: args.<option>}`` for every
+    ``field=option`` whose value is not None (the config's default stands for the others)."""
+    return {fld: getattr(args, opt) for fld, opt in names.items() if getattr(args, opt) is not None}
+
+
+def build_config(cls: Any, args: argparse.Namespace, **settings: Any) -> Any:
+    """``cls.quick(**settings)`` with ``--quick``, else ``cls(**settings)``; ``--seed`` when given."""
+    settings = {**given(args, seed="seed"), **settings}
+    return cls.quick(**settings) if args.quick else cls(**settings)
+
+
+@dataclass(frozen=True)
+class ExperimentCommand:
+    """One experiment's command line.
+
+    Attributes:
+        name: the command (``qpsoft <name>`` / the script's name).
+        help: one line saying what it reproduces.
+        default_out: output folder when ``--out`` is not given.
+        configure: the config from the parsed options and ``quick`` (raises on bad settings).
+        run: ``(config, args) -> result``.
+        write: ``(result, out_dir) -> {file name: path}``.
+        summary: the written Markdown file printed at the end.
+        add_arguments: adds the experiment's own options.
+        parallel: the experiment runs trials in a process pool (``--workers``).
+    """
+
+    name: str
+    help: str
+    default_out: str
+    configure: Callable[[argparse.Namespace], Any]
+    run: Callable[[Any, argparse.Namespace], Any]
+    write: Callable[[Any, Path], dict[str, Path]]
+    summary: str
+    add_arguments: Callable[[argparse.ArgumentParser], None] = lambda p: None
+    parallel: bool = True
+
+
+def add_command_arguments(p: argparse.ArgumentParser, cmd: ExperimentCommand) -> None:
+    """The shared options, then the experiment's own."""
+    p.add_argument("--seed", type=non_negative_int, default=None, help="base seed of every random number "
+                   "(default: the protocol's)")
+    p.add_argument("--out", default=cmd.default_out, help=f"output folder (default {cmd.default_out}); "
+                   "files of an earlier run there are overwritten")
+    p.add_argument("--quick", action="store_true", help="a short smoke run of the whole pipeline")
+    if cmd.parallel:
+        p.add_argument("--workers", type=positive_int, default=None,
+                       help="parallel processes (default: all cores; 1 = in process)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cmd.add_arguments(p)
+
+
+def execute(cmd: ExperimentCommand, args: argparse.Namespace) -> int:
+    """Build the config and check the output folder, then run, write and print the summary.
+
+    Raises:
+        QpsoftError: a bad setting or output folder (before any work), or a failed run.
+    """
+    cfg = cmd.configure(args)
+    out = check_out_dir(args.out)
+    tic = time.perf_counter()
+    result = cmd.run(cfg, args)
+    paths = cmd.write(result, out)
+    print(paths[cmd.summary].read_text(encoding="utf-8"))
+    print(f"{cmd.name} in {time.perf_counter() - tic:.0f} s; wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
+def report_errors(prog: str, fn: Callable[[], int]) -> int:
+    """``fn()``, with a :class:`QpsoftError` printed as one line ``<prog>: error: …`` and status 2."""
+    try:
+        return int(fn() or 0)
+    except QpsoftError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def run_command(cmd: ExperimentCommand, argv: Sequence[str] | None = None) -> int:
+    """The whole command line of one experiment script: parse, check, run; the exit status."""
+    p = ArgumentParser(prog=cmd.name, description=cmd.help)
+    add_command_arguments(p, cmd)
+    args = p.parse_args(argv)
+    return report_errors(cmd.name, lambda: execute(cmd, args))

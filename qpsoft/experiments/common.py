@@ -1,0 +1,219 @@
+"""What the experiments share: the protocol-config base, System S's initial pose, arm, plants, settled
+starts and reproducible process pool, and System A's controller helpers.
+
+Every protocol config extends :class:`ProtocolConfig` (the seed, and the settings of a ``--quick``
+smoke run); System S configs extend :class:`SoftArmProtocol` (plant, solvers, settling time), System A
+configs :class:`AerialProtocol` (control file; the seed defaults to the model file's).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, ClassVar, Self
+
+import numpy as np
+
+from .. import lie
+from ..control.aerial import AerialController
+from ..control.controller import SoftArmController, SolverConfig
+from ..control.params import ControlParams
+from ..control.runner import run_closed_loop
+from ..errors import InputError
+from ..params import ModelReader, model_path
+from ..robots.hpn import HPNArm
+from .progress import progress_bar
+
+#: Common initial pose of the System S protocols (seed 000, Sec. V-A), user units [mm, deg].
+INITIAL_POSE = (0.0, 450.0, 300.0, -90.0, 0.0, 0.0)
+#: System A's control file: controller settings and the ``experiments`` protocol constants.
+AERIAL_CONTROL_FILE = "delta_omav_control.yaml"
+#: Hover position [m] of the System A base at the start of every protocol (F_W).
+P_B0 = np.array([0.0, 0.0, 1.5])
+PLANTS = ("default", "nominal")
+
+
+# ----------------------------------------------------------------------------- protocol configs
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """Settings every experiment has. ``seed`` is the base seed of every random number of a run
+    (targets, noise); each trial offsets it. ``QUICK`` holds a subclass's ``--quick`` settings."""
+
+    seed: int | None = 0
+
+    QUICK: ClassVar[Mapping[str, Any]] = MappingProxyType({})
+
+    def __post_init__(self) -> None:
+        if self.seed is not None and (not isinstance(self.seed, (int, np.integer)) or self.seed < 0):
+            raise InputError(f"seed must be a non-negative integer, got {self.seed!r}")
+
+    @classmethod
+    def quick(cls, **settings: Any) -> Self:
+        """The smoke-run version of the protocol (``QUICK``), with ``settings`` on top."""
+        return cls(**{**cls.QUICK, **settings})
+
+
+@dataclass(frozen=True)
+class SoftArmProtocol(ProtocolConfig):
+    """System S settings: the plant (``"default"`` simulator or ``"nominal"`` model), the solver of
+    each optimisation step, and the time [s] the start state is regulated for."""
+
+    seed: int = 0
+    plant: str = "default"
+    solvers: SolverConfig = field(default_factory=SolverConfig)
+    settle_s: float = 40.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.plant not in PLANTS:
+            raise InputError(f"unknown plant '{self.plant}'; choose one of {PLANTS}")
+        if not self.settle_s > 0:
+            raise InputError(f"settle_s must be > 0 s, got {self.settle_s}")
+
+
+@dataclass(frozen=True)
+class AerialProtocol(ProtocolConfig):
+    """System A settings: ``seed`` None takes the control file's ``experiments.seed``;
+    ``control_path`` None the packaged control file."""
+
+    seed: int | None = None
+    control_path: str | None = None
+
+    def reader(self) -> ModelReader:
+        """The control file's reader (protocol constants under ``experiments``)."""
+        return ModelReader(model_path(AERIAL_CONTROL_FILE) if self.control_path is None else self.control_path)
+
+    def base_seed(self) -> int:
+        return int(self.seed if self.seed is not None else self.reader().scalar("experiments.seed"))
+
+
+# ----------------------------------------------------------------------------- System S
+@dataclass(frozen=True)
+class InitialState:
+    """A settled plant state every trial of a protocol is reset to (pressures [Pa], angle [rad])."""
+
+    arm_pressures: np.ndarray  # (16,) applied [Pa]
+    pra_pressures: np.ndarray  # (2,)
+    theta_rot: float  # [rad]
+    arm_commands: np.ndarray
+    pra_commands: np.ndarray
+    error_mm: float
+    error_deg: float
+
+
+_ARM: HPNArm | None = None
+
+
+def controller_arm() -> HPNArm:
+    """The controller's HPN model from the packaged file (built once per process)."""
+    global _ARM
+    if _ARM is None:
+        _ARM = HPNArm.from_yaml()
+    return _ARM
+
+
+def check_solvers(solvers: SolverConfig) -> None:
+    """Build a controller with ``solvers`` once, so an unknown solver is reported before any work.
+
+    Raises:
+        QpsoftError: a solver name is unknown or unavailable.
+    """
+    SoftArmController(controller_arm(), preset="full", solvers=solvers)
+
+
+def seeded_plant(kind: str, seed: Any) -> Any:
+    """A System S plant of ``kind`` whose generator is seeded with ``seed`` (an int or a sequence)."""
+    from ..sim.hpn_plant import make_plant
+
+    return make_plant(kind, seed=np.random.default_rng(seed))
+
+
+def settle_at(T_goal: np.ndarray, seed: Any, settle_s: float = 40.0, plant: str = "default",
+              solvers: SolverConfig | None = None, payload_kg: float = 0.0, tol_mm: float = 5.0,
+              tol_deg: float = 2.0) -> InitialState:
+    """Regulate the plant from the vented rest to ``T_goal`` with the full framework (with the payload
+    [kg] attached) for ``settle_s`` [s] and return the state every trial is reset to.
+
+    Raises:
+        InputError: the pose was not reached within ``tol_mm`` / ``tol_deg``.
+    """
+    p = seeded_plant(plant, seed)
+    if payload_kg:
+        p.set_payload(payload_kg)
+    ctrl = SoftArmController(controller_arm(), preset="full", solvers=solvers)
+    ctrl.reset()
+    run_closed_loop(ctrl, p, T_goal, settle_s)
+    tr = p.truth()
+    mm, deg = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T_goal))
+    if mm > tol_mm or deg > tol_deg:
+        raise InputError(f"could not settle at {lie.pose_to_user(T_goal).round(1)} ({mm:.1f} mm, {deg:.2f} deg)")
+    return InitialState(tr.arm_pressures_Pa.copy(), tr.pra_pressures_Pa.copy(), float(tr.theta_rot),
+                        tr.arm_commands_Pa.copy(), tr.pra_commands_Pa.copy(), mm, deg)
+
+
+def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.0, preset: str = "full",
+               solvers: SolverConfig | None = None,
+               params: ControlParams | None = None) -> tuple[Any, SoftArmController]:
+    """A fresh plant (noise ``seed``, payload [kg]) and controller (``params``: default settings),
+    both reset to the settled ``init``."""
+    p = seeded_plant(plant, seed)
+    if payload_kg:
+        p.set_payload(payload_kg)
+    p.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
+    ctrl = SoftArmController(controller_arm(), params=params, preset=preset, solvers=solvers)
+    ctrl.reset(init.arm_commands, init.pra_commands)
+    return p, ctrl
+
+
+def regulate(ctrl: SoftArmController, plant: Any, T_goal: np.ndarray,
+             duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
+    """Regulate to ``T_goal`` for ``duration_s`` [s]: (t [s], position error [mm], orientation error
+    [deg], the runner's trace); the series start at t = 0 with the error before the first cycle."""
+    e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))
+    tr = run_closed_loop(ctrl, plant, T_goal, duration_s)
+    t = np.concatenate([[0.0], tr.t - tr.t[0] + ctrl.params.period])
+    ep = np.concatenate([[e0[0]], tr.err_pos_mm])
+    er = np.concatenate([[e0[1]], tr.err_rot_deg])
+    return t, ep, er, tr
+
+
+def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | None = None,
+                 progress: bool = True, desc: str = "trials") -> list[Any]:
+    """``[fn(t) for t in tasks]`` in a process pool (``workers``: default all cores, 1 = in process),
+    in task order, with a progress bar. Every task carries its own seeds, so the result does not
+    depend on the number of workers."""
+    workers = workers or os.cpu_count() or 1
+    bar = progress_bar(len(tasks), progress, desc, "trial")
+    out: list[Any] = []
+    if workers <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            out.append(fn(task))
+            bar.update(1)
+    else:
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
+            for res in pool.map(fn, tasks, chunksize=1):
+                out.append(res)
+                bar.update(1)
+    bar.close()
+    return out
+
+
+# ----------------------------------------------------------------------------- System A
+def rms(x: np.ndarray) -> float:
+    """Root mean square (NaN for an empty array)."""
+    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
+
+
+def aerial_controller(cfg: AerialProtocol, arm_mode: str, **overrides: Any) -> AerialController:
+    """System A's controller of ``cfg``'s control file with ``arm_mode`` and field ``overrides``."""
+    return AerialController.from_yaml(cfg.control_path, arm_mode=arm_mode, **overrides)
+
+
+def ee_start_point(ctl: AerialController, p_B0: np.ndarray = P_B0, R_B0: np.ndarray | None = None) -> np.ndarray:
+    """World position [m] of the arm's nominal point with the base at ``p_B0``, ``R_B0`` (level)."""
+    R = np.eye(3) if R_B0 is None else R_B0
+    m = ctl.mount
+    return p_B0 + R @ (m.p_D + m.R_D @ ctl.params.nominal_point)
