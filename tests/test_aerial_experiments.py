@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 from qpsoft.errors import InputError
-from qpsoft.experiments import aerial as A
+from qpsoft.experiments import (
+    aerial_chirp,
+    aerial_cube,
+    aerial_design,
+    aerial_disturbance,
+    aerial_model_validation,
+)
+from qpsoft.experiments import trajectories as traj
+from qpsoft.experiments.output import write_report
 from qpsoft.sim.aerial_plant import AerialPlant
 
 
@@ -27,10 +35,10 @@ def _fd_check(traj, ts, h: float = 1e-5) -> None:
 
 
 def test_cube_route_covers_every_edge_and_stops_at_vertices() -> None:
-    edges = {frozenset((a, b)) for a, b in zip(A.CUBE_ROUTE, A.CUBE_ROUTE[1:])}
+    edges = {frozenset((a, b)) for a, b in zip(traj.CUBE_ROUTE, traj.CUBE_ROUTE[1:])}
     assert len(edges) == 12  # all edges of the cube
-    assert all(sum(x != y for x, y in zip(a, b)) == 1 for a, b in zip(A.CUBE_ROUTE, A.CUBE_ROUTE[1:]))
-    c = A.CubeTrajectory(np.array([0.1, -0.2, 1.0]), 0.1, 0.5, start=1.0)
+    assert all(sum(x != y for x, y in zip(a, b)) == 1 for a, b in zip(traj.CUBE_ROUTE, traj.CUBE_ROUTE[1:]))
+    c = traj.CubeTrajectory(np.array([0.1, -0.2, 1.0]), 0.1, 0.5, start=1.0)
     for k, w in enumerate(c.waypoints):
         p, v, a = c(1.0 + 0.5 * k)
         np.testing.assert_allclose(p, w, atol=1e-12)
@@ -39,11 +47,11 @@ def test_cube_route_covers_every_edge_and_stops_at_vertices() -> None:
     assert np.ptp(c.waypoints, axis=0) == pytest.approx([0.1, 0.1, 0.1])
     _fd_check(c, [1.13, 2.4, 5.77])
     with pytest.raises(InputError):
-        A.CubeTrajectory(np.zeros(3), 0.1, 0.5, n_edges=0)
+        traj.CubeTrajectory(np.zeros(3), 0.1, 0.5, n_edges=0)
 
 
 def test_chirp_sweeps_and_is_smooth() -> None:
-    ch = A.ChirpTrajectory(np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.1, 0.5, 2.0, 10.0, 1.0, start=1.0)
+    ch = traj.ChirpTrajectory(np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.1, 0.5, 2.0, 10.0, 1.0, start=1.0)
     assert ch.frequency(1.0) == pytest.approx(0.5) and ch.frequency(11.0) == pytest.approx(2.0)
     assert ch.frequency(6.0) == pytest.approx(1.25)
     _fd_check(ch, [1.3, 4.2, 7.7, 10.6])
@@ -56,45 +64,48 @@ def test_chirp_sweeps_and_is_smooth() -> None:
 
 # ----------------------------------------------------------------------------- smoke runs
 def test_disturbance_smoke(plant: AerialPlant, tmp_path) -> None:
-    res = A.run_disturbance(plant, phases=[0.3, 1.2, 0.6, 1.2, 0.2], windows=[[0.8, 2.2]], progress=False)
+    cfg = aerial_disturbance.DisturbanceConfig(phases_s=(0.3, 1.2, 0.6, 1.2, 0.2), force_windows_s=((0.8, 2.2),))
+    res = aerial_disturbance.run_disturbance(cfg, plant, progress=False)
     s = res["summary"]
     assert not s["fixed"]["unstable"] and not s["position"]["unstable"]
     # the push moves the base; the active arm keeps the EE much closer to its point than the fixed arm
     assert s["fixed"]["base_max_mm"] > 10.0
     assert s["position"]["ee_rmse_mm"] < 0.3 * s["fixed"]["ee_rmse_mm"]
-    out = A.write_disturbance(res, tmp_path / "dist")
+    paths = write_report(aerial_disturbance.disturbance_report(res), tmp_path / "dist")
     for f in ("timeseries.csv", "summary.json", "summary.md", "disturbance.png"):
-        assert (out / f).stat().st_size > 0
-    assert json.loads((out / "summary.json").read_text())["force_N"] == 10.0
+        assert paths[f].stat().st_size > 0
+    assert json.loads(paths["summary.json"].read_text())["force_N"] == 10.0
 
 
 def test_cube_smoke(plant: AerialPlant, tmp_path) -> None:
-    res = A.run_cube(plant, edge_times=[0.5], n_edges=2, progress=False,
-                     variants=(("fixed", "none"), ("position", "none"), ("position", "reference")))
+    cfg = aerial_cube.CubeConfig(edge_times_s=(0.5,), n_edges=2,
+                                 variants=(("fixed", "none"), ("position", "none"), ("position", "reference")))
+    res = aerial_cube.run_cube(cfg, plant, progress=False)
     rows = {r["arm"]: r for r in res["rows"]}
     assert rows["position"]["rmse_mm"] < rows["fixed"]["rmse_mm"]
     assert rows["position+reference"]["rmse_mm"] < rows["fixed"]["rmse_mm"]
     assert rows["position"]["paper_rmse_mm"] == 17.8 and rows["position+reference"]["paper_rmse_mm"] is None
-    out = A.write_cube(res, tmp_path / "cube")
-    text = (out / "cube.md").read_text()
+    paths = write_report(aerial_cube.cube_report(res), tmp_path / "cube")
+    text = paths["cube.md"].read_text()
     assert "17.8" in text and "unstable (not achievable)" in text
-    assert (out / "cube.png").stat().st_size > 0
+    assert paths["cube.png"].stat().st_size > 0
 
 
 def test_chirp_compensation_reduces_base_acceleration(plant: AerialPlant, tmp_path) -> None:
-    res = A.run_chirp(plant, duration=3.0, axes=("x",), compensations=("none", "measured", "reference"),
-                      progress=False)
+    cfg = aerial_chirp.ChirpConfig(duration_s=3.0, axes=("x",), compensations=("none", "measured", "reference"))
+    res = aerial_chirp.run_chirp(cfg, plant, progress=False)
     rows = {r["compensation"]: r for r in res["rows"]}
     assert not any(r["unstable"] for r in rows.values())
     assert rows["measured"]["acc_rms_m_s2"] < 0.95 * rows["none"]["acc_rms_m_s2"]
     assert rows["reference"]["acc_rms_m_s2"] < 0.8 * rows["none"]["acc_rms_m_s2"]
     assert res["filter_delay_ms"]["2Hz"] > 0.0
-    out = A.write_chirp(res, tmp_path / "chirp")
-    assert (out / "chirp.png").stat().st_size > 0 and (out / "chirp.csv").stat().st_size > 0
+    paths = write_report(aerial_chirp.chirp_report(res), tmp_path / "chirp")
+    assert paths["chirp.png"].stat().st_size > 0 and paths["chirp.csv"].stat().st_size > 0
 
 
 def test_model_validation_smoke(plant: AerialPlant, tmp_path) -> None:
-    res = A.run_model_validation(plant, duration=2.5, progress=False)
+    res = aerial_model_validation.run_model_validation(aerial_model_validation.ValidationConfig(duration_s=2.5), plant,
+                                                       progress=False)
     tab = res["table"]
     for stat in ("RMS", "mean", "std"):
         for model in ("simp", "comp"):
@@ -106,23 +117,28 @@ def test_model_validation_smoke(plant: AerialPlant, tmp_path) -> None:
     assert np.all(diff[[0, 1, 3, 4]] < 0.5 * simp[[0, 1, 3, 4]])
     true_motion = np.asarray(res["extra_rows"]["RMS simp, true motion"])
     assert np.all(true_motion[[0, 1, 3, 4]] < 0.5 * simp[[0, 1, 3, 4]])
-    out = A.write_model_validation(res, tmp_path / "val")
-    md = (out / "table1.md").read_text()
+    paths = write_report(aerial_model_validation.table1_report(res), tmp_path / "val")
+    md = paths["table1.md"].read_text()
     assert "2.523" in md  # the paper's figure beside ours
-    assert (out / "table1.png").stat().st_size > 0
+    assert paths["table1.png"].stat().st_size > 0
 
 
-def test_unknown_experiment_and_axis(plant: AerialPlant) -> None:
+def test_bad_settings_are_rejected_when_the_config_is_built() -> None:
     with pytest.raises(InputError):
-        A.main("nope", [])
+        aerial_chirp.ChirpConfig(duration_s=1.0, axes=("w",))
     with pytest.raises(InputError):
-        A.run_chirp(plant, duration=1.0, axes=("w",), progress=False)
+        aerial_disturbance.DisturbanceConfig(phases_s=(1.0, 2.0))
+    with pytest.raises(InputError):
+        aerial_cube.CubeConfig(edge_times_s=(0.0,))
+    with pytest.raises(InputError):
+        aerial_model_validation.ValidationConfig(seed=-1)
 
 
 def test_design_optimization_smoke(tmp_path) -> None:
     from qpsoft.robots.delta import Delta
 
-    res = A.run_design_optimization(side=0.2, maxiter=2, popsize=4, progress=False)
+    res = aerial_design.run_design_optimization(aerial_design.DesignConfig(side_m=0.2, maxiter=2, popsize=4),
+                                                progress=False)
     assert res["fits_fine_grid"]  # the returned design holds the cube on the fine grid
     base = Delta.from_yaml()
     best = Delta(base.r_B, base.r_T, res["l_P_m"], res["l_D_m"], base.q_min, base.q_max, base.buffer_angle,
@@ -131,6 +147,6 @@ def test_design_optimization_smoke(tmp_path) -> None:
     assert best.cube_fits([0.0, 0.0, 0.5 * (lo + hi)], 0.2)
     # a design too short for the cube is rejected by the feasibility measure
     tiny = Delta(base.r_B, base.r_T, 0.08, 0.12, base.q_min, base.q_max)
-    assert A.cube_infeasibility(tiny, 0.2, np.arange(0.05, 0.5, 0.01))[0] > 0.0
-    out = A.write_design_optimization(res, tmp_path / "design")
-    assert "published" in (out / "design.md").read_text() and (out / "design.png").stat().st_size > 0
+    assert aerial_design.cube_infeasibility(tiny, 0.2, np.arange(0.05, 0.5, 0.01))[0] > 0.0
+    paths = write_report(aerial_design.design_report(res), tmp_path / "design")
+    assert "published" in paths["design.md"].read_text() and paths["design.png"].stat().st_size > 0

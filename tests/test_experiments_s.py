@@ -14,18 +14,20 @@ import pytest
 
 from qpsoft import lie
 from qpsoft.errors import InputError
-from qpsoft.experiments import blocked_torque as bt
-from qpsoft.experiments import fig8, roll, tasks
-from qpsoft.experiments.table2 import INITIAL_POSE, _arm
+from qpsoft.experiments import fig8, fig9_roll, roll
+from qpsoft.experiments import fig10_blocked_torque as bt
+from qpsoft.experiments import fig11_tasks as tasks
+from qpsoft.experiments.common import INITIAL_POSE, InitialState, parallel_map, settle_at
+from qpsoft.experiments.common import controller_arm as _arm
 from qpsoft.sim.hpn_plant import load_plant_params
 
 T0 = lie.pose_from_user(INITIAL_POSE)
 
 
 @pytest.fixture(scope="module")
-def start() -> fig8.InitialState:
+def start() -> InitialState:
     """The settled initial pose every smoke run starts from (as in Table II)."""
-    return fig8.settle_at(T0, [0, 999_999, 0], settle_s=30.0)
+    return settle_at(T0, [0, 999_999, 0], settle_s=30.0)
 
 
 # ----------------------------------------------------------------------------- geometry and plans
@@ -67,14 +69,14 @@ def test_lightbulb_plan_is_at_least_three_strokes_inside_the_pra_stroke():
     plan, (lo, hi) = tasks.plan_bulb(cfg, T0)
     strokes = plan.strokes
     assert len(strokes) >= 3
-    assert sum(np.degrees(s.tool_roll) for s in strokes) == pytest.approx(cfg.bulb_total_deg)
+    assert sum(np.degrees(s.tool_roll) for s in strokes) == pytest.approx(cfg.lightbulb.bulb_total_deg)
     kinds = [m.kind for m in plan.moves]
     assert all(a != b for a, b in itertools.pairwise(kinds))  # strokes and resets alternate
     pra_lo, pra_hi = np.degrees(_arm().params.pra.stroke)
     for s in strokes:  # every stroke's PRA path (model IK) stays the margin inside the end stops
         assert lo <= np.degrees(s.theta_from) <= hi and lo <= np.degrees(s.theta_to) <= hi
         th = np.degrees(roll.pra_path(T0, np.degrees(s.theta_from), np.degrees(s.theta_to), 10.0))
-        assert th.min() >= pra_lo + cfg.pra_margin_deg - 6.0 and th.max() <= pra_hi - cfg.pra_margin_deg + 6.0
+        assert th.min() >= pra_lo + cfg.lightbulb.pra_margin_deg - 6.0 and th.max() <= pra_hi - cfg.lightbulb.pra_margin_deg + 6.0
 
 
 def test_bad_configurations_are_rejected():
@@ -83,7 +85,7 @@ def test_bad_configurations_are_rejected():
     with pytest.raises(InputError):
         fig8.Fig8Config(payloads_kg=(2.0,))
     with pytest.raises(InputError):
-        roll.RollConfig(step_deg=120.0)
+        fig9_roll.RollConfig(step_deg=120.0)
     with pytest.raises(InputError):
         bt.BlockedConfig(t_read_s=5.0)  # shorter than the 10 s roll command
     with pytest.raises(InputError):
@@ -96,8 +98,8 @@ def test_bad_configurations_are_rejected():
 def test_fig8_trials_are_identical_whatever_the_number_of_workers(start):
     cfg = fig8.Fig8Config(n_trials=2, presets=("full",), payloads_kg=(0.0,), duration_s=2.0, eval_s=2.0)
     tasks_ = [(cfg, start, "full", 0.0, i) for i in range(2)]
-    serial = fig8.parallel_map(fig8.run_trial, tasks_, workers=1, progress=False)
-    pooled = fig8.parallel_map(fig8.run_trial, tasks_, workers=2, progress=False)
+    serial = parallel_map(fig8.run_trial, tasks_, workers=1, progress=False)
+    pooled = parallel_map(fig8.run_trial, tasks_, workers=2, progress=False)
     for a, b in zip(serial, pooled):
         assert np.array_equal(a["e_pos_mm"], b["e_pos_mm"]) and np.array_equal(a["e_rot_deg"], b["e_rot_deg"])
     assert not np.array_equal(serial[0]["e_pos_mm"], serial[1]["e_pos_mm"])  # different noise seeds
@@ -112,8 +114,8 @@ def test_fig8_full_framework_closes_the_200_mm_gap(start):
 
 
 def test_roll_sweep_reaches_the_roll_and_holds_the_other_dofs(start):
-    cfg = roll.RollConfig(phi_from_deg=0.0, phi_to_deg=24.0, rate_deg_s=6.0, hold_s=8.0, n_trials=1)
-    r = roll.run_roll_trial((cfg, start, 0))
+    cfg = fig9_roll.RollConfig(phi_from_deg=0.0, phi_to_deg=24.0, rate_deg_s=6.0, hold_s=8.0, n_trials=1)
+    r = fig9_roll.run_roll_trial((cfg, start, 0))
     tr = r["trace"]
     assert np.all(np.isfinite(tr.e_pos_mm)) and np.all(np.isfinite(tr.e_tilt_deg))
     assert r["roll_achieved_deg"] == pytest.approx(24.0, abs=2.0)
@@ -145,17 +147,17 @@ def test_blocked_torque_of_the_full_framework_rises_with_the_roll_command(start)
 
 
 def test_door_handle_turns_in_place_against_its_spring():
-    cfg = tasks.TaskConfig(turn_deg=18.0, rate_deg_s=6.0, hold_s=8.0, pull_mm=10.0, settle_s=30.0)
+    cfg = tasks.TaskConfig(door=tasks.DoorTask(turn_deg=18.0, pull_mm=10.0), rate_deg_s=6.0, hold_s=8.0, settle_s=30.0)
     d = tasks.run_door(cfg)
     assert d["roll_reached_deg"] == pytest.approx(18.0, abs=2.0)
-    assert d["spring_torque_held_Nm"] == pytest.approx(cfg.door_spring_Nm_per_rad * np.radians(18.0), rel=0.15)
+    assert d["spring_torque_held_Nm"] == pytest.approx(cfg.door.door_spring_Nm_per_rad * np.radians(18.0), rel=0.15)
     assert d["hold_pos_mm"] < 5.0 and np.isfinite(d["turn_mean_pos_mm"])
     assert d["pull_final_mm"] < 5.0 and d["pull_roll_deg"] == pytest.approx(18.0, abs=3.0)
 
 
 def test_pouring_carries_the_payload_and_rolls_holding_position():
-    cfg = tasks.TaskConfig(translate_mm=100.0, translate_s=10.0, pour_deg=18.0, rate_deg_s=6.0, hold_s=8.0,
-                           settle_s=30.0)
+    cfg = tasks.TaskConfig(pouring=tasks.PouringTask(translate_mm=100.0, translate_s=10.0, pour_deg=18.0), rate_deg_s=6.0,
+                           hold_s=8.0, settle_s=30.0)
     p = tasks.run_pouring(cfg)
     assert p["move_initial_mm"] == pytest.approx(100.0, abs=5.0)
     assert p["move_final_mm"] < p["move_initial_mm"] / 10

@@ -10,7 +10,8 @@ import pytest
 from qpsoft.control.controller import SolverConfig
 from qpsoft.errors import InputError
 from qpsoft.experiments.metrics import mean_std, overshoot, steady_state, threshold_time, trial_metrics
-from qpsoft.experiments.table2 import PAPER_TABLE2, Table2Config, markdown_table, run_table2, write_outputs
+from qpsoft.experiments.output import write_report
+from qpsoft.experiments.table2 import PAPER_TABLE2, Table2Config, markdown_table, run_table2, table2_report
 
 
 def test_overshoot_is_clipped_at_zero_and_measured_from_t0():
@@ -50,6 +51,10 @@ def test_bad_configs_are_rejected():
         Table2Config(n_targets=0)
     with pytest.raises(InputError):
         Table2Config(presets=("full", "nonsense"))
+    with pytest.raises(InputError):
+        Table2Config(plant="hardware")
+    with pytest.raises(InputError):
+        Table2Config(seed=-3)
 
 
 @pytest.fixture(scope="module")
@@ -70,11 +75,11 @@ def test_short_protocol_runs_and_reports_every_trial(short_run, tmp_path):
         assert tr["t"][0] == 0.0 and tr["t"].size == tr["e_pos_mm"].size == 61
         # regulation makes progress from the initial error on the default plant
         assert tr["e_pos_mm"][-1] < tr["e_pos_mm"][0]
-    paths = write_outputs(res, tmp_path)
-    doc = json.loads(paths["json"].read_text())
+    paths = write_report(table2_report(res), tmp_path)
+    doc = json.loads(paths["table2.json"].read_text())
     assert set(doc["ours"]) == {"full", "incremental"} and doc["paper"]["full"]["failures"] == 0
-    assert paths["fig"].stat().st_size > 1000
-    lines = paths["trials"].read_text().splitlines()
+    assert paths["fig7b.png"].stat().st_size > 1000
+    lines = paths["trials.csv"].read_text().splitlines()
     assert len(lines) == 1 + 4
     assert "8.06" in markdown_table(res)  # the paper's value sits beside ours
 

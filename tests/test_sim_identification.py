@@ -7,14 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from qpsoft.experiments.identification import (
+from qpsoft.experiments.fig5_identification import (
     INPUTS,
     actuation_jacobian_document,
+    fig5_report,
     fit_line,
     identify_actuation_jacobian,
     segment_coordinates,
-    write_results,
 )
+from qpsoft.experiments.output import write_report
 from qpsoft.lie import rot_x, rot_y, rot_z, transform
 from qpsoft.params import ModelReader
 from qpsoft.robots.hpn import load_hpn_params
@@ -65,8 +66,9 @@ def test_written_model_file_has_the_same_keys_and_loads(result, tmp_path) -> Non
     assert keys == {"dtheta_x_dPx_deg_per_bar", "dtheta_y_dPy_deg_per_bar", "dd1_dPz_mm_per_bar", "dd2_dPz_mm_per_bar"}
     assert r.array("dtheta_x_dPx_deg_per_bar", (4,)) == pytest.approx(result.slopes()["Px"], abs=1e-4)
     assert "regressed on the simulated" in r.tagged("dd1_dPz_mm_per_bar").reason
-    paths = write_results(result, tmp_path / "fig5", None, "cmd")
-    assert paths["png"].stat().st_size > 0 and paths["csv"].read_text().count("\n") == 1 + 3 * 4 * 4
+    paths = write_report(fig5_report(result), tmp_path / "fig5")
+    assert paths["fig5_identification.png"].stat().st_size > 0
+    assert paths["fig5_identification.csv"].read_text().count("\n") == 1 + 3 * 4 * 4
 
 
 def test_packaged_model_file_holds_identified_slopes() -> None:

@@ -14,7 +14,7 @@ the reproducible process pool), :mod:`.output` (the one writer: CSV, JSON, Markd
 and :mod:`.cli_args` (the command line of every ``experiments/`` script and ``qpsoft table2``).
 
 Each experiment module has a config (extending :class:`ProtocolConfig`), ``run_*`` (the protocol),
-``write_*`` (its outputs through :func:`write_report`) and ``COMMAND`` (its command line). Each module is
+``*_report`` (what it writes, as a :class:`Report` for :func:`write_report`) and ``COMMAND`` (its command line). Each module is
 imported when one of its names is first used.
 """
 
@@ -25,20 +25,20 @@ from typing import Any
 
 #: Public name → module that defines it.
 _LAZY = {
-    "Table2Config": "table2", "run_table2": "table2", "write_table2": "table2",
-    "IdentificationConfig": "fig5_identification", "run_fig5": "fig5_identification", "write_fig5": "fig5_identification",
-    "Fig8Config": "fig8", "run_fig8": "fig8", "write_fig8": "fig8",
-    "RollConfig": "fig9_roll", "run_fig9": "fig9_roll", "write_fig9": "fig9_roll",
-    "BlockedConfig": "fig10_blocked_torque", "run_fig10": "fig10_blocked_torque", "write_fig10": "fig10_blocked_torque",
-    "TaskConfig": "fig11_tasks", "run_tasks": "fig11_tasks", "write_tasks": "fig11_tasks",
+    "Table2Config": "table2", "run_table2": "table2", "table2_report": "table2",
+    "IdentificationConfig": "fig5_identification", "run_fig5": "fig5_identification", "fig5_report": "fig5_identification",
+    "Fig8Config": "fig8", "run_fig8": "fig8", "fig8_report": "fig8",
+    "RollConfig": "fig9_roll", "run_fig9": "fig9_roll", "fig9_report": "fig9_roll",
+    "BlockedConfig": "fig10_blocked_torque", "run_fig10": "fig10_blocked_torque", "fig10_report": "fig10_blocked_torque",
+    "TaskConfig": "fig11_tasks", "run_tasks": "fig11_tasks", "tasks_report": "fig11_tasks",
     "DisturbanceConfig": "aerial_disturbance", "run_disturbance": "aerial_disturbance",
-    "write_disturbance": "aerial_disturbance",
-    "CubeConfig": "aerial_cube", "run_cube": "aerial_cube", "write_cube": "aerial_cube",
-    "ChirpConfig": "aerial_chirp", "run_chirp": "aerial_chirp", "write_chirp": "aerial_chirp",
+    "disturbance_report": "aerial_disturbance",
+    "CubeConfig": "aerial_cube", "run_cube": "aerial_cube", "cube_report": "aerial_cube",
+    "ChirpConfig": "aerial_chirp", "run_chirp": "aerial_chirp", "chirp_report": "aerial_chirp",
     "ValidationConfig": "aerial_model_validation", "run_model_validation": "aerial_model_validation",
-    "write_model_validation": "aerial_model_validation",
+    "table1_report": "aerial_model_validation",
     "DesignConfig": "aerial_design", "run_design_optimization": "aerial_design",
-    "write_design_optimization": "aerial_design",
+    "design_report": "aerial_design",
     "SimResult": "aerial_sim", "simulate": "aerial_sim",
     "CubeTrajectory": "trajectories", "ChirpTrajectory": "trajectories", "min_jerk": "trajectories",
     "run_command": "cli_args", "ExperimentCommand": "cli_args",

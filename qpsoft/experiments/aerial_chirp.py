@@ -9,7 +9,6 @@ planned accelerations). Protocol constants come from the ``experiments`` section
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -18,9 +17,9 @@ from ..control.aerial import AerialController, AerialReference, LowPass
 from ..errors import InputError
 from ..sim.aerial_plant import AerialPlant
 from .aerial_sim import SimResult, simulate
-from .cli_args import ExperimentCommand, build_config, given
-from .common import P_B0, AerialProtocol, aerial_controller, ee_start_point, rms
-from .output import Plot, Report, Table, markdown_table, write_report
+from .cli_args import ExperimentCommand, build_config, given, run_options
+from .common import P_B0, AerialProtocol, aerial_controller, check_duration, ee_start_point, rms
+from .output import Plot, Report, Table, markdown_table
 from .trajectories import ChirpTrajectory
 
 PAPER_CHIRP = ("Paper (Fig. 9, no numbers): compensation reduces the base acceleration, mostly at lower frequencies; "
@@ -50,8 +49,13 @@ class ChirpConfig(AerialProtocol):
         for axis in self.axes:
             if axis not in ("x", "y", "z"):
                 raise InputError(f"unknown chirp axis '{axis}'")
-        if self.duration_s is not None and not self.duration_s > 0:
-            raise InputError(f"duration_s must be > 0 s, got {self.duration_s}")
+        check_duration(self.duration_s)
+
+
+COMMAND = ExperimentCommand(
+    "aerial_chirp", __doc__, lambda a: build_config(ChirpConfig, a, **given(a, duration_s="duration")),
+    lambda cfg, a: run_chirp(cfg, **run_options(a)), lambda r: chirp_report(r), "chirp.md",
+    lambda p: p.add_argument("--duration", type=float, default=None, help="sweep length [s] (default 20)"), parallel=False)
 
 
 def run_chirp(cfg: ChirpConfig, plant: AerialPlant | None = None, progress: bool = True) -> dict[str, Any]:
@@ -172,17 +176,3 @@ def chirp_report(result: dict[str, Any]) -> Report:
                   documents={"chirp.json": {k: v for k, v in result.items() if k != "runs"}},
                   markdown={"chirp.md": markdown_chirp(result)},
                   figures={"chirp.png": Plot(lambda plt: plot_chirp(result, plt), 110)})
-
-
-def write_chirp(result: dict[str, Any], out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`chirp_report` into ``out_dir``; the written files by name."""
-    return write_report(chirp_report(result), out_dir)
-
-
-COMMAND = ExperimentCommand(
-    "aerial_chirp", "EE chirp of seed 001 (Sec. V-C.2, Fig. 9): 0.5 -> 2 Hz, 0.1 m along x then z; base acceleration "
-    "without and with coupling compensation.", "results/aerial_chirp",
-    lambda a: build_config(ChirpConfig, a, **given(a, duration_s="duration")),
-    lambda cfg, a: run_chirp(cfg, progress=not a.no_progress), write_chirp, "chirp.md",
-    lambda p: p.add_argument("--duration", type=float, default=None, help="sweep length [s] (default 20)"),
-    parallel=False)

@@ -8,7 +8,6 @@ the ``experiments`` section of ``models/delta_omav_control.yaml``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -17,9 +16,9 @@ from ..control.aerial import AerialController, AerialReference, base_reference_f
 from ..errors import InputError
 from ..sim.aerial_plant import AerialPlant
 from .aerial_sim import SimResult, simulate
-from .cli_args import ExperimentCommand, build_config, float_list, given
+from .cli_args import ExperimentCommand, build_config, float_list, given, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, ee_start_point, rms
-from .output import Plot, Report, Table, markdown_table, write_report
+from .output import Plot, Report, Table, markdown_table
 from .trajectories import CUBE_ROUTE, CubeTrajectory
 
 #: Published norm RMSE [mm] of seed 001 (Sec. V-B.2) per (arm, s/edge).
@@ -51,6 +50,12 @@ class CubeConfig(AerialProtocol):
         super().__post_init__()
         if self.edge_times_s is not None and (not self.edge_times_s or min(self.edge_times_s) <= 0):
             raise InputError("edge_times_s must be one or more times > 0 s")
+
+
+COMMAND = ExperimentCommand(
+    "aerial_cube", __doc__, lambda a: build_config(CubeConfig, a, **given(a, edge_times_s="edge_times")),
+    lambda cfg, a: run_cube(cfg, **run_options(a)), lambda r: cube_report(r), "cube.md",
+    lambda p: p.add_argument("--edge-times", type=float_list, default=None, help="seconds per edge, comma-separated (default 1,0.5)"), parallel=False)
 
 
 def run_cube(cfg: CubeConfig, plant: AerialPlant | None = None, progress: bool = True) -> dict[str, Any]:
@@ -147,17 +152,3 @@ def cube_report(result: dict[str, Any]) -> Report:
                   documents={"cube.json": {k: v for k, v in result.items() if k != "runs"}},
                   markdown={"cube.md": markdown_cube(result)},
                   figures={"cube.png": Plot(lambda plt: plot_cube(result, plt), 100)})
-
-
-def write_cube(result: dict[str, Any], out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`cube_report` into ``out_dir``; the written files by name."""
-    return write_report(cube_report(result), out_dir)
-
-
-COMMAND = ExperimentCommand(
-    "aerial_cube", "Cube trajectory of seed 001 (Sec. V-B.2, Fig. 6-7): 0.1 m edges at 1 s and 0.5 s per edge, fixed "
-    "vs active arm, norm RMSE beside the paper's.", "results/aerial_cube",
-    lambda a: build_config(CubeConfig, a, **given(a, edge_times_s="edge_times")),
-    lambda cfg, a: run_cube(cfg, progress=not a.no_progress), write_cube, "cube.md",
-    lambda p: p.add_argument("--edge-times", type=float_list, default=None,
-                             help="comma-separated seconds per edge (default 1,0.5)"), parallel=False)

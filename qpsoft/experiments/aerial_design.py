@@ -5,16 +5,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
 from ..errors import InputError
 from ..robots.delta import Delta
-from .cli_args import ExperimentCommand, build_config, given, positive_int
+from .cli_args import ExperimentCommand, build_config, given, positive_int, run_options
 from .common import AerialProtocol
-from .output import Plot, Report, write_report
+from .output import Plot, Report
 from .progress import progress_bar
 
 
@@ -35,6 +34,12 @@ class DesignConfig(AerialProtocol):
         super().__post_init__()
         if not self.side_m > 0 or self.maxiter < 1 or self.popsize < 1:
             raise InputError("side_m > 0, maxiter >= 1 and popsize >= 1 are required")
+
+
+COMMAND = ExperimentCommand(
+    "aerial_design", __doc__, lambda a: build_config(DesignConfig, a, **given(a, maxiter="maxiter")),
+    lambda cfg, a: run_design_optimization(cfg, **run_options(a)), lambda r: design_report(r), "design.md",
+    lambda p: p.add_argument("--maxiter", type=positive_int, default=None, help="generations of the optimizer (default 30)"), parallel=False)
 
 
 def with_links(base: Delta, l_P: float, l_D: float) -> Delta:
@@ -175,17 +180,3 @@ def design_report(result: dict[str, Any]) -> Report:
     """design.json, design.md and design.png."""
     return Report(documents={"design.json": result}, markdown={"design.md": markdown_design(result)},
                   figures={"design.png": Plot(lambda plt: plot_design(result, plt), 110)})
-
-
-def write_design_optimization(result: dict[str, Any], out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`design_report` into ``out_dir``; the written files by name."""
-    return write_report(design_report(result), out_dir)
-
-
-COMMAND = ExperimentCommand(
-    "aerial_design", "Delta design optimization of seed 001 (Sec. IV-B.1): the shortest links whose workspace holds "
-    "a 0.2 m cube, by differential evolution.", "results/aerial_design",
-    lambda a: build_config(DesignConfig, a, **given(a, maxiter="maxiter")),
-    lambda cfg, a: run_design_optimization(cfg, progress=not a.no_progress), write_design_optimization, "design.md",
-    lambda p: p.add_argument("--maxiter", type=positive_int, default=None,
-                             help="generations of the evolutionary optimizer (default 30)"), parallel=False)

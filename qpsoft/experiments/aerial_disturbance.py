@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -19,9 +18,9 @@ from ..errors import InputError
 from ..lie import rot_y
 from ..sim.aerial_plant import AerialPlant
 from .aerial_sim import SimResult, simulate
-from .cli_args import ExperimentCommand, build_config
+from .cli_args import ExperimentCommand, build_config, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, ee_start_point, rms
-from .output import Plot, Report, Table, markdown_table, write_report
+from .output import Plot, Report, Table, markdown_table
 from .trajectories import min_jerk
 
 PAPER_DISTURBANCE = ("Fig. 5: active arm greatly reduces EE error vs fixed; EE error at 18 s and 23 s when the "
@@ -50,6 +49,11 @@ class DisturbanceConfig(AerialProtocol):
         super().__post_init__()
         if self.phases_s is not None and (len(self.phases_s) != 5 or min(self.phases_s) < 0):
             raise InputError("phases_s must be 5 durations >= 0 s")
+
+
+COMMAND = ExperimentCommand(
+    "aerial_disturbance", __doc__, lambda a: build_config(DisturbanceConfig, a),
+    lambda cfg, a: run_disturbance(cfg, **run_options(a)), lambda r: disturbance_report(r), "summary.md", parallel=False)
 
 
 def run_disturbance(cfg: DisturbanceConfig, plant: AerialPlant | None = None, progress: bool = True) -> dict[str, Any]:
@@ -150,15 +154,3 @@ def disturbance_report(result: dict[str, Any]) -> Report:
     return Report(tables={"timeseries.csv": Table(["arm", "t_s", "base_err_mm", "att_err_deg", "ee_err_mm"], rows)},
                   documents={"summary.json": meta}, markdown={"summary.md": markdown_disturbance(result)},
                   figures={"disturbance.png": Plot(lambda plt: plot_disturbance(result, plt), 110)})
-
-
-def write_disturbance(result: dict[str, Any], out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`disturbance_report` into ``out_dir``; the written files by name."""
-    return write_report(disturbance_report(result), out_dir)
-
-
-COMMAND = ExperimentCommand(
-    "aerial_disturbance", "Disturbance rejection of seed 001 (Sec. V-B.1, Fig. 4-5): pitching arc to 45 deg, fixed "
-    "EE point, 10 N push on the base along x of F_W; fixed vs active arm.", "results/aerial_disturbance",
-    lambda a: build_config(DisturbanceConfig, a), lambda cfg, a: run_disturbance(cfg, progress=not a.no_progress),
-    write_disturbance, "summary.md", parallel=False)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -22,14 +21,13 @@ from ..control.aerial import (
     LowPass,
     base_reference_for_ee,
 )
-from ..errors import InputError
 from ..lie import exp_so3
 from ..robots.aerial_dynamics import ArmDynamics
 from ..sim.aerial_plant import AerialCommand, AerialMeasurement, AerialPlant, pack_arm_state
 from .aerial_sim import simulate
-from .cli_args import ExperimentCommand, build_config, given
-from .common import P_B0, AerialProtocol, aerial_controller, ee_start_point, rms
-from .output import Plot, Report, Table, write_report
+from .cli_args import ExperimentCommand, build_config, given, run_options
+from .common import P_B0, AerialProtocol, aerial_controller, check_duration, ee_start_point, rms
+from .output import Plot, Report, Table
 from .trajectories import CUBE_ROUTE, CubeTrajectory, min_jerk
 
 AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
@@ -52,8 +50,13 @@ class ValidationConfig(AerialProtocol):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.duration_s is not None and not self.duration_s > 0:
-            raise InputError(f"duration_s must be > 0 s, got {self.duration_s}")
+        check_duration(self.duration_s)
+
+
+COMMAND = ExperimentCommand(
+    "aerial_model_validation", __doc__, lambda a: build_config(ValidationConfig, a, **given(a, duration_s="duration")),
+    lambda cfg, a: run_model_validation(cfg, **run_options(a)), lambda r: table1_report(r), "table1.md",
+    lambda p: p.add_argument("--duration", type=float, default=None, help="run length [s] (default 27)"), parallel=False)
 
 
 def _to_delta_frame(plant: AerialPlant, w: np.ndarray) -> np.ndarray:
@@ -207,17 +210,3 @@ def table1_report(result: dict[str, Any]) -> Report:
     return Report(tables={"wrenches.csv": wrenches, "table1.csv": Table(["stat", "model", "source", *AXES], rows)},
                   documents={"table1.json": doc}, markdown={"table1.md": markdown_table1(result)},
                   figures={"table1.png": Plot(lambda plt: plot_table1(result, plt), 110)})
-
-
-def write_model_validation(result: dict[str, Any], out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`table1_report` into ``out_dir``; the written files by name."""
-    return write_report(table1_report(result), out_dir)
-
-
-COMMAND = ExperimentCommand(
-    "aerial_model_validation", "Model validation of seed 001 (Sec. V-C.1, Table I): simplified and complete "
-    "coupling-wrench models against the measured wrench, RMS / mean / std per axis.", "results/aerial_model_validation",
-    lambda a: build_config(ValidationConfig, a, **given(a, duration_s="duration")),
-    lambda cfg, a: run_model_validation(cfg, progress=not a.no_progress), write_model_validation, "table1.md",
-    lambda p: p.add_argument("--duration", type=float, default=None, help="run length [s] (default 27)"),
-    parallel=False)

@@ -14,11 +14,10 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from ..errors import QpsoftError
-from .output import check_out_dir
+from .output import Report, check_out_dir, write_report
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -77,26 +76,37 @@ class ExperimentCommand:
     """One experiment's command line.
 
     Attributes:
-        name: the command (``qpsoft <name>`` / the script's name).
-        help: one line saying what it reproduces.
-        default_out: output folder when ``--out`` is not given.
+        name: the command (``qpsoft <name>`` / the script's name); ``--out`` defaults to ``results/<name>``.
+        doc: the experiment module's docstring; its first paragraph is the command's help.
         configure: the config from the parsed options and ``quick`` (raises on bad settings).
         run: ``(config, args) -> result``.
-        write: ``(result, out_dir) -> {file name: path}``.
+        report: ``result -> Report`` (what :func:`write_report` writes).
         summary: the written Markdown file printed at the end.
         add_arguments: adds the experiment's own options.
         parallel: the experiment runs trials in a process pool (``--workers``).
     """
 
     name: str
-    help: str
-    default_out: str
+    doc: str
     configure: Callable[[argparse.Namespace], Any]
     run: Callable[[Any, argparse.Namespace], Any]
-    write: Callable[[Any, Path], dict[str, Path]]
+    report: Callable[[Any], Report]
     summary: str
     add_arguments: Callable[[argparse.ArgumentParser], None] = lambda p: None
     parallel: bool = True
+
+    @property
+    def help(self) -> str:
+        return " ".join(self.doc.split("\n\n")[0].split())
+
+    @property
+    def default_out(self) -> str:
+        return f"results/{self.name}"
+
+
+def run_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The run function's keyword arguments from the shared options: ``progress`` (and ``workers``)."""
+    return {"progress": not args.no_progress, **({"workers": args.workers} if "workers" in args else {})}
 
 
 def add_command_arguments(p: argparse.ArgumentParser, cmd: ExperimentCommand) -> None:
@@ -123,7 +133,7 @@ def execute(cmd: ExperimentCommand, args: argparse.Namespace) -> int:
     out = check_out_dir(args.out)
     tic = time.perf_counter()
     result = cmd.run(cfg, args)
-    paths = cmd.write(result, out)
+    paths = write_report(cmd.report(result), out)
     print(paths[cmd.summary].read_text(encoding="utf-8"))
     print(f"{cmd.name} in {time.perf_counter() - tic:.0f} s; wrote {', '.join(str(p) for p in paths.values())}")
     return 0

@@ -90,6 +90,16 @@ class AerialProtocol(ProtocolConfig):
         return int(self.seed if self.seed is not None else self.reader().scalar("experiments.seed"))
 
 
+def check_duration(duration_s: float | None) -> None:
+    """A run length [s] that is None (the model file's) or > 0.
+
+    Raises:
+        InputError: it is not.
+    """
+    if duration_s is not None and not duration_s > 0:
+        raise InputError(f"duration_s must be > 0 s, got {duration_s}")
+
+
 # ----------------------------------------------------------------------------- System S
 @dataclass(frozen=True)
 class InitialState:

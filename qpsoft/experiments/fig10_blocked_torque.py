@@ -26,7 +26,6 @@ framework for the baseline) and locked once the error has stayed below 2 mm / 1Â
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -36,7 +35,7 @@ from ..control.params import load_control_params
 from ..control.planning import plan_target
 from ..control.runner import run_closed_loop
 from ..errors import InputError
-from .cli_args import ExperimentCommand, build_config, float_list, given, positive_int, word_list
+from .cli_args import ExperimentCommand, build_config, float_list, given, positive_int, run_options, word_list
 from .common import (
     INITIAL_POSE,
     InitialState,
@@ -46,7 +45,7 @@ from .common import (
     settle_at,
     start_from,
 )
-from .output import SOFT_ARM_MODELS, Plot, Report, Table, markdown_table, write_report
+from .output import SOFT_ARM_MODELS, Plot, Report, Table, markdown_table
 from .roll import track_roll
 
 #: Fig. 10 numbers stated in Sec. V-B.2 (torques [NÂ·m] at t = 15 s).
@@ -87,7 +86,8 @@ def tool_axis_torque(truth: Any, axis: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class BlockedConfig(SoftArmProtocol):
-    """Settings of one Fig. 10 run (defaults: the paper's protocol)."""
+    """Settings of one Fig. 10 run (defaults: the paper's protocol). ``settle_s`` [s] bounds the
+    regulation to a posture before the lock; ``start_settle_s`` [s] settles the common start."""
 
     betas_deg: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0)
     extension_a: float = 0.3  # posture sweep (a): closer to the base
@@ -95,19 +95,18 @@ class BlockedConfig(SoftArmProtocol):
     roll_deg: float = 60.0
     rate_deg_s: float = 6.0
     step_deg: float = 6.0
-    t_read_s: float = 15.0
+    slip_release: bool = True  # False: the controller's PRA slip release off (a sensitivity run)
+    t_read_s: float = 15.0  # when the torque is read [s after the lock]
     n_trials: int = 5
     start_settle_s: float = 40.0
-    slip_release: bool = True  # False: the controller's PRA slip release off (a sensitivity run)
 
     QUICK: ClassVar[dict[str, Any]] = {"betas_deg": (0.0, 90.0), "n_trials": 2}
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.t_read_s < self.roll_deg / self.rate_deg_s:
-            raise InputError("t_read_s must cover the roll command")
-        if self.n_trials < 1 or self.settle_s <= 0:
-            raise InputError("n_trials >= 1 and settle_s > 0 are required")
+        if self.n_trials < 1 or not self.rate_deg_s > 0 or self.t_read_s < self.roll_deg / self.rate_deg_s:
+            raise InputError(f"n_trials >= 1, rate_deg_s > 0 and a t_read_s that covers the roll command are required, "
+                             f"got {self.n_trials}, {self.rate_deg_s}, {self.t_read_s}")
 
 
 def establish_and_lock(plant: Any, ctrl: Any, T_goal: np.ndarray, settle_s: float, tol_mm: float = 2.0,
@@ -291,11 +290,6 @@ def fig10_report(result: BlockedResult) -> Report:
                   figures={"fig10.png": Plot(lambda plt: plot_fig10(result, plt))}, provenance=SOFT_ARM_MODELS)
 
 
-def write_fig10(result: BlockedResult, out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`fig10_report` into ``out_dir``; the written files by name."""
-    return write_report(fig10_report(result), out_dir)
-
-
 # ----------------------------------------------------------------------------- command line
 def _arguments(p: Any) -> None:
     p.add_argument("--betas", type=float_list, default=None, help="deflection angles [deg] of panel (a) (default 0,45,90,135)")
@@ -313,7 +307,6 @@ def _configure(args: Any) -> BlockedConfig:
 
 
 COMMAND = ExperimentCommand(
-    "fig10_blocked_torque", "Reproduce Fig. 10 of seed 000: blocked-output roll torque with the end effector locked.",
-    "results/fig10", _configure,
-    lambda cfg, a: run_fig10(cfg, workers=a.workers, progress=not a.no_progress, parts=tuple(a.parts)),
-    write_fig10, "fig10.md", _arguments)
+    "fig10_blocked_torque", __doc__, _configure,
+    lambda cfg, a: run_fig10(cfg, parts=tuple(a.parts), **run_options(a)),
+    fig10_report, "fig10.md", _arguments)

@@ -22,8 +22,7 @@ default plant with the full framework, and what the paper only shows is measured
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import asdict, dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -32,9 +31,9 @@ from .. import lie
 from ..control.planning import RollPlan, plan_roll
 from ..control.runner import run_closed_loop
 from ..errors import InputError
-from .cli_args import ExperimentCommand, build_config, word_list
+from .cli_args import ExperimentCommand, build_config, run_options, word_list
 from .common import INITIAL_POSE, SoftArmProtocol, controller_arm, parallel_map, settle_at, start_from
-from .output import SOFT_ARM_MODELS, Plot, Report, Table, write_report
+from .output import SOFT_ARM_MODELS, Plot, Report, Table
 from .roll import RollTrace, pra_path, roll_and_tilt, rolled, track_roll
 
 #: What Sec. V-C states (qualitative demonstrations).
@@ -47,39 +46,68 @@ TASKS = ("door", "lightbulb", "pouring")
 
 
 @dataclass(frozen=True)
-class TaskConfig(SoftArmProtocol):
-    """Settings of the three tasks (angles [deg], rates [deg/s], lengths [mm], torques [N·m])."""
+class DoorTask:
+    """Door handle: turn by ``turn_deg`` [deg] against the return spring, pull back ``pull_mm`` [mm]."""
 
-    rate_deg_s: float = 3.0
-    step_deg: float = 6.0
-    hold_s: float = 5.0
-    # door
     turn_deg: float = 45.0
-    door_spring_Nm_per_rad: float = 1.5  # assumed: lever-handle return spring (~1.2 N·m at 45°)
+    door_spring_Nm_per_rad: float = 1.5  # assumed: a lever handle's return spring (~1.2 N·m at 45°)
     pull_mm: float = 30.0
-    # lightbulb
-    socket_pose: tuple[float, ...] = INITIAL_POSE  # [mm, deg] user pose; socket axis = tool axis
+
+
+@dataclass(frozen=True)
+class LightbulbTask:
+    """Lightbulb: ``bulb_total_deg`` [deg] of roll at ``socket_pose`` ([mm, deg] user pose; socket axis =
+    tool axis) in strokes that keep the PRA ``pra_margin_deg`` inside its stops, against a thread torque
+    [N·m]; resets at ``reset_rate_deg_s``."""
+
+    socket_pose: tuple[float, ...] = INITIAL_POSE
     bulb_total_deg: float = 600.0
     pra_margin_deg: float = 20.0
     bulb_rate_deg_s: float = 2.0  # screwing in is slower than the other rolls
     thread_torque_Nm: float = 0.2  # assumed: E27 thread friction while screwing in
     reset_rate_deg_s: float = 3.0
-    regrip_reset: bool = True
-    # pouring
+    regrip_reset: bool = True  # a new grasp starts a new motion: the controller's PID memory is cleared
+
+    def __post_init__(self) -> None:
+        if self.bulb_total_deg <= 0 or min(self.bulb_rate_deg_s, self.reset_rate_deg_s) <= 0:
+            raise InputError("bulb_total_deg and the bulb and reset rates must be positive")
+
+
+@dataclass(frozen=True)
+class PouringTask:
+    """Water pouring: carry ``payload_kg`` [kg] ``translate_mm`` [mm] in ``translate_s`` [s], then roll
+    by ``pour_deg`` [deg]."""
+
     payload_kg: float = 0.5
     translate_mm: float = 300.0
     translate_s: float = 20.0
     pour_deg: float = 90.0
 
-    QUICK: ClassVar[dict[str, Any]] = {"turn_deg": 30.0, "bulb_total_deg": 300.0, "pour_deg": 45.0, "hold_s": 2.0, "translate_s": 12.0,
-             "settle_s": 30.0}
+    def __post_init__(self) -> None:
+        if self.translate_s <= 0 or self.payload_kg < 0:
+            raise InputError("translate_s must be positive and payload_kg non-negative")
+
+
+@dataclass(frozen=True)
+class TaskConfig(SoftArmProtocol):
+    """Settings of the three tasks: the roll rate [deg/s], goal step [deg] and final hold [s] they
+    share, and each task's own."""
+
+    rate_deg_s: float = 3.0
+    step_deg: float = 6.0
+    hold_s: float = 5.0
+    door: DoorTask = field(default_factory=DoorTask)
+    lightbulb: LightbulbTask = field(default_factory=LightbulbTask)
+    pouring: PouringTask = field(default_factory=PouringTask)
+
+    QUICK: ClassVar[dict[str, Any]] = {"door": DoorTask(turn_deg=30.0), "lightbulb": LightbulbTask(bulb_total_deg=300.0),
+                                       "pouring": PouringTask(pour_deg=45.0, translate_s=12.0), "hold_s": 2.0,
+                                       "settle_s": 30.0}
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if min(self.rate_deg_s, self.bulb_rate_deg_s, self.step_deg, self.reset_rate_deg_s, self.translate_s) <= 0:
-            raise InputError("rates, step and durations must be positive")
-        if self.bulb_total_deg <= 0 or self.payload_kg < 0:
-            raise InputError("bulb_total_deg must be positive and payload_kg non-negative")
+        if min(self.rate_deg_s, self.step_deg) <= 0:
+            raise InputError("rate_deg_s and step_deg must be positive")
 
 
 def _axis_offsets(T_ref: np.ndarray, T: np.ndarray) -> tuple[float, float]:
@@ -107,21 +135,21 @@ def run_door(cfg: TaskConfig) -> dict[str, Any]:
     def spring(p: Any) -> None:
         psi = roll_and_tilt(T_grasp, p.truth().T_world_ee)[0]
         state["psi"] = psi
-        p.set_external_wrench([0, 0, 0, 0, 0, -cfg.door_spring_Nm_per_rad * np.radians(psi - psi0)])
+        p.set_external_wrench([0, 0, 0, 0, 0, -cfg.door.door_spring_Nm_per_rad * np.radians(psi - psi0)])
 
     spring(plant)
-    turn = track_roll(ctrl, plant, T_grasp, 0.0, cfg.turn_deg, cfg.rate_deg_s, cfg.step_deg, cfg.hold_s,
+    turn = track_roll(ctrl, plant, T_grasp, 0.0, cfg.door.turn_deg, cfg.rate_deg_s, cfg.step_deg, cfg.hold_s,
                       on_cycle=spring)
-    T_pull = rolled(T_grasp, cfg.turn_deg)
-    T_pull[:3, 3] -= T_pull[:3, 2] * cfg.pull_mm * 1e-3
+    T_pull = rolled(T_grasp, cfg.door.turn_deg)
+    T_pull[:3, 3] -= T_pull[:3, 2] * cfg.door.pull_mm * 1e-3
     pull_log: list[tuple[float, float, float]] = []
     tr = run_closed_loop(ctrl, plant, T_pull, 2 * cfg.hold_s + 5.0,
                          on_cycle=lambda k, ep: (spring(plant), pull_log.append((plant.t, ep, state["psi"]))))
-    t_turn = cfg.turn_deg / cfg.rate_deg_s
+    t_turn = cfg.door.turn_deg / cfg.rate_deg_s
     moving = turn.t <= turn.t[0] + t_turn
     return {"task": "door", "traces": {"turn": turn},
-            "roll_reached_deg": float(turn.roll_deg[-1] - psi0), "turn_deg": cfg.turn_deg,
-            "spring_torque_held_Nm": float(cfg.door_spring_Nm_per_rad * np.radians(turn.roll_deg[-1] - psi0)),
+            "roll_reached_deg": float(turn.roll_deg[-1] - psi0), "turn_deg": cfg.door.turn_deg,
+            "spring_torque_held_Nm": float(cfg.door.door_spring_Nm_per_rad * np.radians(turn.roll_deg[-1] - psi0)),
             "turn_mean_pos_mm": float(np.mean(turn.e_pos_mm[moving])), "turn_max_pos_mm": float(np.max(turn.e_pos_mm)),
             "turn_mean_tilt_deg": float(np.mean(turn.e_tilt_deg[moving])),
             "hold_pos_mm": float(turn.e_pos_mm[-1]), "hold_roll_err_deg": float(turn.e_roll_deg[-1]),
@@ -158,14 +186,14 @@ def tool_roll_stroke(T_socket: np.ndarray, margin_deg: float, limit_deg: float =
 
 def plan_bulb(cfg: TaskConfig, T_socket: np.ndarray, roll_now_deg: float = 0.0) -> tuple[RollPlan, tuple[float, float]]:
     """The release-and-reset plan (angles are tool roll about the socket axis, [rad] in the plan)."""
-    lo, hi = tool_roll_stroke(T_socket, cfg.pra_margin_deg)
-    plan = plan_roll(np.radians(cfg.bulb_total_deg), np.radians(roll_now_deg), (np.radians(lo), np.radians(hi)))
+    lo, hi = tool_roll_stroke(T_socket, cfg.lightbulb.pra_margin_deg)
+    plan = plan_roll(np.radians(cfg.lightbulb.bulb_total_deg), np.radians(roll_now_deg), (np.radians(lo), np.radians(hi)))
     return plan, (lo, hi)
 
 
 def run_lightbulb(cfg: TaskConfig) -> dict[str, Any]:
     """Screw the bulb in: strokes (thread torque on) and resets (released) from :func:`plan_bulb`."""
-    T_socket = lie.pose_from_user(cfg.socket_pose)
+    T_socket = lie.pose_from_user(cfg.lightbulb.socket_pose)
     plan, interval = plan_bulb(cfg, T_socket)
     init = settle_at(T_socket, [cfg.seed, 999_999, 0], cfg.settle_s, cfg.plant, cfg.solvers)
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 2], 0.0, "full", cfg.solvers)
@@ -175,15 +203,15 @@ def run_lightbulb(cfg: TaskConfig) -> dict[str, Any]:
     bulb = 0.0
     for j, mv in enumerate(plan.moves):
         a, b = np.degrees(mv.theta_from), np.degrees(mv.theta_to)
-        if cfg.regrip_reset:  # a new grasp starts a new motion: clear the controller's PID memory
+        if cfg.lightbulb.regrip_reset:  # a new grasp starts a new motion: clear the controller's PID memory
             tr_now = plant.truth()
             ctrl.reset(tr_now.arm_commands_Pa, tr_now.pra_commands_Pa)
         if mv.kind == "stroke":
-            torque = -np.sign(b - a) * cfg.thread_torque_Nm
+            torque = -np.sign(b - a) * cfg.lightbulb.thread_torque_Nm
             plant.set_external_wrench([0, 0, 0, 0, 0, torque])
             offsets.clear()
             r0 = roll_and_tilt(T_socket, plant.truth().T_world_ee)[0]
-            tr = track_roll(ctrl, plant, T_socket, a, b, cfg.bulb_rate_deg_s, cfg.step_deg, cfg.hold_s,
+            tr = track_roll(ctrl, plant, T_socket, a, b, cfg.lightbulb.bulb_rate_deg_s, cfg.step_deg, cfg.hold_s,
                             on_cycle=lambda p: offsets.append(_axis_offsets(T_socket, p.truth().T_world_ee)))
             gained = float(tr.roll_deg[-1] - r0)
             bulb += gained
@@ -193,12 +221,12 @@ def run_lightbulb(cfg: TaskConfig) -> dict[str, Any]:
                             "max_tilt_deg": float(tilt.max())})
         else:
             plant.set_external_wrench(None)
-            tr = track_roll(ctrl, plant, T_socket, a, b, cfg.reset_rate_deg_s, cfg.step_deg, cfg.hold_s)
+            tr = track_roll(ctrl, plant, T_socket, a, b, cfg.lightbulb.reset_rate_deg_s, cfg.step_deg, cfg.hold_s)
         traces[f"{j}_{mv.kind}"] = tr
     plant.set_external_wrench(None)
     return {"task": "lightbulb", "traces": traces, "plan": plan.describe(), "tool_roll_interval_deg": interval,
             "n_strokes": len(plan.strokes), "strokes": strokes, "bulb_roll_deg": bulb,
-            "bulb_roll_target_deg": cfg.bulb_total_deg,
+            "bulb_roll_target_deg": cfg.lightbulb.bulb_total_deg,
             "mean_radial_mm": float(np.mean([s["mean_radial_mm"] for s in strokes])),
             "max_radial_mm": float(np.max([s["max_radial_mm"] for s in strokes])),
             "mean_tilt_deg": float(np.mean([s["mean_tilt_deg"] for s in strokes])),
@@ -210,21 +238,21 @@ def pouring_poses(cfg: TaskConfig) -> tuple[np.ndarray, np.ndarray]:
     """Start and cup poses: the initial pose shifted ±``translate_mm``/2 along world x."""
     T0 = lie.pose_from_user(INITIAL_POSE)
     A, B = T0.copy(), T0.copy()
-    A[0, 3] += 0.5 * cfg.translate_mm * 1e-3
-    B[0, 3] -= 0.5 * cfg.translate_mm * 1e-3
+    A[0, 3] += 0.5 * cfg.pouring.translate_mm * 1e-3
+    B[0, 3] -= 0.5 * cfg.pouring.translate_mm * 1e-3
     return A, B
 
 
 def run_pouring(cfg: TaskConfig) -> dict[str, Any]:
     """Carry the payload 30 cm, then roll by ``pour_deg`` holding the position."""
     A, B = pouring_poses(cfg)
-    init = settle_at(A, [cfg.seed, 999_997, round(cfg.payload_kg * 1e3)], cfg.settle_s, cfg.plant, cfg.solvers,
-                     cfg.payload_kg)
-    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 3], cfg.payload_kg, "full", cfg.solvers)
+    init = settle_at(A, [cfg.seed, 999_997, round(cfg.pouring.payload_kg * 1e3)], cfg.settle_s, cfg.plant, cfg.solvers,
+                     cfg.pouring.payload_kg)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 3], cfg.pouring.payload_kg, "full", cfg.solvers)
     e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, B))[0]
-    move = run_closed_loop(ctrl, plant, B, cfg.translate_s)
-    pour = track_roll(ctrl, plant, B, 0.0, cfg.pour_deg, cfg.rate_deg_s, cfg.step_deg, cfg.hold_s)
-    moving = pour.t <= pour.t[0] + cfg.pour_deg / cfg.rate_deg_s
+    move = run_closed_loop(ctrl, plant, B, cfg.pouring.translate_s)
+    pour = track_roll(ctrl, plant, B, 0.0, cfg.pouring.pour_deg, cfg.rate_deg_s, cfg.step_deg, cfg.hold_s)
+    moving = pour.t <= pour.t[0] + cfg.pouring.pour_deg / cfg.rate_deg_s
     return {"task": "pouring", "traces": {"pour": pour}, "move_t": move.t, "move_err_mm": move.err_pos_mm,
             "translation_mm": float(np.linalg.norm(A[:3, 3] - B[:3, 3]) * 1e3), "move_initial_mm": e0,
             "move_overshoot_mm": float(max(0.0, move.err_pos_mm.max() - e0)),
@@ -252,20 +280,19 @@ def run_tasks(cfg: TaskConfig, tasks: tuple[str, ...] = TASKS, workers: int | No
 
 
 def _door_lines(cfg: TaskConfig, d: dict[str, Any]) -> list[str]:
-    lines = ["## Door handle", "", f"Paper: {PAPER_TASKS['door']}.", "",
+    return ["## Door handle", "", f"Paper: {PAPER_TASKS['door']}.", "",
               (f"- turned {d['roll_reached_deg']:.1f}° of {d['turn_deg']:g}° against a "
-              f"{cfg.door_spring_Nm_per_rad:g} N·m/rad spring (holding {d['spring_torque_held_Nm']:.2f} N·m)"),
+              f"{cfg.door.door_spring_Nm_per_rad:g} N·m/rad spring (holding {d['spring_torque_held_Nm']:.2f} N·m)"),
               (f"- position deviation while turning: mean {d['turn_mean_pos_mm']:.2f} mm, max {d['turn_max_pos_mm']:.2f} mm; "
               f"non-roll orientation {d['turn_mean_tilt_deg']:.2f}° mean"),
               f"- after the hold: {d['hold_pos_mm']:.2f} mm, roll error {d['hold_roll_err_deg']:.2f}°",
-              (f"- pulled back {cfg.pull_mm:g} mm: final error {d['pull_final_mm']:.2f} mm / {d['pull_final_deg']:.2f}°, "
+              (f"- pulled back {cfg.door.pull_mm:g} mm: final error {d['pull_final_mm']:.2f} mm / {d['pull_final_deg']:.2f}°, "
               f"handle still at {d['pull_roll_deg']:.1f}°"), ""]
-    return lines
 
 
 def _lightbulb_lines(cfg: TaskConfig, b: dict[str, Any]) -> list[str]:
     lines = ["## Lightbulb", "", f"Paper: {PAPER_TASKS['lightbulb']}.", "",
-              (f"- tool-roll interval at the socket (PRA ≥ {cfg.pra_margin_deg:g}° inside its stops): "
+              (f"- tool-roll interval at the socket (PRA ≥ {cfg.lightbulb.pra_margin_deg:g}° inside its stops): "
               f"[{b['tool_roll_interval_deg'][0]:.0f}°, {b['tool_roll_interval_deg'][1]:.0f}°]"),
               f"- plan ({b['n_strokes']} strokes): " + "; ".join(b["plan"]),
               f"- bulb roll {b['bulb_roll_deg']:.1f}° of {b['bulb_roll_target_deg']:g}°",
@@ -281,13 +308,12 @@ def _lightbulb_lines(cfg: TaskConfig, b: dict[str, Any]) -> list[str]:
 
 
 def _pouring_lines(cfg: TaskConfig, p: dict[str, Any]) -> list[str]:
-    lines = ["## Water pouring", "", f"Paper: {PAPER_TASKS['pouring']}.", "",
-              (f"- {cfg.payload_kg:g} kg carried {p['translation_mm']:.0f} mm: overshoot {p['move_overshoot_mm']:.1f} mm, "
-              f"error after {cfg.translate_s:g} s {p['move_final_mm']:.2f} mm / {p['move_final_deg']:.2f}°"),
-              (f"- rolled {p['pour_roll_reached_deg']:.1f}° of {cfg.pour_deg:g}°: position deviation mean "
+    return ["## Water pouring", "", f"Paper: {PAPER_TASKS['pouring']}.", "",
+              (f"- {cfg.pouring.payload_kg:g} kg carried {p['translation_mm']:.0f} mm: overshoot {p['move_overshoot_mm']:.1f} mm, "
+              f"error after {cfg.pouring.translate_s:g} s {p['move_final_mm']:.2f} mm / {p['move_final_deg']:.2f}°"),
+              (f"- rolled {p['pour_roll_reached_deg']:.1f}° of {cfg.pouring.pour_deg:g}°: position deviation mean "
               f"{p['pour_mean_pos_mm']:.2f} mm, max {p['pour_max_pos_mm']:.2f} mm; non-roll orientation "
               f"{p['pour_mean_tilt_deg']:.2f}° mean; final {p['pour_final_pos_mm']:.2f} mm"), ""]
-    return lines
 
 
 _SECTIONS = {"door": _door_lines, "lightbulb": _lightbulb_lines, "pouring": _pouring_lines}
@@ -334,11 +360,6 @@ def tasks_report(cfg: TaskConfig, results: list[dict[str, Any]]) -> Report:
                   figures={"fig11_tasks.png": Plot(lambda plt: plot_tasks(results, plt))}, provenance=SOFT_ARM_MODELS)
 
 
-def write_tasks(cfg: TaskConfig, results: list[dict[str, Any]], out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`tasks_report` into ``out_dir``; the written files by name."""
-    return write_report(tasks_report(cfg, results), out_dir)
-
-
 # ----------------------------------------------------------------------------- command line
 def _arguments(p: Any) -> None:
     p.add_argument("--tasks", type=word_list, default=TASKS, help="comma-separated: door, lightbulb, pouring")
@@ -352,7 +373,6 @@ def _configure(args: Any) -> TaskConfig:
 
 
 COMMAND = ExperimentCommand(
-    "fig11_tasks", "The three roll-critical tasks of seed 000, Fig. 11, in simulation: door handle, lightbulb, pouring.",
-    "results/fig11_tasks", _configure,
-    lambda cfg, a: (cfg, run_tasks(cfg, tuple(a.tasks), workers=a.workers, progress=not a.no_progress)),
-    lambda res, out: write_tasks(*res, out), "tasks.md", _arguments)
+    "fig11_tasks", __doc__, _configure,
+    lambda cfg, a: (cfg, run_tasks(cfg, tuple(a.tasks), **run_options(a))),
+    lambda res: tasks_report(*res), "tasks.md", _arguments)

@@ -31,7 +31,7 @@ from ..sim.hpn_plant import HPNPlant, make_plant
 from ..sim.mocap import noisy_pose
 from .cli_args import ExperimentCommand, build_config, given, positive_int
 from .common import ProtocolConfig
-from .output import Plot, Report, Table, markdown_table, write_report
+from .output import Plot, Report, Table, markdown_table
 
 INPUTS = ("Px", "Py", "Pz")
 _CHAMBER = {"Px": [1], "Py": [2], "Pz": [0, 1, 2, 3]}  # chambers raised, azimuth order [0, 90, 180, 270]°
@@ -242,15 +242,12 @@ def fig5_report(result: IdentificationResult) -> Report:
                   figures={"fig5_identification.png": Plot(lambda plt: plot_fig5(result, plt))})
 
 
-def write_fig5(result: IdentificationResult, out_dir: str | Path, model_file: Path | None = None,
-               command: str = "") -> dict[str, Path]:
-    """Write :func:`fig5_report` into ``out_dir``; rewrite ``model_file`` (if given) with the
-    identified slopes, naming ``command`` as their origin. The written files by name."""
-    paths = write_report(fig5_report(result), out_dir)
-    if model_file is not None:
-        model_file.write_text(actuation_jacobian_document(result, command), encoding="utf-8")
-        paths[model_file.name] = model_file
-    return paths
+def rewrite_model_file(result: IdentificationResult, command: str, path: Path | None = None) -> Path:
+    """Write the identified slopes into ``path`` (default: the packaged
+    ``models/hpn_actuation_jacobian.yaml``), naming ``command`` as their origin."""
+    path = default_model_file() if path is None else path
+    path.write_text(actuation_jacobian_document(result, command), encoding="utf-8")
+    return path
 
 
 def default_model_file() -> Path:
@@ -265,10 +262,12 @@ def _arguments(p: Any) -> None:
     p.add_argument("--dry-run", action="store_true", help="do not rewrite the model file (implied by --quick)")
 
 
-def _run(cfg: IdentificationConfig, args: Any) -> tuple[IdentificationResult, Path | None, str]:
-    command = f"python experiments/fig5_identification.py --seed {cfg.seed} --settle {cfg.settle_s:g}"
-    model = None if (args.dry_run or args.quick) else default_model_file()
-    return run_fig5(cfg), model, command
+def _run(cfg: IdentificationConfig, args: Any) -> IdentificationResult:
+    result = run_fig5(cfg)
+    if not (args.dry_run or args.quick):
+        command = f"python experiments/fig5_identification.py --seed {cfg.seed} --settle {cfg.settle_s:g}"
+        print(f"rewrote {rewrite_model_file(result, command)}")
+    return result
 
 
 def markdown_fig5(result: IdentificationResult) -> str:
@@ -281,7 +280,5 @@ def markdown_fig5(result: IdentificationResult) -> str:
 
 
 COMMAND = ExperimentCommand(
-    "fig5_identification", "Fig. 5: identify the actuation Jacobian J_a on the simulated plant and write it to models/.",
-    "results/fig5", lambda a: build_config(IdentificationConfig, a, **given(a, settle_s="settle", frames="frames")),
-    _run, lambda res, out: write_fig5(res[0], out, res[1], res[2]), "fig5_identification.md", _arguments,
-    parallel=False)
+    "fig5_identification", __doc__,
+    lambda a: build_config(IdentificationConfig, a, **given(a, settle_s="settle", frames="frames")), _run, fig5_report, "fig5_identification.md", _arguments, parallel=False)

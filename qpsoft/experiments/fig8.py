@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -26,10 +25,10 @@ import numpy as np
 from .. import lie
 from ..control.controller import PRESETS, get_preset
 from ..errors import InputError
-from .cli_args import ExperimentCommand, build_config, float_list, given, positive_int, word_list
+from .cli_args import ExperimentCommand, build_config, float_list, given, positive_int, run_options
 from .common import INITIAL_POSE, InitialState, SoftArmProtocol, parallel_map, regulate, settle_at, start_from
 from .metrics import mean_std, overshoot
-from .output import SOFT_ARM_MODELS, Plot, Report, Table, write_report
+from .output import SOFT_ARM_MODELS, Plot, Report, Table
 
 #: Representative target: this offset [mm] (world) and roll [deg] about the tool axis from the start.
 FIG8_OFFSET_MM = (-200.0, 0.0, 0.0)
@@ -68,14 +67,13 @@ class Fig8Config(SoftArmProtocol):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.n_trials < 1:
-            raise InputError("n_trials must be >= 1")
         for p in self.presets:
             get_preset(p)
+        if self.n_trials < 1 or not 0.0 < self.eval_s <= self.duration_s:
+            raise InputError(f"n_trials >= 1 and 0 < eval_s <= duration_s are required, got {self.n_trials}, "
+                             f"{self.eval_s}, {self.duration_s}")
         if any(not (0.0 <= m <= 1.0) for m in self.payloads_kg):
             raise InputError("payloads must lie in [0, 1] kg")
-        if not 0.0 < self.eval_s <= self.duration_s:
-            raise InputError("eval_s must lie in (0, duration_s]")
 
 
 def _condition_key(preset: str, payload_kg: float) -> str:
@@ -227,25 +225,20 @@ def fig8_report(result: Fig8Result) -> Report:
                   figures={"fig8.png": Plot(lambda plt: plot_fig8(result, plt))}, provenance=SOFT_ARM_MODELS)
 
 
-def write_fig8(result: Fig8Result, out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`fig8_report` into ``out_dir``; the written files by name."""
-    return write_report(fig8_report(result), out_dir)
-
-
 # ----------------------------------------------------------------------------- command line
 def _arguments(p: Any) -> None:
     p.add_argument("--trials", type=positive_int, default=None, help="trials per condition (noise seeds; paper: 10)")
-    p.add_argument("--presets", type=word_list, default=None, help="comma-separated presets for panel (a)")
+    p.add_argument("--presets", nargs="+", default=None, choices=list(PRESETS), help="presets of panel (a) (default: all)")
     p.add_argument("--payloads", type=float_list, default=None, help="comma-separated payloads [kg] for panel (b)")
     p.add_argument("--duration", type=float, default=None, help="regulation time per trial [s] (default 30)")
 
 
 def _configure(args: Any) -> Fig8Config:
-    return build_config(Fig8Config, args, **given(args, n_trials="trials", presets="presets",
-                                                  payloads_kg="payloads", duration_s="duration"))
+    presets = {"presets": tuple(args.presets)} if args.presets else {}
+    return build_config(Fig8Config, args, **presets, **given(args, n_trials="trials", payloads_kg="payloads",
+                                                             duration_s="duration"))
 
 
 COMMAND = ExperimentCommand(
-    "fig8", "Reproduce Fig. 8 of seed 000: repeated regulation at one representative target (200 mm, 60° roll).",
-    "results/fig8", _configure, lambda cfg, a: run_fig8(cfg, workers=a.workers, progress=not a.no_progress),
-    write_fig8, "fig8.md", _arguments)
+    "fig8", __doc__, _configure, lambda cfg, a: run_fig8(cfg, **run_options(a)),
+    fig8_report, "fig8.md", _arguments)

@@ -18,7 +18,6 @@ orientation error = angle between the true and the commanded tool axis, and the 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -27,10 +26,10 @@ from .. import lie
 from ..control.controller import get_preset
 from ..control.planning import RollPlan
 from ..errors import InputError
-from .cli_args import ExperimentCommand, build_config, given, positive_int
+from .cli_args import ExperimentCommand, build_config, given, positive_int, run_options
 from .common import INITIAL_POSE, SoftArmProtocol, parallel_map, settle_at, start_from
 from .metrics import mean_std
-from .output import SOFT_ARM_MODELS, Plot, Report, Table, markdown_table, write_report
+from .output import SOFT_ARM_MODELS, Plot, Report, Table, markdown_table
 from .roll import check_roll_fits, roll_and_tilt, rolled, track_roll
 
 PAPER_FIG9: dict[str, float] = {"roll_deg": 180.0, "mean_pos_mm": 4.8, "mean_nonroll_deg": 1.0}
@@ -49,8 +48,8 @@ class RollConfig(SoftArmProtocol):
     n_trials: int = 3
     preset: str = "full"
 
-    QUICK: ClassVar[dict[str, Any]] = {"phi_from_deg": -30.0, "phi_to_deg": 30.0, "rate_deg_s": 6.0, "n_trials": 1, "hold_s": 2.0,
-             "settle_s": 30.0}
+    QUICK: ClassVar[dict[str, Any]] = {"phi_from_deg": -30.0, "phi_to_deg": 30.0, "rate_deg_s": 6.0, "n_trials": 1,
+                                       "hold_s": 2.0, "settle_s": 30.0}
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -162,11 +161,6 @@ def fig9_report(result: RollResult) -> Report:
                   figures={"fig9.png": Plot(lambda plt: plot_fig9(result, plt))}, provenance=SOFT_ARM_MODELS)
 
 
-def write_fig9(result: RollResult, out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`fig9_report` into ``out_dir``; the written files by name."""
-    return write_report(fig9_report(result), out_dir)
-
-
 # ----------------------------------------------------------------------------- command line
 def _arguments(p: Any) -> None:
     p.add_argument("--trials", type=positive_int, default=None, help="sweeps (noise seeds; default 3)")
@@ -184,6 +178,5 @@ def _configure(args: Any) -> RollConfig:
 
 
 COMMAND = ExperimentCommand(
-    "fig9_roll", "Reproduce Fig. 9 of seed 000: a time-indexed 180° tool roll with the other five DoFs regulated.",
-    "results/fig9", _configure, lambda cfg, a: run_fig9(cfg, workers=a.workers, progress=not a.no_progress),
-    write_fig9, "fig9.md", _arguments)
+    "fig9_roll", __doc__, _configure, lambda cfg, a: run_fig9(cfg, **run_options(a)),
+    fig9_report, "fig9.md", _arguments)

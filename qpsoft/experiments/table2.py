@@ -7,7 +7,7 @@ plant there with the full framework; every trial is reset to that state, so tria
 and can run in parallel, and the result is bit-identical whatever the number of workers. Each target
 has its own noise seed, shared by the four presets (a paired comparison).
 
-Outputs (:func:`write_table2`): ``trials.csv`` (every trial's metrics), ``curves.csv`` (every error
+Outputs (:func:`table2_report`): ``trials.csv`` (every trial's metrics), ``curves.csv`` (every error
 time series), ``table2.json`` and ``table2.md`` (our table beside the paper's), ``fig7b.png``
 (across-target mean error curves, the paper's Fig. 7(b)).
 """
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -25,7 +24,7 @@ from .. import lie
 from ..control.controller import PRESETS, SolverConfig, get_preset
 from ..control.runner import run_closed_loop
 from ..errors import InputError
-from .cli_args import ExperimentCommand, build_config, given, positive_int
+from .cli_args import ExperimentCommand, build_config, given, positive_int, run_options
 from .common import (
     INITIAL_POSE,
     PLANTS,
@@ -39,7 +38,7 @@ from .common import (
     start_from,
 )
 from .metrics import mean_std, threshold_time, trial_metrics
-from .output import Plot, Report, Table, write_report
+from .output import Plot, Report, Table
 
 #: Table II of seed 000 (mean overshoot, steady state mean ± std, thresholds [s], failures of 30).
 PAPER_TABLE2: dict[str, dict[str, Any]] = {
@@ -69,14 +68,11 @@ class Table2Config(SoftArmProtocol):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.n_targets < 1:
-            raise InputError("n_targets must be >= 1")
         for p in self.presets:
             get_preset(p)
-        if self.regulation_s < 5.0:
-            raise InputError("regulation_s must be >= 5 s (the steady-state window)")
-        if self.return_s < 0.0:
-            raise InputError("return_s must be >= 0 s")
+        if self.n_targets < 1 or self.regulation_s < 5.0 or self.return_s < 0.0:
+            raise InputError(f"n_targets >= 1, regulation_s >= 5 s (the steady-state window) and return_s >= 0 s "
+                             f"are required, got {self.n_targets}, {self.regulation_s}, {self.return_s}")
 
 
 def sample_targets(cfg: Table2Config) -> list[np.ndarray]:
@@ -264,11 +260,6 @@ def table2_report(result: Table2Result) -> Report:
                   figures={"fig7b.png": Plot(lambda plt: plot_fig7b(result, plt))})
 
 
-def write_table2(result: Table2Result, out_dir: str | Path) -> dict[str, Path]:
-    """Write :func:`table2_report` into ``out_dir``; the written files by name."""
-    return write_report(table2_report(result), out_dir)
-
-
 # ----------------------------------------------------------------------------- command line
 def _arguments(p: Any) -> None:
     p.add_argument("--targets", type=positive_int, default=None, help="number of targets (paper: 30)")
@@ -292,9 +283,7 @@ def _configure(args: Any) -> Table2Config:
 def _run(cfg: Table2Config, args: Any) -> Table2Result:
     print(f"Table II: {cfg.n_targets} targets × {len(cfg.presets)} presets on the '{cfg.plant}' plant "
           f"(seed {cfg.seed}, IK {cfg.solvers.ik}, allocation {cfg.solvers.allocation})")
-    return run_table2(cfg, workers=args.workers, progress=not args.no_progress)
+    return run_table2(cfg, **run_options(args))
 
 
-COMMAND = ExperimentCommand("table2", "Reproduce Table II of seed 000 (4 presets × workspace targets) and Fig. 7(b) "
-                            "on the simulated robot.", "results/table2", _configure, _run, write_table2, "table2.md",
-                            _arguments)
+COMMAND = ExperimentCommand("table2", __doc__, _configure, _run, table2_report, "table2.md", _arguments)
