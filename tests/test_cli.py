@@ -90,3 +90,14 @@ def test_table2_usage_error_is_one_line_with_status_2(capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["qpsoft table2: error: argument --targets: 'zero' is not an integer"]
+
+
+def test_a_quick_run_writes_every_output_and_prints_the_summary(capsys, tmp_path):
+    from qpsoft.experiments import aerial_design
+    from qpsoft.experiments.cli_args import run_command
+
+    assert run_command(aerial_design.COMMAND, ["--quick", "--no-progress", "--seed", "1", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "# Delta design optimization" in out and "wrote" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["design.json", "design.md", "design.png"]
+    assert json.loads((tmp_path / "design.json").read_text())["seed"] == 1
