@@ -24,11 +24,12 @@ from ..control.params import ControlParams
 from ..control.runner import run_closed_loop
 from ..errors import InputError
 from ..params import ModelReader, model_path
-from ..robots.hpn import HPNArm
+from ..robots.hpn import HPNArm, load_hpn_params
 from .progress import progress_bar
 
-#: Common initial pose of the System S protocols (seed 000, Sec. V-A), user units [mm, deg].
-INITIAL_POSE = (0.0, 450.0, 300.0, -90.0, 0.0, 0.0)
+#: Common initial pose of the System S protocols (seed 000, Sec. V-A), user units [mm, deg]: the
+#: ``initial_pose`` of ``models/hpn_arm.yaml``.
+INITIAL_POSE: tuple[float, ...] = tuple(float(v) for v in load_hpn_params().initial_user_pose)
 #: System A's control file: controller settings and the ``experiments`` protocol constants.
 AERIAL_CONTROL_FILE = "delta_omav_control.yaml"
 #: Hover position [m] of the System A base at the start of every protocol (F_W).
