@@ -20,7 +20,8 @@ from qpsoft.control.aerial import (
     servo_velocity_commands,
 )
 from qpsoft.errors import InputError, ModelFileError, UnknownSolverError, UnreachableError
-from qpsoft.experiments.aerial import CubeTrajectory, simulate
+from qpsoft.experiments.aerial_sim import simulate
+from qpsoft.experiments.trajectories import CubeTrajectory
 from qpsoft.lie import exp_so3, log_so3, rot_y
 from qpsoft.robots.aerial_dynamics import ArmDynamics
 from qpsoft.interface import AerialMeasurement
