@@ -23,12 +23,24 @@ delta:
   mount_rotation_x_deg: {value: 180.0, source: paper, reason: "Sec. II: F_D is rotated pi about the x axis of F_B"}
 
 masses:
-  delta_base_kg: {value: 0.46, source: paper, reason: "technical report: manipulator mounting base (rigid on the vehicle)"}
-  proximal_kg: {value: 0.06, source: paper, reason: "technical report: aluminium proximal link, each"}
-  platform_kg: {value: 0.125, source: paper, reason: "technical report: end-effector platform"}
-  distal_kg: {value: 0.010, source: paper, reason: "Sec. II-B: distal links 10 g (rod pair of one chain)"}
-  elbow_kg: {value: 0.005, source: assumed, reason: "Sec. II-B calls elbow parts small; a machined hinge block"}
-  wrist_kg: {value: 0.005, source: assumed, reason: "Sec. II-B calls wrist parts small; a machined hinge block"}
+  # Sec. IV-B.2 states three totals: assembly with mounting base 0.72 kg, 0.28 kg of it moving, and the
+  # 4.1 kg flying robot; and Sec. II-B the distal links' 10 g. The split of the rest between parts is ours.
+  paper_manipulator_kg: {value: 0.72, source: paper,
+    reason: "Sec. IV-B.2: complete manipulator assembly including the mounting base weighs 0.72 kg"}
+  paper_moving_kg: {value: 0.28, source: paper,
+    reason: "Sec. IV-B.2: of the 0.72 kg only 0.28 kg is moving relative to the base"}
+  delta_base_kg: {value: 0.44, source: assumed,
+    reason: "the paper's 0.72 kg assembly less its 0.28 kg moving part; holds the three servos (82 g each, public data sheet) and the mounting plate"}
+  proximal_kg: {value: 0.045, source: assumed,
+    reason: "apportionment of the paper's 0.28 kg moving mass: machined aluminium link with horn clamp, each"}
+  platform_kg: {value: 0.091, source: assumed,
+    reason: "apportionment of the paper's 0.28 kg moving mass: end-effector plate with its tool, the remainder after links and hinge blocks"}
+  distal_kg: {value: 0.010, source: paper,
+    reason: "Sec. II-B: distal links 10 g; read as the rod pair of one chain (the paper does not say per rod or per pair)"}
+  elbow_kg: {value: 0.004, source: assumed,
+    reason: "apportionment of the paper's 0.28 kg moving mass: Sec. II-B calls elbow parts small; a machined hinge block"}
+  wrist_kg: {value: 0.004, source: assumed,
+    reason: "apportionment of the paper's 0.28 kg moving mass: Sec. II-B calls wrist parts small; a machined hinge block"}
   proximal_com_fraction: {value: 0.4, source: assumed,
     reason: "proximal CoM along the link, nearer the servo horn (tapered link with horn clamp)"}
   proximal_width_m: {value: 0.03, source: assumed, reason: "link cross-section for its box inertia"}
@@ -39,8 +51,10 @@ masses:
     reason: "CoM of elbow/wrist blocks off their hinge axis (the small CoM shift Sec. II-B neglects)"}
 
 vehicle:
-  mass_kg: {value: 4.585, source: public, reason: "omnidirectional tilt-rotor hexacopter model, airframe with tilt units"}
-  inertia_kgm2: {value: [0.0689, 0.0431, 0.105], source: public, reason: "principal inertia diag(xx, yy, zz) about the CoG"}
+  mass_kg: {value: 4.1, source: paper,
+    reason: "Sec. IV-B.2: 4.1 kg flying robot, without the manipulator: 0.28 / (4.1 + 0.72) = 5.8 % matches the paper's 'less than 6 %' moving share, 0.28 / 4.1 = 6.8 % would not"}
+  inertia_kgm2: {value: [0.0616, 0.0385, 0.0939], source: assumed,
+    reason: "principal inertia diag(xx, yy, zz) about the CoG of a public tilt-rotor hexacopter model (0.0689, 0.0431, 0.105 at 4.585 kg) scaled by 4.1 / 4.585, i.e. the same mass distribution at the paper's mass"}
   arm_length_m: {value: 0.300, source: public, reason: "distance from CoG to each tilt unit"}
   arm_yaw_offset_deg: {value: 30.0, source: public, reason: "tilt units at yaw 30 + k*60 deg"}
   thrust_constant: {value: 7.2e-6, source: public, reason: "rotor thrust k_f in N/(rad/s)^2"}
@@ -71,6 +85,30 @@ servo:
   ki_Nm_per_rad_s: {value: 20.0, source: assumed, reason: "internal integral gain removing the gravity sag in ~1 s"}
   kd_Nms_per_rad: {value: 0.3, source: assumed, reason: "internal derivative gain, about critical damping with the reflected inertia"}
   viscous_Nms_per_rad: {value: 0.02, source: assumed, reason: "gear-train viscous friction"}
+  gear_ratio: {value: 212.6, source: public, reason: "XM430-W210 reduction ratio 212.6:1 (ROBOTIS data sheet)"}
+
+truth:
+  # The higher-fidelity arm that plays the measured coupling wrench (qpsoft.sim.delta_truth); no controller
+  # model reads these keys. Masses come from the masses section; these give their distribution.
+  proximal_outer_radius_m: {value: 0.006, source: assumed,
+    reason: "proximal link as a machined aluminium tube of 12 mm outer diameter (Sec. IV-B.2: machined aluminium)"}
+  proximal_inner_radius_m: {value: 0.0045, source: assumed, reason: "tube bore: 1.5 mm wall"}
+  proximal_hub_fraction: {value: 0.2, source: assumed,
+    reason: "share of the proximal mass in the servo-horn clamp at the shoulder; with the tube it puts the CoM at 0.4 l_P"}
+  proximal_hub_radius_m: {value: 0.012, source: assumed, reason: "horn clamp as a 24 mm disc about the servo axis"}
+  rod_outer_radius_m: {value: 0.003, source: assumed,
+    reason: "distal rods as hollow carbon tubes (Sec. IV-B.2) of 6 mm outer diameter, two per chain"}
+  rod_inner_radius_m: {value: 0.002, source: assumed, reason: "carbon tube bore: 1 mm wall"}
+  hinge_block_size_m: {value: [0.012, 0.052, 0.012], source: assumed,
+    reason: "elbow and wrist blocks as aluminium boxes spanning the 4 cm rod spacing plus two bearing housings"}
+  passive_viscous_Nms_per_rad: {value: 1.0e-5, source: assumed,
+    reason: "viscous drag of a small sealed ball bearing (Sec. IV-B.2: passive joints on ball bearings, minimal friction)"}
+  passive_coulomb_Nm: {value: 2.0e-4, source: assumed,
+    reason: "running torque of a small sealed ball bearing under a few newtons (seal drag dominates the rolling friction)"}
+  friction_smoothing_rad_s: {value: 0.05, source: assumed,
+    reason: "Coulomb friction as tanh(v / 0.05 rad/s): smooth through zero velocity, saturated for any real motion"}
+  closure_half_length_m: {value: 0.01, source: assumed,
+    reason: "a wrist hinge closed onto the platform as two coincident points 1 cm either side of the bar centre on its axis"}
 
 environment:
   gravity_m_s2: {value: 9.81, source: assumed, reason: "standard gravity"}

@@ -44,7 +44,9 @@ def test_body_sets(both) -> None:
         assert sum(n.startswith(kind) for n in names) == 3
     # simplified lumps elbows and wrists and drops the distal links
     assert comp.moving_mass() - simp.moving_mass() == pytest.approx(3 * 0.010)
-    assert simp.moving_mass() == pytest.approx(3 * (0.06 + 0.005) + 0.125 + 3 * 0.005)
+    # the complete set carries the paper's 0.28 kg moving mass (Sec. IV-B.2)
+    assert comp.moving_mass() == pytest.approx(0.28)
+    assert simp.moving_mass() == pytest.approx(3 * (0.045 + 0.004) + 0.091 + 3 * 0.004)
 
 
 def test_matches_pinocchio_newton_euler(arm: ArmDynamics) -> None:

@@ -1,0 +1,249 @@
+"""Independent truth for the coupling wrench δ: Pinocchio's closed delta chain (seed 001, Sec. II-B, IV-B.2).
+
+The controller's models (:mod:`qpsoft.robots.aerial_dynamics`) move a handful of lumped bodies along
+closed-form kinematics. This module plays the measured arm instead: every link of the real mechanism is
+its own body of a Pinocchio tree built from a URDF, and the loops are closed by constraints.
+
+Mechanism, per chain i (axis t_i tangential, e_i radial, γ_i = 0, 2π/3, 4π/3):
+
+* servo joint about t_i at the shoulder r_B e_i (angle −q_i, as in Sec. II-A.2), the motor rotor on
+  the same axis turning N times as fast (gear ratio N, rotor inertia J_r);
+* proximal link: aluminium tube with a horn clamp at the shoulder;
+* elbow block: revolute about t_i at the elbow; its bar along t_i carries two distal rods at ±s/2;
+* two distal rods (hollow carbon tubes), each hinged on the elbow block about the bar normal h_i;
+  rod "a" carries the wrist block (hinged about h_i), rod "b" closes the parallelogram on it (3D point);
+* wrist block: revolute about t_i onto the platform; chain 1's is a tree joint, chains 2 and 3 close
+  onto the platform as two coincident points on the wrist axis.
+
+Six revolute joints per parallelogram, as the paper builds them. Passive joints carry viscous + Coulomb
+friction τ_f = c_v v + c_c tanh(v / v_s).
+
+Solution, with the base and servo motion prescribed (the servos impose q, q̇, q̈):
+
+* loop closure c(x) = 0 fixes the passive coordinates; J_c v = 0 and J_c a + γ = 0 their rates and
+  accelerations (J_c the constraint Jacobian, γ its drift, least squares for the redundant rows);
+* the tree's inverse dynamics (RNEA) τ = M a + h, and the constraint forces λ from the passive rows
+  J_{c,p}ᵀ λ = τ_p + τ_f;
+* δ = −τ_base (the base rows: the wrench the arm exerts on the vehicle, about the F_B origin in F_B
+  coordinates, Eq. 9 sign) and the servo load τ_D = −(τ_servo − J_{c,s}ᵀ λ) [N m].
+
+Every constraint joins two bodies that both move with the base, so J_c has zero base columns and δ is
+the arm's momentum balance alone: friction and internal forces change τ_D, never δ. The base rows of
+the rotors' motion are in δ (the controller's models leave the rotors out).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError
+from ..lie import as_rotation, rot_y, rot_z
+from ..params import ModelReader, model_path, models_dir
+from ..robots.delta import GAMMA, MODEL_FILE
+from .delta_urdf import URDF_FILE, TruthGeometry, delta_urdf
+
+CHAINS = range(3)
+
+
+@dataclass(frozen=True)
+class TruthResult:
+    """One evaluation of the truth.
+
+    Attributes:
+        delta: wrench (6,) [N, N m] of the arm on the vehicle, about the F_B origin, in F_B (as ``ArmDynamics``).
+        tau_D: servo output torques (3,) [N m] the arm's links need (friction included, rotor excluded).
+        rotor_torque: torque (3,) [N m] at each motor shaft to spin its rotor.
+        residual: largest loop-closure error: position [m], velocity [m/s], acceleration [m/s²].
+    """
+
+    delta: np.ndarray
+    tau_D: np.ndarray
+    rotor_torque: np.ndarray
+    residual: dict[str, float] = field(default_factory=dict)
+
+
+def _checked(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        raise InputError(f"{name} must be a finite array of shape {shape}, got {np.asarray(value).tolist()}")
+    return arr
+
+
+class DeltaTruth:
+    """The closed delta chain as a Pinocchio model; see the module docstring for the equations.
+
+    Args:
+        geometry: kinematics, mass properties, rotor and friction of the arm (:class:`TruthGeometry`).
+        gravity: standard gravity [m/s²], along −z of the world.
+    """
+
+    def __init__(self, geometry: TruthGeometry, gravity: float = 9.81) -> None:
+        if not (math.isfinite(gravity) and gravity >= 0.0):
+            raise InputError(f"gravity must be finite and >= 0 m/s², got {gravity}")
+        self.geometry = geometry
+        self.model = pin.buildModelFromXML(delta_urdf(geometry), pin.JointModelFreeFlyer())
+        self.model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
+        self.data = self.model.createData()
+        self._index()
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> DeltaTruth:
+        """The arm with every link's own inertia (``truth`` section of the model file)."""
+        return cls(TruthGeometry.from_yaml(path), _gravity(path))
+
+    @classmethod
+    def lumped(cls, path: str | os.PathLike[str] | None = None) -> DeltaTruth:
+        """The same mechanism carrying the complete ``ArmDynamics`` bodies, no rotors, no friction.
+
+        With ``delta.rod_spacing_m`` = 0 and point-like hinge blocks in the file, its δ is the complete
+        model's exactly: the cross-check of both codes.
+        """
+        return cls(TruthGeometry.lumped(path), _gravity(path))
+
+    @classmethod
+    def from_urdf_file(cls, urdf: str | os.PathLike[str], geometry: TruthGeometry, gravity: float = 9.81) -> DeltaTruth:
+        """The model read back from a URDF file written by :func:`write_urdf` (same ``geometry``)."""
+        truth = cls.__new__(cls)
+        truth.geometry = geometry
+        truth.model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+        truth.model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
+        truth.data = truth.model.createData()
+        truth._index()
+        return truth
+
+    def __repr__(self) -> str:
+        return f"DeltaTruth(bodies={self.model.nbodies - 1}, nv={self.model.nv}, moving mass={self.moving_mass():.4f} kg)"
+
+    # ------------------------------------------------------------------ model bookkeeping
+    def _index(self) -> None:
+        m = self.model
+        self._v = {m.names[j]: m.joints[j].idx_v for j in range(2, m.njoints)}
+        self._q = {m.names[j]: m.joints[j].idx_q for j in range(2, m.njoints)}
+        self._servo = [self._v[f"servo{i + 1}"] for i in CHAINS]
+        self._rotor = [self._v[f"rotor{i + 1}"] for i in CHAINS]
+        active = set(range(6)) | set(self._servo) | set(self._rotor)
+        self._passive = [k for k in range(m.nv) if k not in active]
+        self._active = sorted(active)
+        pairs = [(f"rod{i + 1}b_tip", f"wrist{i + 1}_pin_b") for i in CHAINS]
+        pairs += [(f"wrist{i + 1}_axis_{s}", f"platform_axis{i + 1}_{s}") for i in (1, 2) for s in "pm"]
+        self.closures = [(m.getFrameId(a), m.getFrameId(b)) for a, b in pairs]
+
+    def moving_mass(self) -> float:
+        """Mass [kg] of the bodies that move relative to the vehicle."""
+        return float(sum(self.model.inertias[j].mass for j in range(2, self.model.njoints)))
+
+    # ------------------------------------------------------------------ loop closure
+    def configuration(self, R_B: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Tree coordinates [m, quaternion, rad] with the loops closed at servo angles q [rad]."""
+        g = self.geometry
+        x = pin.neutral(self.model)
+        x[3:7] = pin.Quaternion(R_B).coeffs()
+        p = g.delta.fk(q)
+        for i in CHAINS:
+            gam = GAMMA[i]
+            e, t = rot_z(gam)[:, 0], rot_z(gam)[:, 1]
+            R_prox = rot_z(gam) @ rot_y(-q[i])
+            elbow = g.delta.r_B * e + g.delta.l_P * R_prox[:, 0]
+            n = (p + g.delta.r_T * e - elbow) / g.delta.l_D  # Eq. (1): rod direction, elbow to wrist
+            b_loc = R_prox.T @ (n - (n @ t) * t)
+            alpha = math.atan2(-b_loc[2], b_loc[0])  # elbow block about t_i
+            beta = math.atan2(n @ t, math.hypot(b_loc[0], b_loc[2]))  # rods about the bar normal h_i
+            c = i + 1
+            for name, angle in ((f"servo{c}", -q[i]), (f"rotor{c}", -g.gear_ratio * q[i]), (f"elbow{c}", alpha),
+                                (f"rod{c}a", beta), (f"rod{c}b", beta), (f"wrist{c}", -beta)):
+                x[self._q[name]] = angle
+            if i == 0:
+                x[self._q["platform"]] = q[0] - alpha
+        return x
+
+    def _closure(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Stacked loop-closure error c(x) [m] and its Jacobian J_c (LOCAL_WORLD_ALIGNED points)."""
+        m, d = self.model, self.data
+        pin.forwardKinematics(m, d, x)
+        pin.computeJointJacobians(m, d, x)
+        pin.updateFramePlacements(m, d)
+        c, J = [], []
+        for fa, fb in self.closures:
+            c.append(d.oMf[fa].translation - d.oMf[fb].translation)
+            J.append(pin.getFrameJacobian(m, d, fa, pin.LOCAL_WORLD_ALIGNED)[:3]
+                     - pin.getFrameJacobian(m, d, fb, pin.LOCAL_WORLD_ALIGNED)[:3])
+        return np.concatenate(c), np.vstack(J)
+
+    def _drift(self, x: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Relative classical acceleration of the closure points [m/s²]: J_c a + γ."""
+        m, d = self.model, self.data
+        pin.forwardKinematics(m, d, x, v, a)
+        pin.updateFramePlacements(m, d)
+        acc = lambda f: pin.getFrameClassicalAcceleration(m, d, f, pin.LOCAL_WORLD_ALIGNED).linear  # noqa: E731
+        return np.concatenate([acc(fa) - acc(fb) for fa, fb in self.closures])
+
+    def _passive_solve(self, J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """Passive rates from J_{c,p} y = rhs; the redundant rows of the overconstrained loops are consistent."""
+        return np.linalg.lstsq(J[:, self._passive], rhs, rcond=1e-10)[0]
+
+    def motion(self, R_B: Any, v_B: Any, a_B: Any, omega: Any, domega: Any, q: Any, qd: Any,
+               qdd: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
+        """Tree coordinates, velocity, acceleration and the closure residuals for one prescribed motion."""
+        R_B = as_rotation(R_B, "R_B")
+        v_B, a_B, w, dw, q, qd, qdd = (_checked(k, val, (3,)) for k, val in (
+            ("v_B", v_B), ("a_B", a_B), ("omega", omega), ("domega", domega), ("q", q), ("qd", qd), ("qdd", qdd)))
+        x = self.configuration(R_B, q)
+        c, J = self._closure(x)
+        v, a = np.zeros(self.model.nv), np.zeros(self.model.nv)
+        v_loc = R_B.T @ v_B
+        v[:6], a[:6] = np.r_[v_loc, w], np.r_[R_B.T @ a_B - np.cross(w, v_loc), dw]  # free-flyer: d/dt local twist
+        for i in CHAINS:
+            v[self._servo[i]], a[self._servo[i]] = -qd[i], -qdd[i]
+            v[self._rotor[i]], a[self._rotor[i]] = -self.geometry.gear_ratio * qd[i], -self.geometry.gear_ratio * qdd[i]
+        v[self._passive] = self._passive_solve(J, -J @ v)
+        a[self._passive] = self._passive_solve(J, -self._drift(x, v, a))
+        residual = {"position_m": float(np.max(np.abs(c))), "velocity_m_s": float(np.max(np.abs(J @ v))),
+                    "acceleration_m_s2": float(np.max(np.abs(self._drift(x, v, a))))}
+        return x, v, a, residual
+
+    # ------------------------------------------------------------------ dynamics
+    def coupling_wrench(self, R_B: Any, v_B: Any, a_B: Any, omega: Any, domega: Any, q: Any, qd: Any,
+                        qdd: Any) -> TruthResult:
+        """δ on the vehicle and the servo loads for a prescribed base and servo motion.
+
+        Args:
+            R_B: base attitude W_R_B; v_B, a_B: world velocity [m/s] and acceleration [m/s²] of the F_B origin
+                (its position does not matter in uniform gravity).
+            omega, domega: base body rate [rad/s] and its derivative [rad/s²], in F_B.
+            q, qd, qdd: servo angles [rad], rates [rad/s] and accelerations [rad/s²].
+
+        Raises:
+            InputError: an argument has the wrong shape or a non-finite entry (named in the message).
+        """
+        x, v, a, residual = self.motion(R_B, v_B, a_B, omega, domega, q, qd, qdd)
+        tau = pin.rnea(self.model, self.data, x, v, a)  # τ = M a + h of the open tree
+        _, J = self._closure(x)
+        p = self._passive
+        lam = np.linalg.lstsq(J[:, p].T, tau[p] + self.geometry.friction.torque(v[p]), rcond=1e-10)[0]
+        servo = tau - J.T @ lam
+        return TruthResult(delta=-tau[:6], tau_D=-servo[self._servo], rotor_torque=-tau[self._rotor],
+                           residual=residual)
+
+    def static_wrench(self, R_B: Any, q: Any) -> np.ndarray:
+        """δ [N, N m] of the arm held still in hover (zero base and servo motion)."""
+        z = np.zeros(3)
+        return self.coupling_wrench(R_B, z, z, z, z, q, z, z).delta
+
+
+def _gravity(path: str | os.PathLike[str] | None) -> float:
+    return ModelReader(model_path(MODEL_FILE) if path is None else path).scalar("environment.gravity_m_s2", positive=True)
+
+
+def write_urdf(folder: str | os.PathLike[str] | None = None, path: str | os.PathLike[str] | None = None) -> Path:
+    """Write the truth's URDF (from the model file ``path``) into ``folder`` (default: ``models/``)."""
+    out = Path(models_dir() if folder is None else folder) / URDF_FILE
+    out.write_text(delta_urdf(TruthGeometry.from_yaml(path)), encoding="utf-8")
+    return out
+
