@@ -30,7 +30,7 @@ def _run(plant: AerialPlant, cmd: AerialCommand, n: int, **kw) -> None:
 def test_rate_and_model(plant: AerialPlant) -> None:
     assert plant.dt == pytest.approx(1 / 400)
     assert plant.arm.model == "complete"
-    assert plant.base_mass == pytest.approx(4.585 + 0.46)
+    assert plant.base_mass == pytest.approx(4.1 + 0.44)  # vehicle and delta base (Sec. IV-B.2 totals)
 
 
 @pytest.mark.parametrize("attitude", [np.zeros(3), np.array([0.0, 0.6, 0.0]), np.array([1.2, -0.4, 0.3])])
@@ -176,7 +176,7 @@ def test_bad_commands(plant: AerialPlant, q0: np.ndarray) -> None:
     with pytest.raises(InputError):
         plant.reset([0.0, 0.0, 1.0], np.ones((3, 3)), q0)
     with pytest.raises(InputError):
-        AerialPlant(plant.arm, plant.omav, plant.servo, 0.46, dt=0.0)
+        AerialPlant(plant.arm, plant.omav, plant.servo, 0.44, dt=0.0)
 
 
 def test_compiled_step_equals_interpreted(plant: AerialPlant, q0: np.ndarray) -> None:
