@@ -79,7 +79,7 @@ servo:
   stall_torque_Nm: {value: 3.0, source: public, reason: "XM430-W210 stall torque at 12 V"}
   no_load_speed_rad_s: {value: 7.9, source: public, reason: "XM430-W210 no-load speed at 12 V (77 rpm)"}
   rotor_inertia_kgm2: {value: 8.0e-4, source: assumed,
-    reason: "motor rotor inertia reflected through the 212.6:1 gear train (order of J_rotor * N^2)"}
+    reason: "motor rotor inertia reflected through the 212.6:1 gear train, J_r N^2: J_r = 1.8e-8 kg m^2 (0.18 g cm^2), within the catalogue range of coreless motors of this servo's size; the data sheet gives none"}
   kp_Nm_per_rad: {value: 20.0, source: assumed,
     reason: "internal position P gain in SI; stiff enough to hold the arm under 1 g with < 1 deg sag"}
   ki_Nm_per_rad_s: {value: 20.0, source: assumed, reason: "internal integral gain removing the gravity sag in ~1 s"}

@@ -28,7 +28,8 @@ def _random_motion(truth: DeltaTruth, rng: np.random.Generator) -> dict[str, np.
     d = truth.geometry.delta
     return {"R_B": exp_so3(rng.normal(size=3)), "v_B": rng.normal(size=3), "a_B": 3 * rng.normal(size=3),
             "omega": 2 * rng.normal(size=3), "domega": 10 * rng.normal(size=3),
-            "q": d.ik(d.sample_workspace(1, rng)[0]), "qd": 3 * rng.normal(size=3), "qdd": 50 * rng.normal(size=3)}
+            "q": d.ik(d.sample_workspace(1, rng)[0]), "qd": 3 * rng.normal(size=3),
+            "qdd": 50 * rng.normal(size=3)}
 
 
 # ----------------------------------------------------------------------------- masses (Sec. IV-B.2)
@@ -102,7 +103,8 @@ def test_rotor_reaction_reaches_the_vehicle(truth: DeltaTruth) -> None:
     """One servo accelerating from rest: the rotors add J_r N q̈ about its axis to δ, no force."""
     bare = DeltaTruth(dataclasses.replace(truth.geometry, rotor_inertia=0.0), G)
     z, q, qdd = np.zeros(3), truth.geometry.delta.ik([0.0, 0.0, 0.235]), np.array([40.0, 0.0, 0.0])
-    diff = truth.coupling_wrench(np.eye(3), z, z, z, z, q, z, qdd).delta - bare.coupling_wrench(np.eye(3), z, z, z, z, q, z, qdd).delta
+    args = (np.eye(3), z, z, z, z, q, z, qdd)
+    diff = truth.coupling_wrench(*args).delta - bare.coupling_wrench(*args).delta
     np.testing.assert_allclose(diff[:3], 0.0, atol=1e-12)
     g = truth.geometry
     assert np.linalg.norm(diff[3:]) == pytest.approx(g.rotor_inertia * g.gear_ratio * 40.0, rel=1e-9)

@@ -42,13 +42,16 @@ class MassBudget:
         return self.moving_kg / self.total_kg
 
     def as_dict(self) -> dict[str, float]:
-        return {"moving_kg": self.moving_kg, "manipulator_kg": self.manipulator_kg, "vehicle_kg": self.vehicle_kg}
+        """The three masses [kg] under the keys a report records (``masses.<key>``)."""
+        return {"moving_kg": self.moving_kg, "manipulator_kg": self.manipulator_kg,
+                "vehicle_kg": self.vehicle_kg}
 
 
 def mass_budget(path: str | os.PathLike[str] | None = None) -> MassBudget:
     """The :class:`MassBudget` of a model file (default: the packaged ``delta_omav.yaml``)."""
     m = ModelReader(model_path(MODEL_FILE) if path is None else path)
-    per_chain = sum(m.scalar(f"masses.{part}_kg", lo=0.0) for part in ("proximal", "elbow", "distal", "wrist"))
+    parts = ("proximal", "elbow", "distal", "wrist")
+    per_chain = sum(m.scalar(f"masses.{part}_kg", lo=0.0) for part in parts)
     moving = CHAINS * per_chain + m.scalar("masses.platform_kg", lo=0.0)
     return MassBudget(moving_kg=moving, manipulator_kg=moving + m.scalar("masses.delta_base_kg", lo=0.0),
                       vehicle_kg=m.scalar("vehicle.mass_kg", positive=True))

@@ -28,8 +28,9 @@ Solution, with the base and servo motion prescribed (the servos impose q, q̇, q
   coordinates, Eq. 9 sign) and the servo load τ_D = −(τ_servo − J_{c,s}ᵀ λ) [N m].
 
 Every constraint joins two bodies that both move with the base, so J_c has zero base columns and δ is
-the arm's momentum balance alone: friction and internal forces change τ_D, never δ. The base rows of
-the rotors' motion are in δ (the controller's models leave the rotors out).
+the arm's momentum balance alone: friction and internal forces change τ_D, never δ. The rotors'
+angular momentum J_r N q̇ t_i is part of it (the controller's models leave the rotors out). Only the
+EE position p = h(q) of Eq. (1) is shared with the controller's kinematics, as the closure's start.
 """
 
 from __future__ import annotations
@@ -42,10 +43,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 import numpy as np
 import pinocchio as pin
+import yaml
 
 from ..errors import InputError
 from ..lie import as_rotation, exp_so3, rot_y, rot_z
@@ -62,7 +62,8 @@ class TruthResult:
     """One evaluation of the truth.
 
     Attributes:
-        delta: wrench (6,) [N, N m] of the arm on the vehicle, about the F_B origin, in F_B (as ``ArmDynamics``).
+        delta: wrench (6,) [N, N m] the arm exerts on the vehicle through the delta base, reduced to the
+            F_B origin, in F_B (the frame and sign of ``ArmDynamics``' δ).
         tau_D: servo output torques (3,) [N m] the arm's links need (friction included, rotor excluded).
         rotor_torque: torque (3,) [N m] at each motor shaft to spin its rotor.
         residual: largest loop-closure error: position [m], velocity [m/s], acceleration [m/s²].
@@ -120,14 +121,16 @@ class DeltaTruth:
         return cls(TruthGeometry.lumped(path), _gravity(path))
 
     @classmethod
-    def from_urdf_file(cls, urdf: str | os.PathLike[str], geometry: TruthGeometry, gravity: float = 9.81) -> DeltaTruth:
+    def from_urdf_file(cls, urdf: str | os.PathLike[str], geometry: TruthGeometry,
+                       gravity: float = 9.81) -> DeltaTruth:
         """The model read back from a URDF file written by :func:`write_urdf` (same ``geometry``)."""
         truth = cls.__new__(cls)
         truth._setup(geometry, pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer()), gravity)
         return truth
 
     def __repr__(self) -> str:
-        return f"DeltaTruth(bodies={self.model.nbodies - 1}, nv={self.model.nv}, moving mass={self.moving_mass():.4f} kg)"
+        return (f"DeltaTruth(bodies={self.model.nbodies - 1}, nv={self.model.nv}, "
+                f"moving mass={self.moving_mass():.4f} kg)")
 
     # ------------------------------------------------------------------ model bookkeeping
     def _setup(self, geometry: TruthGeometry, model: pin.Model, gravity: float) -> None:
@@ -168,8 +171,8 @@ class DeltaTruth:
             alpha = math.atan2(-b_loc[2], b_loc[0])  # elbow block about t_i
             beta = math.atan2(n @ t, math.hypot(b_loc[0], b_loc[2]))  # rods about the bar normal h_i
             c = i + 1
-            for name, angle in ((f"servo{c}", -q[i]), (f"rotor{c}", -g.gear_ratio * q[i]), (f"elbow{c}", alpha),
-                                (f"rod{c}a", beta), (f"rod{c}b", beta), (f"wrist{c}", -beta)):
+            for name, angle in ((f"servo{c}", -q[i]), (f"rotor{c}", -g.gear_ratio * q[i]),
+                                (f"elbow{c}", alpha), (f"rod{c}a", beta), (f"rod{c}b", beta), (f"wrist{c}", -beta)):
                 x[self._q[name]] = angle
             if i == 0:
                 x[self._q["platform"]] = q[0] - alpha
@@ -193,21 +196,23 @@ class DeltaTruth:
         m, d = self.model, self.data
         pin.forwardKinematics(m, d, x, v, a)
         pin.updateFramePlacements(m, d)
-        acc = lambda f: pin.getFrameClassicalAcceleration(m, d, f, pin.LOCAL_WORLD_ALIGNED).linear  # noqa: E731
-        return np.concatenate([acc(fa) - acc(fb) for fa, fb in self.closures])
+        frames = {f for pair in self.closures for f in pair}
+        acc = {f: pin.getFrameClassicalAcceleration(m, d, f, pin.LOCAL_WORLD_ALIGNED).linear for f in frames}
+        return np.concatenate([acc[fa] - acc[fb] for fa, fb in self.closures])
 
     def motion(self, R_B: Any, v_B: Any, a_B: Any, omega: Any, domega: Any, q: Any, qd: Any,
                qdd: Any) -> ChainMotion:
         """Every joint's coordinate, rate and acceleration with the loops closed (arguments as
         :meth:`coupling_wrench`)."""
         R_B = as_rotation(R_B, "R_B")
-        v_B, a_B, w, dw, q, qd, qdd = (_checked(k, val, (3,)) for k, val in (
-            ("v_B", v_B), ("a_B", a_B), ("omega", omega), ("domega", domega), ("q", q), ("qd", qd), ("qdd", qdd)))
+        named = (("v_B", v_B), ("a_B", a_B), ("omega", omega), ("domega", domega), ("q", q), ("qd", qd), ("qdd", qdd))
+        v_B, a_B, w, dw, q, qd, qdd = (_checked(k, val, (3,)) for k, val in named)
         x = self.configuration(R_B, q)
         c, J = self._closure(x)
         v, a = np.zeros(self.model.nv), np.zeros(self.model.nv)
         v_loc = R_B.T @ v_B
-        v[:6], a[:6] = np.r_[v_loc, w], np.r_[R_B.T @ a_B - np.cross(w, v_loc), dw]  # free-flyer: d/dt local twist
+        v[:6] = np.r_[v_loc, w]
+        a[:6] = np.r_[R_B.T @ a_B - np.cross(w, v_loc), dw]  # a free-flyer's acceleration: d/dt of its local twist
         n = self.geometry.gear_ratio
         v[self._servo], a[self._servo] = -qd, -qdd
         v[self._rotor], a[self._rotor] = -n * qd, -n * qdd
@@ -232,18 +237,18 @@ class DeltaTruth:
         return tau - mo.J.T @ lam
 
     def constraint_dynamics(self, mo: ChainMotion, tau: np.ndarray) -> np.ndarray:
-        """Joint accelerations from Pinocchio's ``constraintDynamics`` for joint forces ``tau`` in state ``mo``
-        (the forward problem, to check :meth:`generalized_forces` against)."""
+        """Joint accelerations from Pinocchio's ``constraintDynamics`` for joint forces ``tau`` in state
+        ``mo`` (the forward problem, to check :meth:`generalized_forces` against)."""
         models = pin.StdVec_RigidConstraintModel()
         for fa, fb in self.closures:
             A, B = self.model.frames[fa], self.model.frames[fb]
-            models.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, self.model, A.parentJoint, A.placement,
-                                                   B.parentJoint, B.placement, pin.LOCAL_WORLD_ALIGNED))
+            models.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, self.model, A.parentJoint,
+                                                   A.placement, B.parentJoint, B.placement, pin.LOCAL_WORLD_ALIGNED))
         datas = pin.StdVec_RigidConstraintData([c.createData() for c in models])
         pin.initConstraintDynamics(self.model, self.data, models, datas)
         settings = pin.ProximalSettings(1e-14, 1e-8, 200)  # proximal iterations absorb the redundant rows
-        return pin.constraintDynamics(self.model, self.data, mo.x, mo.v, _checked("tau", tau, (self.model.nv,)),
-                                      models, datas, settings)
+        tau = _checked("tau", tau, (self.model.nv,))
+        return pin.constraintDynamics(self.model, self.data, mo.x, mo.v, tau, models, datas, settings)
 
     def coupling_wrench(self, R_B: Any, v_B: Any, a_B: Any, omega: Any, domega: Any, q: Any, qd: Any,
                         qdd: Any) -> TruthResult:
@@ -270,10 +275,12 @@ class DeltaTruth:
 
 
 def _gravity(path: str | os.PathLike[str] | None) -> float:
-    return ModelReader(model_path(MODEL_FILE) if path is None else path).scalar("environment.gravity_m_s2", positive=True)
+    m = ModelReader(model_path(MODEL_FILE) if path is None else path)
+    return m.scalar("environment.gravity_m_s2", positive=True)
 
 
-def write_urdf(folder: str | os.PathLike[str] | None = None, path: str | os.PathLike[str] | None = None) -> Path:
+def write_urdf(folder: str | os.PathLike[str] | None = None,
+               path: str | os.PathLike[str] | None = None) -> Path:
     """Write the truth's URDF (from the model file ``path``) into ``folder`` (default: ``models/``)."""
     out = Path(models_dir() if folder is None else folder) / URDF_FILE
     out.write_text(delta_urdf(TruthGeometry.from_yaml(path)), encoding="utf-8")
@@ -296,18 +303,20 @@ def sine_sweep(delta: Delta, duration_s: float = 8.0, rate_hz: float = 100.0, f0
     if not (duration_s > 0 and rate_hz > 0 and 0 < f0_hz <= f1_hz):
         raise InputError(f"need duration_s, rate_hz > 0 and 0 < f0_hz <= f1_hz, got {duration_s}, {rate_hz}, "
                          f"{f0_hz}, {f1_hz}")
-    centre, amp, ratio = np.array([0.0, 0.0, 0.235]), np.array([0.04, 0.04, 0.03]), np.array([1.0, 0.75, 1.25])
+    centre, amp = np.array([0.0, 0.0, 0.235]), np.array([0.04, 0.04, 0.03])
+    ratio = np.array([1.0, 0.75, 1.25])
     axis = np.array([1.0, 0.5, 0.2]) / np.linalg.norm([1.0, 0.5, 0.2])
     out = []
     for t in np.arange(0.0, duration_s, 1.0 / rate_hz):
         ph = 2 * np.pi * (f0_hz * t + 0.5 * (f1_hz - f0_hz) * t * t / duration_s) * ratio
-        dph, ddph = 2 * np.pi * (f0_hz + (f1_hz - f0_hz) * t / duration_s) * ratio, 2 * np.pi * (f1_hz - f0_hz) / duration_s * ratio
+        dph = 2 * np.pi * (f0_hz + (f1_hz - f0_hz) * t / duration_s) * ratio
+        ddph = 2 * np.pi * (f1_hz - f0_hz) / duration_s * ratio
         p, pd = centre + amp * np.sin(ph), amp * np.cos(ph) * dph
         pdd = -amp * np.sin(ph) * dph * dph + amp * np.cos(ph) * ddph
         q, qd, qdd = delta.joint_motion(p, pd, pdd)
         out.append({"R_B": exp_so3(0.4 * np.sin(2.0 * t) * axis), "omega": 0.8 * np.cos(2.0 * t) * axis,
                     "domega": -1.6 * np.sin(2.0 * t) * axis,
-                    "v_B": np.array([-2.0 / 3.0 * np.cos(3.0 * t), 0.6 * np.sin(2.5 * t), -0.75 * np.cos(4.0 * t)]),
+                    "v_B": np.array([-np.cos(3.0 * t) * 2.0 / 3.0, 0.6 * np.sin(2.5 * t), -0.75 * np.cos(4.0 * t)]),
                     "a_B": np.array([2.0 * np.sin(3.0 * t), 1.5 * np.cos(2.5 * t), 3.0 * np.sin(4.0 * t)]),
                     "q": q, "qd": qd, "qdd": qdd})
     return out
@@ -337,7 +346,8 @@ def lumped_model_file(folder: str | os.PathLike[str], path: str | os.PathLike[st
     return out
 
 
-def lumped_agreement(n: int = 50, seed: int = 0, path: str | os.PathLike[str] | None = None) -> dict[str, np.ndarray]:
+def lumped_agreement(n: int = 50, seed: int = 0,
+                     path: str | os.PathLike[str] | None = None) -> dict[str, np.ndarray]:
     """Largest |truth − complete model| of δ (6,) and τ_D (3,) over n random states, both carrying the
     lumped bodies of :func:`lumped_model_file` (the cross-check of the two codes)."""
     rng = np.random.default_rng(seed)
@@ -346,7 +356,8 @@ def lumped_agreement(n: int = 50, seed: int = 0, path: str | os.PathLike[str] | 
         truth, arm = DeltaTruth.lumped(file), ArmDynamics.from_yaml("complete", file)
     worst = {"delta": np.zeros(6), "tau_D": np.zeros(3)}
     for p in arm.delta.sample_workspace(n, rng):
-        R_B, a_B, w, dw = exp_so3(rng.normal(size=3)), 3 * rng.normal(size=3), 2 * rng.normal(size=3), 10 * rng.normal(size=3)
+        R_B, a_B = exp_so3(rng.normal(size=3)), 3 * rng.normal(size=3)
+        w, dw = 2 * rng.normal(size=3), 10 * rng.normal(size=3)
         q, qd, qdd = arm.delta.ik(p), 3 * rng.normal(size=3), 50 * rng.normal(size=3)
         res = truth.coupling_wrench(R_B, rng.normal(size=3), a_B, w, dw, q, qd, qdd)
         d, tau = arm.wrench(specific_force(R_B, a_B, truth.gravity), w, dw, q, qd, qdd)

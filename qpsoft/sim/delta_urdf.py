@@ -50,7 +50,8 @@ def tube(mass: float, r_o: float, r_i: float, length: float, name: str) -> Body:
     """Thin-walled tube along x from the frame origin, CoM at its middle."""
     radial = r_o * r_o + r_i * r_i
     across = mass * (3.0 * radial + length * length) / 12.0
-    return Body(name, mass, np.array([0.5 * length, 0.0, 0.0]), np.diag([0.5 * mass * radial, across, across]))
+    inertia = np.diag([0.5 * mass * radial, across, across])
+    return Body(name, mass, np.array([0.5 * length, 0.0, 0.0]), inertia)
 
 
 def block(mass: float, size: np.ndarray, com: np.ndarray, name: str) -> Body:
@@ -89,20 +90,23 @@ class TruthGeometry:
 
     @classmethod
     def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> TruthGeometry:
-        """Every link with its own inertia (``masses``, ``truth`` and ``servo`` sections of the model file)."""
+        """Every link with its own inertia (``masses``, ``truth`` and ``servo`` sections of a model file)."""
         file = model_path(MODEL_FILE) if path is None else path
         m, delta = ModelReader(file), Delta.from_yaml(file)
         lp, ld = delta.l_P, delta.l_D
-        mp, fh = m.scalar("masses.proximal_kg", positive=True), m.scalar("truth.proximal_hub_fraction", lo=0.0, hi=1.0)
+        mp = m.scalar("masses.proximal_kg", positive=True)
+        fh = m.scalar("truth.proximal_hub_fraction", lo=0.0, hi=1.0)
         rh = m.scalar("truth.proximal_hub_radius_m", positive=True)
         hub = Body("hub", fh * mp, np.zeros(3), fh * mp * rh * rh * np.diag([0.25, 0.5, 0.25]))  # disc about y
         pipe = tube((1.0 - fh) * mp, m.scalar("truth.proximal_outer_radius_m", positive=True),
                     m.scalar("truth.proximal_inner_radius_m", lo=0.0), lp, "tube")
-        rod = tube(0.5 * m.scalar("masses.distal_kg", lo=0.0), m.scalar("truth.rod_outer_radius_m", positive=True),
-                   m.scalar("truth.rod_inner_radius_m", lo=0.0), ld, "rod")
+        rod = tube(0.5 * m.scalar("masses.distal_kg", lo=0.0),  # two rods per chain share the distal mass
+                   m.scalar("truth.rod_outer_radius_m", positive=True), m.scalar("truth.rod_inner_radius_m", lo=0.0),
+                   ld, "rod")
         size = m.array("truth.hinge_block_size_m", shape=(3,), positive=True)
         off = np.array([m.scalar("masses.hinge_com_offset_m", lo=0.0), 0.0, 0.0])  # off the hinge axis t_i
-        n, J_reflected = m.scalar("servo.gear_ratio", positive=True), m.scalar("servo.rotor_inertia_kgm2", lo=0.0)
+        n = m.scalar("servo.gear_ratio", positive=True)
+        J_reflected = m.scalar("servo.rotor_inertia_kgm2", lo=0.0)  # J_r N², the servo model's number
         friction = JointFriction(m.scalar("truth.passive_viscous_Nms_per_rad", lo=0.0),
                                  m.scalar("truth.passive_coulomb_Nm", lo=0.0),
                                  m.scalar("truth.friction_smoothing_rad_s", positive=True))
@@ -122,8 +126,8 @@ class TruthGeometry:
         arm = ArmInertia.from_yaml(real.delta, model_path(MODEL_FILE) if path is None else path)
         d = arm.distal
         rod = Body("rod", 0.5 * d.mass, np.array([0.5 * real.delta.l_D, 0.0, 0.0]), 0.5 * d.inertia)
-        return cls(real.delta, real.mount, arm.proximal, arm.elbow, rod, arm.wrist, arm.platform, real.rod_spacing,
-                   real.closure_half_length, 0.0, real.gear_ratio, JointFriction())
+        return cls(real.delta, real.mount, arm.proximal, arm.elbow, rod, arm.wrist, arm.platform,
+                   real.rod_spacing, real.closure_half_length, 0.0, real.gear_ratio, JointFriction())
 
 
 # ---------------------------------------------------------------------------- URDF text
@@ -137,14 +141,17 @@ def _link(name: str, body: Body | None = None) -> str:
     I = body.inertia
     return (f'  <link name="{name}"><inertial><origin xyz="{_vec(body.com)}" rpy="0 0 0"/>'
             f'<mass value="{body.mass:.17g}"/><inertia ixx="{I[0, 0]:.17g}" ixy="{I[0, 1]:.17g}" '
-            f'ixz="{I[0, 2]:.17g}" iyy="{I[1, 1]:.17g}" iyz="{I[1, 2]:.17g}" izz="{I[2, 2]:.17g}"/></inertial></link>')
+            f'ixz="{I[0, 2]:.17g}" iyy="{I[1, 1]:.17g}" iyz="{I[1, 2]:.17g}" izz="{I[2, 2]:.17g}"/>'
+            '</inertial></link>')
 
 
 def _joint(name: str, parent: str, child: str, xyz: np.ndarray, rpy: np.ndarray | None = None,
            axis: str | None = None) -> str:
     kind = "fixed" if axis is None else "revolute"
     rpy = np.zeros(3) if rpy is None else rpy
-    extra = "" if axis is None else f'<axis xyz="{axis}"/><limit lower="-1e3" upper="1e3" effort="0" velocity="0"/>'
+    # revolute with wide limits rather than continuous: Pinocchio keeps one coordinate per joint
+    extra = "" if axis is None else (f'<axis xyz="{axis}"/>'
+                                     '<limit lower="-1e3" upper="1e3" effort="0" velocity="0"/>')
     return (f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
             f'<origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>{extra}</joint>')
 
@@ -161,24 +168,29 @@ def _chain(g: TruthGeometry, i: int) -> list[str]:
     rotor = Body("rotor", 0.0, np.zeros(3), np.diag([0.0, g.rotor_inertia, 0.0]))  # its mass is in the base
     y = lambda k: np.array([0.0, k, 0.0])  # noqa: E731  (a point on the bar, along t_i)
     x_rod = np.array([ld, 0.0, 0.0])
-    out = [_link(f"rotor{c}_link", rotor), _joint(f"rotor{c}", "delta_base", f"rotor{c}_link", shoulder, yaw, "0 1 0"),
-           _link(f"proximal{c}", g.proximal), _joint(f"servo{c}", "delta_base", f"proximal{c}", shoulder, yaw, "0 1 0"),
+    x_elbow = np.array([g.delta.l_P, 0.0, 0.0])
+    out = [_link(f"rotor{c}_link", rotor),
+           _joint(f"rotor{c}", "delta_base", f"rotor{c}_link", shoulder, yaw, "0 1 0"),
+           _link(f"proximal{c}", g.proximal),
+           _joint(f"servo{c}", "delta_base", f"proximal{c}", shoulder, yaw, "0 1 0"),
            _link(f"elbow_block{c}", g.elbow),
-           _joint(f"elbow{c}", f"proximal{c}", f"elbow_block{c}", np.array([g.delta.l_P, 0.0, 0.0]), axis="0 1 0")]
+           _joint(f"elbow{c}", f"proximal{c}", f"elbow_block{c}", x_elbow, axis="0 1 0")]
     for side, k in (("a", 0.5 * s), ("b", -0.5 * s)):
         out += [_link(f"rod{c}{side}_link", g.rod),
                 _joint(f"rod{c}{side}", f"elbow_block{c}", f"rod{c}{side}_link", y(k), axis="0 0 1")]
     out += [_link(f"wrist_block{c}", _shifted(g.wrist, y(-0.5 * s))),
             _joint(f"wrist{c}", f"rod{c}a_link", f"wrist_block{c}", x_rod, axis="0 0 1"),
             _link(f"rod{c}b_tip"), _joint(f"rod{c}b_tip_joint", f"rod{c}b_link", f"rod{c}b_tip", x_rod),
-            _link(f"wrist{c}_pin_b"), _joint(f"wrist{c}_pin_b_joint", f"wrist_block{c}", f"wrist{c}_pin_b", y(-s))]
+            _link(f"wrist{c}_pin_b"),
+            _joint(f"wrist{c}_pin_b_joint", f"wrist_block{c}", f"wrist{c}_pin_b", y(-s))]
     if i > 0:  # the wrist hinge closes on the platform at two points of its axis
         h = g.closure_half_length
         t = rot_z(gam)[:, 1]
         on_platform = g.delta.r_T * (e - np.array([1.0, 0.0, 0.0]))
         for sign, tag in ((1.0, "p"), (-1.0, "m")):
             out += [_link(f"wrist{c}_axis_{tag}"),
-                    _joint(f"wrist{c}_axis_{tag}_joint", f"wrist_block{c}", f"wrist{c}_axis_{tag}", y(-0.5 * s + sign * h)),
+                    _joint(f"wrist{c}_axis_{tag}_joint", f"wrist_block{c}", f"wrist{c}_axis_{tag}",
+                           y(-0.5 * s + sign * h)),
                     _link(f"platform_axis{c}_{tag}"),
                     _joint(f"platform_axis{c}_{tag}_joint", "platform_link", f"platform_axis{c}_{tag}",
                            on_platform + sign * h * t)]
@@ -188,12 +200,13 @@ def _chain(g: TruthGeometry, i: int) -> list[str]:
 def delta_urdf(g: TruthGeometry) -> str:
     """URDF text of the open tree: vehicle frame F_B (root) → delta base F_D → three chains → platform."""
     rpy = pin.rpy.matrixToRpy(g.mount.R_D)
-    parts = ['<?xml version="1.0"?>', '<robot name="delta_omav_truth">', _link("vehicle"), _link("delta_base"),
-             _joint("mount", "vehicle", "delta_base", g.mount.p_D, rpy)]
+    parts = ['<?xml version="1.0"?>', '<robot name="delta_omav_truth">', _link("vehicle"),
+             _link("delta_base"), _joint("mount", "vehicle", "delta_base", g.mount.p_D, rpy)]
     for i in range(3):
         parts += _chain(g, i)
     s = g.rod_spacing
     parts += [_link("platform_link", _shifted(g.platform, np.array([-g.delta.r_T, 0.0, 0.0]))),
-              _joint("platform", "wrist_block1", "platform_link", np.array([0.0, -0.5 * s, 0.0]), axis="0 1 0"),
+              _joint("platform", "wrist_block1", "platform_link", np.array([0.0, -0.5 * s, 0.0]),
+                     axis="0 1 0"),
               "</robot>"]
     return "\n".join(parts) + "\n"
