@@ -1,0 +1,295 @@
+"""Presets: which variant of each controller stage runs, with which settings, as plain data.
+
+A :class:`Preset` names the model variant (torsion-aware or not), the Jacobian source and one spec
+per stage: :class:`EstimationSpec`, :class:`GlobalIKSpec` (``None``: no global IK),
+:class:`SyncSpec`, :class:`ArmSpec` and :class:`PRASpec`. It is validated when built, so an
+impossible combination (no global IK but PBKS, a PRA hand-off without global IK) fails at once with
+:class:`~qpsoft.errors.InputError`. The four Table II configurations are entries of
+:data:`PRESETS`; a fifth is one more entry (or a :class:`Preset` handed to the controller).
+
+Every spec has a ``paper()`` form, Sec. IV of seed 000 as published; :meth:`Preset.as_paper` (or
+``get_preset(name, algorithm="paper")``) turns a whole preset into the paper's algorithm.
+:class:`SolverConfig` is the user-facing knob set applied onto a preset's stages
+(:meth:`SolverConfig.configure`). Every solver is spelled ``pinv``, ``qp:<solver>`` or
+``nlp:<solver>``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from ..errors import InputError
+
+ALGORITHMS = ("qpsoft", "paper")
+SYNC_VARIANTS = ("pbks", "pass_through", "incremental")
+PBKS_MODES = ("realtime", "exact")
+JACOBIANS = ("analytic", "fd")
+IK_LIMITS = ("actuation", "model")
+_SPELLING = {"pinv": "pinv", "qp": "qp:<solver>", "nlp": "nlp:<solver>"}
+
+
+def check_method(method: str, kinds: tuple[str, ...], what: str) -> str:
+    """Syntax check of a solver spelling (``pinv`` | ``qp:<solver>`` | ``nlp:<solver>``) for ``what``.
+
+    Whether the solver is installed is checked when the stage is built."""
+    kind, _, solver = str(method).partition(":")
+    ok = (method == "pinv") if kind == "pinv" else (kind in ("qp", "nlp") and bool(solver))
+    if not ok:
+        raise InputError(f"unknown optimisation method '{method}' for {what}: use 'pinv', 'qp:<solver>' or "
+                         "'nlp:<solver>'")
+    if kind not in kinds:
+        raise InputError(f"{what} must be {' or '.join(repr(_SPELLING[k]) for k in kinds)}, got '{method}'")
+    return method
+
+
+def _check_step_size(step_size: float | None, what: str) -> None:
+    if step_size is not None and not 0.0 < step_size <= 1.0:
+        raise InputError(f"{what} step size α must be in (0, 1], got {step_size}")
+
+
+@dataclass(frozen=True)
+class EstimationSpec:
+    """State estimation (IV-B.1): small-step pseudoinverse iteration from q0 (cold) or warm-started.
+
+    Attributes:
+        warm_start: start from the previous estimate (beyond the paper; a failed warm start falls
+            back to the cold start).
+        step_size: α [-] (``None``: the model file's).
+    """
+
+    warm_start: bool = False
+    step_size: float | None = None
+
+    def __post_init__(self) -> None:
+        _check_step_size(self.step_size, "estimation")
+
+    @classmethod
+    def paper(cls) -> "EstimationSpec":
+        """IV-B.1 as published: every cycle from the vertical q0, α from the settings."""
+        return cls(warm_start=False)
+
+
+@dataclass(frozen=True)
+class GlobalIKSpec:
+    """Global IK (IV-A.1, Eq. 9), reinitialised from q_n every cycle.
+
+    Attributes:
+        method: ``"pinv"`` (paper), ``"qp:<solver>"`` or ``"nlp:<solver>"``.
+        limits: bounded-form limits, ``"actuation"`` (pressure headroom from the applied pressures,
+            with the model limits as second opinion) or ``"model"`` (the model's absolute limits).
+        warm_start: start from the previous cycle's q_g instead of q_n (beyond the paper).
+        step_size: α [-] (``None``: the model file's).
+    """
+
+    method: str = "qp:daqp"
+    limits: str = "actuation"
+    warm_start: bool = False
+    step_size: float | None = None
+
+    def __post_init__(self) -> None:
+        check_method(self.method, ("pinv", "qp", "nlp"), "global IK")
+        if self.limits not in IK_LIMITS:
+            raise InputError(f"ik_limits must be 'actuation' or 'model', got '{self.limits}'")
+        _check_step_size(self.step_size, "global IK")
+
+    @classmethod
+    def paper(cls) -> "GlobalIKSpec":
+        """IV-A.1 as published: small-step pseudoinverse from q_n, α from the settings."""
+        return cls(method="pinv")
+
+
+@dataclass(frozen=True)
+class SyncSpec:
+    """How the references q_d, θ_d follow from the goal.
+
+    Attributes:
+        variant: ``"pbks"`` (Alg. 1), ``"pass_through"`` (q_d = q_g, θ_d = θ_g) or
+            ``"incremental"`` (no global IK: the 6-D goal error through J_c incl. θ_rot).
+        mode: PBKS step 5 reading, ``"realtime"`` (the paper's) or ``"exact"``.
+        unwrap_phase: continuous phase across the −y cut (False: the paper's principal values).
+        nlp_solver: the exact reading's NLP solver (empty: Newton projection on Φ(q) = φ_d).
+    """
+
+    variant: str = "pbks"
+    mode: str = "realtime"
+    unwrap_phase: bool = True
+    nlp_solver: str = ""
+
+    def __post_init__(self) -> None:
+        if self.variant not in SYNC_VARIANTS:
+            raise InputError(f"synchronizer variant must be one of {', '.join(SYNC_VARIANTS)}, got '{self.variant}'")
+        if self.mode not in PBKS_MODES:
+            raise InputError(f"PBKS mode must be 'realtime' or 'exact', got {self.mode!r}")
+        if self.nlp_solver and self.mode != "exact":
+            raise InputError(f"a PBKS NLP solver ('{self.nlp_solver}') is only used by the 'exact' mode")
+
+    @classmethod
+    def paper(cls, variant: str = "pbks") -> "SyncSpec":
+        """Alg. 1 as published (real-time reading, principal-value phase), or ``variant`` with it."""
+        return cls(variant=variant, mode="realtime", unwrap_phase=False)
+
+
+@dataclass(frozen=True)
+class ArmSpec:
+    """Arm task step (Eq. 11) and pressure allocation (Eq. 12).
+
+    Attributes:
+        allocation: ``"pinv"`` (Eq. 12 as published) or ``"qp:<solver>"`` (bounded, task space).
+        limit_step: cap the task step per cycle (``arm.max_step_*`` of the settings), beyond the paper.
+    """
+
+    allocation: str = "qp:daqp"
+    limit_step: bool = True
+
+    def __post_init__(self) -> None:
+        check_method(self.allocation, ("pinv", "qp"), "allocation")
+
+    @classmethod
+    def paper(cls) -> "ArmSpec":
+        """Eq. (11)–(12) as published: pseudoinverse allocation, no task step cap."""
+        return cls(allocation="pinv", limit_step=False)
+
+
+@dataclass(frozen=True)
+class PRASpec:
+    """PRA control (Eq. 13 PID, Eq. 14 allocation) and which stiction aid (beyond the paper) is on.
+
+    Attributes:
+        handoff: small PRA goal increments handed to the arm (needs global IK).
+        slip_release: drop the stiction torque when the rotor breaks free toward θ_d.
+        friction_feedforward: the seal friction added in the direction of the angle error.
+    The aids' thresholds are settings (``pra.*`` of the control model file).
+    """
+
+    handoff: bool = True
+    slip_release: bool = True
+    friction_feedforward: bool = True
+
+    @classmethod
+    def paper(cls) -> "PRASpec":
+        """Eq. (13)–(14) as published: no stiction aid."""
+        return cls(handoff=False, slip_release=False, friction_feedforward=False)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One control configuration: the model variant and one spec per stage (see the module doc).
+
+    Attributes:
+        name: registry key.
+        description: one line for tables and logs.
+        torsion: torsion-aware model (False: the torsion coordinates removed everywhere).
+        jacobian: ``"analytic"`` (compiled CasADi) or ``"fd"`` (the paper's finite differences).
+        global_ik: the global IK stage, or ``None`` for none (only with the ``incremental`` sync).
+        algorithm: ``"qpsoft"`` or ``"paper"`` (set by :meth:`as_paper`), reported by experiments.
+    """
+
+    name: str
+    description: str = ""
+    torsion: bool = True
+    jacobian: str = "analytic"
+    estimation: EstimationSpec = EstimationSpec()
+    global_ik: GlobalIKSpec | None = GlobalIKSpec()
+    sync: SyncSpec = SyncSpec()
+    arm: ArmSpec = ArmSpec()
+    pra: PRASpec = PRASpec()
+    algorithm: str = "qpsoft"
+
+    def __post_init__(self) -> None:
+        if self.jacobian not in JACOBIANS:
+            raise InputError(f"jacobian must be 'analytic' or 'fd', got {self.jacobian!r}")
+        if self.algorithm not in ALGORITHMS:
+            raise InputError(f"algorithm must be 'qpsoft' or 'paper', got {self.algorithm!r}")
+        where = f"preset '{self.name}'"
+        if self.global_ik is None and self.sync.variant != "incremental":
+            raise InputError(f"{where}: no global IK but synchronizer '{self.sync.variant}', which needs the "
+                             "global IK goal q_g; use global IK or the 'incremental' synchronizer")
+        if self.global_ik is not None and self.sync.variant == "incremental":
+            raise InputError(f"{where}: global IK with the 'incremental' synchronizer, which regulates the goal "
+                             "pose directly and would ignore q_g; set global_ik=None or another synchronizer")
+        if self.global_ik is None and self.pra.handoff:
+            raise InputError(f"{where}: the PRA hand-off re-solves global IK with θ_rot held, but there is no "
+                             "global IK; set pra.handoff=False")
+
+    def as_paper(self) -> "Preset":
+        """The same structure (model variant, which synchronizer, global IK or not) with every stage
+        in its ``paper`` form: Sec. IV of seed 000 as published."""
+        return replace(self, jacobian="fd", estimation=EstimationSpec.paper(),
+                       global_ik=None if self.global_ik is None else GlobalIKSpec.paper(),
+                       sync=SyncSpec.paper(self.sync.variant), arm=ArmSpec.paper(),
+                       pra=PRASpec.paper(),
+                       algorithm="paper")
+
+
+_INCREMENTAL_PRA = PRASpec(handoff=False)  # no global IK to hand off to
+
+PRESETS: dict[str, Preset] = {p.name: p for p in (
+    Preset("full", "torsion-aware estimation, global IK, PBKS, task-space arm + PRA PID"),
+    Preset("no_pbks", "as full, but q_d = q_g and θ_d = θ_g (no synchronisation)",
+           sync=SyncSpec("pass_through")),
+    Preset("torsion_free", "as full, with the torsion coordinates removed", torsion=False),
+    Preset("incremental", "torsion-aware incremental control on the 6-D goal error through J_c incl. θ_rot",
+           global_ik=None, sync=SyncSpec("incremental"), pra=_INCREMENTAL_PRA),
+)}
+
+
+def get_preset(name: str | Preset, algorithm: str = "qpsoft") -> Preset:
+    """The registered preset ``name`` (or the given preset), as ``algorithm`` (``"qpsoft"``: as
+    registered; ``"paper"``: every stage in its paper form)."""
+    if algorithm not in ALGORITHMS:
+        raise InputError(f"algorithm must be 'qpsoft' or 'paper', got {algorithm!r}")
+    if isinstance(name, Preset):
+        preset = name
+    elif name in PRESETS:
+        preset = PRESETS[name]
+    else:
+        raise InputError(f"unknown preset '{name}'; choose one of {', '.join(PRESETS)}")
+    return preset.as_paper() if algorithm == "paper" else preset
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """How each optimisation step is computed, applied onto a preset's stages by :meth:`configure`.
+
+    The default is the bounded QP form of each step (configuration and pressure limits hold at every
+    iterate); :meth:`paper_faithful` is the paper's solvers (the stiction aids stay as the preset has
+    them: ``get_preset(name, algorithm="paper")`` is the whole paper algorithm).
+
+    Attributes:
+        ik: global IK method, ``"pinv"`` (paper), ``"qp:<solver>"`` or ``"nlp:<solver>"``.
+        allocation: arm pressure allocation, ``"pinv"`` (paper) or ``"qp:<solver>"``.
+        jacobian: ``"analytic"`` (compiled CasADi) or ``"fd"`` (the paper's finite differences).
+        estimation_warm_start: start estimation from the previous estimate instead of the vertical q0.
+        step_size: overrides α of estimation and global IK (the paper's small step, e.g. 0.1).
+        pbks_mode: ``"realtime"`` (paper's reading) or ``"exact"`` (with an ``nlp:`` IK, its solver).
+        unwrap_phase: continuous phase across the −y cut (False: the paper's principal values).
+        ik_limits: bounded IK limits, ``"actuation"`` or ``"model"`` (see :class:`GlobalIKSpec`).
+        ik_warm_start: start global IK from the previous cycle's q_g instead of q_n.
+    """
+
+    ik: str = "qp:daqp"
+    allocation: str = "qp:daqp"
+    jacobian: str = "analytic"
+    estimation_warm_start: bool = False
+    step_size: float | None = None
+    pbks_mode: str = "realtime"
+    unwrap_phase: bool = True
+    ik_limits: str = "actuation"
+    ik_warm_start: bool = False
+
+    @classmethod
+    def paper_faithful(cls) -> "SolverConfig":
+        """Finite-difference Jacobians and small-step pseudoinverse iterations from q0, as in Sec. IV."""
+        return cls(ik="pinv", allocation="pinv", jacobian="fd", estimation_warm_start=False, step_size=0.1,
+                   unwrap_phase=False)
+
+    def configure(self, preset: Preset) -> Preset:
+        """``preset`` with these solver settings on its stages (its structure and aids unchanged)."""
+        ik = GlobalIKSpec(self.ik, self.ik_limits, self.ik_warm_start, self.step_size)
+        exact_nlp = self.pbks_mode == "exact" and ik.method.startswith("nlp:")
+        sync = replace(preset.sync, mode=self.pbks_mode, unwrap_phase=self.unwrap_phase,
+                       nlp_solver=ik.method.partition(":")[2] if exact_nlp else "")
+        return replace(preset, jacobian=self.jacobian, estimation=EstimationSpec(self.estimation_warm_start,
+                                                                                 self.step_size),
+                       global_ik=ik if preset.global_ik is not None else None, sync=sync,
+                       arm=replace(preset.arm, allocation=self.allocation))

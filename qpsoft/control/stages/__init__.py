@@ -1,0 +1,25 @@
+"""The stages of the System S control cycle (Fig. 6), one small class each.
+
+* :mod:`.estimation` — :class:`StateEstimator` (IV-B.1, cold from q0 or warm-started);
+* :mod:`.global_ik` — :class:`GlobalIK` (IV-A.1, Eq. 9; ``pinv`` / ``qp:<solver>`` / ``nlp:<solver>``);
+* :mod:`.sync` — :class:`PBKSSynchronizer` (Alg. 1), :class:`PassThrough` (q_d = q_g) and
+  :class:`IncrementalReference` (no global IK);
+* :mod:`.arm` — :class:`ArmTaskStep` (Eq. 11 PID in task space, Eq. 12 allocation);
+* :mod:`.pra` — :class:`PRAController` (Eq. 13–14) with the optional stiction aids
+  :class:`PRAHandoff`, :class:`SlipRelease` and :class:`FrictionFeedForward`;
+* :mod:`.cycle` — what a cycle carries between stages (:class:`Cycle`, :class:`ArmReference`) and
+  reports (:class:`StepStatus`, :class:`Command`).
+
+Which variant of each runs is a :class:`~qpsoft.control.presets.Preset`; the controller builds them.
+"""
+
+from .arm import ArmTaskStep, limit_task_step
+from .cycle import ArmReference, Command, Cycle, StepStatus
+from .estimation import StateEstimator
+from .global_ik import Goal, GlobalIK, ik_score
+from .pra import FrictionFeedForward, PRAController, PRAHandoff, SlipRelease
+from .sync import IncrementalReference, PassThrough, PBKSSynchronizer
+
+__all__ = ["ArmReference", "ArmTaskStep", "Command", "Cycle", "FrictionFeedForward", "GlobalIK", "Goal",
+           "IncrementalReference", "PBKSSynchronizer", "PRAController", "PRAHandoff", "PassThrough",
+           "SlipRelease", "StateEstimator", "StepStatus", "ik_score", "limit_task_step"]

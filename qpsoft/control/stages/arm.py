@@ -1,0 +1,75 @@
+"""The arm task step (Sec. IV-B.2): Eq. (11) incremental PID in task space, Eq. (12) allocation."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...robots.hpn import HPNArm
+from ..allocation import ArmAllocator, IncrementalPID
+from ..iterative import JacobianSource, damped_pinv_step
+from ..params import ControlParams
+from .cycle import ArmReference, Cycle
+
+
+def limit_task_step(v: np.ndarray, max_pos: float, max_rot: float) -> tuple[np.ndarray, bool]:
+    """v (6,) scaled so ‖v_pos‖ ≤ max_pos [m] and ‖v_rot‖ ≤ max_rot [rad]; True when it was scaled."""
+    np_, nr = float(np.linalg.norm(v[:3])), float(np.linalg.norm(v[3:]))
+    s = min(1.0, max_pos / np_ if np_ > 0 else 1.0, max_rot / nr if nr > 0 else 1.0)
+    return v * s, s < 1.0
+
+
+class ArmTaskStep:
+    """Δq^arm = (J_c^arm)⁺ PID(e_k) (Eq. 11), then ΔP^arm from Δq^arm (Eq. 12).
+
+    Args:
+        arm: controller model.
+        params: gains (Eq. 11), period, the per-cycle task step limit and the pinv damping.
+        jac: FK + Jacobian source shared by the stages.
+        allocation: ``"pinv"`` (Eq. 12 as published) or ``"qp:<solver>"`` (bounded, task space).
+        limit_step: cap the task step per cycle (``params.arm_max_step_*``), beyond the paper.
+    """
+
+    def __init__(self, arm: HPNArm, params: ControlParams, jac: JacobianSource, allocation: str,
+                 limit_step: bool) -> None:
+        self.arm, self.jac = arm, jac
+        self.params = params
+        self.damping = params.estimation.damping
+        self.limit_step = limit_step
+        self.allocator = ArmAllocator(arm, params.period, allocation, rotation_weight=params.rotation_weight)
+        self.pid = IncrementalPID(params.arm_kp, params.arm_ki, params.arm_kd)
+        self.P = np.zeros(12)  # equivalent inputs applied [Pa]
+        self.saturated = False  # the last allocation had to cut its step
+
+    def __repr__(self) -> str:
+        return f"ArmTaskStep(allocation={self.allocator.method!r}, limit_step={self.limit_step})"
+
+    def reset(self, P: np.ndarray) -> None:
+        """Start from the applied inputs P (12,) [Pa] with a fresh PID."""
+        self.P = P
+        self.pid.reset()
+        self.saturated = False
+
+    def step(self, cyc: Cycle, ref: ArmReference) -> float:
+        """Update P from the reference; returns the θ_rot share of the step [rad] (0 unless through_rotor)."""
+        status = cyc.status
+        v = self.pid(ref.e)
+        if self.limit_step:
+            v, status.task_step_limited = limit_task_step(v, self.params.arm_max_step_pos,
+                                                          self.params.arm_max_step_rot)
+        J = self.jac(cyc.q_n)[1]
+        if ref.through_rotor:
+            dq = damped_pinv_step(J, v, self.damping)  # through J_c incl. the θ_rot column
+            dq_arm, J_arm = dq[1:], J[:, 1:]
+            v_arm = v - J[:, 0] * dq[0]  # the arm's share of the task step
+            d_rot = float(dq[0])
+        else:
+            J_arm = J[:, 1:]
+            dq_arm = damped_pinv_step(J_arm, v, self.damping)  # Eq. (11)
+            v_arm, d_rot = v, 0.0
+        alloc = self.allocator.allocate(self.P, dq_arm, J_arm, v_arm)  # Eq. (12)
+        self.P = alloc.P
+        status.arm_clipped, status.arm_scale = alloc.clipped, alloc.scale
+        self.saturated = alloc.clipped
+        if alloc.fallback:
+            status.fallbacks.append("allocation_qp_failed_pinv_used")
+        return d_rot

@@ -1,0 +1,89 @@
+"""What one control cycle carries from stage to stage, and what it reports.
+
+:class:`Cycle` holds the measured state of cycle k (filled by the state estimator) and the goal;
+:class:`StepStatus` is the cycle's report (every clip, fallback and lost measurement);
+:class:`Command` is what the controller returns to the plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class StepStatus:
+    """What happened in one control cycle."""
+
+    t: float
+    measurement_lost: bool = False
+    estimation_iters: int = 0
+    estimation_converged: bool = True
+    ik_status: str = ""
+    ik_iters: int = 0
+    ik_converged: bool = True
+    ik_binding: list[str] = field(default_factory=list)
+    pbks_status: str = ""
+    k_arm: float = 1.0
+    k_rot: float = 1.0
+    arm_clipped: bool = False
+    arm_scale: float = 1.0
+    pra_clipped: bool = False
+    theta_d_clipped: bool = False
+    task_step_limited: bool = False
+    fallbacks: list[str] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)  # [s] per stage
+
+    @property
+    def nominal(self) -> bool:
+        """True when nothing was lost, clipped, limited or fell back."""
+        return not (self.measurement_lost or self.arm_clipped or self.pra_clipped or self.theta_d_clipped
+                    or self.fallbacks or not self.ik_converged or not self.estimation_converged)
+
+    def flags(self) -> str:
+        """The cycle's flags, ``;``-separated (empty when nominal)."""
+        out = []
+        for name in ("measurement_lost", "arm_clipped", "pra_clipped", "theta_d_clipped", "task_step_limited"):
+            if getattr(self, name):
+                out.append(name)
+        if not self.estimation_converged:
+            out.append("estimation_not_converged")
+        if not self.ik_converged:
+            out.append(f"ik_{self.ik_status}")
+        out.extend(self.fallbacks)
+        return ";".join(out)
+
+
+@dataclass
+class Command:
+    """Pressure commands of one cycle and its status."""
+
+    arm_pressures: np.ndarray  # (16,) [Pa]
+    pra_pressures: np.ndarray  # (2,) [p_r, p_l] [Pa]
+    status: StepStatus
+
+
+@dataclass
+class Cycle:
+    """The measured state of one cycle, as the estimator leaves it for the later stages."""
+
+    status: StepStatus
+    T_goal: np.ndarray  # (4, 4) world goal pose [m]
+    goal_fresh: bool  # first cycle toward this goal
+    T_n: np.ndarray  # (4, 4) measured world end-effector pose [m]
+    theta_n: float  # measured PRA angle θ_n^rot [rad]
+    T_n_arm: np.ndarray  # (4, 4) measured pose in the arm frame S0 after the PRA rotation (Fig. 4b)
+    q_est: np.ndarray  # (20,) estimated arm coordinates q_n^arm
+    q_n: np.ndarray  # (21,) [θ_n^rot, q_n^arm]
+
+
+@dataclass
+class ArmReference:
+    """What the arm task step regulates: e_k of Eq. (11) and which Jacobian columns carry it.
+
+    ``through_rotor``: the step goes through J_c including the θ_rot column (incremental control),
+    and the synchronizer turns the θ_rot share of the step into θ_d."""
+
+    e: np.ndarray  # (6,) task-space error [m, rad]
+    through_rotor: bool = False

@@ -1,0 +1,137 @@
+"""Global IK in the actuated subspace (Sec. IV-A.1, Eq. 9): the goal configuration q_g.
+
+Reinitialised every cycle from q_n (the paper's); ``method`` is ``"pinv"`` (the paper's small-step
+pseudoinverse), ``"qp:<solver>"`` (bounded steps: configuration limits hold at every iterate) or
+``"nlp:<solver>"`` (the whole problem at once). The bounded forms take their limits from the
+pressure headroom left by the applied pressures (``"actuation"``) or from the model (``"model"``);
+with actuation limits a bounded solve that does not converge gets the model limits' second opinion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ... import lie
+from ...errors import InputError
+from ...robots.hpn import ConfigLimits, HPNArm
+from ..iterative import IterResult, JacobianSource, PoseNLP, parse_method, small_step_solve
+from ..params import IterativeSettings
+from ..presets import IK_LIMITS
+from .cycle import Cycle, StepStatus
+
+
+class IKSolve(Protocol):
+    """``solve(q_n, T_goal, hold_rot=False)``: one global IK solve (the controller's ``global_ik``)."""
+
+    def __call__(self, q_n: np.ndarray, T_goal: np.ndarray, hold_rot: bool = False) -> IterResult: ...
+
+
+class Handoff(Protocol):
+    """A stiction aid that may re-solve global IK with θ_rot held (see :class:`~.pra.PRAHandoff`)."""
+
+    def solve(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
+              status: StepStatus) -> IterResult: ...
+
+
+@dataclass
+class Goal:
+    """The goal configuration of one cycle."""
+
+    q: np.ndarray  # q_g (21,)
+    theta: float  # θ_g, q_g[0] clipped to the PRA stroke [rad]
+
+
+def ik_score(res: IterResult) -> float:
+    """Weighted residual for comparing IK results: mm + deg."""
+    mm, deg = lie.error_norms(res.residual)
+    return mm + deg
+
+
+class GlobalIK:
+    """Eq. (9) solved from q_n every cycle.
+
+    Args:
+        arm: controller model.
+        jac: FK + Jacobian source shared by the stages.
+        settings: iteration settings (α, thresholds, cap).
+        method: ``"pinv"``, ``"qp:<solver>"`` or ``"nlp:<solver>"``.
+        limits: ``"actuation"`` or ``"model"`` (bounded forms only).
+        warm_start: start from the previous cycle's q_g (torsion from q_n), beyond the paper.
+        rotation_weight: [m/rad] orientation weight of the bounded forms.
+        regularization: step regularisation of the bounded forms.
+    """
+
+    def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, method: str, limits: str,
+                 warm_start: bool, rotation_weight: float, regularization: float) -> None:
+        self.kind, self.solver = parse_method(method)
+        if limits not in IK_LIMITS:
+            raise InputError(f"ik_limits must be 'actuation' or 'model', got '{limits}'")
+        self.arm, self.jac, self.settings = arm, jac, settings
+        self.limits_kind, self.warm_start = limits, warm_start
+        self.rotation_weight, self.regularization = rotation_weight, regularization
+        # the NLP is built on the constraint matrix; 'actuation' limits share it and change only h
+        self.model_limits = arm.configuration_limits()
+        self.limits = (arm.actuation_limits(arm.q0, np.zeros(12)) if limits == "actuation" else self.model_limits)
+        self.free = arm.torsion_mask.copy()
+        self.free_hold = self.free.copy()
+        self.free_hold[0] = 0.0
+        self.nlp, self.nlp_hold = (
+            (PoseNLP(arm, free, self.limits, self.solver, rotation_weight, regularization)
+             for free in (self.free, self.free_hold)) if self.kind == "nlp" else (None, None))
+        self.q_g_prev: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        method = "pinv" if self.kind == "pinv" else f"{self.kind}:{self.solver}"
+        return f"GlobalIK(method={method!r}, limits={self.limits_kind!r}, warm_start={self.warm_start})"
+
+    def new_goal(self) -> None:
+        """Drop the warm start of the previous goal."""
+        self.q_g_prev = None
+
+    def limits_at(self, q_n: np.ndarray, P: np.ndarray) -> ConfigLimits:
+        """The bounded IK's limits this cycle, from q_n (21,) and the applied inputs P (12,) [Pa]."""
+        if self.limits_kind == "actuation":
+            return self.arm.actuation_limits(q_n, P)
+        return self.model_limits
+
+    def solve(self, q_n: np.ndarray, T_goal: np.ndarray, P: np.ndarray, hold_rot: bool = False) -> IterResult:
+        """q_g from q_n (21,) toward ``T_goal`` (4×4 world [m]); ``hold_rot`` keeps θ_rot at q_n[0]."""
+        if self.nlp is not None:
+            nlp = self.nlp_hold if hold_rot else self.nlp
+            return nlp.solve(q_n, T_goal, self.settings, self.limits_at(q_n, P))
+        free = self.free_hold if hold_rot else self.free
+        q_init = q_n
+        if self.warm_start and self.q_g_prev is not None:
+            q_init = np.where(free > 0, self.q_g_prev, q_n)  # torsion (and a held θ_rot) from q_n
+        if self.kind == "pinv":
+            return small_step_solve(self.jac, q_init, T_goal, free, self.settings)
+        method = f"qp:{self.solver}"
+        res = small_step_solve(self.jac, q_init, T_goal, free, self.settings, method, self.limits_at(q_n, P),
+                               self.rotation_weight, self.regularization)
+        if not res.converged and self.limits_kind == "actuation":
+            # the estimate q_n is one of many configurations with the measured pose, so its pressure
+            # headroom can be too strict: the model's absolute limits are the second opinion
+            alt = small_step_solve(self.jac, q_n, T_goal, free, self.settings, method, self.model_limits,
+                                   self.rotation_weight, self.regularization)
+            if ik_score(alt) < ik_score(res):
+                alt.status = f"{alt.status} (model limits)"
+                return alt
+        return res
+
+    def goal(self, cyc: Cycle, solve: IKSolve, handoff: Handoff | None, arm_saturated: bool) -> Goal:
+        """This cycle's q_g and θ_g, through the PRA hand-off when there is one."""
+        status = cyc.status
+        if handoff is not None:
+            ik = handoff.solve(solve, cyc.q_n, cyc.T_goal, cyc.theta_n, arm_saturated, status)
+        else:
+            ik = solve(cyc.q_n, cyc.T_goal)
+        status.ik_status, status.ik_iters, status.ik_converged = ik.status, ik.iterations, ik.converged
+        self.q_g_prev = ik.q.copy() if ik.converged else None
+        status.ik_binding = ik.binding
+        theta_g = float(np.clip(ik.q[0], *self.arm.params.pra.stroke))
+        status.theta_d_clipped = theta_g != ik.q[0]
+        return Goal(ik.q, theta_g)
+

@@ -1,0 +1,155 @@
+"""The PRA controller (Sec. IV-B.3): Eq. (13) incremental PID, Eq. (14) antagonistic allocation,
+and the three stiction aids beyond the paper, each an optional part:
+
+* :class:`PRAHandoff` — a PRA goal increment too small to overcome stiction is handed to the arm
+  (global IK re-solved with θ_rot held);
+* :class:`SlipRelease` — when the rotor breaks free toward θ_d and would pass it within a few
+  cycles, the torque built up against stiction is dropped;
+* :class:`FrictionFeedForward` — the expected Coulomb friction added in the direction of the error
+  (on the command only, not integrated).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ... import lie
+from ...robots.hpn import PRAParams
+from ..allocation import IncrementalPID, allocate_pra
+from ..iterative import IterResult
+from ..params import ControlParams
+from .cycle import StepStatus
+from .global_ik import IKSolve
+
+
+class PRAHandoff:
+    """Hold the PRA and let the arm take a goal increment below ``threshold`` [rad]."""
+
+    def __init__(self, threshold: float) -> None:
+        self.threshold = threshold
+        self.active = False  # the arm took over the last increment and keeps it while the held IK converges
+
+    def __repr__(self) -> str:
+        return f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg)"
+
+    def reset(self) -> None:
+        """No hand-off in progress."""
+        self.active = False
+
+    def solve(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
+              status: StepStatus) -> IterResult:
+        """Global IK with the hand-off: the held solve while it converges, else the free one."""
+        if self.active and not arm_saturated:
+            held = solve(q_n, T_goal, hold_rot=True)
+            if held.converged:
+                status.fallbacks.append("pra_handoff")
+                return held
+        self.active = False
+        ik = solve(q_n, T_goal)
+        if 0.0 < abs(ik.q[0] - theta_n) < self.threshold and not arm_saturated:
+            # a PRA increment this small would stick-slip: hold the PRA, the arm takes the rest
+            # (unless the arm's pressures already saturate: then only the PRA can help)
+            held = solve(q_n, T_goal, hold_rot=True)
+            if held.converged or lie.error_norms(held.residual) <= lie.error_norms(ik.residual):
+                self.active = held.converged
+                status.fallbacks.append("pra_handoff")
+                return held
+        return ik
+
+
+class SlipRelease:
+    """Drop the differential pressure when the rotor breaks free toward θ_d and would overshoot.
+
+    Args:
+        threshold: [rad] per-cycle motion that counts as breaking free (0: never).
+        lookahead: [cycles] release only when θ_d is this few cycles of the current motion away.
+    """
+
+    def __init__(self, threshold: float, lookahead: float) -> None:
+        self.threshold, self.lookahead = threshold, lookahead
+        self.theta_prev: float | None = None
+
+    def __repr__(self) -> str:
+        return f"SlipRelease(threshold={np.degrees(self.threshold):.2f} deg, lookahead={self.lookahead} cycles)"
+
+    def reset(self) -> None:
+        """Forget the previous angle."""
+        self.theta_prev = None
+
+    def apply(self, p_pra: np.ndarray, theta_n: float, e_rot: float, status: StepStatus) -> np.ndarray:
+        """The PID state [p_r, p_l] [Pa], with the differential dropped on a breakaway."""
+        moved = theta_n - self.theta_prev if self.theta_prev is not None else 0.0
+        self.theta_prev = theta_n
+        push = p_pra[0] - p_pra[1]
+        if (self.threshold > 0.0 and abs(moved) > self.threshold and moved * e_rot > 0.0 and push * e_rot > 0.0
+                and abs(e_rot) < self.lookahead * abs(moved)):
+            # the rotor broke free toward the reference and, at this pace, passes it within a few cycles:
+            # drop the torque built up against stiction, which would carry it past (stick-slip
+            # hunting). A rotor winding up a held load keeps a large error and is left alone.
+            mean = 0.5 * (p_pra[0] + p_pra[1])
+            status.fallbacks.append("pra_slip_release")
+            return np.array([mean, mean])
+        return p_pra
+
+
+class FrictionFeedForward:
+    """ΔP_ff = τ_f / k_τ · tanh(e / band): the seal friction τ_f [N·m] in the error's direction."""
+
+    def __init__(self, torque: float, band: float) -> None:
+        self.torque, self.band = torque, band
+
+    def __repr__(self) -> str:
+        return f"FrictionFeedForward(torque={self.torque} N m, band={np.degrees(self.band):.2f} deg)"
+
+    def differential(self, e_rot: float, pra: PRAParams) -> float:
+        """The feed-forward differential pressure [Pa] for the angle error e_rot [rad]."""
+        return self.torque / pra.k_tau * float(np.tanh(e_rot / self.band))
+
+
+class PRAController:
+    """θ_d → [p_r, p_l]: Eq. (13) PID on e^rot = θ_d − θ_n, Eq. (14) allocation, optional aids."""
+
+    def __init__(self, pra: PRAParams, params: ControlParams, handoff: PRAHandoff | None,
+                 slip: SlipRelease | None, friction: FrictionFeedForward | None) -> None:
+        self.pra = pra
+        self.pid = IncrementalPID(params.pra_kp, params.pra_ki, params.pra_kd)
+        self.handoff, self.slip, self.friction = handoff, slip, friction
+        self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14) [Pa]
+        self.p_pra_cmd = self.p_pra.copy()  # what was sent (state + friction feed-forward) [Pa]
+
+    def __repr__(self) -> str:
+        return f"PRAController(handoff={self.handoff}, slip={self.slip}, friction={self.friction})"
+
+    def reset(self, p_pra: np.ndarray) -> None:
+        """Start from the applied PRA pressures [p_r, p_l] [Pa]."""
+        self.p_pra = p_pra.copy()
+        self.p_pra_cmd = self.p_pra.copy()
+        self.pid.reset()
+        for aid in (self.handoff, self.slip):
+            if aid is not None:
+                aid.reset()
+
+    def new_goal(self) -> None:
+        """A new goal ends a hand-off in progress."""
+        if self.handoff is not None:
+            self.handoff.reset()
+
+    def step(self, theta_d: float, theta_n: float, status: StepStatus) -> float:
+        """One cycle toward θ_d [rad] from the measured θ_n; returns θ_d clipped to the stroke."""
+        theta_d = float(np.clip(theta_d, *self.pra.stroke))
+        e_rot = theta_d - theta_n
+        if self.slip is not None:
+            self.p_pra = self.slip.apply(self.p_pra, theta_n, e_rot, status)
+        dP_rot = float(self.pid(e_rot))  # Eq. (13)
+        pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.pra)  # Eq. (14)
+        self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
+        clipped = pra_cmd.clipped
+        if self.friction is not None:
+            # on top of the PID state (not integrated): breaks stiction for small e
+            sent = allocate_pra(pra_cmd.p_r, pra_cmd.p_l, self.friction.differential(e_rot, self.pra), self.pra)
+            self.p_pra_cmd = np.array([sent.p_r, sent.p_l])
+            clipped = clipped or sent.clipped
+        else:
+            self.p_pra_cmd = self.p_pra.copy()
+        status.pra_clipped = clipped
+        return theta_d

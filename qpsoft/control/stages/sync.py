@@ -1,0 +1,104 @@
+"""Synchronizers: the arm and PRA references of one cycle, from the goal.
+
+* :class:`PBKSSynchronizer` — progress-based kinematic synchronisation (Alg. 1) of q_g and θ_g;
+* :class:`PassThrough` — q_d = q_g and θ_d = θ_g (PBKS disabled);
+* :class:`IncrementalReference` — no global IK: the arm regulates the 6-D error to the goal pose
+  through J_c including the θ_rot column, and θ_d integrates the θ_rot share of that step (the
+  incremental-control baseline of Table II).
+
+Each returns the :class:`~.cycle.ArmReference` of Eq. (11) before the arm step and θ_d after it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ... import lie
+from ...robots.hpn import HPNArm
+from ..pbks import PBKS
+from .cycle import ArmReference, Cycle
+from .global_ik import Goal
+
+
+class PassThrough:
+    """q_d = q_g, θ_d = θ_g: the arm tracks the global IK goal directly."""
+
+    needs_goal = True
+
+    def __init__(self, arm: HPNArm) -> None:
+        self.arm = arm
+        self.theta_d = 0.0
+
+    def __repr__(self) -> str:
+        return "PassThrough()"
+
+    def new_goal(self) -> None:
+        """Nothing to restart."""
+
+    def targets(self, cyc: Cycle, goal: Goal) -> tuple[np.ndarray, float]:
+        """(q_d^arm (20,), θ_d [rad])."""
+        return goal.q[1:], goal.theta
+
+    def reference(self, cyc: Cycle, goal: Goal | None) -> ArmReference:
+        """e_k of Eq. (11): the measured arm pose to T_d^arm = fk(q_d^arm)."""
+        assert goal is not None
+        q_d_arm, self.theta_d = self.targets(cyc, goal)
+        return ArmReference(lie.pose_error_unchecked(cyc.T_n_arm, self.arm.fk_arm(q_d_arm)))
+
+    def rotor_reference(self, cyc: Cycle, d_rot: float) -> float:
+        """θ_d [rad] of this cycle (the arm step's θ_rot share is not used)."""
+        return self.theta_d
+
+
+class PBKSSynchronizer(PassThrough):
+    """Alg. 1: q_d and θ_d advance toward q_g and θ_g with each other's progress.
+
+    Args:
+        pbks: the Alg. 1 state machine (mode, phase unwrapping and settings are its own).
+    """
+
+    def __init__(self, arm: HPNArm, pbks: PBKS) -> None:
+        super().__init__(arm)
+        self.pbks = pbks
+
+    def __repr__(self) -> str:
+        return f"PBKSSynchronizer(mode={self.pbks.mode!r}, unwrap={self.pbks.unwrap})"
+
+    def targets(self, cyc: Cycle, goal: Goal) -> tuple[np.ndarray, float]:
+        if cyc.goal_fresh:
+            self.pbks.reset(cyc.q_est, cyc.theta_n)
+        sync = self.pbks.step(goal.q[1:], goal.theta, cyc.q_est, cyc.theta_n)
+        status = cyc.status
+        status.pbks_status, status.k_arm, status.k_rot = sync.status, sync.k_arm, sync.k_rot
+        return sync.q_d_arm, sync.theta_d
+
+
+class IncrementalReference:
+    """No global IK: e_k is the world-frame error to the goal; θ_d integrates the θ_rot share."""
+
+    needs_goal = False
+
+    def __init__(self, arm: HPNArm) -> None:
+        self.arm = arm
+        self.theta_ref: float | None = None
+
+    def __repr__(self) -> str:
+        return "IncrementalReference()"
+
+    def new_goal(self) -> None:
+        """Restart θ_d from the next measured angle."""
+        self.theta_ref = None
+
+    def reference(self, cyc: Cycle, goal: Goal | None) -> ArmReference:
+        """The 6-D error to the goal (world pose), regulated through J_c incl. the θ_rot column."""
+        if self.theta_ref is None or cyc.goal_fresh:
+            self.theta_ref = cyc.theta_n
+        return ArmReference(lie.pose_error_unchecked(cyc.T_n, cyc.T_goal), through_rotor=True)
+
+    def rotor_reference(self, cyc: Cycle, d_rot: float) -> float:
+        """θ_d [rad]: the previous reference plus the task step's θ_rot share, inside the stroke."""
+        assert self.theta_ref is not None
+        ref = self.theta_ref + d_rot
+        self.theta_ref = float(np.clip(ref, *self.arm.params.pra.stroke))
+        cyc.status.theta_d_clipped = self.theta_ref != ref
+        return self.theta_ref
