@@ -10,7 +10,7 @@ from dataclasses import fields, replace
 import numpy as np
 import pytest
 
-import qpsoft.control.controller as controller_mod
+import qpsoft.control.stages.pra as pra_mod
 from qpsoft import lie
 from qpsoft.control.controller import SoftArmController, SolverConfig
 from qpsoft.control.params import ControlParams, load_control_params
@@ -91,7 +91,7 @@ class Spy:
         self.arm: list = []
         self.pra: list = []
         inner_alloc = ctrl.allocator.allocate
-        inner_pra = controller_mod.allocate_pra
+        inner_pra = pra_mod.allocate_pra
 
         def alloc(*a, **k):
             r = inner_alloc(*a, **k)
@@ -104,7 +104,7 @@ class Spy:
             return r
 
         monkeypatch.setattr(ctrl.allocator, "allocate", alloc)
-        monkeypatch.setattr(controller_mod, "allocate_pra", pra)
+        monkeypatch.setattr(pra_mod, "allocate_pra", pra)
 
     def clear(self) -> None:
         self.arm.clear()
