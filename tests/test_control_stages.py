@@ -4,7 +4,7 @@ the task step limit, each stiction aid on its own, and the paper algorithm in cl
 from __future__ import annotations
 
 import itertools
-from dataclasses import fields, replace
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -27,8 +27,7 @@ NOMINAL_PRA = {"pra_kp": 0.05e6, "pra_ki": 0.12e6, "pra_kd": 0.0, "pra_friction_
 
 
 def nominal_params() -> ControlParams:
-    names = {f.name for f in fields(ControlParams)}
-    return replace(load_control_params(), **{k: v for k, v in NOMINAL_PRA.items() if k in names})
+    return replace(load_control_params(), **NOMINAL_PRA)
 
 
 @pytest.fixture(scope="module")

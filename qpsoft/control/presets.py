@@ -42,6 +42,13 @@ def check_method(method: str, kinds: tuple[str, ...], what: str) -> str:
     return method
 
 
+def check_choice(value: str, choices: tuple[str, ...], what: str) -> str:
+    """``value`` if it is one of ``choices``; otherwise an :class:`InputError` naming ``what``."""
+    if value not in choices:
+        raise InputError(f"{what} must be one of {', '.join(map(repr, choices))}, got {value!r}")
+    return value
+
+
 def _check_step_size(step_size: float | None, what: str) -> None:
     if step_size is not None and not 0.0 < step_size <= 1.0:
         raise InputError(f"{what} step size α must be in (0, 1], got {step_size}")
@@ -88,8 +95,7 @@ class GlobalIKSpec:
 
     def __post_init__(self) -> None:
         check_method(self.method, ("pinv", "qp", "nlp"), "global IK")
-        if self.limits not in IK_LIMITS:
-            raise InputError(f"ik_limits must be 'actuation' or 'model', got '{self.limits}'")
+        check_choice(self.limits, IK_LIMITS, "ik_limits")
         _check_step_size(self.step_size, "global IK")
 
     @classmethod
@@ -116,10 +122,8 @@ class SyncSpec:
     nlp_solver: str = ""
 
     def __post_init__(self) -> None:
-        if self.variant not in SYNC_VARIANTS:
-            raise InputError(f"synchronizer variant must be one of {', '.join(SYNC_VARIANTS)}, got '{self.variant}'")
-        if self.mode not in PBKS_MODES:
-            raise InputError(f"PBKS mode must be 'realtime' or 'exact', got {self.mode!r}")
+        check_choice(self.variant, SYNC_VARIANTS, "synchronizer variant")
+        check_choice(self.mode, PBKS_MODES, "PBKS mode")
         if self.nlp_solver and self.mode != "exact":
             raise InputError(f"a PBKS NLP solver ('{self.nlp_solver}') is only used by the 'exact' mode")
 
@@ -196,10 +200,8 @@ class Preset:
     algorithm: str = "qpsoft"
 
     def __post_init__(self) -> None:
-        if self.jacobian not in JACOBIANS:
-            raise InputError(f"jacobian must be 'analytic' or 'fd', got {self.jacobian!r}")
-        if self.algorithm not in ALGORITHMS:
-            raise InputError(f"algorithm must be 'qpsoft' or 'paper', got {self.algorithm!r}")
+        check_choice(self.jacobian, JACOBIANS, "jacobian")
+        check_choice(self.algorithm, ALGORITHMS, "algorithm")
         where = f"preset '{self.name}'"
         if self.global_ik is None and self.sync.variant != "incremental":
             raise InputError(f"{where}: no global IK but synchronizer '{self.sync.variant}', which needs the "
@@ -236,8 +238,7 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
 def get_preset(name: str | Preset, algorithm: str = "qpsoft") -> Preset:
     """The registered preset ``name`` (or the given preset), as ``algorithm`` (``"qpsoft"``: as
     registered; ``"paper"``: every stage in its paper form)."""
-    if algorithm not in ALGORITHMS:
-        raise InputError(f"algorithm must be 'qpsoft' or 'paper', got {algorithm!r}")
+    check_choice(algorithm, ALGORITHMS, "algorithm")
     if isinstance(name, Preset):
         preset = name
     elif name in PRESETS:

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...errors import InputError
 from ...robots.hpn import HPNArm
 from ..allocation import ArmAllocator, IncrementalPID
-from ..iterative import JacobianSource, damped_pinv_step
+from ..iterative import JacobianSource, damped_pinv_step, parse_method
 from ..params import ControlParams
 from .cycle import ArmReference, Cycle
 
@@ -31,6 +32,8 @@ class ArmTaskStep:
 
     def __init__(self, arm: HPNArm, params: ControlParams, jac: JacobianSource, allocation: str,
                  limit_step: bool) -> None:
+        if parse_method(allocation)[0] == "nlp":  # also checks that the solver is installed
+            raise InputError(f"allocation must be 'pinv' or 'qp:<solver>', got '{allocation}'")
         self.arm, self.jac = arm, jac
         self.params = params
         self.damping = params.estimation.damping

@@ -15,11 +15,10 @@ from typing import Protocol
 import numpy as np
 
 from ... import lie
-from ...errors import InputError
 from ...robots.hpn import ConfigLimits, HPNArm
 from ..iterative import IterResult, JacobianSource, PoseNLP, parse_method, small_step_solve
 from ..params import IterativeSettings
-from ..presets import IK_LIMITS
+from ..presets import IK_LIMITS, check_choice
 from .cycle import Cycle, StepStatus
 
 
@@ -67,8 +66,7 @@ class GlobalIK:
     def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, method: str, limits: str,
                  warm_start: bool, rotation_weight: float, regularization: float) -> None:
         self.kind, self.solver = parse_method(method)
-        if limits not in IK_LIMITS:
-            raise InputError(f"ik_limits must be 'actuation' or 'model', got '{limits}'")
+        check_choice(limits, IK_LIMITS, "ik_limits")
         self.arm, self.jac, self.settings = arm, jac, settings
         self.limits_kind, self.warm_start = limits, warm_start
         self.rotation_weight, self.regularization = rotation_weight, regularization
