@@ -55,7 +55,9 @@ def test_impossible_combinations_raise_naming_the_conflict(kwargs: dict, match: 
 @pytest.mark.parametrize("build,match", [
     (lambda: SyncSpec("offline"), "synchronizer variant"),
     (lambda: SyncSpec(mode="offline"), "PBKS mode"),
-    (lambda: SyncSpec(nlp_solver="ipopt"), "only used by the 'exact' mode"),
+    (lambda: SyncSpec(exact_solver="nlp:ipopt"), "only used by the 'exact' mode"),
+    (lambda: SyncSpec(mode="exact", exact_solver="ipopt"), "unknown optimisation method 'ipopt'"),
+    (lambda: SyncSpec(mode="exact", exact_solver="qp:daqp"), "must be 'nlp:<solver>'"),
     (lambda: GlobalIKSpec(method="newton"), "unknown optimisation method 'newton'"),
     (lambda: GlobalIKSpec(method="qp:"), "unknown optimisation method"),
     (lambda: GlobalIKSpec(limits="tight"), "ik_limits"),
@@ -80,7 +82,7 @@ def test_solver_config_sets_the_stage_settings_and_keeps_the_structure() -> None
     full = cfg.configure(get_preset("full"))
     assert full.global_ik == GlobalIKSpec("nlp:ipopt", "model", True, 0.5)
     assert full.estimation == EstimationSpec(True, 0.5)
-    assert full.sync == SyncSpec("pbks", "exact", False, "ipopt")  # the exact reading uses the IK's NLP solver
+    assert full.sync == SyncSpec("pbks", "exact", False, "nlp:ipopt")  # the exact reading uses the IK's NLP solver
     assert full.arm == ArmSpec("pinv", True) and full.jacobian == "fd" and full.pra == PRASpec()
     inc = cfg.configure(get_preset("incremental"))
     assert inc.global_ik is None and inc.sync.variant == "incremental" and inc.pra == get_preset("incremental").pra

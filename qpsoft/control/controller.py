@@ -18,12 +18,14 @@ import numpy as np
 from .. import lie
 from ..errors import InputError
 from ..robots.hpn import ConfigLimits, HPNArm
-from .iterative import IterResult, JacobianSource
+from .allocation import ArmAllocator
+from .iterative import IterResult, JacobianSource, parse_method
 from .params import ControlParams, IterativeSettings, load_control_params
 from .pbks import PBKS
 from .presets import PRESETS, Preset, SolverConfig, get_preset
 from .stages import (ArmTaskStep, Command, FrictionFeedForward, GlobalIK, IncrementalReference, PassThrough,
-                     PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease, StateEstimator, StepStatus)
+                     PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease, StateEstimator, StepStatus,
+                     Synchronizer)
 
 __all__ = ["PRESETS", "Command", "Preset", "SoftArmController", "SolverConfig", "Stages", "StepStatus",
            "build_stages", "get_preset"]
@@ -36,7 +38,7 @@ class Stages:
     jac: JacobianSource
     estimator: StateEstimator
     global_ik: GlobalIK | None
-    sync: PassThrough | IncrementalReference
+    sync: Synchronizer
     arm: ArmTaskStep
     pra: PRAController
 
@@ -54,10 +56,10 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     global_ik = None if ik is None else GlobalIK(arm, jac, _settings(params.ik, ik.step_size), ik.method, ik.limits,
                                                  ik.warm_start, params.rotation_weight, params.ik_regularization)
     s = preset.sync
-    sync: PassThrough | IncrementalReference
+    sync: Synchronizer
     if s.variant == "pbks":
-        sync = PBKSSynchronizer(arm, PBKS(arm, params.pbks, s.mode, s.unwrap_phase, preset.jacobian,
-                                          s.nlp_solver or None))
+        exact_nlp = parse_method(s.exact_solver)[1] if s.exact_solver else None
+        sync = PBKSSynchronizer(arm, PBKS(arm, params.pbks, s.mode, s.unwrap_phase, preset.jacobian, exact_nlp))
     else:
         sync = PassThrough(arm) if s.variant == "pass_through" else IncrementalReference(arm)
     a = preset.pra
@@ -109,13 +111,14 @@ class SoftArmController:
 
     @property
     def est_settings(self) -> IterativeSettings:
+        """State estimation iteration settings."""
         return self.stages.estimator.settings
 
     @property
     def ik_settings(self) -> IterativeSettings:
         """Global IK iteration settings (the estimation's when the preset has no global IK)."""
         ik = self.stages.global_ik
-        return ik.settings if ik is not None else _settings(self.params.ik, None)
+        return ik.settings if ik is not None else self.params.ik
 
     @property
     def limits(self) -> ConfigLimits:
@@ -138,7 +141,7 @@ class SoftArmController:
         return self.stages.arm.P
 
     @property
-    def allocator(self) -> Any:
+    def allocator(self) -> ArmAllocator:
         """The arm pressure allocator (Eq. 12)."""
         return self.stages.arm.allocator
 

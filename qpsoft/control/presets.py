@@ -113,19 +113,22 @@ class SyncSpec:
             ``"incremental"`` (no global IK: the 6-D goal error through J_c incl. θ_rot).
         mode: PBKS step 5 reading, ``"realtime"`` (the paper's) or ``"exact"``.
         unwrap_phase: continuous phase across the −y cut (False: the paper's principal values).
-        nlp_solver: the exact reading's NLP solver (empty: Newton projection on Φ(q) = φ_d).
+        exact_solver: the exact reading's solver, ``""`` (Newton projection on Φ(q) = φ_d) or
+            ``"nlp:<solver>"`` (a CasADi NLP with the configuration bounds).
     """
 
     variant: str = "pbks"
     mode: str = "realtime"
     unwrap_phase: bool = True
-    nlp_solver: str = ""
+    exact_solver: str = ""
 
     def __post_init__(self) -> None:
         check_choice(self.variant, SYNC_VARIANTS, "synchronizer variant")
         check_choice(self.mode, PBKS_MODES, "PBKS mode")
-        if self.nlp_solver and self.mode != "exact":
-            raise InputError(f"a PBKS NLP solver ('{self.nlp_solver}') is only used by the 'exact' mode")
+        if self.exact_solver:
+            if self.mode != "exact":
+                raise InputError(f"a PBKS solver ('{self.exact_solver}') is only used by the 'exact' mode")
+            check_method(self.exact_solver, ("nlp",), "the exact PBKS reading")
 
     @classmethod
     def paper(cls, variant: str = "pbks") -> "SyncSpec":
@@ -289,7 +292,7 @@ class SolverConfig:
         ik = GlobalIKSpec(self.ik, self.ik_limits, self.ik_warm_start, self.step_size)
         exact_nlp = self.pbks_mode == "exact" and ik.method.startswith("nlp:")
         sync = replace(preset.sync, mode=self.pbks_mode, unwrap_phase=self.unwrap_phase,
-                       nlp_solver=ik.method.partition(":")[2] if exact_nlp else "")
+                       exact_solver=ik.method if exact_nlp else "")
         return replace(preset, jacobian=self.jacobian, estimation=EstimationSpec(self.estimation_warm_start,
                                                                                  self.step_size),
                        global_ik=ik if preset.global_ik is not None else None, sync=sync,

@@ -18,8 +18,8 @@ from .cycle import ArmReference, Command, Cycle, StepStatus
 from .estimation import StateEstimator
 from .global_ik import Goal, GlobalIK, ik_score
 from .pra import FrictionFeedForward, PRAController, PRAHandoff, SlipRelease
-from .sync import IncrementalReference, PassThrough, PBKSSynchronizer
+from .sync import IncrementalReference, PassThrough, PBKSSynchronizer, Synchronizer
 
 __all__ = ["ArmReference", "ArmTaskStep", "Command", "Cycle", "FrictionFeedForward", "GlobalIK", "Goal",
            "IncrementalReference", "PBKSSynchronizer", "PRAController", "PRAHandoff", "PassThrough",
-           "SlipRelease", "StateEstimator", "StepStatus", "ik_score", "limit_task_step"]
+           "SlipRelease", "StateEstimator", "StepStatus", "Synchronizer", "ik_score", "limit_task_step"]

@@ -11,19 +11,30 @@ Each returns the :class:`~.cycle.ArmReference` of Eq. (11) before the arm step a
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from ... import lie
+from ...errors import InputError
 from ...robots.hpn import HPNArm
 from ..pbks import PBKS
 from .cycle import ArmReference, Cycle
 from .global_ik import Goal
 
 
+class Synchronizer(Protocol):
+    """A synchronizer stage: the arm reference before the arm step, θ_d after it."""
+
+    def new_goal(self) -> None: ...
+
+    def reference(self, cyc: Cycle, goal: Goal | None) -> ArmReference: ...
+
+    def rotor_reference(self, cyc: Cycle, d_rot: float) -> float: ...
+
+
 class PassThrough:
     """q_d = q_g, θ_d = θ_g: the arm tracks the global IK goal directly."""
-
-    needs_goal = True
 
     def __init__(self, arm: HPNArm) -> None:
         self.arm = arm
@@ -41,7 +52,8 @@ class PassThrough:
 
     def reference(self, cyc: Cycle, goal: Goal | None) -> ArmReference:
         """e_k of Eq. (11): the measured arm pose to T_d^arm = fk(q_d^arm)."""
-        assert goal is not None
+        if goal is None:
+            raise InputError(f"{self!r} needs the global IK goal q_g; the preset has no global IK")
         q_d_arm, self.theta_d = self.targets(cyc, goal)
         return ArmReference(lie.pose_error_unchecked(cyc.T_n_arm, self.arm.fk_arm(q_d_arm)))
 
@@ -76,8 +88,6 @@ class PBKSSynchronizer(PassThrough):
 class IncrementalReference:
     """No global IK: e_k is the world-frame error to the goal; θ_d integrates the θ_rot share."""
 
-    needs_goal = False
-
     def __init__(self, arm: HPNArm) -> None:
         self.arm = arm
         self.theta_ref: float | None = None
@@ -97,7 +107,8 @@ class IncrementalReference:
 
     def rotor_reference(self, cyc: Cycle, d_rot: float) -> float:
         """θ_d [rad]: the previous reference plus the task step's θ_rot share, inside the stroke."""
-        assert self.theta_ref is not None
+        if self.theta_ref is None:
+            raise InputError("rotor_reference() before reference() in this cycle")
         ref = self.theta_ref + d_rot
         self.theta_ref = float(np.clip(ref, *self.arm.params.pra.stroke))
         cyc.status.theta_d_clipped = self.theta_ref != ref
