@@ -20,6 +20,6 @@ from .presets import (PRESETS, ArmSpec, EstimationSpec, GlobalIKSpec, Preset, PR
                       get_preset)
 from .stages import Command, StepStatus
 
-__all__ = ["PRESETS", "ArmSpec", "Command", "ControlParams", "EstimationSpec", "GlobalIKSpec", "PRASpec", "Preset",
-           "SoftArmController", "SolverConfig", "Stages", "StepStatus", "SyncSpec", "build_stages", "get_preset",
-           "load_control_params"]
+__all__ = ["PRESETS", "ArmSpec", "Command", "ControlParams", "EstimationSpec", "GlobalIKSpec", "PRASpec",
+           "Preset", "SoftArmController", "SolverConfig", "Stages", "StepStatus", "SyncSpec", "build_stages",
+           "get_preset", "load_control_params"]

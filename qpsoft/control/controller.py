@@ -53,21 +53,23 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     est = preset.estimation
     estimator = StateEstimator(arm, jac, _settings(params.estimation, est.step_size), est.warm_start)
     ik = preset.global_ik
-    global_ik = None if ik is None else GlobalIK(arm, jac, _settings(params.ik, ik.step_size), ik.method, ik.limits,
-                                                 ik.warm_start, params.rotation_weight, params.ik_regularization)
+    global_ik = None if ik is None else GlobalIK(
+        arm, jac, _settings(params.ik, ik.step_size), ik.method, ik.limits, ik.warm_start,
+        params.rotation_weight, params.ik_regularization)
     s = preset.sync
     sync: Synchronizer
     if s.variant == "pbks":
         exact_nlp = parse_method(s.exact_solver)[1] if s.exact_solver else None
-        sync = PBKSSynchronizer(arm, PBKS(arm, params.pbks, s.mode, s.unwrap_phase, preset.jacobian, exact_nlp))
+        pbks = PBKS(arm, params.pbks, s.mode, s.unwrap_phase, preset.jacobian, exact_nlp)
+        sync = PBKSSynchronizer(arm, pbks)
     else:
         sync = PassThrough(arm) if s.variant == "pass_through" else IncrementalReference(arm)
-    a = preset.pra
+    a, p = preset.pra, params
     pra = PRAController(
         arm.params.pra, params,
-        PRAHandoff(params.pra_handoff) if a.handoff else None,
-        SlipRelease(params.pra_slip_threshold, params.pra_slip_lookahead) if a.slip_release else None,
-        FrictionFeedForward(params.pra_friction_ff, params.pra_friction_band) if a.friction_feedforward else None)
+        PRAHandoff(p.pra_handoff) if a.handoff else None,
+        SlipRelease(p.pra_slip_threshold, p.pra_slip_lookahead) if a.slip_release else None,
+        FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None)
     return Stages(jac, estimator, global_ik, sync, ArmTaskStep(arm, params, jac, preset.arm.allocation,
                                                                preset.arm.limit_step), pra)
 
@@ -187,7 +189,8 @@ class SoftArmController:
 
     # ------------------------------------------------------------------ stages callable alone
     def _hold(self, status: StepStatus) -> Command:
-        return Command(self.arm.inputs_to_pressures(self.stages.arm.P), self.stages.pra.p_pra_cmd.copy(), status)
+        P, p_pra = self.stages.arm.P, self.stages.pra.p_pra_cmd
+        return Command(self.arm.inputs_to_pressures(P), p_pra.copy(), status)
 
     @staticmethod
     def measurement_ok(m: Any) -> bool:

@@ -210,11 +210,12 @@ class Preset:
             raise InputError(f"{where}: no global IK but synchronizer '{self.sync.variant}', which needs the "
                              "global IK goal q_g; use global IK or the 'incremental' synchronizer")
         if self.global_ik is not None and self.sync.variant == "incremental":
-            raise InputError(f"{where}: global IK with the 'incremental' synchronizer, which regulates the goal "
-                             "pose directly and would ignore q_g; set global_ik=None or another synchronizer")
+            raise InputError(f"{where}: global IK with the 'incremental' synchronizer, which regulates the "
+                             "goal pose directly and would ignore q_g; set global_ik=None or another "
+                             "synchronizer")
         if self.global_ik is None and self.pra.handoff:
-            raise InputError(f"{where}: the PRA hand-off re-solves global IK with θ_rot held, but there is no "
-                             "global IK; set pra.handoff=False")
+            raise InputError(f"{where}: the PRA hand-off re-solves global IK with θ_rot held, but there is "
+                             "no global IK; set pra.handoff=False")
 
     def as_paper(self) -> "Preset":
         """The same structure (model variant, which synchronizer, global IK or not) with every stage

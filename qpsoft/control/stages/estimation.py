@@ -25,7 +25,8 @@ class StateEstimator:
         warm_start: start from the previous estimate instead of q0 (beyond the paper).
     """
 
-    def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, warm_start: bool) -> None:
+    def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings,
+                 warm_start: bool) -> None:
         self.arm = arm
         self.jac = jac
         self.settings = settings

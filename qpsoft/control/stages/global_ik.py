@@ -63,8 +63,8 @@ class GlobalIK:
         regularization: step regularisation of the bounded forms.
     """
 
-    def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, method: str, limits: str,
-                 warm_start: bool, rotation_weight: float, regularization: float) -> None:
+    def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, method: str,
+                 limits: str, warm_start: bool, rotation_weight: float, regularization: float) -> None:
         self.kind, self.solver = parse_method(method)
         check_choice(limits, IK_LIMITS, "ik_limits")
         self.arm, self.jac, self.settings = arm, jac, settings
@@ -72,7 +72,8 @@ class GlobalIK:
         self.rotation_weight, self.regularization = rotation_weight, regularization
         # the NLP is built on the constraint matrix; 'actuation' limits share it and change only h
         self.model_limits = arm.configuration_limits()
-        self.limits = (arm.actuation_limits(arm.q0, np.zeros(12)) if limits == "actuation" else self.model_limits)
+        self.limits = (arm.actuation_limits(arm.q0, np.zeros(12)) if limits == "actuation"
+                       else self.model_limits)
         self.free = arm.torsion_mask.copy()
         self.free_hold = self.free.copy()
         self.free_hold[0] = 0.0

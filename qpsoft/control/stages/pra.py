@@ -70,7 +70,8 @@ class SlipRelease:
         self.theta_prev: float | None = None
 
     def __repr__(self) -> str:
-        return f"SlipRelease(threshold={np.degrees(self.threshold):.2f} deg, lookahead={self.lookahead} cycles)"
+        return (f"SlipRelease(threshold={np.degrees(self.threshold):.2f} deg, "
+                f"lookahead={self.lookahead} cycles)")
 
     def reset(self) -> None:
         """Forget the previous angle."""
@@ -146,7 +147,8 @@ class PRAController:
         clipped = pra_cmd.clipped
         if self.friction is not None:
             # on top of the PID state (not integrated): breaks stiction for small e
-            sent = allocate_pra(pra_cmd.p_r, pra_cmd.p_l, self.friction.differential(e_rot, self.pra), self.pra)
+            ff = self.friction.differential(e_rot, self.pra)
+            sent = allocate_pra(pra_cmd.p_r, pra_cmd.p_l, ff, self.pra)
             self.p_pra_cmd = np.array([sent.p_r, sent.p_l])
             clipped = clipped or sent.clipped
         else:
