@@ -7,7 +7,8 @@ omnidirectional tilt-rotor — :class:`Delta`, :class:`Omav`, :class:`ArmDynamic
 
 Subpackages and modules, lowest layer first (tests/test_layering.py enforces it): ``errors``,
 ``params`` (tagged model files, :func:`model_path`), ``compiled`` (the one CasADi compile path),
-``lie`` (SO(3)/SE(3), pose_error); ``robots`` (kinematics and dynamics of both systems);
+``lie`` (SO(3)/SE(3), pose_error), ``interface`` (measurement and command types, plant and
+controller protocols of both systems); ``robots`` (kinematics and dynamics of both systems);
 ``solvers`` (the QP/NLP layer); ``control`` (the controllers); ``sim`` (the simulated plants,
 beside ``solvers``/``control``: it uses ``robots`` only); ``experiments`` (protocols, metrics,
 tables and figures) and ``cli`` (the ``qpsoft`` command).
@@ -38,18 +39,20 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "qpsoft.params": ("ModelReader", "model_path", "models_dir"),
+    "qpsoft.interface": ("Measurement", "PlantTruth", "PressureCommand", "AerialCommand", "AerialMeasurement",
+                         "Plant", "Controller", "SoftArmPlant"),
     "qpsoft.robots.hpn": ("HPNArm", "HPNParams", "load_hpn_params"),
     "qpsoft.robots.hpn_pinocchio": ("HPNPinocchio",),
     "qpsoft.robots.delta": ("Delta", "DeltaMount"),
     "qpsoft.robots.omav": ("Omav", "OmavParams"),
     "qpsoft.robots.aerial_dynamics": ("ArmDynamics",),
     "qpsoft.solvers": ("QPProblem", "solve_qp", "WarmOSQP", "NLPSolver"),
-    "qpsoft.control.controller": ("SoftArmController", "SolverConfig", "PRESETS"),
-    "qpsoft.control.runner": ("run_closed_loop",),
+    "qpsoft.control.controller": ("SoftArmController",),
+    "qpsoft.control.presets": ("Preset", "PRESETS", "get_preset", "SolverConfig"),
+    "qpsoft.control.runner": ("run_closed_loop", "run_cycles"),
     "qpsoft.control.planning": ("plan_target", "plan_roll"),
     "qpsoft.control.aerial": ("AerialController", "AerialControlParams", "AerialReference"),
     "qpsoft.sim.hpn_plant": ("make_plant", "HPNPlant", "NominalHPNPlant"),
-    "qpsoft.sim.interface": ("Measurement", "PlantTruth", "SoftArmPlant"),
     "qpsoft.sim.workspace": ("sample_workspace",),
     "qpsoft.sim.aerial_plant": ("AerialPlant",),
 }

@@ -18,7 +18,7 @@ from qpsoft.control.runner import run_closed_loop
 from qpsoft.errors import InputError, QpsoftError, UnknownSolverError
 from qpsoft.robots.hpn import HPNArm
 from qpsoft.sim.hpn_plant import make_plant
-from qpsoft.sim.interface import Measurement
+from qpsoft.interface import Measurement
 
 N_STEPS = 1000
 T_INITIAL = lie.pose_from_user([0, 450, 300, -90, 0, 0])

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...interface import PressureCommand
+
 
 @dataclass
 class StepStatus:
@@ -55,12 +57,10 @@ class StepStatus:
         return ";".join(out)
 
 
-@dataclass
-class Command:
-    """Pressure commands of one cycle and its status."""
+@dataclass(frozen=True)
+class Command(PressureCommand):
+    """Pressure commands of one cycle (arm (16,), PRA [p_r, p_l] [Pa]) and the cycle's status."""
 
-    arm_pressures: np.ndarray  # (16,) [Pa]
-    pra_pressures: np.ndarray  # (2,) [p_r, p_l] [Pa]
     status: StepStatus
 
 
