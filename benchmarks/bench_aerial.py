@@ -24,11 +24,13 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from qpsoft.control.base_allocation import allocate_base_qp
 from qpsoft.robots.aerial_dynamics import ArmDynamics, pack_state
 from qpsoft.robots.delta import Delta
 from qpsoft.robots.omav import Omav
@@ -85,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     omav = Omav.from_yaml()
     ws = [np.r_[rng.normal(0, 5, 3) + [0, 0, 53.0], rng.normal(0, 1, 3)] for _ in range(200)]
     rows.append(("allocation pinv", per_call_median_us(omav.allocate_pinv, ws, args.repeat), "µs/call"))
-    rows.append(("allocation QP (daqp)", per_call_median_us(omav.allocate_qp, ws, max(args.repeat // 10, 50)),
+    rows.append(("allocation QP (daqp)", per_call_median_us(partial(allocate_base_qp, omav), ws, max(args.repeat // 10, 50)),
                  "µs/call"))
 
     t0 = time.perf_counter()

@@ -1,4 +1,5 @@
-"""Tilt-rotor base: allocation matrix, pseudoinverse and QP allocation, hover, omnidirectionality."""
+"""Tilt-rotor base: allocation matrix, pseudoinverse and QP allocation (control.base_allocation), hover,
+omnidirectionality."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from qpsoft.control.base_allocation import allocate_base_qp
 from qpsoft.errors import InputError, UnknownSolverError
 from qpsoft.robots.aerial_dynamics import ArmDynamics, static_wrench
 from qpsoft.robots.omav import Omav
@@ -54,7 +56,7 @@ def test_pinv_allocation_is_exact_and_round_trips(omav: Omav) -> None:
 def test_qp_allocation_reproduces_feasible_wrench(omav: Omav, solver: str) -> None:
     rng = np.random.default_rng(1)
     for w in _feasible_wrenches(omav, 10, rng):
-        a = omav.allocate_qp(w, solver=solver)
+        a = allocate_base_qp(omav, w, method=f"qp:{solver}")
         assert a.status == "exact" and a.method == f"qp:{solver}"
         np.testing.assert_allclose(a.wrench, w, atol=1e-5)
         np.testing.assert_allclose(omav.wrench(a.tilt, a.rotor_speed), w, atol=1e-5)
@@ -73,14 +75,14 @@ def test_hover_speeds_match_thrust_constant(omav: Omav) -> None:
     q = arm.delta.ik([0.05, 0.05, 0.25])
     d = static_wrench(arm, np.eye(3), q, G)
     w = np.r_[0.0, 0.0, (omav.params.mass + arm.inertia.delta_base_kg) * G, 0, 0, 0] - d
-    b = omav.allocate_qp(w)
+    b = allocate_base_qp(omav, w)
     assert b.status == "exact"
     np.testing.assert_allclose(b.wrench, w, atol=1e-6)
 
 
 def test_infeasible_wrench_reported_with_best_effort(omav: Omav) -> None:
     w = np.array([0.0, 0.0, 400.0, 0.0, 0.0, 0.0])  # more than 6 units can lift
-    a = omav.allocate_qp(w)
+    a = allocate_base_qp(omav, w)
     assert a.saturated and a.residual > 100
     # the best effort pushes every unit to its (polygon) limit, straight up
     Tmax = omav.params.unit_thrust_max
@@ -97,12 +99,12 @@ def test_tilt_rate_limit(omav: Omav) -> None:
     hover = omav.allocate_pinv([0, 0, 50.0, 0, 0, 0])
     dt = 0.005
     w = np.array([20.0, 0.0, 50.0, 0.0, 0.0, 0.0])  # needs far more tilt than 6 rad/s × 5 ms
-    a = omav.allocate_qp(w, tilt_prev=hover.tilt, dt=dt)
+    a = allocate_base_qp(omav, w, tilt_prev=hover.tilt, dt=dt)
     assert a.saturated
     span = omav.params.tilt_rate_max * dt
     assert np.all(np.abs(a.tilt - hover.tilt) <= span + 1e-6)
     # with time to tilt the same wrench is exact
-    b = omav.allocate_qp(w, tilt_prev=hover.tilt, dt=0.2)
+    b = allocate_base_qp(omav, w, tilt_prev=hover.tilt, dt=0.2)
     assert b.status == "exact"
     np.testing.assert_allclose(b.wrench, w, atol=1e-5)
 
@@ -127,8 +129,8 @@ def test_bad_input(omav: Omav) -> None:
     with pytest.raises(InputError):
         omav.allocate_pinv([0, 0, 1.0])
     with pytest.raises(InputError):
-        omav.allocate_qp([0, 0, np.inf, 0, 0, 0])
+        allocate_base_qp(omav, [0, 0, np.inf, 0, 0, 0])
     with pytest.raises(UnknownSolverError):
-        omav.allocate_qp([0, 0, 50, 0, 0, 0], solver="no_such_solver")
+        allocate_base_qp(omav, [0, 0, 50, 0, 0, 0], method="qp:no_such_solver")
     with pytest.raises(InputError):
-        omav.allocate_qp([0, 0, 50, 0, 0, 0], tilt_prev=np.zeros(6))
+        allocate_base_qp(omav, [0, 0, 50, 0, 0, 0], tilt_prev=np.zeros(6))

@@ -48,6 +48,7 @@ from ..robots.delta import Delta, DeltaMount
 from ..robots.omav import Allocation, Omav
 from ..sim.aerial_plant import AerialCommand, AerialMeasurement
 from ..solvers import check_solver
+from .base_allocation import allocate_base_qp
 
 CONTROL_FILE = "delta_omav_control.yaml"
 ROBOT_FILE = "delta_omav.yaml"
@@ -671,5 +672,5 @@ class AerialController:
         if self.params.allocation == "pinv":
             return self.omav.allocate_pinv(u_B)
         sector = self.params.tilt_rate_limit and self._last is not None
-        return self.omav.allocate_qp(u_B, tilt_prev=self._tilt_prev if sector else None,
-                                     dt=self.params.dt if sector else None, solver=self.params.solver)
+        return allocate_base_qp(self.omav, u_B, tilt_prev=self._tilt_prev if sector else None,
+                                dt=self.params.dt if sector else None, method=f"qp:{self.params.solver}")

@@ -11,16 +11,32 @@ import numpy as np
 
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
-from ..solvers import QPProblem, solve_qp
+from ..solvers import parse_method, solve_qp
+from .limits import PressurePolytope, RateLimit, build_qp
+from .tasks import LeastSquaresTask, Regularization, pose_task
+
+STEP_MISS_TOL = 0.05  # a pseudoinverse step landing this far (relative, weighted) off v counts as cut
 
 
 @dataclass
 class AllocationResult:
-    P: np.ndarray  # new equivalent inputs (12,) [Pa]
-    scale: float  # fraction of the requested step applied (1 = all of it)
+    """One arm allocation.
+
+    Attributes:
+        P: new equivalent inputs (12,) [Pa].
+        scale: the fraction of the requested task step v achieved, ‖W J_c,arm J_a ΔP‖ / ‖W v‖ capped
+            at 1 (the same measure in the pseudoinverse and QP forms).
+        clipped: the step was cut (rate limit, pressure polytope, valve clipping) or, in the
+            pseudoinverse form, lands more than ``STEP_MISS_TOL`` off v.
+        method: ``"pinv"`` or ``"qp:<solver>"``.
+        fallback: the QP failed and the scaled pseudoinverse step was used.
+    """
+
+    P: np.ndarray
+    scale: float
     clipped: bool
     method: str
-    fallback: bool = False  # the QP failed and the scaled pseudoinverse step was used
+    fallback: bool = False
 
 
 class ArmAllocator:
@@ -30,59 +46,67 @@ class ArmAllocator:
     their range are clipped, as valves do, and the inputs actually applied are read back.
     ``method="qp:<solver>"``: the task-space bounded form (SoftRobots.Inverse style),
     min ‖W (J_c,arm J_a ΔP − v)‖² + ε ‖ΔP‖² s.t. G (P + ΔP) ≤ h and |ΔP| ≤ rate·dt, so that when some
-    inputs saturate the others take over their share of the task step v. ``method="qp:<solver>"``: min ‖J_a ΔP − Δq‖² + ε‖ΔP‖² subject to the polytope at
+    inputs saturate the others take over their share of the task step v.
     """
 
     def __init__(self, arm: HPNArm, period: float, method: str = "pinv", regularization: float = 1e-6,
                  rotation_weight: float = 0.1) -> None:
         self.arm = arm
-        self.method = method
+        parsed = parse_method(method, ("pinv", "qp"))
+        self.method = str(parsed)
+        self.solver = parsed.solver
         self.J_a_pinv = np.linalg.pinv(arm.J_a)
         self.G, self.h = arm.input_polytope()
         self.h = self.h - 1e-6  # a hair inside, so rounding never leaves the polytope
         # per-cycle rate limit on the equivalent inputs (a chamber moves by at most |dPx|/2 + |dPz|)
         self.max_step = arm.params.p_rate_max * period
         self.reg = regularization
-        self.W = np.array([1.0, 1.0, 1.0, rotation_weight, rotation_weight, rotation_weight])
-        self.solver = method.partition(":")[2] if method.startswith("qp:") else ""
+        self.rotation_weight = rotation_weight
+        # columns scaled to O(1): the QP's variable is ΔP / (rate·dt), Pa are large numbers
+        self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray, v: np.ndarray) -> AllocationResult:
-        """New inputs from the current ones P (12,), the configuration step Δq_arm of Eq. (11) and,
-        for the QP form, the arm Jacobian J_c,arm (6, 20) and the task step v (6,)."""
-        dP = self.J_a_pinv @ dq_arm
+        """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
+        Eq. (11), the arm Jacobian J_c,arm (6, 20) and the task step v (6,) [m, rad]."""
+        fallback = False
         if self.solver:
             res = self._qp(P, J_arm, v)
             if res is not None:
                 return res
             fallback = True
-        else:
-            fallback = False
+        return self._pinv(P, dq_arm, J_arm, v, fallback)
+
+    def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray, v: np.ndarray,
+              fallback: bool) -> AllocationResult:
+        dP = self.J_a_pinv @ dq_arm  # Eq. (12)
         big = float(np.max(np.abs(dP)))
         rate_scale = min(1.0, self.max_step / big) if big > 0 else 1.0
         wanted = P + dP * rate_scale
         applied = self.arm.pressures_to_inputs(self.arm.inputs_to_pressures(wanted, strict=False))
-        clipped = rate_scale < 1.0 or bool(np.max(np.abs(applied - wanted)) > 1.0)
-        step = float(np.linalg.norm(applied - P) / max(np.linalg.norm(dP), 1e-30))
-        return AllocationResult(applied, min(step, 1.0), clipped, "pinv", fallback)
+        cut = rate_scale < 1.0 or bool(np.max(np.abs(applied - wanted)) > 1.0)
+        task = pose_task(J_arm, v, self.rotation_weight, input_map=self.arm.J_a)
+        step = applied - P
+        return AllocationResult(applied, task.achieved_fraction(step), cut or task.miss(step) > STEP_MISS_TOL,
+                                "pinv", fallback)
 
     def _qp(self, P: np.ndarray, J_arm: np.ndarray, v: np.ndarray) -> AllocationResult | None:
-        # scale columns to O(1) so the solver sees a well-conditioned problem (Pa are large numbers)
-        S = np.full(self.arm.J_a.shape[1], self.max_step)
-        A = (self.W[:, None] * J_arm) @ (self.arm.J_a * S)
-        H = A.T @ A + self.reg * np.eye(S.size) * max(float(np.mean(np.diag(A.T @ A))), 1e-12)
-        c = -A.T @ (self.W * v)
-        G = self.G * S
-        h = np.maximum(self.h - self.G @ P, 0.0)
+        S = self.column_scale
+        task = pose_task(J_arm, v, self.rotation_weight, input_map=self.arm.J_a * S)
+        qp = build_qp(S.size, [task, self._regularization(task)],
+                      [PressurePolytope(self.G, self.h, P, S), RateLimit(self.max_step, S)])
         try:
-            x = solve_qp(QPProblem(H, c, G, h, lb=-np.ones(S.size), ub=np.ones(S.size)), self.solver).x
+            x = solve_qp(qp, self.solver).x
         except NoSolutionFound:
             return None
-        dP = x * S
         # a bound or polytope row active at the solution means the step was cut
-        active_box = bool(np.any(np.abs(x) > 1.0 - 1e-7))
-        active_poly = bool(np.any(G @ x >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
-        achieved = float(np.linalg.norm(A @ x) / max(np.linalg.norm(self.W * v), 1e-30))
-        return AllocationResult(P + dP, min(achieved, 1.0), active_box or active_poly, f"qp:{self.solver}")
+        active_box = bool(np.any(np.abs(x) > qp.ub - 1e-7))
+        active_poly = bool(np.any(qp.G @ x >= qp.h - 1e-6 * np.maximum(1.0, np.abs(qp.h))))
+        return AllocationResult(P + x * S, task.achieved_fraction(x), active_box or active_poly, self.method)
+
+    def _regularization(self, task: LeastSquaresTask) -> Regularization:
+        """ε relative to the task's mean curvature, so it means the same whatever the input scale."""
+        H, _ = task.objective(self.column_scale.size)
+        return Regularization(self.reg * max(float(np.mean(np.diag(H))), 1e-12))
 
 
 @dataclass

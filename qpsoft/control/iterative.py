@@ -1,7 +1,7 @@
 """The small-step pseudoinverse iteration shared by state estimation, global IK and PBKS (Sec. IV),
 and its bounded (QP) and NLP forms.
 
-One routine, :func:`small_step_solve`, iterates ``q ← q + α J⁺ ξ`` with ξ = pose_error(T(q), T_target)
+One routine, :func:`solve_small_steps`, iterates ``q ← q + α J⁺ ξ`` with ξ = pose_error(T(q), T_target)
 (Eq. 5–6) over the columns a mask leaves free. Its ``method`` picks how each step is computed:
 
 * ``"pinv"``  – the paper's (damped) pseudoinverse step, no bounds;
@@ -13,7 +13,7 @@ One routine, :func:`small_step_solve`, iterates ``q ← q + α J⁺ ξ`` with ξ
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Callable
 
 import casadi as ca
@@ -22,9 +22,10 @@ import numpy as np
 from .. import lie
 from ..errors import InputError, NoSolutionFound
 from ..robots.hpn import COORDINATE_NAMES, ConfigLimits, HPNArm
-from ..solvers import NLPSolver, QPProblem, check_solver, solve_qp
-from ..solvers.nlp import available_nlp_solvers
+from ..solvers import Method, NLPSolver, parse_method, solve_qp
+from .limits import ConfigurationLimit, build_qp, normalized_rows
 from .params import IterativeSettings
+from .tasks import Regularization, pose_task, task_weights
 
 MAX_JOINT_STEP = 0.5  # [rad or m] per iteration: keeps full Gauss-Newton steps in the linear range
 
@@ -43,23 +44,6 @@ class IterResult:
     @property
     def error_mm_deg(self) -> tuple[float, float]:
         return lie.error_norms(self.residual)
-
-
-def parse_method(method: str) -> tuple[str, str]:
-    """``"pinv"`` | ``"qp:<solver>"`` | ``"nlp:<solver>"`` → (kind, solver); validates the solver name."""
-    if method == "pinv":
-        return "pinv", ""
-    kind, _, solver = method.partition(":")
-    if kind == "qp" and solver:
-        return "qp", check_solver(solver)
-    if kind == "nlp" and solver:
-        avail = available_nlp_solvers()
-        if solver not in avail:
-            from ..errors import UnknownSolverError
-
-            raise UnknownSolverError(solver, avail, "NLP")
-        return "nlp", solver
-    raise InputError(f"unknown optimisation method '{method}': use 'pinv', 'qp:<solver>' or 'nlp:<solver>'")
 
 
 def damped_pinv_step(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
@@ -104,27 +88,44 @@ def binding_constraints(limits: ConfigLimits, q: np.ndarray, free: np.ndarray, t
     return list(dict.fromkeys(out))  # unique, in order
 
 
-def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,
-                     settings: IterativeSettings, method: str = "pinv", limits: ConfigLimits | None = None,
-                     rotation_weight: float = 1.0, regularization: float = 1e-6,
-                     stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
-    """Iterate Δq = α J̃⁺ ξ from ``q_init`` toward ``T_target`` over the columns where ``free`` is 1.
+@dataclass(frozen=True)
+class StepProblem:
+    """What a small-step solve works on: the coordinates it may move, how it steps, within which limits.
+
+    Attributes:
+        free: (21,) 0/1 mask of coordinates the iteration may move (Eq. 9 zeroes the torsion ones).
+        method: ``pinv`` or ``qp:<solver>`` (bounded step; needs ``limits``).
+        limits: configuration limits held at every iterate of a bounded step.
+        rotation_weight: [m/rad] orientation weight of the bounded step's pose task.
+        regularization: weight of ½ ‖Δq‖² in the bounded step.
+    """
+
+    free: np.ndarray
+    method: Method = Method("pinv", "")
+    limits: ConfigLimits | None = None
+    rotation_weight: float = 1.0
+    regularization: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if self.method.kind == "nlp":
+            raise InputError("small-step solves take 'pinv' or 'qp:<solver>'; use PoseNLP for 'nlp:<solver>'")
+        if self.method.kind == "qp" and self.limits is None:
+            raise InputError("a bounded ('qp:') step needs configuration limits")
+
+
+def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
+                      settings: IterativeSettings,
+                      stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
+    """Iterate Δq = α J̃⁺ ξ from ``q_init`` toward ``T_target`` (4×4 [m]) over ``problem.free``.
 
     Args:
         jac: FK + Jacobian source (world frame; pass θ_rot = 0 and free[0] = 0 for arm-frame solves).
-        free: (21,) 0/1 mask of coordinates the iteration may move (Eq. 9 zeroes the torsion ones).
-        method: ``"pinv"`` or ``"qp:<solver>"`` (bounded step; needs ``limits``).
         stop: optional predicate ``stop(q_prev, q)`` ending the iteration early (PBKS phase crossing).
     """
-    kind, solver = parse_method(method)
-    if kind == "nlp":
-        raise InputError("small_step_solve takes 'pinv' or 'qp:<solver>'; use PoseNLP for 'nlp:<solver>'")
-    if kind == "qp" and limits is None:
-        raise InputError("a bounded ('qp:') step needs configuration limits")
     q = np.array(q_init, dtype=float)
-    mask = free.astype(float)
-    W = np.array([1.0, 1.0, 1.0, rotation_weight, rotation_weight, rotation_weight])
-    qp_limits = _row_normalized(limits) if kind == "qp" else None
+    mask = problem.free.astype(float)
+    bounded = problem.method.kind == "qp"
+    qp_limits = normalized_rows(problem.limits) if bounded else None
     e = np.zeros(6)
     status = "max_iters"
     it = 0
@@ -136,10 +137,10 @@ def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarr
             it -= 1
             break
         Jm = J * mask
-        if kind == "pinv":
+        if not bounded:
             dq = settings.step_size * damped_pinv_step(Jm, e, settings.damping)
         else:
-            dq = _bounded_step(Jm, settings.step_size * e, q, mask, qp_limits, W, regularization, solver)
+            dq = bounded_step(Jm, settings.step_size * e, ConfigurationLimit(qp_limits, q, mask), problem)
             if dq is None:
                 status = "qp_failed"
                 break
@@ -159,38 +160,27 @@ def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarr
         e = lie.pose_error_unchecked(T, T_target)
         if _converged(e, settings):
             status = "converged"
-    binding = binding_constraints(limits, q, free) if (limits is not None and status != "converged") else []
+    limits = problem.limits
+    binding = binding_constraints(limits, q, problem.free) if (limits is not None and status != "converged") else []
     return IterResult(q, e, it, status == "converged", status, binding)
 
 
-def _row_normalized(limits: ConfigLimits) -> ConfigLimits:
-    """The same limits with every row of G q ≤ h scaled to unit norm.
-
-    The polytope rows mapped through J_a carry 1/slope coefficients (up to ~1e8 against ~1 for the
-    bending rows); unscaled, an active-set solver misreads the degenerate vertex of the vented
-    state (every "needs common pressure" row active) as infeasible.
-    """
-    if not limits.G.size:
-        return limits
-    n = np.linalg.norm(limits.G, axis=1)
-    n[n == 0] = 1.0
-    return replace(limits, G=limits.G / n[:, None], h=limits.h / n)
+def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,
+                     settings: IterativeSettings, method: str = "pinv", limits: ConfigLimits | None = None,
+                     rotation_weight: float = 1.0, regularization: float = 1e-6,
+                     stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
+    """:func:`solve_small_steps` with the problem given field by field (``method`` as text)."""
+    problem = StepProblem(free, parse_method(method, ("pinv", "qp", "nlp")), limits, rotation_weight, regularization)
+    return solve_small_steps(jac, q_init, T_target, problem, settings, stop)
 
 
-def _bounded_step(J: np.ndarray, target: np.ndarray, q: np.ndarray, mask: np.ndarray, limits: ConfigLimits,
-                  W: np.ndarray, reg: float, solver: str) -> np.ndarray | None:
-    """min ‖W(J Δq − target)‖² + reg ‖Δq‖²  s.t. limits at q + Δq, masked coordinates fixed."""
-    JW = J * W[:, None]
-    P = JW.T @ JW + reg * np.eye(q.size)
-    c = -JW.T @ (W * target)
-    lb = np.where(mask > 0, limits.lb - q, 0.0)
-    ub = np.where(mask > 0, limits.ub - q, 0.0)
-    lb = np.minimum(lb, 0.0)  # an iterate already outside a bound may only move back toward it
-    ub = np.maximum(ub, 0.0)
-    G = limits.G
-    h = np.maximum(limits.h - G @ q, 0.0)  # same for polytope rows: Δq = 0 is always feasible
+def bounded_step(J: np.ndarray, target: np.ndarray, limit: ConfigurationLimit, problem: StepProblem) -> np.ndarray | None:
+    """min ½‖W(J Δq − target)‖² + ½ reg ‖Δq‖²  s.t. the limits at q + Δq, masked coordinates fixed;
+    None when the solver fails."""
+    n = limit.q.size
+    qp = build_qp(n, [pose_task(J, target, problem.rotation_weight), Regularization(problem.regularization)], [limit])
     try:
-        return solve_qp(QPProblem.unchecked(P, c, G, h, lb=lb, ub=ub), solver).x
+        return solve_qp(qp, problem.method.solver).x
     except NoSolutionFound:
         return None
 
@@ -213,7 +203,7 @@ class PoseNLP:
         Tg = ca.SX.sym("Tg", 4, 4)
         fk = arm._fk_arm if arm_frame else arm._fk
         xi = lie.ca_pose_error(fk(q), Tg)
-        W = ca.DM([1, 1, 1, rotation_weight, rotation_weight, rotation_weight])
+        W = ca.DM(task_weights(rotation_weight))
         f = ca.sumsqr(W * xi) + regularization * ca.sumsqr(q - qn)
         g = ca.mtimes(ca.DM(limits.G), q) if limits.G.size else None
         self._nlp = NLPSolver(q, f, g, ca.vertcat(qn, ca.vec(Tg)), solver,

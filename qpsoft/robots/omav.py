@@ -22,9 +22,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..errors import InputError, ModelFileError, NoSolutionFound
+from ..errors import InputError, ModelFileError
 from ..params import ModelReader, model_path
-from ..solvers import QPProblem, check_solver, solve_qp
 from .delta import MODEL_FILE
 
 
@@ -103,7 +102,8 @@ class Allocation:
         return self.status != "exact"
 
 
-def _wrench6(w: Any) -> np.ndarray:
+def check_wrench(w: Any) -> np.ndarray:
+    """A body wrench (6,) [N, N m] as a float array; InputError if misshapen or not finite."""
     a = np.asarray(w, dtype=float)
     if a.shape != (6,):
         raise InputError(f"wrench must have shape (6,), got {a.shape}")
@@ -113,7 +113,10 @@ def _wrench6(w: Any) -> np.ndarray:
 
 
 class Omav:
-    """The tilt-rotor base: allocation matrix, pseudoinverse and bounded-QP allocation, forward model."""
+    """The tilt-rotor base: allocation matrix, thrust polygon, pseudoinverse allocation, forward model.
+
+    The bounded (QP) allocation is :func:`qpsoft.control.base_allocation.allocate_base_qp`.
+    """
 
     def __init__(self, params: OmavParams) -> None:
         self.params = params
@@ -133,8 +136,8 @@ class Omav:
         self.A_pinv = np.linalg.pinv(A)
         n = p.polygon_sides
         ang = 2.0 * np.pi * np.arange(n) / n
-        self._poly = np.column_stack([np.sin(ang), np.cos(ang)])  # normals in (lat, vert)
-        self._poly_h = p.unit_thrust_max * math.cos(math.pi / n) * np.ones(n)  # inscribed n-gon
+        self.polygon_normals = np.column_stack([np.sin(ang), np.cos(ang)])  # (lat, vert) per side
+        self.polygon_offsets = p.unit_thrust_max * math.cos(math.pi / n) * np.ones(n)  # [N] inscribed n-gon
         tilt, wu, wl = ca.SX.sym("tilt", 6), ca.SX.sym("wu", 6), ca.SX.sym("wl", 6)
         self._wrench_fun = ca.Function("omav_wrench", [tilt, wu, wl], [self.symbolic_wrench(tilt, wu, wl)])
 
@@ -174,8 +177,10 @@ class Omav:
             raise InputError("tilt and rotor speeds must be finite (6,) arrays")
         return np.asarray(self._wrench_fun(*args)).ravel()
 
-    def _result(self, x: np.ndarray, w: np.ndarray, status: str, method: str,
-                tilt_prev: np.ndarray | None = None) -> Allocation:
+    def allocation_from_forces(self, x: np.ndarray, w: np.ndarray, status: str, method: str,
+                               tilt_prev: np.ndarray | None = None) -> Allocation:
+        """Set-points for unit forces x (12,) [N] meant to realise the wrench w; an idle unit keeps
+        ``tilt_prev`` [rad] (or 0)."""
         f = x.reshape(6, 2)
         tilt, speed = self.actuators(f)
         idle = np.hypot(f[:, 0], f[:, 1]) < 1e-6 * self.params.unit_thrust_max
@@ -190,62 +195,13 @@ class Omav:
     # ------------------------------------------------------------------ allocation
     def allocate_pinv(self, wrench: Any) -> Allocation:
         """Minimum-norm unit forces f = A⁺ w; ``saturated`` if a unit would exceed its thrust limit."""
-        w = _wrench6(wrench)
+        w = check_wrench(wrench)
         x = self.A_pinv @ w
         ok = self._unit_limits_ok(x)
         if not ok:  # scale to the limit: the direction of w is kept, its size is not
             T = np.hypot(x[0::2], x[1::2]).max()
             x = x * (self.params.unit_thrust_max / T)
-        return self._result(x, w, "exact" if ok else "saturated", "pinv")
-
-    def _constraints(self, tilt_prev: np.ndarray | None, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
-        rows, rhs = [], []
-        n = len(self._poly)
-        for k in range(6):
-            G = np.zeros((n, 12))
-            G[:, 2 * k:2 * k + 2] = self._poly
-            rows.append(G)
-            rhs.append(self._poly_h)
-        if tilt_prev is not None and dt is not None:
-            span = self.params.tilt_rate_max * dt
-            if span < 0.5 * math.pi:  # the reachable tilt sector is convex: two half-planes through 0
-                for k in range(6):
-                    lo, hi = tilt_prev[k] - span, tilt_prev[k] + span
-                    G = np.zeros((2, 12))
-                    G[0, 2 * k:2 * k + 2] = [-math.cos(lo), math.sin(lo)]  # T sin(α − lo) ≥ 0
-                    G[1, 2 * k:2 * k + 2] = [math.cos(hi), -math.sin(hi)]  # T sin(hi − α) ≥ 0
-                    rows.append(G)
-                    rhs.append(np.zeros(2))
-        return np.vstack(rows), np.concatenate(rhs)
-
-    def allocate_qp(self, wrench: Any, tilt_prev: Any | None = None, dt: float | None = None,
-                    solver: str = "daqp") -> Allocation:
-        """Bounded allocation through the solver layer.
-
-        First the exact problem, min ½ε‖f‖² s.t. A f = w, each unit inside its thrust polygon (an
-        inscribed n-gon of ‖F_k‖ ≤ T_max) and, given ``tilt_prev`` [rad] and ``dt`` [s], inside the tilt
-        sector it can reach at the tilt rate limit. If that is infeasible, the best effort
-        min ½‖A f − w‖² + ½ε‖f‖² under the same limits, reported as ``saturated``.
-        """
-        w = _wrench6(wrench)
-        check_solver(solver)
-        tp = None
-        if tilt_prev is not None:
-            tp = np.asarray(tilt_prev, dtype=float)
-            if tp.shape != (6,) or not np.all(np.isfinite(tp)):
-                raise InputError(f"tilt_prev must be a finite (6,) array, got {tp}")
-            if dt is None or not dt > 0:
-                raise InputError(f"dt must be > 0 with tilt_prev, got {dt}")
-        G, h = self._constraints(tp, dt)
-        eps = self.params.regularization
-        try:
-            sol = solve_qp(QPProblem(P=eps * np.eye(12), q=np.zeros(12), G=G, h=h, A=self.A, b=w), solver=solver)
-            return self._result(sol.x, w, "exact", f"qp:{solver}", tp)
-        except NoSolutionFound:
-            pass
-        P = self.A.T @ self.A + eps * np.eye(12)
-        sol = solve_qp(QPProblem(P=P, q=-self.A.T @ w, G=G, h=h), solver=solver)
-        return self._result(sol.x, w, "saturated", f"qp:{solver}", tp)
+        return self.allocation_from_forces(x, w, "exact" if ok else "saturated", "pinv")
 
     # ------------------------------------------------------------------ omnidirectionality (Sec. II-A.1)
     def hover_wrench(self, gravity_body: Any, mass: float, com: Any) -> np.ndarray:

@@ -20,6 +20,7 @@ import qpsolvers
 import scipy.sparse as sp
 
 from ..errors import InputError, NoSolutionFound, UnknownSolverError
+from .conditioning import condition, polish
 
 
 def available_qp_solvers() -> list[str]:
@@ -135,9 +136,11 @@ def _osqp_polish_key() -> str:
 
 _POLISH = _osqp_polish_key()
 
-# tight defaults so every solver returns the same answer to ~1e-7 (overridable per call)
+# Defaults for the problems :func:`~qpsoft.solvers.conditioning.condition` hands over (unit rows, unit
+# Hessian diagonal): tight enough that the active set is read right, after which the polish makes the
+# answer exact. Looser OSQP tolerances misread near-active rows; tighter ones cost iterations only.
 _SOLVER_DEFAULTS: dict[str, dict[str, Any]] = {
-    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, _POLISH: True, "max_iter": 40000, "verbose": False},
+    "osqp": {"eps_abs": 1e-8, "eps_rel": 1e-8, _POLISH: True, "max_iter": 40000, "verbose": False},
     "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
     "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9, "verbose": False},
 }
@@ -152,9 +155,25 @@ def check_solver(name: str) -> str:
     return name
 
 
+def _checked(problem: QPProblem, x: np.ndarray, solver: str, dt: float, feas_tol: float,
+             extras: dict[str, Any]) -> QPSolution:
+    """The solution, or NoSolutionFound when x violates the constraints by more than ``feas_tol``."""
+    viol = problem.violation(x)
+    out = QPSolution(x, True, "solved", solver, problem.objective(x), dt, viol, extras)
+    if viol > feas_tol * max(1.0, float(np.max(np.abs(x), initial=0.0))):
+        out.found = False
+        out.status = f"constraint violation {viol:.3g}"
+        raise NoSolutionFound(problem, out, out.status, solver)
+    return out
+
+
 def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | None = None,
              feas_tol: float = 1e-6, **options: Any) -> QPSolution:
     """Solve ``problem`` with the named solver.
+
+    DAQP (active set) gets the problem as built. Every other solver gets it conditioned (fixed
+    variables removed, unit rows, unit-size objective) and its answer polished on the active set it
+    found (:mod:`qpsoft.solvers.conditioning`), so all return the same vertex to ~1e-9.
 
     Raises:
         UnknownSolverError: the solver is not installed (the message lists those that are).
@@ -166,28 +185,26 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
         return _solve_daqp(problem, feas_tol)
     opts = dict(_SOLVER_DEFAULTS.get(solver, {}))
     opts.update(options)
-    mats = [problem.P, problem.G, problem.A]
+    cond = condition(problem)
+    red = cond.problem
+    t0 = time.perf_counter()
+    if red.n == 0:  # every variable fixed by its bounds
+        return _checked(problem, cond.expand(np.zeros(0)), solver, 0.0, feas_tol, {})
+    mats = [red.P, red.G, red.A]
     if solver in _SPARSE_SOLVERS:
         mats = [sp.csc_matrix(m) if m is not None else None for m in mats]
-    prob = qpsolvers.Problem(mats[0], problem.q, mats[1], problem.h, mats[2], problem.b,
-                             problem.lb, problem.ub)
-    t0 = time.perf_counter()
+    prob = qpsolvers.Problem(mats[0], red.q, mats[1], red.h, mats[2], red.b, red.lb, red.ub)
+    init = None if initvals is None else np.asarray(initvals, dtype=float)[cond.free]
     try:
-        sol = qpsolvers.solve_problem(prob, solver=solver, initvals=initvals, **opts)
+        sol = qpsolvers.solve_problem(prob, solver=solver, initvals=init, **opts)
     except Exception as exc:  # solver back-ends raise their own types
         raise NoSolutionFound(problem, None, f"solver error: {exc}", solver) from exc
-    dt = time.perf_counter() - t0
-    if sol.x is None or not sol.found or not np.all(np.isfinite(sol.x)):
+    # a finite answer is polished and judged by its violation even if the solver flagged it: ProxQP
+    # reports "primal infeasible" on some degenerate vertices that are feasible
+    if sol.x is None or not np.all(np.isfinite(sol.x)):
         raise NoSolutionFound(problem, sol, "infeasible or not solved", solver)
-    x = np.asarray(sol.x, dtype=float)
-    viol = problem.violation(x)
-    out = QPSolution(x, True, "solved", solver, problem.objective(x), dt, viol,
-                     {"y": sol.y, "z": sol.z, "z_box": sol.z_box})
-    if viol > feas_tol * max(1.0, float(np.max(np.abs(x)))):
-        out.found = False
-        out.status = f"constraint violation {viol:.3g}"
-        raise NoSolutionFound(problem, out, out.status, solver)
-    return out
+    x = cond.expand(polish(red, np.asarray(sol.x, dtype=float)))
+    return _checked(problem, x, solver, time.perf_counter() - t0, feas_tol, {})
 
 
 def _solve_daqp(problem: QPProblem, feas_tol: float) -> QPSolution:
@@ -225,13 +242,7 @@ def _solve_daqp(problem: QPProblem, feas_tol: float) -> QPSolution:
     x = np.asarray(x, dtype=float)
     if flag < 1 or not np.all(np.isfinite(x)):
         raise NoSolutionFound(problem, None, f"daqp exit flag {flag}", "daqp")
-    viol = problem.violation(x)
-    out = QPSolution(x, True, "solved", "daqp", problem.objective(x), dt, viol, {"info": info})
-    if viol > feas_tol * max(1.0, float(np.max(np.abs(x)))):
-        out.found = False
-        out.status = f"constraint violation {viol:.3g}"
-        raise NoSolutionFound(problem, out, out.status, "daqp")
-    return out
+    return _checked(problem, x, "daqp", dt, feas_tol, {"info": info})
 
 
 class WarmOSQP:
