@@ -19,6 +19,7 @@ if TYPE_CHECKING:  # qp imports this module
     from .qp import QPProblem
 
 ACTIVE_TOL = 1e-6  # a scaled row this close to its bound starts in the polish's working set
+KKT_TOL = 1e-9  # residual of the working set's KKT system (scaled) that counts as solved
 POLISH_FEAS_TOL = 1e-10  # scaled rows: violation (and negative multiplier) the polish accepts
 
 
@@ -81,36 +82,39 @@ def _inequalities(problem: QPProblem) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack(rows), np.concatenate(rhs)
 
 
-def _kkt(problem: QPProblem, C: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _kkt(problem: QPProblem, C: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """Minimiser and multipliers of the objective subject to C x = d, by least squares (a degenerate
-    vertex has dependent rows)."""
+    vertex has dependent rows), and the residual of that linear system."""
     n, m = problem.n, C.shape[0]
     K = np.block([[problem.P, C.T], [C, np.zeros((m, m))]])
-    sol, *_ = np.linalg.lstsq(K, np.concatenate([-problem.q, d]), rcond=None)
-    return sol[:n], sol[n:]
+    rhs = np.concatenate([-problem.q, d])
+    sol, *_ = np.linalg.lstsq(K, rhs, rcond=None)
+    return sol[:n], sol[n:], float(np.max(np.abs(K @ sol - rhs), initial=0.0))
 
 
 def polish(problem: QPProblem, x: np.ndarray) -> np.ndarray:
     """The exact minimiser, by an active-set correction started from the rows active at ``x``.
 
     Each step solves the KKT system on the working set, then adds the most violated inequality or
-    drops the one with the most negative multiplier; it ends when neither exists (the KKT conditions
-    hold) and returns ``x`` itself if that takes more than ``2 m`` steps or ends no better than ``x``.
+    drops the one with the most negative multiplier. It ends when neither exists and the system was
+    solved exactly: then the KKT conditions hold, which for a convex QP certifies the minimiser. If
+    that takes more than ``2 m + 2`` steps, ``x`` itself is returned.
     """
     Ci, di = _inequalities(problem)
     Ce = problem.A if problem.A is not None else np.zeros((0, problem.n))
     de = problem.b if problem.b is not None else np.zeros(0)
-    tol = ACTIVE_TOL * np.maximum(1.0, np.abs(di))
-    work = di - Ci @ x <= tol
+    tol = POLISH_FEAS_TOL * np.maximum(1.0, np.abs(di))
+    work = di - Ci @ x <= ACTIVE_TOL * np.maximum(1.0, np.abs(di))
     for _ in range(2 * di.size + 2):
-        y, mult = _kkt(problem, np.vstack([Ce, Ci[work]]), np.concatenate([de, di[work]]))
-        excess = np.where(work, -np.inf, Ci @ y - di - POLISH_FEAS_TOL * np.maximum(1.0, np.abs(di)))
+        y, mult, residual = _kkt(problem, np.vstack([Ce, Ci[work]]), np.concatenate([de, di[work]]))
+        excess = np.where(work, -np.inf, Ci @ y - di - tol)
         mu = mult[de.size:]
-        if excess.size and excess.max() > 0.0:
-            work[int(np.argmax(excess))] = True
-        elif mu.size and mu.min() < -POLISH_FEAS_TOL:
+        solved = residual <= KKT_TOL * max(1.0, float(np.max(np.abs(y), initial=0.0)))
+        if mu.size and (mu.min() < -POLISH_FEAS_TOL or not solved):
+            # a row pulling the wrong way, or rows that contradict each other: the working set is wrong
             work[np.flatnonzero(work)[int(np.argmin(mu))]] = False
+        elif excess.size and excess.max() > 0.0:
+            work[int(np.argmax(excess))] = True
         else:
-            f_x = problem.objective(x)
-            return y if problem.objective(y) <= f_x + 1e-6 * max(1.0, abs(f_x)) else x
+            return y if solved else x
     return x
