@@ -8,9 +8,10 @@ import pytest
 
 from qpsoft import lie
 from qpsoft.control.controller import SoftArmController, SolverConfig
-from qpsoft.control.iterative import JacobianSource, parse_method, small_step_solve
+from qpsoft.control.iterative import JacobianSource, StepProblem, parse_method, small_step_solve, solve_small_steps
 from qpsoft.errors import InputError, UnknownSolverError
 from qpsoft.robots.hpn import TORSION_IDX, HPNArm
+from qpsoft.solvers import Method, available_qp_solvers
 from sampling import random_feasible_inputs, sample_feasible_configs
 
 N_TARGETS = 6
@@ -164,7 +165,7 @@ def test_bounded_ik_on_unreachable_target_stops_at_limits_and_names_them(arm: HP
 def test_vented_start_is_not_a_qp_failure(arm: HPNArm) -> None:
     """From the vertical vented configuration (every 'bending needs common pressure' row active) the
     bounded step QP must be solvable: the IK leaves q0 and reaches the initial pose."""
-    for solver in ("daqp", "osqp"):
+    for solver in [s for s in ("daqp", "osqp", "proxqp") if s in available_qp_solvers()]:
         ctrl = SoftArmController(arm, solvers=SolverConfig(ik=f"qp:{solver}"))
         res = ctrl.global_ik(arm.q0.copy(), lie.pose_from_user([0, 450, 300, -90, 0, 0]))
         assert res.status != "qp_failed"
@@ -188,3 +189,23 @@ def test_parse_method_and_small_step_solve_validate(arm: HPNArm) -> None:
         small_step_solve(jac, arm.q0, np.eye(4), arm.torsion_mask, ctrl.ik_settings, "nlp:ipopt", ctrl.limits)
     with pytest.raises(InputError):
         JacobianSource(arm, "complex-step")
+
+
+def test_small_step_solve_is_the_step_problem_api(arm: HPNArm, start) -> None:
+    """The field-by-field call and the StepProblem call are the same solve."""
+    P_start, q_start = start
+    ctrl = ik_controller(arm, SolverConfig(), P_start)
+    T_goal = arm.fk(sample_configs(arm, 1, seed=17)[0])
+    p = ctrl.params
+    lim = ctrl.ik_limits(q_start)
+    old = small_step_solve(ctrl.jac, q_start, T_goal, arm.torsion_mask, ctrl.ik_settings, "qp:daqp", lim,
+                           p.rotation_weight, p.ik_regularization)
+    new = solve_small_steps(ctrl.jac, q_start, T_goal,
+                            StepProblem(arm.torsion_mask, Method("qp", "daqp"), lim, p.rotation_weight,
+                                        p.ik_regularization), ctrl.ik_settings)
+    np.testing.assert_array_equal(old.q, new.q)
+    assert old.status == new.status and old.iterations == new.iterations
+    with pytest.raises(InputError, match="limits"):
+        StepProblem(arm.torsion_mask, Method("qp", "daqp"))
+    with pytest.raises(InputError, match="PoseNLP"):
+        StepProblem(arm.torsion_mask, Method("nlp", "ipopt"), lim)

@@ -8,14 +8,17 @@ import pytest
 
 from qpsoft.errors import InputError, NoSolutionFound, UnknownSolverError
 from qpsoft.solvers import (
+    Method,
     NLPSolver,
     QPProblem,
     WarmOSQP,
     available_nlp_solvers,
     available_qp_solvers,
     check_solver,
+    parse_method,
     solve_qp,
 )
+from qpsoft.solvers.conditioning import condition, polish
 
 QP_SOLVERS = available_qp_solvers()
 NLP_SOLVERS = available_nlp_solvers()
@@ -129,6 +132,64 @@ def test_unknown_qp_solver_lists_the_available_ones() -> None:
     with pytest.raises(UnknownSolverError):
         check_solver("quadprog_typo")
     assert check_solver(QP_SOLVERS[0]) == QP_SOLVERS[0]
+
+
+def badly_scaled_qp() -> QPProblem:
+    """The shape of a bounded step: rows in Pa next to unit rows, two coordinates fixed by their
+    bounds, a tiny regularisation, x = 0 feasible on a degenerate vertex (three rows active at 0)."""
+    M = np.array([[1.0, 0.5, 0.0, 0.2, 0.0], [0.0, 1.0, 0.3, 0.0, 0.1], [0.2, 0.0, 1.0, 0.4, 0.0]])
+    return QPProblem(
+        P=1e-3 * (M.T @ M + 1e-6 * np.eye(5)),
+        q=-1e-3 * M.T @ np.array([1.0, -2.0, 0.5]),
+        G=np.array([[1.2e5, 1.2e5, 0.0, 0.0, 0.0], [0.0, -1.0, 1.0, 0.0, 0.0], [-1.2e5, 0.0, -1.2e5, 0.0, 0.0]]),
+        h=np.zeros(3),
+        lb=np.array([-1.0, -1.0, -1.0, 0.0, 0.25]),
+        ub=np.array([1.0, 1.0, 1.0, 0.0, 0.25]),
+    )
+
+
+def test_conditioning_keeps_the_minimiser_and_scales_to_unit_size() -> None:
+    prob = badly_scaled_qp()
+    cond = condition(prob)
+    red = cond.problem
+    assert red.n == 3 and list(cond.free) == [True, True, True, False, False]
+    np.testing.assert_allclose(np.linalg.norm(red.G, axis=1), 1.0)
+    assert np.max(np.abs(np.diag(red.P))) == pytest.approx(1.0)
+    y = solve_qp(red, "daqp").x
+    np.testing.assert_allclose(cond.expand(y), solve_qp(prob, "daqp").x, atol=1e-9)
+    assert cond.expand(y)[4] == 0.25
+
+
+def test_polish_returns_the_exact_vertex_from_a_rough_answer(qp_reference: np.ndarray) -> None:
+    prob = bounded_qp()
+    rough = qp_reference + 1e-7 * np.array([1.0, -1.0, 0.5, 2.0])
+    np.testing.assert_allclose(polish(prob, rough), qp_reference, atol=1e-12)
+    # a start far off still ends on the KKT point (rows added and dropped on the way)
+    np.testing.assert_allclose(polish(prob, np.zeros(4)), qp_reference, atol=1e-10)
+
+
+@pytest.mark.parametrize("solver", QP_SOLVERS)
+def test_every_qp_solver_solves_the_badly_scaled_degenerate_step(solver: str) -> None:
+    prob = badly_scaled_qp()
+    ref = solve_qp(prob, "daqp").x
+    sol = solve_qp(prob, solver)
+    np.testing.assert_allclose(sol.x, ref, atol=1e-8)
+    assert sol.violation <= 1e-9
+
+
+def test_parse_method_is_the_one_spelling() -> None:
+    assert parse_method("pinv") == Method("pinv", "") and str(parse_method("pinv")) == "pinv"
+    assert parse_method("qp:daqp") == ("qp", "daqp") and str(parse_method("qp:daqp")) == "qp:daqp"
+    assert parse_method("nlp:ipopt") == ("nlp", "ipopt")
+    for bad in ("", "qp", "qp:", "lp:daqp", "nlp", "pinv:daqp"):
+        with pytest.raises(InputError, match="method"):
+            parse_method(bad)
+    with pytest.raises(InputError, match="'pinv' or 'qp:<solver>'"):
+        parse_method("nlp:ipopt", ("pinv", "qp"))
+    with pytest.raises(UnknownSolverError):
+        parse_method("qp:nope")
+    with pytest.raises(UnknownSolverError, match="NLP"):
+        parse_method("nlp:nope")
 
 
 @pytest.mark.parametrize("field", ["P", "q", "G", "h", "A", "b", "lb", "ub"])

@@ -12,6 +12,7 @@ change), warm-started from the previous primal/dual solution.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -140,7 +141,7 @@ _POLISH = _osqp_polish_key()
 # Hessian diagonal): tight enough that the active set is read right, after which the polish makes the
 # answer exact. Looser OSQP tolerances misread near-active rows; tighter ones cost iterations only.
 _SOLVER_DEFAULTS: dict[str, dict[str, Any]] = {
-    "osqp": {"eps_abs": 1e-8, "eps_rel": 1e-8, _POLISH: True, "max_iter": 40000, "verbose": False},
+    "osqp": {"eps_abs": 1e-8, "eps_rel": 1e-8, _POLISH: False, "max_iter": 40000, "verbose": False},
     "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0},
     "scs": {"eps_abs": 1e-9, "eps_rel": 1e-9, "verbose": False},
 }
@@ -196,7 +197,9 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
     prob = qpsolvers.Problem(mats[0], red.q, mats[1], red.h, mats[2], red.b, red.lb, red.ub)
     init = None if initvals is None else np.asarray(initvals, dtype=float)[cond.free]
     try:
-        sol = qpsolvers.solve_problem(prob, solver=solver, initvals=init, **opts)
+        with warnings.catch_warnings():  # "inaccurate" / "max iterations" answers are polished and judged below
+            warnings.simplefilter("ignore", UserWarning)
+            sol = qpsolvers.solve_problem(prob, solver=solver, initvals=init, **opts)
     except Exception as exc:  # solver back-ends raise their own types
         raise NoSolutionFound(problem, None, f"solver error: {exc}", solver) from exc
     # a finite answer is polished and judged by its violation even if the solver flagged it: ProxQP
