@@ -87,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     omav = Omav.from_yaml()
     ws = [np.r_[rng.normal(0, 5, 3) + [0, 0, 53.0], rng.normal(0, 1, 3)] for _ in range(200)]
     rows.append(("allocation pinv", per_call_median_us(omav.allocate_pinv, ws, args.repeat), "µs/call"))
-    rows.append(("allocation QP (daqp)", per_call_median_us(partial(allocate_base_qp, omav), ws, max(args.repeat // 10, 50)),
+    qp_us = per_call_median_us(partial(allocate_base_qp, omav), ws, max(args.repeat // 10, 50))
+    rows.append(("allocation QP (daqp)", qp_us,
                  "µs/call"))
 
     t0 = time.perf_counter()

@@ -39,9 +39,11 @@ def regulate(cfg: Table2Config, solver: str, init, target) -> dict[str, float | 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=10.0, help="regulation time per solver [s of robot time]")
+    ap.add_argument("--duration", type=float, default=10.0,
+                    help="regulation time per solver [s of robot time]")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--targets", type=int, default=4, help="size of the Table II target sampling (first is used)")
+    ap.add_argument("--targets", type=int, default=4,
+                    help="size of the Table II target sampling (the first is used)")
     ap.add_argument("--solvers", nargs="+", default=list(SOLVERS))
     args = ap.parse_args(argv)
     missing = [s for s in args.solvers if s not in available_qp_solvers()]
@@ -50,15 +52,16 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     try:
-        cfg = Table2Config(n_targets=args.targets, seed=args.seed, presets=("full",), regulation_s=args.duration,
-                           return_s=0.0)
+        cfg = Table2Config(n_targets=args.targets, seed=args.seed, presets=("full",),
+                           regulation_s=args.duration, return_s=0.0)
         target = sample_targets(cfg)[0]
         init = settle_initial_state(cfg)
         rows = {s: regulate(cfg, s, init, target) for s in args.solvers}
     except QpsoftError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"Table II target 1 of seed {args.seed}, preset full, {args.duration:g} s; IK and allocation by the solver")
+    print(f"Table II target 1 of seed {args.seed}, preset full, {args.duration:g} s; "
+          "IK and allocation by the solver")
     print(f"{'solver':<8} {'final mm':>9} {'final deg':>9} {'alloc fallbacks':>15} {'IK QP failed':>12} "
           f"{'median cycle ms':>15}")
     for s, r in rows.items():

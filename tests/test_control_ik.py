@@ -8,7 +8,13 @@ import pytest
 
 from qpsoft import lie
 from qpsoft.control.controller import SoftArmController, SolverConfig
-from qpsoft.control.iterative import JacobianSource, StepProblem, parse_method, small_step_solve, solve_small_steps
+from qpsoft.control.iterative import (
+    JacobianSource,
+    StepProblem,
+    parse_method,
+    small_step_solve,
+    solve_small_steps,
+)
 from qpsoft.errors import InputError, UnknownSolverError
 from qpsoft.robots.hpn import TORSION_IDX, HPNArm
 from qpsoft.solvers import Method, available_qp_solvers

@@ -229,7 +229,8 @@ def test_arm_allocation_is_the_same_with_every_solver_and_never_falls_back(arm: 
         ref, res = ref_alloc.allocate(P, dq, J_arm, v), alloc.allocate(P, dq, J_arm, v)
         # ΔP = 0 is always feasible: no solver may report the QP as failed
         assert not res.fallback and res.method == f"qp:{solver}"
-        np.testing.assert_allclose((res.P - P) / alloc.max_step, (ref.P - P) / alloc.max_step, atol=ALLOC_STEP_TOL)
+        np.testing.assert_allclose((res.P - P) / alloc.max_step, (ref.P - P) / alloc.max_step,
+                                   atol=ALLOC_STEP_TOL)
         assert res.clipped == ref.clipped and res.scale == pytest.approx(ref.scale, abs=1e-6)
 
 
@@ -280,6 +281,22 @@ def test_allocation_scale_is_the_task_step_fraction_in_both_forms(arm: HPNArm) -
                 assert res.clipped, (alloc.method, res.scale)
         res = pinv.allocate(P, dq, J_arm, v)
         # the pseudoinverse step reports a cut whenever it lands off the requested task step
-        assert res.clipped == (res.clipped or task.miss(res.P - P) > STEP_MISS_TOL)
         if task.miss(res.P - P) > STEP_MISS_TOL:
             assert res.clipped
+
+
+def test_an_uncut_pseudoinverse_step_that_misses_v_is_reported(arm: HPNArm) -> None:
+    """A small step from actuated inputs (no rate limit, no valve clipping) still lands off v,
+    because J_a⁺ Δq is Δq's part in the actuated subspace: reported as cut, scale = its fraction."""
+    period = load_control_params().period
+    pinv = ArmAllocator(arm, period, "pinv", rotation_weight=0.1)
+    P = random_feasible_inputs(arm, np.random.default_rng(11))
+    J_arm = JacobianSource(arm)(arm.full_q(arm.q_arm_from_inputs(P), 0.0))[1][:, 1:]
+    v = 2e-4 * np.random.default_rng(12).normal(size=6)
+    dq = damped_pinv_step(J_arm, v, 1e-6)
+    res = pinv.allocate(P, dq, J_arm, v)
+    task = pose_task(J_arm, v, 0.1, input_map=arm.J_a)
+    assert np.max(np.abs(res.P - P)) < pinv.max_step  # not rate limited
+    np.testing.assert_allclose(res.P, P + pinv.J_a_pinv @ dq, atol=1.0)  # nor clipped by a valve
+    assert task.miss(res.P - P) > STEP_MISS_TOL and res.clipped
+    assert res.scale == pytest.approx(task.achieved_fraction(res.P - P))

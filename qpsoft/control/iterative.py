@@ -161,7 +161,7 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
         if _converged(e, settings):
             status = "converged"
     limits = problem.limits
-    binding = binding_constraints(limits, q, problem.free) if (limits is not None and status != "converged") else []
+    binding = [] if (limits is None or status == "converged") else binding_constraints(limits, q, problem.free)
     return IterResult(q, e, it, status == "converged", status, binding)
 
 
@@ -170,15 +170,17 @@ def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarr
                      rotation_weight: float = 1.0, regularization: float = 1e-6,
                      stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
     """:func:`solve_small_steps` with the problem given field by field (``method`` as text)."""
-    problem = StepProblem(free, parse_method(method, ("pinv", "qp", "nlp")), limits, rotation_weight, regularization)
+    problem = StepProblem(free, parse_method(method), limits, rotation_weight, regularization)
     return solve_small_steps(jac, q_init, T_target, problem, settings, stop)
 
 
-def bounded_step(J: np.ndarray, target: np.ndarray, limit: ConfigurationLimit, problem: StepProblem) -> np.ndarray | None:
+def bounded_step(J: np.ndarray, target: np.ndarray, limit: ConfigurationLimit,
+                 problem: StepProblem) -> np.ndarray | None:
     """min ½‖W(J Δq − target)‖² + ½ reg ‖Δq‖²  s.t. the limits at q + Δq, masked coordinates fixed;
     None when the solver fails."""
     n = limit.q.size
-    qp = build_qp(n, [pose_task(J, target, problem.rotation_weight), Regularization(problem.regularization)], [limit])
+    tasks = [pose_task(J, target, problem.rotation_weight), Regularization(problem.regularization)]
+    qp = build_qp(n, tasks, [limit])
     try:
         return solve_qp(qp, problem.method.solver).x
     except NoSolutionFound:

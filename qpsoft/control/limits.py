@@ -133,7 +133,8 @@ class TiltRateSector:
         blocks = []
         for k, tilt in enumerate(self.tilt_prev):
             lo, hi = tilt - self.span, tilt + self.span
-            blocks.append(_unit_block(np.array([[-math.cos(lo), math.sin(lo)], [math.cos(hi), -math.sin(hi)]]), k, n))
+            rows = np.array([[-math.cos(lo), math.sin(lo)], [math.cos(hi), -math.sin(hi)]])
+            blocks.append(_unit_block(rows, k, n))
         return Constraint(np.vstack(blocks), np.zeros(2 * self.tilt_prev.size))
 
 

@@ -197,7 +197,7 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
     prob = qpsolvers.Problem(mats[0], red.q, mats[1], red.h, mats[2], red.b, red.lb, red.ub)
     init = None if initvals is None else np.asarray(initvals, dtype=float)[cond.free]
     try:
-        with warnings.catch_warnings():  # "inaccurate" / "max iterations" answers are polished and judged below
+        with warnings.catch_warnings():  # inexact answers are polished and judged below
             warnings.simplefilter("ignore", UserWarning)
             sol = qpsolvers.solve_problem(prob, solver=solver, initvals=init, **opts)
     except Exception as exc:  # solver back-ends raise their own types
