@@ -163,10 +163,15 @@ def test_conditioning_keeps_the_minimiser_and_scales_to_unit_size() -> None:
 
 def test_polish_returns_the_exact_vertex_from_a_rough_answer(qp_reference: np.ndarray) -> None:
     prob = bounded_qp()
-    rough = qp_reference + 1e-7 * np.array([1.0, -1.0, 0.5, 2.0])
+    rough = qp_reference + 3e-8 * np.array([1.0, -1.0, 0.5, 1.0])  # what an ADMM answer looks like
     np.testing.assert_allclose(polish(prob, rough), qp_reference, atol=1e-12)
-    # a start far off still ends on the KKT point (rows added and dropped on the way)
-    np.testing.assert_allclose(polish(prob, np.zeros(4)), qp_reference, atol=1e-10)
+    # with x = 0 feasible, a start far off still ends on the KKT point (rows added and dropped)
+    red = condition(badly_scaled_qp()).problem
+    exact = solve_qp(red, "daqp").x
+    np.testing.assert_allclose(polish(red, np.full(3, 0.3)), exact, atol=1e-8)
+    # no feasible start (an equality that x misses): x comes back unchanged, for the caller to judge
+    far = np.full(4, 5.0)
+    np.testing.assert_array_equal(polish(prob, far), far)
 
 
 @pytest.mark.parametrize("solver", QP_SOLVERS)

@@ -14,13 +14,17 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import scipy.linalg
 
 if TYPE_CHECKING:  # qp imports this module
     from .qp import QPProblem
 
 ACTIVE_TOL = 1e-6  # a scaled row this close to its bound starts in the polish's working set
+START_TOL = 1e-7  # a solver's answer violating the scaled rows by at most this starts the polish as is
 KKT_TOL = 1e-9  # residual of the working set's KKT system (scaled) that counts as solved
-POLISH_FEAS_TOL = 1e-10  # scaled rows: violation (and negative multiplier) the polish accepts
+POLISH_FEAS_TOL = 1e-9  # violation of the scaled rows the polished point may have
+MULTIPLIER_TOL = 1e-9  # a multiplier above −this counts as nonnegative (unit-size objective)
+INDEPENDENT_TOL = 1e-9  # pivots below this fraction of the largest mark a dependent row
 
 
 @dataclass(frozen=True)
@@ -92,29 +96,85 @@ def _kkt(problem: QPProblem, C: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, 
     return sol[:n], sol[n:], float(np.max(np.abs(K @ sol - rhs), initial=0.0))
 
 
-def polish(problem: QPProblem, x: np.ndarray) -> np.ndarray:
-    """The exact minimiser, by an active-set correction started from the rows active at ``x``.
+def _independent(Ce: np.ndarray, Cc: np.ndarray) -> np.ndarray:
+    """Which candidate rows Cc to keep so that [Ce; kept] are linearly independent (QR with column
+    pivoting on the candidates' parts outside Ce's row space): a working set with dependent rows
+    has no unique multipliers, and the method could cycle on them."""
+    keep = np.zeros(Cc.shape[0], dtype=bool)
+    if not Cc.size:
+        return keep
+    if Ce.size:
+        Q = np.linalg.qr(Ce.T)[0]
+        Cc = Cc - (Cc @ Q) @ Q.T
+    _, R, piv = scipy.linalg.qr(Cc.T, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(R))
+    if diag.size and diag[0] > 0.0:
+        keep[piv[: int(np.sum(diag > INDEPENDENT_TOL * diag[0]))]] = True
+    return keep
 
-    Each step solves the KKT system on the working set, then adds the most violated inequality or
-    drops the one with the most negative multiplier. It ends when neither exists and the system was
-    solved exactly: then the KKT conditions hold, which for a convex QP certifies the minimiser. If
-    that takes more than ``2 m + 2`` steps, ``x`` itself is returned.
+
+def _feasible_start(problem: QPProblem, x: np.ndarray, Ci: np.ndarray, di: np.ndarray) -> np.ndarray | None:
+    """x itself if it (nearly) meets every row; else, when x = 0 is feasible and there are no
+    equalities (every bounded step: Δ = 0 is always allowed), the point t x with the largest t ≤ 1
+    that is feasible; else None."""
+    if problem.violation(x) <= START_TOL:
+        return x
+    if problem.A is not None or np.any(di < 0.0):
+        return None
+    Cx = Ci @ x
+    over = Cx > di
+    return x * float(np.min(di[over] / Cx[over]))
+
+
+def polish(problem: QPProblem, x: np.ndarray) -> np.ndarray:
+    """The exact minimiser near a solver's answer ``x``: a primal active-set method from a feasible
+    point close to x, then the KKT system of its final working set solved with the exact bounds.
+
+    The working set starts as an independent subset of the rows active at that point. Each step
+    minimises on the working set's face (rows held at their current values, so iterates stay
+    feasible): a step blocked by another row adds that row; at the face's minimiser a negative
+    multiplier drops its row, and none ends it. Returns ``x`` unchanged when no feasible start
+    exists, the method does not end within ``4 m + 4`` steps, or its final point does not pass the
+    KKT check: a feasible but suboptimal point is never passed off as the solution.
     """
     Ci, di = _inequalities(problem)
     Ce = problem.A if problem.A is not None else np.zeros((0, problem.n))
     de = problem.b if problem.b is not None else np.zeros(0)
-    tol = POLISH_FEAS_TOL * np.maximum(1.0, np.abs(di))
-    work = di - Ci @ x <= ACTIVE_TOL * np.maximum(1.0, np.abs(di))
-    for _ in range(2 * di.size + 2):
-        y, mult, residual = _kkt(problem, np.vstack([Ce, Ci[work]]), np.concatenate([de, di[work]]))
-        excess = np.where(work, -np.inf, Ci @ y - di - tol)
+    z = _feasible_start(problem, x, Ci, di)
+    if z is None:
+        return x
+    work = di - Ci @ z <= ACTIVE_TOL * np.maximum(1.0, np.abs(di))
+    work[work] = _independent(Ce, Ci[work])
+    dropped, stalled, f_best = -1, 0, np.inf
+    for _ in range(4 * di.size + 4):
+        C = np.vstack([Ce, Ci[work]])
+        y, mult, _ = _kkt(problem, C, C @ z)
+        p = y - z
+        Cp = Ci @ p
+        blocking = ~work & (Cp > 0.0)
+        if dropped >= 0:  # the row just dropped cannot block the step off it (only rounding says so)
+            blocking[dropped] = False
+        dropped = -1
+        ratios = np.where(blocking, (di - Ci @ z) / np.where(blocking, Cp, 1.0), np.inf)
+        k = int(np.argmin(ratios)) if ratios.size else -1
+        if k >= 0 and ratios[k] < 1.0:
+            z = z + max(float(ratios[k]), 0.0) * p
+            work[k] = True
+            continue
+        z = y  # the face's minimiser: optimal unless a row pulls the wrong way
         mu = mult[de.size:]
-        solved = residual <= KKT_TOL * max(1.0, float(np.max(np.abs(y), initial=0.0)))
-        if mu.size and (mu.min() < -POLISH_FEAS_TOL or not solved):
-            # a row pulling the wrong way, or rows that contradict each other: the working set is wrong
-            work[np.flatnonzero(work)[int(np.argmin(mu))]] = False
-        elif excess.size and excess.max() > 0.0:
-            work[int(np.argmax(excess))] = True
-        else:
-            return y if solved else x
-    return x
+        f = problem.objective(z)
+        stalled = stalled + 1 if f >= f_best - 1e-12 * max(1.0, abs(f_best)) else 0
+        f_best = min(f, f_best)
+        if not mu.size or mu.min() >= -MULTIPLIER_TOL or stalled > problem.n:
+            break  # optimal, or cycling among the dependent rows of a degenerate vertex at its optimum
+        dropped = int(np.flatnonzero(work)[int(np.argmin(mu))])
+        work[dropped] = False
+    else:
+        return x
+    C = np.vstack([Ce, Ci[work]])
+    y, mult, residual = _kkt(problem, C, np.concatenate([de, di[work]]))
+    size = max(1.0, float(np.max(np.abs(y), initial=0.0)))
+    exact = (residual <= KKT_TOL * size and problem.violation(y) <= POLISH_FEAS_TOL * size
+             and (not mult[de.size:].size or mult[de.size:].min() >= -MULTIPLIER_TOL))
+    return y if exact else x
