@@ -4,8 +4,10 @@ answer an active-set solver (DAQP) returns: a well-scaled problem and an exact f
 :func:`condition` removes the variables that bounds fix (``lb = ub``: the coordinates a mask holds),
 scales every constraint row to unit norm and the objective to a unit-size Hessian diagonal. None of
 this moves the minimiser; it brings every residual the solvers test against their tolerances to O(1).
-:func:`polish` then solves the KKT system of the constraints active at the solver's answer, which
-turns an answer good to the solver's tolerance into the exact vertex, if that active set is right.
+:func:`polish` then runs a primal active-set method from the solver's answer, which turns an answer
+good to the solver's tolerance into the exact vertex, certified by the KKT conditions; an answer it
+cannot certify is handed back unchanged, for :func:`~qpsoft.solvers.solve_qp` to judge by its
+constraint violation.
 """
 
 from __future__ import annotations

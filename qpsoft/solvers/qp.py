@@ -4,9 +4,11 @@ Problem (all arrays SI, dense or scipy sparse)::
 
     minimise ½ xᵀ P x + qᵀ x   s.t.  G x ≤ h,  A x = b,  lb ≤ x ≤ ub
 
-:func:`solve_qp` dispatches to any solver qpsolvers finds on this machine; :class:`WarmOSQP` keeps
-one OSQP workspace alive across control cycles (fixed sparsity; only vectors and matrix values
-change), warm-started from the previous primal/dual solution.
+:func:`solve_qp` calls DAQP directly and dispatches every other solver qpsolvers finds on this
+machine on the conditioned problem of :mod:`qpsoft.solvers.conditioning`, polishing its answer to
+the exact minimiser, so that every solver returns the same vertex. :class:`WarmOSQP` keeps one OSQP
+workspace alive across control cycles (fixed sparsity; only vectors and matrix values change),
+warm-started from the previous primal/dual solution.
 """
 
 from __future__ import annotations
