@@ -4,7 +4,7 @@ answer an active-set solver (DAQP) returns: a well-scaled problem and an exact f
 :func:`condition` removes the variables that bounds fix (``lb = ub``: the coordinates a mask holds),
 scales every constraint row to unit norm and the objective to a unit-size Hessian diagonal. None of
 this moves the minimiser; it brings every residual the solvers test against their tolerances to O(1).
-:func:`polish` then runs a primal active-set method from the solver's answer, which turns an answer
+:func:`polish` then runs active-set corrections from the solver's answer, which turn an answer
 good to the solver's tolerance into the exact vertex, certified by the KKT conditions; an answer it
 cannot certify is handed back unchanged, for :func:`~qpsoft.solvers.solve_qp` to judge by its
 constraint violation.
@@ -128,23 +128,46 @@ def _feasible_start(problem: QPProblem, x: np.ndarray, Ci: np.ndarray, di: np.nd
     return x * float(np.min(di[over] / Cx[over]))
 
 
-def polish(problem: QPProblem, x: np.ndarray) -> np.ndarray:
-    """The exact minimiser near a solver's answer ``x``: a primal active-set method from a feasible
-    point close to x, then the KKT system of its final working set solved with the exact bounds.
+def _certified(problem: QPProblem, y: np.ndarray, mu: np.ndarray, residual: float) -> bool:
+    """The KKT conditions at y: the working set's system solved, every row met, no inequality
+    multiplier negative. For a convex QP this certifies the minimiser."""
+    size = max(1.0, float(np.max(np.abs(y), initial=0.0)))
+    return (residual <= KKT_TOL * size and problem.violation(y) <= POLISH_FEAS_TOL * size
+            and (not mu.size or mu.min() >= -MULTIPLIER_TOL))
 
-    The working set starts as an independent subset of the rows active at that point. Each step
-    minimises on the working set's face (rows held at their current values, so iterates stay
-    feasible): a step blocked by another row adds that row; at the face's minimiser a negative
-    multiplier drops its row, and none ends it. Returns ``x`` unchanged when no feasible start
-    exists, the method does not end within ``4 m + 4`` steps, or its final point does not pass the
-    KKT check: a feasible but suboptimal point is never passed off as the solution.
-    """
-    Ci, di = _inequalities(problem)
-    Ce = problem.A if problem.A is not None else np.zeros((0, problem.n))
-    de = problem.b if problem.b is not None else np.zeros(0)
+
+def _working_set_correction(problem: QPProblem, x: np.ndarray, Ci: np.ndarray, di: np.ndarray,
+                            Ce: np.ndarray, de: np.ndarray) -> np.ndarray | None:
+    """From the rows active at x (feasible or not): solve the working set's KKT system, then drop the
+    row with the most negative multiplier (or one of rows that contradict each other), else add the
+    most violated row, until neither is left; None if that takes more than ``2 m + 2`` steps."""
+    tol = POLISH_FEAS_TOL * np.maximum(1.0, np.abs(di))
+    work = di - Ci @ x <= ACTIVE_TOL * np.maximum(1.0, np.abs(di))
+    for _ in range(2 * di.size + 2):
+        y, mult, residual = _kkt(problem, np.vstack([Ce, Ci[work]]), np.concatenate([de, di[work]]))
+        excess = np.where(work, -np.inf, Ci @ y - di - tol)
+        mu = mult[de.size:]
+        solved = residual <= KKT_TOL * max(1.0, float(np.max(np.abs(y), initial=0.0)))
+        if mu.size and (mu.min() < -MULTIPLIER_TOL or not solved):
+            work[np.flatnonzero(work)[int(np.argmin(mu))]] = False
+        elif excess.size and excess.max() > 0.0:
+            work[int(np.argmax(excess))] = True
+        else:
+            return y if _certified(problem, y, mu, residual) else None
+    return None
+
+
+def _primal_active_set(problem: QPProblem, x: np.ndarray, Ci: np.ndarray, di: np.ndarray,
+                       Ce: np.ndarray, de: np.ndarray) -> np.ndarray | None:
+    """A primal active-set method from a feasible point near x, its working set an independent subset
+    of the rows active there. Each step minimises on the working set's face (rows held at their
+    current values, so iterates stay feasible): a step blocked by another row adds that row; at the
+    face's minimiser a negative multiplier drops its row, and none ends it. The final working set's
+    KKT system is then solved with the exact bounds; None if no feasible start exists, the method
+    does not end within ``4 m + 4`` steps, or that point is not certified."""
     z = _feasible_start(problem, x, Ci, di)
     if z is None:
-        return x
+        return None
     work = di - Ci @ z <= ACTIVE_TOL * np.maximum(1.0, np.abs(di))
     work[work] = _independent(Ce, Ci[work])
     dropped, stalled, f_best = -1, 0, np.inf
@@ -168,15 +191,30 @@ def polish(problem: QPProblem, x: np.ndarray) -> np.ndarray:
         f = problem.objective(z)
         stalled = stalled + 1 if f >= f_best - 1e-12 * max(1.0, abs(f_best)) else 0
         f_best = min(f, f_best)
-        if not mu.size or mu.min() >= -MULTIPLIER_TOL or stalled > problem.n:
-            break  # optimal, or cycling among the dependent rows of a degenerate vertex at its optimum
-        dropped = int(np.flatnonzero(work)[int(np.argmin(mu))])
+        if not mu.size or mu.min() >= -MULTIPLIER_TOL or stalled > 3 * problem.n:
+            break  # optimal, or no progress left among the dependent rows of a degenerate vertex
+        # the most negative multiplier; while stalled on a degenerate vertex the lowest index (Bland's
+        # rule), which cannot cycle
+        j = int(np.argmax(mu < -MULTIPLIER_TOL)) if stalled else int(np.argmin(mu))
+        dropped = int(np.flatnonzero(work)[j])
         work[dropped] = False
     else:
-        return x
+        return None
     C = np.vstack([Ce, Ci[work]])
     y, mult, residual = _kkt(problem, C, np.concatenate([de, di[work]]))
-    size = max(1.0, float(np.max(np.abs(y), initial=0.0)))
-    exact = (residual <= KKT_TOL * size and problem.violation(y) <= POLISH_FEAS_TOL * size
-             and (not mult[de.size:].size or mult[de.size:].min() >= -MULTIPLIER_TOL))
-    return y if exact else x
+    return y if _certified(problem, y, mult[de.size:], residual) else None
+
+
+def polish(problem: QPProblem, x: np.ndarray) -> np.ndarray:
+    """The exact minimiser near a solver's answer ``x``, certified by the KKT conditions: first a
+    working-set correction from the rows active at x, then, if that does not end on a certified
+    point, a primal active-set method. ``x`` itself when neither does: a feasible but suboptimal
+    point is never passed off as the solution."""
+    Ci, di = _inequalities(problem)
+    Ce = problem.A if problem.A is not None else np.zeros((0, problem.n))
+    de = problem.b if problem.b is not None else np.zeros(0)
+    for method in (_working_set_correction, _primal_active_set):
+        y = method(problem, x, Ci, di, Ce, de)
+        if y is not None:
+            return y
+    return x
