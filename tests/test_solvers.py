@@ -169,9 +169,15 @@ def test_polish_returns_the_exact_vertex_from_a_rough_answer(qp_reference: np.nd
     red = condition(badly_scaled_qp()).problem
     exact = solve_qp(red, "daqp").x
     np.testing.assert_allclose(polish(red, np.full(3, 0.3)), exact, atol=1e-8)
-    # no feasible start (an equality that x misses): x comes back unchanged, for the caller to judge
-    far = np.full(4, 5.0)
-    np.testing.assert_array_equal(polish(prob, far), far)
+    # an infeasible start far off (an equality it misses): the working-set correction still ends there
+    np.testing.assert_allclose(polish(prob, np.full(4, 5.0)), qp_reference, atol=1e-10)
+
+
+def test_polish_hands_back_what_it_cannot_certify() -> None:
+    """A problem with no feasible point: no KKT point exists, so the answer comes back unchanged."""
+    prob = QPProblem(P=np.eye(2), q=np.zeros(2), G=np.array([[1.0, 0.0], [-1.0, 0.0]]), h=np.array([-1.0, -1.0]))
+    x = np.array([0.3, 0.0])
+    np.testing.assert_array_equal(polish(prob, x), x)
 
 
 @pytest.mark.parametrize("solver", QP_SOLVERS)
