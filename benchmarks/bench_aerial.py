@@ -88,8 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     ws = [np.r_[rng.normal(0, 5, 3) + [0, 0, 53.0], rng.normal(0, 1, 3)] for _ in range(200)]
     rows.append(("allocation pinv", per_call_median_us(omav.allocate_pinv, ws, args.repeat), "µs/call"))
     qp_us = per_call_median_us(partial(allocate_base_qp, omav), ws, max(args.repeat // 10, 50))
-    rows.append(("allocation QP (daqp)", qp_us,
-                 "µs/call"))
+    rows.append(("allocation QP (daqp)", qp_us, "µs/call"))
 
     t0 = time.perf_counter()
     plant = AerialPlant.from_yaml(noise=SensorNoise())
