@@ -175,7 +175,8 @@ def test_polish_returns_the_exact_vertex_from_a_rough_answer(qp_reference: np.nd
 
 def test_polish_hands_back_what_it_cannot_certify() -> None:
     """A problem with no feasible point: no KKT point exists, so the answer comes back unchanged."""
-    prob = QPProblem(P=np.eye(2), q=np.zeros(2), G=np.array([[1.0, 0.0], [-1.0, 0.0]]), h=np.array([-1.0, -1.0]))
+    prob = QPProblem(P=np.eye(2), q=np.zeros(2), G=np.array([[1.0, 0.0], [-1.0, 0.0]]),
+                     h=np.array([-1.0, -1.0]))
     x = np.array([0.3, 0.0])
     np.testing.assert_array_equal(polish(prob, x), x)
 

@@ -161,8 +161,9 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
         if _converged(e, settings):
             status = "converged"
     limits = problem.limits
-    binding = [] if (limits is None or status == "converged") else binding_constraints(limits, q, problem.free)
-    return IterResult(q, e, it, status == "converged", status, binding)
+    converged = status == "converged"
+    binding = [] if (limits is None or converged) else binding_constraints(limits, q, problem.free)
+    return IterResult(q, e, it, converged, status, binding)
 
 
 def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,
