@@ -281,7 +281,7 @@ def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant,
     def fail(*args, **kwargs):
         raise NoSolutionFound(None, None, "infeasible", "daqp")
 
-    monkeypatch.setattr(c.omav, "allocate_qp", fail)
+    monkeypatch.setattr("qpsoft.control.aerial.allocate_base_qp", fail)
     cmd, st = c.step(m, ref)
     assert st.fallback is not None and "pseudoinverse" in st.fallback and not st.ok
     np.testing.assert_allclose(cmd.rotor_speed, c.omav.allocate_pinv(st.u_B).rotor_speed)

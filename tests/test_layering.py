@@ -38,13 +38,6 @@ ALLOWED: dict[str, frozenset[str]] = {
     "__init__": BASE | {"robots", "solvers", "control", "sim", "experiments", "cli"},
 }
 
-# Imports that break the target rules today and are being removed on other branches; once they are
-# gone the check below fails and names the entry to delete (then delete this allow-list).
-KNOWN_VIOLATIONS = frozenset({
-    ("qpsoft.robots.omav", "qpsoft.solvers"),  # the base allocation QP moves out of robots/
-})
-
-
 @dataclass(frozen=True)
 class Import:
     importer: str  # dotted module name
@@ -120,18 +113,11 @@ def test_the_import_graph_was_read() -> None:
 
 
 def test_layers_import_only_downwards() -> None:
-    found = [imp for imp in violations() if (imp.importer, imp.imported) not in KNOWN_VIOLATIONS]
+    found = list(violations())
     message = "\n".join(
         f"  {imp.where}: layer '{layer(imp.importer)}' may import only "
         f"{sorted(ALLOWED[layer(imp.importer)])} and itself" for imp in found)
     assert not found, "imports against the layering:\n" + message
-
-
-@pytest.mark.parametrize("known", sorted(KNOWN_VIOLATIONS), ids=lambda k: f"{k[0]}->{k[1]}")
-def test_known_violations_are_still_there(known: tuple[str, str]) -> None:
-    present = {(imp.importer, imp.imported) for imp in violations()}
-    assert known in present, (f"{known[0]} no longer imports {known[1]}: delete this entry from "
-                              "KNOWN_VIOLATIONS in tests/test_layering.py")
 
 
 def test_relative_imports_resolve_and_an_upward_one_is_caught_with_its_line(tmp_path: Path) -> None:

@@ -19,26 +19,20 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from ..errors import InputError
+from ..solvers.method import split_method
 
 ALGORITHMS = ("qpsoft", "paper")
 SYNC_VARIANTS = ("pbks", "pass_through", "incremental")
 PBKS_MODES = ("realtime", "exact")
 JACOBIANS = ("analytic", "fd")
 IK_LIMITS = ("actuation", "model")
-_SPELLING = {"pinv": "pinv", "qp": "qp:<solver>", "nlp": "nlp:<solver>"}
 
 
 def check_method(method: str, kinds: tuple[str, ...], what: str) -> str:
     """Syntax check of a solver spelling (``pinv`` | ``qp:<solver>`` | ``nlp:<solver>``) for ``what``.
 
     Whether the solver is installed is checked when the stage is built."""
-    kind, _, solver = str(method).partition(":")
-    ok = (method == "pinv") if kind == "pinv" else (kind in ("qp", "nlp") and bool(solver))
-    if not ok:
-        raise InputError(f"unknown optimisation method '{method}' for {what}: use 'pinv', 'qp:<solver>' or "
-                         "'nlp:<solver>'")
-    if kind not in kinds:
-        raise InputError(f"{what} must be {' or '.join(repr(_SPELLING[k]) for k in kinds)}, got '{method}'")
+    split_method(method, kinds, what)
     return method
 
 

@@ -8,7 +8,7 @@
   ``nlp:<solver>``, checked against the solvers installed.
 """
 
-from .method import METHOD_KINDS, Method, parse_method
+from .method import METHOD_KINDS, Method, parse_method, split_method
 from .nlp import NLP_SOLVERS, NLPSolution, NLPSolver, available_nlp_solvers
 from .qp import QPProblem, QPSolution, WarmOSQP, available_qp_solvers, check_solver, solve_qp
 
@@ -25,5 +25,6 @@ __all__ = [
     "available_qp_solvers",
     "check_solver",
     "parse_method",
+    "split_method",
     "solve_qp",
 ]

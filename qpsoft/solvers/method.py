@@ -21,20 +21,39 @@ class Method(NamedTuple):
         return self.kind if self.kind == "pinv" else f"{self.kind}:{self.solver}"
 
 
-def parse_method(method: str, kinds: tuple[str, ...] = METHOD_KINDS) -> Method:
+def split_method(method: str, kinds: tuple[str, ...] = METHOD_KINDS, what: str = "") -> Method:
+    """Syntax check of ``"pinv"`` | ``"qp:<solver>"`` | ``"nlp:<solver>"`` → :class:`Method`, without
+    asking whether the solver is installed (presets are data, validated before any solver is built).
+
+    Args:
+        kinds: the kinds the caller accepts (e.g. ``("pinv", "qp")`` for an allocation).
+        what: the setting being checked, named in the error (e.g. ``"allocation"``).
+
+    Raises:
+        InputError: the text is not one of the accepted forms.
+    """
+    kind, _, solver = str(method).partition(":")
+    accepted = " or ".join("'pinv'" if k == "pinv" else f"'{k}:<solver>'" for k in kinds)
+    if kind not in METHOD_KINDS or (str(method) != "pinv" if kind == "pinv" else not solver):
+        where = f" for {what}" if what else ""
+        raise InputError(f"unknown optimisation method '{method}'{where}: use {accepted}")
+    if kind not in kinds:
+        raise InputError(f"{what or 'the method'} must be {accepted}, got '{method}'")
+    return Method(kind, solver)
+
+
+def parse_method(method: str, kinds: tuple[str, ...] = METHOD_KINDS, what: str = "") -> Method:
     """``"pinv"`` | ``"qp:<solver>"`` | ``"nlp:<solver>"`` → :class:`Method`, the solver checked as installed.
 
     Args:
         kinds: the kinds the caller accepts (e.g. ``("pinv", "qp")`` for an allocation).
+        what: the setting being checked, named in the error.
 
     Raises:
         InputError: the text is not one of the accepted forms.
         UnknownSolverError: the named solver is not installed (the message lists those that are).
     """
-    kind, _, solver = str(method).partition(":")
-    accepted = " or ".join("'pinv'" if k == "pinv" else f"'{k}:<solver>'" for k in kinds)
-    if kind not in kinds or (str(method) != "pinv" if kind == "pinv" else not solver):
-        raise InputError(f"unknown optimisation method '{method}': use {accepted}")
+    kind, solver = split_method(method, kinds, what)
     if kind == "qp":
         return Method("qp", check_solver(solver))
     if kind == "nlp":
