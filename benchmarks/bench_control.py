@@ -21,13 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from qpsoft import lie
-from qpsoft.control.controller import SoftArmController, SolverConfig
+from qpsoft.control import SoftArmController, SolverConfig
 from qpsoft.control.runner import run_closed_loop
 from qpsoft.robots.hpn import HPNArm
-from qpsoft.sim.hpn_plant import make_plant
+from qpsoft.experiments.common import INITIAL_POSE
+from qpsoft.sim import make_plant
 
-INITIAL_POSE = [0.0, 450.0, 300.0, -90.0, 0.0, 0.0]
-STAGES = ("estimation", "global_ik", "pbks", "arm", "pra")
+STAGES = ("estimation", "global_ik", "sync", "arm", "pra")
 PAPER = "paper-faithful (fd, α=0.1 pinv from q0)"
 REGULATED = (5.0, 2.0)  # [mm, deg] a configuration "regulates" when it ends the timed run within this
 
@@ -145,7 +145,7 @@ def main() -> None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({
             "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine()},
-            "initial_pose": INITIAL_POSE, "target_pose": lie.pose_to_user(T_goal).tolist(),
+            "initial_pose": list(INITIAL_POSE), "target_pose": lie.pose_to_user(T_goal).tolist(),
             "configurations": results, "fastest": fast_name, "fastest_median_cycle_ms": fast,
             "paper_faithful_median_cycle_ms": paper, "ratio": ratio, "cpu_time_ratio": cpu_ratio,
             "fastest_regulating": fast_ok,
