@@ -20,12 +20,9 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -34,25 +31,11 @@ from qpsoft.robots.delta import Delta
 from qpsoft.robots.omav import Omav
 from qpsoft.sim.aerial_plant import AerialPlant, SensorNoise
 
+from _timing import per_call_median_us
+
 FK_J_TARGET_US = 20.0
 STEP_TARGET_US = 100.0
 SIM30_TARGET_S = 2.0
-
-
-def per_call_median_us(fn: Callable[[Any], Any], args: list[Any], repeat: int, inner: int = 10) -> float:
-    """Median over ``repeat`` rounds of the mean time [µs] of ``inner`` calls (cycling over args)."""
-    for a in args[:20]:
-        fn(a)
-    n = len(args)
-    batches = [[args[(r * inner + j) % n] for j in range(inner)] for r in range(min(repeat, n))]
-    rounds = []
-    for r in range(repeat):
-        batch = batches[r % len(batches)]
-        t0 = time.perf_counter()
-        for a in batch:
-            fn(a)
-        rounds.append((time.perf_counter() - t0) / inner)
-    return 1e6 * statistics.median(rounds)
 
 
 def main(argv: list[str] | None = None) -> int:

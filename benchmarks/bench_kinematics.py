@@ -22,7 +22,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -31,27 +31,10 @@ import pinocchio as pin
 from qpsoft.robots.hpn import NQ, HPNArm
 from qpsoft.robots.hpn_pinocchio import HPNPinocchio
 
+from _timing import per_call_median_us
+
 SPEEDUP_TARGET = 50.0  # [-] analytic J_c vs finite differences
 FK_JC_TARGET_US = 50.0  # [µs] FK + J_c per call
-
-
-def per_call_median_us(fn: Callable[[np.ndarray], Any], configs: np.ndarray, repeat: int,
-                       inner: int = 10) -> float:
-    """Median over ``repeat`` rounds of the mean time [µs] of ``inner`` calls (cycling over configs)."""
-    qs = list(configs)
-    for q in qs[:20]:  # warm-up
-        fn(q)
-    n = len(qs)
-    # the configurations of each round are sliced out beforehand so the timed loop only calls fn
-    batches = [[qs[(r * inner + j) % n] for j in range(inner)] for r in range(min(repeat, n))]
-    rounds = []
-    for r in range(repeat):
-        batch = batches[r % len(batches)]
-        t0 = time.perf_counter()
-        for q in batch:
-            fn(q)
-        rounds.append((time.perf_counter() - t0) / inner)
-    return 1e6 * statistics.median(rounds)
 
 
 def batch_median_us_per_config(arm: HPNArm, Q: np.ndarray, repeat: int) -> float:

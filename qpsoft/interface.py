@@ -70,8 +70,7 @@ class PlantTruth:
     """Ground truth of the System S plant at its current time (metrics and tests, never the controller).
 
     Attributes:
-        t: [s] plant time.
-        T_world_ee: (4, 4) true end-effector pose [m].
+        t: [s] plant time; T_world_ee: (4, 4) true end-effector pose [m].
         theta_rot: [rad] true PRA angle.
         omega_rot: [rad/s] PRA angular velocity.
         arm_pressures_Pa: (16,) chamber pressures acting on the arm (valve outputs) [Pa].
@@ -126,8 +125,7 @@ class AerialMeasurement:
     """State estimate with noise: base pose and twist, IMU, servo encoders (SI, F_B for body quantities).
 
     Attributes:
-        t: [s] time stamp.
-        p: (3,) base position in F_W [m]; R: (3, 3) base attitude (F_B → F_W).
+        t: [s] time stamp; p: (3,) base position in F_W [m]; R: (3, 3) base attitude (F_B → F_W).
         v: (3,) base velocity in F_W [m/s]; gyro: (3,) body rates in F_B [rad/s].
         accel: (3,) specific force at the F_B origin [m/s²].
         q: (3,) servo angles [rad]; qd: (3,) servo rates [rad/s].

@@ -22,7 +22,8 @@ _ROT_TOL = 1e-6
 
 
 # ----------------------------------------------------------------------------- validation
-def _vec(x: Any, n: int, name: str) -> np.ndarray:
+def as_vector(x: Any, n: int, name: str) -> np.ndarray:
+    """Validate a vector: shape (n,) and finite; InputError naming ``name`` otherwise."""
     arr = np.asarray(x, dtype=float)
     if arr.shape != (n,):
         raise InputError(f"{name} must have shape ({n},), got {arr.shape}")
@@ -62,7 +63,7 @@ def as_transform(T: Any, name: str = "T") -> np.ndarray:
 # ----------------------------------------------------------------------------- numpy twins
 def hat(w: Any) -> np.ndarray:
     """The skew matrix [w]× with [w]× v = w × v."""
-    w = _vec(w, 3, "w")
+    w = as_vector(w, 3, "w")
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
@@ -76,7 +77,7 @@ def vee(W: Any) -> np.ndarray:
 
 def exp_so3(w: Any) -> np.ndarray:
     """Rodrigues' formula: the rotation by angle ‖w‖ [rad] about w/‖w‖."""
-    w = _vec(w, 3, "w")
+    w = as_vector(w, 3, "w")
     th2 = float(w @ w)
     K = hat(w)
     if th2 < _SMALL:
@@ -116,7 +117,7 @@ def log_so3(R: Any) -> np.ndarray:
 
 def left_jacobian_so3(w: Any) -> np.ndarray:
     """V(w) = I + (1−cos θ)/θ² [w]× + (θ − sin θ)/θ³ [w]×² (translation part of exp_se3)."""
-    w = _vec(w, 3, "w")
+    w = as_vector(w, 3, "w")
     th2 = float(w @ w)
     K = hat(w)
     if th2 < _SMALL:
@@ -131,7 +132,7 @@ def left_jacobian_so3(w: Any) -> np.ndarray:
 
 def exp_se3(xi: Any) -> np.ndarray:
     """SE(3) exponential of a twist ξ = [v; w] (4×4)."""
-    xi = _vec(xi, 6, "xi")
+    xi = as_vector(xi, 6, "xi")
     T = np.eye(4)
     T[:3, :3] = exp_so3(xi[3:])
     T[:3, 3] = left_jacobian_so3(xi[3:]) @ xi[:3]
@@ -175,7 +176,7 @@ def pose_error_unchecked(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 def error_norms(e: Any) -> tuple[float, float]:
     """(position error [mm], orientation error [deg]) of a pose error 6-vector."""
-    e = _vec(e, 6, "pose error")
+    e = as_vector(e, 6, "pose error")
     return float(np.linalg.norm(e[:3]) * 1e3), float(np.degrees(np.linalg.norm(e[3:])))
 
 
@@ -200,13 +201,13 @@ def transform(R: Any = None, p: Any = None) -> np.ndarray:
     if R is not None:
         T[:3, :3] = np.asarray(R, dtype=float)
     if p is not None:
-        T[:3, 3] = _vec(p, 3, "p")
+        T[:3, 3] = as_vector(p, 3, "p")
     return T
 
 
 def pose_from_user(x: Any) -> np.ndarray:
     """User pose ``[x, y, z, rx, ry, rz]`` (mm, deg, rotation vector) → 4×4 transform [m]."""
-    x = _vec(x, 6, "user pose [x, y, z, rx, ry, rz]")
+    x = as_vector(x, 6, "user pose [x, y, z, rx, ry, rz]")
     return transform(exp_so3(np.radians(x[3:])), x[:3] * 1e-3)
 
 
@@ -248,7 +249,7 @@ def _quat_rotation_terms(q: Any) -> tuple[tuple[Any, Any, Any], ...]:
 
 def quat_multiply(a: Any, b: Any) -> np.ndarray:
     """Hamilton product a ⊗ b of quaternions [w, x, y, z]; R(a ⊗ b) = R(a) R(b)."""
-    return np.array(_quat_product_terms(_vec(a, 4, "a"), _vec(b, 4, "b")))
+    return np.array(_quat_product_terms(as_vector(a, 4, "a"), as_vector(b, 4, "b")))
 
 
 def quat_to_rot(q: Any) -> np.ndarray:

@@ -298,6 +298,105 @@ def static_wrench(arm: ArmDynamics, R_B: Any, q: Any, gravity: float = 9.81) -> 
 
 
 # ---------------------------------------------------------------------------- Pinocchio cross-check
+def _proximal_chain(body: Body) -> int | None:
+    """Chain index 0..2 of a proximal link (a revolute joint of the tree), None for a free body."""
+    return int(body.name[-1]) - 1 if body.name.startswith("proximal") else None
+
+
+def _pinocchio_tree(arm: ArmDynamics, gravity: float) -> Any:
+    """The equivalent Pinocchio tree: a massless free-flyer base carrying the proximal links on
+    revolute joints about their shoulder axes, and every other body as its own free-flyer."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
+    base = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
+    model.appendBodyToJoint(base, pin.Inertia.Zero(), pin.SE3.Identity())
+    m = arm.mount
+    for body in arm.bodies:
+        inert = pin.Inertia(body.mass, body.com, body.inertia)
+        i = _proximal_chain(body)
+        if i is not None:
+            g = GAMMA[i]
+            Rz = np.array([[math.cos(g), -math.sin(g), 0.0], [math.sin(g), math.cos(g), 0.0], [0.0, 0.0, 1.0]])
+            place = pin.SE3(m.R_D @ Rz, m.p_D + m.R_D @ Rz @ np.array([arm.delta.r_B, 0.0, 0.0]))
+            j = model.addJoint(base, pin.JointModelRY(), place, body.name)
+        else:
+            j = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), body.name)
+        model.appendBodyToJoint(j, inert, pin.SE3.Identity())
+    return model
+
+
+def _free_flyer_motion(R_B: np.ndarray, v_B: np.ndarray, a_B: np.ndarray, w: np.ndarray, dw: np.ndarray,
+                       st: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Configuration, local twist and its derivative of a free body whose frame moves relative to the
+    base as ``st`` (one entry of :meth:`ArmDynamics.body_states`)."""
+    import pinocchio as pin
+
+    Rk = R_B @ st["R"]
+    o_w = R_B @ st["o"]
+    v_o = v_B + R_B @ (np.cross(w, st["o"]) + st["do"])
+    a_o = a_B + R_B @ (np.cross(dw, st["o"]) + np.cross(w, np.cross(w, st["o"])) + 2 * np.cross(w, st["do"])
+                       + st["ddo"])
+    Om = R_B @ (w + st["w"])
+    dOm = R_B @ (dw + np.cross(w, st["w"]) + st["dw"])
+    vl, wl = Rk.T @ v_o, Rk.T @ Om
+    acc = np.r_[Rk.T @ a_o - np.cross(wl, vl), Rk.T @ dOm]
+    return pin.SE3ToXYZQUAT(pin.SE3(Rk, o_w)), np.r_[vl, wl], acc
+
+
+def _tree_motion(arm: ArmDynamics, states: list[dict[str, np.ndarray]], R_B: np.ndarray, v_B: np.ndarray,
+                 a_B: np.ndarray, w: np.ndarray, dw: np.ndarray, q: np.ndarray, qd: np.ndarray,
+                 qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tree coordinates, velocities and accelerations of :func:`_pinocchio_tree` for the base motion and
+    the servo motion (the joints turn by −q, as in Sec. II-A.2)."""
+    import pinocchio as pin
+
+    v_loc = R_B.T @ v_B
+    a_loc = R_B.T @ a_B - np.cross(w, v_loc)  # spatial acceleration of a free-flyer: d/dt of its local twist
+    cq, cv, ca_ = [pin.SE3ToXYZQUAT(pin.SE3(R_B, np.zeros(3)))], [np.r_[v_loc, w]], [np.r_[a_loc, dw]]
+    for k, body in enumerate(arm.bodies):
+        i = _proximal_chain(body)
+        if i is not None:
+            cq.append([-q[i]])
+            cv.append([-qd[i]])
+            ca_.append([-qdd[i]])
+            continue
+        xk, vk, ak = _free_flyer_motion(R_B, v_B, a_B, w, dw, states[k])
+        cq.append(xk)
+        cv.append(vk)
+        ca_.append(ak)
+    return np.concatenate(cq), np.concatenate(cv), np.concatenate(ca_)
+
+
+def _project_tree_forces(arm: ArmDynamics, tq: np.ndarray, states: list[dict[str, np.ndarray]],
+                         jac: list[list[dict[str, np.ndarray]]]) -> tuple[np.ndarray, np.ndarray]:
+    """δ = −(f_base + Σ_k X_k* f_k) and τ_D = τ_rev + Σ_k J_kᵀ f_k from the tree's RNEA forces ``tq``
+    (base [0:6], then per joint in order of addition); ``jac[c]`` the body states at q̇ = e_c."""
+    import pinocchio as pin
+
+    f_base = tq[0:6].copy()
+    tau_D = np.zeros(3)
+    idx = 6
+    for k, body in enumerate(arm.bodies):
+        i = _proximal_chain(body)
+        if i is not None:
+            tau_D[i] += -tq[idx]
+            idx += 1
+            continue
+        fk = tq[idx:idx + 6]
+        idx += 6
+        st = states[k]
+        Rk_B = st["R"]
+        X = pin.SE3(Rk_B, st["o"])  # body frame in F_B (the base origin, zero base motion offsets)
+        f_base += X.act(pin.Force(fk)).vector
+        for c in range(3):
+            Jv = Rk_B.T @ jac[c][k]["do"]
+            Jw = Rk_B.T @ jac[c][k]["w"]
+            tau_D[c] += fk @ np.r_[Jv, Jw]
+    return -f_base, tau_D
+
+
 def pinocchio_wrench(arm: ArmDynamics, R_B: Any, v_B: Any, a_B: Any, omega: Any, domega: Any, q: Any, qd: Any,
                      qdd: Any, gravity: float = 9.81) -> tuple[np.ndarray, np.ndarray]:
     """δ and τ_D from Pinocchio's RNEA on the equivalent tree (an independent Newton–Euler balance).
@@ -320,68 +419,6 @@ def pinocchio_wrench(arm: ArmDynamics, R_B: Any, v_B: Any, a_B: Any, omega: Any,
     states = arm.body_states(x)
     # q̇-Jacobian columns of each body's origin rate and relative rate: the rates at q̇ = e_k, q̈ = 0
     jac = [arm.body_states(np.r_[x[:12], np.eye(3)[k], np.zeros(3)]) for k in range(3)]
-    model = pin.Model()
-    model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
-    base = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
-    model.appendBodyToJoint(base, pin.Inertia.Zero(), pin.SE3.Identity())
-    m = arm.mount
-    free = []
-    for k, body in enumerate(arm.bodies):
-        inert = pin.Inertia(body.mass, body.com, body.inertia)
-        if body.name.startswith("proximal"):
-            i = int(body.name[-1]) - 1
-            g = GAMMA[i]
-            Rz = np.array([[math.cos(g), -math.sin(g), 0.0], [math.sin(g), math.cos(g), 0.0], [0.0, 0.0, 1.0]])
-            place = pin.SE3(m.R_D @ Rz, m.p_D + m.R_D @ Rz @ np.array([arm.delta.r_B, 0.0, 0.0]))
-            j = model.addJoint(base, pin.JointModelRY(), place, body.name)
-            model.appendBodyToJoint(j, inert, pin.SE3.Identity())
-        else:
-            j = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), body.name)
-            model.appendBodyToJoint(j, inert, pin.SE3.Identity())
-            free.append(k)
-    data = model.createData()
-    cq, cv, ca_ = [], [], []
-    v_loc = R_B.T @ v_B
-    a_loc = R_B.T @ a_B - np.cross(w, v_loc)  # spatial acceleration of a free-flyer: d/dt of its local twist
-    cq.append(pin.SE3ToXYZQUAT(pin.SE3(R_B, np.zeros(3))))
-    cv.append(np.r_[v_loc, w])
-    ca_.append(np.r_[a_loc, dw])
-    for k, body in enumerate(arm.bodies):
-        if body.name.startswith("proximal"):
-            i = int(body.name[-1]) - 1
-            cq.append([-q[i]])
-            cv.append([-qd[i]])
-            ca_.append([-qdd[i]])
-            continue
-        st = states[k]
-        Rk = R_B @ st["R"]
-        o_w = R_B @ st["o"]
-        v_o = v_B + R_B @ (np.cross(w, st["o"]) + st["do"])
-        a_o = a_B + R_B @ (np.cross(dw, st["o"]) + np.cross(w, np.cross(w, st["o"])) + 2 * np.cross(w, st["do"]) + st["ddo"])
-        Om = R_B @ (w + st["w"])
-        dOm = R_B @ (dw + np.cross(w, st["w"]) + st["dw"])
-        vl, wl = Rk.T @ v_o, Rk.T @ Om
-        cq.append(pin.SE3ToXYZQUAT(pin.SE3(Rk, o_w)))
-        cv.append(np.r_[vl, wl])
-        ca_.append(np.r_[Rk.T @ a_o - np.cross(wl, vl), Rk.T @ dOm])
-    tq = pin.rnea(model, data, np.concatenate(cq), np.concatenate(cv), np.concatenate(ca_))
-    # tree forces: base [0:6], then per joint in order of addition
-    f_base = tq[0:6].copy()
-    tau_D = np.zeros(3)
-    idx = 6
-    for k, body in enumerate(arm.bodies):
-        if body.name.startswith("proximal"):
-            tau_D[int(body.name[-1]) - 1] += -tq[idx]
-            idx += 1
-            continue
-        fk = tq[idx:idx + 6]
-        idx += 6
-        st = states[k]
-        Rk_B = st["R"]
-        X = pin.SE3(Rk_B, st["o"])  # body frame in F_B (the base origin, zero base motion offsets)
-        f_base += X.act(pin.Force(fk)).vector
-        for c in range(3):
-            Jv = Rk_B.T @ jac[c][k]["do"]
-            Jw = Rk_B.T @ jac[c][k]["w"]
-            tau_D[c] += fk @ np.r_[Jv, Jw]
-    return -f_base, tau_D
+    model = _pinocchio_tree(arm, gravity)
+    tq = pin.rnea(model, model.createData(), *_tree_motion(arm, states, R_B, v_B, a_B, w, dw, q, qd, qdd))
+    return _project_tree_forces(arm, tq, states, jac)

@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
+from ..lie import as_vector
 from .hpn import N_SEG, NQ, Q_PER_SEG, HPNParams, load_hpn_params
 
 EE_FRAME = "end_effector"
@@ -51,23 +52,14 @@ QPSOFT_FROM_PIN = np.argsort(PIN_FROM_QPSOFT)
 """Index map: ``q = q_pin[QPSOFT_FROM_PIN]``; also ``J_c = J_pin[:, QPSOFT_FROM_PIN]``."""
 
 
-def _check_q(q: Any, name: str) -> np.ndarray:
-    arr = np.asarray(q, dtype=float)
-    if arr.shape != (NQ,):
-        raise InputError(f"{name} must have shape ({NQ},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} contains NaN or inf: {arr}")
-    return arr
-
-
 def to_pinocchio_q(q: Any) -> np.ndarray:
     """qpsoft configuration ``[θ_rot, (d1, θx, θy, θz, d2)×4]`` → Pinocchio's ``[θ_rot, (d1, θy, θx, θz, d2)×4]``."""
-    return _check_q(q, "q")[PIN_FROM_QPSOFT]
+    return as_vector(q, NQ, "q")[PIN_FROM_QPSOFT]
 
 
 def from_pinocchio_q(q_pin: Any) -> np.ndarray:
     """Inverse of :func:`to_pinocchio_q`."""
-    return _check_q(q_pin, "q_pin")[QPSOFT_FROM_PIN]
+    return as_vector(q_pin, NQ, "q_pin")[QPSOFT_FROM_PIN]
 
 
 # ----------------------------------------------------------------------------- chain description

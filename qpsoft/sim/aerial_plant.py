@@ -31,10 +31,11 @@ import casadi as ca
 import numpy as np
 
 from .. import lie
+from ..compiled import compile_function
 from ..errors import InputError, UnreachableError
 from ..interface import AerialCommand, AerialMeasurement, AerialTruth, check_duration
 from ..params import ModelReader, model_path
-from ..robots.aerial_dynamics import ArmDynamics, compile_function, pack_state
+from ..robots.aerial_dynamics import ArmDynamics, pack_state
 from ..robots.omav import Omav
 from .servo import ServoParams, servo_torque
 
@@ -48,6 +49,11 @@ NX = 40
 U_QREF, U_WU, U_WL, U_TILT, U_F, U_TAU, U_G = (slice(0, 3), slice(3, 9), slice(9, 15), slice(15, 21), slice(21, 24),
                                                slice(24, 27), slice(27, 28))
 NU = 28
+
+
+def _state_part(part: slice, doc: str) -> property:
+    """A read-only property returning a copy of one part of the plant state ``x``."""
+    return property(lambda plant: plant.x[part].copy(), doc=doc)
 
 
 @dataclass(frozen=True)
@@ -192,33 +198,17 @@ class AerialPlant:
         self._funs = (rhs, step, accf, mom)
 
     # ------------------------------------------------------------------ state
-    @property
-    def p(self) -> np.ndarray:
-        return self.x[P].copy()
+    p = _state_part(P, "Base position in F_W [m].")
+    v = _state_part(V, "Base velocity in F_W [m/s].")
+    omega = _state_part(W, "Base body rate in F_B [rad/s].")
+    q = _state_part(Q, "Servo angles [rad].")
+    qd = _state_part(QD, "Servo rates [rad/s].")
+    tilt = _state_part(TILT, "Tilt angles [rad].")
 
     @property
     def R(self) -> np.ndarray:
+        """Base attitude W_R_B."""
         return lie.quat_to_rot(self.x[QUAT])
-
-    @property
-    def v(self) -> np.ndarray:
-        return self.x[V].copy()
-
-    @property
-    def omega(self) -> np.ndarray:
-        return self.x[W].copy()
-
-    @property
-    def q(self) -> np.ndarray:
-        return self.x[Q].copy()
-
-    @property
-    def qd(self) -> np.ndarray:
-        return self.x[QD].copy()
-
-    @property
-    def tilt(self) -> np.ndarray:
-        return self.x[TILT].copy()
 
     @property
     def rotor_speed(self) -> np.ndarray:
