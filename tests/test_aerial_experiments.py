@@ -17,6 +17,7 @@ from qpsoft.experiments import (
 )
 from qpsoft.experiments import trajectories as traj
 from qpsoft.experiments.output import write_report
+from qpsoft.robots.delta_masses import mass_budget
 from qpsoft.sim.aerial_plant import AerialPlant
 
 
@@ -106,20 +107,37 @@ def test_chirp_compensation_reduces_base_acceleration(plant: AerialPlant, tmp_pa
 def test_model_validation_smoke(plant: AerialPlant, tmp_path) -> None:
     res = aerial_model_validation.run_model_validation(aerial_model_validation.ValidationConfig(duration_s=2.5), plant,
                                                        progress=False)
-    tab = res["table"]
+    tab, extra = res["table"], res["extra_rows"]
     for stat in ("RMS", "mean", "std"):
         for model in ("simp", "comp"):
             vals = np.asarray(tab[stat][model])
             assert vals.shape == (6,) and np.all(np.isfinite(vals))
+    # the measured wrench is the independent truth, so both rows carry real error on every axis
+    simp, comp, diff = (np.asarray(tab["RMS"][k]) for k in ("simp", "comp", "diff"))
+    assert np.all(simp > 1e-3) and np.all(comp > 1e-3)
+    # the modelling error alone (true motion, noise-free truth): non-zero for both models, and the
+    # complete model's below the simplified model's on each force axis
+    simp_model = np.asarray(extra["RMS simp - truth, true motion, no noise"])
+    comp_model = np.asarray(extra["RMS comp - truth, true motion, no noise"])
+    assert np.all(simp_model > 1e-5) and np.all(comp_model > 1e-5)  # a circular check gives ~1e-15
+    assert np.all(comp_model[:3] < simp_model[:3])
+    # with the estimated motion the estimation error dominates f_x and f_y (the two rows tie there);
+    # on f_z the simplified model's missing distal-rod mass still shows
+    assert comp[2] < simp[2]
     # Sec. V-C.1's conclusion: the simplification error (simp vs comp) is small next to the remaining
     # error, which here comes from estimating the motion (filtered, differentiated measurements)
-    simp, diff = np.asarray(tab["RMS"]["simp"]), np.asarray(tab["RMS"]["diff"])
     assert np.all(diff[[0, 1, 3, 4]] < 0.5 * simp[[0, 1, 3, 4]])
-    true_motion = np.asarray(res["extra_rows"]["RMS simp, true motion"])
+    true_motion = np.asarray(extra["RMS simp, true motion"])
     assert np.all(true_motion[[0, 1, 3, 4]] < 0.5 * simp[[0, 1, 3, 4]])
+    assert res["truth"]["samples"] == len(res["run"].t) and res["truth"]["max_closure_residual_m"] < 1e-9
     paths = write_report(aerial_model_validation.table1_report(res), tmp_path / "val")
     md = paths["table1.md"].read_text()
-    assert "2.523" in md  # the paper's figure beside ours
+    assert "2.523" in md and "| moving | 0.280 | 0.280 |" in md  # the paper's figures beside ours
+    doc = json.loads(paths["table1.json"].read_text())
+    assert doc["masses"] == mass_budget().as_dict()
+    assert doc["masses"]["moving_kg"] == pytest.approx(0.28)
+    assert doc["masses"]["manipulator_kg"] == pytest.approx(0.72)
+    assert doc["masses"]["vehicle_kg"] == pytest.approx(4.1)
     assert paths["table1.png"].stat().st_size > 0
 
 
