@@ -17,6 +17,8 @@ from qpsoft.experiments import (
 )
 from qpsoft.experiments import trajectories as traj
 from qpsoft.experiments.output import write_report
+from qpsoft.lie import exp_so3
+from qpsoft.robots.aerial_dynamics import pack_state, specific_force
 from qpsoft.robots.delta_masses import mass_budget
 from qpsoft.sim.aerial_plant import AerialPlant
 
@@ -102,6 +104,17 @@ def test_chirp_compensation_reduces_base_acceleration(plant: AerialPlant, tmp_pa
     assert res["filter_delay_ms"]["2Hz"] > 0.0
     paths = write_report(aerial_chirp.chirp_report(res), tmp_path / "chirp")
     assert paths["chirp.png"].stat().st_size > 0 and paths["chirp.csv"].stat().st_size > 0
+
+
+def test_truth_motion_inverts_the_specific_force() -> None:
+    rng = np.random.default_rng(3)
+    R, v, a = exp_so3(rng.normal(size=3)), rng.normal(size=3), rng.normal(size=3)
+    w, dw, q, qd, qdd = (rng.normal(size=3) for _ in range(5))
+    x = pack_state(specific_force(R, a, 9.81), w, dw, q, qd, qdd)
+    kw = aerial_model_validation.truth_motion(R, v, x, 9.81)
+    np.testing.assert_allclose(kw["a_B"], a, atol=1e-12)
+    for key, val in (("v_B", v), ("omega", w), ("domega", dw), ("q", q), ("qd", qd), ("qdd", qdd)):
+        np.testing.assert_array_equal(kw[key], val)
 
 
 def test_model_validation_smoke(plant: AerialPlant, tmp_path) -> None:

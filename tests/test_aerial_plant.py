@@ -171,6 +171,12 @@ def test_truth_is_the_state(plant: AerialPlant, q0: np.ndarray) -> None:
     np.testing.assert_array_equal(tr.R, plant.R)
     np.testing.assert_array_equal(tr.p_E, plant.ee_position())
     np.testing.assert_array_equal(tr.rotor_speed, plant.rotor_speed)
+    for name, part in (("p", slice(0, 3)), ("v", slice(7, 10)), ("omega", slice(10, 13)), ("q", slice(13, 16)),
+                       ("qd", slice(16, 19)), ("tilt", slice(34, 40))):
+        got = getattr(plant, name)
+        np.testing.assert_array_equal(got, plant.x[part])
+        got += 1.0  # a copy: changing it leaves the state alone
+        assert not np.array_equal(got, plant.x[part])
 
 
 def test_simplified_model_predicts_plant_wrench_on_fast_motion(plant: AerialPlant, q0: np.ndarray) -> None:

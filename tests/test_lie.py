@@ -123,6 +123,14 @@ def test_identity_maps() -> None:
     np.testing.assert_array_equal(lie.log_se3(np.eye(4)), np.zeros(6))
 
 
+def test_as_vector_checks_shape_and_finiteness() -> None:
+    np.testing.assert_array_equal(lie.as_vector([1, 2, 3], 3, "w"), [1.0, 2.0, 3.0])
+    with pytest.raises(InputError, match=r"w must have shape \(3,\)"):
+        lie.as_vector(np.zeros(4), 3, "w")
+    with pytest.raises(InputError, match="w contains NaN or inf"):
+        lie.as_vector([0.0, np.inf, 0.0], 3, "w")
+
+
 @pytest.mark.parametrize("axis,fn", [(0, lie.rot_x), (1, lie.rot_y), (2, lie.rot_z)])
 def test_elementary_rotations_are_exp_of_axes(axis: int, fn) -> None:
     e = np.zeros(3)
