@@ -42,13 +42,12 @@ compensation:
   model: simplified  # arm body set used for delta: simplified (Sec. II-B) or complete
 
 allocation:
-  method: qp       # pinv or qp
-  solver: daqp     # any qpsolvers name installed here
+  method: "qp:daqp"  # pinv, or qp:<solver> with any qpsolvers name installed here
   # true adds the tilt-rate sectors of Omav.allocate_qp; with estimate noise the sectors bind every few
   # cycles and the exact wrench is then met by near-zero rotor speeds the motors cannot follow, so off
   tilt_rate_limit: false
 
-# Protocols of the Sec. V experiments (qpsoft.experiments.aerial). The paper fixes the shapes and sizes;
+# Protocols of the Sec. V experiments (qpsoft/experiments/aerial_*.py). The paper fixes the shapes and sizes;
 # durations, windows and the excitation of the validation run are not given, so those are ours.
 experiments:
   seed: {value: 0, source: assumed, reason: "base seed of every experiment's noise (each run offsets it)"}

@@ -174,12 +174,16 @@ def test_low_pass_gain_and_delay() -> None:
 def test_bad_settings_raise_typed_errors(tmp_path) -> None:
     with pytest.raises(InputError):
         AerialController.from_yaml(arm_mode="wobble")
-    for kw in ({"compensation": "magic"}, {"allocation": "lp"}, {"arm_model": "rough"}, {"accel_cutoff_hz": 150.0},
-               {"kp": np.ones(5)}, {"kd": -np.ones(6)}, {"nominal_point": [0.0, np.nan, 0.2]}):
+    for kw in ({"compensation": "magic"}, {"allocation": "lp"}, {"allocation": "qp"}, {"allocation": "nlp:ipopt"},
+               {"arm_model": "rough"}, {"accel_cutoff_hz": 150.0}, {"kp": np.ones(5)}, {"kd": -np.ones(6)},
+               {"nominal_point": [0.0, np.nan, 0.2]}):
         with pytest.raises(InputError):
             AerialControlParams.from_yaml(**kw)
+    with pytest.raises(InputError, match="base allocation must be 'pinv' or 'qp:<solver>'"):
+        AerialControlParams.from_yaml(allocation="nlp:ipopt")
     with pytest.raises(UnknownSolverError):
-        AerialControlParams.from_yaml(solver="no_such_solver")
+        AerialControlParams.from_yaml(allocation="qp:no_such_solver")
+    assert AerialControlParams.from_yaml().allocation == "qp:daqp"
     from qpsoft.params import model_path
 
     text = model_path("delta_omav_control.yaml").read_text()
@@ -189,6 +193,9 @@ def test_bad_settings_raise_typed_errors(tmp_path) -> None:
         AerialControlParams.from_yaml(bad)
     bad.write_text(text.replace("mode: measured", "mode: psychic"))
     with pytest.raises(ModelFileError, match="compensation"):
+        AerialControlParams.from_yaml(bad)
+    bad.write_text(text.replace('method: "qp:daqp"', "method: qp"))
+    with pytest.raises(ModelFileError, match="base allocation"):
         AerialControlParams.from_yaml(bad)
 
 
@@ -220,7 +227,7 @@ def test_bad_measurements_and_references(plant: AerialPlant) -> None:
 
 
 def test_status_reports_saturation_and_projection(plant: AerialPlant) -> None:
-    for alloc in ("qp", "pinv"):
+    for alloc in ("qp:daqp", "pinv"):
         c = AerialController.from_yaml(allocation=alloc)
         ref = _hover_ref(c)
         plant.reset(ref.p_B, ref.R_B, c.q_nominal, rng=np.random.default_rng(0))
@@ -273,7 +280,7 @@ def test_active_arm_tracks_better_than_fixed(plant: AerialPlant) -> None:
 def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant, monkeypatch) -> None:
     from qpsoft.errors import NoSolutionFound
 
-    c = AerialController.from_yaml(allocation="qp")
+    c = AerialController.from_yaml(allocation="qp:daqp")
     ref = _hover_ref(c)
     plant.reset(ref.p_B, ref.R_B, c.q_nominal, rng=np.random.default_rng(0))
     m = plant.measure()
@@ -281,7 +288,7 @@ def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant,
     def fail(*args, **kwargs):
         raise NoSolutionFound(None, None, "infeasible", "daqp")
 
-    monkeypatch.setattr("qpsoft.control.aerial.allocate_base_qp", fail)
+    monkeypatch.setattr("qpsoft.control.aerial.controller.allocate_base_qp", fail)
     cmd, st = c.step(m, ref)
     assert st.fallback is not None and "pseudoinverse" in st.fallback and not st.ok
     np.testing.assert_allclose(cmd.rotor_speed, c.omav.allocate_pinv(st.u_B).rotor_speed)

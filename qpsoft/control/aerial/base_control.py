@@ -1,0 +1,136 @@
+"""The base controller of System A (seed 001, Sec. III-B): pose errors (Eq. 12–13), the PID virtual
+acceleration (Eq. 11), the base inverse dynamics (Eq. 10) and the coupling wrench δ (Eq. 9) it
+feeds forward with a minus sign.
+
+δ comes from one of
+
+* ``none``: δ = 0 (the decoupled state of the art, Sec. V-B.2),
+* ``static``: the arm's weight at the measured configuration only,
+* ``measured``: filtered, differentiated measurements (the paper),
+* ``reference``: the planned accelerations (beyond the paper): base from the PID virtual
+  acceleration q̈*_B, arm from the planned EE motion through the delta's acceleration kinematics.
+
+Frames and units: world F_W (z up), base F_B (body rates and wrenches about its origin), delta F_D;
+SI throughout (m, rad, s, N, N m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import SingularConfigurationError, UnreachableError
+from ...lie import hat, vee
+from ...robots.aerial_dynamics import ArmDynamics
+from ...robots.delta import Delta, DeltaMount
+from .filters import MotionEstimate
+from .params import AerialControlParams
+from .reference import AerialReference, cross3, relative_ee_motion
+from .status import AerialStepStatus
+
+
+def pose_errors(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                ref: AerialReference) -> tuple[np.ndarray, np.ndarray]:
+    """(e_B, ė_B) of Eq. (12)–(13), position part in F_W, attitude part in F_B.
+
+    The attitude error is written desired-minus-actual, ½[R_Bᵀ R_B^d − R_B^dᵀ R_B]^∨, the sign that
+    matches the position error and Eq. (13) (Eq. 12 as printed has the opposite sign on the
+    attitude row, which would make the K_P^B term destabilising).
+    """
+    Rd = ref.R_B
+    e_R = 0.5 * vee(R.T @ Rd - Rd.T @ R)
+    e = np.concatenate([ref.p_B - p, e_R])
+    de = np.concatenate([ref.v_B - v, R.T @ Rd @ ref.omega_B - omega])
+    return e, de
+
+
+@dataclass(frozen=True)
+class BaseInertia:
+    """Rigid base (airframe + delta mounting base): mass [kg], CoM in F_B [m], inertia about the F_B origin."""
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+    @property
+    def M(self) -> np.ndarray:
+        """M_B of Eq. (9) in body coordinates for [a_B (in F_B); ω̇]: 6×6, symmetric positive definite."""
+        m, C = self.mass, hat(self.com)
+        return np.block([[m * np.eye(3), -m * C], [m * C, self.inertia]])
+
+    def inverse_dynamics(self, R: np.ndarray, omega: np.ndarray, a_world: np.ndarray, domega: np.ndarray,
+                         gravity: float) -> np.ndarray:
+        """M_B q̈_B + c_B(q̇_B, q_B) [N, N m] in F_B (Eq. 10 without δ): the actuator wrench that gives
+        the base the world acceleration ``a_world`` of its origin and body angular acceleration ``domega``.
+
+        With s = R_Bᵀ(a − g): f = m (s + ω̇×c + ω×(ω×c)), τ = I_o ω̇ + ω×I_o ω + m c×s.
+        """
+        m, c, I = self.mass, self.com, self.inertia
+        s = R.T @ (a_world + np.array([0.0, 0.0, gravity]))
+        f = m * (s + cross3(domega, c) + cross3(omega, cross3(omega, c)))
+        tau = I @ domega + cross3(omega, I @ omega) + m * cross3(c, s)
+        return np.concatenate([f, tau])
+
+
+class BasePID:
+    """The feedback part of Eq. (11), K_D ė + K_P e + K_I ∫e, per axis, with a clamped integral."""
+
+    def __init__(self, params: AerialControlParams) -> None:
+        self.kp, self.kd, self.ki, self.dt = params.kp, params.kd, params.ki, params.dt
+        # anti-windup: |K_I ∫e| at most integral_limit per axis (no bound on an axis without K_I)
+        self.bound = np.divide(params.integral_limit, self.ki, out=np.full(6, np.inf), where=self.ki > 0)
+        self.integral = np.zeros(6)
+
+    def reset(self, need: np.ndarray | None = None) -> None:
+        """Zero the integral or, given ``need`` (6,) [m/s², rad/s²], preload it to supply ``need``."""
+        self.integral = np.zeros(6) if need is None else np.divide(need, self.ki, out=np.zeros(6),
+                                                                    where=self.ki > 0)
+
+    def __call__(self, e: np.ndarray, de: np.ndarray, st: AerialStepStatus) -> np.ndarray:
+        """K_D ė + K_P e + K_I ∫e [m/s², rad/s²] after one period of integration of ``e``."""
+        self.integral += e * self.dt
+        if np.any(np.abs(self.integral) > self.bound):
+            st.messages.append("PID integral at its anti-windup limit")
+        self.integral = np.clip(self.integral, -self.bound, self.bound)
+        return self.kd * de + self.kp * e + self.ki * self.integral
+
+
+def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray) -> np.ndarray:
+    """q̈*_B of Eq. (11) [m/s², rad/s²]: the reference acceleration (world linear; angular moved into
+    F_B) plus the feedback ``pid``."""
+    ff = np.concatenate([ref.a_B, R.T @ ref.R_B @ ref.domega_B])
+    return ff + pid
+
+
+class CouplingWrench:
+    """δ of Eq. (9) [N, N m] (F_B, about its origin) in the configured compensation mode."""
+
+    def __init__(self, arm: ArmDynamics, delta: Delta, mount: DeltaMount, mode: str, gravity: float) -> None:
+        self.arm, self.delta, self.mount, self.mode, self.gravity = arm, delta, mount, mode, gravity
+
+    def static(self, R: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The arm's weight alone at servo angles ``q`` [rad] and base attitude ``R``."""
+        z = np.zeros(3)
+        s = R.T @ np.array([0.0, 0.0, self.gravity])
+        return self.arm.wrench(s, z, z, q, z, z)[0]
+
+    def __call__(self, est: MotionEstimate, R: np.ndarray, ref: AerialReference, qdd_star: np.ndarray,
+                 st: AerialStepStatus) -> np.ndarray:
+        """δ for this cycle; ``reference`` falls back to ``measured`` (said in ``st``) when the planned
+        EE motion is not realisable."""
+        if self.mode == "none":
+            return np.zeros(6)
+        if self.mode == "static":
+            return self.static(R, est.q)
+        if self.mode == "reference":
+            try:
+                p, v, a = relative_ee_motion(self.mount, ref)
+                q, qd, qdd = self.delta.joint_motion(p, v, a)
+                s = R.T @ (qdd_star[:3] + np.array([0.0, 0.0, self.gravity]))
+                return self.arm.wrench(s, est.omega, qdd_star[3:], q, qd, qdd)[0]
+            except (UnreachableError, SingularConfigurationError) as exc:
+                st.compensation = "measured"
+                st.fallback = f"planned EE motion not realisable ({exc}); δ from measurements"
+                st.messages.append(st.fallback)
+        return self.arm.wrench(est.specific_force, est.omega, est.domega, est.q, est.qd, est.qdd)[0]

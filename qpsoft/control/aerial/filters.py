@@ -1,0 +1,86 @@
+"""Acceleration estimation of System A (seed 001, Sec. III-B, "some opportune filtering"):
+accelerometer, differentiated gyro and servo rates, each through a second-order low-pass."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import InputError
+from ...interface import AerialMeasurement
+
+
+class LowPass:
+    """Second-order Butterworth low-pass per channel (bilinear transform with pre-warping).
+
+    Args:
+        cutoff_hz: −3 dB frequency [Hz]; rate_hz: sample rate [Hz]; n: channels.
+    """
+
+    def __init__(self, cutoff_hz: float, rate_hz: float, n: int) -> None:
+        if not 0 < cutoff_hz < 0.5 * rate_hz:
+            raise InputError(f"cutoff {cutoff_hz} Hz must lie below the Nyquist frequency {0.5 * rate_hz} Hz")
+        K = math.tan(math.pi * cutoff_hz / rate_hz)
+        norm = 1.0 / (1.0 + math.sqrt(2.0) * K + K * K)
+        self.b = np.array([K * K * norm, 2.0 * K * K * norm, K * K * norm])
+        self.a = np.array([2.0 * (K * K - 1.0) * norm, (1.0 - math.sqrt(2.0) * K + K * K) * norm])
+        self.n = n
+        self.reset(np.zeros(n))
+
+    def reset(self, value: np.ndarray) -> None:
+        """Start at steady state on ``value``."""
+        v = np.asarray(value, float).copy()
+        self._x1, self._x2, self._y1, self._y2 = v.copy(), v.copy(), v.copy(), v.copy()
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        b, a = self.b, self.a
+        y = b[0] * x + b[1] * self._x1 + b[2] * self._x2 - a[0] * self._y1 - a[1] * self._y2
+        self._x2, self._x1 = self._x1, np.asarray(x, float).copy()
+        self._y2, self._y1 = self._y1, y
+        return y
+
+    def phase_delay(self, f_hz: float, rate_hz: float) -> float:
+        """Phase lag of the filter at ``f_hz`` expressed as a time delay [s] (for reports)."""
+        z = np.exp(-1j * 2 * math.pi * f_hz / rate_hz)
+        H = (self.b[0] + self.b[1] * z + self.b[2] * z * z) / (1.0 + self.a[0] * z + self.a[1] * z * z)
+        return float(-np.angle(H) / (2 * math.pi * f_hz))
+
+
+@dataclass(frozen=True)
+class MotionEstimate:
+    """Filtered motion the coupling wrench needs (SI, body quantities in F_B)."""
+
+    specific_force: np.ndarray
+    omega: np.ndarray
+    domega: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+class AccelerationEstimator:
+    """Sec. III-B: accelerometer, and gyro and servo rates differentiated by backward differences,
+    each low-pass filtered (the filter delay is what limits the compensation at higher frequencies)."""
+
+    def __init__(self, cutoff_hz: float, rate_hz: float) -> None:
+        self.dt = 1.0 / rate_hz
+        self._f_s, self._f_dw, self._f_qdd = (LowPass(cutoff_hz, rate_hz, 3) for _ in range(3))
+        self._prev: tuple[np.ndarray, np.ndarray] | None = None
+
+    def reset(self, meas: AerialMeasurement) -> None:
+        self._f_s.reset(meas.accel)
+        self._f_dw.reset(np.zeros(3))
+        self._f_qdd.reset(np.zeros(3))
+        self._prev = (meas.gyro.copy(), meas.qd.copy())
+
+    def update(self, meas: AerialMeasurement) -> MotionEstimate:
+        if self._prev is None:
+            self.reset(meas)
+        w0, qd0 = self._prev  # type: ignore[misc]
+        dw = self._f_dw((meas.gyro - w0) / self.dt)
+        qdd = self._f_qdd((meas.qd - qd0) / self.dt)
+        s = self._f_s(meas.accel)
+        self._prev = (meas.gyro.copy(), meas.qd.copy())
+        return MotionEstimate(s, meas.gyro.copy(), dw, meas.q.copy(), meas.qd.copy(), qdd)
