@@ -1,5 +1,5 @@
 # Sparse actuation Jacobian J_a (Eq. 8) slopes per segment, for the equivalent inputs P = [Px, Py, Pz].
-# Identified by experiments/fig5_identification.py (qpsoft.experiments.identification) on the
+# Identified by experiments/fig5_identification.py (qpsoft.experiments.fig5_identification) on the
 # simulated plant: independent inputs 0-100 % of 0-3 bar from the vertical configuration.
 dtheta_x_dPx_deg_per_bar: {value: [16.7421, 19.7881, 19.8952, 23.8403], source: assumed,
   reason: "Fig. 5 protocol regressed on the simulated default plant (gravity, valves, mocap noise), seed 0: python experiments/fig5_identification.py --seed 0 --settle 2; slope of theta_x on Px; R2 [0.9957, 0.99612, 0.99697, 0.99755]"}
