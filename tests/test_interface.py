@@ -96,11 +96,8 @@ def test_check_duration() -> None:
             check_duration(bad)
 
 
-def test_old_import_places_give_the_same_objects() -> None:
+def test_plant_modules_use_the_interface_types() -> None:
     from qpsoft.sim import aerial_plant
-    from qpsoft.sim import interface as sim_interface
 
-    assert sim_interface.Measurement is interface.Measurement
-    assert sim_interface.check_pressures is interface.check_pressures
     assert aerial_plant.AerialCommand is interface.AerialCommand
     assert aerial_plant.AerialMeasurement is interface.AerialMeasurement
