@@ -7,20 +7,22 @@ Every number in a model file is a *tagged leaf*::
 ``source`` is one of ``paper`` (from the seed papers), ``public`` (data sheets, public models) or
 ``assumed`` (our choice; the reason says why). Loading checks the tags, and :class:`ModelReader`
 hands out plain values with shape and range checks, raising :class:`~qpsoft.errors.ModelFileError`
-that names the file and the dotted key.
+that names the file and the dotted key. A repeated key, a boolean where a number belongs and a value
+outside the physical :class:`Bound` of its key (a unit slip: Pa under a ``_bar`` key) are errors too.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import yaml
 
-from .errors import ModelFileError
+from .errors import InputError, ModelFileError
 
 SOURCES = ("paper", "public", "assumed")
 
@@ -57,6 +59,110 @@ class Tagged:
     value: Any
     source: str
     reason: str
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The physical range of one parameter, in the unit it is checked in.
+
+    Wide enough for any real robot of this kind, narrow enough that a unit slip (a factor of 10³ or
+    10⁵) falls outside it. ``lo_open``: strictly above ``lo`` (stiffnesses, slopes, rates, masses).
+    """
+
+    lo: float = -math.inf
+    hi: float = math.inf
+    lo_open: bool = False
+    integer: bool = False
+
+    def problem(self, value: Any) -> str | None:
+        """Why ``value`` (a finite number or array) lies outside the bound; ``None`` if it does not."""
+        arr = np.asarray(value, dtype=float)
+        low = arr <= self.lo if self.lo_open else arr < self.lo
+        if np.any(low) or np.any(arr > self.hi):
+            left, right = ("(", "]") if self.lo_open else ("[", "]")
+            return f"{arr.tolist()} outside the physical range {left}{self.lo:g}, {self.hi:g}{right}"
+        if self.integer and not np.all(arr == np.round(arr)):
+            return f"{arr.tolist()} must be a whole number"
+        return None
+
+
+def _has_bool(raw: Any) -> bool:
+    if isinstance(raw, (bool, np.bool_)):
+        return True
+    return isinstance(raw, (list, tuple)) and any(_has_bool(x) for x in raw)
+
+
+def _has_text(raw: Any) -> bool:
+    # numpy turns "3" into 3.0; a quoted number in a model file is a typo, not a number
+    if isinstance(raw, str):
+        return True
+    return isinstance(raw, (list, tuple)) and any(_has_text(x) for x in raw)
+
+
+def checked_field(name: str, value: Any, bound: Bound) -> Any:
+    """``value`` of the parameter field ``name`` if it is numeric, finite and inside ``bound``.
+
+    The check every override path shares with the model-file loaders (typed :class:`InputError`
+    naming the field). Returns ``value`` unchanged, so a valid override is bit-identical.
+    """
+    if _has_bool(value) or _has_text(value):
+        raise InputError(f"parameter '{name}' must be a number, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"parameter '{name}' must be a number, got {value!r}") from exc
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"parameter '{name}' must be finite, got {value!r}")
+    problem = bound.problem(arr)
+    if problem:
+        raise InputError(f"parameter '{name}' = {problem}")
+    return value
+
+
+def check_fields(obj: Any, bounds: dict[str, Bound]) -> None:
+    """:func:`checked_field` on every field of the dataclass ``obj`` named in ``bounds``."""
+    for name, bound in bounds.items():
+        checked_field(name, getattr(obj, name), bound)
+
+
+def _first_duplicate(node: yaml.Node, prefix: str) -> tuple[str, int] | None:
+    """The dotted key and line of the first repeated mapping key under ``node`` (PyYAML keeps the last)."""
+    children: list[tuple[str, yaml.Node]] = []
+    if isinstance(node, yaml.MappingNode):
+        seen: set[str] = set()
+        for key_node, value_node in node.value:
+            name = str(key_node.value)
+            dotted = f"{prefix}.{name}" if prefix else name
+            if name in seen:
+                return dotted, key_node.start_mark.line + 1
+            seen.add(name)
+            children.append((dotted, value_node))
+    elif isinstance(node, yaml.SequenceNode):
+        children = [(f"{prefix}[{i}]", v) for i, v in enumerate(node.value)]
+    for dotted, child in children:
+        found = _first_duplicate(child, dotted)
+        if found:
+            return found
+    return None
+
+
+def load_yaml_strict(path: Path) -> Any:
+    """Parse a YAML file like ``yaml.safe_load``, but a repeated mapping key is a ModelFileError."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            loader = yaml.SafeLoader(fh)
+            try:
+                node = loader.get_single_node()
+                if node is None:
+                    return None
+                found = _first_duplicate(node, "")
+                if found:
+                    raise ModelFileError(path, found[0], f"key given twice (again on line {found[1]})")
+                return loader.construct_document(node)
+            finally:
+                loader.dispose()
+    except yaml.YAMLError as exc:
+        raise ModelFileError(path, "<file>", f"malformed YAML: {exc}") from exc
 
 
 def _is_leaf(node: Any) -> bool:
@@ -97,11 +203,7 @@ class ModelReader:
         if data is None:
             if not self.path.is_file():
                 raise ModelFileError(self.path, "<file>", "model file not found")
-            try:
-                with open(self.path, encoding="utf-8") as fh:
-                    data = yaml.safe_load(fh)
-            except yaml.YAMLError as exc:
-                raise ModelFileError(self.path, "<file>", f"malformed YAML: {exc}") from exc
+            data = load_yaml_strict(self.path)
         if not isinstance(data, dict):
             raise ModelFileError(self.path, "<root>", "top level must be a mapping")
         self.tree = _parse(data, self.path, "")
@@ -143,6 +245,10 @@ class ModelReader:
               hi: float | None = None, positive: bool = False) -> np.ndarray:
         """A finite float array of the given shape (``None``: any shape)."""
         raw = self.tagged(key).value
+        if _has_bool(raw):
+            raise ModelFileError(self.path, key, f"a boolean where a number belongs: {raw!r}")
+        if _has_text(raw):
+            raise ModelFileError(self.path, key, f"not numeric: {raw!r}")
         try:
             arr = np.asarray(raw, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -152,12 +258,33 @@ class ModelReader:
         if not np.all(np.isfinite(arr)):
             raise ModelFileError(self.path, key, "contains NaN or inf")
         if positive and np.any(arr <= 0):
-            raise ModelFileError(self.path, key, "must be > 0")
+            raise ModelFileError(self.path, key, f"must be > 0, got {arr.tolist()}")
         if lo is not None and np.any(arr < lo):
-            raise ModelFileError(self.path, key, f"must be >= {lo}")
+            raise ModelFileError(self.path, key, f"must be >= {lo:g}, got {arr.tolist()}")
         if hi is not None and np.any(arr > hi):
-            raise ModelFileError(self.path, key, f"must be <= {hi}")
+            raise ModelFileError(self.path, key, f"must be <= {hi:g}, got {arr.tolist()}")
         return arr
+
+    def integer(self, key: str, *, lo: float | None = None, hi: float | None = None) -> int:
+        """A whole number (a count), optionally inside ``[lo, hi]``; 4.5 is an error, not 4."""
+        value = self.scalar(key, lo=lo, hi=hi)
+        if not value.is_integer():
+            raise ModelFileError(self.path, key, f"must be a whole number, got {value}")
+        return int(value)
+
+    def si(self, key: str, bound: Bound, to_si: Callable[[Any], Any] = float,
+           shape: tuple[int, ...] = ()) -> Any:
+        """The value at ``key`` converted by ``to_si`` and checked against the SI ``bound``.
+
+        For parameters that can also be overridden in code: the loader and the override check the
+        same :class:`Bound`. A scalar reaches ``to_si`` as a float, an array as an ndarray.
+        """
+        arr = self.array(key, shape)
+        value = to_si(float(arr) if arr.shape == () else arr)
+        problem = bound.problem(value)
+        if problem:
+            raise ModelFileError(self.path, key, f"{problem} in SI units (a unit slip?); file value {arr.tolist()}")
+        return value
 
     def leaves(self) -> Iterator[tuple[str, Tagged]]:
         """Every tagged value with its dotted key (for provenance reports)."""

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import ModelFileError
 from ..params import ModelReader, model_path
 
 N_SEG = 4
@@ -82,54 +82,80 @@ class HPNParams:
         return self.length * (1.0 - self.d1_fraction)
 
 
-def load_hpn_params(path: str | Path | None = None) -> HPNParams:
-    """Load ``models/hpn_arm.yaml`` (or ``path``) and its actuation-Jacobian file into SI dataclasses."""
-    path = Path(path) if path is not None else model_path("hpn_arm.yaml")
-    r = ModelReader(path)
-    n = int(r.scalar("segments.count", lo=1))
-    if n != N_SEG:
-        raise InputError(f"{path}: segments.count = {n}; this model is built for {N_SEG} segments")
-    s = (N_SEG,)
-    ja_path = path.parent / r.text("actuation_jacobian_file")
-    ja = ModelReader(ja_path)
-    slopes = ActuationSlopes(
-        dtheta_x_dPx=np.radians(ja.array("dtheta_x_dPx_deg_per_bar", s)) / BAR,
-        dtheta_y_dPy=np.radians(ja.array("dtheta_y_dPy_deg_per_bar", s)) / BAR,
-        dd1_dPz=ja.array("dd1_dPz_mm_per_bar", s) * 1e-3 / BAR,
-        dd2_dPz=ja.array("dd2_dPz_mm_per_bar", s) * 1e-3 / BAR,
+def _slopes(ja: ModelReader, s: tuple[int]) -> ActuationSlopes:
+    """J_a entries (Eq. 8). A slope ≤ 0 turns the controller's pressure map around; the ranges
+    bracket the Fig. 5 slopes (~20 deg/bar, ~10 mm/bar) so radians or metres per bar are caught."""
+    angle, stretch = {"lo": 0.5, "hi": 200.0, "positive": True}, {"lo": 0.05, "hi": 200.0, "positive": True}
+    return ActuationSlopes(
+        dtheta_x_dPx=np.radians(ja.array("dtheta_x_dPx_deg_per_bar", s, **angle)) / BAR,
+        dtheta_y_dPy=np.radians(ja.array("dtheta_y_dPy_deg_per_bar", s, **angle)) / BAR,
+        dd1_dPz=ja.array("dd1_dPz_mm_per_bar", s, **stretch) * 1e-3 / BAR,
+        dd2_dPz=ja.array("dd2_dPz_mm_per_bar", s, **stretch) * 1e-3 / BAR,
     )
-    stroke = np.radians(r.array("pra.stroke_deg", (2,)))
+
+
+def _pra(r: ModelReader) -> PRAParams:
+    """The rotary actuator; pressures in MPa up to 2 MPa (a bar or Pa value falls outside)."""
+    stroke = np.radians(r.array("pra.stroke_deg", (2,), lo=-360.0, hi=360.0))
     if not stroke[0] < stroke[1]:
-        raise InputError(f"{path}: pra.stroke_deg must be increasing, got {np.degrees(stroke)}")
+        raise ModelFileError(r.path, "pra.stroke_deg", f"must be increasing, got {np.degrees(stroke).tolist()}")
     pra = PRAParams(
         stroke=(float(stroke[0]), float(stroke[1])),
-        k_tau=(r.scalar("pra.torque_Nm", positive=True)
-               / (r.scalar("pra.torque_pressure_MPa", positive=True) * MPA)),
-        p_min=r.scalar("pra.p_min_MPa", lo=0.0) * MPA,
-        p_max=r.scalar("pra.p_max_MPa", positive=True) * MPA,
-        bias=r.scalar("pra.bias_MPa", lo=0.0) * MPA,
+        k_tau=(r.scalar("pra.torque_Nm", positive=True, hi=1000.0)
+               / (r.scalar("pra.torque_pressure_MPa", positive=True, hi=2.0) * MPA)),
+        p_min=r.scalar("pra.p_min_MPa", lo=0.0, hi=2.0) * MPA,
+        p_max=r.scalar("pra.p_max_MPa", positive=True, hi=2.0) * MPA,
+        bias=r.scalar("pra.bias_MPa", lo=0.0, hi=2.0) * MPA,
     )
+    if not pra.p_min < pra.p_max:
+        raise ModelFileError(r.path, "pra.p_min_MPa", "must be below pra.p_max_MPa")
     if not pra.p_min <= pra.bias <= pra.p_max:
-        raise InputError(f"{path}: pra.bias_MPa must lie inside [p_min_MPa, p_max_MPa]")
-    p_min = r.scalar("chambers.p_min_bar", lo=0.0) * BAR
-    p_max = r.scalar("chambers.p_max_bar", positive=True) * BAR
+        raise ModelFileError(r.path, "pra.bias_MPa", "must lie inside [pra.p_min_MPa, pra.p_max_MPa]")
+    return pra
+
+
+def _chamber_range(r: ModelReader) -> tuple[float, float]:
+    """[p_min, p_max] in Pa from bar (≤ 10 bar: soft airbags; a Pa or kPa value falls outside)."""
+    p_min = r.scalar("chambers.p_min_bar", lo=0.0, hi=10.0) * BAR
+    p_max = r.scalar("chambers.p_max_bar", positive=True, hi=10.0) * BAR
     if not p_min < p_max:
-        raise InputError(f"{path}: chambers.p_min_bar must be below p_max_bar")
+        raise ModelFileError(r.path, "chambers.p_min_bar", "must be below chambers.p_max_bar")
+    return p_min, p_max
+
+
+def load_hpn_params(path: str | Path | None = None) -> HPNParams:
+    """Load ``models/hpn_arm.yaml`` (or ``path``) and its actuation-Jacobian file into SI dataclasses.
+
+    Every value is checked against the physical range of its key; a value outside it, a cross-field
+    inconsistency or a segment count other than 4 raises :class:`ModelFileError` with file and key.
+    """
+    path = Path(path) if path is not None else model_path("hpn_arm.yaml")
+    r = ModelReader(path)
+    n = r.integer("segments.count", lo=1)
+    if n != N_SEG:
+        raise ModelFileError(path, "segments.count", f"is {n}; this model is built for {N_SEG} segments")
+    s = (N_SEG,)
+    slopes = _slopes(ModelReader(path.parent / r.text("actuation_jacobian_file")), s)
+    p_min, p_max = _chamber_range(r)
+    p_stiffness_ref = r.scalar("chambers.stiffness_reference_bar", positive=True, hi=10.0) * BAR
+    if not p_min <= p_stiffness_ref <= p_max:
+        raise ModelFileError(path, "chambers.stiffness_reference_bar", "must lie inside [p_min_bar, p_max_bar]")
     return HPNParams(
-        length=r.array("segments.length_cm", s, positive=True) * 1e-2,
-        elongation=r.array("segments.elongation_ratio_pct", s, lo=0.0) * 1e-2,
-        max_bending=np.radians(r.array("segments.max_bending_deg", s, positive=True, hi=180.0)),
-        k_bend=np.degrees(r.array("segments.bending_stiffness_Nm_per_deg", s, positive=True)),
-        k_torsion=np.degrees(r.array("segments.torsional_stiffness_Nm_per_deg", s, positive=True)),
+        length=r.array("segments.length_cm", s, lo=1.0, hi=100.0) * 1e-2,
+        elongation=r.array("segments.elongation_ratio_pct", s, lo=0.0, hi=300.0) * 1e-2,
+        max_bending=np.radians(r.array("segments.max_bending_deg", s, lo=1.0, hi=180.0)),
+        # N·m/deg: ≤ 5 (bending) and ≤ 50 (torsion) for a hand-sized soft segment; N·m/rad falls above
+        k_bend=np.degrees(r.array("segments.bending_stiffness_Nm_per_deg", s, positive=True, hi=5.0)),
+        k_torsion=np.degrees(r.array("segments.torsional_stiffness_Nm_per_deg", s, positive=True, hi=50.0)),
         d1_fraction=r.scalar("segments.d1_fraction", lo=0.0, hi=1.0),
-        chamber_azimuth=np.radians(r.array("chambers.azimuth_deg", s)),
+        chamber_azimuth=np.radians(r.array("chambers.azimuth_deg", s, lo=-360.0, hi=360.0)),
         p_min=p_min,
         p_max=p_max,
-        p_rate_max=r.scalar("chambers.p_rate_max_bar_per_s", positive=True) * BAR,
-        p_stiffness_ref=r.scalar("chambers.stiffness_reference_bar", positive=True) * BAR,
-        pra=pra,
+        p_rate_max=r.scalar("chambers.p_rate_max_bar_per_s", positive=True, hi=1000.0) * BAR,
+        p_stiffness_ref=p_stiffness_ref,
+        pra=_pra(r),
         slopes=slopes,
-        initial_user_pose=r.array("initial_pose.user_pose_mm_deg", (6,)),
-        control_period=r.scalar("control.period_s", positive=True),
+        initial_user_pose=r.array("initial_pose.user_pose_mm_deg", (6,), lo=-2000.0, hi=2000.0),
+        control_period=r.scalar("control.period_s", lo=1e-4, hi=10.0),
         source=str(path),
     )

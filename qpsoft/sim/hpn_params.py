@@ -1,5 +1,11 @@
 """System S plant parameters (SI): the plant-only arm constants and the sections of
-``models/hpn_plant.yaml`` (arm, PRA, valves, motion capture), and overrides by name."""
+``models/hpn_plant.yaml`` (arm, PRA, valves, motion capture), and overrides by name.
+
+:data:`PLANT_BOUNDS` holds the physical range of every field in SI. The loader checks each file
+value against it after the unit conversion (a unit slip lands outside: :class:`ModelFileError` with
+file and key) and :func:`with_overrides` checks each override against the same table
+(:class:`InputError` naming the field); the cross-field checks are shared the same way.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, ModelFileError
-from ..params import ModelReader, model_path
+from ..params import Bound, ModelReader, checked_field, model_path
 from ..robots.hpn import BAR, HPNParams, load_hpn_params
 from .mocap import MocapParams
 from .pra import PRAPlantParams
@@ -66,76 +72,170 @@ class HPNPlantParams:
     arm_file: str = ""
 
 
+_POSITIVE = {"lo": 0.0, "lo_open": True}
+PLANT_BOUNDS: dict[str, Bound] = {
+    # arm [SI]
+    "sub_elements": Bound(4, 64, integer=True),
+    "segment_mass": Bound(hi=10.0, **_POSITIVE),  # kg
+    "segment_radius": Bound(hi=0.5, **_POSITIVE),  # m
+    "end_effector_mass": Bound(0.0, 10.0),  # kg
+    "end_effector_com": Bound(-1.0, 1.0),  # m
+    "payload_com": Bound(-1.0, 1.0),  # m
+    "axial_stiffness": Bound(hi=1e6, **_POSITIVE),  # N/m
+    "stiffness_pressure_gain": Bound(0.0, 0.99),  # keeps k(p̄) > 0 over the pressure range
+    "bending_saturation": Bound(hi=10.0, **_POSITIVE),
+    "extension_saturation": Bound(hi=10.0, **_POSITIVE),
+    "gravity": Bound(0.0, 30.0),  # m/s²
+    "gravity_direction": Bound(-1.0, 1.0),  # unit vector
+    "residual_tol": Bound(hi=1e-2, **_POSITIVE),  # N·m or N
+    "newton_max_iterations": Bound(1, 10000, integer=True),
+    # PRA [SI]
+    "displacement": Bound(hi=1e-3, **_POSITIVE),  # m³/rad
+    "stroke": Bound(-2.0 * math.pi, 2.0 * math.pi),  # rad
+    "p_max": Bound(hi=2e6, **_POSITIVE),  # Pa
+    "rotor_inertia": Bound(hi=1.0, **_POSITIVE),  # kg·m²
+    "dead_volume": Bound(hi=1e-3, **_POSITIVE),  # m³
+    "polytropic_index": Bound(1.0, 1.4),  # isothermal … adiabatic
+    "fill_time_constant": Bound(0.0, 10.0),  # s
+    "coulomb_friction": Bound(0.0, 100.0),  # N·m
+    "breakaway_friction": Bound(0.0, 100.0),  # N·m
+    "viscous_friction": Bound(0.0, 100.0),  # N·m·s/rad
+    "stick_velocity": Bound(hi=1.0, **_POSITIVE),  # rad/s
+    "p_atm": Bound(5e4, 2e5),  # Pa, sea level to high altitude
+    # valves [SI]; an infinite rate limit means none
+    "valve_time_constant": Bound(0.0, 10.0),  # s
+    "arm_rate_limit": Bound(**_POSITIVE),  # Pa/s
+    "pra_rate_limit": Bound(**_POSITIVE),  # Pa/s
+    "integration_rate": Bound(600.0, 1e5),  # Hz: ≥ 600 resolves the PRA's pneumatic-spring mode
+    # motion capture [SI]
+    "frame_rate": Bound(hi=1000.0, **_POSITIVE),  # Hz
+    "position_noise_rms": Bound(0.0, 0.1),  # m
+    "orientation_noise_rms": Bound(0.0, 0.5),  # rad
+    "rotor_orientation_noise_rms": Bound(0.0, 0.5),  # rad
+    "latency": Bound(0.0, 1.0),  # s
+    "dropout_probability": Bound(0.0, 1.0),
+    # nominal plant [SI]
+    "nominal_pra_stiffness": Bound(hi=1e4, **_POSITIVE),  # N·m/rad
+}
+
+
+def _mm(x: Any) -> Any:
+    return x * 1e-3
+
+
+def _bar(x: Any) -> Any:
+    return x * BAR
+
+
+def _cross_field_problem(p: HPNPlantParams) -> tuple[str, str, str] | None:
+    """(field, file key, problem) of the first inconsistency between fields; ``None`` if consistent."""
+    if abs(float(np.linalg.norm(p.arm.gravity_direction)) - 1.0) > 1e-9:
+        return "gravity_direction", "arm.gravity_direction", "must be a unit vector"
+    if p.pra.coulomb_friction > p.pra.breakaway_friction:
+        return "breakaway_friction", "pra.breakaway_friction_Nm", "must be >= pra.coulomb_friction_Nm"
+    if not p.pra.stroke[0] < p.pra.stroke[1]:
+        return "stroke", "pra.stroke_deg", "must be increasing"
+    ratio = p.valves.integration_rate / p.mocap.frame_rate
+    if abs(ratio - round(ratio)) > 1e-9:
+        return "integration_rate", "valves.integration_rate_Hz", "must be a multiple of mocap.frame_rate_Hz"
+    return None
+
+
+def _arm_section(r: ModelReader, n: int) -> ArmPlantParams:
+    s = (n,)
+    b = PLANT_BOUNDS
+    direction = r.array("arm.gravity_direction", (3,), lo=-1e3, hi=1e3)
+    norm = float(np.linalg.norm(direction))
+    if norm < 1e-9:
+        raise ModelFileError(r.path, "arm.gravity_direction", "must be a nonzero vector")
+    return ArmPlantParams(
+        sub_elements=int(r.si("arm.sub_elements", b["sub_elements"])),
+        segment_mass=r.si("arm.segment_mass_kg", b["segment_mass"], np.asarray, s),
+        segment_radius=r.si("arm.segment_radius_mm", b["segment_radius"], _mm, s),
+        end_effector_mass=r.si("arm.end_effector_mass_kg", b["end_effector_mass"]),
+        end_effector_com=r.si("arm.end_effector_com_mm", b["end_effector_com"], _mm),
+        payload_com=r.si("arm.payload_com_mm", b["payload_com"], _mm),
+        axial_stiffness=r.si("arm.axial_stiffness_N_per_mm", b["axial_stiffness"], lambda x: x * 1e3, s),
+        stiffness_pressure_gain=r.si("arm.stiffness_pressure_gain", b["stiffness_pressure_gain"]),
+        bending_saturation=r.si("arm.bending_saturation", b["bending_saturation"]),
+        extension_saturation=r.si("arm.extension_saturation", b["extension_saturation"]),
+        gravity=r.si("arm.gravity_m_per_s2", b["gravity"]),
+        gravity_direction=direction / norm,
+        residual_tol=r.si("arm.residual_tol_Nm", b["residual_tol"]),
+        newton_max_iterations=int(r.si("arm.newton_max_iterations", b["newton_max_iterations"])),
+    )
+
+
+def _pra_section(r: ModelReader, hpn: HPNParams) -> PRAPlantParams:
+    b = PLANT_BOUNDS
+    return PRAPlantParams(
+        displacement=hpn.pra.k_tau,  # vane: torque per pressure difference = displacement per radian
+        stroke=hpn.pra.stroke,
+        p_max=hpn.pra.p_max,
+        rotor_inertia=r.si("pra.rotor_inertia_kg_m2", b["rotor_inertia"]),
+        dead_volume=r.si("pra.dead_volume_cm3", b["dead_volume"], lambda x: x * 1e-6),
+        polytropic_index=r.si("pra.polytropic_index", b["polytropic_index"]),
+        fill_time_constant=r.si("pra.fill_time_constant_s", b["fill_time_constant"]),
+        coulomb_friction=r.si("pra.coulomb_friction_Nm", b["coulomb_friction"]),
+        breakaway_friction=r.si("pra.breakaway_friction_Nm", b["breakaway_friction"]),
+        viscous_friction=r.si("pra.viscous_friction_Nm_s_per_rad", b["viscous_friction"]),
+        stick_velocity=r.si("pra.stick_velocity_rad_per_s", b["stick_velocity"]),
+        p_atm=r.si("pra.atmospheric_pressure_kPa", b["p_atm"], lambda x: x * 1e3),
+    )
+
+
+def _mocap_section(r: ModelReader) -> MocapParams:
+    b = PLANT_BOUNDS
+    return MocapParams(
+        frame_rate=r.si("mocap.frame_rate_Hz", b["frame_rate"]),
+        position_noise_rms=r.si("mocap.position_noise_rms_mm", b["position_noise_rms"], _mm),
+        orientation_noise_rms=r.si("mocap.orientation_noise_rms_deg", b["orientation_noise_rms"], math.radians),
+        rotor_orientation_noise_rms=r.si("mocap.rotor_orientation_noise_rms_deg",
+                                         b["rotor_orientation_noise_rms"], math.radians),
+        latency=r.si("mocap.latency_s", b["latency"]),
+        dropout_probability=r.si("mocap.dropout_probability", b["dropout_probability"]),
+    )
+
+
 def load_plant_params(path: str | Path | None = None) -> HPNPlantParams:
-    """Load ``models/hpn_plant.yaml`` (or ``path``) and the arm file it names, in SI."""
+    """Load ``models/hpn_plant.yaml`` (or ``path``) and the arm file it names, in SI.
+
+    Each value is checked against :data:`PLANT_BOUNDS` after conversion, then the cross-field
+    checks run; either failure is a :class:`ModelFileError` naming the file and the dotted key.
+    """
     path = Path(path) if path is not None else model_path("hpn_plant.yaml")
     r = ModelReader(path)
     arm_path = path.parent / r.text("arm_file")
     hpn = load_hpn_params(arm_path)
-    n = len(hpn.length)
-    s = (n,)
-    m = int(r.scalar("arm.sub_elements", lo=4))
-    direction = r.array("arm.gravity_direction", (3,))
-    norm = float(np.linalg.norm(direction))
-    if norm < 1e-9:
-        raise ModelFileError(path, "arm.gravity_direction", "must be a nonzero vector")
-    gain = r.scalar("arm.stiffness_pressure_gain", lo=0.0, hi=0.99)
-    arm = ArmPlantParams(
-        sub_elements=m,
-        segment_mass=r.array("arm.segment_mass_kg", s, positive=True),
-        segment_radius=r.array("arm.segment_radius_mm", s, positive=True) * 1e-3,
-        end_effector_mass=r.scalar("arm.end_effector_mass_kg", lo=0.0),
-        end_effector_com=r.scalar("arm.end_effector_com_mm") * 1e-3,
-        payload_com=r.scalar("arm.payload_com_mm") * 1e-3,
-        axial_stiffness=r.array("arm.axial_stiffness_N_per_mm", s, positive=True) * 1e3,
-        stiffness_pressure_gain=gain,
-        bending_saturation=r.scalar("arm.bending_saturation", positive=True),
-        extension_saturation=r.scalar("arm.extension_saturation", positive=True),
-        gravity=r.scalar("arm.gravity_m_per_s2", lo=0.0),
-        gravity_direction=direction / norm,
-        residual_tol=r.scalar("arm.residual_tol_Nm", positive=True),
-        newton_max_iterations=int(r.scalar("arm.newton_max_iterations", lo=1)),
-    )
-    breakaway = r.scalar("pra.breakaway_friction_Nm", lo=0.0)
-    coulomb = r.scalar("pra.coulomb_friction_Nm", lo=0.0)
-    if coulomb > breakaway:
-        raise ModelFileError(path, "pra.breakaway_friction_Nm", "must be >= pra.coulomb_friction_Nm")
-    pra = PRAPlantParams(
-        displacement=hpn.pra.k_tau,  # vane: torque per pressure difference = displacement per radian
-        stroke=hpn.pra.stroke,
-        p_max=hpn.pra.p_max,
-        rotor_inertia=r.scalar("pra.rotor_inertia_kg_m2", positive=True),
-        dead_volume=r.scalar("pra.dead_volume_cm3", positive=True) * 1e-6,
-        polytropic_index=r.scalar("pra.polytropic_index", lo=1.0, hi=1.4),
-        fill_time_constant=r.scalar("pra.fill_time_constant_s", lo=0.0),
-        coulomb_friction=coulomb,
-        breakaway_friction=breakaway,
-        viscous_friction=r.scalar("pra.viscous_friction_Nm_s_per_rad", lo=0.0),
-        stick_velocity=r.scalar("pra.stick_velocity_rad_per_s", positive=True),
-        p_atm=r.scalar("pra.atmospheric_pressure_kPa", positive=True) * 1e3,
-    )
+    b = PLANT_BOUNDS
     valves = ValveParams(
-        valve_time_constant=r.scalar("valves.time_constant_s", lo=0.0),
-        arm_rate_limit=r.scalar("valves.arm_rate_limit_bar_per_s", positive=True) * BAR,
-        pra_rate_limit=r.scalar("valves.pra_rate_limit_bar_per_s", positive=True) * BAR,
-        integration_rate=r.scalar("valves.integration_rate_Hz", lo=600.0),
+        valve_time_constant=r.si("valves.time_constant_s", b["valve_time_constant"]),
+        arm_rate_limit=r.si("valves.arm_rate_limit_bar_per_s", b["arm_rate_limit"], _bar),
+        pra_rate_limit=r.si("valves.pra_rate_limit_bar_per_s", b["pra_rate_limit"], _bar),
+        integration_rate=r.si("valves.integration_rate_Hz", b["integration_rate"]),
     )
-    mocap = MocapParams(
-        frame_rate=r.scalar("mocap.frame_rate_Hz", positive=True),
-        position_noise_rms=r.scalar("mocap.position_noise_rms_mm", lo=0.0) * 1e-3,
-        orientation_noise_rms=math.radians(r.scalar("mocap.orientation_noise_rms_deg", lo=0.0)),
-        rotor_orientation_noise_rms=math.radians(r.scalar("mocap.rotor_orientation_noise_rms_deg", lo=0.0)),
-        latency=r.scalar("mocap.latency_s", lo=0.0),
-        dropout_probability=r.scalar("mocap.dropout_probability", lo=0.0, hi=1.0),
-    )
-    ratio = valves.integration_rate / mocap.frame_rate
-    if abs(ratio - round(ratio)) > 1e-9:
-        raise ModelFileError(path, "valves.integration_rate_Hz", "must be a multiple of mocap.frame_rate_Hz")
-    return HPNPlantParams(
-        hpn=hpn, arm=arm, pra=pra, valves=valves, mocap=mocap,
-        nominal_pra_stiffness=r.scalar("nominal.pra_stiffness_Nm_per_rad", positive=True),
+    params = HPNPlantParams(
+        hpn=hpn, arm=_arm_section(r, len(hpn.length)), pra=_pra_section(r, hpn), valves=valves,
+        mocap=_mocap_section(r),
+        nominal_pra_stiffness=r.si("nominal.pra_stiffness_Nm_per_rad", b["nominal_pra_stiffness"]),
         arm_file=str(arm_path),
     )
+    problem = _cross_field_problem(params)
+    if problem:
+        raise ModelFileError(path, problem[1], problem[2])
+    return params
+
+
+def _checked_override(name: str, value: Any, current: Any) -> Any:
+    """``value`` for the field ``name`` after the checks the loader applies (same bounds, same shape)."""
+    bound = PLANT_BOUNDS[name]
+    if isinstance(value, float) and value == math.inf and bound.hi == math.inf:
+        return value  # an infinite rate limit: no limit (ValveParams)
+    checked_field(name, value, bound)
+    shape = np.shape(current)
+    if np.shape(value) != shape:
+        raise InputError(f"parameter '{name}' must have shape {shape}, got {np.shape(value)}")
+    return value
 
 
 def with_overrides(params: HPNPlantParams, **overrides: Any) -> HPNPlantParams:
@@ -143,7 +243,9 @@ def with_overrides(params: HPNPlantParams, **overrides: Any) -> HPNPlantParams:
 
     Besides any field of :class:`ArmPlantParams`, :class:`PRAPlantParams`, :class:`ValveParams`,
     :class:`MocapParams` and ``nominal_pra_stiffness``, two switches are accepted:
-    ``gravity=False`` (no gravity) and ``noise=False`` (noise-free motion capture).
+    ``gravity=False`` (no gravity) and ``noise=False`` (noise-free motion capture). Every value goes
+    through the loader's checks (:data:`PLANT_BOUNDS` and the cross-field checks): InputError
+    naming the field.
     """
     sections = {"arm": params.arm, "pra": params.pra, "valves": params.valves, "mocap": params.mocap}
     changes: dict[str, dict[str, Any]] = {k: {} for k in sections}
@@ -158,15 +260,17 @@ def with_overrides(params: HPNPlantParams, **overrides: Any) -> HPNPlantParams:
                                         rotor_orientation_noise_rms=0.0)
             continue
         if name == "nominal_pra_stiffness":
-            top[name] = float(value)
+            top[name] = float(_checked_override(name, value, params.nominal_pra_stiffness))
             continue
         owner = [k for k, sec in sections.items() if name in {f.name for f in fields(sec)}]
         if not owner:
             valid = sorted({f.name for sec in sections.values() for f in fields(sec)}
                            | {"gravity", "noise", "nominal_pra_stiffness"})
             raise InputError(f"unknown plant parameter '{name}'; valid names: {', '.join(valid)}")
-        changes[owner[0]][name] = value
+        changes[owner[0]][name] = _checked_override(name, value, getattr(sections[owner[0]], name))
     new = {k: replace(sec, **changes[k]) if changes[k] else sec for k, sec in sections.items()}
-    if new["arm"].sub_elements < 4:
-        raise InputError("sub_elements must be >= 4")
-    return replace(params, **new, **top)
+    out = replace(params, **new, **top)
+    problem = _cross_field_problem(out)
+    if problem:
+        raise InputError(f"parameter '{problem[0]}': {problem[2]} (file key {problem[1]})")
+    return out
