@@ -1,15 +1,68 @@
-"""Controller settings for System S, loaded from ``models/hpn_control.yaml`` (tagged, SI inside)."""
+"""Controller settings for System S, loaded from ``models/hpn_control.yaml`` (tagged, SI inside).
+
+Each settings dataclass checks its fields against the physical ranges of its bounds table in
+``__post_init__``, so a ``dataclasses.replace`` is checked like the file (InputError naming the
+field); the loader checks the file's values against the same tables first (ModelFileError naming
+the file and the key).
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..params import ModelReader, model_path
+from ..errors import InputError
+from ..params import Bound, ModelReader, check_fields, model_path
 
 MPA = 1e6
+_POSITIVE = {"lo": 0.0, "lo_open": True}
+
+ITERATIVE_BOUNDS: dict[str, Bound] = {
+    "step_size": Bound(hi=1.0, **_POSITIVE),
+    "tol_pos": Bound(hi=1e-2, **_POSITIVE),  # m
+    "tol_rot": Bound(hi=0.1, **_POSITIVE),  # rad
+    "max_iters": Bound(1, 10000, integer=True),
+    "damping": Bound(0.0, 1.0),
+}
+PBKS_BOUNDS: dict[str, Bound] = {
+    "k_min": Bound(hi=1.0, **_POSITIVE),
+    "eps_phi": Bound(hi=math.pi / 4, **_POSITIVE),  # rad
+    "eps_theta": Bound(hi=math.pi / 4, **_POSITIVE),  # rad
+    "step_size": Bound(hi=1.0, **_POSITIVE),
+    "max_iters": Bound(1, 10000, integer=True),
+    "rho_min": Bound(0.0, 0.5),  # m
+}
+CONTROL_BOUNDS: dict[str, Bound] = {
+    "period": Bound(1e-3, 10.0),  # s
+    "rotation_weight": Bound(hi=10.0, **_POSITIVE),  # m/rad
+    "ik_regularization": Bound(0.0, 1.0),
+    "arm_kp": Bound(0.0, 10.0),
+    "arm_ki": Bound(0.0, 10.0),
+    "arm_kd": Bound(0.0, 10.0),
+    "arm_max_step_pos": Bound(hi=1.0, **_POSITIVE),  # m per cycle
+    "arm_max_step_rot": Bound(hi=math.pi, **_POSITIVE),  # rad per cycle
+    "pra_kp": Bound(0.0, 1e7),  # Pa/rad: ≤ 10 MPa/rad, a kPa value in the MPa file falls above
+    "pra_ki": Bound(0.0, 1e7),
+    "pra_kd": Bound(0.0, 1e7),
+    "pra_friction_ff": Bound(0.0, 10.0),  # N·m
+    "pra_friction_band": Bound(hi=0.5, **_POSITIVE),  # rad
+    "pra_handoff": Bound(0.0, math.pi / 2),  # rad
+    "pra_slip_threshold": Bound(0.0, math.pi / 4),  # rad
+    "pra_slip_lookahead": Bound(hi=100.0, **_POSITIVE),  # cycles
+}
+ARM_GAINS = ("arm_kp", "arm_ki", "arm_kd")
+
+
+def _mm(x: Any) -> Any:
+    return x * 1e-3
+
+
+def _mpa(x: Any) -> Any:
+    return x * MPA
 
 
 @dataclass(frozen=True)
@@ -22,6 +75,9 @@ class IterativeSettings:
     max_iters: int
     damping: float  # Tikhonov λ² of J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹
 
+    def __post_init__(self) -> None:
+        check_fields(self, ITERATIVE_BOUNDS)
+
 
 @dataclass(frozen=True)
 class PBKSSettings:
@@ -31,6 +87,9 @@ class PBKSSettings:
     step_size: float  # α of the real-time phase projection
     max_iters: int
     rho_min: float  # [m]
+
+    def __post_init__(self) -> None:
+        check_fields(self, PBKS_BOUNDS)
 
 
 @dataclass(frozen=True)
@@ -58,47 +117,67 @@ class ControlParams:
     pra_slip_lookahead: float  # [cycles] release only if the reference is this few cycles away
     source: str = ""
 
+    def __post_init__(self) -> None:
+        for name in ARM_GAINS:
+            if np.shape(getattr(self, name)) != (6,):
+                raise InputError(f"parameter '{name}' must have shape (6,), got {np.shape(getattr(self, name))}")
+        check_fields(self, CONTROL_BOUNDS)
+        for name, section in (("estimation", IterativeSettings), ("ik", IterativeSettings), ("pbks", PBKSSettings)):
+            if not isinstance(getattr(self, name), section):
+                raise InputError(f"parameter '{name}' must be a {section.__name__}")
+
 
 def _iterative(r: ModelReader, key: str) -> IterativeSettings:
+    b = ITERATIVE_BOUNDS
     return IterativeSettings(
-        step_size=r.scalar(f"{key}.step_size", positive=True, hi=1.0),
-        tol_pos=r.scalar(f"{key}.tol_pos_mm", positive=True) * 1e-3,
-        tol_rot=np.radians(r.scalar(f"{key}.tol_rot_deg", positive=True)),
-        max_iters=int(r.scalar(f"{key}.max_iters", lo=1)),
-        damping=r.scalar(f"{key}.damping", lo=0.0),
+        step_size=r.si(f"{key}.step_size", b["step_size"]),
+        tol_pos=r.si(f"{key}.tol_pos_mm", b["tol_pos"], _mm),
+        tol_rot=r.si(f"{key}.tol_rot_deg", b["tol_rot"], np.radians),
+        max_iters=int(r.si(f"{key}.max_iters", b["max_iters"])),
+        damping=r.si(f"{key}.damping", b["damping"]),
+    )
+
+
+def _pbks(r: ModelReader) -> PBKSSettings:
+    b = PBKS_BOUNDS
+    return PBKSSettings(
+        k_min=r.si("pbks.k_min", b["k_min"]),
+        eps_phi=r.si("pbks.eps_phi_deg", b["eps_phi"], np.radians),
+        eps_theta=r.si("pbks.eps_theta_deg", b["eps_theta"], np.radians),
+        step_size=r.si("pbks.step_size", b["step_size"]),
+        max_iters=int(r.si("pbks.max_iters", b["max_iters"])),
+        rho_min=r.si("pbks.rho_min_mm", b["rho_min"], _mm),
     )
 
 
 def load_control_params(path: str | Path | None = None) -> ControlParams:
-    """Load the controller settings (``None``: the packaged ``models/hpn_control.yaml``)."""
+    """Load the controller settings (``None``: the packaged ``models/hpn_control.yaml``).
+
+    Each value is checked against the bounds tables after conversion to SI: ModelFileError naming
+    the file and the key.
+    """
     path = Path(path) if path is not None else model_path("hpn_control.yaml")
     r = ModelReader(path)
+    b = CONTROL_BOUNDS
     return ControlParams(
-        period=r.scalar("period_s", positive=True),
+        period=r.si("period_s", b["period"]),
         estimation=_iterative(r, "estimation"),
         ik=_iterative(r, "global_ik"),
-        rotation_weight=r.scalar("global_ik.rotation_weight_m_per_rad", positive=True),
-        ik_regularization=r.scalar("global_ik.regularization", lo=0.0),
-        pbks=PBKSSettings(
-            k_min=r.scalar("pbks.k_min", positive=True, hi=1.0),
-            eps_phi=np.radians(r.scalar("pbks.eps_phi_deg", positive=True)),
-            eps_theta=np.radians(r.scalar("pbks.eps_theta_deg", positive=True)),
-            step_size=r.scalar("pbks.step_size", positive=True, hi=1.0),
-            max_iters=int(r.scalar("pbks.max_iters", lo=1)),
-            rho_min=r.scalar("pbks.rho_min_mm", lo=0.0) * 1e-3,
-        ),
-        arm_kp=r.array("arm.kp", (6,), lo=0.0),
-        arm_ki=r.array("arm.ki", (6,), lo=0.0),
-        arm_kd=r.array("arm.kd", (6,), lo=0.0),
-        arm_max_step_pos=r.scalar("arm.max_step_mm", positive=True) * 1e-3,
-        arm_max_step_rot=np.radians(r.scalar("arm.max_step_deg", positive=True)),
-        pra_kp=r.scalar("pra.kp", lo=0.0) * MPA,
-        pra_ki=r.scalar("pra.ki", lo=0.0) * MPA,
-        pra_kd=r.scalar("pra.kd", lo=0.0) * MPA,
-        pra_friction_ff=r.scalar("pra.friction_feedforward_Nm", lo=0.0),
-        pra_friction_band=np.radians(r.scalar("pra.friction_band_deg", positive=True)),
-        pra_handoff=np.radians(r.scalar("pra.handoff_deg", lo=0.0)),
-        pra_slip_threshold=np.radians(r.scalar("pra.slip_release_threshold_deg", lo=0.0)),
-        pra_slip_lookahead=r.scalar("pra.slip_release_lookahead_cycles", positive=True),
+        rotation_weight=r.si("global_ik.rotation_weight_m_per_rad", b["rotation_weight"]),
+        ik_regularization=r.si("global_ik.regularization", b["ik_regularization"]),
+        pbks=_pbks(r),
+        arm_kp=r.si("arm.kp", b["arm_kp"], np.asarray, (6,)),
+        arm_ki=r.si("arm.ki", b["arm_ki"], np.asarray, (6,)),
+        arm_kd=r.si("arm.kd", b["arm_kd"], np.asarray, (6,)),
+        arm_max_step_pos=r.si("arm.max_step_mm", b["arm_max_step_pos"], _mm),
+        arm_max_step_rot=r.si("arm.max_step_deg", b["arm_max_step_rot"], np.radians),
+        pra_kp=r.si("pra.kp", b["pra_kp"], _mpa),
+        pra_ki=r.si("pra.ki", b["pra_ki"], _mpa),
+        pra_kd=r.si("pra.kd", b["pra_kd"], _mpa),
+        pra_friction_ff=r.si("pra.friction_feedforward_Nm", b["pra_friction_ff"]),
+        pra_friction_band=r.si("pra.friction_band_deg", b["pra_friction_band"], np.radians),
+        pra_handoff=r.si("pra.handoff_deg", b["pra_handoff"], np.radians),
+        pra_slip_threshold=r.si("pra.slip_release_threshold_deg", b["pra_slip_threshold"], np.radians),
+        pra_slip_lookahead=r.si("pra.slip_release_lookahead_cycles", b["pra_slip_lookahead"]),
         source=str(path),
     )

@@ -40,6 +40,7 @@ from ..robots.omav import Omav
 from .servo import ServoParams, servo_torque
 
 MODEL_FILE = "delta_omav.yaml"
+MAX_ADVANCE_S = 3600.0  # [s] longest advance(): 1.44 M steps at 400 Hz; longer runs are a loop of calls
 
 # state layout
 P, QUAT, V, W, Q, QD, INT, WU, WL, TILT = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16),
@@ -276,8 +277,12 @@ class AerialPlant:
 
     def advance(self, duration_s: float, f_ext: Any | None = None, tau_ext: Any | None = None) -> None:
         """Integrate ``duration_s`` [s] (a multiple of :attr:`dt`) under the current command, an
-        external force f_ext [N] (F_W, at the F_B origin) and torque tau_ext [N m] (F_B)."""
+        external force f_ext [N] (F_W, at the F_B origin) and torque tau_ext [N m] (F_B); at most
+        :data:`MAX_ADVANCE_S` per call. :attr:`t` moves with every step (an interrupt leaves it at the state's time)."""
         d = check_duration(duration_s)
+        if d > MAX_ADVANCE_S:
+            raise InputError(f"duration {d:g} s exceeds the {MAX_ADVANCE_S:g} s one advance() may cover; "
+                             "advance in shorter calls")
         n = round(d / self.dt)
         if abs(n * self.dt - d) > 1e-9:
             raise InputError(f"duration {d} s must be a multiple of the plant step {self.dt} s")

@@ -41,7 +41,6 @@ from ..interface import (
     N_PRA_CHAMBERS,
     Measurement,
     PlantTruth,
-    check_duration,
     check_pressures,
     pressure_arrays,
 )
@@ -49,12 +48,12 @@ from ..robots.hpn import HPNArm
 from .arm_statics import ArmStatics, Equilibrium, EquilibriumError, follower_wrench_stiffness, segment_rest_state
 from .hpn_params import ArmPlantParams, HPNPlantParams, load_plant_params, with_overrides
 from .mocap import MotionCapture
-from .nominal_plant import NominalHPNPlant
+from .nominal_plant import MAX_ADVANCE_S, NominalHPNPlant, check_advance
 from .pra import PRA
 from .valves import ValveBank
 
-__all__ = ["ArmPlantParams", "ArmStatics", "Equilibrium", "EquilibriumError", "HPNPlant", "HPNPlantParams",
-           "NominalHPNPlant", "follower_wrench_stiffness", "load_plant_params", "make_plant", "segment_rest_state",
+__all__ = ["MAX_ADVANCE_S", "ArmPlantParams", "ArmStatics", "Equilibrium", "EquilibriumError", "HPNPlant",
+           "HPNPlantParams", "NominalHPNPlant", "follower_wrench_stiffness", "load_plant_params", "make_plant", "segment_rest_state",
            "with_overrides"]
 
 _FD_THETA = 1e-4  # [rad] step for the locked-end torque slope
@@ -159,19 +158,25 @@ class HPNPlant:
         self.valves.set_command(np.r_[p_arm, p_pra])
 
     def advance(self, duration_s: float) -> None:
-        """Integrate ``duration_s`` [s]: valves + PRA every step, arm equilibrium + mocap every frame."""
-        d = check_duration(duration_s)
-        self.t += d
-        k_end = math.floor(self.t / self.dt + 1e-9)
+        """Integrate ``duration_s`` [s] (≤ :data:`MAX_ADVANCE_S`): valves + PRA every step, arm
+        equilibrium + mocap every frame.
+
+        :attr:`t` moves with every integration step, so an interrupted call (an exception, Ctrl-C)
+        leaves the clock at the state's time, not at the requested end.
+        """
+        t_end = self.t + check_advance(duration_s)
+        k_end = math.floor(t_end / self.dt + 1e-9)
         dt, pra, valves = self.dt, self.pra, self.valves
         while self._k < k_end:
             p = valves.step(dt)
             tau = self._tau0 + self._k_load * (pra.theta - self._theta0)
             pra.step(dt, float(p[16]), float(p[17]), self._inertia, tau)
             self._k += 1
+            self.t = min(max(self.t, self._k * dt), t_end)
             if self._k % self.steps_per_frame == 0:
                 self._solve_arm()
                 self._capture()
+        self.t = t_end
 
     def measure(self) -> Measurement:
         """The newest motion-capture frame delivered by now."""

@@ -12,6 +12,18 @@ from ..interface import check_duration, check_pressures
 from ..robots.hpn import Q_PER_SEG, HPNArm
 from .hpn_params import HPNPlantParams
 
+MAX_ADVANCE_S = 3600.0  # [s] longest advance() of a System S plant: 2.16 M integration steps, minutes of work
+
+
+def check_advance(duration_s: Any) -> float:
+    """A duration [s] for ``advance``: finite, ≥ 0 and at most :data:`MAX_ADVANCE_S` (longer runs are
+    a loop of calls, so a mistyped duration cannot hang a run for hours)."""
+    d = check_duration(duration_s)
+    if d > MAX_ADVANCE_S:
+        raise InputError(f"duration {d:g} s exceeds the {MAX_ADVANCE_S:g} s one advance() may cover; "
+                         "advance in shorter calls")
+    return d
+
 
 class NominalHPNPlant:
     """The controller's own model as a plant (tests): no gravity, no noise, instant valves.
@@ -57,8 +69,8 @@ class NominalHPNPlant:
         self._q = self.arm.full_q(q_arm, min(max(theta, lo), hi))
 
     def advance(self, duration_s: float) -> None:
-        """Let ``duration_s`` [s] pass; the model is static, so only the clock moves."""
-        self.t += check_duration(duration_s)
+        """Let ``duration_s`` [s] (≤ :data:`MAX_ADVANCE_S`) pass; the model is static, so only the clock moves."""
+        self.t += check_advance(duration_s)
 
     def measure(self) -> Measurement:
         """The exact pose at the current time (no noise, latency or dropouts)."""
