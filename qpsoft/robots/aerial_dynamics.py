@@ -76,25 +76,27 @@ class ArmInertia:
     @classmethod
     def from_yaml(cls, delta: Delta, path: str | os.PathLike[str] | None = None) -> ArmInertia:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
-        mp = m.scalar("masses.proximal_kg", positive=True)
-        w = m.scalar("masses.proximal_width_m", positive=True)
+        # masses ≤ 2 kg per link and sizes ≤ 0.5 m: a value in grams or millimetres falls outside
+        kg, size = {"lo": 0.0, "hi": 2.0}, {"positive": True, "hi": 0.5}
+        mp = m.scalar("masses.proximal_kg", positive=True, hi=2.0)
+        w = m.scalar("masses.proximal_width_m", **size)
         fc = m.scalar("masses.proximal_com_fraction", lo=0.0, hi=1.0)
         lp = delta.l_P
         proximal = Body("proximal", mp, np.array([fc * lp, 0.0, 0.0]),
                         np.diag([mp * w * w / 6.0, mp * (lp * lp + w * w) / 12.0, mp * (lp * lp + w * w) / 12.0]))
-        rh, hoff = m.scalar("masses.hinge_radius_m", positive=True), m.scalar("masses.hinge_com_offset_m", lo=0.0)
-        me, mw = m.scalar("masses.elbow_kg", lo=0.0), m.scalar("masses.wrist_kg", lo=0.0)
+        rh, hoff = m.scalar("masses.hinge_radius_m", **size), m.scalar("masses.hinge_com_offset_m", lo=0.0, hi=0.5)
+        me, mw = m.scalar("masses.elbow_kg", **kg), m.scalar("masses.wrist_kg", **kg)
         elbow = Body("elbow", me, np.array([0.0, 0.0, hoff]), 0.4 * me * rh * rh * np.eye(3))
         wrist = Body("wrist", mw, np.array([0.0, 0.0, hoff]), 0.4 * mw * rh * rh * np.eye(3))
-        md, s = m.scalar("masses.distal_kg", lo=0.0), m.scalar("delta.rod_spacing_m", lo=0.0)
+        md, s = m.scalar("masses.distal_kg", **kg), m.scalar("delta.rod_spacing_m", lo=0.0, hi=0.5)
         ld = delta.l_D
         distal = Body("distal", md, np.zeros(3),  # two thin rods of md/2, ±s/2 along the frame's y axis
                       np.diag([md * s * s / 4.0, md * ld * ld / 12.0, md * ld * ld / 12.0 + md * s * s / 4.0]))
-        mt = m.scalar("masses.platform_kg", positive=True)
-        rt, ht = m.scalar("masses.platform_radius_m", positive=True), m.scalar("masses.platform_thickness_m", positive=True)
+        mt = m.scalar("masses.platform_kg", positive=True, hi=2.0)
+        rt, ht = m.scalar("masses.platform_radius_m", **size), m.scalar("masses.platform_thickness_m", **size)
         platform = Body("platform", mt, np.zeros(3),
                         np.diag([mt * (3 * rt * rt + ht * ht) / 12.0, mt * (3 * rt * rt + ht * ht) / 12.0, 0.5 * mt * rt * rt]))
-        return cls(proximal, elbow, distal, wrist, platform, m.scalar("masses.delta_base_kg", lo=0.0))
+        return cls(proximal, elbow, distal, wrist, platform, m.scalar("masses.delta_base_kg", lo=0.0, hi=10.0))
 
     def moving_mass(self, model: str = "complete") -> float:
         """Total moving mass [kg] of a body set."""

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ChainUnreachableError, InputError, SingularConfigurationError, UnreachableError
+from ..errors import ChainUnreachableError, InputError, ModelFileError, SingularConfigurationError, UnreachableError
 from ..params import ModelReader, model_path
 from . import delta_workspace as workspace
 from .delta_floating import DeltaMount
@@ -85,12 +85,23 @@ class Delta:
 
     @classmethod
     def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> Delta:
-        """The delta of a model file (default: the packaged ``delta_omav.yaml``)."""
+        """The delta of a model file (default: the packaged ``delta_omav.yaml``).
+
+        Lengths up to 2 m (a value in mm falls outside), servo limits within ±2π rad (one in degrees
+        falls outside); r_T < r_B and q_min < q_max: ModelFileError naming the file and the key.
+        """
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
+        r_B, r_T = m.scalar("delta.r_B_m", positive=True, hi=2.0), m.scalar("delta.r_T_m", lo=0.0, hi=2.0)
+        if not r_T < r_B:
+            raise ModelFileError(m.path, "delta.r_T_m", f"must be below delta.r_B_m = {r_B} m, got {r_T} m")
+        q_min = m.scalar("delta.q_min_rad", lo=-2.0 * math.pi, hi=2.0 * math.pi)
+        q_max = m.scalar("delta.q_max_rad", lo=-2.0 * math.pi, hi=2.0 * math.pi)
+        if not q_min < q_max:
+            raise ModelFileError(m.path, "delta.q_min_rad", f"must be below delta.q_max_rad = {q_max} rad")
         return cls(
-            r_B=m.scalar("delta.r_B_m", positive=True), r_T=m.scalar("delta.r_T_m", lo=0.0),
-            l_P=m.scalar("delta.l_P_m", positive=True), l_D=m.scalar("delta.l_D_m", positive=True),
-            q_min=m.scalar("delta.q_min_rad"), q_max=m.scalar("delta.q_max_rad"),
+            r_B=r_B, r_T=r_T,
+            l_P=m.scalar("delta.l_P_m", positive=True, hi=2.0), l_D=m.scalar("delta.l_D_m", positive=True, hi=2.0),
+            q_min=q_min, q_max=q_max,
             buffer_angle=math.radians(m.scalar("delta.buffer_angle_deg", lo=0.0, hi=90.0)),
             swing_max=math.radians(m.scalar("delta.distal_swing_max_deg", lo=0.0, hi=90.0)),
             elbow_angle_max=math.radians(m.scalar("delta.elbow_angle_max_deg", lo=0.0, hi=180.0)),

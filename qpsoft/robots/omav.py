@@ -48,25 +48,26 @@ class OmavParams:
     @classmethod
     def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> OmavParams:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
-        off = math.radians(m.scalar("vehicle.arm_yaw_offset_deg"))
+        # physical ranges of a multirotor of this class (a gram or millimetre slip falls outside)
+        off = math.radians(m.scalar("vehicle.arm_yaw_offset_deg", lo=-360.0, hi=360.0))
         spin = m.array("vehicle.upper_spin_sign", shape=(6,))
         if not np.all(np.abs(spin) == 1):
             raise ModelFileError(m.path, "vehicle.upper_spin_sign", "entries must be +1 or -1")
-        sides = m.scalar("vehicle.thrust_polygon_sides", lo=4)
+        sides = m.integer("vehicle.thrust_polygon_sides", lo=4, hi=256)
         return cls(
-            mass=m.scalar("vehicle.mass_kg", positive=True),
-            inertia=np.diag(m.array("vehicle.inertia_kgm2", shape=(3,), positive=True)),
-            arm_length=m.scalar("vehicle.arm_length_m", positive=True),
+            mass=m.scalar("vehicle.mass_kg", positive=True, hi=100.0),
+            inertia=np.diag(m.array("vehicle.inertia_kgm2", shape=(3,), positive=True, hi=10.0)),
+            arm_length=m.scalar("vehicle.arm_length_m", positive=True, hi=2.0),
             yaw=off + np.arange(6) * math.pi / 3.0,
-            k_f=m.scalar("vehicle.thrust_constant", positive=True),
-            rotor_speed_max=m.scalar("vehicle.rotor_speed_max_rad_s", positive=True),
-            motor_tau=m.array("vehicle.motor_time_constant_s", shape=(2,), positive=True),
-            moment_const=m.array("vehicle.moment_constant_m", shape=(2,), lo=0.0),
+            k_f=m.scalar("vehicle.thrust_constant", positive=True, hi=1e-3),  # N/(rad/s)²
+            rotor_speed_max=m.scalar("vehicle.rotor_speed_max_rad_s", positive=True, hi=1e4),
+            motor_tau=m.array("vehicle.motor_time_constant_s", shape=(2,), positive=True, hi=1.0),
+            moment_const=m.array("vehicle.moment_constant_m", shape=(2,), lo=0.0, hi=0.1),
             spin=spin,
-            tilt_tau=m.scalar("vehicle.tilt_time_constant_s", positive=True),
-            tilt_rate_max=m.scalar("vehicle.tilt_rate_max_rad_s", positive=True),
-            polygon_sides=int(sides),
-            regularization=m.scalar("vehicle.allocation_regularization", positive=True),
+            tilt_tau=m.scalar("vehicle.tilt_time_constant_s", positive=True, hi=1.0),
+            tilt_rate_max=m.scalar("vehicle.tilt_rate_max_rad_s", positive=True, hi=100.0),
+            polygon_sides=sides,
+            regularization=m.scalar("vehicle.allocation_regularization", positive=True, hi=1.0),
         )
 
     @property

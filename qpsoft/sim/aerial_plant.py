@@ -72,9 +72,11 @@ class SensorNoise:
     @classmethod
     def from_yaml(cls, path: str | os.PathLike[str] | None = None) -> SensorNoise:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
-        return cls(*(m.scalar(f"sensing.{k}", lo=0.0) for k in (
-            "position_noise_m", "attitude_noise_rad", "velocity_noise_m_s", "gyro_noise_rad_s",
-            "accel_noise_m_s2", "servo_position_noise_rad", "servo_velocity_noise_rad_s")))
+        # the largest standard deviation a usable sensor of each kind has (SI; a unit slip falls outside)
+        return cls(*(m.scalar(f"sensing.{k}", lo=0.0, hi=hi) for k, hi in (
+            ("position_noise_m", 0.1), ("attitude_noise_rad", 0.5), ("velocity_noise_m_s", 1.0),
+            ("gyro_noise_rad_s", 1.0), ("accel_noise_m_s2", 10.0), ("servo_position_noise_rad", 0.5),
+            ("servo_velocity_noise_rad_s", 5.0))))
 
 
 class AerialPlant:
@@ -127,11 +129,11 @@ class AerialPlant:
     @classmethod
     def from_yaml(cls, path: str | os.PathLike[str] | None = None, **kwargs: Any) -> AerialPlant:
         m = ModelReader(model_path(MODEL_FILE) if path is None else path)
-        kwargs.setdefault("dt", 1.0 / m.scalar("control.plant_rate_hz", positive=True))
+        kwargs.setdefault("dt", 1.0 / m.scalar("control.plant_rate_hz", lo=10.0, hi=1e5))
         kwargs.setdefault("noise", SensorNoise.from_yaml(path))
-        kwargs.setdefault("gravity", m.scalar("environment.gravity_m_s2", lo=0.0))
+        kwargs.setdefault("gravity", m.scalar("environment.gravity_m_s2", lo=0.0, hi=30.0))
         return cls(ArmDynamics.from_yaml("complete", path), Omav.from_yaml(path), ServoParams.from_yaml(path),
-                   m.scalar("masses.delta_base_kg", lo=0.0), **kwargs)
+                   m.scalar("masses.delta_base_kg", lo=0.0, hi=10.0), **kwargs)
 
     # ------------------------------------------------------------------ symbolic model
     def _build(self) -> None:

@@ -276,7 +276,7 @@ class DeltaTruth:
 
 def _gravity(path: str | os.PathLike[str] | None) -> float:
     m = ModelReader(model_path(MODEL_FILE) if path is None else path)
-    return m.scalar("environment.gravity_m_s2", positive=True)
+    return m.scalar("environment.gravity_m_s2", positive=True, hi=30.0)
 
 
 def write_urdf(folder: str | os.PathLike[str] | None = None,

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError
+from ..errors import InputError, ModelFileError
 from ..lie import rot_z
 from ..params import ModelReader, model_path
 from ..robots.aerial_dynamics import ArmInertia, Body
@@ -52,6 +52,14 @@ def tube(mass: float, r_o: float, r_i: float, length: float, name: str) -> Body:
     across = mass * (3.0 * radial + length * length) / 12.0
     inertia = np.diag([0.5 * mass * radial, across, across])
     return Body(name, mass, np.array([0.5 * length, 0.0, 0.0]), inertia)
+
+
+def _tube_radii(m: ModelReader, outer_key: str, inner_key: str) -> tuple[float, float]:
+    """(outer, inner) radius [m] of a tube, ≤ 0.1 m, the inner one below the outer one."""
+    r_o, r_i = m.scalar(outer_key, positive=True, hi=0.1), m.scalar(inner_key, lo=0.0, hi=0.1)
+    if not r_i < r_o:
+        raise ModelFileError(m.path, inner_key, f"must be below {outer_key} = {r_o} m, got {r_i} m")
+    return r_o, r_i
 
 
 def block(mass: float, size: np.ndarray, com: np.ndarray, name: str) -> Body:
@@ -94,27 +102,28 @@ class TruthGeometry:
         file = model_path(MODEL_FILE) if path is None else path
         m, delta = ModelReader(file), Delta.from_yaml(file)
         lp, ld = delta.l_P, delta.l_D
-        mp = m.scalar("masses.proximal_kg", positive=True)
+        # link masses ≤ 2 kg, radii and sizes ≤ 0.1 m: a value in grams or millimetres falls outside
+        kg, radius = {"lo": 0.0, "hi": 2.0}, {"lo": 0.0, "hi": 0.1}
+        mp = m.scalar("masses.proximal_kg", positive=True, hi=2.0)
         fh = m.scalar("truth.proximal_hub_fraction", lo=0.0, hi=1.0)
-        rh = m.scalar("truth.proximal_hub_radius_m", positive=True)
+        rh = m.scalar("truth.proximal_hub_radius_m", positive=True, hi=0.1)
         hub = Body("hub", fh * mp, np.zeros(3), fh * mp * rh * rh * np.diag([0.25, 0.5, 0.25]))  # disc about y
-        pipe = tube((1.0 - fh) * mp, m.scalar("truth.proximal_outer_radius_m", positive=True),
-                    m.scalar("truth.proximal_inner_radius_m", lo=0.0), lp, "tube")
-        rod = tube(0.5 * m.scalar("masses.distal_kg", lo=0.0),  # two rods per chain share the distal mass
-                   m.scalar("truth.rod_outer_radius_m", positive=True), m.scalar("truth.rod_inner_radius_m", lo=0.0),
-                   ld, "rod")
-        size = m.array("truth.hinge_block_size_m", shape=(3,), positive=True)
-        off = np.array([m.scalar("masses.hinge_com_offset_m", lo=0.0), 0.0, 0.0])  # off the hinge axis t_i
-        n = m.scalar("servo.gear_ratio", positive=True)
-        J_reflected = m.scalar("servo.rotor_inertia_kgm2", lo=0.0)  # J_r N², the servo model's number
-        friction = JointFriction(m.scalar("truth.passive_viscous_Nms_per_rad", lo=0.0),
-                                 m.scalar("truth.passive_coulomb_Nm", lo=0.0),
-                                 m.scalar("truth.friction_smoothing_rad_s", positive=True))
+        pipe = tube((1.0 - fh) * mp, *_tube_radii(m, "truth.proximal_outer_radius_m", "truth.proximal_inner_radius_m"),
+                    lp, "tube")
+        rod = tube(0.5 * m.scalar("masses.distal_kg", **kg),  # two rods per chain share the distal mass
+                   *_tube_radii(m, "truth.rod_outer_radius_m", "truth.rod_inner_radius_m"), ld, "rod")
+        size = m.array("truth.hinge_block_size_m", shape=(3,), positive=True, hi=0.1)
+        off = np.array([m.scalar("masses.hinge_com_offset_m", **radius), 0.0, 0.0])  # off the hinge axis t_i
+        n = m.scalar("servo.gear_ratio", lo=1.0, hi=1e4)
+        J_reflected = m.scalar("servo.rotor_inertia_kgm2", lo=0.0, hi=1.0)  # J_r N², the servo model's number
+        friction = JointFriction(m.scalar("truth.passive_viscous_Nms_per_rad", lo=0.0, hi=1.0),
+                                 m.scalar("truth.passive_coulomb_Nm", lo=0.0, hi=1.0),
+                                 m.scalar("truth.friction_smoothing_rad_s", positive=True, hi=10.0))
         return cls(delta, DeltaMount.from_yaml(file), hub.merged(pipe, np.zeros(3), name="proximal"),
-                   block(m.scalar("masses.elbow_kg", lo=0.0), size, off, "elbow"), rod,
-                   block(m.scalar("masses.wrist_kg", lo=0.0), size, off, "wrist"),
-                   ArmInertia.from_yaml(delta, file).platform, m.scalar("delta.rod_spacing_m", lo=0.0),
-                   m.scalar("truth.closure_half_length_m", positive=True), J_reflected / (n * n), n, friction)
+                   block(m.scalar("masses.elbow_kg", **kg), size, off, "elbow"), rod,
+                   block(m.scalar("masses.wrist_kg", **kg), size, off, "wrist"),
+                   ArmInertia.from_yaml(delta, file).platform, m.scalar("delta.rod_spacing_m", lo=0.0, hi=0.5),
+                   m.scalar("truth.closure_half_length_m", positive=True, hi=0.1), J_reflected / (n * n), n, friction)
 
     @classmethod
     def lumped(cls, path: str | os.PathLike[str] | None = None) -> TruthGeometry:
