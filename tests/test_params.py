@@ -9,10 +9,19 @@ import numpy as np
 import pytest
 import yaml
 
+from dataclasses import replace
+
 from qpsoft import params
-from qpsoft.errors import ModelFileError
+from qpsoft.control.params import load_control_params
+from qpsoft.errors import InputError, ModelFileError
 from qpsoft.params import SOURCES, ModelReader, model_path, models_dir, tag
+from qpsoft.robots.aerial_dynamics import ArmInertia
+from qpsoft.robots.delta import Delta
 from qpsoft.robots.hpn import load_hpn_params
+from qpsoft.robots.omav import OmavParams
+from qpsoft.sim.aerial_plant import AerialPlant, SensorNoise
+from qpsoft.sim.delta_urdf import TruthGeometry
+from qpsoft.sim.hpn_params import load_plant_params
 
 
 def write(tmp_path: Path, text: str, name: str = "model.yaml") -> Path:
@@ -221,3 +230,201 @@ def test_tag_helper_round_trips_through_the_reader(tmp_path: Path) -> None:
     np.testing.assert_array_equal(ModelReader(path).array("slopes", (2,)), [1.0, 2.0])
     with pytest.raises(ValueError):
         tag(1.0, "measured", "no such source")
+
+
+# ----------------------------------------------------------------------------- strict files (issue 11)
+def _aerial(path: Path) -> None:
+    delta = Delta.from_yaml(path)
+    OmavParams.from_yaml(path), ArmInertia.from_yaml(delta, path), SensorNoise.from_yaml(path)
+    TruthGeometry.from_yaml(path)
+
+
+LOADERS = {
+    "hpn_arm.yaml": load_hpn_params,
+    "hpn_actuation_jacobian.yaml": lambda path: load_hpn_params(path.parent / "hpn_arm.yaml"),
+    "hpn_plant.yaml": load_plant_params,
+    "hpn_control.yaml": load_control_params,
+    "delta_omav.yaml": _aerial,
+}
+
+
+def copy_models(tmp_path: Path) -> Path:
+    """A private copy of every packaged model file (so the files they name resolve)."""
+    for name in LOADERS:
+        shutil.copy(model_path(name), tmp_path / name)
+    return tmp_path
+
+
+def set_value(path: Path, key: str, value) -> None:
+    def edit(data):
+        *parents, leaf = key.split(".")
+        node = data
+        for part in parents:
+            node = node[part]
+        node[leaf]["value"] = value
+    edit_yaml(path, edit)
+
+
+def load(folder: Path, name: str):
+    return LOADERS[name](folder / name)
+
+
+def test_every_packaged_file_loads_under_the_strict_checks(tmp_path: Path) -> None:
+    folder = copy_models(tmp_path)
+    for name in LOADERS:
+        load(folder, name)
+
+
+def _dotted_duplicate(text: str) -> str:
+    # the same key twice inside the 'segments' mapping, the second one with another value
+    return text.replace("segments:\n", "segments:\n  d1_fraction: {value: 0.4, source: assumed, reason: x}\n", 1)
+
+
+def test_duplicate_key_is_an_error_naming_the_dotted_key(tmp_path: Path) -> None:
+    path = copy_hpn(tmp_path)
+    path.write_text(_dotted_duplicate(path.read_text(encoding="utf-8")), encoding="utf-8")
+    with pytest.raises(ModelFileError, match="twice") as exc:
+        load_hpn_params(path)
+    assert_names(exc.value, path, "segments.d1_fraction")
+    top = write(tmp_path, "a: {value: 1, source: paper, reason: r}\nb: 2\na: {value: 3, source: paper, reason: r}\n")
+    with pytest.raises(ModelFileError, match="line 3") as exc:
+        ModelReader(top)
+    assert_names(exc.value, top, "a")
+
+
+@pytest.mark.parametrize("value", [True, [15, True, 13, 13], "15", ["15", 14, 13, 13]])
+def test_booleans_and_quoted_numbers_are_not_numbers(tmp_path: Path, value) -> None:
+    path = copy_hpn(tmp_path)
+    set_value(path, "segments.length_cm", value)
+    with pytest.raises(ModelFileError, match="boolean|not numeric") as exc:
+        load_hpn_params(path)
+    assert_names(exc.value, path, "segments.length_cm")
+
+
+def test_a_boolean_count_is_rejected(tmp_path: Path) -> None:
+    path = copy_hpn(tmp_path)
+    set_value(path, "segments.count", True)  # True == 1 in Python: would read as one segment
+    with pytest.raises(ModelFileError, match="boolean") as exc:
+        load_hpn_params(path)
+    assert_names(exc.value, path, "segments.count")
+
+
+# a value with the wrong unit factor under each kind of key: the physical range catches it
+UNIT_SLIPS = [
+    ("hpn_arm.yaml", "chambers.p_max_bar", 3e5),  # Pa under _bar
+    ("hpn_arm.yaml", "pra.p_max_MPa", 4.5),  # bar under _MPa
+    ("hpn_arm.yaml", "segments.length_cm", [150, 140, 130, 130]),  # mm under _cm
+    ("hpn_arm.yaml", "segments.bending_stiffness_Nm_per_deg", [14.9, 10.9, 8.3, 4.9]),  # per rad
+    ("hpn_arm.yaml", "control.period_s", 100.0),  # ms under _s
+    ("hpn_actuation_jacobian.yaml", "dtheta_x_dPx_deg_per_bar", [0.29, 0.35, 0.35, 0.42]),  # rad/bar
+    ("hpn_actuation_jacobian.yaml", "dd1_dPz_mm_per_bar", [0.0038, 0.005, 0.01, 0.015]),  # m/bar
+    ("hpn_plant.yaml", "arm.segment_radius_mm", [0.055, 0.05, 0.045, 0.045]),  # m under _mm
+    ("hpn_plant.yaml", "arm.segment_mass_kg", [200, 160, 120, 100]),  # g under _kg
+    ("hpn_plant.yaml", "mocap.position_noise_rms_mm", 200.0),  # µm under _mm
+    ("hpn_plant.yaml", "valves.arm_rate_limit_bar_per_s", 2e6),  # Pa/s under _bar_per_s
+    ("hpn_plant.yaml", "pra.atmospheric_pressure_kPa", 1.01325),  # bar under _kPa
+    ("hpn_plant.yaml", "mocap.dropout_probability", 5.0),
+    ("hpn_control.yaml", "period_s", 100.0),  # ms under _s
+    ("hpn_control.yaml", "pra.kp", 50.0),  # kPa/rad under MPa/rad
+    ("delta_omav.yaml", "delta.r_B_m", 75.0),  # mm under _m
+    ("delta_omav.yaml", "delta.q_max_rad", 120.0),  # deg under _rad
+    ("delta_omav.yaml", "vehicle.mass_kg", 4100.0),  # g under _kg
+    ("delta_omav.yaml", "masses.proximal_kg", 45.0),  # g under _kg
+    ("delta_omav.yaml", "truth.rod_outer_radius_m", 3.0),  # mm under _m
+    ("delta_omav.yaml", "sensing.position_noise_m", 0.5),  # mm-level noise written in dm
+]
+
+
+@pytest.mark.parametrize("name, key, value", UNIT_SLIPS, ids=[f"{n}:{k}" for n, k, _ in UNIT_SLIPS])
+def test_unit_slips_fall_outside_the_physical_range(tmp_path: Path, name: str, key: str, value) -> None:
+    folder = copy_models(tmp_path)
+    set_value(folder / name, key, value)
+    with pytest.raises(ModelFileError, match="range|must be") as exc:
+        load(folder, name)
+    assert_names(exc.value, folder / name, key)
+
+
+NON_POSITIVE = [
+    ("hpn_arm.yaml", "segments.bending_stiffness_Nm_per_deg", [0.26, 0.0, 0.145, 0.085]),
+    ("hpn_arm.yaml", "segments.torsional_stiffness_Nm_per_deg", [3.17, 1.96, -1.09, 0.63]),
+    ("hpn_actuation_jacobian.yaml", "dtheta_x_dPx_deg_per_bar", [16.7, 0.0, 19.9, 23.8]),
+    ("hpn_actuation_jacobian.yaml", "dtheta_y_dPy_deg_per_bar", [16.7, 19.8, 19.9, -23.8]),
+    ("hpn_actuation_jacobian.yaml", "dd2_dPz_mm_per_bar", [0.0, 5.0, 10.0, 15.0]),
+    ("hpn_plant.yaml", "arm.axial_stiffness_N_per_mm", [14.7, 0.0, 13.6, 7.95]),
+    ("hpn_control.yaml", "pbks.k_min", 0.0),
+]
+
+
+@pytest.mark.parametrize("name, key, value", NON_POSITIVE, ids=[f"{n}:{k}" for n, k, _ in NON_POSITIVE])
+def test_non_positive_stiffnesses_and_slopes(tmp_path: Path, name: str, key: str, value) -> None:
+    folder = copy_models(tmp_path)
+    set_value(folder / name, key, value)
+    with pytest.raises(ModelFileError, match="> 0|range") as exc:
+        load(folder, name)
+    assert_names(exc.value, folder / name, key)
+
+
+CROSS_FIELD = [  # (file, edited key, value, key the error names)
+    ("hpn_arm.yaml", "chambers.p_min_bar", 3.5, "chambers.p_min_bar"),  # p_min > p_max
+    ("hpn_arm.yaml", "pra.p_min_MPa", 0.5, "pra.p_min_MPa"),
+    ("hpn_arm.yaml", "pra.bias_MPa", 0.6, "pra.bias_MPa"),
+    ("hpn_arm.yaml", "pra.stroke_deg", [135.0, -135.0], "pra.stroke_deg"),  # reversed stroke
+    ("hpn_arm.yaml", "segments.count", 3, "segments.count"),
+    ("hpn_arm.yaml", "segments.count", 4.5, "segments.count"),
+    ("hpn_arm.yaml", "chambers.stiffness_reference_bar", 4.0, "chambers.stiffness_reference_bar"),
+    ("hpn_plant.yaml", "pra.coulomb_friction_Nm", 0.5, "pra.breakaway_friction_Nm"),
+    ("hpn_plant.yaml", "valves.integration_rate_Hz", 650.0, "valves.integration_rate_Hz"),
+    ("hpn_plant.yaml", "arm.sub_elements", 4.5, "arm.sub_elements"),
+    ("hpn_plant.yaml", "arm.gravity_direction", [0.0, 0.0, 0.0], "arm.gravity_direction"),
+    ("delta_omav.yaml", "delta.r_T_m", 0.08, "delta.r_T_m"),  # r_T >= r_B
+    ("delta_omav.yaml", "delta.q_min_rad", 2.5, "delta.q_min_rad"),
+    ("delta_omav.yaml", "truth.rod_inner_radius_m", 0.004, "truth.rod_inner_radius_m"),
+    ("delta_omav.yaml", "vehicle.thrust_polygon_sides", 16.5, "vehicle.thrust_polygon_sides"),
+]
+
+
+@pytest.mark.parametrize("name, key, value, named", CROSS_FIELD, ids=[f"{n}:{k}={v}" for n, k, v, _ in CROSS_FIELD])
+def test_cross_field_inconsistencies_name_file_and_key(tmp_path: Path, name: str, key: str, value,
+                                                       named: str) -> None:
+    folder = copy_models(tmp_path)
+    set_value(folder / name, key, value)
+    with pytest.raises(ModelFileError) as exc:
+        load(folder, name)
+    assert_names(exc.value, folder / name, named)
+
+
+def test_aerial_plant_loader_checks_its_own_keys(tmp_path: Path) -> None:
+    folder = copy_models(tmp_path)
+    set_value(folder / "delta_omav.yaml", "control.plant_rate_hz", 0.4)  # kHz under _hz
+    with pytest.raises(ModelFileError) as exc:
+        AerialPlant.from_yaml(folder / "delta_omav.yaml", compiled=False)
+    assert_names(exc.value, folder / "delta_omav.yaml", "control.plant_rate_hz")
+
+
+# ----------------------------------------------------------------------------- control settings replaced in code
+@pytest.mark.parametrize("field, value, problem", [
+    ("pra_kp", -1.0, "range"), ("period", 0.0, "range"), ("pra_handoff", True, "number"),
+    ("arm_kp", np.zeros(5), "shape"), ("arm_ki", np.full(6, np.nan), "finite"), ("rotation_weight", "0.1", "number"),
+])
+def test_control_params_replace_is_checked(field: str, value, problem: str) -> None:
+    with pytest.raises(InputError, match=problem) as exc:
+        replace(load_control_params(), **{field: value})
+    assert f"'{field}'" in str(exc.value)
+
+
+def test_nested_control_settings_are_checked() -> None:
+    base = load_control_params()
+    with pytest.raises(InputError, match="'max_iters'.*whole"):
+        replace(base.ik, max_iters=2.5)
+    with pytest.raises(InputError, match="'step_size'"):
+        replace(base.estimation, step_size=0.0)
+    with pytest.raises(InputError, match="'k_min'"):
+        replace(base.pbks, k_min=1.5)
+    with pytest.raises(InputError, match="'ik'"):
+        replace(base, ik=None)
+
+
+def test_valid_control_replacement_keeps_the_value() -> None:
+    base = load_control_params()
+    assert replace(base, pra_kp=0.05e6).pra_kp == 0.05e6
+    np.testing.assert_array_equal(replace(base).arm_kp, base.arm_kp)

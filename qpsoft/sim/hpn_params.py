@@ -77,11 +77,11 @@ PLANT_BOUNDS: dict[str, Bound] = {
     # arm [SI]
     "sub_elements": Bound(4, 64, integer=True),
     "segment_mass": Bound(hi=10.0, **_POSITIVE),  # kg
-    "segment_radius": Bound(hi=0.5, **_POSITIVE),  # m
+    "segment_radius": Bound(1e-3, 0.5),  # m
     "end_effector_mass": Bound(0.0, 10.0),  # kg
     "end_effector_com": Bound(-1.0, 1.0),  # m
     "payload_com": Bound(-1.0, 1.0),  # m
-    "axial_stiffness": Bound(hi=1e6, **_POSITIVE),  # N/m
+    "axial_stiffness": Bound(100.0, 1e6),  # N/m
     "stiffness_pressure_gain": Bound(0.0, 0.99),  # keeps k(p̄) > 0 over the pressure range
     "bending_saturation": Bound(hi=10.0, **_POSITIVE),
     "extension_saturation": Bound(hi=10.0, **_POSITIVE),
@@ -94,7 +94,7 @@ PLANT_BOUNDS: dict[str, Bound] = {
     "stroke": Bound(-2.0 * math.pi, 2.0 * math.pi),  # rad
     "p_max": Bound(hi=2e6, **_POSITIVE),  # Pa
     "rotor_inertia": Bound(hi=1.0, **_POSITIVE),  # kg·m²
-    "dead_volume": Bound(hi=1e-3, **_POSITIVE),  # m³
+    "dead_volume": Bound(1e-8, 1e-3),  # m³: 0.01 cm³ … 1 l
     "polytropic_index": Bound(1.0, 1.4),  # isothermal … adiabatic
     "fill_time_constant": Bound(0.0, 10.0),  # s
     "coulomb_friction": Bound(0.0, 100.0),  # N·m
@@ -102,10 +102,10 @@ PLANT_BOUNDS: dict[str, Bound] = {
     "viscous_friction": Bound(0.0, 100.0),  # N·m·s/rad
     "stick_velocity": Bound(hi=1.0, **_POSITIVE),  # rad/s
     "p_atm": Bound(5e4, 2e5),  # Pa, sea level to high altitude
-    # valves [SI]; an infinite rate limit means none
+    # valves [SI]; an override may also set a rate limit to inf (none)
     "valve_time_constant": Bound(0.0, 10.0),  # s
-    "arm_rate_limit": Bound(**_POSITIVE),  # Pa/s
-    "pra_rate_limit": Bound(**_POSITIVE),  # Pa/s
+    "arm_rate_limit": Bound(hi=1e8, **_POSITIVE),  # Pa/s: ≤ 1000 bar/s
+    "pra_rate_limit": Bound(hi=1e8, **_POSITIVE),  # Pa/s
     "integration_rate": Bound(600.0, 1e5),  # Hz: ≥ 600 resolves the PRA's pneumatic-spring mode
     # motion capture [SI]
     "frame_rate": Bound(hi=1000.0, **_POSITIVE),  # Hz
@@ -117,6 +117,9 @@ PLANT_BOUNDS: dict[str, Bound] = {
     # nominal plant [SI]
     "nominal_pra_stiffness": Bound(hi=1e4, **_POSITIVE),  # N·m/rad
 }
+
+
+_UNLIMITED = ("arm_rate_limit", "pra_rate_limit")
 
 
 def _mm(x: Any) -> Any:
@@ -229,8 +232,8 @@ def load_plant_params(path: str | Path | None = None) -> HPNPlantParams:
 def _checked_override(name: str, value: Any, current: Any) -> Any:
     """``value`` for the field ``name`` after the checks the loader applies (same bounds, same shape)."""
     bound = PLANT_BOUNDS[name]
-    if isinstance(value, float) and value == math.inf and bound.hi == math.inf:
-        return value  # an infinite rate limit: no limit (ValveParams)
+    if name in _UNLIMITED and isinstance(value, float) and value == math.inf:
+        return value  # no rate limit (ValveParams)
     checked_field(name, value, bound)
     shape = np.shape(current)
     if np.shape(value) != shape:
