@@ -10,7 +10,7 @@ import pytest
 from qpsoft.errors import InputError
 from qpsoft.lie import exp_so3, log_so3, rot_y
 from qpsoft.interface import AerialCommand, AerialTruth, Plant
-from qpsoft.sim.aerial_plant import AerialPlant, SensorNoise
+from qpsoft.sim.aerial_plant import MAX_ADVANCE_S, AerialPlant, SensorNoise
 
 
 @pytest.fixture(scope="module")
@@ -229,3 +229,31 @@ def test_compiled_step_equals_interpreted(plant: AerialPlant, q0: np.ndarray) ->
         p.command(c)
         p.advance(20 * p.dt, f_ext=np.array([1.0, 2.0, 0.0]))
     np.testing.assert_allclose(plant.x, interp.x, atol=1e-10)
+
+
+@pytest.mark.parametrize("d", [1e6, MAX_ADVANCE_S + 1.0])
+def test_absurd_durations_are_rejected_before_any_step(plant: AerialPlant, q0: np.ndarray, d: float) -> None:
+    plant.reset([0.0, 0.0, 1.0], np.eye(3), q0)
+    x0 = plant.x.copy()
+    with pytest.raises(InputError, match="exceeds"):
+        plant.advance(d)
+    assert plant.t == 0.0
+    np.testing.assert_array_equal(plant.x, x0)
+
+
+def test_interrupted_advance_leaves_time_and_state_together(plant: AerialPlant, q0: np.ndarray,
+                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    plant.command(plant.reset([0.0, 0.0, 1.0], np.eye(3), q0))
+    real, states = plant.step_fun, []
+
+    def step_then_fail(z):
+        if len(states) == 5:
+            raise KeyboardInterrupt
+        states.append(np.asarray(real(z)).ravel())
+        return states[-1]
+
+    monkeypatch.setattr(plant, "step_fun", step_then_fail)
+    with pytest.raises(KeyboardInterrupt):
+        plant.advance(100.0)
+    assert plant.t == pytest.approx(5 * plant.dt)  # the clock stopped where the state stopped
+    np.testing.assert_array_equal(plant.x, states[-1])

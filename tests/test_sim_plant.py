@@ -10,7 +10,8 @@ import pytest
 from qpsoft import lie
 from qpsoft.errors import InputError
 from qpsoft.robots.hpn import HPNArm
-from qpsoft.sim.hpn_plant import HPNPlant, NominalHPNPlant, make_plant
+from qpsoft.sim.hpn_params import load_plant_params, with_overrides
+from qpsoft.sim.hpn_plant import MAX_ADVANCE_S, HPNPlant, NominalHPNPlant, make_plant
 from qpsoft.interface import Measurement, PlantTruth, SoftArmPlant
 
 BAR, MPA = 1e5, 1e6
@@ -193,3 +194,91 @@ def test_locked_end_reports_reaction_wrench_and_release() -> None:
     plant.lock_end(False)
     plant.advance(0.5)
     assert np.all(np.isnan(plant.truth().reaction_wrench))
+
+
+# ----------------------------------------------------------------------------- overrides go through the file's checks
+BAD_OVERRIDES = [
+    ("segment_mass", np.array([-0.2, 0.16, 0.12, 0.10]), "range"),  # negative mass
+    ("end_effector_mass", -1.0, "range"),
+    ("frame_rate", 0.0, "range"),
+    ("dropout_probability", 5.0, "range"),
+    ("latency", True, "number"),  # a boolean is no number
+    ("latency", "0.01", "number"),
+    ("rotor_inertia", math.nan, "finite"),
+    ("segment_mass", np.array([0.2, 0.16]), "shape"),
+    ("sub_elements", 3, "range"),
+    ("sub_elements", 4.5, "whole"),
+    ("polytropic_index", 1.6, "range"),
+    ("p_atm", 1.01325, "range"),  # bar where Pa belongs
+    ("nominal_pra_stiffness", 0.0, "range"),
+    ("coulomb_friction", 0.5, "breakaway_friction"),  # above the breakaway friction: cross-field
+    ("integration_rate", 650.0, "integration_rate"),  # not a multiple of the frame rate
+    ("gravity_direction", np.array([0.0, 0.6, -0.6]), "unit vector"),
+]
+
+
+@pytest.mark.parametrize("name, value, problem", BAD_OVERRIDES, ids=[f"{n}={v!r}" for n, v, _ in BAD_OVERRIDES])
+def test_make_plant_overrides_are_checked(name: str, value, problem: str) -> None:
+    with pytest.raises(InputError, match=problem) as exc:
+        make_plant(**{name: value})
+    named = {"coulomb_friction": "breakaway_friction"}.get(name, name)  # a cross-field check names the pair's other
+    assert f"parameter '{named}'" in str(exc.value)
+
+
+@pytest.mark.parametrize("name, value, problem", BAD_OVERRIDES[:4], ids=[n for n, _, _ in BAD_OVERRIDES[:4]])
+def test_with_overrides_is_checked(name: str, value, problem: str) -> None:
+    with pytest.raises(InputError, match=problem):
+        with_overrides(load_plant_params(), **{name: value})
+
+
+def test_valid_overrides_pass_unchanged() -> None:
+    base = load_plant_params()
+    p = with_overrides(base, latency=0.05, arm_rate_limit=math.inf, frame_rate=120.0, gravity=False)
+    assert p.mocap.latency == 0.05 and p.valves.arm_rate_limit == math.inf and p.mocap.frame_rate == 120.0
+    assert p.arm.gravity == 0.0
+    same = with_overrides(base, latency=base.mocap.latency)
+    assert same.mocap == base.mocap
+
+
+# ----------------------------------------------------------------------------- advance: no hangs, consistent if interrupted
+@pytest.mark.parametrize("d", [MAX_ADVANCE_S * (1 + 1e-9), 1e6, math.inf])
+def test_absurd_durations_are_rejected_before_any_work(plant, d) -> None:
+    with pytest.raises(InputError):
+        plant.advance(d)
+    assert plant.truth().t == 0.0
+
+
+def test_interrupted_advance_leaves_time_and_state_together() -> None:
+    plant = make_plant(noise=False)
+    plant.command(np.full(16, 1.0 * BAR), [0.3 * MPA, 0.15 * MPA])
+    calls = {"n": 0}
+    real_step = plant.pra.step
+
+    def step_then_fail(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] > 130:  # a KeyboardInterrupt or a fault deep inside a long advance
+            raise RuntimeError("interrupted")
+        return real_step(*args, **kwargs)
+
+    plant.pra.step = step_then_fail
+    with pytest.raises(RuntimeError, match="interrupted"):
+        plant.advance(1000.0)
+    assert plant._k == 130
+    assert plant.t == pytest.approx(130 * plant.dt)  # not the requested 1000 s
+    assert plant.truth().t == plant.t
+    assert plant.measure().t <= plant.t
+    plant.pra.step = real_step
+    plant.advance(0.5)  # it goes on from where it stopped
+    assert plant.t == pytest.approx(130 * plant.dt + 0.5)
+    assert plant._k == math.floor(plant.t / plant.dt + 1e-9)
+
+
+def test_advance_in_steps_matches_one_advance() -> None:
+    a, b = make_plant(seed=4), make_plant(seed=4)
+    for p in (a, b):
+        p.command(np.full(16, 1.0 * BAR), [0.3 * MPA, 0.15 * MPA])
+    a.advance(0.3)
+    for _ in range(3):
+        b.advance(0.1)
+    assert a.t == pytest.approx(b.t) and a._k == b._k
+    np.testing.assert_array_equal(a.truth().T_world_ee, b.truth().T_world_ee)
