@@ -74,6 +74,11 @@ class Bound:
     lo_open: bool = False
     integer: bool = False
 
+    @classmethod
+    def positive(cls, hi: float = math.inf) -> Bound:
+        """(0, hi]: a mass, stiffness, slope, rate or time constant."""
+        return cls(0.0, hi, lo_open=True)
+
     def problem(self, value: Any) -> str | None:
         """Why ``value`` (a finite number or array) lies outside the bound; ``None`` if it does not."""
         arr = np.asarray(value, dtype=float)

@@ -225,6 +225,12 @@ def test_make_plant_overrides_are_checked(name: str, value, problem: str) -> Non
     assert f"parameter '{named}'" in str(exc.value)
 
 
+@pytest.mark.parametrize("payload", [-0.1, True, 500.0, "0.2"])
+def test_payload_override_is_checked(payload) -> None:
+    with pytest.raises(InputError, match="payload_kg"):
+        make_plant(payload_kg=payload)
+
+
 @pytest.mark.parametrize("name, value, problem", BAD_OVERRIDES[:4], ids=[n for n, _, _ in BAD_OVERRIDES[:4]])
 def test_with_overrides_is_checked(name: str, value, problem: str) -> None:
     with pytest.raises(InputError, match=problem):

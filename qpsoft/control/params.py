@@ -19,40 +19,39 @@ from ..errors import InputError
 from ..params import Bound, ModelReader, check_fields, model_path
 
 MPA = 1e6
-_POSITIVE = {"lo": 0.0, "lo_open": True}
 
 ITERATIVE_BOUNDS: dict[str, Bound] = {
-    "step_size": Bound(hi=1.0, **_POSITIVE),
-    "tol_pos": Bound(hi=1e-2, **_POSITIVE),  # m
-    "tol_rot": Bound(hi=0.1, **_POSITIVE),  # rad
+    "step_size": Bound.positive(1.0),
+    "tol_pos": Bound.positive(1e-2),  # m
+    "tol_rot": Bound.positive(0.1),  # rad
     "max_iters": Bound(1, 10000, integer=True),
     "damping": Bound(0.0, 1.0),
 }
 PBKS_BOUNDS: dict[str, Bound] = {
-    "k_min": Bound(hi=1.0, **_POSITIVE),
-    "eps_phi": Bound(hi=math.pi / 4, **_POSITIVE),  # rad
-    "eps_theta": Bound(hi=math.pi / 4, **_POSITIVE),  # rad
-    "step_size": Bound(hi=1.0, **_POSITIVE),
+    "k_min": Bound.positive(1.0),
+    "eps_phi": Bound.positive(math.pi / 4),  # rad
+    "eps_theta": Bound.positive(math.pi / 4),  # rad
+    "step_size": Bound.positive(1.0),
     "max_iters": Bound(1, 10000, integer=True),
     "rho_min": Bound(0.0, 0.5),  # m
 }
 CONTROL_BOUNDS: dict[str, Bound] = {
     "period": Bound(1e-3, 10.0),  # s
-    "rotation_weight": Bound(hi=10.0, **_POSITIVE),  # m/rad
+    "rotation_weight": Bound.positive(10.0),  # m/rad
     "ik_regularization": Bound(0.0, 1.0),
     "arm_kp": Bound(0.0, 10.0),
     "arm_ki": Bound(0.0, 10.0),
     "arm_kd": Bound(0.0, 10.0),
-    "arm_max_step_pos": Bound(hi=1.0, **_POSITIVE),  # m per cycle
-    "arm_max_step_rot": Bound(hi=math.pi, **_POSITIVE),  # rad per cycle
+    "arm_max_step_pos": Bound.positive(1.0),  # m per cycle
+    "arm_max_step_rot": Bound.positive(math.pi),  # rad per cycle
     "pra_kp": Bound(0.0, 1e7),  # Pa/rad: ≤ 10 MPa/rad, a kPa value in the MPa file falls above
     "pra_ki": Bound(0.0, 1e7),
     "pra_kd": Bound(0.0, 1e7),
     "pra_friction_ff": Bound(0.0, 10.0),  # N·m
-    "pra_friction_band": Bound(hi=0.5, **_POSITIVE),  # rad
+    "pra_friction_band": Bound.positive(0.5),  # rad
     "pra_handoff": Bound(0.0, math.pi / 2),  # rad
     "pra_slip_threshold": Bound(0.0, math.pi / 4),  # rad
-    "pra_slip_lookahead": Bound(hi=100.0, **_POSITIVE),  # cycles
+    "pra_slip_lookahead": Bound.positive(100.0),  # cycles
 }
 ARM_GAINS = ("arm_kp", "arm_ki", "arm_kd")
 

@@ -72,50 +72,49 @@ class HPNPlantParams:
     arm_file: str = ""
 
 
-_POSITIVE = {"lo": 0.0, "lo_open": True}
 PLANT_BOUNDS: dict[str, Bound] = {
     # arm [SI]
     "sub_elements": Bound(4, 64, integer=True),
-    "segment_mass": Bound(hi=10.0, **_POSITIVE),  # kg
+    "segment_mass": Bound.positive(10.0),  # kg
     "segment_radius": Bound(1e-3, 0.5),  # m
     "end_effector_mass": Bound(0.0, 10.0),  # kg
     "end_effector_com": Bound(-1.0, 1.0),  # m
     "payload_com": Bound(-1.0, 1.0),  # m
     "axial_stiffness": Bound(100.0, 1e6),  # N/m
     "stiffness_pressure_gain": Bound(0.0, 0.99),  # keeps k(p̄) > 0 over the pressure range
-    "bending_saturation": Bound(hi=10.0, **_POSITIVE),
-    "extension_saturation": Bound(hi=10.0, **_POSITIVE),
+    "bending_saturation": Bound.positive(10.0),
+    "extension_saturation": Bound.positive(10.0),
     "gravity": Bound(0.0, 30.0),  # m/s²
     "gravity_direction": Bound(-1.0, 1.0),  # unit vector
-    "residual_tol": Bound(hi=1e-2, **_POSITIVE),  # N·m or N
+    "residual_tol": Bound.positive(1e-2),  # N·m or N
     "newton_max_iterations": Bound(1, 10000, integer=True),
     # PRA [SI]
-    "displacement": Bound(hi=1e-3, **_POSITIVE),  # m³/rad
+    "displacement": Bound.positive(1e-3),  # m³/rad
     "stroke": Bound(-2.0 * math.pi, 2.0 * math.pi),  # rad
-    "p_max": Bound(hi=2e6, **_POSITIVE),  # Pa
-    "rotor_inertia": Bound(hi=1.0, **_POSITIVE),  # kg·m²
+    "p_max": Bound.positive(2e6),  # Pa
+    "rotor_inertia": Bound.positive(1.0),  # kg·m²
     "dead_volume": Bound(1e-8, 1e-3),  # m³: 0.01 cm³ … 1 l
     "polytropic_index": Bound(1.0, 1.4),  # isothermal … adiabatic
     "fill_time_constant": Bound(0.0, 10.0),  # s
     "coulomb_friction": Bound(0.0, 100.0),  # N·m
     "breakaway_friction": Bound(0.0, 100.0),  # N·m
     "viscous_friction": Bound(0.0, 100.0),  # N·m·s/rad
-    "stick_velocity": Bound(hi=1.0, **_POSITIVE),  # rad/s
+    "stick_velocity": Bound.positive(1.0),  # rad/s
     "p_atm": Bound(5e4, 2e5),  # Pa, sea level to high altitude
     # valves [SI]; an override may also set a rate limit to inf (none)
     "valve_time_constant": Bound(0.0, 10.0),  # s
-    "arm_rate_limit": Bound(hi=1e8, **_POSITIVE),  # Pa/s: ≤ 1000 bar/s
-    "pra_rate_limit": Bound(hi=1e8, **_POSITIVE),  # Pa/s
+    "arm_rate_limit": Bound.positive(1e8),  # Pa/s: ≤ 1000 bar/s
+    "pra_rate_limit": Bound.positive(1e8),  # Pa/s
     "integration_rate": Bound(600.0, 1e5),  # Hz: ≥ 600 resolves the PRA's pneumatic-spring mode
     # motion capture [SI]
-    "frame_rate": Bound(hi=1000.0, **_POSITIVE),  # Hz
+    "frame_rate": Bound.positive(1000.0),  # Hz
     "position_noise_rms": Bound(0.0, 0.1),  # m
     "orientation_noise_rms": Bound(0.0, 0.5),  # rad
     "rotor_orientation_noise_rms": Bound(0.0, 0.5),  # rad
     "latency": Bound(0.0, 1.0),  # s
     "dropout_probability": Bound(0.0, 1.0),
     # nominal plant [SI]
-    "nominal_pra_stiffness": Bound(hi=1e4, **_POSITIVE),  # N·m/rad
+    "nominal_pra_stiffness": Bound.positive(1e4),  # N·m/rad
 }
 
 

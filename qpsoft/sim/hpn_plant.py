@@ -44,6 +44,7 @@ from ..interface import (
     check_pressures,
     pressure_arrays,
 )
+from ..params import Bound, checked_field
 from ..robots.hpn import HPNArm
 from .arm_statics import ArmStatics, Equilibrium, EquilibriumError, follower_wrench_stiffness, segment_rest_state
 from .hpn_params import ArmPlantParams, HPNPlantParams, load_plant_params, with_overrides
@@ -57,6 +58,7 @@ __all__ = ["MAX_ADVANCE_S", "ArmPlantParams", "ArmStatics", "Equilibrium", "Equi
            "with_overrides"]
 
 _FD_THETA = 1e-4  # [rad] step for the locked-end torque slope
+PAYLOAD_BOUND = Bound(0.0, 5.0)  # [kg] the arm lifts 0.5 kg in Fig. 8; 5 kg would crush it
 
 
 # ----------------------------------------------------------------------------- the default plant
@@ -250,6 +252,8 @@ def make_plant(kind: str = "default", seed: int | np.random.Generator = 0, path:
         **overrides: parameter fields by name, see :func:`with_overrides`; ``payload_kg`` sets a payload.
     """
     payload = overrides.pop("payload_kg", None)
+    if payload is not None:
+        checked_field("payload_kg", payload, PAYLOAD_BOUND)
     params = with_overrides(load_plant_params(path), **overrides)
     if kind == "nominal":
         if payload:
