@@ -25,6 +25,7 @@ import yaml
 from .errors import InputError, ModelFileError
 
 SOURCES = ("paper", "public", "assumed")
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when built with it: the same tree, faster
 
 
 def models_dir() -> Path:
@@ -155,7 +156,7 @@ def load_yaml_strict(path: Path) -> Any:
     """Parse a YAML file like ``yaml.safe_load``, but a repeated mapping key is a ModelFileError."""
     try:
         with open(path, encoding="utf-8") as fh:
-            loader = yaml.SafeLoader(fh)
+            loader = _SAFE_LOADER(fh)
             try:
                 node = loader.get_single_node()
                 if node is None:
