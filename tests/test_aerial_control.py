@@ -292,3 +292,16 @@ def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant,
     cmd, st = c.step(m, ref)
     assert st.fallback is not None and "pseudoinverse" in st.fallback and not st.ok
     np.testing.assert_allclose(cmd.rotor_speed, c.omav.allocate_pinv(st.u_B).rotor_speed)
+
+
+@pytest.mark.parametrize("override, field", [
+    ({"rate_hz": 2e5}, "rate_hz"),  # Hz written as rad/s·1000
+    ({"kp": [1e6] * 6}, "kp"),
+    ({"nominal_point": [0.0, 0.0, 240.0]}, "nominal_point"),  # mm under an m field
+    ({"projection_iterations": 4.5}, "projection_iterations"),
+    ({"rate_hz": True}, "rate_hz"),
+    ({"tilt_rate_limit": 1}, "tilt_rate_limit"),
+])
+def test_control_overrides_pass_the_physical_ranges(override: dict, field: str) -> None:
+    with pytest.raises(InputError, match=field):
+        AerialControlParams.from_yaml(**override)

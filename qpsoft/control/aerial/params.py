@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import InputError, ModelFileError
-from ...params import ModelReader, model_path
+from ...params import Bound, ModelReader, check_fields, model_path
 from ...solvers import parse_method
 
 CONTROL_FILE = "delta_omav_control.yaml"
@@ -17,6 +17,20 @@ ROBOT_FILE = "delta_omav.yaml"
 COMPENSATION_MODES = ("none", "static", "measured", "reference")
 ALLOCATION_KINDS = ("pinv", "qp")
 ARM_MODELS = ("simplified", "complete")
+
+# Physical ranges of the settings, shared by the file loader and every override: wide enough for any
+# aerial manipulator of this size, narrow enough that a unit slip (Hz for rad/s, mm for m) falls out.
+AERIAL_CONTROL_BOUNDS: dict[str, Bound] = {
+    "rate_hz": Bound.positive(5000.0),  # faster than any servo bus or state estimator
+    "kp": Bound(0.0, 1e4),  # [1/s²]: ω_n ≤ 100 rad/s
+    "kd": Bound(0.0, 1e3),  # [1/s]
+    "ki": Bound(0.0, 1e5),  # [1/s³]
+    "integral_limit": Bound(0.0, 1e3),  # [m/s², rad/s²]
+    "nominal_point": Bound(-1.0, 1.0),  # [m] inside a 1 m arm's reach
+    "kp_velocity": Bound(0.0, 1e3),  # [1/s]
+    "projection_iterations": Bound(1.0, 200.0, integer=True),
+    "accel_cutoff_hz": Bound.positive(2500.0),  # below Nyquist of the fastest rate, checked below too
+}
 
 
 @dataclass(frozen=True)
@@ -52,6 +66,9 @@ class AerialControlParams:
     tilt_rate_limit: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.tilt_rate_limit, bool):
+            raise InputError(f"tilt_rate_limit must be True or False, got {self.tilt_rate_limit!r}")
+        check_fields(self, AERIAL_CONTROL_BOUNDS)
         for name, n in (("kp", 6), ("kd", 6), ("ki", 6), ("integral_limit", 6), ("nominal_point", 3),
                         ("kp_velocity", 3)):
             a = np.asarray(getattr(self, name), dtype=float)
@@ -114,7 +131,7 @@ def _read_fields(m: ModelReader) -> dict[str, Any]:
         integral_limit=np.array([lin] * 3 + [ang] * 3),
         nominal_point=m.array("arm.nominal_point_m", shape=(3,)),
         kp_velocity=m.array("arm.kp_velocity_mode_s", shape=(3,), lo=0.0),
-        projection_iterations=int(m.scalar("arm.projection_iterations", lo=1, hi=200)),
+        projection_iterations=m.integer("arm.projection_iterations", lo=1, hi=200),
         accel_cutoff_hz=m.scalar("estimation.accel_cutoff_hz", positive=True),
         compensation=m.text("compensation.mode"), arm_model=m.text("compensation.model"),
         allocation=m.text("allocation.method"), tilt_rate_limit=flag,
