@@ -135,10 +135,8 @@ def test_qp_step_respects_the_rate_limit_and_reports_the_achieved_fraction(arm: 
 def test_qp_step_respects_the_pressure_polytope(arm: HPNArm, state: dict) -> None:
     alloc = ArmAllocator(arm, PERIOD, "qp:daqp")
     M = state["M"]
-    P = state["P"].copy()
-    P[:3] = [0.0, 0.0, arm.params.p_max - 0.1e5]  # segment 1 unbent, 0.1 bar below p_max
-    dP_want = np.zeros(12)
-    dP_want[2] = 0.9 * max_step(arm)  # would leave the polytope
+    P = np.tile([0.0, 0.0, arm.params.p_max - 0.1e5], 4)  # unbent, every chamber 0.1 bar below p_max
+    dP_want = np.tile([0.0, 0.0, 0.9 * max_step(arm)], 4)  # extend every segment: past p_max
     v = M @ dP_want
     res = alloc.allocate(P, np.zeros(20), state["J_arm"], v)
     G, h = arm.input_polytope()
@@ -146,9 +144,8 @@ def test_qp_step_respects_the_pressure_polytope(arm: HPNArm, state: dict) -> Non
     assert np.any(G @ (P + dP_want) > h)  # the requested step would not have
     p = arm.inputs_to_pressures(res.P)  # strict: every chamber in range
     assert np.all(p <= arm.params.p_max + 1.0)
-    # a polytope row is active at the answer (the other inputs take over the rest of the step)
-    assert np.max(G @ res.P - h) > -1.0
-    assert res.clipped
+    assert np.max(G @ res.P - h) > -1.0  # a polytope row is active at the answer
+    assert res.clipped and res.scale < 0.9  # extension needs common pressure: at most 0.1 of 0.27 bar
     assert res.scale == pytest.approx(fraction(M, res.P - P, v), rel=1e-9)
 
 
