@@ -123,26 +123,27 @@ IK_CONFIGS = {
 @pytest.mark.parametrize("name", list(IK_CONFIGS))
 def test_global_ik_reaches_reachable_targets_in_the_actuated_subspace(arm: HPNArm, start, name: str) -> None:
     P_start, q_start = start
+    q_start = q_start.copy()
+    q_start[TORSION_IDX] = [0.04, -0.03, 0.05, -0.02]  # passive torsion in the estimate q_n
     ctrl = ik_controller(arm, IK_CONFIGS[name], P_start)
     bounded = name != "pinv"
-    n_ok = 0
-    for q_t in sample_configs(arm, N_TARGETS, seed=17):
+    failed = []
+    for k, q_t in enumerate(sample_configs(arm, N_TARGETS, seed=17)):
         T_goal = arm.fk(q_t)
         res = ctrl.global_ik(q_start, T_goal)
         mm, deg = lie.error_norms(lie.pose_error_unchecked(arm.fk(res.q), T_goal))
         # Eq. (9): the torsion coordinates are not moved by the IK
         np.testing.assert_array_equal(res.q[TORSION_IDX], q_start[TORSION_IDX])
-        if bounded:  # reachable with chamber pressures in range
-            assert pressure_violation(arm, res.q, P_start, q_start) <= 100.0, name
+        if bounded and pressure_violation(arm, res.q, P_start, q_start) > 100.0:  # needs pressures in range
+            failed.append((k, "pressures out of range"))
         if name.startswith("nlp"):
             # the NLP's μ‖q − q_n‖² term biases its minimiser (residual ~ μ Δq / σ², vanishing as
             # q_n → q_g in closed loop): "Solve_Succeeded" ~10 µm / ~0.01° short of the threshold
-            assert mm <= 0.02 and deg <= 0.02, (mm, deg)
-        else:
-            assert res.converged, (name, res.status, mm, deg)
-            assert mm <= IK_TOL_MM and deg <= IK_TOL_DEG
-        n_ok += 1
-    assert n_ok == N_TARGETS
+            if not (mm <= 0.02 and deg <= 0.02):
+                failed.append((k, mm, deg))
+        elif not (res.converged and mm <= IK_TOL_MM and deg <= IK_TOL_DEG):
+            failed.append((k, res.status, mm, deg))
+    assert not failed, (name, failed)  # every one of the N_TARGETS reachable targets
 
 
 def test_unbounded_pinv_ik_proposes_infeasible_configurations(arm: HPNArm, start) -> None:

@@ -89,20 +89,26 @@ def test_phase_constraint_holds_when_binding(arm: HPNArm, params, mode: str) -> 
     pbks = PBKS(arm, params.pbks, "exact" if mode.startswith("exact") else "realtime",
                 nlp_solver="ipopt" if mode == "exact_nlp" else None)
     rng = np.random.default_rng(11)
-    n_binding = 0
+    k_min = params.pbks.k_min
     for _ in range(8):
         q_n, q_g = random_pair(arm, rng)
+        # passive torsion measured; global IK (Eq. 9) hands PBKS a q_g with q_n's torsion
+        q_n[TORSION_IDX_ARM] = q_g[TORSION_IDX_ARM] = rng.uniform(-0.15, 0.15, len(TORSION_IDX_ARM))
         pbks.reset(q_n, 0.0)
         # the PRA has far to go and has not moved: k_rot = k_min holds the phase reference back
         r = pbks.step(q_g, np.radians(90.0), q_n, 0.0)
-        assert r.k_rot == pytest.approx(params.pbks.k_min)
+        assert r.k_rot == pytest.approx(k_min)
+        # Alg. 1 step 4 by hand from the reset state (φ_d = φ_n): φ_d = φ_n + k_min (φ_g − φ_n)
+        phi_n = arm.phase(q_n)
+        phi_g = lie.unwrap_to(arm.phase(q_g), phi_n)
+        assert r.phi_d == pytest.approx(phi_n + k_min * (phi_g - phi_n), abs=1e-12)
+        assert abs(phi_g - r.phi_d) > params.pbks.eps_phi  # so the constraint must bind
         assert r.binding, r.status
-        n_binding += 1
         phi_qd = lie.unwrap_to(arm.phase(r.q_d_arm), r.phi_d)
         assert phi_qd == pytest.approx(r.phi_d, abs=1e-6), r.status
-        # torsion coordinates are not actuated: the target keeps the measured ones
+        # torsion coordinates are not actuated: the target keeps the measured (non-zero) ones
+        assert np.min(np.abs(q_n[TORSION_IDX_ARM])) > 0.0
         np.testing.assert_allclose(r.q_d_arm[TORSION_IDX_ARM], q_n[TORSION_IDX_ARM], atol=1e-6)
-    assert n_binding == 8
 
 
 @pytest.mark.parametrize("mode", ["realtime", "exact"])
