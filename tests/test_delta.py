@@ -39,12 +39,14 @@ def test_elbow_convention(delta: Delta) -> None:
 
 def test_fk_closes_every_loop_and_takes_far_root(delta: Delta, points: np.ndarray) -> None:
     rng = np.random.default_rng(1)
+    n_closed = 0
     for _ in range(50):
         q = rng.uniform(delta.q_min, delta.q_max, 3)
         try:
             p = delta.fk(q)
         except UnreachableError:
             continue
+        n_closed += 1
         assert np.max(np.abs(delta.loop_closure(p, q))) < 1e-12
         # the other root is the mirror of p through the elbows' plane: it must be nearer the base
         c = delta.elbows(q)
@@ -52,6 +54,7 @@ def test_fk_closes_every_loop_and_takes_far_root(delta: Delta, points: np.ndarra
         n /= np.linalg.norm(n)
         mirror = p - 2 * ((p - c[0]) @ n) * n
         assert p[2] >= mirror[2]
+    assert n_closed >= 40  # most servo triples close the loops: the checks above ran
     assert np.all(points[:, 2] > 0)  # the workspace hangs away from the base
 
 

@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from matplotlib import image as plt_image
+from matplotlib.colors import to_rgb
 
 from qpsoft.control.controller import SolverConfig
 from qpsoft.errors import InputError
@@ -78,7 +80,12 @@ def test_short_protocol_runs_and_reports_every_trial(short_run, tmp_path):
     paths = write_report(table2_report(res), tmp_path)
     doc = json.loads(paths["table2.json"].read_text())
     assert set(doc["ours"]) == {"full", "incremental"} and doc["paper"]["full"]["failures"] == 0
-    assert paths["fig7b.png"].stat().st_size > 1000
+    # the figure as drawn: 7 × 6 in at the report's 120 dpi, with both presets' curves on it
+    img = plt_image.imread(paths["fig7b.png"])
+    assert img.shape[:2] == (6 * 120, 7 * 120)
+    for colour in ("C0", "C1"):  # matplotlib's first two line colours, one per preset
+        rgb = np.array(to_rgb(colour))
+        assert np.any(np.all(np.abs(img[..., :3] - rgb) < 0.02, axis=-1)), colour
     lines = paths["trials.csv"].read_text().splitlines()
     assert len(lines) == 1 + 4
     assert "8.06" in markdown_table(res)  # the paper's value sits beside ours
@@ -93,7 +100,30 @@ def test_results_do_not_depend_on_worker_count(short_run):
         np.testing.assert_array_equal(a[k], b[k])
 
 
+# Table II of the paper as printed (position rows: overshoot, steady state mean ± std, T_50mm/10°,
+# T_5mm/2°, failures; orientation rows below each), stated once and parsed here
+PAPER_TEXT = """
+Full framework      8.06   0.59 ± 0.52   5.0   12.0  0/30   0.39  0.22 ± 0.29
+w/o PBKS          211.51   0.71 ± 0.36   3.7   12.3  0/30   7.71  0.19 ± 0.13
+Torsion-free model 44.08  24.55 ± 35.62 10.2   > 30 16/30   6.50  4.99 ± 8.27
+Incremental control 20.27  6.15 ± 5.26  16.7   > 30 13/30   8.66  2.22 ± 2.16
+"""
+PAPER_ROWS = {"Full framework": "full", "w/o PBKS": "no_pbks", "Torsion-free model": "torsion_free",
+              "Incremental control": "incremental"}
+
+
+def parse_paper_row(line: str) -> tuple[str, dict]:
+    name = next(n for n in PAPER_ROWS if line.startswith(n))
+    tok = line[len(name):].replace("> 30", "inf").replace("±", " ").split()
+    ov_mm, s_mm, sd_mm, t1, t2, fails, ov_deg, s_deg, sd_deg = tok
+    return PAPER_ROWS[name], {
+        "overshoot_mm": float(ov_mm), "overshoot_deg": float(ov_deg), "steady_mm": (float(s_mm), float(sd_mm)),
+        "steady_deg": (float(s_deg), float(sd_deg)), "T_50mm_10deg": float(t1), "T_5mm_2deg": float(t2),
+        "failures": int(fails.split("/")[0])}
+
+
 def test_paper_values_are_the_published_table():
-    assert PAPER_TABLE2["no_pbks"]["overshoot_mm"] == 211.51
-    assert PAPER_TABLE2["torsion_free"]["failures"] == 16 and PAPER_TABLE2["incremental"]["failures"] == 13
+    printed = dict(parse_paper_row(line) for line in PAPER_TEXT.strip().splitlines())
+    assert printed == PAPER_TABLE2  # every entry of the transcription, not a few spot checks
+    assert Table2Config().n_targets == 30  # the "/30" of the failure column is the protocol's size
     assert SolverConfig().ik.startswith("qp:")

@@ -43,13 +43,18 @@ def test_geometry(omav: Omav) -> None:
 
 def test_pinv_allocation_is_exact_and_round_trips(omav: Omav) -> None:
     rng = np.random.default_rng(0)
+    n_exact = 0
     for w in _feasible_wrenches(omav, 20, rng):
         a = omav.allocate_pinv(w)
-        if a.saturated:
+        if a.saturated:  # min-norm forces of a feasible wrench may still exceed a unit: scaled, same direction
+            np.testing.assert_allclose(np.cross(a.wrench[:3], w[:3]), 0.0, atol=1e-9)
+            assert np.linalg.norm(a.wrench) < np.linalg.norm(w)
             continue
+        n_exact += 1
         np.testing.assert_allclose(a.wrench, w, atol=1e-9)
         # unit forces → tilt and rotor speeds → forward model → the same wrench
         np.testing.assert_allclose(omav.wrench(a.tilt, a.rotor_speed), w, atol=1e-9)
+    assert n_exact >= 18  # the exact branch is what this test is about: it must run on most samples
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
