@@ -19,6 +19,7 @@ from qpsoft import lie
 from qpsoft.control.controller import PRESETS, SoftArmController, SolverConfig
 from qpsoft.control.params import ControlParams, load_control_params
 from qpsoft.control.runner import Trace, run_closed_loop
+from qpsoft.experiments.metrics import trial_metrics
 from qpsoft.robots.hpn import HPNArm
 from qpsoft.sim.hpn_plant import make_plant
 from sampling import sample_feasible_configs
@@ -139,8 +140,8 @@ def test_full_pinv_converges_where_its_unbounded_ik_allows(arm: HPNArm, nominal_
             missed.append(k)
             assert all("arm_clipped" in f for f in tr.flags[-10:]), (k, summary(tr), tr.flags[-10:])
             assert tr.err_pos_mm[-1] > 1.0  # stuck, not slowly converging
-    # recorded figure: 2 of the first 10 seeded targets (5 of 20)
-    assert reached, ("pinv reached none of the targets", missed)
+    # recorded figure: 2 of the first 10 seeded targets; both branches above must have run
+    assert len(reached) >= 2 and len(missed) >= 1, (reached, missed)
 
 
 # ----------------------------------------------------------------------------- default plant smoke
@@ -154,13 +155,28 @@ def default_protocol():
     return protocol_targets(cfg), settle_initial_state(cfg)
 
 
+# What each preset does on the first seeded targets of the default plant (30 s, from ~500-700 mm):
+# every one ends within 5 % of its initial error; `full` meets 5 mm / 2° on all three without
+# overshoot; without PBKS the arm sweeps past the goal first (the paper's 211 mm against 8 mm) and
+# incremental control misses 5 mm / 2° (the paper: 13/30 failures); the torsion-free model reaches
+# these two targets (its 16/30 failures are elsewhere in the workspace). Recorded finals: full
+# 0.14/4.7/0.12 mm, no_pbks 0.14/10.7 mm (overshoot 57 mm), torsion_free 0.07/0.44 mm,
+# incremental 4.9 mm 2.2°/12.6 mm.
+EXPECTED = {
+    "full": {"all_pass": True, "overshoot_below_mm": 5.0},
+    "no_pbks": {"overshoot_above_mm": 20.0},
+    "torsion_free": {"all_pass": True},
+    "incremental": {"some_fail": True},
+}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", list(PRESETS))
 def test_default_plant_presets_run_the_protocol(arm: HPNArm, default_protocol, preset: str) -> None:
     goals, init = default_protocol
     hpn = arm.params
     n = len(goals) if preset == "full" else 2
-    finals = []
+    metrics = []
     for k, T in enumerate(goals[:n]):
         plant = make_plant("default", seed=np.random.default_rng([0, k]))
         plant.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
@@ -171,6 +187,16 @@ def test_default_plant_presets_run_the_protocol(arm: HPNArm, default_protocol, p
         assert np.all(np.isfinite(tr.err_pos_mm)) and np.all(np.isfinite(tr.err_rot_deg))
         assert np.all(tr.arm_pressures >= hpn.p_min) and np.all(tr.arm_pressures <= hpn.p_max)
         assert np.all(tr.pra_pressures >= hpn.pra.p_min) and np.all(tr.pra_pressures <= hpn.pra.p_max)
-        finals.append((k, round(float(tr.err_pos_mm[-1]), 3), round(float(tr.err_rot_deg[-1]), 3)))
-    if preset == "full":
-        assert all(mm <= 5.0 and deg <= 2.0 for _, mm, deg in finals), finals
+        assert tr.err_pos_mm[-1] < 0.05 * tr.err_pos_mm[0], (k, tr.err_pos_mm[0], tr.err_pos_mm[-1])
+        metrics.append(trial_metrics(tr.t, tr.err_pos_mm, tr.err_rot_deg))
+    exp = EXPECTED[preset]
+    finals = [(m.final_mm, m.final_deg, m.overshoot_mm) for m in metrics]
+    fails = [m.fail_5mm_2deg for m in metrics]
+    if exp.get("all_pass"):
+        assert not any(fails), finals
+    if exp.get("some_fail"):
+        assert any(fails), finals
+    if "overshoot_below_mm" in exp:
+        assert max(m.overshoot_mm for m in metrics) < exp["overshoot_below_mm"], finals
+    if "overshoot_above_mm" in exp:
+        assert max(m.overshoot_mm for m in metrics) > exp["overshoot_above_mm"], finals

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from matplotlib import image as plt_image
+from matplotlib.colors import to_rgb
 
 from qpsoft.experiments.fig5_identification import (
     INPUTS,
@@ -67,7 +69,11 @@ def test_written_model_file_has_the_same_keys_and_loads(result, tmp_path) -> Non
     assert r.array("dtheta_x_dPx_deg_per_bar", (4,)) == pytest.approx(result.slopes()["Px"], abs=1e-4)
     assert "regressed on the simulated" in r.tagged("dd1_dPz_mm_per_bar").reason
     paths = write_report(fig5_report(result), tmp_path / "fig5")
-    assert paths["fig5_identification.png"].stat().st_size > 0
+    # the figure as drawn: a 3 × 4 grid of 12.8 × 8.5 in at the report's 120 dpi, with data on it
+    img = plt_image.imread(paths["fig5_identification.png"])
+    assert img.shape[:2] == (round(8.5 * 120), round(4 * 3.2 * 120))
+    for colour in ("C0", "C1"):  # the plant's points and the fitted lines
+        assert np.any(np.all(np.abs(img[..., :3] - np.array(to_rgb(colour))) < 0.02, axis=-1)), colour
     assert paths["fig5_identification.csv"].read_text().count("\n") == 1 + 3 * 4 * 4
 
 

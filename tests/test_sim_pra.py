@@ -24,12 +24,18 @@ def run_pra(pra: PRA, seconds: float, p_r: float, p_l: float, tau_load: float = 
         pra.step(dt, p_r, p_l, inertia, tau_load)
 
 
+RATED_NM, RATED_MPA = 7.5, 0.45  # the paper: 7.5 N·m at 0.45 MPa differential
+
+
 def test_rated_torque_at_045_mpa(params) -> None:
-    pra = PRA(params.pra, 0.0, 0.45 * MPA, 0.0)
-    assert pra.torque == pytest.approx(7.5, rel=1e-12)
+    """τ_p = D (p_r − p_l) is linear in the differential and odd in it: the paper's single rating
+    fixes every other pressure pair, and the plant reports the same torque as the PRA model."""
+    for p_r, p_l in ((0.45, 0.0), (0.0, 0.45), (0.3, 0.1), (0.2, 0.2), (0.45, 0.15)):
+        pra = PRA(params.pra, 0.0, p_r * MPA, p_l * MPA)
+        assert pra.torque == pytest.approx(RATED_NM * (p_r - p_l) / RATED_MPA, rel=1e-12, abs=1e-12)
     plant = make_plant()
-    plant.reset(pra_pressures_Pa=[0.45 * MPA, 0.0])
-    assert plant.truth().pra_torque_Nm == pytest.approx(7.5, rel=1e-12)
+    plant.reset(pra_pressures_Pa=[0.3 * MPA, 0.1 * MPA])
+    assert plant.truth().pra_torque_Nm == pytest.approx(RATED_NM * 0.2 / RATED_MPA, rel=1e-12)
 
 
 @pytest.mark.parametrize("torque", [0.1, 0.3, -0.39])
@@ -110,7 +116,7 @@ def test_blocked_output_torque_vertical_unpressurised(params) -> None:
     plant.advance(2.0)
     tr = plant.truth()
     reaction = tr.reaction_wrench[5]
-    rated = 7.5
+    rated = RATED_NM
     assert rated - params.pra.breakaway_friction - 0.05 <= reaction <= rated + 1e-6
     assert tr.omega_rot == 0.0
     assert tr.theta_rot > 0.1  # the arm twisted to carry the torque
