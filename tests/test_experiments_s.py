@@ -59,7 +59,12 @@ def test_the_180_deg_sweep_fits_one_pra_stroke_and_a_longer_one_is_refused():
     plan = roll.check_roll_fits(T0, -90.0, 90.0)
     lo, hi = _arm().params.pra.stroke
     assert len(plan.strokes) == 1
-    assert lo <= plan.moves[0].theta_to <= hi and plan.total_roll > 0
+    move = plan.moves[0]
+    assert lo <= move.theta_from <= hi and lo <= move.theta_to <= hi
+    # one stroke carries the whole PRA roll the sweep needs, in the sweep's direction
+    assert move.kind == "stroke" and move.tool_roll == pytest.approx(plan.total_roll)
+    assert move.theta_to - move.theta_from == pytest.approx(plan.total_roll, abs=1e-12)
+    assert 0.0 < plan.total_roll < hi - lo
     with pytest.raises(InputError):  # 350° of tool roll at this pose would need the PRA beyond its stops
         roll.check_roll_fits(T0, -175.0, 175.0)
 

@@ -55,6 +55,7 @@ def test_frames_at_60_hz_delivered_after_latency() -> None:
         plant.advance(1.0 / 600.0)
         stamps.append(plant.measure().t)
     steps = np.diff(sorted(set(stamps)))
+    assert steps.size == 3  # 0.05 s at 60 Hz: 3 new frames after the one at 0.95 s, so the check is not vacuous
     assert steps == pytest.approx(np.full(steps.size, 1 / 60), abs=1e-9)
 
 
