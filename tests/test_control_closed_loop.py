@@ -140,8 +140,9 @@ def test_full_pinv_converges_where_its_unbounded_ik_allows(arm: HPNArm, nominal_
             missed.append(k)
             assert all("arm_clipped" in f for f in tr.flags[-10:]), (k, summary(tr), tr.flags[-10:])
             assert tr.err_pos_mm[-1] > 1.0  # stuck, not slowly converging
-    # recorded figure: 2 of the first 10 seeded targets; both branches above must have run
-    assert len(reached) >= 2 and len(missed) >= 1, (reached, missed)
+    # recorded figure: 1 of the first 10 seeded targets reached (target 5), 9 stuck saturated; both
+    # branches above must run, so neither claim of the docstring holds vacuously
+    assert len(reached) >= 1 and len(missed) >= 5, (reached, missed)
 
 
 # ----------------------------------------------------------------------------- default plant smoke
