@@ -134,7 +134,9 @@ def test_a_fifth_preset_is_one_registry_entry(arm: HPNArm, monkeypatch: pytest.M
     ctrl.set_goal(T_INITIAL)
     for _ in range(3):
         cmd = ctrl.step(plant.measure())
-        assert np.all(np.isfinite(cmd.arm_pressures)) and np.all(np.isfinite(cmd.pra_pressures))
+        p, pra = arm.params, arm.params.pra
+        assert np.all((cmd.arm_pressures >= p.p_min) & (cmd.arm_pressures <= p.p_max))
+        assert np.all((cmd.pra_pressures >= pra.p_min) & (cmd.pra_pressures <= pra.p_max))
         assert cmd.status.ik_status and cmd.status.pbks_status
         assert set(cmd.status.timings) == {"estimation", "global_ik", "sync", "arm", "pra"}
         plant.command(cmd.arm_pressures, cmd.pra_pressures)
