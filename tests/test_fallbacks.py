@@ -198,9 +198,6 @@ def test_workspace_sampling_counts_failed_equilibria() -> None:
     assert s.failed == 4 and len(s.T_world_ee) == 0 and len(s.theta_rot) == 0
 
 
-@pytest.mark.xfail(strict=True, raises=IndexError,
-                   reason="WorkspaceSamples built from zero successful samples stores T_world_ee as a 1-D "
-                          "empty array, so .positions raises IndexError instead of returning shape (0, 3)")
 def test_workspace_with_every_equilibrium_failed_still_has_positions() -> None:
     s = sample_workspace(2, seed=0, modes=("uniform",), newton_max_iterations=1)
     assert s.positions.shape == (0, 3)

@@ -117,7 +117,9 @@ def sample_workspace(n: int, seed: int = 0, params: HPNPlantParams | None = None
         pressures.append(p)
         thetas.append(theta)
         kinds.append(MODES.index(mode))
-    return WorkspaceSamples(np.array(poses), np.array(pressures), np.array(thetas), np.array(kinds), failed)
+    # reshape keeps the row shapes when every equilibrium failed (an empty list has no shape of its own)
+    return WorkspaceSamples(np.array(poses).reshape(-1, 4, 4), np.array(pressures).reshape(-1, 4 * n_seg),
+                            np.array(thetas), np.array(kinds, dtype=int), failed)
 
 
 def envelope(samples: WorkspaceSamples) -> dict[str, float]:
