@@ -8,7 +8,10 @@ Measures, on the same machine in one run, the per-call median [µs] of:
 * the pseudoinverse and QP (daqp) wrench allocation of the tilt-rotor base;
 * one step of the aerial plant (compiled step; the interpreted fallback for comparison);
 
-and the wall time of a 30 s open-loop hover at 400 Hz (12 000 steps, commands re-packed every step).
+and the wall time of a 30 s open-loop hover at 400 Hz (12 000 steps, commands re-packed every step);
+and the System A control cycle (``AerialController.step``: estimation filters, Eq. 6 servo targets,
+Eq. 10–13 base control with δ, base allocation QP) on the 1 s/edge cube, median and p99 against the
+paper's 5 ms period at 200 Hz. Only the paper's decoupled scheme exists so far (no whole-body QP).
 
 Usage::
 
@@ -27,7 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
+from qpsoft.control.aerial import AerialController, AerialReference, base_reference_for_ee
 from qpsoft.control.base_allocation import allocate_base_qp
+from qpsoft.experiments.aerial_sim import simulate
+from qpsoft.experiments.common import P_B0, ee_start_point
+from qpsoft.experiments.trajectories import CubeTrajectory
 from qpsoft.robots.aerial_dynamics import ArmDynamics, pack_state
 from qpsoft.robots.delta import Delta
 from qpsoft.robots.omav import Omav
@@ -38,6 +45,40 @@ from _timing import per_call_median_us
 FK_J_TARGET_US = 20.0
 STEP_TARGET_US = 100.0
 SIM30_TARGET_S = 2.0
+
+
+class _TimedController:
+    """The controller with the wall time of every ``step`` recorded (everything else passes through)."""
+
+    def __init__(self, controller: AerialController) -> None:
+        self._controller = controller
+        self.times: list[float] = []
+
+    def __getattr__(self, name: str):
+        return getattr(self._controller, name)
+
+    def step(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        out = self._controller.step(*args, **kwargs)
+        self.times.append(time.perf_counter() - t0)
+        return out
+
+
+def control_cycle_ms(plant: AerialPlant, seed: int) -> dict[str, float]:
+    """Median and p99 [ms] of the decoupled controller's step over the 1 s/edge cube (active arm, δ measured)."""
+    ctl = AerialController.from_yaml(arm_mode="position", compensation="measured")
+    cube = CubeTrajectory(ee_start_point(ctl, P_B0, np.eye(3)), 0.1, 1.0, 0.5, 12)
+    z = np.zeros(3)
+
+    def reference(t: float) -> AerialReference:
+        p, v, a = cube(t)
+        return base_reference_for_ee(ctl.mount, ctl.params.nominal_point, p, v, a, np.eye(3), z, z)
+
+    timed = _TimedController(ctl)
+    simulate(plant, timed, reference, cube.end, np.random.default_rng(seed), progress=False)
+    t = np.asarray(timed.times[1:]) * 1e3  # the first step builds the solver workspaces
+    return {"median_ms": float(np.median(t)), "p99_ms": float(np.percentile(t, 99)), "steps": int(t.size),
+            "headroom": float(ctl.params.dt * 1e3 / np.median(t))}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,6 +134,11 @@ def main(argv: list[str] | None = None) -> int:
     sim30 = time.perf_counter() - t0
     rows.append((f"30 s at {1 / plant.dt:.0f} Hz ({n} steps)", sim30, f"s wall (target ≤ {SIM30_TARGET_S:g})"))
     rows.append(("plant build (incl. C compile or cache load)", build_s, "s"))
+    cycle = {"decoupled": control_cycle_ms(plant, args.seed)}
+    for scheme, c in cycle.items():
+        rows.append((f"control cycle, {scheme}: median", c["median_ms"], f"ms ({c['steps']} steps)"))
+        rows.append((f"control cycle, {scheme}: p99", c["p99_ms"], "ms"))
+        rows.append((f"control cycle, {scheme}: headroom vs 5 ms", c["headroom"], "x"))
 
     print(f"System A speed — {platform.processor() or platform.machine()}, Python {sys.version.split()[0]}")
     w = max(len(r[0]) for r in rows)
@@ -101,7 +147,9 @@ def main(argv: list[str] | None = None) -> int:
     ok = fkj <= FK_J_TARGET_US and step <= STEP_TARGET_US and sim30 <= SIM30_TARGET_S
     print("targets met" if ok else "targets NOT met")
     if args.out is not None:
-        args.out.write_text(json.dumps({name: val for name, val, _ in rows}, indent=2))
+        out = {name: val for name, val, _ in rows}
+        out["control_cycle"] = cycle
+        args.out.write_text(json.dumps(out, indent=2))
     return 0 if ok else 1
 
 
