@@ -19,12 +19,31 @@ from .errors import InputError, NotARotationError
 _SMALL = 1e-8  # below this squared sine, Log uses its Taylor series
 _NEAR_PI_COS = -0.99  # below this cos θ, Log takes the axis from the symmetric part
 _ROT_TOL = 1e-6
+_WRAP_ABOVE = 1e6  # [rad] exp_so3 reduces larger angles mod 2π (below, Rodrigues on w as given)
 
 
 # ----------------------------------------------------------------------------- validation
+def as_array(x: Any, name: str) -> np.ndarray:
+    """``x`` as a float array; InputError naming ``name`` for non-numeric or ragged input."""
+    try:
+        return np.asarray(x, dtype=float)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"{name} must be numeric, got {type(x).__name__}: {exc}") from exc
+
+
+def as_scalar(x: Any, name: str) -> float:
+    """Validate a finite real number (a bool is not one); InputError naming ``name`` otherwise."""
+    arr = as_array(x, name)
+    if isinstance(x, (bool, np.bool_)) or arr.shape not in ((), (1,)):
+        raise InputError(f"{name} must be a single number, got {x!r}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"{name} must be finite, got {x!r}")
+    return float(arr.reshape(()))
+
+
 def as_vector(x: Any, n: int, name: str) -> np.ndarray:
     """Validate a vector: shape (n,) and finite; InputError naming ``name`` otherwise."""
-    arr = np.asarray(x, dtype=float)
+    arr = as_array(x, name)
     if arr.shape != (n,):
         raise InputError(f"{name} must have shape ({n},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -34,7 +53,7 @@ def as_vector(x: Any, n: int, name: str) -> np.ndarray:
 
 def as_rotation(R: Any, name: str = "R", tol: float = _ROT_TOL) -> np.ndarray:
     """Validate a rotation matrix: shape (3, 3), finite, RᵀR = I and det R = +1 within ``tol``."""
-    arr = np.asarray(R, dtype=float)
+    arr = as_array(R, name)
     if arr.shape != (3, 3):
         raise InputError(f"{name} must have shape (3, 3), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -49,7 +68,7 @@ def as_rotation(R: Any, name: str = "R", tol: float = _ROT_TOL) -> np.ndarray:
 
 def as_transform(T: Any, name: str = "T") -> np.ndarray:
     """Validate a 4×4 homogeneous transform (rotation block checked, last row [0 0 0 1])."""
-    arr = np.asarray(T, dtype=float)
+    arr = as_array(T, name)
     if arr.shape != (4, 4):
         raise InputError(f"{name} must have shape (4, 4), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -68,16 +87,19 @@ def hat(w: Any) -> np.ndarray:
 
 
 def vee(W: Any) -> np.ndarray:
-    """Inverse of :func:`hat` (uses the antisymmetric part of W)."""
-    W = np.asarray(W, dtype=float)
+    """Inverse of :func:`hat` (uses the antisymmetric part of a finite 3×3 W)."""
+    W = as_array(W, "W")
     if W.shape != (3, 3):
         raise InputError(f"W must have shape (3, 3), got {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise InputError("W contains NaN or inf")
     return 0.5 * np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]])
 
 
 def exp_so3(w: Any) -> np.ndarray:
-    """Rodrigues' formula: the rotation by angle ‖w‖ [rad] about w/‖w‖."""
-    w = as_vector(w, 3, "w")
+    """Rodrigues' formula: the rotation by angle ‖w‖ [rad] about w/‖w‖ (angles above ``_WRAP_ABOVE``
+    reduced mod 2π first, so that ‖w‖² and [w]×² neither overflow nor lose the angle)."""
+    w = _wrapped_rotation_vector(as_vector(w, 3, "w"))
     th2 = float(w @ w)
     K = hat(w)
     if th2 < _SMALL:
@@ -88,6 +110,20 @@ def exp_so3(w: Any) -> np.ndarray:
         a = np.sin(th) / th
         b = (1.0 - np.cos(th)) / th2
     return np.eye(3) + a * K + b * (K @ K)
+
+
+def _wrapped_rotation_vector(w: np.ndarray) -> np.ndarray:
+    """``w`` itself up to ``_WRAP_ABOVE``; beyond, the same axis with the angle reduced mod 2π.
+    InputError when the angle is too large to represent (‖w‖ overflows)."""
+    m = float(np.max(np.abs(w)))
+    if m <= _WRAP_ABOVE / 2.0 and float(w @ w) <= _WRAP_ABOVE**2:  # w @ w cannot overflow here
+        return w
+    u = w / m  # scaled first: ‖w‖ itself may overflow
+    r = float(np.linalg.norm(u))
+    th = m * r
+    if not np.isfinite(th):
+        raise InputError(f"w: the rotation angle |w| overflows (max |w_i| = {m:.3g} rad)")
+    return (u / r) * float(np.mod(th, 2.0 * np.pi))
 
 
 def _log_so3_unchecked(R: np.ndarray) -> np.ndarray:
@@ -119,6 +155,8 @@ def left_jacobian_so3(w: Any) -> np.ndarray:
     """V(w) = I + (1−cos θ)/θ² [w]× + (θ − sin θ)/θ³ [w]×² (translation part of exp_se3)."""
     w = as_vector(w, 3, "w")
     th2 = float(w @ w)
+    if not np.isfinite(th2):
+        raise InputError(f"w: |w|² overflows (max |w_i| = {float(np.max(np.abs(w))):.3g} rad)")
     K = hat(w)
     if th2 < _SMALL:
         b = 0.5 - th2 / 24.0
@@ -148,8 +186,8 @@ def log_se3(T: Any) -> np.ndarray:
 
 
 def inverse(T: Any) -> np.ndarray:
-    """Inverse of a homogeneous transform."""
-    T = np.asarray(T, dtype=float)
+    """Inverse of a homogeneous transform (validated by :func:`as_transform`)."""
+    T = as_transform(T)
     Ti = np.eye(4)
     Ti[:3, :3] = T[:3, :3].T
     Ti[:3, 3] = -T[:3, :3].T @ T[:3, 3]
@@ -181,16 +219,22 @@ def error_norms(e: Any) -> tuple[float, float]:
 
 
 def rot_x(a: float) -> np.ndarray:
+    """Rotation by ``a`` [rad] about x."""
+    a = as_scalar(a, "a")
     c, s = np.cos(a), np.sin(a)
     return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
 
 
 def rot_y(a: float) -> np.ndarray:
+    """Rotation by ``a`` [rad] about y."""
+    a = as_scalar(a, "a")
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
 
 
 def rot_z(a: float) -> np.ndarray:
+    """Rotation by ``a`` [rad] about z."""
+    a = as_scalar(a, "a")
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
 
@@ -199,7 +243,7 @@ def transform(R: Any = None, p: Any = None) -> np.ndarray:
     """Homogeneous transform from a rotation (default I) and a translation [m] (default 0)."""
     T = np.eye(4)
     if R is not None:
-        T[:3, :3] = np.asarray(R, dtype=float)
+        T[:3, :3] = as_rotation(R)
     if p is not None:
         T[:3, 3] = as_vector(p, 3, "p")
     return T
@@ -218,13 +262,14 @@ def pose_to_user(T: Any) -> np.ndarray:
 
 
 def wrap_angle(a: float) -> float:
-    """Wrap an angle [rad] to (−π, π]."""
+    """Wrap a finite angle [rad] to (−π, π]."""
+    a = as_scalar(a, "a")
     return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
 
 
 def unwrap_to(angle: float, reference: float) -> float:
     """The branch of ``angle`` (mod 2π) nearest ``reference`` [rad]: continuity across a branch cut."""
-    return reference + wrap_angle(angle - reference)
+    return reference + wrap_angle(as_scalar(angle, "angle") - as_scalar(reference, "reference"))
 
 
 # ----------------------------------------------------------------------------- unit quaternions
@@ -255,7 +300,7 @@ def quat_multiply(a: Any, b: Any) -> np.ndarray:
 def quat_to_rot(q: Any) -> np.ndarray:
     """Rotation matrix (3, 3) of a unit quaternion [w, x, y, z]. The norm is not checked, and NaN
     propagates (a simulator's diverged state still reads back)."""
-    arr = np.asarray(q, dtype=float)
+    arr = as_array(q, "q")
     if arr.shape != (4,):
         raise InputError(f"q must have shape (4,) ordered [w, x, y, z], got {arr.shape}")
     return np.array(_quat_rotation_terms(arr))

@@ -308,9 +308,12 @@ def test_user_pose_bad_input(x) -> None:
 @settings(max_examples=20, deadline=None)
 @given(rotations())
 def test_user_pose_rejects_non_rotation_transforms(R: np.ndarray) -> None:
-    T = lie.transform(R * 1.01)
+    T = np.eye(4)
+    T[:3, :3] = R * 1.01
     with pytest.raises(NotARotationError):
         lie.pose_to_user(T)
+    with pytest.raises(NotARotationError, match="R is not"):
+        lie.transform(R * 1.01)
 
 
 # ----------------------------------------------------------------------------- unit quaternions

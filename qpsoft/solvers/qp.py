@@ -31,8 +31,36 @@ def available_qp_solvers() -> list[str]:
     return sorted(qpsolvers.available_solvers)
 
 
+CONVEX_TOL = 1e-9  # asymmetry and negative eigenvalues of P allowed, relative to max |P_ij|
+
+
+def _float_array(x: Any, name: str) -> np.ndarray:
+    """``x`` as a float array; InputError naming ``name`` for non-numeric or ragged input."""
+    if sp.issparse(x):
+        x = x.toarray()
+    try:
+        return np.asarray(x, dtype=float)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"QP {name} must be a numeric array, got {type(x).__name__}: {exc}") from exc
+
+
+def check_convex(P: np.ndarray, name: str = "P") -> None:
+    """Raise InputError unless ``P`` is symmetric positive semidefinite within :data:`CONVEX_TOL`
+    (relative to its largest entry): every backend assumes a convex QP, and some (ProxQP, OSQP's
+    warm workspace) otherwise report a stationary point as the minimiser."""
+    scale = float(np.max(np.abs(P), initial=0.0))
+    asym = float(np.max(np.abs(P - P.T), initial=0.0))
+    if asym > CONVEX_TOL * scale:
+        raise InputError(f"QP {name} is not symmetric (max |P - Pᵀ| = {asym:.3g}): the problem is not convex")
+    if P.size:
+        lam = float(np.linalg.eigvalsh(0.5 * (P + P.T))[0])
+        if lam < -CONVEX_TOL * scale:
+            raise InputError(f"QP {name} is not positive semidefinite (smallest eigenvalue {lam:.3g}): "
+                             "the problem is not convex")
+
+
 def _arr(x: Any, name: str, shape: tuple[int, ...], allow_inf: bool = False) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
+    a = _float_array(x, name)
     if a.shape != shape:
         raise InputError(f"QP {name} must have shape {shape}, got {a.shape}")
     bad = np.isnan(a) if allow_inf else ~np.isfinite(a)
@@ -43,7 +71,8 @@ def _arr(x: Any, name: str, shape: tuple[int, ...], allow_inf: bool = False) -> 
 
 @dataclass
 class QPProblem:
-    """A quadratic program; validated on construction (shapes, NaN; inf allowed in h, lb, ub)."""
+    """A quadratic program; validated on construction (numeric, shapes, NaN; inf allowed in h, lb, ub;
+    P symmetric positive semidefinite)."""
 
     P: Any
     q: Any
@@ -55,30 +84,30 @@ class QPProblem:
     ub: Any = None
 
     def __post_init__(self) -> None:
-        self.q = np.asarray(self.q, dtype=float).ravel()
+        self.q = _float_array(self.q, "q").ravel()
         n = self.q.size
         if not np.all(np.isfinite(self.q)):
             raise InputError("QP q contains NaN or inf")
-        P = self.P.toarray() if sp.issparse(self.P) else np.asarray(self.P, dtype=float)
-        self.P = _arr(P, "P", (n, n))
+        self.P = _arr(self.P, "P", (n, n))
+        check_convex(self.P)
         if (self.G is None) != (self.h is None):
             raise InputError("QP G and h must be given together")
         if (self.A is None) != (self.b is None):
             raise InputError("QP A and b must be given together")
         if self.G is not None:
-            G = self.G.toarray() if sp.issparse(self.G) else np.atleast_2d(np.asarray(self.G, dtype=float))
+            G = np.atleast_2d(_float_array(self.G, "G"))
             m = G.shape[0]
             self.G = _arr(G, "G", (m, n))
-            self.h = _arr(np.ravel(self.h), "h", (m,), allow_inf=True)
+            self.h = _arr(_float_array(self.h, "h").ravel(), "h", (m,), allow_inf=True)
         if self.A is not None:
-            A = self.A.toarray() if sp.issparse(self.A) else np.atleast_2d(np.asarray(self.A, dtype=float))
+            A = np.atleast_2d(_float_array(self.A, "A"))
             m = A.shape[0]
             self.A = _arr(A, "A", (m, n))
-            self.b = _arr(np.ravel(self.b), "b", (m,))
+            self.b = _arr(_float_array(self.b, "b").ravel(), "b", (m,))
         if self.lb is not None:
-            self.lb = _arr(np.ravel(self.lb), "lb", (n,), allow_inf=True)
+            self.lb = _arr(_float_array(self.lb, "lb").ravel(), "lb", (n,), allow_inf=True)
         if self.ub is not None:
-            self.ub = _arr(np.ravel(self.ub), "ub", (n,), allow_inf=True)
+            self.ub = _arr(_float_array(self.ub, "ub").ravel(), "ub", (n,), allow_inf=True)
         if self.lb is not None and self.ub is not None and np.any(self.lb > self.ub):
             i = int(np.argmax(self.lb > self.ub))
             raise InputError(f"QP bounds are inconsistent: lb[{i}] = {self.lb[i]} > ub[{i}] = {self.ub[i]}")
@@ -183,9 +212,11 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
         NoSolutionFound: the solver returned no solution, or one violating the constraints by more
             than ``feas_tol``; ``.result`` carries the solver's best effort (may be ``None``).
     """
+    _check_call(problem, feas_tol)
     check_solver(solver)
     if solver == "daqp" and not options and initvals is None:
         return _solve_daqp(problem, feas_tol)
+    check_convex(problem.P)
     opts = dict(_SOLVER_DEFAULTS.get(solver, {}))
     opts.update(options)
     cond = condition(problem)
@@ -197,7 +228,8 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
     if solver in _SPARSE_SOLVERS:
         mats = [sp.csc_matrix(m) if m is not None else None for m in mats]
     prob = qpsolvers.Problem(mats[0], red.q, mats[1], red.h, mats[2], red.b, red.lb, red.ub)
-    init = None if initvals is None else np.asarray(initvals, dtype=float)[cond.free]
+    init = None if initvals is None else _arr(_float_array(initvals, "initvals").ravel(), "initvals",
+                                              (problem.n,))[cond.free]
     try:
         with warnings.catch_warnings():  # inexact answers are polished and judged below
             warnings.simplefilter("ignore", UserWarning)
@@ -210,6 +242,14 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
         raise NoSolutionFound(problem, sol, "infeasible or not solved", solver)
     x = cond.expand(polish(red, np.asarray(sol.x, dtype=float)))
     return _checked(problem, x, solver, time.perf_counter() - t0, feas_tol, {})
+
+
+def _check_call(problem: Any, feas_tol: Any) -> None:
+    """The arguments every solve takes: a :class:`QPProblem` and a finite, positive tolerance."""
+    if not isinstance(problem, QPProblem):
+        raise InputError(f"problem must be a QPProblem, got {type(problem).__name__}")
+    if not isinstance(feas_tol, (int, float)) or isinstance(feas_tol, bool) or not 0.0 < feas_tol < np.inf:
+        raise InputError(f"feas_tol must be a finite number > 0, got {feas_tol!r}")
 
 
 def _solve_daqp(problem: QPProblem, feas_tol: float) -> QPSolution:
@@ -246,6 +286,7 @@ def _solve_daqp(problem: QPProblem, feas_tol: float) -> QPSolution:
     dt = time.perf_counter() - t0
     x = np.asarray(x, dtype=float)
     if flag < 1 or not np.all(np.isfinite(x)):
+        check_convex(problem.P)  # only after a failure: a trusted (unchecked) problem's valid path stays as fast
         raise NoSolutionFound(problem, None, f"daqp exit flag {flag}", "daqp")
     return _checked(problem, x, "daqp", dt, feas_tol, {"info": info})
 
@@ -259,8 +300,18 @@ class WarmOSQP:
     """
 
     def __init__(self, problem: QPProblem, **settings: Any) -> None:
+        """Set up the workspace from the first problem.
+
+        Raises:
+            InputError: ``problem`` is not a convex :class:`QPProblem`, or OSQP rejects a setting or
+                the set-up (the OSQP error chained as the cause).
+        """
         import osqp
 
+        _check_call(problem, 1.0)
+        check_convex(problem.P)
+        self.n = problem.n
+        self._m = (problem.h.size if problem.G is not None else 0, problem.b.size if problem.A is not None else 0)
         self._layout = (problem.G is not None, problem.A is not None, problem.lb is not None or problem.ub is not None)
         P, q, C, lo, hi = self._stack(problem)
         self._P_pattern = P
@@ -269,8 +320,10 @@ class WarmOSQP:
         opts[_POLISH] = True
         opts.update(settings)
         self._solver = osqp.OSQP()
-        self._solver.setup(P=P, q=q, A=C, l=lo, u=hi, **opts)
-        self.n = problem.n
+        try:
+            self._solver.setup(P=P, q=q, A=C, l=lo, u=hi, **opts)
+        except Exception as exc:  # OSQP raises ValueError for settings and its own type for set-up
+            raise InputError(f"WarmOSQP: OSQP set-up failed: {exc}") from exc
         self.solves = 0
 
     def _stack(self, problem: QPProblem) -> tuple[sp.csc_matrix, np.ndarray, sp.csc_matrix, np.ndarray, np.ndarray]:
@@ -279,6 +332,10 @@ class WarmOSQP:
         if (problem.G is not None, problem.A is not None,
                 problem.lb is not None or problem.ub is not None) != self._layout:
             raise InputError("WarmOSQP: the problem's constraint blocks differ from the first problem's")
+        m = (problem.h.size if has_G else 0, problem.b.size if has_A else 0)
+        if n != self.n or m != self._m:
+            raise InputError(f"WarmOSQP: the problem has {n} variables and (G, A) rows {m}; the workspace "
+                             f"was set up for {self.n} and {self._m}")
         blocks, lo, hi = [], [], []
         if has_G:
             blocks.append(problem.G); lo.append(np.full(problem.h.size, -np.inf)); hi.append(problem.h)
@@ -295,11 +352,22 @@ class WarmOSQP:
         return P, problem.q, Cs, np.concatenate(lo) if lo else np.zeros(0), np.concatenate(hi) if hi else np.zeros(0)
 
     def solve(self, problem: QPProblem) -> QPSolution:
-        """Update values from ``problem`` (same shape/blocks as the first) and solve, warm-started."""
+        """Update values from ``problem`` (same shape/blocks as the first) and solve, warm-started.
+
+        Raises:
+            InputError: not a convex :class:`QPProblem` of the first problem's size and blocks.
+            NoSolutionFound: OSQP ended without a solution (infeasible, iteration limit, or an OSQP
+                error, chained as the cause).
+        """
+        _check_call(problem, 1.0)
+        check_convex(problem.P)
         P, q, C, lo, hi = self._stack(problem)
-        self._solver.update(q=q, l=lo, u=hi, Px=P.data, Ax=C.data)
         t0 = time.perf_counter()
-        res = self._solver.solve()
+        try:
+            self._solver.update(q=q, l=lo, u=hi, Px=P.data, Ax=C.data)
+            res = self._solver.solve()
+        except Exception as exc:  # OSQP's own error types
+            raise NoSolutionFound(problem, None, f"OSQP error: {exc}", "osqp-warm") from exc
         dt = time.perf_counter() - t0
         self.solves += 1
         status = str(res.info.status)
