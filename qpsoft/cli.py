@@ -12,6 +12,14 @@ from collections.abc import Sequence
 import numpy as np
 
 
+def _version() -> str:
+    """The installed qpsoft version ("unknown" when run from a source tree that is not installed)."""
+    try:
+        return md.version("qpsoft")
+    except md.PackageNotFoundError:
+        return "unknown"
+
+
 def _cmd_info(args: argparse.Namespace) -> int:
     from .params import models_dir
     from .solvers import available_nlp_solvers, available_qp_solvers
@@ -73,6 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .experiments.table2 import COMMAND as TABLE2
 
     p = ArgumentParser(prog="qpsoft", description=__doc__.strip() + " See README.md.")
+    p.add_argument("--version", action="version", version=f"qpsoft {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     s = sub.add_parser("info", help="versions, solvers available on this machine, models found")
     s.add_argument("--json", action="store_true", help="print as JSON")

@@ -101,3 +101,113 @@ def test_a_quick_run_writes_every_output_and_prints_the_summary(capsys, tmp_path
     assert "# Delta design optimization" in out and "wrote" in out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["design.json", "design.md", "design.png"]
     assert json.loads((tmp_path / "design.json").read_text())["seed"] == 1
+
+
+def test_version_is_printed(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.startswith("qpsoft ")
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["--workers", "-2"], "--workers"),
+    (["--seed", "-1"], "--seed"),
+    (["--targets", "0"], "--targets"),
+    (["--regulation-s", "nan"], "--regulation-s"),
+    (["--return-s", "inf"], "--return-s"),
+])
+def test_table2_rejects_bad_arguments_in_one_line(argv, names, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["table2", *argv, "--out", str(tmp_path / "never")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("qpsoft table2: error: argument " + names)
+    assert not (tmp_path / "never").exists()
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--return-s", "-1"], "return_s >= 0 s"),
+    (["--regulation-s", "2"], "regulation_s >= 5 s"),
+    (["--allocation", "qp:nosuch"], "nosuch"),
+])
+def test_table2_rejects_bad_settings_before_any_work(argv, needle, capsys, tmp_path):
+    assert main(["table2", *argv, "--no-progress", "--out", str(tmp_path / "never")]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("qpsoft: error: ") and needle in err[0]
+    assert captured.out == "" and not (tmp_path / "never").exists()
+
+
+@pytest.mark.parametrize("script, argv", [
+    ("aerial_chirp", ["--duration", "inf"]),
+    ("fig10_blocked_torque", ["--betas", "0,nan"]),
+    ("fig8", ["--workers", "-2"]),
+])
+def test_scripts_reject_non_finite_and_negative_numbers(script, argv, monkeypatch, capsys, tmp_path):
+    path = next(p for p in SCRIPTS if p.stem == script)
+    assert _run_script(path, [*argv, "--out", str(tmp_path / "never")], monkeypatch) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"{script}: error: argument {argv[0]}")
+
+
+# ----------------------------------------------------------------------------- worker processes
+class _Unpicklable:
+    def __reduce__(self):
+        raise TypeError("cannot pickle this")
+
+
+def _failing_task(k: int) -> int:
+    from qpsoft.errors import InputError, NoSolutionFound
+
+    if k == 1:
+        raise InputError(f"task {k} is bad")
+    if k == 2:
+        raise NoSolutionFound(_Unpicklable(), None, "gave up", "test")
+    return k
+
+
+@pytest.mark.parametrize("k, kind", [(1, "InputError"), (2, "NoSolutionFound")])
+def test_typed_errors_cross_the_process_boundary_typed(k, kind):
+    from qpsoft import errors
+    from qpsoft.experiments.common import parallel_map
+
+    with pytest.raises(getattr(errors, kind)) as exc:
+        parallel_map(_failing_task, [0, k, 3], workers=2, progress=False)
+    if kind == "NoSolutionFound":
+        assert exc.value.status == "gave up" and exc.value.solver == "test" and exc.value.problem is None
+    else:
+        assert str(exc.value) == "task 1 is bad"
+    assert parallel_map(_failing_task, [0, 3, 4], workers=2, progress=False) == [0, 3, 4]
+
+
+def test_parallel_map_rejects_a_bad_worker_count():
+    from qpsoft.errors import InputError
+    from qpsoft.experiments.common import parallel_map
+
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(InputError, match="workers"):
+            parallel_map(_failing_task, [0], workers=bad, progress=False)
+
+
+# ----------------------------------------------------------------------------- success path
+def test_a_small_table2_writes_what_it_reports(capsys, tmp_path):
+    out = tmp_path / "t2"
+    assert main(["table2", "--targets", "1", "--presets", "incremental", "--regulation-s", "5", "--return-s", "1",
+                 "--workers", "1", "--no-progress", "--seed", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "# Table II" in printed and "wrote" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["curves.csv", "fig7b.png", "table2.json", "table2.md",
+                                                   "trials.csv"]
+    doc = json.loads((out / "table2.json").read_text())
+    assert set(doc) >= {"config", "initial_state", "ours", "paper"}
+    assert doc["config"]["n_targets"] == 1 and doc["config"]["seed"] == 3
+    assert doc["config"]["regulation_s"] == 5.0 and doc["config"]["return_s"] == 1.0
+    assert list(doc["ours"]) == ["incremental"] and doc["ours"]["incremental"]["n"] == 1
+    trials = (out / "trials.csv").read_text().strip().splitlines()
+    assert len(trials) == 2 and trials[1].startswith("incremental,0,")
+    curves = (out / "curves.csv").read_text().strip().splitlines()
+    assert curves[0] == "preset,target,t_s,e_pos_mm,e_rot_deg"
+    assert len(curves) - 1 == 1 + 5 * 10  # t = 0, then one row per 100 ms cycle of the regulation
+    assert (out / "fig7b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "incremental" in (out / "table2.md").read_text()

@@ -19,6 +19,22 @@ from ..robots.hpn import HPNArm
 from .iterative import JacobianSource, binding_constraints, small_step_solve
 from .params import IterativeSettings
 
+MAX_ROLL_STROKES = 1000  # a longer roll plan is a unit slip (degrees as radians), not a task
+
+
+def _count(x: object, name: str, minimum: int) -> int:
+    """An integer ≥ ``minimum`` (a bool is not one); InputError naming ``name`` otherwise."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, np.integer)) or x < minimum:
+        raise InputError(f"{name} must be an integer >= {minimum}, got {x!r}")
+    return int(x)
+
+
+def _positive(x: object, name: str) -> float:
+    v = lie.as_scalar(x, name)
+    if v <= 0.0:
+        raise InputError(f"{name} must be > 0, got {v}")
+    return v
+
 
 @dataclass
 class TargetPlan:
@@ -45,8 +61,19 @@ def plan_target(arm: HPNArm, T_goal: np.ndarray, q_start: np.ndarray | None = No
     """Bounded IK (QP steps in the actuated subspace, Eq. 9) from ``q_start`` and a few seeded restarts.
 
     Returns the best plan found; ``reachable`` when it is within ``tol_mm`` / ``tol_deg``.
+
+    Raises:
+        InputError: a non-numeric, non-finite or non-positive tolerance or weight, a negative count,
+            a ``T_goal`` that is no transform or a ``q_start`` that is no configuration of ``arm``.
     """
+    if not isinstance(arm, HPNArm):
+        raise InputError(f"arm must be an HPNArm, got {type(arm).__name__}")
     T_goal = lie.as_transform(T_goal, "T_goal")
+    tol_mm, tol_deg = _positive(tol_mm, "tol_mm"), _positive(tol_deg, "tol_deg")
+    if lie.as_scalar(rotation_weight, "rotation_weight") < 0.0:
+        raise InputError(f"rotation_weight must be >= 0, got {rotation_weight}")
+    restarts, seed = _count(restarts, "restarts", 0), _count(seed, "seed", 0)
+    max_iters = _count(max_iters, "max_iters", 1)
     limits = arm.configuration_limits()
     jac = JacobianSource(arm)
     settings = IterativeSettings(1.0, tol_mm * 1e-3 * 0.1, np.radians(tol_deg) * 0.1, max_iters, 1e-6)
@@ -111,20 +138,33 @@ def plan_roll(total_roll: float, theta_now: float, stroke: tuple[float, float],
     starts at one end of the usable stroke (``margin`` inside each end stop), and the number of
     strokes is the fewest whose equal share fits the usable span; a reset precedes the first stroke
     if the PRA is not already at its start.
+
+    Raises:
+        InputError (naming the argument): a non-numeric or non-finite argument, a negative
+            ``margin`` (strokes would run past the end stops), a reversed or empty usable stroke,
+            ``theta_now`` outside the stroke, or a roll needing more than ``MAX_ROLL_STROKES`` strokes.
     """
-    lo, hi = float(stroke[0]) + margin, float(stroke[1]) - margin
-    if not np.isfinite(total_roll) or not np.isfinite(theta_now):
-        raise InputError("roll and PRA angle must be finite")
+    total_roll, theta_now = lie.as_scalar(total_roll, "total_roll"), lie.as_scalar(theta_now, "theta_now")
+    margin = lie.as_scalar(margin, "margin")
+    stroke_arr = lie.as_array(stroke, "stroke")
+    if stroke_arr.shape != (2,) or not np.all(np.isfinite(stroke_arr)):
+        raise InputError(f"stroke must be two finite angles (lo, hi) [rad], got {stroke!r}")
+    if margin < 0.0:
+        raise InputError(f"margin must be >= 0 rad (a negative one plans past the end stops), got {margin}")
+    lo, hi = float(stroke_arr[0]) + margin, float(stroke_arr[1]) - margin
     if hi <= lo:
-        raise InputError("the usable stroke is empty (margin too large)")
-    if not stroke[0] <= theta_now <= stroke[1]:
-        raise InputError(f"PRA angle {np.degrees(theta_now):.1f}° is outside the stroke")
+        raise InputError(f"stroke {stroke!r} less the margin {margin} rad at each end is empty")
+    if not stroke_arr[0] <= theta_now <= stroke_arr[1]:
+        raise InputError(f"theta_now = {np.degrees(theta_now):.1f}° is outside the stroke")
     s = 1.0 if total_roll >= 0 else -1.0
     amount = abs(total_roll)
     room = (hi - theta_now) if s > 0 else (theta_now - lo)
     if amount <= room + 1e-12:
         return RollPlan(total_roll, [RollMove("stroke", theta_now, theta_now + s * amount, s * amount)])
     span = hi - lo
+    if amount / span > MAX_ROLL_STROKES:
+        raise InputError(f"total_roll = {total_roll:.6g} rad needs more than {MAX_ROLL_STROKES} strokes of "
+                         f"{span:.3g} rad (a roll in degrees passed as radians?)")
     n = int(np.ceil(amount / span - 1e-12))
     share = amount / n
     start = lo if s > 0 else hi

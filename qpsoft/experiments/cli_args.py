@@ -10,6 +10,7 @@ exit status 2, like the ``qpsoft`` command.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -21,7 +22,13 @@ from .output import Report, check_out_dir, write_report
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse whose usage errors are one line on stderr with exit status 2."""
+    """argparse whose usage errors are one line on stderr with exit status 2, and whose ``float``
+    options take finite numbers only (a NaN or inf duration would pass every ``> 0`` check)."""
+
+    def add_argument(self, *args: Any, **kwargs: Any) -> argparse.Action:  # type: ignore[override]
+        if kwargs.get("type") is float:
+            kwargs["type"] = finite_float
+        return super().add_argument(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -46,12 +53,23 @@ def positive_int(text: str) -> int:
     return v
 
 
-def float_list(text: str) -> tuple[float, ...]:
-    """An argparse type: comma-separated numbers."""
+def finite_float(text: str) -> float:
+    """An argparse type: a finite number."""
     try:
-        return tuple(float(x) for x in text.split(","))
+        v = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a comma-separated list of numbers") from None
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"'{text}' is not a finite number")
+    return v
+
+
+def float_list(text: str) -> tuple[float, ...]:
+    """An argparse type: comma-separated finite numbers."""
+    try:
+        return tuple(finite_float(x) for x in text.split(","))
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a comma-separated list of finite numbers") from None
 
 
 def word_list(text: str) -> tuple[str, ...]:

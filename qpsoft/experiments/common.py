@@ -9,6 +9,7 @@ configs :class:`AerialProtocol` (control file; the seed defaults to the model fi
 from __future__ import annotations
 
 import os
+import pickle
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -22,7 +23,7 @@ from ..control.aerial import AerialController
 from ..control.controller import SoftArmController, SolverConfig
 from ..control.params import ControlParams
 from ..control.runner import run_closed_loop
-from ..errors import InputError
+from ..errors import InputError, QpsoftError
 from ..params import ModelReader, model_path
 from ..robots.hpn import HPNArm, load_hpn_params
 from .progress import progress_bar
@@ -191,11 +192,45 @@ def regulate(ctrl: SoftArmController, plant: Any, T_goal: np.ndarray,
     return t, ep, er, tr
 
 
+def _picklable(value: Any) -> bool:
+    try:
+        pickle.dumps(value)
+    except Exception:  # whatever pickling raises for an object it cannot take
+        return False
+    return True
+
+
+@dataclass(frozen=True)
+class _TypedErrors:
+    """``fn`` for a worker process: a :class:`QpsoftError` whose attributes cannot be pickled (a
+    NoSolutionFound carrying a compiled CasADi solver) is raised again as the same type with those
+    attributes None, so that it reaches the caller typed instead of as a pickling error."""
+
+    fn: Callable[[Any], Any]
+
+    def __call__(self, task: Any) -> Any:
+        try:
+            return self.fn(task)
+        except QpsoftError as exc:
+            if _picklable(exc):
+                raise
+            clean = type(exc).__new__(type(exc), *(a if _picklable(a) else repr(a) for a in exc.args))
+            clean.__dict__.update({k: v if _picklable(v) else None for k, v in exc.__dict__.items()})
+            raise clean from None
+
+
 def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | None = None,
                  progress: bool = True, desc: str = "trials") -> list[Any]:
     """``[fn(t) for t in tasks]`` in a process pool (``workers``: default all cores, 1 = in process),
     in task order, with a progress bar. Every task carries its own seeds, so the result does not
-    depend on the number of workers."""
+    depend on the number of workers. A :class:`QpsoftError` raised by a task reaches the caller with
+    its own type (its unpicklable attributes None), the worker's traceback as its cause.
+
+    Raises:
+        InputError: ``workers`` is not None or an integer >= 1.
+    """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1):
+        raise InputError(f"workers must be an integer >= 1 (or None: all cores), got {workers!r}")
     workers = workers or os.cpu_count() or 1
     bar = progress_bar(len(tasks), progress, desc, "trial")
     out: list[Any] = []
@@ -205,7 +240,7 @@ def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | 
             bar.update(1)
     else:
         with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
-            for res in pool.map(fn, tasks, chunksize=1):
+            for res in pool.map(_TypedErrors(fn), tasks, chunksize=1):
                 out.append(res)
                 bar.update(1)
     bar.close()
