@@ -24,9 +24,12 @@ _WRAP_ABOVE = 1e6  # [rad] exp_so3 reduces larger angles mod 2π (below, Rodrigu
 
 # ----------------------------------------------------------------------------- validation
 def as_array(x: Any, name: str) -> np.ndarray:
-    """``x`` as a float array; InputError naming ``name`` for non-numeric or ragged input."""
+    """``x`` as a float array; InputError naming ``name`` for non-numeric (text included) or ragged input."""
     try:
-        return np.asarray(x, dtype=float)
+        arr = np.asarray(x)
+        if arr.dtype.kind in "USV":  # numpy would read "1.5" as a number
+            raise TypeError(f"text or bytes ({arr.dtype}) where numbers belong")
+        return arr.astype(float, copy=False)
     except (ValueError, TypeError) as exc:
         raise InputError(f"{name} must be numeric, got {type(x).__name__}: {exc}") from exc
 
@@ -154,7 +157,8 @@ def log_so3(R: Any) -> np.ndarray:
 def left_jacobian_so3(w: Any) -> np.ndarray:
     """V(w) = I + (1−cos θ)/θ² [w]× + (θ − sin θ)/θ³ [w]×² (translation part of exp_se3)."""
     w = as_vector(w, 3, "w")
-    th2 = float(w @ w)
+    with np.errstate(over="ignore"):
+        th2 = float(w @ w)
     if not np.isfinite(th2):
         raise InputError(f"w: |w|² overflows (max |w_i| = {float(np.max(np.abs(w))):.3g} rad)")
     K = hat(w)

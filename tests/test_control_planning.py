@@ -9,7 +9,7 @@ import pytest
 
 from qpsoft import lie
 from qpsoft.control.planning import plan_roll, plan_target
-from qpsoft.errors import InputError
+from qpsoft.errors import InputError, UnknownSolverError
 from qpsoft.robots.hpn import Q_PER_SEG, HPNArm
 from sampling import limits_violation as violation, sample_feasible_configs
 
@@ -119,3 +119,54 @@ def test_plan_roll_rejects_bad_input(arm: HPNArm) -> None:
         plan_roll(np.radians(600.0), np.radians(200.0), stroke)  # PRA outside its stroke
     with pytest.raises(InputError):
         plan_roll(np.radians(600.0), 0.0, stroke, margin=np.radians(140.0))
+
+
+# ----------------------------------------------------------------------------- bad input, typed
+STROKE = (0.0, np.radians(270.0))
+
+
+def test_plan_roll_is_bounded():
+    from qpsoft.control.planning import MAX_ROLL_STROKES
+
+    with pytest.raises(InputError, match="total_roll.*strokes"):
+        plan_roll(1e12, 0.1, STROKE)
+    span = STROKE[1] - STROKE[0] - 2 * np.radians(5.0)
+    plan = plan_roll(MAX_ROLL_STROKES * span, 0.1, STROKE)  # the largest allowed still plans
+    assert len(plan.strokes) == MAX_ROLL_STROKES
+    assert sum(m.tool_roll for m in plan.strokes) == pytest.approx(MAX_ROLL_STROKES * span)
+
+
+def test_plan_roll_rejects_a_negative_margin():
+    with pytest.raises(InputError, match="margin"):
+        plan_roll(np.radians(600.0), 0.1, STROKE, margin=-0.1)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"total_roll": "lots"}, "total_roll"), ({"total_roll": np.nan}, "total_roll"),
+    ({"theta_now": [0.1, 0.2]}, "theta_now"), ({"theta_now": None}, "theta_now"),
+    ({"theta_now": 10.0}, "theta_now"), ({"stroke": (0.0,)}, "stroke"), ({"stroke": (0.0, np.inf)}, "stroke"),
+    ({"stroke": "wide"}, "stroke"), ({"stroke": (4.0, 0.0)}, "stroke"), ({"margin": "5 deg"}, "margin"),
+])
+def test_plan_roll_bad_arguments_are_named(kwargs, name):
+    args = {"total_roll": np.radians(600.0), "theta_now": 0.1, "stroke": STROKE, **kwargs}
+    with pytest.raises(InputError) as exc:
+        plan_roll(**args)
+    assert name in str(exc.value)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"tol_mm": 0.0}, "tol_mm"), ({"tol_deg": "x"}, "tol_deg"), ({"restarts": -1}, "restarts"),
+    ({"restarts": 1.5}, "restarts"), ({"max_iters": 0}, "max_iters"), ({"rotation_weight": -1.0}, "rotation_weight"),
+    ({"seed": -3}, "seed"), ({"T_goal": np.ones((4, 4))}, "T_goal"), ({"T_goal": [[1.0], [2.0, 3.0]]}, "T_goal"),
+    ({"solver": "nosuch"}, "nosuch"),
+])
+def test_plan_target_bad_arguments_are_named(arm, kwargs, name):
+    args = {"T_goal": arm.fk(arm.q0), **kwargs}
+    with pytest.raises((InputError, UnknownSolverError)) as exc:
+        plan_target(arm, **args)
+    assert name in str(exc.value)
+
+
+def test_plan_target_needs_an_arm():
+    with pytest.raises(InputError, match="HPNArm"):
+        plan_target("arm", np.eye(4))

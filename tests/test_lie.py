@@ -379,3 +379,69 @@ def test_quaternion_validation() -> None:
     with pytest.raises(NotARotationError):
         lie.rot_to_quat(np.diag([1.0, -1.0, 1.0]))
     assert np.all(np.isnan(lie.quat_to_rot(np.full(4, np.nan))))  # a diverged state still reads back
+
+
+# ----------------------------------------------------------------------------- bad input, typed
+@pytest.mark.parametrize("w", [[1e200, 0.0, 0.0], [1e300, -1e300, 1e300], [1e7, 2e7, -3e7]])
+def test_exp_so3_wraps_very_large_rotation_vectors(w):
+    w = np.array(w)
+    R = lie.exp_so3(w)
+    assert np.all(np.isfinite(R))
+    lie.as_rotation(R, tol=1e-9)
+    axis = w / np.max(np.abs(w))
+    axis /= np.linalg.norm(axis)
+    np.testing.assert_allclose(R @ axis, axis, atol=1e-12)  # the axis stays put
+
+
+def test_exp_so3_wrap_matches_the_reduced_angle_and_leaves_ordinary_angles_alone():
+    th = 2.0 * np.pi * 1e6 + 0.75  # a whole number of turns plus 0.75 rad
+    R = lie.exp_so3([0.0, 0.0, th])
+    np.testing.assert_allclose(R, lie.rot_z(np.mod(th, 2.0 * np.pi)), atol=1e-9)
+    w = np.array([0.3, -2.0, 5.0])  # below the wrap threshold: Rodrigues on w itself, bit for bit
+    th2 = float(w @ w)
+    K = lie.hat(w)
+    expected = np.eye(3) + np.sin(np.sqrt(th2)) / np.sqrt(th2) * K + (1.0 - np.cos(np.sqrt(th2))) / th2 * (K @ K)
+    assert np.array_equal(lie.exp_so3(w), expected)
+
+
+def test_an_unrepresentable_angle_is_an_input_error():
+    with pytest.raises(InputError, match="overflows"):
+        lie.exp_so3([1.7e308, 1.7e308, 1.7e308])
+    with pytest.raises(InputError, match="overflows"):
+        lie.left_jacobian_so3([1e300, 0.0, 0.0])
+
+
+RAGGED = [[1.0, 2.0], [3.0]]
+
+
+@pytest.mark.parametrize("fn, bad, name", [
+    (lie.hat, "abc", "w"), (lie.hat, RAGGED, "w"), (lie.vee, RAGGED, "W"), (lie.vee, np.full((3, 3), np.nan), "W"),
+    (lie.vee, np.eye(4), "W"), (lie.exp_so3, [None, 1, 2], "w"), (lie.log_so3, RAGGED, "R"),
+    (lie.inverse, RAGGED, "T"), (lie.inverse, np.ones((4, 4)), "T"), (lie.inverse, np.eye(3), "T"),
+    (lie.transform, np.ones((3, 3)), "R"), (lie.transform, "R", "R"), (lie.wrap_angle, "x", "a"),
+    (lie.wrap_angle, np.nan, "a"), (lie.wrap_angle, [1.0, 2.0], "a"), (lie.wrap_angle, True, "a"),
+    (lie.rot_x, np.inf, "a"), (lie.rot_y, "1", "a"), (lie.rot_z, [1.0, 2.0], "a"),
+    (lie.quat_to_rot, RAGGED, "q"), (lambda a: lie.quat_multiply(a, [1.0, 0.0, 0.0, 0.0]), RAGGED, "a"), (lie.rot_to_quat, "R", "R"),
+    (lie.pose_from_user, {"x": 1}, "user pose"), (lie.pose_to_user, RAGGED, "T"), (lie.error_norms, "e", "pose error"),
+])
+def test_bad_input_is_a_typed_error_naming_the_argument(fn, bad, name):
+    with pytest.raises(InputError) as exc:
+        fn(bad)
+    assert str(exc.value).startswith(name)
+
+
+def test_inverse_rejects_a_non_rotation_block_and_inverts_a_transform():
+    T = lie.transform(lie.exp_so3([0.1, -0.2, 0.3]), [1.0, 2.0, 3.0])
+    np.testing.assert_allclose(lie.inverse(T) @ T, np.eye(4), atol=1e-15)
+    S = T.copy()
+    S[:3, :3] *= 2.0
+    with pytest.raises(NotARotationError, match=r"T\[:3, :3\]"):
+        lie.inverse(S)
+
+
+def test_unwrap_to_names_its_arguments():
+    with pytest.raises(InputError, match="angle"):
+        lie.unwrap_to(np.nan, 0.0)
+    with pytest.raises(InputError, match="reference"):
+        lie.unwrap_to(0.0, "zero")
+    assert lie.unwrap_to(0.1, 2.0 * np.pi) == pytest.approx(2.0 * np.pi + 0.1)

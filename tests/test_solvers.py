@@ -301,3 +301,95 @@ def test_nan_in_nlp_data_raises_input_error() -> None:
         nlp.solve(x0=[0.0, 0.0, 0.0], p=P_FIRST, **NLP_BOUNDS)
     with pytest.raises(InputError, match="parameters"):
         nlp.solve(x0=[0.0, 0.0], p=[1.0], **NLP_BOUNDS)
+
+
+# ----------------------------------------------------------------------------- bad input, typed
+NON_CONVEX = [np.diag([1.0, -1.0]), np.array([[1.0, 2.0], [0.0, 1.0]]), np.array([[0.0, 1.0], [1.0, 0.0]])]
+
+
+@pytest.mark.parametrize("P", NON_CONVEX, ids=["indefinite", "asymmetric", "saddle"])
+def test_a_non_convex_problem_is_rejected_by_every_backend(P):
+    box = dict(lb=-np.ones(2), ub=np.ones(2))
+    with pytest.raises(InputError, match="not convex"):
+        QPProblem(P, np.zeros(2), **box)
+    trusted = QPProblem.unchecked(P, np.zeros(2), lb=box["lb"], ub=box["ub"])
+    for solver in QP_SOLVERS:  # proxqp reported x = 0 as solved
+        with pytest.raises(InputError, match="not convex"):
+            solve_qp(trusted, solver)
+    with pytest.raises(InputError, match="not convex"):
+        WarmOSQP(trusted)
+    warm = WarmOSQP(QPProblem(np.eye(2), np.zeros(2), **box))
+    with pytest.raises(InputError, match="not convex"):
+        warm.solve(trusted)
+
+
+def test_semidefinite_and_rounded_hessians_are_convex():
+    J = np.random.default_rng(0).normal(size=(3, 5))
+    H = J.T @ J  # rank 3: eigenvalues ~ ±1e-16 where 0
+    assert solve_qp(QPProblem(H, np.ones(5), lb=-np.ones(5), ub=np.ones(5))).found
+
+
+@pytest.mark.parametrize("field, value", [
+    ("P", [[1.0, 0.0], [0.0]]), ("P", "identity"), ("q", ["a", "b"]), ("q", None), ("G", [[1, 2], [3]]),
+    ("h", "x"), ("A", {"a": 1}), ("lb", [object(), 1.0]), ("ub", [[1.0], [2.0, 3.0]]),
+])
+def test_non_numeric_or_ragged_input_is_an_input_error(field, value):
+    kw = dict(P=np.eye(2), q=np.zeros(2), G=np.ones((1, 2)), h=np.ones(1), A=np.ones((1, 2)), b=np.zeros(1),
+              lb=-np.ones(2), ub=np.ones(2))
+    kw[field] = value
+    with pytest.raises(InputError, match=f"QP {field}"):
+        QPProblem(**kw)
+
+
+def test_solve_qp_checks_its_own_arguments():
+    good = QPProblem(np.eye(2), np.zeros(2), lb=-np.ones(2), ub=np.ones(2))
+    with pytest.raises(InputError, match="QPProblem"):
+        solve_qp({"P": np.eye(2)})
+    for tol in (-1.0, 0.0, np.nan, "1e-6"):
+        with pytest.raises(InputError, match="feas_tol"):
+            solve_qp(good, feas_tol=tol)
+    with pytest.raises(InputError, match="initvals"):
+        solve_qp(good, "osqp", initvals=[0.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="initvals"):
+        solve_qp(good, "osqp", initvals=["a", "b"])
+
+
+def test_warm_osqp_set_up_and_size_errors_are_typed_with_the_cause():
+    good = QPProblem(np.eye(2), np.zeros(2), lb=-np.ones(2), ub=np.ones(2))
+    with pytest.raises(InputError, match="set-up") as exc:
+        WarmOSQP(good, no_such_setting=1)
+    assert exc.value.__cause__ is not None
+    with pytest.raises(InputError, match="QPProblem"):
+        WarmOSQP("P")
+    warm = WarmOSQP(good)
+    with pytest.raises(InputError, match="3 variables"):
+        warm.solve(QPProblem(np.eye(3), np.zeros(3), lb=-np.ones(3), ub=np.ones(3)))
+    with pytest.raises(InputError, match="constraint blocks"):
+        warm.solve(QPProblem(np.eye(2), np.zeros(2)))
+    infeasible = QPProblem(np.eye(2), np.zeros(2), A=np.ones((2, 2)), b=[0.0, 1.0])
+    with pytest.raises(NoSolutionFound, match="infeasible"):
+        WarmOSQP(infeasible).solve(infeasible)
+    assert warm.solve(good).found  # still usable after the rejected calls
+
+
+def test_nlp_set_up_option_size_and_infeasibility_errors_are_typed():
+    x = ca.SX.sym("x", 2)
+    with pytest.raises(InputError, match="Unknown option: nosuch") as exc:
+        NLPSolver(x, ca.sumsqr(x), options={"nosuch": 1})
+    assert isinstance(exc.value.__cause__, RuntimeError)
+    with pytest.raises(InputError, match="SX/MX"):
+        NLPSolver(np.zeros(2), 0.0)
+    with pytest.raises(InputError, match="options must be a dict"):
+        NLPSolver(x, ca.sumsqr(x), options=[("a", 1)])
+    nlp = NLPSolver(x, ca.sumsqr(x - 1.0), x[0] + x[1])
+    with pytest.raises(InputError, match="lower bound on x"):
+        nlp.solve([0.0, 0.0], lbx=[0.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="x0 must be numeric"):
+        nlp.solve(["a", "b"])
+    with pytest.raises(InputError, match="inconsistent"):
+        nlp.solve([0.0, 0.0], lbx=1.0, ubx=0.0)
+    with pytest.raises(InputError, match="upper bound on g"):
+        nlp.solve([0.0, 0.0], ubg=np.nan)
+    with pytest.raises(NoSolutionFound):  # x = 0 but x0 + x1 >= 1
+        nlp.solve([0.0, 0.0], lbx=0.0, ubx=0.0, lbg=1.0, ubg=2.0)
+    assert nlp.solve([0.0, 0.0], lbg=-np.inf, ubg=np.inf).x == pytest.approx([1.0, 1.0], abs=1e-6)

@@ -44,15 +44,26 @@ def _float_array(x: Any, name: str) -> np.ndarray:
         raise InputError(f"QP {name} must be a numeric array, got {type(x).__name__}: {exc}") from exc
 
 
-def check_convex(P: np.ndarray, name: str = "P") -> None:
-    """Raise InputError unless ``P`` is symmetric positive semidefinite within :data:`CONVEX_TOL`
-    (relative to its largest entry): every backend assumes a convex QP, and some (ProxQP, OSQP's
-    warm workspace) otherwise report a stationary point as the minimiser."""
+def check_symmetric(P: np.ndarray, name: str = "P") -> float:
+    """Raise InputError unless ``P`` is symmetric within :data:`CONVEX_TOL` (relative to its largest
+    entry: solvers read one triangle only); the largest entry otherwise."""
     scale = float(np.max(np.abs(P), initial=0.0))
     asym = float(np.max(np.abs(P - P.T), initial=0.0))
     if asym > CONVEX_TOL * scale:
         raise InputError(f"QP {name} is not symmetric (max |P - Pᵀ| = {asym:.3g}): the problem is not convex")
-    if P.size:
+    return scale
+
+
+def check_convex(P: np.ndarray, name: str = "P") -> None:
+    """Raise InputError unless ``P`` is symmetric positive semidefinite within :data:`CONVEX_TOL`
+    (relative to its largest entry): every backend assumes a convex QP, and some (ProxQP, OSQP's
+    warm workspace) otherwise report a stationary point as the minimiser."""
+    scale = check_symmetric(P, name)
+    if not P.size:
+        return
+    try:  # P + δI positive definite ⇔ λ_min(P) > −δ; a Cholesky factorisation is the cheap test
+        np.linalg.cholesky(P + (CONVEX_TOL * scale + 1e-300) * np.eye(P.shape[0]))
+    except np.linalg.LinAlgError:
         lam = float(np.linalg.eigvalsh(0.5 * (P + P.T))[0])
         if lam < -CONVEX_TOL * scale:
             raise InputError(f"QP {name} is not positive semidefinite (smallest eigenvalue {lam:.3g}): "
@@ -214,9 +225,9 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
     """
     _check_call(problem, feas_tol)
     check_solver(solver)
+    check_convex(problem.P)  # DAQP too returns a point for a slightly indefinite P
     if solver == "daqp" and not options and initvals is None:
         return _solve_daqp(problem, feas_tol)
-    check_convex(problem.P)
     opts = dict(_SOLVER_DEFAULTS.get(solver, {}))
     opts.update(options)
     cond = condition(problem)
@@ -286,7 +297,6 @@ def _solve_daqp(problem: QPProblem, feas_tol: float) -> QPSolution:
     dt = time.perf_counter() - t0
     x = np.asarray(x, dtype=float)
     if flag < 1 or not np.all(np.isfinite(x)):
-        check_convex(problem.P)  # only after a failure: a trusted (unchecked) problem's valid path stays as fast
         raise NoSolutionFound(problem, None, f"daqp exit flag {flag}", "daqp")
     return _checked(problem, x, "daqp", dt, feas_tol, {"info": info})
 
