@@ -27,8 +27,8 @@ def as_array(x: Any, name: str) -> np.ndarray:
     """``x`` as a float array; InputError naming ``name`` for non-numeric (text included) or ragged input."""
     try:
         arr = np.asarray(x)
-        if arr.dtype.kind in "USV":  # numpy would read "1.5" as a number
-            raise TypeError(f"text or bytes ({arr.dtype}) where numbers belong")
+        if arr.dtype.kind in "USVc":  # numpy would read "1.5" as a number and drop an imaginary part
+            raise TypeError(f"{arr.dtype} values where real numbers belong")
         return arr.astype(float, copy=False)
     except (ValueError, TypeError) as exc:
         raise InputError(f"{name} must be numeric, got {type(x).__name__}: {exc}") from exc
@@ -219,7 +219,20 @@ def pose_error_unchecked(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 def error_norms(e: Any) -> tuple[float, float]:
     """(position error [mm], orientation error [deg]) of a pose error 6-vector."""
     e = as_vector(e, 6, "pose error")
-    return float(np.linalg.norm(e[:3]) * 1e3), float(np.degrees(np.linalg.norm(e[3:])))
+    mm, deg = float(_norm(e[:3]) * 1e3), float(np.degrees(_norm(e[3:])))
+    if not (np.isfinite(mm) and np.isfinite(deg)):
+        raise InputError(f"pose error {e} is too large for its norms in mm and deg to be represented")
+    return mm, deg
+
+
+def _norm(v: np.ndarray) -> float:
+    """‖v‖, scaled by max |v_i| only where the plain sum of squares overflows (same bits otherwise)."""
+    with np.errstate(over="ignore"):
+        n = float(np.linalg.norm(v))
+    if np.isinf(n):
+        m = float(np.max(np.abs(v)))
+        n = m * float(np.linalg.norm(v / m))
+    return n
 
 
 def rot_x(a: float) -> np.ndarray:

@@ -78,7 +78,7 @@ def plan_target(arm: HPNArm, T_goal: np.ndarray, q_start: np.ndarray | None = No
     jac = JacobianSource(arm)
     settings = IterativeSettings(1.0, tol_mm * 1e-3 * 0.1, np.radians(tol_deg) * 0.1, max_iters, 1e-6)
     rng = np.random.default_rng(seed)
-    starts = [arm.check_q(q_start) if q_start is not None else arm.q0.copy()]
+    starts = [arm.check_q(lie.as_array(q_start, "q_start"), "q_start") if q_start is not None else arm.q0.copy()]
     for _ in range(restarts):
         q = arm.q0.copy()
         lo = np.where(np.isfinite(limits.lb), limits.lb, -1.0)

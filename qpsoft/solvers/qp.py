@@ -39,7 +39,10 @@ def _float_array(x: Any, name: str) -> np.ndarray:
     if sp.issparse(x):
         x = x.toarray()
     try:
-        return np.asarray(x, dtype=float)
+        arr = np.asarray(x)
+        if arr.dtype.kind in "USVc":  # numpy would read "1.5" as a number and drop an imaginary part
+            raise TypeError(f"{arr.dtype} values where real numbers belong")
+        return arr.astype(float, copy=False)
     except (ValueError, TypeError) as exc:
         raise InputError(f"QP {name} must be a numeric array, got {type(x).__name__}: {exc}") from exc
 
