@@ -30,8 +30,10 @@ def main(argv: list[str] | None = None) -> int:
     env = {**os.environ, "QPSOFT_FUZZ_EXAMPLES": str(args.examples)}
     cmd = [sys.executable, "-m", "pytest", str(ROOT / "tests" / "test_fuzz.py"), "-q", "-s", "-p", "no:cacheprovider"]
     run = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
-    counts = [line for line in run.stdout.splitlines() if line.startswith("fuzz counts:")]
-    print(run.stdout.strip().splitlines()[-1] if run.stdout.strip() else run.stderr.strip())
+    lines = run.stdout.splitlines()
+    counts = [line for line in lines if line.startswith("fuzz counts:")]
+    outcome = [line for line in lines if " passed" in line or " failed" in line]
+    print(outcome[-1].strip("= ") if outcome else run.stderr.strip())
     print(f"{args.examples} examples per check; " + (counts[-1] if counts else "no counts printed"))
     return run.returncode
 

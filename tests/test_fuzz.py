@@ -221,8 +221,8 @@ def qp_inputs(draw: st.DrawFn) -> dict[str, Any]:
     if draw(st.booleans()):
         kw["G"] = draw(st.one_of(st.lists(st.lists(st.floats(-2, 2), min_size=2, max_size=2), min_size=1, max_size=3),
                                  garbage((1, n))))
-        kw["h"] = draw(st.one_of(st.lists(st.floats(-2, 2), min_size=len(np.atleast_1d(kw["G"])) if
-                                          isinstance(kw["G"], list) else 1, max_size=3), garbage((1,))))
+        rows = len(kw["G"]) if isinstance(kw["G"], list) else 1
+        kw["h"] = draw(st.one_of(st.lists(st.floats(-2, 2), min_size=rows, max_size=max(rows, 3)), garbage((1,))))
     if draw(st.booleans()):
         kw["lb"] = draw(st.one_of(st.just([-1.0, -1.0]), garbage((n,))))
         kw["ub"] = draw(st.one_of(st.just([1.0, 1.0]), garbage((n,))))
