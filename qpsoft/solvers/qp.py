@@ -8,7 +8,8 @@ Problem (all arrays SI, dense or scipy sparse)::
 machine on the conditioned problem of :mod:`qpsoft.solvers.conditioning`, polishing its answer to
 the exact minimiser, so that every solver returns the same vertex. :class:`WarmOSQP` keeps one OSQP
 workspace alive across control cycles (fixed sparsity; only vectors and matrix values change),
-warm-started from the previous primal/dual solution.
+warm-started from the previous primal/dual solution. P must be symmetric positive semidefinite:
+every solve checks it (some back-ends report a stationary point of a non-convex QP as solved).
 """
 
 from __future__ import annotations
@@ -222,6 +223,9 @@ def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | No
     found (:mod:`qpsoft.solvers.conditioning`), so all return the same vertex to ~1e-9.
 
     Raises:
+        InputError: ``problem`` is not a :class:`QPProblem`, its P is not symmetric positive
+            semidefinite (checked for every solver, DAQP included), or ``feas_tol`` / ``initvals``
+            are not finite numbers of the right size.
         UnknownSolverError: the solver is not installed (the message lists those that are).
         NoSolutionFound: the solver returned no solution, or one violating the constraints by more
             than ``feas_tol``; ``.result`` carries the solver's best effort (may be ``None``).
