@@ -131,8 +131,17 @@ def check_fields(obj: Any, bounds: dict[str, Bound]) -> None:
         checked_field(name, getattr(obj, name), bound)
 
 
-def _first_duplicate(node: yaml.Node, prefix: str) -> tuple[str, int] | None:
-    """The dotted key and line of the first repeated mapping key under ``node`` (PyYAML keeps the last)."""
+def _first_duplicate(node: yaml.Node, prefix: str, seen_nodes: set[int] | None = None) -> tuple[str, int] | None:
+    """The dotted key and line of the first repeated mapping key under ``node`` (PyYAML keeps the last).
+
+    Raises:
+        yaml.YAMLError: a node is reached twice (an alias ``*a`` of an anchor ``&a``): model files are
+            plain trees, and a recursive alias would never end.
+    """
+    seen_nodes = set() if seen_nodes is None else seen_nodes
+    if id(node) in seen_nodes:
+        raise yaml.YAMLError(f"'{prefix or '<root>'}' reuses an anchored node (&/*): not allowed in model files")
+    seen_nodes.add(id(node))
     children: list[tuple[str, yaml.Node]] = []
     if isinstance(node, yaml.MappingNode):
         seen: set[str] = set()
@@ -146,7 +155,7 @@ def _first_duplicate(node: yaml.Node, prefix: str) -> tuple[str, int] | None:
     elif isinstance(node, yaml.SequenceNode):
         children = [(f"{prefix}[{i}]", v) for i, v in enumerate(node.value)]
     for dotted, child in children:
-        found = _first_duplicate(child, dotted)
+        found = _first_duplicate(child, dotted, seen_nodes)
         if found:
             return found
     return None

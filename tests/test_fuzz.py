@@ -265,13 +265,10 @@ def test_arm_kinematics_and_actuation_numeric(arm: HPNArm, q: Any, p: Any) -> No
     judge(lambda: arm.pressures_to_inputs(p), finite(12))
 
 
-@pytest.mark.xfail(strict=False, reason="HPNArm.check_q and hpn_actuation.pressures_to_inputs convert with "
-                   "np.asarray(dtype=float): ragged or text input raises a raw ValueError (qpsoft/robots, "
-                   "outside this change)")
 @pytest.mark.parametrize("x", NON_NUMERIC, ids=repr)
 def test_arm_kinematics_and_actuation_non_numeric(arm: HPNArm, x: Any) -> None:
-    judge(lambda: arm.fk(x), finite(4, 4), known=True)
-    judge(lambda: arm.pressures_to_inputs(x), finite(12), known=True)
+    judge(lambda: arm.fk(x), finite(4, 4))
+    judge(lambda: arm.pressures_to_inputs(x), finite(12))
 
 
 # ----------------------------------------------------------------------------- planning
@@ -317,12 +314,10 @@ def test_plant_command_numeric(plant: Any, arm_p: Any, pra_p: Any) -> None:
     judge(lambda: plant.command(arm_p, pra_p))  # in range (within 1 Pa, clipped) or InputError
 
 
-@pytest.mark.xfail(strict=False, reason="plant.command: ragged or text input raises a raw ValueError in "
-                   "qpsoft.interface.check_pressures (sim / plant-interface area, issue 11 deliverable 3/4)")
 @pytest.mark.parametrize("x", NON_NUMERIC, ids=repr)
 def test_plant_command_non_numeric(plant: Any, x: Any) -> None:
-    judge(lambda: plant.command(x, [2e5, 2e5]), known=True)
-    judge(lambda: plant.command(np.full(16, 2e5), x), known=True)
+    judge(lambda: plant.command(x, [2e5, 2e5]))
+    judge(lambda: plant.command(np.full(16, 2e5), x))
 
 
 @pytest.fixture(scope="module")
@@ -341,13 +336,11 @@ def test_plant_advance_short_or_bad_durations(nominal_plant: Any, d: Any) -> Non
     assert np.isfinite(nominal_plant.t) and nominal_plant.t >= t
 
 
-@pytest.mark.xfail(strict=False, reason="HPNPlant.advance(1e6) runs for hours (sim area: 'advance() rejects or "
-                   "chunks absurd durations', issue 11 deliverable 5)")
 def test_plant_advance_absurd_durations() -> None:
     from qpsoft.sim.hpn_plant import make_plant
 
     plant = make_plant("default", seed=0)  # its own: an interrupted advance leaves it inconsistent
-    judge(lambda: plant.advance(1e6), known=True, hang_s=ABSURD_HANG_S)  # a hang ends as a failure
+    judge(lambda: plant.advance(1e6), hang_s=ABSURD_HANG_S)  # a hang ends as a failure
 
 
 # ----------------------------------------------------------------------------- the controller

@@ -172,7 +172,10 @@ class HPNArm:
     # ------------------------------------------------------------------ validation
     def check_q(self, q: Any, name: str = "q") -> np.ndarray:
         """Validate a configuration: shape (21,), finite."""
-        arr = np.asarray(q, dtype=float)
+        try:
+            arr = np.asarray(q, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{name} must be numbers, got {type(q).__name__}: {exc}") from exc
         if arr.shape != (NQ,):
             raise InputError(f"{name} must have shape ({NQ},) ordered [θ_rot, q¹..q⁴], got {arr.shape}")
         # NaN/inf propagate into the sum; one scalar test is ~1 µs cheaper than np.all(np.isfinite(·))

@@ -73,7 +73,10 @@ def check_inputs(P: Any) -> np.ndarray:
 def pressures_to_inputs(p: Any) -> np.ndarray:
     """Chamber pressures (16,) [Pa], segment-major, azimuths [0, 90, 180, 270]°
     → equivalent inputs P (12,) = [Px, Py, Pz]×4 [Pa]."""
-    p = np.asarray(p, dtype=float)
+    try:
+        p = np.asarray(p, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"arm pressures must be numbers [Pa], got {type(p).__name__}: {exc}") from exc
     if p.shape != (4 * N_SEG,):
         raise InputError(f"arm pressures must have shape ({4 * N_SEG},), got {p.shape}")
     if not np.all(np.isfinite(p)):
