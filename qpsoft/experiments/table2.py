@@ -14,6 +14,8 @@ time series), ``table2.json`` and ``table2.md`` (our table beside the paper's), 
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from typing import Any, ClassVar
@@ -70,7 +72,8 @@ class Table2Config(SoftArmProtocol):
         super().__post_init__()
         for p in self.presets:
             get_preset(p)
-        if self.n_targets < 1 or self.regulation_s < 5.0 or self.return_s < 0.0:
+        # written so that NaN fails too (every comparison with NaN is False)
+        if not (self.n_targets >= 1 and 5.0 <= self.regulation_s < math.inf and 0.0 <= self.return_s < math.inf):
             raise InputError(f"n_targets >= 1, regulation_s >= 5 s (the steady-state window) and return_s >= 0 s "
                              f"are required, got {self.n_targets}, {self.regulation_s}, {self.return_s}")
 
