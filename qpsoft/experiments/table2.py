@@ -15,7 +15,6 @@ time series), ``table2.json`` and ``table2.md`` (our table beside the paper's), 
 from __future__ import annotations
 
 import math
-
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from typing import Any, ClassVar
