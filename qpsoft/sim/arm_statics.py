@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -69,11 +70,30 @@ def follower_wrench_stiffness(J_world: np.ndarray, T_tool: np.ndarray, wrench_lo
     """
     R, p = T_tool[:3, :3], T_tool[:3, 3]
     f = R @ wrench_local[:3]
-    m = R @ wrench_local[3:] + np.cross(p, f)
+    m = R @ wrench_local[3:] + _cross(p, f)
     V, W = J_world[:3], J_world[3:]
-    A = V.T @ np.cross(f, W.T).T  # A_ij = v_i · (f × ω_j)
-    M = A - A.T + W.T @ np.cross(m, W.T).T  # λᵀ [ξ_j, ξ_i]
-    return -np.triu(M, 1)
+    Wt = W.T
+    A = V.T @ _cross(f, Wt).T  # A_ij = v_i · (f × ω_j)
+    M = A - A.T + Wt @ _cross(m, Wt).T  # λᵀ [ξ_j, ξ_i]
+    return -np.where(_strict_upper(M.shape[0]), M, 0.0)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for a (3,) vector and (…, 3) rows, the same products and differences as ``np.cross``
+    without its axis handling (this runs in every Newton step of the follower-load Hessian)."""
+    out = np.empty(b.shape)
+    a0, a1, a2 = a[0], a[1], a[2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
+@lru_cache(maxsize=8)
+def _strict_upper(n: int) -> np.ndarray:
+    """Mask of the entries above the diagonal of an (n, n) matrix (``np.triu(·, 1)``)."""
+    return np.triu(np.ones((n, n), dtype=bool), 1)
 
 
 # ----------------------------------------------------------------------------- equilibrium
@@ -276,6 +296,9 @@ def _newton_step(H: np.ndarray, F: np.ndarray, c: np.ndarray, J: np.ndarray) -> 
     """(Δx, Δλ) of the locked-end KKT system [[H, −J_xᵀ], [J_x, 0]] [Δx; Δλ] = −[F; c]."""
     n = H.shape[0]
     Jx = J[:, 1:]
-    KKT = np.block([[H, -Jx.T], [Jx, np.zeros((6, 6))]])
+    KKT = np.zeros((n + 6, n + 6))
+    KKT[:n, :n] = H
+    KKT[:n, n:] = -Jx.T
+    KKT[n:, :n] = Jx
     step = np.linalg.solve(KKT, -np.concatenate([F, c]))
     return step[:n], step[n:]

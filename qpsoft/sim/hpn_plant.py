@@ -30,6 +30,7 @@ for tests. :func:`make_plant` builds either from the parameters of :mod:`.hpn_pa
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -212,9 +213,19 @@ class HPNPlant:
     # ------------------------------------------------------------------ internals
     def _solve_arm(self) -> None:
         st = self.statics
-        P = self.model_arm.pressures_to_inputs(self.valves.output[:16])
-        x_rest, k = st.rest_and_stiffness(P)
+        p_arm = self.valves.output[:16]
         theta = self.pra.theta
+        inputs = self._equilibrium_inputs(p_arm, theta)
+        if self._eq is not None and inputs == self._eq_inputs:
+            # the same inputs bit for bit: Newton warm-started at the last solution stops before its
+            # first step, so the solve's result is the last one with zero iterations
+            eq = self._eq
+            self._eq = replace(eq, x=eq.x.copy(), lam=eq.lam.copy(), iterations=0)
+            self.newton_log.append(0)
+            return
+        self._eq_inputs = inputs
+        P = self.model_arm.pressures_to_inputs(p_arm)
+        x_rest, k = st.rest_and_stiffness(P)
         x0 = None if self._eq is None else self._eq.x
         lam0 = None if self._eq is None else self._eq.lam
         eq = st.solve(theta, x_rest, k, x0, self.wrench_local, self.T_lock, lam0)
@@ -230,6 +241,14 @@ class HPNPlant:
         self._eq = eq
         self._tau0, self._theta0 = eq.tau_load, theta
         self._inertia = self.params.pra.rotor_inertia + inertia
+
+    def _equilibrium_inputs(self, p_arm: np.ndarray, theta: float) -> tuple:
+        """Everything the arm equilibrium depends on, as exact bits (float.hex keeps −0.0 apart)."""
+        st = self.statics
+        wrench = None if self.wrench_local is None else self.wrench_local.tobytes()
+        lock = None if self.T_lock is None else self.T_lock.tobytes()
+        return (p_arm.tobytes(), float(theta).hex(), float(st.payload).hex(), st.has_gravity,
+                st.model.gravity.linear.tobytes(), wrench, lock)
 
     def _capture(self, available_now: bool = False) -> None:
         T, _ = self.statics.poses(self.pra.theta, self._eq.x)

@@ -35,8 +35,14 @@ def valve_step(p: np.ndarray, p_cmd: np.ndarray, dt: float, tau: float, rate: np
     """
     gain = 1.0 if tau <= 0.0 else -math.expm1(-dt / tau)
     limit = rate * dt
-    step = np.minimum(np.maximum(gain * (p_cmd - p), -limit), limit)  # (np.clip is slower here)
-    return np.minimum(np.maximum(p + step, lo), hi)
+    # one buffer for every intermediate: this runs at the integration rate (np.clip is slower here)
+    out = np.subtract(p_cmd, p)
+    np.multiply(gain, out, out=out)
+    np.maximum(out, -limit, out=out)
+    np.minimum(out, limit, out=out)
+    np.add(p, out, out=out)
+    np.maximum(out, lo, out=out)
+    return np.minimum(out, hi, out=out)
 
 
 class ValveBank:
