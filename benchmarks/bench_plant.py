@@ -2,15 +2,27 @@
 
 Prints wall time, real-time factor and Newton iterations per arm-equilibrium solve for the default
 plant (valves + PRA at the integration rate, arm equilibrium at the 60 Hz frame rate) in its free,
-payload and locked-end modes, and for the nominal plant. Target (issue 3): 30 s in ≤ 2 s wall.
+payload and locked-end modes, and for the nominal plant. Target (issue 13): the default plant at
+≥ 200× real time free and ≥ 50× locked.
 
-    python benchmarks/bench_plant.py [--seconds 30] [--seed 0]
+    python benchmarks/bench_plant.py [--seconds 30] [--seed 0] [--out FILE] [--baseline TREE]
+
+``--out`` writes JSON with ``real_time_factor.free`` / ``.locked`` and their wall seconds;
+``--baseline TREE`` also times the free and locked rows with the ``qpsoft`` of another checkout (a
+``git worktree`` of the old commit) in a child process of the same run, so both figures come from one
+machine at one time, and adds ``baseline`` and ``speedup`` to the JSON.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -49,18 +61,65 @@ def run(seconds: float, seed: int, kind: str, mode: str) -> dict[str, float]:
             "it_mean": its.mean() if its.size else float("nan"), "it_max": its.max() if its.size else float("nan")}
 
 
+ROWS = [("default", "free"), ("default", "payload 0.5 kg"), ("default", "locked end"), ("nominal", "free")]
+KEY_ROWS = {"free": ("default", "free"), "locked": ("default", "locked end")}  # the issue's two figures
+
+
+def summary(results: dict[tuple[str, str], dict[str, float]], seconds: float) -> dict:
+    """The JSON record: real-time factors and wall seconds of the free and locked default plant."""
+    rows = {key: results[row] for key, row in KEY_ROWS.items() if row in results}
+    return {"sim_seconds": seconds,
+            "real_time_factor": {key: r["rtf"] for key, r in rows.items()},
+            "wall_s": {key: r["wall"] for key, r in rows.items()},
+            "newton_iterations_per_solve": {key: r["it_mean"] for key, r in rows.items()}}
+
+
+def time_baseline(tree: str, seconds: float, seed: int) -> dict:
+    """The free and locked rows timed with the ``qpsoft`` of checkout ``tree`` (a child process)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "baseline.json"
+        env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
+        cmd = [sys.executable, __file__, "--seconds", str(seconds), "--seed", str(seed), "--out", str(out),
+               "--key-rows-only"]
+        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+        record = json.loads(out.read_text())
+    record["tree"] = str(tree)
+    return record
+
+
+def print_row(label: str, kind: str, mode: str, seconds: float, r: dict[str, float]) -> None:
+    print(f"{label:9s} {kind:8s} {mode:15s} {seconds:8.1f} {r['wall']:9.3f} {r['rtf']:7.1f} {r['solves']:7d} "
+          f"{r['it_mean']:16.2f} {r['it_max']:4.0f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, help="write the JSON record here")
+    ap.add_argument("--baseline", help="a checkout of the old code to time in the same run")
+    ap.add_argument("--key-rows-only", action="store_true", help=argparse.SUPPRESS)  # the baseline child
     args = ap.parse_args()
-    rows = [("default", "free"), ("default", "payload 0.5 kg"), ("default", "locked end"), ("nominal", "free")]
-    print(f"{'plant':8s} {'mode':15s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>7s} {'solves':>7s} "
+    baseline = time_baseline(args.baseline, args.seconds, args.seed) if args.baseline else None
+    rows = list(KEY_ROWS.values()) if args.key_rows_only else ROWS
+    print(f"{'code':9s} {'plant':8s} {'mode':15s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>7s} {'solves':>7s} "
           f"{'Newton it/solve':>16s} {'max':>4s}")
+    results = {}
     for kind, mode in rows:
-        r = run(args.seconds, args.seed, kind, mode)
-        print(f"{kind:8s} {mode:15s} {args.seconds:8.1f} {r['wall']:9.3f} {r['rtf']:7.1f} {r['solves']:7d} "
-              f"{r['it_mean']:16.2f} {r['it_max']:4.0f}")
+        results[kind, mode] = run(args.seconds, args.seed, kind, mode)
+        print_row("this", kind, mode, args.seconds, results[kind, mode])
+    record = summary(results, args.seconds)
+    if baseline is not None:
+        for key, (kind, mode) in KEY_ROWS.items():
+            b = {"wall": baseline["wall_s"][key], "rtf": baseline["real_time_factor"][key], "solves": -1,
+                 "it_mean": baseline["newton_iterations_per_solve"][key], "it_max": float("nan")}
+            print_row("baseline", kind, mode, args.seconds, b)
+        record["baseline"] = baseline
+        record["speedup"] = {key: record["real_time_factor"][key] / baseline["real_time_factor"][key]
+                             for key in KEY_ROWS}
+        print("speedup over the baseline: " + ", ".join(f"{k} {v:.2f}x" for k, v in record["speedup"].items()))
+    if args.out is not None:
+        args.out.write_text(json.dumps(record, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -60,19 +60,27 @@ class ValveBank:
         self.tau = float(tau)
         self.output = np.clip(np.asarray(p0, dtype=float), self.lo, self.hi).copy()
         self.command = self.output.copy()
+        self._fixed_dt: float | None = None
 
     def reset(self, p0: np.ndarray) -> None:
         """Settle every valve at ``p0`` [Pa] (output = command)."""
         self.output = np.clip(np.asarray(p0, dtype=float), self.lo, self.hi).copy()
         self.command = self.output.copy()
+        self._fixed_dt = None
 
     def set_command(self, p_cmd: np.ndarray) -> None:
         """New set points [Pa], clipped to the valve range."""
         self.command = np.clip(np.asarray(p_cmd, dtype=float), self.lo, self.hi)
+        self._fixed_dt = None
 
     def step(self, dt: float) -> np.ndarray:
         """Advance by dt [s]; returns the outputs [Pa]."""
-        self.output = valve_step(self.output, self.command, dt, self.tau, self.rate, self.lo, self.hi)
+        if dt == self._fixed_dt:
+            # a step of this dt left every output bit unchanged under the same command, so this one would too
+            return self.output
+        new = valve_step(self.output, self.command, dt, self.tau, self.rate, self.lo, self.hi)
+        self._fixed_dt = dt if new.tobytes() == self.output.tobytes() else None
+        self.output = new
         return self.output
 
     def settled(self, tol: float = 1.0) -> bool:
