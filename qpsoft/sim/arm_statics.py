@@ -164,6 +164,7 @@ class ArmStatics:
                 segs += [i] * 4
                 base_len += [0.0, 0.0, 0.0, h if k < m - 1 else h / 2]
         self.kind = np.array(kinds)
+        self._kind_masks = (self.kind == _P, self.kind == _RY, self.kind == _RX)
         self.seg = np.array(segs)
         self.base_len = np.array(base_len)
         is_p = self.kind == _P
@@ -192,8 +193,9 @@ class ArmStatics:
         """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) from the equivalent inputs (12,)."""
         tx, ty, elong, scale = segment_rest_state(P.reshape(self.n_seg, 3), self.hpn, self.arm)
         s = self.seg
-        x_rest = np.where(self.kind == _P, self.base_len * (1.0 + elong[s]), 0.0)
-        x_rest += np.where(self.kind == _RY, ty[s] / self.m, 0.0) + np.where(self.kind == _RX, tx[s] / self.m, 0.0)
+        is_p, is_ry, is_rx = self._kind_masks
+        x_rest = np.where(is_p, self.base_len * (1.0 + elong[s]), 0.0)
+        x_rest += np.where(is_ry, ty[s] / self.m, 0.0) + np.where(is_rx, tx[s] / self.m, 0.0)
         return x_rest, self.k_ref * scale[s]
 
     def full_q(self, theta: float, x: np.ndarray) -> np.ndarray:
@@ -269,14 +271,21 @@ class ArmStatics:
         return Equilibrium(x=x, residual=res_f, iterations=it, lam=lam, tau_load=tau)
 
     def _hessian(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None) -> np.ndarray:
-        """∂(∇U)/∂x at q: K + ∂g/∂x, minus the stiffness of the follower wrench [f; τ] (LOCAL) if any."""
+        """∂(∇U)/∂x at q: K + ∂g/∂x, minus the stiffness of the follower wrench [f; τ] (LOCAL) if any.
+
+        With a follower wrench, ``self.data`` must hold ``computeJointJacobians`` at this q (the last
+        residual evaluation left it there): its Jacobian and tool pose are read before the gravity
+        derivatives overwrite them, instead of computing them a second time.
+        """
+        D = None
+        if follower is not None:
+            Jw = pin.getJointJacobian(self.model, self.data, self.tool, pin.ReferenceFrame.WORLD)
+            D = follower_wrench_stiffness(Jw, self.data.oMi[self.tool].homogeneous, follower)[1:, 1:]
         H = np.diag(k)
         if self.has_gravity:
             H += pin.computeGeneralizedGravityDerivatives(self.model, self.data, q)[1:, 1:]
-        if follower is not None:
-            pin.computeJointJacobians(self.model, self.data, q)
-            Jw = pin.getJointJacobian(self.model, self.data, self.tool, pin.ReferenceFrame.WORLD)
-            H -= follower_wrench_stiffness(Jw, self.data.oMi[self.tool].homogeneous, follower)[1:, 1:]
+        if D is not None:
+            H -= D
         return H
 
     # ------------------------------------------------------------------ kinematics
@@ -286,6 +295,11 @@ class ArmStatics:
         oMi = self.data.oMi
         segs = np.stack([oMi[1].homogeneous] + [oMi[j].homogeneous for j in self.segment_ends])
         return oMi[self.tool].homogeneous.copy(), segs
+
+    def tool_pose(self, theta: float, x: np.ndarray) -> np.ndarray:
+        """T_world_ee (4, 4) at q = [θ, x], the first of :meth:`poses` without the segment frames."""
+        pin.forwardKinematics(self.model, self.data, self.full_q(theta, x))
+        return self.data.oMi[self.tool].homogeneous.copy()
 
     def axis_inertia(self, theta: float, x: np.ndarray) -> float:
         """Arm inertia about the PRA axis at its current shape, M₀₀ from the CRBA [kg·m²]."""

@@ -145,7 +145,7 @@ class HPNPlant:
         works against the arm's torsional stiffness (blocked-output torque tests, Fig. 10).
         """
         if locked:
-            self.T_lock = self.statics.poses(self.pra.theta, self._eq.x)[0]
+            self.T_lock = self.statics.tool_pose(self.pra.theta, self._eq.x)
         else:
             self.T_lock = None
         self._solve_arm()
@@ -251,7 +251,7 @@ class HPNPlant:
                 st.model.gravity.linear.tobytes(), wrench, lock)
 
     def _capture(self, available_now: bool = False) -> None:
-        T, _ = self.statics.poses(self.pra.theta, self._eq.x)
+        T = self.statics.tool_pose(self.pra.theta, self._eq.x)
         self.mocap.capture(self._k * self.dt, T, self.pra.theta, available_now)
 
     def __repr__(self) -> str:
