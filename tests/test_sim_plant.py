@@ -288,3 +288,20 @@ def test_advance_in_steps_matches_one_advance() -> None:
         b.advance(0.1)
     assert a.t == pytest.approx(b.t) and a._k == b._k
     np.testing.assert_array_equal(a.truth().T_world_ee, b.truth().T_world_ee)
+
+
+def test_skipped_re_solve_equals_a_fresh_solve() -> None:
+    """A frame whose equilibrium inputs are bitwise the last ones reuses the last solution: it must be
+    exactly what a warm-started solve gives (zero Newton steps, the same bits)."""
+    p = make_plant("default", seed=0)
+    p.command(np.full(16, 1.2 * BAR), BIAS)
+    p.advance(3.0)  # long enough for the valves to reach their fixed point and the rotor to stop
+    before = p.truth()
+    p.advance(0.1)
+    assert p.newton_log[-1] == 0
+    st, eq = p.statics, p._eq
+    x_rest, k = st.rest_and_stiffness(p.model_arm.pressures_to_inputs(p.valves.output[:16]))
+    fresh = st.solve(p.pra.theta, x_rest, k, eq.x, None, None, eq.lam)
+    assert fresh.iterations == 0 and fresh.residual == eq.residual and fresh.tau_load == eq.tau_load
+    assert np.array_equal(fresh.x, eq.x) and np.array_equal(fresh.lam, eq.lam)
+    assert np.array_equal(p.truth().T_world_ee, before.T_world_ee)
