@@ -33,12 +33,22 @@ def valve_step(p: np.ndarray, p_cmd: np.ndarray, dt: float, tau: float, rate: np
         p: (n,) valve outputs [Pa]; p_cmd: (n,) commands [Pa]; dt: [s]; tau: [s] lag (0: instant);
         rate: (n,) [Pa/s]; lo, hi: (n,) output range [Pa].
     """
+    return _lag_step(p, p_cmd, *step_constants(dt, tau, rate), lo, hi)
+
+
+def step_constants(dt: float, tau: float, rate: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(lag gain 1 − e^(−dt/τ), slew limit rate·dt [Pa], its negative) of one step of ``dt`` [s]."""
     gain = 1.0 if tau <= 0.0 else -math.expm1(-dt / tau)
     limit = rate * dt
+    return gain, limit, -limit
+
+
+def _lag_step(p: np.ndarray, p_cmd: np.ndarray, gain: float, limit: np.ndarray, neg_limit: np.ndarray,
+              lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     # one buffer for every intermediate: this runs at the integration rate (np.clip is slower here)
     out = np.subtract(p_cmd, p)
     np.multiply(gain, out, out=out)
-    np.maximum(out, -limit, out=out)
+    np.maximum(out, neg_limit, out=out)
     np.minimum(out, limit, out=out)
     np.add(p, out, out=out)
     np.maximum(out, lo, out=out)
@@ -61,6 +71,8 @@ class ValveBank:
         self.output = np.clip(np.asarray(p0, dtype=float), self.lo, self.hi).copy()
         self.command = self.output.copy()
         self._fixed_dt: float | None = None
+        self._constants_dt: float | None = None  # the step constants are cached for this dt
+        self._constants = step_constants(1.0, self.tau, self.rate)
 
     def reset(self, p0: np.ndarray) -> None:
         """Settle every valve at ``p0`` [Pa] (output = command)."""
@@ -78,7 +90,9 @@ class ValveBank:
         if dt == self._fixed_dt:
             # a step of this dt left every output bit unchanged under the same command, so this one would too
             return self.output
-        new = valve_step(self.output, self.command, dt, self.tau, self.rate, self.lo, self.hi)
+        if dt != self._constants_dt:
+            self._constants_dt, self._constants = dt, step_constants(dt, self.tau, self.rate)
+        new = _lag_step(self.output, self.command, *self._constants, self.lo, self.hi)
         self._fixed_dt = dt if new.tobytes() == self.output.tobytes() else None
         self.output = new
         return self.output
