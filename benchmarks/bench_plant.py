@@ -5,7 +5,7 @@ plant (valves + PRA at the integration rate, arm equilibrium at the 60 Hz frame 
 payload and locked-end modes, and for the nominal plant. Target (issue 13): the default plant at
 ≥ 200× real time free and ≥ 50× locked.
 
-    python benchmarks/bench_plant.py [--seconds 30] [--seed 0] [--out FILE] [--baseline TREE]
+    python benchmarks/bench_plant.py [--seconds 30] [--seed 0] [--repeat 1] [--out FILE] [--baseline TREE]
 
 ``--out`` writes JSON with ``real_time_factor.free`` / ``.locked`` and their wall seconds;
 ``--baseline TREE`` also times the free and locked rows with the ``qpsoft`` of another checkout (a
@@ -74,13 +74,13 @@ def summary(results: dict[tuple[str, str], dict[str, float]], seconds: float) ->
             "newton_iterations_per_solve": {key: r["it_mean"] for key, r in rows.items()}}
 
 
-def time_baseline(tree: str, seconds: float, seed: int) -> dict:
+def time_baseline(tree: str, seconds: float, seed: int, repeat: int) -> dict:
     """The free and locked rows timed with the ``qpsoft`` of checkout ``tree`` (a child process)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "baseline.json"
         env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
         cmd = [sys.executable, __file__, "--seconds", str(seconds), "--seed", str(seed), "--out", str(out),
-               "--key-rows-only"]
+               "--repeat", str(repeat), "--key-rows-only"]
         subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
         record = json.loads(out.read_text())
     record["tree"] = str(tree)
@@ -98,17 +98,21 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, help="write the JSON record here")
     ap.add_argument("--baseline", help="a checkout of the old code to time in the same run")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="time each row this many times and keep the fastest (a loaded machine)")
     ap.add_argument("--key-rows-only", action="store_true", help=argparse.SUPPRESS)  # the baseline child
     args = ap.parse_args()
-    baseline = time_baseline(args.baseline, args.seconds, args.seed) if args.baseline else None
+    baseline = time_baseline(args.baseline, args.seconds, args.seed, args.repeat) if args.baseline else None
     rows = list(KEY_ROWS.values()) if args.key_rows_only else ROWS
     print(f"{'code':9s} {'plant':8s} {'mode':15s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>7s} {'solves':>7s} "
           f"{'Newton it/solve':>16s} {'max':>4s}")
     results = {}
     for kind, mode in rows:
-        results[kind, mode] = run(args.seconds, args.seed, kind, mode)
+        results[kind, mode] = min((run(args.seconds, args.seed, kind, mode) for _ in range(args.repeat)),
+                                  key=lambda r: r["wall"])
         print_row("this", kind, mode, args.seconds, results[kind, mode])
     record = summary(results, args.seconds)
+    record["repeat"] = args.repeat
     if baseline is not None:
         for key, (kind, mode) in KEY_ROWS.items():
             b = {"wall": baseline["wall_s"][key], "rtf": baseline["real_time_factor"][key], "solves": -1,
