@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -69,11 +70,30 @@ def follower_wrench_stiffness(J_world: np.ndarray, T_tool: np.ndarray, wrench_lo
     """
     R, p = T_tool[:3, :3], T_tool[:3, 3]
     f = R @ wrench_local[:3]
-    m = R @ wrench_local[3:] + np.cross(p, f)
+    m = R @ wrench_local[3:] + _cross(p, f)
     V, W = J_world[:3], J_world[3:]
-    A = V.T @ np.cross(f, W.T).T  # A_ij = v_i · (f × ω_j)
-    M = A - A.T + W.T @ np.cross(m, W.T).T  # λᵀ [ξ_j, ξ_i]
-    return -np.triu(M, 1)
+    Wt = W.T
+    A = V.T @ _cross(f, Wt).T  # A_ij = v_i · (f × ω_j)
+    M = A - A.T + Wt @ _cross(m, Wt).T  # λᵀ [ξ_j, ξ_i]
+    return -np.where(_strict_upper(M.shape[0]), M, 0.0)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for a (3,) vector and (…, 3) rows, the same products and differences as ``np.cross``
+    without its axis handling (this runs in every Newton step of the follower-load Hessian)."""
+    out = np.empty(b.shape)
+    a0, a1, a2 = a[0], a[1], a[2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
+@lru_cache(maxsize=8)
+def _strict_upper(n: int) -> np.ndarray:
+    """Mask of the entries above the diagonal of an (n, n) matrix (``np.triu(·, 1)``)."""
+    return np.triu(np.ones((n, n), dtype=bool), 1)
 
 
 # ----------------------------------------------------------------------------- equilibrium
@@ -144,6 +164,7 @@ class ArmStatics:
                 segs += [i] * 4
                 base_len += [0.0, 0.0, 0.0, h if k < m - 1 else h / 2]
         self.kind = np.array(kinds)
+        self._kind_masks = (self.kind == _P, self.kind == _RY, self.kind == _RX)
         self.seg = np.array(segs)
         self.base_len = np.array(base_len)
         is_p = self.kind == _P
@@ -172,8 +193,9 @@ class ArmStatics:
         """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) from the equivalent inputs (12,)."""
         tx, ty, elong, scale = segment_rest_state(P.reshape(self.n_seg, 3), self.hpn, self.arm)
         s = self.seg
-        x_rest = np.where(self.kind == _P, self.base_len * (1.0 + elong[s]), 0.0)
-        x_rest += np.where(self.kind == _RY, ty[s] / self.m, 0.0) + np.where(self.kind == _RX, tx[s] / self.m, 0.0)
+        is_p, is_ry, is_rx = self._kind_masks
+        x_rest = np.where(is_p, self.base_len * (1.0 + elong[s]), 0.0)
+        x_rest += np.where(is_ry, ty[s] / self.m, 0.0) + np.where(is_rx, tx[s] / self.m, 0.0)
         return x_rest, self.k_ref * scale[s]
 
     def full_q(self, theta: float, x: np.ndarray) -> np.ndarray:
@@ -249,14 +271,21 @@ class ArmStatics:
         return Equilibrium(x=x, residual=res_f, iterations=it, lam=lam, tau_load=tau)
 
     def _hessian(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None) -> np.ndarray:
-        """∂(∇U)/∂x at q: K + ∂g/∂x, minus the stiffness of the follower wrench [f; τ] (LOCAL) if any."""
+        """∂(∇U)/∂x at q: K + ∂g/∂x, minus the stiffness of the follower wrench [f; τ] (LOCAL) if any.
+
+        With a follower wrench, ``self.data`` must hold ``computeJointJacobians`` at this q (the last
+        residual evaluation left it there): its Jacobian and tool pose are read before the gravity
+        derivatives overwrite them, instead of computing them a second time.
+        """
+        D = None
+        if follower is not None:
+            Jw = pin.getJointJacobian(self.model, self.data, self.tool, pin.ReferenceFrame.WORLD)
+            D = follower_wrench_stiffness(Jw, self.data.oMi[self.tool].homogeneous, follower)[1:, 1:]
         H = np.diag(k)
         if self.has_gravity:
             H += pin.computeGeneralizedGravityDerivatives(self.model, self.data, q)[1:, 1:]
-        if follower is not None:
-            pin.computeJointJacobians(self.model, self.data, q)
-            Jw = pin.getJointJacobian(self.model, self.data, self.tool, pin.ReferenceFrame.WORLD)
-            H -= follower_wrench_stiffness(Jw, self.data.oMi[self.tool].homogeneous, follower)[1:, 1:]
+        if D is not None:
+            H -= D
         return H
 
     # ------------------------------------------------------------------ kinematics
@@ -267,6 +296,11 @@ class ArmStatics:
         segs = np.stack([oMi[1].homogeneous] + [oMi[j].homogeneous for j in self.segment_ends])
         return oMi[self.tool].homogeneous.copy(), segs
 
+    def tool_pose(self, theta: float, x: np.ndarray) -> np.ndarray:
+        """T_world_ee (4, 4) at q = [θ, x], the first of :meth:`poses` without the segment frames."""
+        pin.forwardKinematics(self.model, self.data, self.full_q(theta, x))
+        return self.data.oMi[self.tool].homogeneous.copy()
+
     def axis_inertia(self, theta: float, x: np.ndarray) -> float:
         """Arm inertia about the PRA axis at its current shape, M₀₀ from the CRBA [kg·m²]."""
         return float(pin.crba(self.model, self.data, self.full_q(theta, x))[0, 0])
@@ -276,6 +310,9 @@ def _newton_step(H: np.ndarray, F: np.ndarray, c: np.ndarray, J: np.ndarray) -> 
     """(Δx, Δλ) of the locked-end KKT system [[H, −J_xᵀ], [J_x, 0]] [Δx; Δλ] = −[F; c]."""
     n = H.shape[0]
     Jx = J[:, 1:]
-    KKT = np.block([[H, -Jx.T], [Jx, np.zeros((6, 6))]])
+    KKT = np.zeros((n + 6, n + 6))
+    KKT[:n, :n] = H
+    KKT[:n, n:] = -Jx.T
+    KKT[n:, :n] = Jx
     step = np.linalg.solve(KKT, -np.concatenate([F, c]))
     return step[:n], step[n:]
