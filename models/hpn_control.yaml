@@ -57,3 +57,25 @@ pra:
     reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; if at that pace it reaches the reference within the look-ahead below, the torque built up against stiction is dropped so it does not overshoot"}
   slip_release_lookahead_cycles: {value: 3.0, source: assumed,
     reason: "release only when the remaining error is under 3 cycles of the current motion: a breakaway about to overshoot, not a rotor winding up a held load (locked end) with its error still large"}
+
+measurement_gate:
+  rotation_tol: {value: 1.0e-3, source: assumed,
+    reason: "max |R^T R - I| and |last row - [0 0 0 1]| of a measured pose: mocap rotations are orthonormal to ~1e-15, a marker swap or a scaled frame is off by > 1e-2"}
+  stroke_margin_deg: {value: 5.0, source: assumed,
+    reason: "theta_rot may read beyond the 270 deg stroke by the rotor-body noise (0.15 deg RMS) and end-stop compliance; 5 deg is far above both, far below a marker swap"}
+  max_ee_speed_m_per_s: {value: 1.5, source: assumed,
+    reason: "end effector relative to the PRA rotor (arm frame): only the valves move it there (<= 20 bar/s slew); under this controller (<= 40 mm task step per 0.1 s cycle) the tip moves <= 0.56 m/s on the default plant, 1.5 m/s leaves 2.7x. Open-loop bang-bang valves can move it faster (~8 m/s in simulation): such frames are rejected and re-acquired through the safe state"}
+  max_angular_rate_deg_per_s: {value: 300.0, source: assumed,
+    reason: "end-effector orientation relative to the rotor: <= 105 deg/s under this controller on the default plant (the 8 deg per cycle arm step limit plus the valve lag), 300 deg/s leaves ~3x"}
+  max_pra_rate_deg_per_s: {value: 720.0, source: assumed,
+    reason: "2 rev/s: the vane rotor breaking free from stiction reaches ~220 deg/s under this controller; full +/-0.45 MPa on the rotor and arm inertia (open loop) is faster and re-acquired through the safe state"}
+  noise_allowance_mm: {value: 10.0, source: assumed,
+    reason: "on top of the motion bound: 0.2 mm RMS marker noise plus the rotor-heading noise (0.15 deg at a 0.55 m reach ~1.4 mm) in the arm frame, > 7 sigma"}
+  noise_allowance_deg: {value: 2.0, source: assumed,
+    reason: "on top of the rate bounds: 0.1 deg end-effector and 0.15 deg rotor-body orientation noise, > 10 sigma"}
+  jump_horizon_s: {value: 0.2, source: assumed,
+    reason: "two control periods: the bound grows with the elapsed time up to this, so frames after a gap are still held to a bounded motion; a real larger move is re-acquired through the safe state"}
+  reject_limit: {value: 5, source: assumed,
+    reason: "5 consecutive rejects (0.5 s at 10 Hz) enter the safe state (arm and PRA pressures held); at a 20 % corruption rate this happens ~3 times in 10 000 cycles"}
+  recover_frames: {value: 3, source: assumed,
+    reason: "3 consecutive frames, each later than and within the jump bound of the one before, end the safe state: an isolated outlier cannot, a real pose does in 0.3 s"}

@@ -5,6 +5,13 @@
 interchangeable. The cycle is a short pipeline over the stages a :class:`~.presets.Preset` names
 (:mod:`qpsoft.control.stages`); every step returns a :class:`StepStatus` that reports clipping,
 fallbacks, infeasibility and lost measurements; nothing is cut silently.
+
+Every frame passes the measurement gate (:mod:`.stages.gate`) first: a lost frame (dropout) or a
+rejected one holds the last command, flagged ``measurement_lost`` or
+``measurement_rejected:<reason>``; after ``reject_limit`` consecutive rejects the controller is in
+the safe state (PRA and arm pressures held, flag ``safe_state``) until the gate re-acquires a
+consistent pose, from which estimation and PBKS restart. Every step is timed against the control
+period (``StepStatus.cycle_time_s``, ``deadline_overrun``).
 """
 
 from __future__ import annotations
@@ -23,9 +30,9 @@ from .iterative import IterResult, JacobianSource, parse_method
 from .params import ControlParams, IterativeSettings, load_control_params
 from .pbks import PBKS
 from .presets import PRESETS, Preset, SolverConfig, get_preset
-from .stages import (ArmTaskStep, Command, FrictionFeedForward, GlobalIK, IncrementalReference, PassThrough,
-                     PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease, StateEstimator, StepStatus,
-                     Synchronizer)
+from .stages import (LOST, ArmTaskStep, Command, FrictionFeedForward, GlobalIK, IncrementalReference, PassThrough,
+                     GateSettings, MeasurementGate, PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease,
+                     StateEstimator, StepStatus, Synchronizer, load_gate_settings)
 
 __all__ = ["PRESETS", "Command", "Preset", "SoftArmController", "SolverConfig", "Stages", "StepStatus",
            "build_stages", "get_preset"]
@@ -86,11 +93,12 @@ class SoftArmController:
         solvers: solver settings applied onto the preset's stages (``None``: the preset's own).
         algorithm: ``"qpsoft"`` (the preset as given) or ``"paper"`` (every stage in its paper form;
             takes no ``solvers``).
+        gate: measurement gate limits (default: ``measurement_gate`` of ``models/hpn_control.yaml``).
     """
 
     def __init__(self, arm: HPNArm | None = None, params: ControlParams | None = None,
                  preset: str | Preset = "full", solvers: SolverConfig | None = None,
-                 algorithm: str = "qpsoft") -> None:
+                 algorithm: str = "qpsoft", gate: GateSettings | None = None) -> None:
         chosen = get_preset(preset, algorithm)
         if solvers is not None:
             if algorithm == "paper":
@@ -101,6 +109,7 @@ class SoftArmController:
         self.arm = base.torsion_free() if (base.torsion and not chosen.torsion) else base
         self.params = params if params is not None else load_control_params()
         self.stages = build_stages(chosen, self.arm, self.params)
+        self.gate = MeasurementGate(gate if gate is not None else load_gate_settings(), self.arm.params.pra.stroke)
         self.T_goal: np.ndarray | None = None
         self._goal_fresh = False
         self.last: dict[str, Any] = {}
@@ -167,6 +176,18 @@ class SoftArmController:
         self.stages.pra.reset(p_pra)
         self.stages.estimator.reset()
         self.stages.sync.new_goal()
+        self.gate.reset()
+        self._goal_fresh = True
+
+    def _reinitialise(self) -> None:
+        """Leaving the safe state: fresh PIDs on the held pressures, estimation and PBKS restarted."""
+        st = self.stages
+        st.arm.reset(st.arm.P)
+        st.pra.reset(st.pra.p_pra)
+        st.estimator.reset()
+        if st.global_ik is not None:
+            st.global_ik.new_goal()
+        st.sync.new_goal()
         self._goal_fresh = True
 
     @staticmethod
@@ -192,15 +213,10 @@ class SoftArmController:
         P, p_pra = self.stages.arm.P, self.stages.pra.p_pra_cmd
         return Command(self.arm.inputs_to_pressures(P), p_pra.copy(), status)
 
-    @staticmethod
-    def measurement_ok(m: Any) -> bool:
-        """A usable measurement: valid, finite, 4×4 pose with an orthonormal rotation."""
-        T = np.asarray(getattr(m, "T_world_ee", np.full((4, 4), np.nan)), dtype=float)
-        th = float(getattr(m, "theta_rot", np.nan))
-        if not getattr(m, "valid", True) or T.shape != (4, 4) or not np.all(np.isfinite(T)) or not np.isfinite(th):
-            return False
-        R = T[:3, :3]
-        return bool(np.max(np.abs(R.T @ R - np.eye(3))) < 1e-3)
+    def measurement_ok(self, m: Any) -> bool:
+        """A frame the gate's static checks pass: valid, numeric, finite, a rigid 4×4 transform, θ_rot
+        inside the stroke plus margin (time order and jumps need the gate's history)."""
+        return self.gate.screen(m)[1] is not None
 
     def estimate(self, T_arm: np.ndarray) -> IterResult:
         """IV-B.1: torsion-aware reconstruction of q_n_arm from the measured arm-relative pose."""
@@ -223,18 +239,35 @@ class SoftArmController:
 
     # ------------------------------------------------------------------ the cycle
     def step(self, m: Any) -> Command:
-        """One control cycle from a measurement (``t``, ``T_world_ee``, ``theta_rot``, ``valid``)."""
+        """One control cycle from a measurement (``t``, ``T_world_ee``, ``theta_rot``, ``valid``).
+
+        The status says what happened, including the step's wall time against the period."""
         if self.T_goal is None:
             raise InputError("set_goal() must be called before step()")
-        status = StepStatus(t=float(getattr(m, "t", np.nan)))
-        if not self.measurement_ok(m):
-            status.measurement_lost = True
+        start = time.perf_counter()
+        cmd = self._cycle(m)
+        st = cmd.status
+        st.cycle_time_s = time.perf_counter() - start
+        st.deadline_overrun = st.cycle_time_s > self.params.period
+        return cmd
+
+    def _cycle(self, m: Any) -> Command:
+        verdict = self.gate.check(m)
+        frame = verdict.frame
+        status = StepStatus(t=frame.t if frame is not None else _time_stamp(m), safe_state=verdict.safe_state)
+        if frame is None:
+            if verdict.reason == LOST:
+                status.measurement_lost = True
+            else:
+                status.measurement_rejected = verdict.reason
             status.fallbacks.append("hold_last_command")
             return self._hold(status)
+        if verdict.recovered:
+            self._reinitialise()
+            status.fallbacks.append("safe_state_recovered")
         st, timings = self.stages, status.timings
         tic = time.perf_counter()
-        cyc = st.estimator.cycle(np.asarray(m.T_world_ee, dtype=float), float(m.theta_rot), self.T_goal,
-                                 self._goal_fresh, status)
+        cyc = st.estimator.cycle(frame.T_world_ee, frame.theta_rot, self.T_goal, self._goal_fresh, status)
         tic = _lap(timings, "estimation", tic)
         goal = None
         if st.global_ik is not None:
@@ -249,6 +282,14 @@ class SoftArmController:
         _lap(timings, "pra", tic)
         self.last = {"theta_d": theta_d, "e_arm": ref.e, "q_n": cyc.q_n}
         return self._hold(status)
+
+
+def _time_stamp(m: Any) -> float:
+    """The frame's time stamp [s] for the status, NaN when it has none usable."""
+    try:
+        return float(m.t)
+    except (AttributeError, TypeError, ValueError):
+        return float("nan")
 
 
 def _lap(timings: dict[str, float], stage: str, tic: float) -> float:

@@ -6,7 +6,8 @@ force), then call the per-cycle hook, which may stop the run. The cycles are ret
 
 :func:`run_closed_loop` is the System S regulation built on it, logging per cycle the time,
 measured and true pose errors to the goal, commands, solver status and the step's flags (clipping,
-fallback, infeasibility, lost measurement) into a :class:`Trace`. :class:`TrackingController`
+fallback, infeasibility, lost or rejected measurement) and the cycles that overran the control
+period into a :class:`Trace`. :class:`TrackingController`
 turns a controller that follows a reference (System A) into the one-argument form the runner runs.
 """
 
@@ -24,6 +25,31 @@ from .. import lie
 from ..errors import InputError
 from ..interface import Controller, Plant
 from .controller import SoftArmController
+
+MIN_PERIOD_S = 1e-4  # [s] 10 kHz: faster than any loop of either system; below it a run never ends
+MAX_CYCLES = 10_000_000  # ~11.6 days at 10 Hz, ~14 h at 200 Hz: beyond any experiment or soak
+
+
+def check_period(period_s: Any, name: str = "period_s") -> float:
+    """``period_s`` [s] as a float, finite and at least :data:`MIN_PERIOD_S`; InputError naming ``name``."""
+    if isinstance(period_s, (bool, np.bool_)):
+        raise InputError(f"{name} must be a number of seconds, got {period_s!r}")
+    try:
+        p = float(period_s)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number of seconds, got {period_s!r}") from None
+    if not (np.isfinite(p) and p >= MIN_PERIOD_S):
+        raise InputError(f"{name} must be finite and >= {MIN_PERIOD_S} s, got {period_s!r}")
+    return p
+
+
+def check_cycles(n_cycles: Any, name: str = "n_cycles") -> int:
+    """``n_cycles`` as an int in [0, :data:`MAX_CYCLES`]; InputError naming ``name``."""
+    if isinstance(n_cycles, (bool, np.bool_)) or not isinstance(n_cycles, (int, np.integer)):
+        raise InputError(f"{name} must be an integer, got {n_cycles!r}")
+    if not 0 <= n_cycles <= MAX_CYCLES:
+        raise InputError(f"{name} must be in [0, {MAX_CYCLES}], got {n_cycles}")
+    return int(n_cycles)
 
 
 @dataclass(frozen=True)
@@ -58,10 +84,14 @@ def run_cycles(plant: Plant[Any, Any], controller: Controller[Any, Any], n_cycle
         on_command: called after the command is sent, before the plant advances (the state the
             command was computed from).
         on_cycle: called after the plant advanced; a true return stops the run after this cycle.
+
+    Raises:
+        InputError: ``n_cycles`` not an integer in [0, :data:`MAX_CYCLES`], ``period_s`` not finite
+            or below :data:`MIN_PERIOD_S`, ``substeps`` not an integer >= 1.
     """
-    if n_cycles < 0 or not period_s > 0 or substeps < 1:
-        raise InputError(f"need n_cycles >= 0, period_s > 0 and substeps >= 1; got {n_cycles}, {period_s}, "
-                         f"{substeps}")
+    n_cycles, period_s = check_cycles(n_cycles), check_period(period_s)
+    if isinstance(substeps, (bool, np.bool_)) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise InputError(f"substeps must be an integer >= 1, got {substeps!r}")
     h = period_s / substeps
     log: list[Cycle] = []
     for k in range(n_cycles):
@@ -128,6 +158,12 @@ class Trace:
     flags: list[str] = field(default_factory=list)
     ik_status: list[str] = field(default_factory=list)
     cycle_time_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    deadline_overrun: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # step > period
+
+    @property
+    def overruns(self) -> int:
+        """Cycles whose step took longer than the control period."""
+        return int(np.count_nonzero(self.deadline_overrun))
 
     def to_csv(self, path: str | Path) -> None:
         path = Path(path)
@@ -135,13 +171,14 @@ class Trace:
         with open(path, "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
             w.writerow(["t_s", "err_pos_mm", "err_rot_deg", "meas_err_pos_mm", "meas_err_rot_deg",
-                        "theta_rot_deg", "theta_d_deg", "cycle_time_ms", "ik_status", "flags"]
+                        "theta_rot_deg", "theta_d_deg", "cycle_time_ms", "deadline_overrun", "ik_status", "flags"]
                        + [f"p_arm{i}_bar" for i in range(16)] + ["p_r_MPa", "p_l_MPa"])
             for k in range(self.t.size):
                 w.writerow([f"{self.t[k]:.3f}", f"{self.err_pos_mm[k]:.5f}", f"{self.err_rot_deg[k]:.5f}",
                             f"{self.meas_err_pos_mm[k]:.5f}", f"{self.meas_err_rot_deg[k]:.5f}",
                             f"{np.degrees(self.theta_rot[k]):.4f}", f"{np.degrees(self.theta_d[k]):.4f}",
-                            f"{self.cycle_time_s[k] * 1e3:.4f}", self.ik_status[k], self.flags[k]]
+                            f"{self.cycle_time_s[k] * 1e3:.4f}", int(self.deadline_overrun[k]), self.ik_status[k],
+                            self.flags[k]]
                            + [f"{p / 1e5:.5f}" for p in self.arm_pressures[k]]
                            + [f"{p / 1e6:.5f}" for p in self.pra_pressures[k]])
 
@@ -154,30 +191,40 @@ def run_closed_loop(controller: SoftArmController, plant: Any, T_goal: np.ndarra
     The controller keeps its integrator and command state from earlier calls (so a return phase can
     follow a regulation phase); call ``controller.reset(...)`` before a fresh trial. ``on_cycle(k,
     err_pos_mm)`` is called after each cycle with the true position error.
+
+    Raises:
+        InputError: ``duration_s`` not finite and positive, ``period_s`` not finite or below
+            :data:`MIN_PERIOD_S`, or more than :data:`MAX_CYCLES` cycles.
     """
-    period = controller.params.period if period_s is None else float(period_s)
-    if not (np.isfinite(duration_s) and duration_s > 0 and period > 0):
-        raise InputError("duration and period must be positive")
+    period = check_period(controller.params.period if period_s is None else period_s)
+    if isinstance(duration_s, (bool, np.bool_)) or not isinstance(duration_s, (int, float, np.number)) \
+            or not (np.isfinite(duration_s) and duration_s > 0):
+        raise InputError(f"duration_s must be a finite number of seconds > 0, got {duration_s!r}")
+    n_cycles = round(duration_s / period)
+    if n_cycles > MAX_CYCLES:
+        raise InputError(f"duration_s {duration_s} s at period {period} s is {n_cycles} cycles, over {MAX_CYCLES}")
     controller.set_goal(T_goal)
-    cols: dict[str, list[Any]] = {k: [] for k in ("t", "ep", "er", "mp", "mr", "th", "thd", "pa", "pp", "fl", "ik", "ct")}
+    cols: dict[str, list[Any]] = {k: [] for k in ("t", "ep", "er", "mp", "mr", "th", "thd", "pa", "pp", "fl", "ik", "ct",
+                                                  "ov")}
 
     def record(c: Cycle) -> None:
         m, cmd = c.measurement, c.command
         tr = plant.truth()
         ep, er = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T_goal))
-        if cmd.status.measurement_lost:
+        if cmd.status.measurement_lost or cmd.status.measurement_rejected:
             mp = mr = float("nan")
         else:
             mp, mr = lie.error_norms(lie.pose_error_unchecked(np.asarray(m.T_world_ee), T_goal))
         for key, val in (("t", tr.t), ("ep", ep), ("er", er), ("mp", mp), ("mr", mr), ("th", tr.theta_rot),
                          ("thd", controller.last.get("theta_d", np.nan)), ("pa", cmd.arm_pressures),
                          ("pp", cmd.pra_pressures), ("fl", cmd.status.flags()), ("ik", cmd.status.ik_status),
-                         ("ct", c.compute_s)):
+                         ("ct", c.compute_s), ("ov", cmd.status.deadline_overrun)):
             cols[key].append(val)
         if on_cycle is not None:
             on_cycle(c.k, ep)
 
-    run_cycles(plant, controller, int(round(duration_s / period)), period, on_cycle=record)
+    run_cycles(plant, controller, int(n_cycles), period, on_cycle=record)
     return Trace(np.array(cols["t"]), np.array(cols["ep"]), np.array(cols["er"]), np.array(cols["mp"]),
                  np.array(cols["mr"]), np.array(cols["th"]), np.array(cols["thd"]), np.array(cols["pa"]),
-                 np.array(cols["pp"]), cols["fl"], cols["ik"], np.array(cols["ct"]))
+                 np.array(cols["pp"]), cols["fl"], cols["ik"], np.array(cols["ct"]),
+                 np.array(cols["ov"], dtype=bool))

@@ -7,6 +7,8 @@
 * :mod:`.arm` — :class:`ArmTaskStep` (Eq. 11 PID in task space, Eq. 12 allocation);
 * :mod:`.pra` — :class:`PRAController` (Eq. 13–14) with the optional stiction aids
   :class:`PRAHandoff`, :class:`SlipRelease` and :class:`FrictionFeedForward`;
+* :mod:`.gate` — :class:`MeasurementGate` (which frames are used; the safe state) and its
+  :class:`GateSettings`;
 * :mod:`.cycle` — what a cycle carries between stages (:class:`Cycle`, :class:`ArmReference`) and
   reports (:class:`StepStatus`, :class:`Command`).
 
@@ -16,10 +18,12 @@ Which variant of each runs is a :class:`~qpsoft.control.presets.Preset`; the con
 from .arm import ArmTaskStep, limit_task_step
 from .cycle import ArmReference, Command, Cycle, StepStatus
 from .estimation import StateEstimator
+from .gate import LOST, GateSettings, MeasurementGate, Verdict, load_gate_settings, parse_frame
 from .global_ik import Goal, GlobalIK, ik_score
 from .pra import FrictionFeedForward, PRAController, PRAHandoff, SlipRelease
 from .sync import IncrementalReference, PassThrough, PBKSSynchronizer, Synchronizer
 
-__all__ = ["ArmReference", "ArmTaskStep", "Command", "Cycle", "FrictionFeedForward", "GlobalIK", "Goal",
-           "IncrementalReference", "PBKSSynchronizer", "PRAController", "PRAHandoff", "PassThrough",
+__all__ = ["LOST", "ArmReference", "ArmTaskStep", "Command", "Cycle", "FrictionFeedForward", "GateSettings",
+           "GlobalIK", "Goal", "IncrementalReference", "MeasurementGate", "Verdict", "load_gate_settings",
+           "parse_frame", "PBKSSynchronizer", "PRAController", "PRAHandoff", "PassThrough",
            "SlipRelease", "StateEstimator", "StepStatus", "Synchronizer", "ik_score", "limit_task_step"]

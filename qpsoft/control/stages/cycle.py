@@ -19,7 +19,9 @@ class StepStatus:
     """What happened in one control cycle."""
 
     t: float
-    measurement_lost: bool = False
+    measurement_lost: bool = False  # a dropout: the frame was invalid or NaN
+    measurement_rejected: str = ""  # why the gate rejected the frame ("" when it did not)
+    safe_state: bool = False  # the gate is in its safe state (pressures held until it recovers)
     estimation_iters: int = 0
     estimation_converged: bool = True
     ik_status: str = ""
@@ -36,19 +38,28 @@ class StepStatus:
     task_step_limited: bool = False
     fallbacks: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)  # [s] per stage
+    cycle_time_s: float = 0.0  # [s] wall time of the whole step
+    deadline_overrun: bool = False  # the step took longer than the control period
 
     @property
     def nominal(self) -> bool:
-        """True when nothing was lost, clipped, limited or fell back."""
-        return not (self.measurement_lost or self.arm_clipped or self.pra_clipped or self.theta_d_clipped
+        """True when nothing was lost, rejected, clipped, limited or fell back."""
+        return not (self.measurement_lost or self.measurement_rejected or self.safe_state or self.arm_clipped or self.pra_clipped or self.theta_d_clipped
                     or self.fallbacks or not self.ik_converged or not self.estimation_converged)
 
     def flags(self) -> str:
-        """The cycle's flags, ``;``-separated (empty when nominal)."""
+        """The cycle's flags, ``;``-separated (empty when nominal).
+
+        A deadline overrun is not among them: it depends on the machine, the flags only on the data
+        (see :attr:`deadline_overrun`)."""
         out = []
         for name in ("measurement_lost", "arm_clipped", "pra_clipped", "theta_d_clipped", "task_step_limited"):
             if getattr(self, name):
                 out.append(name)
+        if self.measurement_rejected:
+            out.append(f"measurement_rejected:{self.measurement_rejected}")
+        if self.safe_state:
+            out.append("safe_state")
         if not self.estimation_converged:
             out.append("estimation_not_converged")
         if not self.ik_converged:
