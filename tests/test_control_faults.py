@@ -1,6 +1,6 @@
-"""Faults and bad input (DESIGN §10): commands never leave their range, a lost measurement holds the
-last command exactly, every clip and fallback is reported in the step status, bad input raises a
-typed error."""
+"""Faults and bad input (DESIGN §10): commands never leave their range, a lost or rejected
+measurement holds the last command exactly, every clip and fallback is reported in the step status,
+bad input raises a typed error."""
 
 from __future__ import annotations
 
@@ -81,7 +81,9 @@ def corrupt(m: Measurement, kind: str, rng: np.random.Generator) -> object:
     raise AssertionError(kind)
 
 
-LOST_KINDS = ("nan_pose", "nan_theta", "dropped", "invalid_flag", "not_a_rotation", "wrong_shape")
+LOST_KINDS = ("nan_pose", "nan_theta", "dropped", "invalid_flag")  # dropouts: measurement_lost
+REJECTED_KINDS = {"not_a_rotation": "not_a_rotation", "wrong_shape": "wrong_shape"}  # the gate names why
+BAD_KINDS = LOST_KINDS + tuple(REJECTED_KINDS)
 
 
 class Spy:
@@ -151,7 +153,7 @@ def test_randomized_faults(arm: HPNArm, monkeypatch: pytest.MonkeyPatch, preset:
         m = plant.measure()
         lost_kind = None
         if rng.uniform() < 0.15:
-            lost_kind = LOST_KINDS[rng.integers(len(LOST_KINDS))]
+            lost_kind = BAD_KINDS[rng.integers(len(BAD_KINDS))]
             m = corrupt(m, lost_kind, rng)
         spy.clear()
         cmd = ctrl.step(m)
@@ -166,14 +168,19 @@ def test_randomized_faults(arm: HPNArm, monkeypatch: pytest.MonkeyPatch, preset:
         assert np.max(np.abs(arm.pressures_to_inputs(cmd.arm_pressures) - ctrl.P)) <= 1.0
         if lost_kind is not None:
             seen["lost"] += 1
-            assert st.measurement_lost and "measurement_lost" in flags and "hold_last_command" in flags
+            if lost_kind in REJECTED_KINDS:
+                assert not st.measurement_lost and f"measurement_rejected:{REJECTED_KINDS[lost_kind]}" in flags
+                seen["rejected"] += 1
+            else:
+                assert st.measurement_lost and "measurement_lost" in flags and not st.measurement_rejected
+            assert "hold_last_command" in flags
             assert not spy.arm and not spy.pra  # nothing was computed from the bad frame
             if last_cmd is not None:  # the last command, exactly
                 np.testing.assert_array_equal(cmd.arm_pressures, last_cmd.arm_pressures)
                 np.testing.assert_array_equal(cmd.pra_pressures, last_cmd.pra_pressures)
                 seen["held_exactly"] += 1
         else:
-            assert not st.measurement_lost
+            assert not st.measurement_lost and not st.measurement_rejected
             # every clip / fallback an inner stage reported is in the step's flags
             assert len(spy.arm) == 1
             if spy.arm[0].clipped:
@@ -201,6 +208,7 @@ def test_randomized_faults(arm: HPNArm, monkeypatch: pytest.MonkeyPatch, preset:
         plant.advance(p.period)
     # the run exercised what it claims to
     assert seen["lost"] >= 0.08 * n_steps and seen["held_exactly"] >= 0.05 * n_steps, seen
+    assert seen["rejected"] >= 0.02 * n_steps, seen
     assert seen["goal_unreachable"] >= 2 and seen["saturated_start"] >= 1, seen
     assert seen["arm_clipped"] >= 1, seen
     if preset != "incremental" and solvers.ik != "pinv":
