@@ -9,7 +9,7 @@ import pytest
 
 from qpsoft import lie
 from qpsoft.control.controller import SoftArmController
-from qpsoft.control.runner import Cycle, TrackingController, run_closed_loop, run_cycles
+from qpsoft.control.runner import MAX_CYCLES, MIN_PERIOD_S, Cycle, TrackingController, run_closed_loop, run_cycles
 from qpsoft.errors import InputError
 from qpsoft.sim.hpn_plant import make_plant
 
@@ -74,11 +74,21 @@ def test_hooks_see_the_cycle_before_and_after_the_plant_advances_and_can_stop() 
     assert before == pytest.approx([0.0, 0.1, 0.2]) and after == pytest.approx([0.1, 0.2, 0.3])
 
 
-@pytest.mark.parametrize("args", [(-1, 0.1, 1), (1, 0.0, 1), (1, 0.1, 0)])
-def test_bad_arguments(args: tuple[int, float, int]) -> None:
+@pytest.mark.parametrize("args,name", [
+    ((-1, 0.1, 1), "n_cycles"), ((MAX_CYCLES + 1, 0.1, 1), "n_cycles"), ((2.5, 0.1, 1), "n_cycles"),
+    ((True, 0.1, 1), "n_cycles"), ((1, 0.0, 1), "period_s"), ((1, 1e-12, 1), "period_s"),
+    ((1, 0.5 * MIN_PERIOD_S, 1), "period_s"), ((1, float("nan"), 1), "period_s"), ((1, float("inf"), 1), "period_s"),
+    ((1, "0.1", 1), "period_s"), ((1, 0.1, 0), "substeps"), ((1, 0.1, 1.5), "substeps")])
+def test_bad_arguments_name_the_argument(args: tuple[Any, Any, Any], name: str) -> None:
     n, period, sub = args
-    with pytest.raises(InputError):
-        run_cycles(FakePlant(), Doubler(), n, period, substeps=sub)
+    plant = FakePlant()
+    with pytest.raises(InputError, match=name):
+        run_cycles(plant, Doubler(), n, period, substeps=sub)
+    assert plant.calls == []  # rejected before any work
+
+
+def test_the_smallest_period_runs() -> None:
+    assert len(run_cycles(FakePlant(), Doubler(), 3, MIN_PERIOD_S)) == 3
 
 
 def test_tracking_controller_follows_the_reference_at_the_cycle_times() -> None:
@@ -103,5 +113,33 @@ def test_run_closed_loop_logs_one_row_per_cycle() -> None:
     np.testing.assert_allclose(tr.t, ctrl.params.period * np.arange(1, 4))
     assert [k for k, _ in seen] == [0, 1, 2] and [e for _, e in seen] == list(tr.err_pos_mm)
     assert tr.err_pos_mm[-1] < 1.0
+    assert tr.deadline_overrun.shape == (3,) and tr.deadline_overrun.dtype == bool
     with pytest.raises(InputError):
         run_closed_loop(ctrl, plant, lie.transform(), -1.0)
+
+
+@pytest.mark.parametrize("kwargs,name", [
+    ({"duration_s": float("nan")}, "duration_s"), ({"duration_s": float("inf")}, "duration_s"),
+    ({"duration_s": 0.0}, "duration_s"), ({"duration_s": "1"}, "duration_s"),
+    ({"duration_s": 1.0, "period_s": 1e-12}, "period_s"), ({"duration_s": 1.0, "period_s": float("nan")}, "period_s"),
+    ({"duration_s": 1e9, "period_s": 1e-3}, "duration_s")])
+def test_run_closed_loop_rejects_absurd_durations_and_periods(kwargs: dict[str, Any], name: str) -> None:
+    plant = make_plant("nominal")
+    ctrl = SoftArmController()
+    ctrl.reset()
+    t0 = plant.t
+    with pytest.raises(InputError, match=name):
+        run_closed_loop(ctrl, plant, plant.truth().T_world_ee, **kwargs)
+    assert plant.t == t0 and ctrl.T_goal is None  # nothing ran, not even set_goal
+
+
+def test_trace_csv_has_the_overrun_column(tmp_path) -> None:
+    plant = make_plant("nominal")
+    ctrl = SoftArmController()
+    ctrl.reset()
+    tr = run_closed_loop(ctrl, plant, plant.truth().T_world_ee, 2 * ctrl.params.period)
+    tr.deadline_overrun[:] = [True, False]
+    tr.to_csv(tmp_path / "trace.csv")
+    rows = (tmp_path / "trace.csv").read_text().splitlines()
+    col = rows[0].split(",").index("deadline_overrun")
+    assert [r.split(",")[col] for r in rows[1:]] == ["1", "0"] and tr.overruns == 1

@@ -30,16 +30,19 @@ MIN_PERIOD_S = 1e-4  # [s] 10 kHz: faster than any loop of either system; below 
 MAX_CYCLES = 10_000_000  # ~11.6 days at 10 Hz, ~14 h at 200 Hz: beyond any experiment or soak
 
 
+def _seconds(x: Any, name: str) -> float:
+    """``x`` as a finite float [s]; InputError naming ``name`` for anything else (strings, booleans)."""
+    if isinstance(x, (bool, np.bool_)) or not isinstance(x, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(x):
+        raise InputError(f"{name} must be a finite number of seconds, got {x!r}")
+    return float(x)
+
+
 def check_period(period_s: Any, name: str = "period_s") -> float:
     """``period_s`` [s] as a float, finite and at least :data:`MIN_PERIOD_S`; InputError naming ``name``."""
-    if isinstance(period_s, (bool, np.bool_)):
-        raise InputError(f"{name} must be a number of seconds, got {period_s!r}")
-    try:
-        p = float(period_s)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number of seconds, got {period_s!r}") from None
-    if not (np.isfinite(p) and p >= MIN_PERIOD_S):
-        raise InputError(f"{name} must be finite and >= {MIN_PERIOD_S} s, got {period_s!r}")
+    p = _seconds(period_s, name)
+    if p < MIN_PERIOD_S:
+        raise InputError(f"{name} must be >= {MIN_PERIOD_S} s, got {period_s!r}")
     return p
 
 
@@ -197,9 +200,8 @@ def run_closed_loop(controller: SoftArmController, plant: Any, T_goal: np.ndarra
             :data:`MIN_PERIOD_S`, or more than :data:`MAX_CYCLES` cycles.
     """
     period = check_period(controller.params.period if period_s is None else period_s)
-    if isinstance(duration_s, (bool, np.bool_)) or not isinstance(duration_s, (int, float, np.number)) \
-            or not (np.isfinite(duration_s) and duration_s > 0):
-        raise InputError(f"duration_s must be a finite number of seconds > 0, got {duration_s!r}")
+    if not _seconds(duration_s, "duration_s") > 0:
+        raise InputError(f"duration_s must be > 0 s, got {duration_s!r}")
     n_cycles = round(duration_s / period)
     if n_cycles > MAX_CYCLES:
         raise InputError(f"duration_s {duration_s} s at period {period} s is {n_cycles} cycles, over {MAX_CYCLES}")
