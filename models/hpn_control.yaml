@@ -67,8 +67,8 @@ measurement_gate:
     reason: "end effector relative to the PRA rotor (arm frame): only the valves move it there (<= 20 bar/s slew); under this controller (<= 40 mm task step per 0.1 s cycle) the tip moves <= 0.56 m/s on the default plant, 1.5 m/s leaves 2.7x. Open-loop bang-bang valves can move it faster (~8 m/s in simulation): such frames are rejected and re-acquired through the safe state"}
   max_angular_rate_deg_per_s: {value: 300.0, source: assumed,
     reason: "end-effector orientation relative to the rotor: <= 105 deg/s under this controller on the default plant (the 8 deg per cycle arm step limit plus the valve lag), 300 deg/s leaves ~3x"}
-  max_pra_rate_deg_per_s: {value: 720.0, source: assumed,
-    reason: "2 rev/s: the vane rotor breaking free from stiction reaches ~220 deg/s under this controller; full +/-0.45 MPa on the rotor and arm inertia (open loop) is faster and re-acquired through the safe state"}
+  max_pra_rate_deg_per_s: {value: 3000.0, source: assumed,
+    reason: "the vane rotor under the full +/-0.45 MPa differential (7.5 N m on the rotor and arm inertia) reaches ~2100 deg/s on the default plant in open loop, ~220 deg/s when breaking free under this controller; the controller model's static PRA moves as fast as its command. A wrong theta_rot still moves the arm-frame pose, which the bounds above check"}
   noise_allowance_mm: {value: 10.0, source: assumed,
     reason: "on top of the motion bound: 0.2 mm RMS marker noise plus the rotor-heading noise (0.15 deg at a 0.55 m reach ~1.4 mm) in the arm frame, > 7 sigma"}
   noise_allowance_deg: {value: 2.0, source: assumed,
