@@ -11,12 +11,12 @@ from __future__ import annotations
 import importlib.util
 import math
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import qpsoft.control.controller as controller_mod
 from qpsoft import lie
 from qpsoft.control import SoftArmController
 from qpsoft.control.runner import run_closed_loop
@@ -180,15 +180,23 @@ def test_reset_forgets_the_frames_a_restarted_plant_repeats(arm: HPNArm) -> None
     assert ctrl.measurement_ok(m) and not ctrl.measurement_ok(bad_frames()["reflection"])
 
 
-def test_every_step_is_timed_against_the_period(arm: HPNArm) -> None:
+def test_every_step_is_timed_against_the_period(arm: HPNArm, monkeypatch: pytest.MonkeyPatch) -> None:
     ctrl, plant = started(arm)
     st = ctrl.step(plant.measure()).status
     assert 0.0 < st.cycle_time_s and st.deadline_overrun == (st.cycle_time_s > ctrl.params.period)
     assert "deadline" not in st.flags()  # machine-dependent: kept out of the data-only flags
-    # a 1 µs budget: every cycle overruns, and the runner's trace counts them
-    tight = SoftArmController(arm, replace(ctrl.params, period=1e-6))
-    tight.reset(plant.truth().arm_commands_Pa, plant.truth().pra_commands_Pa)
-    tr = run_closed_loop(tight, plant, T_START, 0.3, period_s=0.1)
+    plant.advance(ctrl.params.period)
+    # a clock on which every reading is 1 s later: every cycle overruns, and the trace counts them
+    class SlowClock:
+        def __init__(self) -> None:
+            self.now = 0.0
+
+        def perf_counter(self) -> float:
+            self.now += 1.0
+            return self.now
+
+    monkeypatch.setattr(controller_mod, "time", SlowClock())
+    tr = run_closed_loop(ctrl, plant, T_START, 3 * ctrl.params.period)
     assert tr.deadline_overrun.tolist() == [True] * 3 and tr.overruns == 3
 
 
