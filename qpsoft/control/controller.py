@@ -30,8 +30,8 @@ from .iterative import IterResult, JacobianSource, parse_method
 from .params import ControlParams, IterativeSettings, load_control_params
 from .pbks import PBKS
 from .presets import PRESETS, Preset, SolverConfig, get_preset
-from .stages import (LOST, ArmTaskStep, Command, FrictionFeedForward, GlobalIK, IncrementalReference, PassThrough,
-                     GateSettings, MeasurementGate, PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease,
+from .stages import (LOST, ArmTaskStep, Command, FrictionFeedForward, GateSettings, GlobalIK, IncrementalReference,
+                     MeasurementGate, PassThrough, PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease,
                      StateEstimator, StepStatus, Synchronizer, load_gate_settings)
 
 __all__ = ["PRESETS", "Command", "Preset", "SoftArmController", "SolverConfig", "Stages", "StepStatus",
@@ -252,6 +252,7 @@ class SoftArmController:
         return cmd
 
     def _cycle(self, m: Any) -> Command:
+        """The gate's verdict on ``m``, then the held command or the stage pipeline."""
         verdict = self.gate.check(m)
         frame = verdict.frame
         status = StepStatus(t=frame.t if frame is not None else _time_stamp(m), safe_state=verdict.safe_state)
