@@ -393,14 +393,11 @@ def test_controller_step_with_numeric_garbage_fields(controller: Any, arm: HPNAr
     judge(lambda: controller.step(Measurement(t, T, th, valid)), _command_in_range(arm))
 
 
-@pytest.mark.xfail(strict=False, reason="SoftArmController.step: non-numeric fields, or an array as t or "
-                   "theta_rot, raise a raw ValueError/TypeError (controller measurement gating area, issue 11 "
-                   "deliverable 1)")
 @pytest.mark.parametrize("field", ["t", "T_world_ee", "theta_rot"])
 def test_controller_step_with_non_numeric_fields(controller: Any, arm: HPNArm, field: str) -> None:
     fields = {"t": 0.0, "T_world_ee": arm.fk(arm.q0), "theta_rot": 0.0, "valid": True}
     for bad in [*NON_NUMERIC, np.zeros(0), np.zeros(3)]:
-        judge(lambda: controller.step(Measurement(**{**fields, field: bad})), _command_in_range(arm), known=True)
+        judge(lambda: controller.step(Measurement(**{**fields, field: bad})), _command_in_range(arm))
 
 
 @fuzz_cycles

@@ -131,6 +131,8 @@ def run_trial(task: tuple[Table2Config, InitialState, int, np.ndarray, str]) -> 
         "target_pose": lie.pose_to_user(T_goal).tolist(), "initial_error": (float(ep[0]), float(er[0])),
         "return_final": lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T0)) if back else None,
         "cycles_flagged": len(flags), "median_cycle_ms": float(np.median(tr.cycle_time_s) * 1e3),
+        # steps longer than the control period: wall time, so machine-dependent (kept out of the flags)
+        "deadline_overruns": tr.overruns + (back.overruns if back is not None else 0),
         "flag_counts": _count_flags(flags),
     }
 
@@ -172,6 +174,7 @@ class Table2Result:
                 "failures_2mm_1deg": int(sum(m["fail_2mm_1deg"] for m in M)),
                 "n": len(M),
                 "median_cycle_ms": float(np.median([tr["median_cycle_ms"] for tr in trs])),
+                "deadline_overruns": int(sum(tr["deadline_overruns"] for tr in trs)),
             }
         return out
 
@@ -237,7 +240,8 @@ def _trial_rows(result: Table2Result) -> list[list[Any]]:
     keys = list(result.trials[0]["metrics"].keys())
     return [[tr["preset"], tr["target"]] + [f"{v:.2f}" for v in tr["target_pose"]]
             + [f"{tr['initial_error'][0]:.2f}", f"{tr['initial_error'][1]:.2f}"]
-            + [tr["metrics"][k] for k in keys] + [tr["cycles_flagged"], f"{tr['median_cycle_ms']:.3f}"]
+            + [tr["metrics"][k] for k in keys]
+            + [tr["cycles_flagged"], f"{tr['median_cycle_ms']:.3f}", tr["deadline_overruns"]]
             for tr in sorted(result.trials, key=lambda r: (r["preset"], r["target"]))]
 
 
@@ -251,7 +255,8 @@ def table2_report(result: Table2Result) -> Report:
     """trials.csv, curves.csv, table2.json, table2.md and fig7b.png."""
     keys = list(result.trials[0]["metrics"].keys())
     trials = Table(["preset", "target", "x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg", "initial_error_mm",
-                    "initial_error_deg"] + keys + ["cycles_flagged", "median_cycle_ms"], _trial_rows(result))
+                    "initial_error_deg"] + keys + ["cycles_flagged", "median_cycle_ms", "deadline_overruns"],
+                   _trial_rows(result))
     doc = {"config": asdict(result.config),
            "initial_state": {"error_mm": result.initial.error_mm, "error_deg": result.initial.error_deg},
            "ours": result.summary(), "paper": PAPER_TABLE2}

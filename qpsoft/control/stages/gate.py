@@ -69,8 +69,8 @@ def load_gate_settings(path: str | Path | None = None) -> GateSettings:
         noise_pos=r.scalar(k + "noise_allowance_mm", lo=0.0, hi=100.0) * 1e-3,
         noise_rot=math.radians(r.scalar(k + "noise_allowance_deg", lo=0.0, hi=30.0)),
         jump_horizon=r.scalar(k + "jump_horizon_s", positive=True, hi=10.0),
-        reject_limit=int(r.scalar(k + "reject_limit", lo=1, hi=1000)),
-        recover_frames=int(r.scalar(k + "recover_frames", lo=1, hi=1000)),
+        reject_limit=r.integer(k + "reject_limit", lo=1, hi=1000),
+        recover_frames=r.integer(k + "recover_frames", lo=1, hi=1000),
     )
 
 
