@@ -305,3 +305,21 @@ def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant,
 def test_control_overrides_pass_the_physical_ranges(override: dict, field: str) -> None:
     with pytest.raises(InputError, match=field):
         AerialControlParams.from_yaml(**override)
+
+
+def test_absurd_servo_readings_hold_the_last_command(plant: AerialPlant) -> None:
+    c = AerialController.from_yaml()
+    ref = _hover_ref(c)
+    plant.reset(ref.p_B, ref.R_B, c.q_nominal, rng=np.random.default_rng(4))
+    m = plant.measure()
+    past_range = dataclasses.replace(m, q=np.array([c.delta.q_max + 0.5, 0.0, 0.0]))
+    with pytest.raises(InputError, match="servo angles"):
+        c.step(past_range, ref)  # nothing to hold yet
+    cmd1, st1 = c.step(m, ref)
+    assert st1.measurement_ok
+    for bad in (past_range, dataclasses.replace(m, q=np.array([0.0, c.delta.q_min - 0.5, 0.0])),
+                dataclasses.replace(m, qd=np.array([0.0, 0.0, 50.0]))):
+        cmd, st = c.step(bad, ref)
+        assert st.held and not st.measurement_ok and "holding the last command" in st.messages[-1]
+        np.testing.assert_array_equal(cmd.q_ref, cmd1.q_ref)
+        np.testing.assert_array_equal(cmd.rotor_speed, cmd1.rotor_speed)

@@ -32,7 +32,7 @@ from .base_control import BaseInertia, BasePID, CouplingWrench, pose_errors, vir
 from .filters import AccelerationEstimator
 from .params import ROBOT_FILE, AerialControlParams
 from .reference import AerialReference
-from .status import AerialStepStatus, check_measurement_shapes, finite_measurement
+from .status import AerialStepStatus, check_measurement_shapes, finite_measurement, servo_reading_problem
 
 
 def base_inertia(m: ModelReader, omav: Omav, mount: DeltaMount) -> BaseInertia:
@@ -168,13 +168,22 @@ class AerialController:
             st.q_ref = np.asarray(self._last.q_ref, float).copy()
             return None
         try:
-            return as_rotation(meas.R, "measurement R", tol=1e-4)
+            R = as_rotation(meas.R, "measurement R", tol=1e-4)
         except NotARotationError:
             if self._last is None:
                 raise
             st.measurement_ok, st.held = False, True
             st.messages.append("measured attitude is not a rotation: holding the last command")
             return None
+        problem = servo_reading_problem(meas, self.delta.q_min, self.delta.q_max)
+        if problem is not None:
+            if self._last is None:
+                raise InputError(f"the first measurement is not usable: {problem}")
+            st.measurement_ok, st.held = False, True
+            st.messages.append(f"{problem}: holding the last command")
+            st.q_ref = np.asarray(self._last.q_ref, float).copy()
+            return None
+        return R
 
     def _allocate(self, u_B: np.ndarray, st: AerialStepStatus) -> Allocation:
         """Rotor speeds and tilts for the body wrench ``u_B`` [N, N m] (F_B), every substitution in ``st``."""

@@ -72,6 +72,21 @@ def finite_measurement(meas: AerialMeasurement) -> bool:
     return math.isfinite(meas.t) and all(np.all(np.isfinite(np.asarray(x, float))) for x in parts)
 
 
+SERVO_READING_MARGIN_RAD = math.radians(10.0)  # encoder readings this far past the servo range are not physical
+SERVO_RATE_MAX_RAD_S = 20.0  # 2.5× the XM430-W210's no-load speed (7.9 rad/s): a faster reading is corrupt
+
+
+def servo_reading_problem(meas: AerialMeasurement, q_min: float, q_max: float) -> str | None:
+    """Why the servo readings cannot be real (angle past the range plus a margin, rate past the motor's
+    capability), or ``None`` when they can."""
+    q, qd = np.asarray(meas.q, float), np.asarray(meas.qd, float)
+    if np.any(q < q_min - SERVO_READING_MARGIN_RAD) or np.any(q > q_max + SERVO_READING_MARGIN_RAD):
+        return f"servo angles {np.round(q, 3).tolist()} rad outside the range [{q_min:.3f}, {q_max:.3f}] rad"
+    if np.any(np.abs(qd) > SERVO_RATE_MAX_RAD_S):
+        return f"servo rates {np.round(qd, 2).tolist()} rad/s beyond {SERVO_RATE_MAX_RAD_S:g} rad/s"
+    return None
+
+
 def check_measurement_shapes(meas: AerialMeasurement) -> None:
     """Raise :class:`~qpsoft.errors.InputError` naming the first field of the wrong type or shape."""
     if not isinstance(meas, AerialMeasurement):
