@@ -23,6 +23,7 @@ from typing import Any, Protocol, TypeVar, runtime_checkable
 import numpy as np
 
 from .errors import InputError
+from .lie import as_array
 
 N_ARM_CHAMBERS = 16
 N_PRA_CHAMBERS = 2
@@ -234,10 +235,7 @@ def pressure_arrays(command: Any, pra_pressures_Pa: Any = None) -> tuple[Any, An
 
 def check_pressures(p: Any, n: int, lo: float, hi: float, name: str) -> np.ndarray:
     """Validate a pressure vector [Pa]: shape (n,), finite, inside [lo, hi] (± 1 Pa, then clipped)."""
-    try:
-        arr = np.asarray(p, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be numbers [Pa], got {type(p).__name__}: {exc}") from exc
+    arr = as_array(p, f"{name} [Pa]")
     if arr.shape != (n,):
         raise InputError(f"{name} must have shape ({n},) [Pa], got {arr.shape}")
     if not np.all(np.isfinite(arr)):

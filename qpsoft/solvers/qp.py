@@ -24,6 +24,7 @@ import qpsolvers
 import scipy.sparse as sp
 
 from ..errors import InputError, NoSolutionFound, UnknownSolverError
+from ..lie import as_array
 from .conditioning import condition, polish
 
 
@@ -36,16 +37,8 @@ CONVEX_TOL = 1e-9  # asymmetry and negative eigenvalues of P allowed, relative t
 
 
 def _float_array(x: Any, name: str) -> np.ndarray:
-    """``x`` as a float array; InputError naming ``name`` for non-numeric or ragged input."""
-    if sp.issparse(x):
-        x = x.toarray()
-    try:
-        arr = np.asarray(x)
-        if arr.dtype.kind in "USVc":  # numpy would read "1.5" as a number and drop an imaginary part
-            raise TypeError(f"{arr.dtype} values where real numbers belong")
-        return arr.astype(float, copy=False)
-    except (ValueError, TypeError) as exc:
-        raise InputError(f"QP {name} must be a numeric array, got {type(x).__name__}: {exc}") from exc
+    """``x`` (dense or scipy sparse) as a float array; InputError naming ``name`` for non-numeric or ragged input."""
+    return as_array(x.toarray() if sp.issparse(x) else x, f"QP {name}")
 
 
 def check_symmetric(P: np.ndarray, name: str = "P") -> float:
