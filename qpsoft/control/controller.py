@@ -24,6 +24,7 @@ import numpy as np
 
 from .. import lie
 from ..errors import InputError
+from ..interface import N_ARM_CHAMBERS, N_PRA_CHAMBERS, check_pressures
 from ..robots.hpn import ConfigLimits, HPNArm
 from .allocation import ArmAllocator
 from .iterative import IterResult, JacobianSource, parse_method
@@ -168,10 +169,10 @@ class SoftArmController:
         pra = self.arm.params.pra
         if arm_pressures is None:
             arm_pressures = np.zeros(16)
-        P = self.arm.pressures_to_inputs(self._check_range(arm_pressures, 16, self.arm.params.p_min,
-                                                           self.arm.params.p_max, "arm pressures"))
-        p_pra = self._check_range(pra_pressures if pra_pressures is not None else [pra.bias, pra.bias], 2,
-                                  pra.p_min, pra.p_max, "PRA pressures")
+        P = self.arm.pressures_to_inputs(check_pressures(arm_pressures, N_ARM_CHAMBERS, self.arm.params.p_min,
+                                                         self.arm.params.p_max, "arm pressures"))
+        p_pra = check_pressures(pra_pressures if pra_pressures is not None else [pra.bias, pra.bias],
+                                N_PRA_CHAMBERS, pra.p_min, pra.p_max, "PRA pressures")
         self.stages.arm.reset(P)
         self.stages.pra.reset(p_pra)
         self.stages.estimator.reset()
@@ -189,15 +190,6 @@ class SoftArmController:
             st.global_ik.new_goal()
         st.sync.new_goal()
         self._goal_fresh = True
-
-    @staticmethod
-    def _check_range(x: Any, n: int, lo: float, hi: float, name: str) -> np.ndarray:
-        a = np.asarray(x, dtype=float)
-        if a.shape != (n,) or not np.all(np.isfinite(a)):
-            raise InputError(f"{name} must be finite with shape ({n},), got {a.shape}")
-        if np.any(a < lo - 1e-6) or np.any(a > hi + 1e-6):
-            raise InputError(f"{name} outside [{lo:.0f}, {hi:.0f}] Pa: {a}")
-        return np.clip(a, lo, hi)
 
     def set_goal(self, T_goal: Any) -> None:
         """A new goal pose (4×4, world frame [m]); restarts PBKS synchronisation."""

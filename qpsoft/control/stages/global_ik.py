@@ -16,7 +16,7 @@ import numpy as np
 
 from ... import lie
 from ...robots.hpn import ConfigLimits, HPNArm
-from ..iterative import IterResult, JacobianSource, PoseNLP, parse_method, small_step_solve
+from ..iterative import IterResult, JacobianSource, PoseNLP, StepProblem, parse_method, solve_small_steps
 from ..params import IterativeSettings
 from ..presets import IK_LIMITS, check_choice
 from .cycle import Cycle, StepStatus
@@ -65,7 +65,8 @@ class GlobalIK:
 
     def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, method: str,
                  limits: str, warm_start: bool, rotation_weight: float, regularization: float) -> None:
-        self.kind, self.solver = parse_method(method)
+        self.method = parse_method(method)  # parsed (and the solver checked) once, not per cycle
+        self.kind, self.solver = self.method
         check_choice(limits, IK_LIMITS, "ik_limits")
         self.arm, self.jac, self.settings = arm, jac, settings
         self.limits_kind, self.warm_start = limits, warm_start
@@ -106,19 +107,20 @@ class GlobalIK:
         if self.warm_start and self.q_g_prev is not None:
             q_init = np.where(free > 0, self.q_g_prev, q_n)  # torsion (and a held θ_rot) from q_n
         if self.kind == "pinv":
-            return small_step_solve(self.jac, q_init, T_goal, free, self.settings)
-        method = f"qp:{self.solver}"
-        res = small_step_solve(self.jac, q_init, T_goal, free, self.settings, method, self.limits_at(q_n, P),
-                               self.rotation_weight, self.regularization)
+            return solve_small_steps(self.jac, q_init, T_goal, StepProblem(free), self.settings)
+        res = solve_small_steps(self.jac, q_init, T_goal, self._bounded(free, self.limits_at(q_n, P)), self.settings)
         if not res.converged and self.limits_kind == "actuation":
             # the estimate q_n is one of many configurations with the measured pose, so its pressure
             # headroom can be too strict: the model's absolute limits are the second opinion
-            alt = small_step_solve(self.jac, q_n, T_goal, free, self.settings, method, self.model_limits,
-                                   self.rotation_weight, self.regularization)
+            alt = solve_small_steps(self.jac, q_n, T_goal, self._bounded(free, self.model_limits), self.settings)
             if ik_score(alt) < ik_score(res):
                 alt.status = f"{alt.status} (model limits)"
                 return alt
         return res
+
+    def _bounded(self, free: np.ndarray, limits: ConfigLimits) -> StepProblem:
+        """The bounded step problem over ``free`` within ``limits``."""
+        return StepProblem(free, self.method, limits, self.rotation_weight, self.regularization)
 
     def goal(self, cyc: Cycle, solve: IKSolve, handoff: Handoff | None, arm_saturated: bool) -> Goal:
         """This cycle's q_g and θ_g, through the PRA hand-off when there is one."""
