@@ -1,0 +1,224 @@
+"""The tuning protocol of System S: every controller gain the paper leaves open is chosen here, on a
+tuning seed whose targets and noise no evaluation ever uses, and then written to
+``models/hpn_control.yaml`` with the seed that chose it.
+
+* Targets: the Table II target sampler (plant-reachable poses only) with :data:`TUNING_SEED`;
+  evaluation seeds draw disjoint workspace batches (``seed · 1000 + batch``) and noise streams.
+* Search: coordinate descent over a grid per gain (:data:`DEFAULT_GRID`), starting from the
+  current model file; each candidate runs the Table II trial (regulation to each target from the
+  settled initial pose) for the chosen presets and algorithm(s), and is scored lexicographically by
+  (failures at 5 mm / 2°, mean time inside 5 mm / 2°, mean steady-state position error).
+* The same gains for every preset, as in the paper.
+
+    python experiments/tune_system_s.py --targets 6 --out results/tuning           # search, report
+    python experiments/tune_system_s.py --targets 6 --out results/tuning --write   # and write the YAML
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .. import lie
+from ..control import SoftArmController
+from ..control.params import ControlParams, load_control_params
+from ..errors import InputError
+from ..params import model_path
+from .common import INITIAL_POSE, controller_arm, parallel_map, seeded_plant
+from .metrics import trial_metrics
+
+TUNING_SEED = 100  # never an evaluation seed: Table II is evaluated on seeds 0 and 1
+EVALUATION_SEEDS = (0, 1)
+
+# ControlParams field -> (YAML section.key, SI -> file unit factor, candidate values in file units)
+GAINS: dict[str, tuple[str, float]] = {
+    "pra_kp": ("pra.kp", 1e-6),  # [Pa/rad] -> [MPa/rad]
+    "pra_ki": ("pra.ki", 1e-6),
+    "pra_kd": ("pra.kd", 1e-6),
+    "arm_kp": ("arm.kp", 1.0),
+    "arm_ki": ("arm.ki", 1.0),
+}
+DEFAULT_GRID: dict[str, tuple[float, ...]] = {
+    "pra_kp": (0.02, 0.05, 0.1, 0.2),
+    "pra_ki": (0.005, 0.01, 0.02, 0.05),
+    "pra_kd": (0.0, 0.02, 0.05, 0.1),
+    "arm_ki": (0.2, 0.35, 0.5),
+    "arm_kp": (0.1, 0.2, 0.3),
+}
+
+
+@dataclass(frozen=True)
+class TuningTask:
+    """One trial of one candidate: everything a worker process needs (picklable)."""
+
+    candidate: dict[str, float]  # gains in file units
+    preset: str
+    algorithm: str
+    target_index: int
+    T_goal: np.ndarray
+    initial: Any  # common.InitialState
+    plant: str
+    seed: int
+    regulation_s: float
+
+
+def apply_gains(base: ControlParams, candidate: dict[str, float]) -> ControlParams:
+    """``base`` with the candidate's gains (file units) set; arm gains apply to all six axes."""
+    changes: dict[str, Any] = {}
+    for name, value in candidate.items():
+        if name not in GAINS:
+            raise InputError(f"unknown gain {name!r}; tunable: {sorted(GAINS)}")
+        si = value / GAINS[name][1]
+        changes[name] = np.full(6, si) if name.startswith("arm_") else si
+    return replace(base, **changes)
+
+
+def current_gains(params: ControlParams) -> dict[str, float]:
+    """The tunable gains of ``params`` in file units (arm gains: their common value)."""
+    out = {}
+    for name, (_, factor) in GAINS.items():
+        v = np.atleast_1d(getattr(params, name))
+        out[name] = float(f"{v[0] * factor:.6g}")  # the file's digits, not the unit conversion's rounding
+    return out
+
+
+def run_tuning_trial(task: TuningTask) -> dict[str, Any]:
+    """Regulate from the settled start to one tuning target with the candidate gains."""
+    from ..control.runner import run_closed_loop
+
+    plant = seeded_plant(task.plant, [task.seed, task.target_index])
+    init = task.initial
+    plant.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
+    ctrl = SoftArmController(controller_arm(), params=apply_gains(load_control_params(), task.candidate),
+                             preset=task.preset, algorithm=task.algorithm)
+    ctrl.reset(init.arm_commands, init.pra_commands)
+    e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, task.T_goal))
+    tr = run_closed_loop(ctrl, plant, task.T_goal, task.regulation_s)
+    t = np.concatenate([[0.0], tr.t - tr.t[0] + ctrl.params.period])
+    ep, er = np.concatenate([[e0[0]], tr.err_pos_mm]), np.concatenate([[e0[1]], tr.err_rot_deg])
+    m = trial_metrics(t, ep, er, task.regulation_s)
+    inside = (ep <= 5.0) & (er <= 2.0)
+    # time from which the trial stays inside 5 mm / 2 deg (the regulation time if it never does)
+    outside = np.flatnonzero(~inside)
+    t_in = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else (0.0 if not outside.size else task.regulation_s)
+    return {"preset": task.preset, "algorithm": task.algorithm, "target": task.target_index,
+            "fail": bool(m.fail_5mm_2deg), "t_inside_s": t_in, "steady_mm": float(m.steady_mm),
+            "steady_deg": float(m.steady_deg)}
+
+
+def score(trials: Sequence[dict[str, Any]]) -> tuple[int, float, float]:
+    """(failures, mean time to stay inside 5 mm / 2° [s], mean steady-state error [mm]): lower is better."""
+    return (sum(tr["fail"] for tr in trials), float(np.mean([tr["t_inside_s"] for tr in trials])),
+            float(np.mean([tr["steady_mm"] for tr in trials])))
+
+
+@dataclass
+class TuningResult:
+    """The chosen gains, the search history (candidate, score) and the protocol's settings."""
+
+    best: dict[str, float]
+    best_score: tuple[int, float, float]
+    history: list[tuple[dict[str, float], tuple[int, float, float]]]
+    settings: dict[str, Any]
+
+
+def coordinate_search(evaluate: Any, start: dict[str, float], grid: dict[str, Sequence[float]],
+                      sweeps: int = 1) -> tuple[dict[str, float], tuple, list]:
+    """Coordinate descent: for each gain in turn, try each grid value with the others at the best so
+    far and keep the best. ``evaluate(candidate) -> score`` (lower is better); each candidate is
+    evaluated once (cached)."""
+    cache: dict[tuple, tuple] = {}
+    history: list = []
+
+    def cost(c: dict[str, float]) -> tuple:
+        key = tuple(sorted(c.items()))
+        if key not in cache:
+            cache[key] = evaluate(c)
+            history.append((dict(c), cache[key]))
+        return cache[key]
+
+    best = dict(start)
+    best_cost = cost(best)
+    for _ in range(sweeps):
+        for name, values in grid.items():
+            for v in values:
+                c = {**best, name: float(v)}
+                s = cost(c)
+                if s < best_cost:
+                    best, best_cost = c, s
+    return best, best_cost, history
+
+
+def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Sequence[str] = ("qpsoft",),
+         regulation_s: float = 20.0, plant: str = "default", seed: int = TUNING_SEED,
+         grid: dict[str, Sequence[float]] | None = None, workers: int | None = None,
+         progress: bool = True) -> TuningResult:
+    """Run the tuning protocol (module docstring) and return the chosen gains.
+
+    Raises:
+        InputError: ``seed`` is an evaluation seed, or bad counts/durations.
+    """
+    from .table2 import Table2Config, sample_targets, settle_initial_state
+
+    if seed in EVALUATION_SEEDS:
+        raise InputError(f"seed {seed} is an evaluation seed {EVALUATION_SEEDS}; tuning must use another")
+    if not (n_targets >= 1 and 5.0 <= regulation_s < math.inf):
+        raise InputError(f"n_targets >= 1 and regulation_s >= 5 s required, got {n_targets}, {regulation_s}")
+    cfg = Table2Config(seed=seed, n_targets=n_targets, plant=plant, regulation_s=regulation_s, return_s=0.0)
+    targets = sample_targets(cfg)
+    init = settle_initial_state(cfg)
+    grid = dict(grid or DEFAULT_GRID)
+
+    def evaluate(candidate: dict[str, float]) -> tuple:
+        tasks = [TuningTask(candidate, p, a, k, T, init, plant, seed, regulation_s)
+                 for a in algorithms for p in presets for k, T in enumerate(targets)]
+        s = score(parallel_map(run_tuning_trial, tasks, workers, False))
+        if progress:
+            print(f"  {candidate} -> failures {s[0]}, time inside 5 mm/2 deg {s[1]:.1f} s, steady {s[2]:.2f} mm",
+                  flush=True)
+        return s
+
+    best, best_score, history = coordinate_search(evaluate, current_gains(load_control_params()), grid)
+    settings = {"seed": seed, "n_targets": n_targets, "presets": list(presets), "algorithms": list(algorithms),
+                "regulation_s": regulation_s, "plant": plant, "grid": {k: list(v) for k, v in grid.items()},
+                "initial_pose": list(INITIAL_POSE)}
+    return TuningResult(best, best_score, history, settings)
+
+
+_VALUE = re.compile(r"^(?P<indent>\s*)(?P<key>\w+): \{value: (?P<value>\[[^\]]*\]|[^,]+),(?P<rest>.*)$")
+
+
+def write_gains(best: dict[str, float], seed: int, path: str | Path | None = None) -> Path:
+    """Write the chosen gains into the control model file (in place, comments kept), with a reason
+    naming the tuning script and seed."""
+    path = Path(path) if path is not None else model_path("hpn_control.yaml")
+    lines = path.read_text(encoding="utf-8").splitlines()
+    section = None
+    wanted = {GAINS[n][0]: v for n, v in best.items()}
+    for i, line in enumerate(lines):
+        if line and not line.startswith(" ") and line.rstrip().endswith(":"):
+            section = line.rstrip()[:-1]
+            continue
+        m = _VALUE.match(line)
+        if not m or section is None or f"{section}.{m['key']}" not in wanted:
+            continue
+        v = wanted.pop(f"{section}.{m['key']}")
+        value = f"[{', '.join([_g(v)] * 6)}]" if m["value"].startswith("[") else _g(v)
+        lines[i] = (f"{m['indent']}{m['key']}: {{value: {value}, source: assumed, reason: \"chosen by "
+                    f"experiments/tune_system_s.py on tuning seed {seed} (coordinate search, its targets never "
+                    f"evaluated); shared by all presets\"}}")
+        if lines[i + 1:i + 2] and lines[i + 1].startswith(m["indent"] + "  reason:"):
+            del lines[i + 1]  # the old two-line entry's reason
+    if wanted:
+        raise InputError(f"{path}: keys not found: {sorted(wanted)}")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def _g(v: float) -> str:
+    return f"{v:g}"

@@ -1,0 +1,50 @@
+"""The tuning protocol: coordinate search, the gains' file round trip, and seed separation."""
+
+import numpy as np
+import pytest
+
+from qpsoft.control.params import load_control_params
+from qpsoft.errors import InputError
+from qpsoft.experiments import tuning
+
+
+def test_coordinate_search_finds_the_grid_minimum_of_a_separable_cost():
+    target = {"a": 0.3, "b": 2.0}
+    cost = lambda c: (0, abs(c["a"] - target["a"]) + abs(c["b"] - target["b"]), 0.0)  # noqa: E731
+    best, s, hist = tuning.coordinate_search(cost, {"a": 0.0, "b": 0.0}, {"a": (0.1, 0.3, 0.5), "b": (1.0, 2.0)})
+    assert best == target and s[1] == 0.0
+    assert len(hist) == len({tuple(sorted(c.items())) for c, _ in hist})  # each candidate evaluated once
+
+
+def test_failures_dominate_the_score():
+    good = [{"fail": False, "t_inside_s": 20.0, "steady_mm": 1.0}]
+    bad = [{"fail": True, "t_inside_s": 1.0, "steady_mm": 0.1}]
+    assert tuning.score(good) < tuning.score(bad)
+
+
+def test_gains_round_trip_through_the_model_file(tmp_path):
+    from qpsoft.params import model_path
+
+    f = tmp_path / "hpn_control.yaml"
+    f.write_text(model_path("hpn_control.yaml").read_text())
+    chosen = {"pra_kp": 0.1, "pra_ki": 0.02, "pra_kd": 0.0, "arm_kp": 0.3, "arm_ki": 0.5}
+    tuning.write_gains(chosen, seed=123, path=f)
+    p = load_control_params(f)
+    assert tuning.current_gains(p) == pytest.approx(chosen)
+    assert np.all(p.arm_ki == 0.5)
+    assert "tuning seed 123" in f.read_text()
+    # everything else is untouched
+    base = load_control_params()
+    assert p.period == base.period and p.pra_handoff == base.pra_handoff
+
+
+def test_apply_gains_converts_units_and_rejects_unknown_names():
+    p = tuning.apply_gains(load_control_params(), {"pra_kp": 0.05})
+    assert p.pra_kp == pytest.approx(0.05e6)
+    with pytest.raises(InputError, match="unknown gain"):
+        tuning.apply_gains(load_control_params(), {"kp": 1.0})
+
+
+def test_tuning_refuses_an_evaluation_seed():
+    with pytest.raises(InputError, match="evaluation seed"):
+        tuning.tune(n_targets=1, seed=tuning.EVALUATION_SEEDS[0])
