@@ -48,3 +48,25 @@ def test_apply_gains_converts_units_and_rejects_unknown_names():
 def test_tuning_refuses_an_evaluation_seed():
     with pytest.raises(InputError, match="evaluation seed"):
         tuning.tune(n_targets=1, seed=tuning.EVALUATION_SEEDS[0])
+
+
+def test_gate_bounds_follow_the_true_motion_of_a_short_run(tmp_path):
+    """Peak rates from a real closed-loop run are positive and finite; the bounds scale with the
+    margin; the written file loads and carries them."""
+    from qpsoft.control.stages.gate import load_gate_settings
+    from qpsoft.experiments import gate_bounds
+    from qpsoft.params import model_path
+
+    res = gate_bounds.derive_gate_bounds(n_targets=1, presets=("full",), algorithms=("qpsoft",), duration_s=2.0,
+                                         margin=2.0, workers=1, progress=False)
+    for k, v in res["peak"].items():
+        assert 0.0 < v < 1e4, k
+        assert res["bounds"][k] == pytest.approx(2.0 * v)
+    f = tmp_path / "hpn_control.yaml"
+    f.write_text(model_path("hpn_control.yaml").read_text())
+    gate_bounds.write_gate_bounds(res, f)
+    g = load_gate_settings(f)
+    assert g.max_ee_speed == pytest.approx(float(f"{res['bounds']['ee_speed']:.3g}"))
+    assert "tuning-seed-100" in f.read_text()
+    with pytest.raises(InputError, match="evaluation seed"):
+        gate_bounds.derive_gate_bounds(n_targets=1, seed=0)

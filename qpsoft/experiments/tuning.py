@@ -196,24 +196,40 @@ _VALUE = re.compile(r"^(?P<indent>\s*)(?P<key>\w+): \{value: (?P<value>\[[^\]]*\
 def write_gains(best: dict[str, float], seed: int, path: str | Path | None = None) -> Path:
     """Write the chosen gains into the control model file (in place, comments kept), with a reason
     naming the tuning script and seed."""
+    values = {GAINS[n][0]: ([v] * 6 if n.startswith("arm_") else v) for n, v in best.items()}
+    return write_model_values(values, f"chosen by experiments/tune_system_s.py on tuning seed {seed} (coordinate "
+                              "search, its targets never evaluated); shared by all presets", path)
+
+
+def write_model_values(values: dict[str, Any], reason: str, path: str | Path | None = None) -> Path:
+    """Set ``section.key`` entries of a model file (default: ``hpn_control.yaml``) in place, comments and
+    the other entries kept; each entry becomes ``key: {value: V, source: assumed, reason: REASON}``.
+
+    Raises:
+        InputError: a key is not in the file.
+    """
     path = Path(path) if path is not None else model_path("hpn_control.yaml")
     lines = path.read_text(encoding="utf-8").splitlines()
+    wanted = dict(values)
     section = None
-    wanted = {GAINS[n][0]: v for n, v in best.items()}
-    for i, line in enumerate(lines):
+    i = 0
+    while i < len(lines):
+        line = lines[i]
         if line and not line.startswith(" ") and line.rstrip().endswith(":"):
             section = line.rstrip()[:-1]
-            continue
         m = _VALUE.match(line)
-        if not m or section is None or f"{section}.{m['key']}" not in wanted:
-            continue
-        v = wanted.pop(f"{section}.{m['key']}")
-        value = f"[{', '.join([_g(v)] * 6)}]" if m["value"].startswith("[") else _g(v)
-        lines[i] = (f"{m['indent']}{m['key']}: {{value: {value}, source: assumed, reason: \"chosen by "
-                    f"experiments/tune_system_s.py on tuning seed {seed} (coordinate search, its targets never "
-                    f"evaluated); shared by all presets\"}}")
-        if lines[i + 1:i + 2] and lines[i + 1].startswith(m["indent"] + "  reason:"):
-            del lines[i + 1]  # the old two-line entry's reason
+        key = f"{section}.{m['key']}" if m and section else None
+        if key in wanted:
+            v = wanted.pop(key)
+            text = f"[{', '.join(_g(x) for x in v)}]" if isinstance(v, (list, tuple)) else _g(v)
+            lines[i] = f'{m["indent"]}{m["key"]}: {{value: {text}, source: assumed, reason: "{reason}"}}'
+            if not m["rest"].rstrip().endswith("}"):
+                while i + 1 < len(lines) and lines[i + 1].startswith(m["indent"] + "  "):
+                    done = lines[i + 1].rstrip().endswith("}")
+                    del lines[i + 1]  # the old entry's continuation lines
+                    if done:
+                        break
+        i += 1
     if wanted:
         raise InputError(f"{path}: keys not found: {sorted(wanted)}")
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -221,4 +237,4 @@ def write_gains(best: dict[str, float], seed: int, path: str | Path | None = Non
 
 
 def _g(v: float) -> str:
-    return f"{v:g}"
+    return f"{float(v):.6g}"
