@@ -44,6 +44,13 @@ def _ticks(lo: float, hi: float, log: bool) -> list[float]:
     return [float(v) for v in np.linspace(lo, hi, 5)]
 
 
+def nice_step(span: float, n: int = 5) -> float:
+    """A 1, 2 or 5 × 10^k step giving about ``n`` intervals over ``span`` (> 0)."""
+    raw = span / n
+    base = 10.0 ** math.floor(math.log10(raw))
+    return next(m * base for m in (1.0, 2.0, 5.0, 10.0) if m * base >= raw)
+
+
 def _label(v: float, log: bool) -> str:
     return f"{10 ** v:g}" if log else f"{v:.3g}"
 
@@ -72,7 +79,7 @@ def svg_curve(t: np.ndarray, values: np.ndarray, name: str, unit: str, log: bool
         _, yy = px(0.0, v)
         parts.append(f'<line x1="{x0}" x2="{x1}" y1="{yy:.1f}" y2="{yy:.1f}" class="grid"/>'
                      f'<text x="{x0 - 4}" y="{yy + 4:.1f}" class="tick" text-anchor="end">{_label(v, log)}</text>')
-    for v in np.linspace(0.0, t_end, 6):
+    for v in np.arange(0.0, t_end + 1e-9, nice_step(t_end)):
         xx, _ = px(float(v), lo)
         parts.append(f'<text x="{xx:.1f}" y="{PLOT_H - 8}" class="tick" text-anchor="middle">{v:.3g} s</text>')
     parts.append(f'<polyline points="{pts}" class="series"/>')
@@ -84,7 +91,7 @@ _STYLE = """
 body { margin: 0; display: flex; font-family: sans-serif; font-size: 13px; background: #fafafa; }
 #scene-box { flex: 1 1 auto; height: 100vh; position: relative; }
 #meshcat-pane { width: 100%; height: 100vh; overflow: hidden; }
-#side { flex: 0 0 480px; height: 100vh; overflow-y: auto; padding: 8px; box-sizing: border-box; }
+#side { flex: 0 0 500px; overflow-x: hidden; height: 100vh; overflow-y: auto; padding: 8px; box-sizing: border-box; }
 #time-slider { width: 100%; }
 #readout { font-family: monospace; white-space: pre; margin: 6px 0; }
 svg.curve .frame { fill: white; stroke: #888; } svg.curve .grid { stroke: #ddd; }

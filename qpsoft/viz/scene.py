@@ -131,12 +131,31 @@ def key_link(anim: Any, vis: Any, path: str, frame: int, a: np.ndarray, b: np.nd
         f[path].set_property("scale", "vector3", scale)
 
 
-def set_camera(vis: Any, target: np.ndarray, eye: np.ndarray) -> None:
-    """Point the default camera from ``eye`` at ``target`` (world [m]; meshcat's camera is y-up)."""
-    vis["/Cameras/default"].set_transform(frame_pose(np.eye(3), target))
-    offset = eye - target
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(offset[0]), float(offset[2]),
-                                                                      float(-offset[1])])
+def add_ground(vis: Any, path: str, half_size_m: float, step_m: float) -> None:
+    """A grid of lines on the world z = 0 plane, ``2 half_size_m`` wide, every ``step_m`` [m]."""
+    import meshcat.geometry as g
+
+    ticks = np.arange(-half_size_m, half_size_m + 1e-9, step_m)
+    a, b = np.full_like(ticks, -half_size_m), np.full_like(ticks, half_size_m)
+    z = np.zeros_like(ticks)
+    ends = np.concatenate([np.column_stack([ticks, a, z, ticks, b, z]), np.column_stack([a, ticks, z, b, ticks, z])])
+    points = ends.reshape(-1, 3).astype(np.float32).T
+    vis[path].set_object(g.LineSegments(g.PointsGeometry(points), g.LineBasicMaterial(color=0x999999)))
+
+
+def frame_view(vis: Any, root: str, centre: np.ndarray, eye_offset: np.ndarray) -> None:
+    """Look from ``centre + eye_offset`` at ``centre`` (world [m]).
+
+    meshcat's orbit controls always aim at the scene origin, so the drawing under ``root`` is shifted
+    by ``−centre`` instead, and meshcat's own grid and axes (drawn about that origin) are hidden; draw a
+    ground with :func:`add_ground` under ``root``.
+    """
+    vis[root].set_transform(frame_pose(np.eye(3), -np.asarray(centre, dtype=float)))
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
+    o = np.asarray(eye_offset, dtype=float)
+    # the camera sits in meshcat's y-up frame: world (x, y, z) is (x, z, −y) there
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(o[0]), float(o[2]), float(-o[1])])
 
 
 def animate(vis: Any, n_frames: int, fps: float, draw: Callable[[Any, int], None]) -> None:

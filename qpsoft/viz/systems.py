@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from .scene import (ARM_COLOUR, ARM_RADIUS_M, EE_COLOUR, GOAL_COLOUR, OfflineWindow, add_link, add_pra,
-                    add_triad, animate, frame_pose, frame_rate, key_link, key_pose, new_scene, rot_z, set_camera)
+                    add_triad, animate, frame_pose, frame_rate, key_link, key_pose, new_scene, rot_z, frame_view, add_ground)
 
 #: Drawn sizes [m] of System A.
 BODY_ARM_RADIUS_M = 0.012
@@ -23,7 +23,8 @@ DELTA_LINK_RADIUS_M = 0.006
 
 def soft_arm_scene(replay: Any) -> OfflineWindow:
     """The scene of a :class:`~qpsoft.viz.replay.SoftArmReplay`: arm, frames, goal, PRA, animated."""
-    vis, window = new_scene()
+    scene, window = new_scene()
+    vis = scene["replay"]
     segs = replay.T_world_segments
     n_seg = segs.shape[1] - 1
     for i in range(n_seg):
@@ -45,17 +46,19 @@ def soft_arm_scene(replay: Any) -> OfflineWindow:
         key_pose(anim, vis, "pra", k, rot_z(float(replay.theta_rot[k])))
 
     animate(vis, len(replay.t), frame_rate(replay.t), draw)
-    pts = segs[:, :, :3, 3].reshape(-1, 3)
+    pts = np.concatenate([segs[:, :, :3, 3].reshape(-1, 3), replay.T_goal[:, :3, 3]])
     centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    span = float(np.max(pts.max(axis=0) - pts.min(axis=0)))
-    set_camera(vis, centre, centre + max(span, 0.3) * np.array([1.5, -1.9, 1.1]))
+    span = max(float(np.max(pts.max(axis=0) - pts.min(axis=0))), 0.3)
+    add_ground(vis, "ground", 1.0, 0.1)
+    frame_view(scene, "replay", centre, span * np.array([1.3, -1.6, 0.9]))
     return window
 
 
 def aerial_scene(replay: Any) -> OfflineWindow:
     """The scene of a :class:`~qpsoft.viz.replay_aerial.AerialReplay`: vehicle, delta, EE and its
     reference, animated."""
-    vis, window = new_scene()
+    scene, window = new_scene()
+    vis = scene["replay"]
     n_rotor = replay.rotor_positions.shape[0]
     for j in range(n_rotor):
         add_link(vis, f"vehicle/arm{j}", BODY_ARM_RADIUS_M, 0x444444)
@@ -80,5 +83,6 @@ def aerial_scene(replay: Any) -> OfflineWindow:
 
     animate(vis, len(replay.t), frame_rate(replay.t), draw)
     centre = np.mean(replay.T_world_base[:, :3, 3], axis=0)
-    set_camera(vis, centre, centre + np.array([1.2, -0.9, 0.6]))
+    add_ground(vis, "ground", 2.0, 0.25)
+    frame_view(scene, "replay", centre, np.array([1.0, -1.3, 0.6]))
     return window
