@@ -137,17 +137,21 @@ def test_cube_replay_draws_the_vehicle_and_the_delta():
 
 @pytest.mark.slow
 def test_screenshot_shows_the_arm(trial, tmp_path):
-    from qpsoft.viz.snapshot import colour_pixels, find_chromium, screenshot
+    from qpsoft.viz.snapshot import colour_mask, find_chromium, screenshot
 
     if find_chromium() is None:
         pytest.skip("headless Chromium is not installed (Debian: apt-get install chromium)")
     window = soft_arm_scene(trial)
     page = write_page(tmp_path / "trial.html", page_html(trial.title, window.commands, trial.t, trial.curves()))
     scene = (0, 0, 1200 - 500, 800)  # the 3D pane; the side panel is 500 px wide
-    drawn = colour_pixels(screenshot(page, tmp_path / "trial.png", t_s=float(trial.t[-1])), ARM_COLOUR, scene)
+    end = colour_mask(screenshot(page, tmp_path / "end.png", t_s=float(trial.t[-1])), ARM_COLOUR, scene)
+    start = colour_mask(screenshot(page, tmp_path / "start.png", t_s=0.0), ARM_COLOUR, scene)
     # the same page without the arm's segments: the count must drop to (nearly) nothing
     keep = [c for c in window.commands
             if not (umsgpack.unpackb(c)["type"] == "set_object" and "/arm/" in umsgpack.unpackb(c)["path"])]
     bare = write_page(tmp_path / "bare.html", page_html(trial.title, keep, trial.t, trial.curves()))
-    missing = colour_pixels(screenshot(bare, tmp_path / "bare.png"), ARM_COLOUR, scene)
-    assert drawn > 500 and missing < 0.05 * drawn, (drawn, missing)
+    missing = colour_mask(screenshot(bare, tmp_path / "bare.png"), ARM_COLOUR, scene).sum()
+    assert start.sum() > 500 and end.sum() > 500 and missing < 0.05 * end.sum(), (start.sum(), end.sum(), missing)
+    # the slider poses the arm: the trial moves the tip several cm, so the drawn arm moves on screen
+    centroid = [np.argwhere(m).mean(axis=0) for m in (start, end)]
+    assert np.linalg.norm(centroid[1] - centroid[0]) > 10.0, centroid

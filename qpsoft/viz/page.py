@@ -106,6 +106,9 @@ const viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 for (const c of JSON.parse(document.getElementById("scene-commands").textContent)) {
   viewer.handle_command_bytearray(Uint8Array.from(atob(c), ch => ch.charCodeAt(0)));
 }
+// the actions must be scheduled for a seek to pose the scene; play then pause does that and leaves
+// meshcat's own play button working
+viewer.animator.play(); viewer.animator.pause();
 const slider = document.getElementById("time-slider");
 function show(k) {
   k = Math.max(0, Math.min(data.t.length - 1, k));

@@ -51,9 +51,15 @@ def screenshot(page: str | Path, png: str | Path, t_s: float | None = None, size
 
 def colour_pixels(png: str | Path, colour: int, region: tuple[int, int, int, int] | None = None,
                   tol: float = 0.12) -> int:
+    """How many pixels :func:`colour_mask` finds."""
+    return int(np.count_nonzero(colour_mask(png, colour, region, tol)))
+
+
+def colour_mask(png: str | Path, colour: int, region: tuple[int, int, int, int] | None = None,
+                tol: float = 0.12) -> np.ndarray:
     """Pixels of ``png`` (in ``region`` = (x0, y0, x1, y1), None: all) whose colour is ``colour``
     (0xRRGGBB) shaded by a factor in [SHADE_MIN, 1]: their channels, divided by the brightest, are
-    within ``tol`` of the colour's."""
+    within ``tol`` of the colour's. A boolean (rows, columns) array."""
     import matplotlib.image as mpimg
 
     img = mpimg.imread(str(png))[..., :3].astype(float)
@@ -65,4 +71,4 @@ def colour_pixels(png: str | Path, colour: int, region: tuple[int, int, int, int
     ok = peak[..., 0] >= SHADE_MIN * ref.max()
     ratio = np.where(peak > 0, img / np.maximum(peak, 1e-9), 0.0)
     close = np.all(np.abs(ratio - ref / ref.max()) <= tol, axis=-1)
-    return int(np.count_nonzero(ok & close))
+    return ok & close
