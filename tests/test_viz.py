@@ -13,17 +13,17 @@ import numpy as np
 import pytest
 
 pytest.importorskip("meshcat", reason="the 3D replay needs the meshcat package")
-import umsgpack  # noqa: E402  (installed with meshcat)
+import umsgpack
 
-from qpsoft.errors import InputError  # noqa: E402
-from qpsoft.viz.page import page_html, write_page  # noqa: E402
-from qpsoft.viz.replay import REPRODUCTION_TOL_MM, record_table2_trial  # noqa: E402
-from qpsoft.viz.scene import ARM_COLOUR, axis_to, link_pose  # noqa: E402
-from qpsoft.viz.systems import soft_arm_scene  # noqa: E402
+from qpsoft.errors import InputError
+from qpsoft.viz.page import page_html, write_page
+from qpsoft.viz.replay import REPRODUCTION_TOL_MM, record_table2_trial
+from qpsoft.viz.scene import ARM_COLOUR, axis_to, link_pose
+from qpsoft.viz.systems import soft_arm_scene
 
 
 def _commands(page: str) -> list[dict]:
-    blob = re.search(r'<script type="application/json" id="scene-commands">(.*?)</script>', page, re.S).group(1)
+    blob = re.search(r'<script type="application/json" id="scene-commands">(.*?)</script>', page, re.DOTALL).group(1)
     return [umsgpack.unpackb(base64.b64decode(c)) for c in json.loads(blob)]
 
 

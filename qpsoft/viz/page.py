@@ -70,10 +70,10 @@ def svg_curve(t: np.ndarray, values: np.ndarray, name: str, unit: str, log: bool
         return x0 + (x1 - x0) * tt / t_end, y0 + (y1 - y0) * (yy - lo) / (hi - lo)
 
     pts = " ".join(f"{a:.1f},{b:.1f}" for a, b in (px(tt, yy) for tt, yy in zip(t, y)) if math.isfinite(b))
-    parts = [f'<svg class="curve" width="{PLOT_W}" height="{PLOT_H}" data-x0="{x0}" data-x1="{x1}" '
-             f'data-tend="{t_end}" xmlns="http://www.w3.org/2000/svg">',
-             f'<text x="{x0}" y="14" class="title">{html.escape(name)} [{html.escape(unit)}]'
-             f'{" (log)" if log else ""}</text>',
+    parts = [(f'<svg class="curve" width="{PLOT_W}" height="{PLOT_H}" data-x0="{x0}" data-x1="{x1}" '
+              f'data-tend="{t_end}" xmlns="http://www.w3.org/2000/svg">'),
+             (f'<text x="{x0}" y="14" class="title">{html.escape(name)} [{html.escape(unit)}]'
+              f'{" (log)" if log else ""}</text>'),
              f'<rect x="{x0}" y="{y1}" width="{x1 - x0}" height="{y0 - y1}" class="frame"/>']
     for v in _ticks(lo, hi, log):
         _, yy = px(0.0, v)

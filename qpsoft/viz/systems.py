@@ -13,8 +13,25 @@ from typing import Any
 
 import numpy as np
 
-from .scene import (ARM_COLOUR, ARM_RADIUS_M, EE_COLOUR, GOAL_COLOUR, OfflineWindow, add_link, add_pra,
-                    add_triad, animate, frame_pose, frame_rate, key_link, key_pose, new_scene, rot_z, frame_view, add_ground)
+from .scene import (
+    ARM_COLOUR,
+    ARM_RADIUS_M,
+    EE_COLOUR,
+    GOAL_COLOUR,
+    OfflineWindow,
+    add_ground,
+    add_link,
+    add_pra,
+    add_triad,
+    animate,
+    frame_pose,
+    frame_rate,
+    frame_view,
+    key_link,
+    key_pose,
+    new_scene,
+    rot_z,
+)
 
 #: Drawn sizes [m] of System A.
 BODY_ARM_RADIUS_M = 0.012
