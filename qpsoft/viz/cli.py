@@ -57,7 +57,8 @@ def _notes(reproduction_mm: float | None, source: str) -> list[str]:
     if reproduction_mm is None:
         return [f"The result folder has no {source}; the re-run is not compared with it."]
     verdict = "reproduces" if reproduction_mm <= REPRODUCTION_TOL_MM else "does NOT reproduce"
-    return [f"This re-run {verdict} the result's {source}: largest EE position difference {reproduction_mm:.2g} mm."]
+    return [(f"This re-run {verdict} the result's {source}: the end-effector position errors differ by at most "
+            f"{reproduction_mm:.2g} mm.")]
 
 
 def view(args: argparse.Namespace) -> int:
@@ -76,7 +77,7 @@ def view(args: argparse.Namespace) -> int:
     path = write_page(args.html or folder / name, page).resolve()
     print(f"wrote {path}")
     if diff is not None and diff > REPRODUCTION_TOL_MM:
-        print(f"warning: the re-run differs from the result folder's curve by up to {diff:.3g} mm "
+        print(f"warning: the re-run's position error differs from the result folder's by up to {diff:.3g} mm "
               "(the code or the models changed since it was written)")
     if not args.no_open and not webbrowser.open(path.as_uri()):
         print("no browser to open it here; open the file above in one")
