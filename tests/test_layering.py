@@ -33,9 +33,10 @@ ALLOWED: dict[str, frozenset[str]] = {
     "sim": BASE | {"robots"},
     "control": BASE | {"robots", "solvers"},
     "experiments": BASE | {"robots", "solvers", "control", "sim"},
-    "cli": BASE | {"robots", "solvers", "control", "sim", "experiments"},
+    "viz": BASE | {"robots", "solvers", "control", "sim", "experiments"},
+    "cli": BASE | {"robots", "solvers", "control", "sim", "experiments", "viz"},
     "__main__": frozenset({"cli"}),
-    "__init__": BASE | {"robots", "solvers", "control", "sim", "experiments", "cli"},
+    "__init__": BASE | {"robots", "solvers", "control", "sim", "experiments", "viz", "cli"},
 }
 
 @dataclass(frozen=True)
