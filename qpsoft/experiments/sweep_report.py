@@ -1,0 +1,150 @@
+"""What a sweep writes: per-trial and per-cell tables, one JSON per cell, heat maps of the mechanism's
+effect over each pair of axes, ``sweep.json`` (``complete: true``) and the Markdown summary, which
+says where the paper's number lies among the cells and where the mechanism stops mattering.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+
+from .output import SOFT_ARM_MODELS, Plot, Report, Table, markdown_table
+from .sweep import SWEEP_FILE, SUMMARY_FILE, SweepResult
+from .sweep_studies import Axis, Study, bin_index
+
+#: A cell reproduces the paper when its effect is within this fraction of the paper's effect.
+PAPER_BAND = 0.5
+
+
+def _display(axis: Axis, value: float) -> str:
+    return f"{value * axis.scale:.3g}"
+
+
+def _axis_values(result: SweepResult) -> np.ndarray:
+    """(n_cells, n_axes) SI values of the study's axes."""
+    return np.array([[v for _, v in c.settings] for c in result.cells])
+
+
+def _levels(result: SweepResult, j: int) -> tuple[np.ndarray, list[str]]:
+    """Each cell's heat-map index on axis ``j`` and the labels of the indices."""
+    cfg, axis = result.config, result.config.spec().axes[j]
+    grid = cfg.design == "grid"
+    idx = bin_index(axis, _axis_values(result)[:, j], grid, cfg.bins)
+    if grid:
+        return idx, [_display(axis, v) for v in axis.levels]
+    edges = axis.from_unit(np.linspace(0.0, 1.0, cfg.bins + 1))
+    return idx, [f"{_display(axis, a)}–{_display(axis, b)}" for a, b in zip(edges[:-1], edges[1:])]
+
+
+def _heatmap(result: SweepResult, i: int, j: int, plt: Any) -> Any:
+    """Mean effect per (axis i, axis j) bin over the other axes, with the nominal plant marked."""
+    spec = result.config.spec()
+    eff = result.effects()
+    (ri, li), (rj, lj) = _levels(result, i), _levels(result, j)
+    M = np.full((len(li), len(lj)), np.nan)
+    for a in range(len(li)):
+        for b in range(len(lj)):
+            sel = (ri == a) & (rj == b)
+            if sel.any():
+                M[a, b] = float(np.mean(eff[sel]))
+    fig, ax = plt.subplots(figsize=(6, 4.8))
+    im = ax.imshow(M, origin="lower", cmap="viridis", aspect="auto")
+    for a in range(len(li)):
+        for b in range(len(lj)):
+            if np.isfinite(M[a, b]):
+                ax.text(b, a, f"{M[a, b]:.3g}", ha="center", va="center", color="w", fontsize=9)
+    ax.set_xticks(range(len(lj)), lj, rotation=30)
+    ax.set_yticks(range(len(li)), li)
+    ax.set_xlabel(f"{spec.axes[j].name} [{spec.axes[j].unit}]")
+    ax.set_ylabel(f"{spec.axes[i].name} [{spec.axes[i].unit}]")
+    fig.colorbar(im, ax=ax, label=f"{spec.metric}: {spec.ablated} − full [{spec.unit}] (paper {spec.paper_effect:.3g})")
+    ax.set_title(spec.title, fontsize=9)
+    return fig
+
+
+def _cell_row(result: SweepResult, k: int) -> list[Any]:
+    spec, cell = result.config.spec(), result.cells[k]
+    s = result.cell_summary(cell.index)
+    return ([cell.index] + [_display(a, v) for a, (_, v) in zip(spec.axes, cell.settings)]
+            + [f"{s[p][spec.metric]:.3f}" for p in spec.presets] + [f"{s['effect']:.3f}"])
+
+
+def _paper_region(result: SweepResult, spec: Study) -> list[str]:
+    eff = result.effects()
+    band = np.abs(eff - spec.paper_effect) <= PAPER_BAND * abs(spec.paper_effect)
+    lines = [f"The paper's effect is {spec.paper_effect:.3g} {spec.unit} ({spec.metric} of {spec.ablated} − full, "
+             f"Table II); ours ranges {eff.min():.3g} … {eff.max():.3g} {spec.unit} over the cells."]
+    if band.any():
+        lines.append(f"Cells within ±{PAPER_BAND:.0%} of it: " + ", ".join(_where(result, k) for k in np.flatnonzero(band)) + ".")
+    else:
+        side = "above every cell" if spec.paper_effect > eff.max() else "below every cell" \
+            if spec.paper_effect < eff.min() else "between cells but near none"
+        k = int(np.argmin(np.abs(eff - spec.paper_effect)))
+        lines.append(f"No cell is within ±{PAPER_BAND:.0%} of it: the paper's number lies {side}; the nearest is "
+                     f"{_where(result, k)} ({eff[k]:.3g} {spec.unit}).")
+    return lines
+
+
+def _where(result: SweepResult, k: int) -> str:
+    spec = result.config.spec()
+    return "(" + ", ".join(f"{a.name} {_display(a, v)} {a.unit}" for a, (_, v) in zip(spec.axes, result.cells[k].settings)) + ")"
+
+
+def _stops_mattering(result: SweepResult, spec: Study) -> list[str]:
+    eff = result.effects()
+    small = eff < spec.negligible
+    lines = [f"The mechanism stops mattering where its effect is below {spec.negligible:.3g} {spec.unit}: "
+             f"{int(small.sum())} of {len(eff)} cells."]
+    for j, axis in enumerate(spec.axes):
+        idx, labels = _levels(result, j)
+        quiet = [labels[b] for b in range(len(labels)) if (idx == b).any() and small[idx == b].all()]
+        if quiet:
+            lines.append(f"- {axis.name} [{axis.unit}] at {', '.join(quiet)}: below it in every cell.")
+    return lines
+
+
+def summary_markdown(result: SweepResult) -> str:
+    """The sweep's summary: settings, the cell table, the paper's region, where the mechanism stops mattering."""
+    cfg, spec = result.config, result.config.spec()
+    header = (["cell"] + [f"{a.name} [{a.unit}]" for a in spec.axes]
+              + [f"{p} {spec.metric}" for p in spec.presets] + [f"effect [{spec.unit}]"])
+    nominal = ", ".join(f"{a.name} {_display(a, a.nominal)} {a.unit}" for a in spec.axes)
+    return "\n".join([
+        f"# Sweep: {spec.title}", "",
+        f"{len(result.cells)} cells ({cfg.design}) × {cfg.n_targets} targets × {len(spec.presets)} presets on the "
+        f"'{cfg.plant}' plant; {cfg.regulation_s:g} s regulation, {cfg.return_s:g} s return, seed {cfg.seed}. "
+        f"The packaged plant: {nominal}.", "",
+        *markdown_table(header, (_cell_row(result, k) for k in range(len(result.cells)))), "",
+        "## Where the paper's numbers lie", "", *_paper_region(result, spec), "",
+        "## Where the mechanism stops mattering", "", *_stops_mattering(result, spec), ""])
+
+
+def _cell_document(result: SweepResult, k: int) -> dict[str, Any]:
+    cell = result.cells[k]
+    init = result.initial[k]
+    return {"cell": cell.index, "settings": dict(cell.settings), "summary": result.cell_summary(cell.index),
+            "initial_state": {"error_mm": init.error_mm, "error_deg": init.error_deg},
+            "trials": [tr for tr in result.trials if tr["cell"] == cell.index]}
+
+
+def sweep_report(result: SweepResult) -> Report:
+    """trials.csv, cells.csv, cell_<i>.json, heatmap_<a>_<b>.png, sweep.json and sweep.md."""
+    cfg, spec = result.config, result.config.spec()
+    keys = list(result.trials[0]["metrics"])
+    trials = Table(["cell", "preset", "target"] + keys,
+                   [[tr["cell"], tr["preset"], tr["target"]] + [tr["metrics"][k] for k in keys] for tr in result.trials])
+    cells = Table(["cell"] + [a.key for a in spec.axes] + [f"{p}_{spec.metric}" for p in spec.presets] + ["effect"],
+                  [[c.index] + [v for _, v in c.settings] + [result.cell_summary(c.index)[p][spec.metric]
+                   for p in spec.presets] + [result.cell_summary(c.index)["effect"]] for c in result.cells])
+    docs = {f"cell_{c.index:03d}.json": _cell_document(result, k) for k, c in enumerate(result.cells)}
+    docs[SWEEP_FILE] = {"complete": True, "study": spec.name, "config": asdict(cfg), "metric": spec.metric,
+                        "paper_effect": spec.paper_effect, "effects": result.effects(),
+                        "cells": [{"cell": c.index, "settings": dict(c.settings), **result.cell_summary(c.index)}
+                                  for c in result.cells]}
+    figures = {f"heatmap_{spec.axes[i].name}_{spec.axes[j].name}.png":
+               Plot(lambda plt, i=i, j=j: _heatmap(result, i, j, plt)) for i, j in combinations(range(len(spec.axes)), 2)}
+    return Report(tables={"trials.csv": trials, "cells.csv": cells}, documents=docs,
+                  markdown={SUMMARY_FILE: summary_markdown(result)}, figures=figures, provenance=SOFT_ARM_MODELS)

@@ -1,0 +1,150 @@
+"""The sensitivity studies of :mod:`.sweep`, as data, and their designs (a grid or a Latin hypercube).
+
+A study varies a few parameters (:class:`Axis`) of the plant (``plant.<name>``: an override of
+:func:`qpsoft.sim.hpn_plant.make_plant`) or the controller (``control.<name>``: a field of
+:class:`~qpsoft.control.params.ControlParams`) and compares one preset that leaves a mechanism out
+with the full framework on one Table II metric. :data:`STUDIES` is the one table of the parameter
+names, ranges and the paper's numbers the studies are read against.
+
+Two studies are built in (seed 000, Table II):
+
+* ``progress_mismatch`` — PBKS (Sec. IV-B) matches the PRA's progress to the arm's. How fast the
+  PRA moves (its valves' flow) against how fast the arm reconfigures (its valves' flow into the
+  airbags) decides how much overshoot the controller without PBKS (``no_pbks``) has over ``full``;
+  the paper: 211.51 mm against 8.06 mm.
+* ``unmodelled_twist`` — the arm twists although its model is torsion-free between the HPN's
+  joints; the payload's torque and where it hangs load that twist. The metric is the failure count
+  of ``torsion_free`` against ``full``; the paper: 16 of 30 against 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+BAR = 1e5  # [Pa]
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One varied parameter.
+
+    Attributes:
+        name: the study's name of the knob (a heat-map axis).
+        key: ``plant.<override>`` or ``control.<field>`` (SI values).
+        levels: the grid's values (SI); the Latin hypercube spans their min … max.
+        log: levels spaced logarithmically (the hypercube samples log-uniformly).
+        unit: display unit; ``scale`` converts SI to it (value_display = value · scale).
+        nominal: the packaged model file's value (SI), marked on the heat maps.
+    """
+
+    name: str
+    key: str
+    levels: tuple[float, ...]
+    log: bool
+    unit: str
+    scale: float
+    nominal: float
+
+    def __post_init__(self) -> None:
+        section, _, field = self.key.partition(".")
+        if section not in ("plant", "control") or not field:
+            raise InputError(f"axis '{self.name}': key '{self.key}' must be plant.<name> or control.<name>")
+        if len(self.levels) < 2 or not all(math.isfinite(v) for v in self.levels):
+            raise InputError(f"axis '{self.name}' needs at least 2 finite levels, got {self.levels}")
+        if self.log and min(self.levels) <= 0:
+            raise InputError(f"axis '{self.name}' is logarithmic, so its levels must be > 0, got {self.levels}")
+
+    def from_unit(self, u: np.ndarray) -> np.ndarray:
+        """Values (SI) at the fractions ``u`` ∈ [0, 1] of the range (log-uniform when ``log``)."""
+        lo, hi = min(self.levels), max(self.levels)
+        if self.log:
+            return np.exp(np.log(lo) + u * (np.log(hi) - np.log(lo)))
+        return lo + u * (hi - lo)
+
+
+@dataclass(frozen=True)
+class Study:
+    """A sensitivity study: axes, the ablated preset against ``full``, the metric and the paper.
+
+    Attributes:
+        metric: ``overshoot_mm`` (across-target mean) or ``failures`` (fraction failing 5 mm / 2°).
+        effect: metric(ablated) − metric(full) is the mechanism's effect in a cell.
+        paper_effect: the same difference in Table II of seed 000.
+        negligible: below this effect the mechanism stops mattering (metric units).
+    """
+
+    name: str
+    title: str
+    axes: tuple[Axis, ...]
+    ablated: str
+    metric: str
+    paper_effect: float
+    negligible: float
+    unit: str
+
+    @property
+    def presets(self) -> tuple[str, str]:
+        return (self.ablated, "full")
+
+
+#: The built-in studies. The plant keys are those of today's plant (``make_plant`` overrides).
+STUDIES: dict[str, Study] = {
+    "progress_mismatch": Study(
+        name="progress_mismatch", title="Progress mismatch: PRA speed against the arm's reconfiguration rate",
+        axes=(
+            Axis("pra_valve_flow", "plant.pra_rate_limit", (2.0 * BAR, 6.0 * BAR, 20.0 * BAR), True, "bar/s",
+                 1.0 / BAR, 20.0 * BAR),
+            Axis("arm_fill_rate", "plant.arm_rate_limit", (2.0 * BAR, 6.0 * BAR, 20.0 * BAR), True, "bar/s",
+                 1.0 / BAR, 20.0 * BAR),
+        ),
+        ablated="no_pbks", metric="overshoot_mm", paper_effect=211.51 - 8.06, negligible=10.0, unit="mm"),
+    "unmodelled_twist": Study(
+        name="unmodelled_twist", title="Unmodelled twist: payload torque against where the payload hangs",
+        axes=(
+            Axis("payload", "plant.payload_kg", (0.0, 0.25, 0.5), False, "kg", 1.0, 0.0),
+            Axis("payload_offset", "plant.payload_com", (0.03, 0.08, 0.15), False, "mm", 1e3, 0.03),
+        ),
+        ablated="torsion_free", metric="failures", paper_effect=16.0 / 30.0, negligible=0.1, unit="of targets"),
+}
+
+
+def get_study(name: str) -> Study:
+    """The built-in study ``name``.
+
+    Raises:
+        InputError: no study has that name.
+    """
+    if name not in STUDIES:
+        raise InputError(f"unknown study '{name}'; choose one of {', '.join(STUDIES)}")
+    return STUDIES[name]
+
+
+def grid_design(axes: tuple[Axis, ...]) -> np.ndarray:
+    """Every combination of the axes' levels, (n_cells, n_axes) SI, the last axis fastest."""
+    mesh = np.meshgrid(*(np.asarray(a.levels, float) for a in axes), indexing="ij")
+    return np.stack([m.ravel() for m in mesh], axis=1)
+
+
+def latin_hypercube(axes: tuple[Axis, ...], samples: int, seed: int) -> np.ndarray:
+    """``samples`` cells of a seeded Latin hypercube over the axes' ranges, (samples, n_axes) SI."""
+    from scipy.stats import qmc
+
+    if samples < 2:
+        raise InputError(f"a Latin hypercube needs at least 2 samples, got {samples}")
+    u = qmc.LatinHypercube(d=len(axes), seed=np.random.default_rng(seed)).random(samples)
+    return np.stack([a.from_unit(u[:, j]) for j, a in enumerate(axes)], axis=1)
+
+
+def bin_index(axis: Axis, values: np.ndarray, grid: bool, bins: int) -> np.ndarray:
+    """Heat-map row/column of each value: its level's index on a grid, else its bin of ``bins``
+    equal (log-equal when ``log``) bins of the range."""
+    if grid:
+        return np.array([int(np.argmin(np.abs(np.asarray(axis.levels) - v))) for v in values])
+    lo, hi = min(axis.levels), max(axis.levels)
+    u = (np.log(values / lo) / np.log(hi / lo)) if axis.log else (values - lo) / (hi - lo)
+    return np.clip((u * bins).astype(int), 0, bins - 1)
