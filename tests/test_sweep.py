@@ -1,0 +1,161 @@
+"""Sensitivity sweeps: one small sweep (2×2 grid, 1 target, 5 s regulation, no return) run in process,
+rerun from its cache, interrupted and resumed on two Dask workers (bit-identical results), and
+written through the command with its heat map and summary; the designs and the summary's reading."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from qpsoft.errors import InputError
+from qpsoft.experiments import sweep as sweep_mod
+from qpsoft.experiments.cli_args import execute
+from qpsoft.experiments.sweep import COMMAND, Cell, SweepConfig, SweepResult, load_sweep, run_sweep, sweep_cells
+from qpsoft.experiments.sweep_report import summary_markdown
+from qpsoft.experiments.sweep_studies import BAR, STUDIES, Axis, Study, latin_hypercube
+from qpsoft.experiments.trial_cache import TrialCache, canonical
+
+SMALL = Study(
+    name="small", title="Progress mismatch, 2 × 2",
+    axes=(Axis("pra_valve_flow", "plant.pra_rate_limit", (3.0 * BAR, 20.0 * BAR), True, "bar/s", 1 / BAR, 20.0 * BAR),
+          Axis("arm_fill_rate", "plant.arm_rate_limit", (3.0 * BAR, 20.0 * BAR), True, "bar/s", 1 / BAR, 20.0 * BAR)),
+    ablated="no_pbks", metric="overshoot_mm", paper_effect=211.51 - 8.06, negligible=10.0, unit="mm")
+
+
+@pytest.fixture(scope="module")
+def small_study():
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(STUDIES, "small", SMALL)
+        yield SweepConfig.quick(study="small")
+
+
+@pytest.fixture(scope="module")
+def reference(small_study: SweepConfig, tmp_path_factory: pytest.TempPathFactory) -> tuple[SweepResult, Path]:
+    """The sweep in process, every result stored in a fresh cache."""
+    cache_dir = tmp_path_factory.mktemp("cache_ref")
+    return run_sweep(small_study, workers=1, progress=False, cache=TrialCache(cache_dir)), cache_dir
+
+
+def _same(a: SweepResult, b: SweepResult) -> bool:
+    return canonical((a.cells, a.initial, a.trials)) == canonical((b.cells, b.initial, b.trials))
+
+
+def _args(out: Path, cache: Path, workers: int = 1) -> argparse.Namespace:
+    return argparse.Namespace(out=str(out), quick=True, seed=None, workers=workers, no_progress=True, study="small",
+                              design=None, samples=None, targets=None, plant=None, regulation_s=None, return_s=None,
+                              scheduler=None, cache=str(cache))
+
+
+def _forbid_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
+    def fail(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a cached trial was simulated again")
+
+    monkeypatch.setattr(sweep_mod, "run_closed_loop", fail)
+    monkeypatch.setattr("qpsoft.experiments.common.run_closed_loop", fail)
+
+
+@pytest.mark.slow
+def test_rerun_from_cache_is_identical_and_simulates_nothing(small_study: SweepConfig, reference, monkeypatch) -> None:
+    ref, cache_dir = reference
+    assert len(ref.cells) == 4 and len(ref.trials) == 8
+    assert len(TrialCache(cache_dir)) == 4 + 8
+    _forbid_simulation(monkeypatch)
+    assert _same(run_sweep(small_study, workers=1, progress=False, cache=TrialCache(cache_dir)), ref)
+
+
+@pytest.mark.slow
+def test_interrupted_sweep_is_marked_incomplete_and_resumes_on_dask_to_the_same_result(
+        small_study: SweepConfig, reference, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("distributed")
+    ref, _ = reference
+    out, cache_dir = tmp_path / "out", tmp_path / "cache"
+    out.mkdir()
+    (out / "sweep.md").write_text("an earlier run's summary")
+    calls = []
+    real = sweep_mod.run_closed_loop
+
+    def interrupted(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        if len(calls) == 3:  # the third cell's settling
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(sweep_mod, "run_closed_loop", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        COMMAND.run(small_study, _args(out, cache_dir))
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["complete"] is False and "KeyboardInterrupt" in doc["reason"]
+    assert not (out / "sweep.md").exists()
+    with pytest.raises(InputError, match="incomplete"):
+        load_sweep(out)
+    assert len(TrialCache(cache_dir)) == 2
+    monkeypatch.setattr(sweep_mod, "run_closed_loop", real)
+    resumed = run_sweep(small_study, workers=2, progress=False, cache=TrialCache(cache_dir))
+    assert _same(resumed, ref)
+    assert len(TrialCache(cache_dir)) == 4 + 8
+
+
+@pytest.mark.slow
+def test_command_writes_tables_heat_map_and_summary(small_study: SweepConfig, reference, tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    ref, cache_dir = reference
+    _forbid_simulation(monkeypatch)
+    assert execute(COMMAND, _args(tmp_path, cache_dir)) == 0
+    doc = load_sweep(tmp_path)
+    assert doc["complete"] is True and len(doc["cells"]) == 4
+    assert np.allclose(doc["effects"], ref.effects())
+    png = (tmp_path / "heatmap_pra_valve_flow_arm_fill_rate.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (tmp_path / "sweep.md").read_text()
+    assert "## Where the paper's numbers lie" in md and "## Where the mechanism stops mattering" in md
+    assert len((tmp_path / "cells.csv").read_text().splitlines()) == 1 + 4
+    assert sorted(p.name for p in tmp_path.glob("cell_*.json")) == [f"cell_00{i}.json" for i in range(4)]
+
+
+def _fake_result(cfg: SweepConfig, effects: list[float]) -> SweepResult:
+    cells = sweep_cells(cfg)
+    trials = []
+    for c, e in zip(cells, effects):
+        for p, ov in (("no_pbks", 8.0 + e), ("full", 8.0)):
+            trials.append({"cell": c.index, "target": 0, "preset": p, "metrics": {
+                "overshoot_mm": ov, "overshoot_deg": 0.0, "steady_mm": 1.0, "steady_deg": 0.1, "fail_5mm_2deg": False}})
+    return SweepResult(cfg, cells, [None] * len(cells), trials)
+
+
+def test_summary_locates_the_paper_and_where_the_mechanism_stops_mattering(small_study: SweepConfig) -> None:
+    # cells: (pra 3, arm 3), (pra 3, arm 20), (pra 20, arm 3), (pra 20, arm 20) bar/s
+    md = summary_markdown(_fake_result(small_study, [2.0, 5.0, 180.0, 30.0]))
+    assert "Cells within ±50% of it: (pra_valve_flow 20 bar/s, arm_fill_rate 3 bar/s)." in md
+    assert "2 of 4 cells" in md and "pra_valve_flow [bar/s] at 3: below it in every cell" in md
+    assert "arm_fill_rate [bar/s] at" not in md
+    md = summary_markdown(_fake_result(small_study, [2.0, 5.0, 40.0, 30.0]))
+    assert "the paper's number lies above every cell; the nearest is (pra_valve_flow 20 bar/s, arm_fill_rate 3" in md
+
+
+def test_designs_cover_the_axes_and_are_seeded() -> None:
+    grid = sweep_cells(SweepConfig(study="progress_mismatch"))
+    assert len(grid) == 9 and len({c.settings for c in grid}) == 9
+    axes = STUDIES["unmodelled_twist"].axes
+    a, b = latin_hypercube(axes, 8, seed=3), latin_hypercube(axes, 8, seed=3)
+    assert np.array_equal(a, b) and not np.array_equal(a, latin_hypercube(axes, 8, seed=4))
+    for j, ax in enumerate(axes):
+        lo, hi = min(ax.levels), max(ax.levels)
+        assert np.all((a[:, j] >= lo) & (a[:, j] <= hi))
+        # one sample in each of the 8 strata of every axis
+        assert sorted(np.floor((a[:, j] - lo) / (hi - lo) * 8).astype(int)) == list(range(8))
+
+
+def test_bad_settings_are_named() -> None:
+    with pytest.raises(InputError, match="unknown study 'nope'"):
+        SweepConfig(study="nope")
+    with pytest.raises(InputError, match="design must be 'grid' or 'lhs'"):
+        SweepConfig(design="random")
+    with pytest.raises(InputError, match="must be plant.<name> or control.<name>"):
+        Axis("x", "valves.tau", (1.0, 2.0), False, "s", 1.0, 1.0)
+    with pytest.raises(InputError, match="unknown controller parameter"):
+        Cell(0, (("control.no_such_gain", 1.0),)).control_params()
+    assert Cell(0, (("control.pra_kp", 1.0e5),)).control_params().pra_kp == 1.0e5
