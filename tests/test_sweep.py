@@ -14,7 +14,15 @@ import pytest
 from qpsoft.errors import InputError
 from qpsoft.experiments import sweep as sweep_mod
 from qpsoft.experiments.cli_args import execute
-from qpsoft.experiments.sweep import COMMAND, Cell, SweepConfig, SweepResult, load_sweep, run_sweep, sweep_cells
+from qpsoft.experiments.sweep import (
+    COMMAND,
+    Cell,
+    SweepConfig,
+    SweepResult,
+    load_sweep,
+    run_sweep,
+    sweep_cells,
+)
 from qpsoft.experiments.sweep_report import summary_markdown
 from qpsoft.experiments.sweep_studies import BAR, STUDIES, Axis, Study, latin_hypercube
 from qpsoft.experiments.trial_cache import TrialCache, canonical

@@ -6,13 +6,13 @@ says where the paper's number lies among the cells and where the mechanism stops
 from __future__ import annotations
 
 from dataclasses import asdict
-from itertools import combinations
+from itertools import combinations, pairwise
 from typing import Any
 
 import numpy as np
 
 from .output import SOFT_ARM_MODELS, Plot, Report, Table, markdown_table
-from .sweep import SWEEP_FILE, SUMMARY_FILE, SweepResult
+from .sweep import SUMMARY_FILE, SWEEP_FILE, SweepResult
 from .sweep_studies import Axis, Study, bin_index
 
 #: A cell reproduces the paper when its effect is within this fraction of the paper's effect.
@@ -36,7 +36,7 @@ def _levels(result: SweepResult, j: int) -> tuple[np.ndarray, list[str]]:
     if grid:
         return idx, [_display(axis, v) for v in axis.levels]
     edges = axis.from_unit(np.linspace(0.0, 1.0, cfg.bins + 1))
-    return idx, [f"{_display(axis, a)}–{_display(axis, b)}" for a, b in zip(edges[:-1], edges[1:])]
+    return idx, [f"{_display(axis, a)}–{_display(axis, b)}" for a, b in pairwise(edges)]
 
 
 def _heatmap(result: SweepResult, i: int, j: int, plt: Any) -> Any:
@@ -75,8 +75,8 @@ def _cell_row(result: SweepResult, k: int) -> list[Any]:
 def _paper_region(result: SweepResult, spec: Study) -> list[str]:
     eff = result.effects()
     band = np.abs(eff - spec.paper_effect) <= PAPER_BAND * abs(spec.paper_effect)
-    lines = [f"The paper's effect is {spec.paper_effect:.3g} {spec.unit} ({spec.metric} of {spec.ablated} − full, "
-             f"Table II); ours ranges {eff.min():.3g} … {eff.max():.3g} {spec.unit} over the cells."]
+    lines = [(f"The paper's effect is {spec.paper_effect:.3g} {spec.unit} ({spec.metric} of {spec.ablated} − full, "
+             f"Table II); ours ranges {eff.min():.3g} … {eff.max():.3g} {spec.unit} over the cells.")]
     if band.any():
         lines.append(f"Cells within ±{PAPER_BAND:.0%} of it: " + ", ".join(_where(result, k) for k in np.flatnonzero(band)) + ".")
     else:
@@ -96,8 +96,8 @@ def _where(result: SweepResult, k: int) -> str:
 def _stops_mattering(result: SweepResult, spec: Study) -> list[str]:
     eff = result.effects()
     small = eff < spec.negligible
-    lines = [f"The mechanism stops mattering where its effect is below {spec.negligible:.3g} {spec.unit}: "
-             f"{int(small.sum())} of {len(eff)} cells."]
+    lines = [(f"The mechanism stops mattering where its effect is below {spec.negligible:.3g} {spec.unit}: "
+             f"{int(small.sum())} of {len(eff)} cells.")]
     for j, axis in enumerate(spec.axes):
         idx, labels = _levels(result, j)
         quiet = [labels[b] for b in range(len(labels)) if (idx == b).any() and small[idx == b].all()]
@@ -114,9 +114,9 @@ def summary_markdown(result: SweepResult) -> str:
     nominal = ", ".join(f"{a.name} {_display(a, a.nominal)} {a.unit}" for a in spec.axes)
     return "\n".join([
         f"# Sweep: {spec.title}", "",
-        f"{len(result.cells)} cells ({cfg.design}) × {cfg.n_targets} targets × {len(spec.presets)} presets on the "
+        (f"{len(result.cells)} cells ({cfg.design}) × {cfg.n_targets} targets × {len(spec.presets)} presets on the "
         f"'{cfg.plant}' plant; {cfg.regulation_s:g} s regulation, {cfg.return_s:g} s return, seed {cfg.seed}. "
-        f"The packaged plant: {nominal}.", "",
+        f"The packaged plant: {nominal}."), "",
         *markdown_table(header, (_cell_row(result, k) for k in range(len(result.cells)))), "",
         "## Where the paper's numbers lie", "", *_paper_region(result, spec), "",
         "## Where the mechanism stops mattering", "", *_stops_mattering(result, spec), ""])

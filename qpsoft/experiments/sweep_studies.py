@@ -25,8 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-
-BAR = 1e5  # [Pa]
+from ..robots.hpn import BAR
 
 
 @dataclass(frozen=True)
