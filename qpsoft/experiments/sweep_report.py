@@ -55,7 +55,14 @@ def _heatmap(result: SweepResult, i: int, j: int, plt: Any) -> Any:
     for a in range(len(li)):
         for b in range(len(lj)):
             if np.isfinite(M[a, b]):
-                ax.text(b, a, f"{M[a, b]:.3g}", ha="center", va="center", color="w", fontsize=9)
+                light = im.norm(M[a, b]) > 0.6  # dark text on the bright end of the colour map
+                ax.text(b, a, f"{M[a, b]:.3g}", ha="center", va="center", color="k" if light else "w", fontsize=9)
+    grid = result.config.design == "grid"
+    ni, nj = (int(bin_index(spec.axes[k], np.array([spec.axes[k].nominal]), grid, result.config.bins)[0])
+              for k in (i, j))
+    ax.add_patch(plt.Rectangle((nj - 0.5, ni - 0.5), 1.0, 1.0, fill=False, edgecolor="r", linewidth=2.5,
+                               label="packaged plant"))
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.6)
     ax.set_xticks(range(len(lj)), lj, rotation=30)
     ax.set_yticks(range(len(li)), li)
     ax.set_xlabel(f"{spec.axes[j].name} [{spec.axes[j].unit}]")

@@ -2,7 +2,7 @@
 
 A trial's key is the SHA-256 of a canonical form of everything that determines its result: the
 trial function's name, its task (configs, overrides, target pose, seeds, the settled start state),
-the package version and the contents of every model file. Any change to one of them gives a new
+the package's source (its version included) and the contents of every model file. Any change to one of them gives a new
 key, so a stored result is never reused for a different trial. Each result is written to a
 temporary file and renamed into place (atomic on POSIX), so an interrupted run leaves whole results
 or none; a file that cannot be read back, or that holds another key, counts as missing.
@@ -56,14 +56,18 @@ def canonical(x: Any) -> Any:
 
 @lru_cache(maxsize=1)
 def environment_fingerprint() -> str:
-    """The package version and the SHA-256 of every model file (name and contents)."""
-    from .. import __version__
+    """SHA-256 of the package's source (its version included) and of every model file.
+
+    Any change to the code or a model file gives new keys: a stored result is only reused by the
+    code and models that computed it.
+    """
     from ..params import models_dir
 
-    h = hashlib.sha256(__version__.encode())
-    for path in sorted(models_dir().glob("*")):
-        if path.is_file():
-            h.update(path.name.encode() + b"\0" + path.read_bytes())
+    package = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for root, pattern in ((package, "*.py"), (models_dir(), "*")):
+        for path in sorted(p for p in root.rglob(pattern) if p.is_file()):
+            h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 
 
