@@ -55,7 +55,7 @@ def _same(a: SweepResult, b: SweepResult) -> bool:
 def _args(out: Path, cache: Path, workers: int = 1) -> argparse.Namespace:
     return argparse.Namespace(out=str(out), quick=True, seed=None, workers=workers, no_progress=True, study="small",
                               design=None, samples=None, targets=None, plant=None, regulation_s=None, return_s=None,
-                              scheduler=None, cache=str(cache))
+                              scheduler=None, cache=str(cache), cache_in_out=True)
 
 
 def _forbid_simulation(monkeypatch: pytest.MonkeyPatch) -> None:

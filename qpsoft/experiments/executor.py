@@ -124,17 +124,20 @@ def map_trials(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | No
     return out
 
 
-def add_executor_arguments(p: argparse.ArgumentParser) -> None:
-    """``--scheduler`` (a running Dask cluster) and ``--cache`` (the trial cache folder)."""
+def add_executor_arguments(p: argparse.ArgumentParser, cache_in_out: bool = False) -> None:
+    """``--scheduler`` (a running Dask cluster) and ``--cache`` (the trial cache folder; without it
+    ``<out>/cache`` when ``cache_in_out``, else no cache)."""
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="address of a running Dask scheduler, e.g. tcp://host:8786 (default: a local "
                         "cluster of --workers processes)")
     p.add_argument("--cache", default=None, metavar="DIR",
                    help="trial cache folder: each trial's result is stored under the hash of its full "
-                        "configuration, so an interrupted run continues where it stopped (default: <out>/cache)")
+                        "configuration, so an interrupted run continues where it stopped (default: "
+                        + ("<out>/cache)" if cache_in_out else "none)"))
+    p.set_defaults(cache_in_out=cache_in_out)
 
 
 def executor_options(args: argparse.Namespace) -> dict[str, Any]:
     """:func:`map_trials`'s ``scheduler`` and ``cache`` from :func:`add_executor_arguments`' options."""
-    cache_dir = args.cache if args.cache is not None else os.path.join(args.out, "cache")
-    return {"scheduler": args.scheduler, "cache": TrialCache(cache_dir)}
+    cache_dir = args.cache if args.cache is not None else os.path.join(args.out, "cache") if args.cache_in_out else None
+    return {"scheduler": args.scheduler, "cache": TrialCache(cache_dir) if cache_dir is not None else None}

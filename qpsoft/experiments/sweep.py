@@ -1,4 +1,4 @@
-"""Sensitivity sweeps: Table II trial sets over plant and controller parameters (``qpsoft sweep``).
+"""Sensitivity sweeps: Table II trial sets over plant and controller parameters, presets and targets.
 
 A sweep runs one study of :mod:`.sweep_studies` over its cells (a grid of the axes' levels or a
 seeded Latin hypercube over their ranges). Each cell is a Table II-style trial set: the plant built
@@ -259,7 +259,7 @@ def _arguments(p: Any) -> None:
     p.add_argument("--plant", default=None, choices=list(PLANTS), help="plant (default: the physical simulator)")
     p.add_argument("--regulation-s", type=float, default=None, help="regulation time per target [s] (paper: 30)")
     p.add_argument("--return-s", type=float, default=None, help="return time to the initial pose [s] (paper: 20)")
-    add_executor_arguments(p)
+    add_executor_arguments(p, cache_in_out=True)
 
 
 def _configure(args: Any) -> SweepConfig:
