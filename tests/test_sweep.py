@@ -70,7 +70,7 @@ def _forbid_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_rerun_from_cache_is_identical_and_simulates_nothing(small_study: SweepConfig, reference, monkeypatch) -> None:
     ref, cache_dir = reference
     assert len(ref.cells) == 4 and len(ref.trials) == 8
-    assert len(TrialCache(cache_dir)) == 4 + 8
+    assert len(TrialCache(cache_dir)) == 1 + 4 + 8  # targets, settled cells, trials
     _forbid_simulation(monkeypatch)
     assert _same(run_sweep(small_study, workers=1, progress=False, cache=TrialCache(cache_dir)), ref)
 
@@ -100,11 +100,11 @@ def test_interrupted_sweep_is_marked_incomplete_and_resumes_on_dask_to_the_same_
     assert not (out / "sweep.md").exists()
     with pytest.raises(InputError, match="incomplete"):
         load_sweep(out)
-    assert len(TrialCache(cache_dir)) == 2
+    assert len(TrialCache(cache_dir)) == 1 + 2
     monkeypatch.setattr(sweep_mod, "run_closed_loop", real)
     resumed = run_sweep(small_study, workers=2, progress=False, cache=TrialCache(cache_dir))
     assert _same(resumed, ref)
-    assert len(TrialCache(cache_dir)) == 4 + 8
+    assert len(TrialCache(cache_dir)) == 1 + 4 + 8
 
 
 @pytest.mark.slow

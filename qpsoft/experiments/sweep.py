@@ -209,7 +209,8 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, progress: bool = Tru
     ``scheduler``; results stored in ``cache`` as they arrive)."""
     protocol = cfg.protocol()
     cells = sweep_cells(cfg)
-    targets = sample_targets(protocol)
+    # the targets once, in this process (every cell shares them), stored with the trials
+    targets = map_trials(sample_targets, [protocol], workers=1, progress=False, cache=cache)[0]
     run = {"workers": workers, "progress": progress, "scheduler": scheduler, "cache": cache}
     inits = map_trials(settle_cell, [SettleTask(protocol, c) for c in cells], desc="settling cells", **run)
     tasks = [TrialTask(protocol, c, init, k, T, p) for c, init in zip(cells, inits)
