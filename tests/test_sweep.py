@@ -11,16 +11,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from qpsoft.errors import InputError
+from qpsoft.errors import EquilibriumError, InputError
 from qpsoft.experiments import sweep as sweep_mod
 from qpsoft.experiments.cli_args import execute
 from qpsoft.experiments.sweep import (
     COMMAND,
     Cell,
+    SettleTask,
     SweepConfig,
     SweepResult,
+    Unsettled,
     load_sweep,
     run_sweep,
+    settle_cell,
     sweep_cells,
 )
 from qpsoft.experiments.sweep_report import summary_markdown
@@ -125,23 +128,40 @@ def test_command_writes_tables_heat_map_and_summary(small_study: SweepConfig, re
 
 
 def _fake_result(cfg: SweepConfig, effects: list[float]) -> SweepResult:
+    """Cells with the given effects (NaN: unsettled), one target each."""
     cells = sweep_cells(cfg)
     trials = []
+    initial = [Unsettled("no arm equilibrium") if np.isnan(e) else None for e in effects]
     for c, e in zip(cells, effects):
+        if np.isnan(e):
+            continue
         for p, ov in (("no_pbks", 8.0 + e), ("full", 8.0)):
             trials.append({"cell": c.index, "target": 0, "preset": p, "metrics": {
                 "overshoot_mm": ov, "overshoot_deg": 0.0, "steady_mm": 1.0, "steady_deg": 0.1, "fail_5mm_2deg": False}})
-    return SweepResult(cfg, cells, [None] * len(cells), trials)
+    return SweepResult(cfg, cells, initial, trials)
 
 
 def test_summary_locates_the_paper_and_where_the_mechanism_stops_mattering(small_study: SweepConfig) -> None:
     # cells: (pra 3, arm 3), (pra 3, arm 20), (pra 20, arm 3), (pra 20, arm 20) bar/s
     md = summary_markdown(_fake_result(small_study, [2.0, 5.0, 180.0, 30.0]))
     assert "Cells within ±50% of it: (pra_valve_flow 20 bar/s, arm_fill_rate 3 bar/s)." in md
-    assert "2 of 4 cells" in md and "pra_valve_flow [bar/s] at 3: below it in every cell" in md
+    assert "2 of 4 settled cells" in md and "pra_valve_flow [bar/s] at 3: below it in every cell" in md
     assert "arm_fill_rate [bar/s] at" not in md
     md = summary_markdown(_fake_result(small_study, [2.0, 5.0, 40.0, 30.0]))
     assert "the paper's number lies above every cell; the nearest is (pra_valve_flow 20 bar/s, arm_fill_rate 3" in md
+    md = summary_markdown(_fake_result(small_study, [2.0, float("nan"), 180.0, 30.0]))
+    assert "1 of 3 settled cells" in md and "| 1 | 3 | 20 | unsettled | unsettled | unsettled |" in md
+    assert "- cell 1 (pra_valve_flow 3 bar/s, arm_fill_rate 20 bar/s): no arm equilibrium" in md
+
+
+def test_a_cell_without_arm_equilibrium_is_unsettled_not_an_error(small_study: SweepConfig, monkeypatch) -> None:
+    def no_equilibrium(*args: object, **kwargs: object) -> None:
+        raise EquilibriumError("arm equilibrium did not converge")
+
+    monkeypatch.setattr(sweep_mod, "run_closed_loop", no_equilibrium)
+    cell = sweep_cells(small_study)[0]
+    out = settle_cell(SettleTask(small_study.protocol(), cell))
+    assert isinstance(out, Unsettled) and "did not converge" in out.reason
 
 
 def test_designs_cover_the_axes_and_are_seeded() -> None:

@@ -28,7 +28,7 @@ from .. import lie
 from ..control.controller import SoftArmController
 from ..control.params import ControlParams, load_control_params
 from ..control.runner import run_closed_loop
-from ..errors import InputError
+from ..errors import EquilibriumError, InputError
 from .cli_args import ExperimentCommand, build_config, given, positive_int, run_options
 from .common import INITIAL_POSE, InitialState, SoftArmProtocol, controller_arm, regulate
 from .executor import map_trials
@@ -39,6 +39,11 @@ from .table2 import Table2Config, sample_targets
 from .trial_cache import TrialCache
 
 SWEEP_FILE = "sweep.json"
+#: A cell's per-preset summary (across-target means) and the trial metric each is the mean of; the
+#: failure fraction is that of the high-accuracy failures (5 mm / 2°).
+METRIC_OF = {"overshoot_mm": "overshoot_mm", "overshoot_deg": "overshoot_deg", "steady_mm": "steady_mm",
+             "steady_deg": "steady_deg", "failures": "fail_5mm_2deg"}
+SUMMARY_KEYS = tuple(METRIC_OF)
 SUMMARY_FILE = "sweep.md"
 
 
@@ -132,23 +137,30 @@ class TrialTask:
     preset: str
 
 
-def settle_cell(task: SettleTask, tol_mm: float = 5.0, tol_deg: float = 2.0) -> InitialState:
-    """The cell's plant regulated from the vented rest to the initial pose with the full framework.
+@dataclass(frozen=True)
+class Unsettled:
+    """A cell whose plant cannot hold the initial pose (outside the plant's physical range)."""
 
-    Raises:
-        InputError: the pose was not reached within ``tol_mm`` / ``tol_deg``.
-    """
+    reason: str
+
+
+def settle_cell(task: SettleTask, tol_mm: float = 5.0, tol_deg: float = 2.0) -> InitialState | Unsettled:
+    """The cell's plant regulated from the vented rest to the initial pose with the full framework;
+    :class:`Unsettled` when the pose is missed by more than ``tol_mm`` / ``tol_deg`` or the arm has
+    no equilibrium (the cell then has no trials)."""
     cfg, cell = task.protocol, task.cell
     T0 = lie.pose_from_user(INITIAL_POSE)
     p = cell_plant(cell, cfg.plant, [cfg.seed, 999_999])
     ctrl = SoftArmController(controller_arm(), params=cell.control_params(), preset="full", solvers=cfg.solvers)
     ctrl.reset()
-    run_closed_loop(ctrl, p, T0, cfg.settle_s)
+    try:
+        run_closed_loop(ctrl, p, T0, cfg.settle_s)
+    except EquilibriumError as exc:
+        return Unsettled(f"no arm equilibrium: {exc}")
     tr = p.truth()
     mm, deg = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T0))
     if mm > tol_mm or deg > tol_deg:
-        raise InputError(f"cell {dict(cell.settings)}: could not settle at the initial pose ({mm:.1f} mm, "
-                         f"{deg:.2f} deg)")
+        return Unsettled(f"the initial pose missed by {mm:.1f} mm, {deg:.2f} deg after {cfg.settle_s:g} s")
     return InitialState(tr.arm_pressures_Pa.copy(), tr.pra_pressures_Pa.copy(), float(tr.theta_rot),
                         tr.arm_commands_Pa.copy(), tr.pra_commands_Pa.copy(), mm, deg)
 
@@ -178,28 +190,33 @@ class SweepResult:
 
     config: SweepConfig
     cells: list[Cell]
-    initial: list[InitialState]
+    initial: list[InitialState | Unsettled]
     trials: list[dict[str, Any]]
 
     def cell_trials(self, cell: int, preset: str) -> list[dict[str, Any]]:
         return [tr for tr in self.trials if tr["cell"] == cell and tr["preset"] == preset]
 
+    def unsettled(self, cell: int) -> str | None:
+        """Why the cell has no trials (None: it has)."""
+        init = self.initial[cell]
+        return init.reason if isinstance(init, Unsettled) else None
+
     def cell_summary(self, cell: int) -> dict[str, Any]:
-        """Per preset: mean overshoot [mm, deg], mean steady state, failure fraction; and the effect."""
+        """Per preset: mean overshoot [mm, deg], mean steady state, failure fraction; and the effect
+        (NaN for an unsettled cell)."""
         spec = self.config.spec()
+        if self.unsettled(cell):
+            return {"unsettled": self.unsettled(cell), "effect": float("nan"),
+                    **{p: {k: float("nan") for k in SUMMARY_KEYS} for p in spec.presets}}
         out: dict[str, Any] = {}
         for p in spec.presets:
             M = [tr["metrics"] for tr in self.cell_trials(cell, p)]
-            out[p] = {"overshoot_mm": float(np.mean([m["overshoot_mm"] for m in M])),
-                      "overshoot_deg": float(np.mean([m["overshoot_deg"] for m in M])),
-                      "steady_mm": float(np.mean([m["steady_mm"] for m in M])),
-                      "steady_deg": float(np.mean([m["steady_deg"] for m in M])),
-                      "failures": float(np.mean([m["fail_5mm_2deg"] for m in M])), "n": len(M)}
+            out[p] = {k: float(np.mean([m[METRIC_OF[k]] for m in M])) for k in SUMMARY_KEYS} | {"n": len(M)}
         out["effect"] = out[spec.ablated][spec.metric] - out["full"][spec.metric]
         return out
 
     def effects(self) -> np.ndarray:
-        """The mechanism's effect in each cell (the study's metric, ablated − full)."""
+        """The mechanism's effect in each cell (the study's metric, ablated − full; NaN: unsettled)."""
         return np.array([self.cell_summary(c.index)["effect"] for c in self.cells])
 
 
@@ -213,7 +230,7 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, progress: bool = Tru
     targets = map_trials(sample_targets, [protocol], workers=1, progress=False, cache=cache)[0]
     run = {"workers": workers, "progress": progress, "scheduler": scheduler, "cache": cache}
     inits = map_trials(settle_cell, [SettleTask(protocol, c) for c in cells], desc="settling cells", **run)
-    tasks = [TrialTask(protocol, c, init, k, T, p) for c, init in zip(cells, inits)
+    tasks = [TrialTask(protocol, c, init, k, T, p) for c, init in zip(cells, inits) if isinstance(init, InitialState)
              for k, T in enumerate(targets) for p in protocol.presets]
     trials = map_trials(run_cell_trial, tasks, desc=f"sweep {cfg.study}", **run)
     return SweepResult(cfg, cells, inits, trials)

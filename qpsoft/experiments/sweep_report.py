@@ -47,7 +47,7 @@ def _heatmap(result: SweepResult, i: int, j: int, plt: Any) -> Any:
     M = np.full((len(li), len(lj)), np.nan)
     for a in range(len(li)):
         for b in range(len(lj)):
-            sel = (ri == a) & (rj == b)
+            sel = (ri == a) & (rj == b) & np.isfinite(eff)  # unsettled cells have no effect
             if sel.any():
                 M[a, b] = float(np.mean(eff[sel]))
     fig, ax = plt.subplots(figsize=(6, 4.8))
@@ -75,21 +75,24 @@ def _heatmap(result: SweepResult, i: int, j: int, plt: Any) -> Any:
 def _cell_row(result: SweepResult, k: int) -> list[Any]:
     spec, cell = result.config.spec(), result.cells[k]
     s = result.cell_summary(cell.index)
+    values = [f"{s[p][spec.metric]:.3f}" for p in spec.presets] + [f"{s['effect']:.3f}"]
     return ([cell.index] + [_display(a, v) for a, (_, v) in zip(spec.axes, cell.settings)]
-            + [f"{s[p][spec.metric]:.3f}" for p in spec.presets] + [f"{s['effect']:.3f}"])
+            + (["unsettled"] * len(values) if "unsettled" in s else values))
 
 
 def _paper_region(result: SweepResult, spec: Study) -> list[str]:
     eff = result.effects()
+    if not np.isfinite(eff).any():
+        return ["No cell settled at the initial pose, so no cell has an effect."]
     band = np.abs(eff - spec.paper_effect) <= PAPER_BAND * abs(spec.paper_effect)
     lines = [(f"The paper's effect is {spec.paper_effect:.3g} {spec.unit} ({spec.metric} of {spec.ablated} − full, "
-             f"Table II); ours ranges {eff.min():.3g} … {eff.max():.3g} {spec.unit} over the cells.")]
+             f"Table II); ours ranges {np.nanmin(eff):.3g} … {np.nanmax(eff):.3g} {spec.unit} over the settled cells.")]
     if band.any():
         lines.append(f"Cells within ±{PAPER_BAND:.0%} of it: " + ", ".join(_where(result, k) for k in np.flatnonzero(band)) + ".")
     else:
-        side = "above every cell" if spec.paper_effect > eff.max() else "below every cell" \
-            if spec.paper_effect < eff.min() else "between cells but near none"
-        k = int(np.argmin(np.abs(eff - spec.paper_effect)))
+        side = "above every cell" if spec.paper_effect > np.nanmax(eff) else "below every cell" \
+            if spec.paper_effect < np.nanmin(eff) else "between cells but near none"
+        k = int(np.nanargmin(np.abs(eff - spec.paper_effect)))
         lines.append(f"No cell is within ±{PAPER_BAND:.0%} of it: the paper's number lies {side}; the nearest is "
                      f"{_where(result, k)} ({eff[k]:.3g} {spec.unit}).")
     return lines
@@ -102,12 +105,14 @@ def _where(result: SweepResult, k: int) -> str:
 
 def _stops_mattering(result: SweepResult, spec: Study) -> list[str]:
     eff = result.effects()
+    settled = np.isfinite(eff)
     small = eff < spec.negligible
     lines = [(f"The mechanism stops mattering where its effect is below {spec.negligible:.3g} {spec.unit}: "
-             f"{int(small.sum())} of {len(eff)} cells.")]
+             f"{int(small.sum())} of {int(settled.sum())} settled cells.")]
     for j, axis in enumerate(spec.axes):
         idx, labels = _levels(result, j)
-        quiet = [labels[b] for b in range(len(labels)) if (idx == b).any() and small[idx == b].all()]
+        quiet = [labels[b] for b in range(len(labels))
+                 if (settled & (idx == b)).any() and small[settled & (idx == b)].all()]
         if quiet:
             lines.append(f"- {axis.name} [{axis.unit}] at {', '.join(quiet)}: below it in every cell.")
     return lines
@@ -126,14 +131,24 @@ def summary_markdown(result: SweepResult) -> str:
         f"The packaged plant: {nominal}."), "",
         *markdown_table(header, (_cell_row(result, k) for k in range(len(result.cells)))), "",
         "## Where the paper's numbers lie", "", *_paper_region(result, spec), "",
-        "## Where the mechanism stops mattering", "", *_stops_mattering(result, spec), ""])
+        "## Where the mechanism stops mattering", "", *_stops_mattering(result, spec), "",
+        *_unsettled(result)])
+
+
+def _unsettled(result: SweepResult) -> list[str]:
+    lines = [f"- cell {c.index} {_where(result, k)}: {result.unsettled(c.index)}"
+             for k, c in enumerate(result.cells) if result.unsettled(c.index)]
+    intro = "No trials in these cells (the plant cannot hold the initial pose):"
+    return ["## Cells outside the plant's range", "", intro, "", *lines, ""] if lines else []
 
 
 def _cell_document(result: SweepResult, k: int) -> dict[str, Any]:
     cell = result.cells[k]
     init = result.initial[k]
+    state = ({"unsettled": init.reason} if result.unsettled(cell.index)
+             else {"error_mm": init.error_mm, "error_deg": init.error_deg})
     return {"cell": cell.index, "settings": dict(cell.settings), "summary": result.cell_summary(cell.index),
-            "initial_state": {"error_mm": init.error_mm, "error_deg": init.error_deg},
+            "initial_state": state,
             "trials": [tr for tr in result.trials if tr["cell"] == cell.index]}
 
 
