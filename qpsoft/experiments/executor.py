@@ -5,7 +5,8 @@ is bit-identical whatever runs it. ``workers`` 1 runs in this process; more star
 cluster (one process per worker, one thread each: the trials are CPU-bound Python);
 ``scheduler`` sends the work to a running Dask cluster at that address. With a
 :class:`~.trial_cache.TrialCache` each result is stored as it arrives under the hash of its full
-configuration, so an interrupted run continues where it stopped.
+configuration, so an interrupted run continues where it stopped. The workers of a running cluster
+must import the same qpsoft source and model files as the caller, whose source the keys hash.
 """
 
 from __future__ import annotations

@@ -12,7 +12,9 @@ result is bit-identical whatever ran it.
 Outputs (:func:`.sweep_report.sweep_report`): ``trials.csv``, ``cells.csv``, ``cell_<i>.json`` per
 cell, ``heatmap_<a>_<b>.png`` per pair of axes, ``sweep.json`` (``complete: true``) and ``sweep.md``.
 While a sweep runs, and after one is interrupted, ``sweep.json`` holds ``complete: false`` and no
-``sweep.md`` exists: a partial result is never taken for a complete one.
+``sweep.md`` exists: a partial result is never taken for a complete one. A cell whose plant cannot
+hold the initial pose (no arm equilibrium, or the pose missed) is recorded as unsettled: it has no
+trials, no effect, and the summary lists it.
 """
 
 from __future__ import annotations
