@@ -91,6 +91,13 @@ class Study:
         return (self.ablated, "full")
 
 
+def _paper_effect(ablated: str, metric: str) -> float:
+    """Table II of seed 000: ``metric`` of the ablated preset minus that of ``full``."""
+    from .table2 import PAPER_TABLE2
+
+    return float(PAPER_TABLE2[ablated][metric] - PAPER_TABLE2["full"][metric])
+
+
 #: The built-in studies. The plant keys are those of today's plant (``make_plant`` overrides).
 STUDIES: dict[str, Study] = {
     "progress_mismatch": Study(
@@ -101,14 +108,18 @@ STUDIES: dict[str, Study] = {
             Axis("arm_fill_rate", "plant.arm_rate_limit", (2.0 * BAR, 6.0 * BAR, 20.0 * BAR), True, "bar/s",
                  1.0 / BAR, 20.0 * BAR),
         ),
-        ablated="no_pbks", metric="overshoot_mm", paper_effect=211.51 - 8.06, negligible=10.0, unit="mm"),
+        # negligible: below the full framework's own Table II overshoot (8.06 mm)
+        ablated="no_pbks", metric="overshoot_mm", paper_effect=_paper_effect("no_pbks", "overshoot_mm"),
+        negligible=8.0, unit="mm"),
     "unmodelled_twist": Study(
         name="unmodelled_twist", title="Unmodelled twist: payload torque against where the payload hangs",
         axes=(
             Axis("payload", "plant.payload_kg", (0.0, 0.25, 0.5), False, "kg", 1.0, 0.0),
             Axis("payload_offset", "plant.payload_com", (0.03, 0.08, 0.15), False, "mm", 1e3, 0.03),
         ),
-        ablated="torsion_free", metric="failures", paper_effect=16.0 / 30.0, negligible=0.1, unit="of targets"),
+        # negligible: 3 of 30 targets, a failure count Table II's 30 targets cannot tell from none
+        ablated="torsion_free", metric="failures", paper_effect=_paper_effect("torsion_free", "failures") / 30.0,
+        negligible=0.1, unit="of targets"),
 }
 
 
