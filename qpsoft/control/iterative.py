@@ -21,8 +21,9 @@ import numpy as np
 
 from .. import lie
 from ..errors import InputError, NoSolutionFound
-from ..robots.hpn import COORDINATE_NAMES, ConfigLimits, HPNArm
+from ..robots.hpn import COORDINATE_NAMES, NQ, ConfigLimits, HPNArm
 from ..solvers import Method, NLPSolver, parse_method, solve_qp
+from . import compiled_steps
 from .limits import ConfigurationLimit, build_qp, normalized_rows
 from .params import IterativeSettings
 from .tasks import Regularization, pose_task, task_weights
@@ -65,12 +66,23 @@ class JacobianSource:
             raise InputError(f"jacobian must be 'analytic' or 'fd', got {kind!r}")
         self.arm = arm
         self.kind = kind
+        self._packed = np.zeros(compiled_steps.N_IN)  # the compiled solve's input, reused every call
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.kind == "analytic":
             T, J = self.arm.fk_jacobian(q)
             return T, J * self.arm.active_mask
         return self.arm.fk(q), self.arm.jacobian_fd(q)
+
+    def pinv_solve(self, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,
+                   settings: IterativeSettings) -> IterResult:
+        """The whole ``pinv`` small-step solve in one compiled call (analytic J_c only)."""
+        f = compiled_steps.small_step_function(self.arm, settings.max_iters, MAX_JOINT_STEP)
+        compiled_steps.pack_input(self._packed, q_init, T_target, free * self.arm.active_mask, settings.step_size,
+                                  settings.tol_pos, settings.tol_rot, settings.damping)
+        out = f(self._packed)
+        status = compiled_steps.STATUS[float(out[-1])]
+        return IterResult(out[:NQ].copy(), out[NQ:NQ + 6].copy(), int(out[NQ + 6]), status == "converged", status)
 
 
 def binding_constraints(limits: ConfigLimits, q: np.ndarray, free: np.ndarray, tol: float = 1e-7) -> list[str]:
@@ -118,10 +130,23 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
                       stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
     """Iterate Δq = α J̃⁺ ξ from ``q_init`` toward ``T_target`` (4×4 [m]) over ``problem.free``.
 
+    The ``pinv`` method with analytic Jacobians and no ``stop`` runs as one compiled call
+    (:mod:`~qpsoft.control.compiled_steps`); every other form runs :func:`iterate_small_steps`.
+
     Args:
         jac: FK + Jacobian source (world frame; pass θ_rot = 0 and free[0] = 0 for arm-frame solves).
         stop: optional predicate ``stop(q_prev, q)`` ending the iteration early (PBKS phase crossing).
     """
+    if problem.method.kind == "pinv" and jac.kind == "analytic" and stop is None and np.size(q_init) == NQ:
+        return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, problem.free.astype(float), settings)
+    return iterate_small_steps(jac, q_init, T_target, problem, settings, stop)
+
+
+def iterate_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
+                        settings: IterativeSettings,
+                        stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
+    """:func:`solve_small_steps` as a Python loop, one FK + J_c call per iteration (every method; the
+    reference the compiled ``pinv`` solve is tested against)."""
     q = np.array(q_init, dtype=float)
     mask = problem.free.astype(float)
     bounded = problem.method.kind == "qp"

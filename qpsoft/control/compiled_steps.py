@@ -1,0 +1,100 @@
+"""The small-step pseudoinverse iteration (Sec. IV, Eq. 5–7) as one compiled CasADi function per arm.
+
+:func:`~qpsoft.control.iterative.solve_small_steps` with the ``pinv`` method and analytic Jacobians
+runs here: the whole iteration — FK, J_c, ξ, the damped pseudoinverse step, the step cap and the
+stop tests — is one ``casadi.Function`` of one packed vector, compiled to C once per (arm, iteration
+cap) through :func:`~qpsoft.compiled.compile_function` (the CasADi virtual machine where no C
+compiler is found). The loop is unrolled ``max_iters + 1`` times over a ``Function.if_else`` switch:
+once an iteration has stopped, the remaining ones run the idle branch, which only copies the state,
+so a solve that converges in k iterations costs k model evaluations, as in the Python loop.
+
+Packed input (:data:`N_IN` values): q_init (21) | vec(T_target) (16, column-major) | free mask (21)
+| α | tol_pos [m] | tol_rot [rad] | damping λ². Packed output (:data:`N_OUT` values): q (21) | ξ (6) |
+iterations | status code (:data:`STATUS`).
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import casadi as ca
+import numpy as np
+
+from .. import lie
+from ..compiled import FastFunction
+from ..robots.hpn import NQ, HPNArm
+
+STATUS = {1.0: "converged", 2.0: "stalled", 3.0: "max_iters"}
+RUNNING = 0.0
+N_STATE = NQ + 6 + 2  # q | ξ | iterations | status code
+N_PARAM = 16 + NQ + 4  # vec(T_target) | mask | α | tol_pos | tol_rot | damping
+N_IN = NQ + N_PARAM
+N_OUT = N_STATE
+STALL_STEP = 1e-12  # [rad or m] a step below this in every coordinate ends the iteration
+
+_CACHE: "weakref.WeakKeyDictionary[HPNArm, dict[int, FastFunction]]" = weakref.WeakKeyDictionary()
+
+
+def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
+    """One iteration on the running branch: (state, params, last) → state (SX, inlined FK + J_c)."""
+    x = ca.SX.sym("x", N_STATE)
+    p = ca.SX.sym("p", N_PARAM)
+    last = ca.SX.sym("last")
+    q, it = x[:NQ], x[NQ + 6]
+    T_target = ca.reshape(p[:16], 4, 4)
+    mask = p[16:16 + NQ]
+    alpha, tol_pos, tol_rot, damping = p[16 + NQ], p[17 + NQ], p[18 + NQ], p[19 + NQ]
+    kin = ca.Function("kin", [arm._q_sym], [arm._T_sym, arm._J_sym])
+    T, J = kin(q)
+    e = lie.ca_pose_error(T, T_target)  # Eq. (5)–(6)
+    converged = ca.logic_and(ca.norm_2(e[:3]) < tol_pos, ca.norm_2(e[3:]) < tol_rot)
+    Jm = J * ca.repmat(mask.T, 6, 1)
+    JJt = ca.mtimes(Jm, Jm.T) + damping * ca.SX.eye(6)
+    dq = alpha * ca.mtimes(Jm.T, ca.solve(JJt, e))  # Δq = α Jᵀ (J Jᵀ + λ² I)⁻¹ ξ
+    big = ca.mmax(ca.fabs(dq))
+    dq = ca.if_else(big > max_joint_step, dq * (max_joint_step / big), dq)
+    stalled = ca.mmax(ca.fabs(dq)) < STALL_STEP
+    code = ca.if_else(converged, 1.0, ca.if_else(last, 3.0, ca.if_else(stalled, 2.0, RUNNING)))
+    moves = code == RUNNING
+    q_next = ca.if_else(moves, q + dq, q)
+    it_next = ca.if_else(ca.logic_or(converged, last), it, it + 1)
+    return ca.Function("step", [x, p, last], [ca.vertcat(q_next, e, it_next, code)])
+
+
+def _idle() -> ca.Function:
+    """The branch of an iteration after the solve has stopped: the state unchanged."""
+    x = ca.SX.sym("x", N_STATE)
+    p = ca.SX.sym("p", N_PARAM)
+    last = ca.SX.sym("last")
+    return ca.Function("idle", [x, p, last], [x])
+
+
+def build_small_step_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> ca.Function:
+    """The whole small-step solve of ``max_iters`` iterations as one MX function of the packed input."""
+    step = ca.Function.if_else("small_step", _iteration(arm, max_joint_step), _idle())
+    z = ca.MX.sym("z", N_IN)
+    p = z[NQ:]
+    x = ca.vertcat(z[:NQ], ca.MX.zeros(6), 0.0, RUNNING)
+    for k in range(max_iters + 1):
+        # the (max_iters + 1)-th pass only evaluates ξ at the last iterate and labels the cap
+        x = step(x[N_STATE - 1] == RUNNING, x, p, 1.0 if k == max_iters else 0.0)
+    return ca.Function(f"{arm._fk.name()}_pinv{max_iters}", [z], [x])
+
+
+def small_step_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> FastFunction:
+    """:func:`build_small_step_function` compiled, built once per (arm, ``max_iters``) and cached."""
+    per_arm = _CACHE.setdefault(arm, {})
+    f = per_arm.get(max_iters)
+    if f is None:
+        f = per_arm[max_iters] = FastFunction(build_small_step_function(arm, max_iters, max_joint_step))
+    return f
+
+
+def pack_input(out: np.ndarray, q_init: np.ndarray, T_target: np.ndarray, mask: np.ndarray, alpha: float,
+               tol_pos: float, tol_rot: float, damping: float) -> np.ndarray:
+    """Write the packed input into ``out`` (:data:`N_IN`,) and return it."""
+    out[:NQ] = q_init
+    out[NQ:NQ + 16] = T_target.ravel(order="F")
+    out[NQ + 16:2 * NQ + 16] = mask
+    out[2 * NQ + 16:] = (alpha, tol_pos, tol_rot, damping)
+    return out
