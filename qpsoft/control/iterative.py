@@ -23,7 +23,7 @@ from .. import lie
 from ..errors import InputError, NoSolutionFound
 from ..robots.hpn import COORDINATE_NAMES, NQ, ConfigLimits, HPNArm
 from ..solvers import Method, NLPSolver, parse_method, solve_qp
-from . import compiled_steps
+from . import bounded_steps, compiled_steps
 from .limits import ConfigurationLimit, build_qp, normalized_rows
 from .params import IterativeSettings
 from .tasks import Regularization, pose_task, task_weights
@@ -130,16 +130,33 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
                       stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
     """Iterate Δq = α J̃⁺ ξ from ``q_init`` toward ``T_target`` (4×4 [m]) over ``problem.free``.
 
-    The ``pinv`` method with analytic Jacobians and no ``stop`` runs as one compiled call
-    (:mod:`~qpsoft.control.compiled_steps`); every other form runs :func:`iterate_small_steps`.
+    With analytic Jacobians and no ``stop``, the ``pinv`` method runs as one compiled call
+    (:mod:`~qpsoft.control.compiled_steps`) and ``qp:daqp`` through :mod:`~qpsoft.control.bounded_steps`;
+    every other form runs :func:`iterate_small_steps`.
 
     Args:
         jac: FK + Jacobian source (world frame; pass θ_rot = 0 and free[0] = 0 for arm-frame solves).
         stop: optional predicate ``stop(q_prev, q)`` ending the iteration early (PBKS phase crossing).
     """
-    if problem.method.kind == "pinv" and jac.kind == "analytic" and stop is None and np.size(q_init) == NQ:
+    fast = jac.kind == "analytic" and stop is None and np.size(q_init) == NQ
+    if fast and problem.method.kind == "pinv":
         return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, problem.free.astype(float), settings)
+    if fast and problem.method == Method("qp", "daqp"):
+        return _solve_bounded_daqp(jac.arm, q_init, T_target, problem, settings)
     return iterate_small_steps(jac, q_init, T_target, problem, settings, stop)
+
+
+def _solve_bounded_daqp(arm: HPNArm, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
+                        settings: IterativeSettings) -> IterResult:
+    """The ``qp:daqp`` form of :func:`iterate_small_steps` through :mod:`~qpsoft.control.bounded_steps`."""
+    assert problem.limits is not None  # StepProblem requires limits for a bounded step
+    step = bounded_steps.DaqpStep(normalized_rows(problem.limits), problem.free.astype(float),
+                                  problem.rotation_weight, problem.regularization)
+    out = bounded_steps.iterate_bounded(arm, q_init, T_target, step, settings.step_size, settings.max_iters,
+                                        lambda e: _converged(e, settings), MAX_JOINT_STEP)
+    converged = out.status == "converged"
+    binding = [] if converged else binding_constraints(problem.limits, out.q, problem.free)
+    return IterResult(out.q, out.residual, out.iterations, converged, out.status, binding)
 
 
 def iterate_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
