@@ -2,48 +2,66 @@
 
 The default plant is settled at the paper's initial pose [0, 450, 300, −90, 0, 0] with the `full`
 preset, then every configuration regulates the same settled plant toward the same seeded protocol
-target, one after the other in this run. Per configuration: the median wall time around
-``SoftArmController.step`` and the median of each stage from ``StepStatus.timings``; the plant's own
-simulation time is not counted. Targets (issue 4): the fastest configuration ≤ 1 ms and ≥ 30× faster
-than the paper-faithful one (finite-difference Jacobians, small-step pseudoinverse from q0).
+target, one after the other in this run. Per configuration: the median and p99 of the wall time
+around ``SoftArmController.step`` and of each stage from ``StepStatus.timings``, also in units of
+this machine's FK + J_c call (absolute times differ between machines; ratios measured in one run
+do not); the plant's own simulation time is not counted. The default cycle is then profiled
+(cProfile) and its three largest costs named. Targets (issue 13): default ≥ 300× faster than the
+paper-faithful configuration (finite differences, small-step pseudoinverse from q0), its p99 ≤ 3×
+its median, and the paper algorithm with analytic Jacobians ≥ 20× faster than with finite
+differences, with the same iteration counts.
 
-    python benchmarks/bench_control.py [--cycles 100] [--seed 0] [--nlp] [--out control.json]
+    python benchmarks/bench_control.py [--cycles 100] [--seed 0] [--all] [--nlp] [--out control.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import json
 import platform
+import pstats
 import time
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from qpsoft import lie
 from qpsoft.control import SoftArmController, SolverConfig
 from qpsoft.control.runner import run_closed_loop
-from qpsoft.robots.hpn import HPNArm
 from qpsoft.experiments.common import INITIAL_POSE
+from qpsoft.robots.hpn import NQ, HPNArm
 from qpsoft.sim import make_plant
 
+from _timing import per_call_median_us
+
 STAGES = ("estimation", "global_ik", "sync", "arm", "pra")
+DEFAULT = "qp:daqp (default), cold estimation"
 PAPER = "paper-faithful (fd, α=0.1 pinv from q0)"
+PAPER_ANALYTIC = "paper, analytic J (α=0.1 pinv from q0)"
 REGULATED = (5.0, 2.0)  # [mm, deg] a configuration "regulates" when it ends the timed run within this
+TARGETS = {"default_vs_paper_faithful": 300.0, "default_p99_over_median": 3.0, "paper_analytic_vs_fd": 20.0}
+PROFILE_TOP = 3
 
 
-def configurations(with_nlp: bool) -> dict[str, SolverConfig]:
-    out = {
-        "pinv, analytic J, warm estimation": SolverConfig(ik="pinv", allocation="pinv", estimation_warm_start=True),
-        "pinv, analytic J, cold estimation": SolverConfig(ik="pinv", allocation="pinv", estimation_warm_start=False),
-        "qp:daqp, warm estimation": SolverConfig(estimation_warm_start=True),
-        "qp:daqp (default), cold estimation": SolverConfig(),
-        "qp:daqp, cold estimation, warm IK": SolverConfig(estimation_warm_start=False, ik_warm_start=True),
-        "qp:daqp, warm estimation, warm IK": SolverConfig(estimation_warm_start=True, ik_warm_start=True),
-        "qp:daqp, fd J": SolverConfig(jacobian="fd"),
-    }
+def configurations(every: bool, with_nlp: bool) -> dict[str, SolverConfig]:
+    """The timed configurations: the default, the paper's algorithm with both Jacobians, and (with
+    ``every``) the other solver combinations."""
+    out = {DEFAULT: SolverConfig(),
+           "qp:daqp, cold estimation, warm IK": SolverConfig(estimation_warm_start=False, ik_warm_start=True)}
+    if every:
+        out.update({
+            "pinv, analytic J, warm estimation": SolverConfig(ik="pinv", allocation="pinv", estimation_warm_start=True),
+            "pinv, analytic J, cold estimation": SolverConfig(ik="pinv", allocation="pinv"),
+            "qp:daqp, warm estimation": SolverConfig(estimation_warm_start=True),
+            "qp:daqp, warm estimation, warm IK": SolverConfig(estimation_warm_start=True, ik_warm_start=True),
+            "qp:daqp, fd J": SolverConfig(jacobian="fd"),
+        })
     if with_nlp:
         out["nlp:ipopt IK"] = SolverConfig(ik="nlp:ipopt")
+    out[PAPER_ANALYTIC] = replace(SolverConfig.paper_faithful(), jacobian="analytic")
     out[PAPER] = SolverConfig.paper_faithful()
     return out
 
@@ -66,7 +84,24 @@ def settle(arm: HPNArm, seed: int) -> tuple[dict, np.ndarray]:
     return start, T_goal
 
 
-def time_config(arm: HPNArm, cfg: SolverConfig, start: dict, T_goal: np.ndarray, cycles: int, seed: int) -> dict:
+def fk_jc_unit_us(arm: HPNArm, seed: int) -> float:
+    """This machine's unit of time: one compiled FK + J_c call [µs] (median over random configurations)."""
+    rng = np.random.default_rng([seed, 3])
+    qs = [arm.q0 + rng.normal(0.0, 0.1, NQ) for _ in range(64)]
+    return per_call_median_us(arm.fk_jacobian, qs, repeat=200)
+
+
+def spread(samples: list[float]) -> dict[str, float]:
+    """Median and p99 [ms] of samples in seconds (NaN when there are none)."""
+    if not samples:
+        return {"median_ms": float("nan"), "p99_ms": float("nan")}
+    return {"median_ms": float(np.median(samples) * 1e3), "p99_ms": float(np.percentile(samples, 99) * 1e3)}
+
+
+def time_config(arm: HPNArm, cfg: SolverConfig, start: dict, T_goal: np.ndarray, cycles: int, seed: int,
+                profiler: cProfile.Profile | None = None) -> dict:
+    """Regulate the settled plant toward ``T_goal`` for ``cycles`` cycles, timing each controller step
+    (and profiling it, when a profiler is given)."""
     plant = make_plant("default", seed=np.random.default_rng([seed, 2]))
     plant.reset(start["arm"], start["pra"], start["theta"])
     ctrl = SoftArmController(arm, preset="full", solvers=cfg)
@@ -75,82 +110,138 @@ def time_config(arm: HPNArm, cfg: SolverConfig, start: dict, T_goal: np.ndarray,
     ctrl.step(plant.measure())  # first call: allocations, solver set-up (not timed)
     ctrl.reset(start["arm_cmd"], start["pra_cmd"])
     ctrl.set_goal(T_goal)
-    wall, cpu, stages, flagged = [], [], {s: [] for s in STAGES}, 0
+    wall, cpu, stages, iters, flagged = [], [], {s: [] for s in STAGES}, [], 0
     for _ in range(cycles):
         m = plant.measure()
+        if profiler is not None:
+            profiler.enable()
         t0, c0 = time.perf_counter(), time.process_time()
         cmd = ctrl.step(m)
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
+        if profiler is not None:
+            profiler.disable()
         st = cmd.status
         if not st.measurement_lost:
             for s in STAGES:
                 stages[s].append(st.timings.get(s, 0.0))
+        iters.append([st.estimation_iters, st.ik_iters])
         flagged += bool(st.flags())
         plant.command(cmd.arm_pressures, cmd.pra_pressures)
         plant.advance(ctrl.params.period)
     err = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))
+    cycle = spread(wall)
     return {
-        "median_cycle_ms": float(np.median(wall) * 1e3),
+        "median_cycle_ms": cycle["median_ms"], "p99_cycle_ms": cycle["p99_ms"],
         "p90_cycle_ms": float(np.percentile(wall, 90) * 1e3),
         "median_cycle_cpu_ms": float(np.median(cpu) * 1e3),
-        "stage_median_ms": {s: float(np.median(v) * 1e3) if v else float("nan") for s, v in stages.items()},
-        "stage_sum_median_ms": float(np.median(np.sum([stages[s] for s in STAGES], axis=0)) * 1e3),
-        "cycles": cycles,
-        "cycles_flagged": flagged,
+        "stages": {s: spread(v) for s, v in stages.items()},
+        "cycles": cycles, "cycles_flagged": flagged, "iterations": iters,
         "final_error_mm_deg": [float(err[0]), float(err[1])],
     }
+
+
+def top_costs(profiler: cProfile.Profile, cycles: int, n: int = PROFILE_TOP) -> list[dict[str, Any]]:
+    """The ``n`` functions with the largest own time in a profile, per cycle [ms] and as a share."""
+    stats = pstats.Stats(profiler).stats  # {(file, line, name): (cc, nc, tottime, cumtime, callers)}
+    total = sum(v[2] for v in stats.values())
+    rows = sorted(stats.items(), key=lambda kv: kv[1][2], reverse=True)[:n]
+    return [{"function": f"{Path(f).name}:{line}({name})", "calls_per_cycle": v[1] / cycles,
+             "own_ms_per_cycle": v[2] / cycles * 1e3, "share": v[2] / total if total > 0 else 0.0}
+            for (f, line, name), v in rows]
+
+
+def same_iterations(a: dict, b: dict) -> float:
+    """Fraction of cycles in which two runs took the same (estimation, IK) iteration counts."""
+    pairs = list(zip(a["iterations"], b["iterations"]))
+    return sum(x == y for x, y in pairs) / len(pairs) if pairs else float("nan")
+
+
+def build_report(results: dict[str, dict], unit_us: float, profile: list[dict[str, Any]],
+                 meta: dict[str, Any]) -> dict[str, Any]:
+    """The JSON report: per-configuration medians and p99 (ms and FK + J_c units), the issue's ratios
+    with their targets, and the default cycle's largest costs. ``results`` needs the DEFAULT, PAPER
+    and PAPER_ANALYTIC entries of :func:`time_config`."""
+    default, paper, analytic = results[DEFAULT], results[PAPER], results[PAPER_ANALYTIC]
+    ratios = {
+        "default_vs_paper_faithful": paper["median_cycle_ms"] / default["median_cycle_ms"],
+        "default_p99_over_median": default["p99_cycle_ms"] / default["median_cycle_ms"],
+        "paper_analytic_vs_fd": paper["median_cycle_ms"] / analytic["median_cycle_ms"],
+    }
+    to_units = 1e3 / unit_us
+    configs = {}
+    for name, r in results.items():
+        c = {k: v for k, v in r.items() if k != "iterations"}
+        c["median_cycle_units"] = r["median_cycle_ms"] * to_units
+        c["stage_median_units"] = {s: v["median_ms"] * to_units for s, v in r["stages"].items()}
+        configs[name] = c
+    return {
+        **meta,
+        "unit": {"fk_jc_us": unit_us, "what": "one compiled FK + J_c call on this machine"},
+        "configurations": configs,
+        "ratios": ratios,
+        "targets": TARGETS,
+        "targets_met": {k: (v <= TARGETS[k] if k == "default_p99_over_median" else v >= TARGETS[k])
+                        for k, v in ratios.items()},
+        "paper_analytic_vs_fd_same_iterations": same_iterations(paper, analytic),
+        "profile_default": profile,
+    }
+
+
+def print_table(report: dict[str, Any]) -> None:
+    """The report as a table: cycle and stage medians / p99 [ms], the ratios and the profile."""
+    head = (f"{'configuration':42s} {'median':>8s} {'p99':>8s} {'units':>7s} "
+            + " ".join(f"{s:>15s}" for s in STAGES))
+    print(f"\ncycle: wall time around controller.step [ms]; units: FK + J_c calls "
+          f"({report['unit']['fk_jc_us']:.2f} us); stages: median / p99 [ms] from StepStatus.timings")
+    print(head)
+    print("-" * len(head))
+    for name, r in report["configurations"].items():
+        st = " ".join(f"{r['stages'][s]['median_ms']:7.3f}/{r['stages'][s]['p99_ms']:<7.3f}" for s in STAGES)
+        print(f"{name:42s} {r['median_cycle_ms']:8.3f} {r['p99_cycle_ms']:8.3f} {r['median_cycle_units']:7.0f} {st}")
+    print()
+    for k, v in report["ratios"].items():
+        bound = "<=" if k == "default_p99_over_median" else ">="
+        print(f"{k:28s} {v:8.2f}   target {bound} {report['targets'][k]:g}: "
+              f"{'met' if report['targets_met'][k] else 'NOT met'}")
+    print(f"paper algorithm, analytic vs fd: same iteration counts in "
+          f"{100 * report['paper_analytic_vs_fd_same_iterations']:.0f}% of cycles")
+    print("final errors after the timed cycles [mm, deg]: "
+          + "; ".join(f"{n}: {r['final_error_mm_deg'][0]:.2f}, {r['final_error_mm_deg'][1]:.2f}"
+                      for n, r in report["configurations"].items()))
+    print("default cycle, largest own costs (cProfile):")
+    for row in report["profile_default"]:
+        print(f"  {row['function']:60s} {row['own_ms_per_cycle']:8.3f} ms/cycle  {100 * row['share']:5.1f}%  "
+              f"{row['calls_per_cycle']:.1f} calls/cycle")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=100, help="control cycles timed per configuration")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--all", action="store_true", help="also time the other solver combinations")
     ap.add_argument("--nlp", action="store_true", help="also time the nlp:ipopt IK configuration")
-    ap.add_argument("--out", type=Path, default=None, help="write the numbers as JSON")
+    ap.add_argument("--out", type=Path, default=None, help="write the report as JSON")
     args = ap.parse_args()
 
     arm = HPNArm.from_yaml()
     start, T_goal = settle(arm, args.seed)
     print(f"settled at the initial pose: {start['error'][0]:.3f} mm / {start['error'][1]:.3f} deg; "
           f"target {np.round(lie.pose_to_user(T_goal), 1).tolist()}; {args.cycles} cycles each")
+    unit_us = fk_jc_unit_us(arm, args.seed)
     results = {name: time_config(arm, cfg, start, T_goal, args.cycles, args.seed)
-               for name, cfg in configurations(args.nlp).items()}
-
-    head = f"{'configuration':40s} {'cycle':>8s} {'p90':>8s} {'cpu':>8s} " + " ".join(f"{s:>10s}" for s in STAGES)
-    print("\nmedian times [ms] (cycle: wall time around controller.step; stages: StepStatus.timings)")
-    print(head)
-    print("-" * len(head))
-    for name, r in results.items():
-        print(f"{name:40s} {r['median_cycle_ms']:8.3f} {r['p90_cycle_ms']:8.3f} {r['median_cycle_cpu_ms']:8.3f} "
-              + " ".join(f"{r['stage_median_ms'][s]:10.3f}" for s in STAGES))
-    fast_name = min((n for n in results if n != PAPER), key=lambda n: results[n]["median_cycle_ms"])
-    fast, paper = results[fast_name]["median_cycle_ms"], results[PAPER]["median_cycle_ms"]
-    ratio = paper / fast
-    cpu_ratio = results[PAPER]["median_cycle_cpu_ms"] / results[fast_name]["median_cycle_cpu_ms"]
-    print(f"\nfastest: {fast_name}: {fast:.3f} ms  (target <= 1 ms: {'met' if fast <= 1.0 else 'NOT met'})")
-    print(f"paper-faithful: {paper:.3f} ms; ratio {ratio:.1f}x  (target >= 30x: {'met' if ratio >= 30 else 'NOT met'}); "
-          f"CPU-time ratio {cpu_ratio:.1f}x")
-    regulating = [n for n, r in results.items() if n != PAPER
-                  and r["final_error_mm_deg"][0] <= REGULATED[0] and r["final_error_mm_deg"][1] <= REGULATED[1]]
-    fast_ok = min(regulating, key=lambda n: results[n]["median_cycle_ms"]) if regulating else None
-    if fast_ok is not None:
-        print(f"fastest that regulates (<= {REGULATED[0]:g} mm / {REGULATED[1]:g} deg after the timed cycles): "
-              f"{fast_ok}: {results[fast_ok]['median_cycle_ms']:.3f} ms, "
-              f"ratio {paper / results[fast_ok]['median_cycle_ms']:.1f}x")
-    print("final errors after the timed cycles [mm, deg]: "
-          + "; ".join(f"{n}: {r['final_error_mm_deg'][0]:.2f}, {r['final_error_mm_deg'][1]:.2f}"
-                      for n, r in results.items()))
+               for name, cfg in configurations(args.all, args.nlp).items()}
+    profiler = cProfile.Profile()
+    time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed, profiler)
+    meta = {"machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
+                        "compiled": arm.backend},
+            "initial_pose": list(INITIAL_POSE), "target_pose": lie.pose_to_user(T_goal).tolist(),
+            "cycles": args.cycles}
+    report = build_report(results, unit_us, top_costs(profiler, args.cycles), meta)
+    print_table(report)
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps({
-            "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine()},
-            "initial_pose": list(INITIAL_POSE), "target_pose": lie.pose_to_user(T_goal).tolist(),
-            "configurations": results, "fastest": fast_name, "fastest_median_cycle_ms": fast,
-            "paper_faithful_median_cycle_ms": paper, "ratio": ratio, "cpu_time_ratio": cpu_ratio,
-            "fastest_regulating": fast_ok,
-            "targets_met": {"fastest_le_1ms": fast <= 1.0, "ratio_ge_30": ratio >= 30.0},
-        }, indent=2))
+        args.out.write_text(json.dumps(report, indent=2))
         print(f"wrote {args.out}")
 
 
