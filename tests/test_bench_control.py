@@ -1,0 +1,69 @@
+"""The control benchmark's report: the issue's ratios, units and profile, from given timings."""
+
+from __future__ import annotations
+
+import cProfile
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    sys.path.insert(0, str(BENCH))  # the script imports its sibling _timing
+    try:
+        spec = importlib.util.spec_from_file_location("bench_control", BENCH / "bench_control.py")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        yield mod
+    finally:
+        sys.path.remove(str(BENCH))
+
+
+def _result(bench, median_ms: float, p99_ms: float, iterations: list[list[int]]) -> dict:
+    stage = {"median_ms": median_ms / 5, "p99_ms": p99_ms / 5}
+    return {"median_cycle_ms": median_ms, "p99_cycle_ms": p99_ms, "p90_cycle_ms": p99_ms,
+            "median_cycle_cpu_ms": median_ms, "stages": {s: dict(stage) for s in bench.STAGES},
+            "cycles": len(iterations), "cycles_flagged": 0, "iterations": iterations,
+            "final_error_mm_deg": [0.1, 0.01]}
+
+
+def test_report_has_the_ratios_units_and_profile(bench, capsys) -> None:
+    results = {
+        bench.DEFAULT: _result(bench, 0.5, 2.0, [[3, 4], [2, 3]]),
+        bench.PAPER_ANALYTIC: _result(bench, 4.0, 5.0, [[60, 60], [60, 59]]),
+        bench.PAPER: _result(bench, 200.0, 260.0, [[60, 60], [60, 60]]),
+    }
+    profiler = cProfile.Profile()
+    profiler.enable()
+    sorted(range(20000), key=lambda i: -i)
+    profiler.disable()
+    top = bench.top_costs(profiler, cycles=2)
+    report = bench.build_report(results, 10.0, top, {"cycles": 2})
+    assert report["ratios"]["default_vs_paper_faithful"] == pytest.approx(400.0)
+    assert report["ratios"]["default_p99_over_median"] == pytest.approx(4.0)
+    assert report["ratios"]["paper_analytic_vs_fd"] == pytest.approx(50.0)
+    assert report["targets_met"] == {"default_vs_paper_faithful": True, "default_p99_over_median": False,
+                                     "paper_analytic_vs_fd": True}
+    assert report["paper_analytic_vs_fd_same_iterations"] == pytest.approx(0.5)
+    assert report["unit"]["fk_jc_us"] == 10.0
+    assert report["configurations"][bench.DEFAULT]["median_cycle_units"] == pytest.approx(50.0)
+    assert set(report["configurations"][bench.PAPER]["stages"]) == set(bench.STAGES)
+    assert "iterations" not in report["configurations"][bench.PAPER]
+    assert 1 <= len(report["profile_default"]) <= bench.PROFILE_TOP
+    assert all(row["own_ms_per_cycle"] >= 0.0 and 0.0 <= row["share"] <= 1.0 for row in report["profile_default"])
+    json.dumps(report)  # the report is plain JSON
+    bench.print_table(report)
+    out = capsys.readouterr().out
+    assert "default_vs_paper_faithful" in out and "NOT met" in out
+
+
+def test_spread_of_no_samples_is_nan(bench) -> None:
+    s = bench.spread([])
+    assert s["median_ms"] != s["median_ms"] and s["p99_ms"] != s["p99_ms"]
+    assert bench.spread([0.001, 0.002, 0.003])["median_ms"] == pytest.approx(2.0)
