@@ -149,7 +149,8 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
 def _solve_bounded_daqp(arm: HPNArm, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
                         settings: IterativeSettings) -> IterResult:
     """The ``qp:daqp`` form of :func:`iterate_small_steps` through :mod:`~qpsoft.control.bounded_steps`."""
-    assert problem.limits is not None  # StepProblem requires limits for a bounded step
+    if problem.limits is None:
+        raise InputError("a bounded ('qp:') step needs configuration limits")
     step = bounded_steps.DaqpStep(normalized_rows(problem.limits), problem.free.astype(float),
                                   problem.rotation_weight, problem.regularization)
     out = bounded_steps.iterate_bounded(arm, q_init, T_target, step, settings.step_size, settings.max_iters,
