@@ -5,10 +5,10 @@ Each iteration of :func:`~qpsoft.control.iterative.solve_small_steps` with a bou
     min ½‖W(J̃ Δq − α ξ)‖² + ½ μ ‖Δq‖²   s.t. lb ≤ q + Δq ≤ ub, G (q + Δq) ≤ h, fixed coordinates at 0
 
 (Eq. 5–7, 9). The generic path builds a :class:`~qpsoft.solvers.QPProblem` from task and limit
-objects and solves it through the checked QP layer every iteration. Here ξ and J_c come from one
-compiled call (:func:`~qpsoft.control.compiled_steps.error_jacobian_function`), the QP's matrices
-are formed with the same numpy expressions as :meth:`~qpsoft.control.tasks.LeastSquaresTask.objective`
-into buffers allocated once per solve, and DAQP is called directly. The answer is judged as the QP layer judges it: a DAQP exit flag below 1, a
+objects and solves it through the checked QP layer every iteration. Here the QP's matrices are
+formed with the same numpy expressions as :meth:`~qpsoft.control.tasks.LeastSquaresTask.objective`,
+the bounds into buffers allocated once per solve, and DAQP is called directly on the same rows: the
+steps are the generic path's bit for bit (a closed loop amplifies any rounding difference). The answer is judged as the QP layer judges it: a DAQP exit flag below 1, a
 non-finite step or a constraint violation above ``FEAS_TOL`` fails the step.
 """
 
@@ -20,7 +20,8 @@ from typing import Callable
 import daqp
 import numpy as np
 
-from ..robots.hpn import NQ, ConfigLimits, HPNArm
+from .. import lie
+from ..robots.hpn import NQ, ConfigLimits
 from . import compiled_steps
 from .tasks import task_weights
 
@@ -85,24 +86,21 @@ class DaqpStep:
         return x
 
 
-def iterate_bounded(arm: HPNArm, q_init: np.ndarray, T_target: np.ndarray, step: DaqpStep, alpha: float,
-                    max_iters: int, converged: Callable[[np.ndarray], bool],
-                    max_joint_step: float) -> BoundedOutcome:
-    """The bounded small-step loop (same stops and counts as the generic loop) with :class:`DaqpStep`."""
-    kin = compiled_steps.error_jacobian_function(arm)
-    z = np.empty(NQ + 16)
-    z[NQ:] = T_target.ravel(order="F")
-    col_mask = step.free * arm.active_mask
+def iterate_bounded(evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], q_init: np.ndarray,
+                    T_target: np.ndarray, step: DaqpStep, alpha: float, max_iters: int,
+                    converged: Callable[[np.ndarray], bool], max_joint_step: float) -> BoundedOutcome:
+    """The bounded small-step loop (same stops and counts as the generic loop) with :class:`DaqpStep`;
+    ``evaluate(q)`` gives FK (4×4) and J_c (6, 21)."""
+    mask = step.free.astype(float)
     q = np.array(q_init, dtype=float)
     e = np.zeros(6)
-    status, it = "max_iters", 0
+    it = 0
     for it in range(1, max_iters + 1):
-        z[:NQ] = q
-        out = kin(z)
-        e = out[:6].copy()
+        T, J = evaluate(q)
+        e = lie.pose_error_unchecked(T, T_target)  # Eq. (5)–(6)
         if converged(e):
             return BoundedOutcome(q, e, it - 1, "converged")
-        dq = step.solve(out[6:].reshape(6, NQ, order="F") * col_mask, alpha * e, q)
+        dq = step.solve(J * mask, alpha * e, q)
         if dq is None:
             return BoundedOutcome(q, e, it, "qp_failed")
         big = float(np.max(np.abs(dq)))
@@ -111,6 +109,6 @@ def iterate_bounded(arm: HPNArm, q_init: np.ndarray, T_target: np.ndarray, step:
         if float(np.max(np.abs(dq))) < compiled_steps.STALL_STEP:
             return BoundedOutcome(q, e, it, "stalled")
         q = q + dq
-    z[:NQ] = q
-    e = kin(z)[:6].copy()
-    return BoundedOutcome(q, e, it, "converged" if converged(e) else status)
+    T, _ = evaluate(q)
+    e = lie.pose_error_unchecked(T, T_target)
+    return BoundedOutcome(q, e, it, "converged" if converged(e) else "max_iters")

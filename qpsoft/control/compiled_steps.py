@@ -31,7 +31,6 @@ N_PARAM = 16 + NQ + 4  # vec(T_target) | mask | α | tol_pos | tol_rot | damping
 N_IN = NQ + N_PARAM
 N_OUT = N_STATE
 STALL_STEP = 1e-12  # [rad or m] a step below this in every coordinate ends the iteration
-ERROR_JACOBIAN = -1  # cache key of :func:`error_jacobian_function` (the solves are keyed by max_iters ≥ 1)
 
 _CACHE: "weakref.WeakKeyDictionary[HPNArm, dict[int, FastFunction]]" = weakref.WeakKeyDictionary()
 
@@ -100,16 +99,3 @@ def pack_input(out: np.ndarray, q_init: np.ndarray, T_target: np.ndarray, mask: 
     out[2 * NQ + 16:] = (alpha, tol_pos, tol_rot, damping)
     return out
 
-
-def error_jacobian_function(arm: HPNArm) -> FastFunction:
-    """[q (21) | vec(T_target) (16)] → [ξ (6) | vec(J_c) (126)] in one compiled call, cached per arm."""
-    per_arm = _CACHE.setdefault(arm, {})
-    f = per_arm.get(ERROR_JACOBIAN)
-    if f is None:
-        z = ca.SX.sym("z", NQ + 16)
-        kin = ca.Function("kin", [arm._q_sym], [arm._T_sym, arm._J_sym])
-        T, J = kin(z[:NQ])
-        e = lie.ca_pose_error(T, ca.reshape(z[NQ:], 4, 4))  # Eq. (5)–(6)
-        f = per_arm[ERROR_JACOBIAN] = FastFunction(
-            ca.Function(f"{arm._fk.name()}_error_jacobian", [z], [ca.densify(ca.vertcat(e, ca.vec(J)))]))
-    return f

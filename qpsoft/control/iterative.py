@@ -142,18 +142,18 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
     if fast and problem.method.kind == "pinv":
         return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, problem.free.astype(float), settings)
     if fast and problem.method == Method("qp", "daqp"):
-        return _solve_bounded_daqp(jac.arm, q_init, T_target, problem, settings)
+        return _solve_bounded_daqp(jac, q_init, T_target, problem, settings)
     return iterate_small_steps(jac, q_init, T_target, problem, settings, stop)
 
 
-def _solve_bounded_daqp(arm: HPNArm, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
+def _solve_bounded_daqp(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
                         settings: IterativeSettings) -> IterResult:
     """The ``qp:daqp`` form of :func:`iterate_small_steps` through :mod:`~qpsoft.control.bounded_steps`."""
     if problem.limits is None:
         raise InputError("a bounded ('qp:') step needs configuration limits")
     step = bounded_steps.DaqpStep(normalized_rows(problem.limits), problem.free.astype(float),
                                   problem.rotation_weight, problem.regularization)
-    out = bounded_steps.iterate_bounded(arm, q_init, T_target, step, settings.step_size, settings.max_iters,
+    out = bounded_steps.iterate_bounded(jac, q_init, T_target, step, settings.step_size, settings.max_iters,
                                         lambda e: _converged(e, settings), MAX_JOINT_STEP)
     converged = out.status == "converged"
     binding = [] if converged else binding_constraints(problem.limits, out.q, problem.free)
