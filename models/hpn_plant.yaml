@@ -16,20 +16,59 @@ arm:
   end_effector_com_mm: {value: 15.0, source: assumed, reason: "centre of the distal cap, along the tool axis"}
   payload_com_mm: {value: 30.0, source: assumed,
     reason: "a payload hangs just beyond the flange; along the tool axis"}
-  axial_stiffness_N_per_mm: {value: [14.7, 13.6, 13.6, 7.95], source: assumed,
-    reason: "beam relation k_a = 2 k_b / r^2 (thin ring, r = Table I airbag size); matches the ~4 x 3 bar x 1e-3 m2 chamber force over the Table I elongation"}
+  axial_stiffness_N_per_mm: {value: [54.2, 32.8, 12.34, 8.23], source: assumed,
+    reason: "derived from Table I with the assumed airbag area: full common pressure (4 chambers x 3 bar x pi s^2/4) stretches each segment by its Table I elongation ratio through the hardening law at the 3-bar stiffness scale: k = F_ref tanh(a_e)/(a_e (1 + 1.5 c/1.5) eps L)"}
   stiffness_pressure_gain: {value: 0.4, source: assumed,
     reason: "k(p_mean) = k_ref (1 + c (p_mean - 1.5 bar)/1.5 bar): pressurised airbags pre-tension the frame; Table I only fixes k at 1.5 bar; 0.6-1.4 k_ref over 0-3 bar"}
   bending_saturation: {value: 0.6, source: assumed,
-    reason: "mild tanh saturation theta = theta_max tanh(a u)/tanh(a): the slope falls by ~30 % over the range, as elastomer actuators stiffen near full pressure"}
+    reason: "honeycomb hardening a in theta = (M_ref/k) tanh(a M/M_ref)/a: small-moment stiffness is Table I, the secant stiffness rises ~10 % at one full chamber as the TPU cell walls straighten"}
   extension_saturation: {value: 0.6, source: assumed,
-    reason: "the same mild tanh shape for the common-mode elongation"}
+    reason: "the same hardening a_e of the cells in extension, eps = (F_ref/(k L)) tanh(a_e F/F_ref)/a_e"}
   gravity_m_per_s2: {value: 9.81, source: public, reason: "standard gravity"}
   gravity_direction: {value: [0.0, 0.0, -1.0], source: assumed,
     reason: "the arm stands upright on the PRA (arm base z up); configurable for hanging or side mounts"}
   residual_tol_Nm: {value: 1.0e-8, source: assumed,
     reason: "equilibrium residual |K(q - q_rest) + g - J^T f|_inf in N m or N; far below sensor resolution, reached in a few Newton steps"}
   newton_max_iterations: {value: 50, source: assumed, reason: "a cold start from the rest shape converges in < 10 steps; 50 flags a failure"}
+
+chambers:
+  lever_arm_mm: {value: [26.0, 23.0, 20.0, 19.5], source: assumed,
+    reason: "airbag centre on the segment axis side of the honeycomb: half the Table I airbag size plus one Table I wall thickness (22.5+3.5, 20+3, 17.5+2.5, 17.5+2)"}
+  airbag_volume_fraction: {value: 0.4, source: assumed,
+    reason: "vented airbag array volume / (pi s^2/4 x segment length): the flat mesh airbags fill ~40 % of their column, the rest is honeycomb walls and end caps"}
+  airbag_compliance: {value: 0.3, source: assumed,
+    reason: "nylon-mesh-reinforced airbags swell ~30 % in volume from vented to 3 bar before the mesh locks"}
+  tube_volume_cm3: {value: 12.6, source: assumed,
+    reason: "1 m of 4 mm inner-diameter hose from the valve manifold to the airbag, plus fittings"}
+  sonic_conductance_l_per_s_bar: {value: 0.4, source: assumed,
+    reason: "ISO 6358 C of a small proportional pressure regulator outlet in series with 1 m of 4 mm hose (each ~0.6-1 l/(s bar))"}
+  critical_ratio: {value: 0.3, source: assumed,
+    reason: "ISO 6358 b typical of valve + hose flow paths (an ideal nozzle is 0.528; hose friction lowers it)"}
+  polytropic_index: {value: 1.2, source: assumed,
+    reason: "between isothermal (1.0) and adiabatic (1.4) for sub-second fills of ~0.1 l chambers"}
+  temperature_K: {value: 293.15, source: assumed, reason: "supply air at room temperature"}
+
+honeycomb:
+  helix_angle_deg: {value: 0.5, source: assumed,
+    reason: "printed TPU cells lean slightly along the print path, so extension twists the segment (tan beta dL/r, ~1-2 deg per segment at full pressure); not measured in the paper"}
+  bend_twist_coupling_rad_per_rad2: {value: 0.05, source: assumed,
+    reason: "helical cells also twist under bending, even in the bending direction: 0.05 rad/rad^2 gives ~1.8 deg at the 45 deg Table I bend of segment 1"}
+  robot_seed: {value: 0, source: assumed,
+    reason: "which simulated unit is built (fabrication scatter below); separate from the noise generator so a robot stays the same across runs"}
+  azimuth_scatter_deg: {value: 2.0, source: assumed,
+    reason: "sigma of each airbag array's azimuth about its nominal 0/90/180/270 deg: hand-inserted airbags in a printed frame sit within a few degrees"}
+  area_scatter: {value: 0.04, source: assumed,
+    reason: "relative sigma of each airbag's effective area: hand-sealed mesh airbags differ by a few percent"}
+  stiffness_scatter: {value: 0.03, source: assumed,
+    reason: "relative sigma of each segment's bending, torsion and axial stiffness: print-to-print TPU wall variation"}
+  helix_scatter_deg: {value: 0.3, source: assumed, reason: "sigma of the per-segment cell lean"}
+  play_bending_deg: {value: 0.3, source: assumed,
+    reason: "half-width of the TPU hysteresis (play operator) on bending and twist: a loop a few percent of the bending range wide, as elastomer actuators show"}
+  play_elongation_mm: {value: 0.2, source: assumed, reason: "the same hysteresis on each segment's extension"}
+  creep_ratio: {value: 0.03, source: assumed,
+    reason: "TPU creep: after a long hold the rest deformation grows ~3 % beyond the elastic one"}
+  creep_time_constant_s: {value: 20.0, source: assumed,
+    reason: "first-order creep of TPU under sustained load over tens of seconds"}
 
 pra:
   rotor_inertia_kg_m2: {value: 2.0e-3, source: assumed,

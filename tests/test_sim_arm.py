@@ -1,4 +1,5 @@
-"""The plant's quasi-static arm: Table I geometry and stiffness, torsion, payload sag, Newton residual."""
+"""The plant's quasi-static arm: Table I geometry and stiffness from the chamber forces, torsion,
+payload sag, Newton residual."""
 
 from __future__ import annotations
 
@@ -12,16 +13,17 @@ from hypothesis import strategies as st_
 from hypothesis.extra import numpy as hnp
 
 from qpsoft.errors import InputError
-from qpsoft.robots.hpn import HPNArm
 from qpsoft.sim.hpn_plant import (
     ArmStatics,
     follower_wrench_stiffness,
     load_plant_params,
-    segment_rest_state,
     with_overrides,
 )
 
 BAR = 1e5
+# a unit built exactly to drawing: no fabrication scatter, no twist coupling
+PERFECT = {"azimuth_scatter": 0.0, "area_scatter": 0.0, "stiffness_scatter": 0.0, "helix_scatter": 0.0,
+           "helix_angle": 0.0, "bend_twist_coupling": 0.0}
 
 
 @pytest.fixture(scope="module")
@@ -30,17 +32,18 @@ def params():
 
 
 @pytest.fixture(scope="module")
-def arm(params) -> HPNArm:
-    return HPNArm(params.hpn)
+def arm():
+    """Chamber pressures go to the arm directly: no controller map in between."""
+    return None
 
 
 def statics(params, **overrides) -> ArmStatics:
     p = with_overrides(params, **overrides)
-    return ArmStatics(p.hpn, p.arm)
+    return ArmStatics(p.hpn, p.arm, p.chambers, p.honeycomb)
 
 
-def solve(st: ArmStatics, arm: HPNArm, p16: np.ndarray, theta: float = 0.0, **kw):
-    x_rest, k = st.rest_and_stiffness(arm.pressures_to_inputs(p16))
+def solve(st: ArmStatics, arm: None, p16: np.ndarray, theta: float = 0.0, **kw):
+    x_rest, k = st.rest_and_stiffness(p16)
     eq = st.solve(theta, x_rest, k, **kw)
     T, segs = st.poses(theta, eq.x)
     return eq, T, segs
@@ -69,7 +72,8 @@ def test_model_has_at_least_four_sub_elements_per_segment(params) -> None:
 
 @pytest.mark.parametrize("seg", range(4))
 def test_full_common_pressure_gives_table_i_elongation(params, arm, seg) -> None:
-    st = statics(params, gravity=False)
+    """The axial stiffness in the plant file is the one that makes Table I's elongation."""
+    st = statics(params, gravity=False, **PERFECT)
     p = np.zeros(16)
     p[4 * seg: 4 * seg + 4] = 3.0 * BAR
     _, _, segs = solve(st, arm, p)
@@ -80,35 +84,43 @@ def test_full_common_pressure_gives_table_i_elongation(params, arm, seg) -> None
 
 @pytest.mark.parametrize("seg", range(4))
 @pytest.mark.parametrize("chamber", [1, 2, 3, 0])
-def test_full_differential_pressure_gives_table_i_bending(params, arm, seg, chamber) -> None:
-    st = statics(params, gravity=False)
-    p = np.full(16, 1.5 * BAR)
+def test_one_full_chamber_bends_by_its_moment_near_table_i(params, arm, seg, chamber) -> None:
+    """M = p A r on the honeycomb: the bend follows the chamber geometry, within 30 % of Table I."""
+    st = statics(params, gravity=False, **PERFECT)
+    p = np.zeros(16)
     p[4 * seg + chamber] = 3.0 * BAR
-    p[4 * seg + (chamber + 2) % 4] = 0.0
     _, _, segs = solve(st, arm, p)
     T_rel = np.linalg.solve(segs[seg], segs[seg + 1])
-    assert tip_bending(T_rel) == pytest.approx(params.hpn.max_bending[seg], rel=0.02)
+    c, a = params.chambers, params.arm.bending_saturation
+    moment = 3.0 * BAR * math.pi * c.airbag_size[seg] ** 2 / 4 * c.lever_arm[seg]
+    scale = 1.0 + params.arm.stiffness_pressure_gain * (0.75 - 1.5) / 1.5  # mean pressure 0.75 bar
+    expected = moment / (params.hpn.k_bend[seg] * scale) * math.tanh(a) / a
+    assert tip_bending(T_rel) == pytest.approx(expected, rel=1e-6)
+    assert tip_bending(T_rel) == pytest.approx(params.hpn.max_bending[seg], rel=0.3)
     # shared chamber convention: the segment bends away from the pressurised chamber
     away = -np.array([math.cos(math.radians(90 * chamber)), math.sin(math.radians(90 * chamber))])
     tip_dir = T_rel[:2, 2] / np.linalg.norm(T_rel[:2, 2])
     assert tip_dir @ away == pytest.approx(1.0, abs=1e-9)
 
 
-def test_bending_map_is_mildly_nonlinear_and_saturating(params) -> None:
+def test_bending_hardens_mildly_with_differential_pressure(params) -> None:
+    st = statics(params, **PERFECT)
     levels = np.linspace(0.0, 1.0, 11)
-    theta_x = np.array([
-        segment_rest_state(np.tile([u * 3.0 * BAR, 0.0, 1.5 * BAR], (4, 1)), params.hpn, params.arm)[0][0]
-        for u in levels
-    ])
+    theta_x = []
+    for u in levels:
+        p = np.full(16, 1.5 * BAR)
+        p[1], p[3] = 1.5 * BAR * (1 + u), 1.5 * BAR * (1 - u)  # pure differential: the mean stays
+        theta_x.append(st.segment_rest_state(p)[0][0, 0])
+    theta_x = np.array(theta_x)
     slopes = np.diff(theta_x)
     assert np.all(slopes > 0) and np.all(np.diff(slopes) < 0)  # monotone, concave
-    linear = levels * params.hpn.max_bending[0]
-    deviation = np.max(np.abs(theta_x - linear)) / params.hpn.max_bending[0]
-    assert 0.02 < deviation < 0.10  # mild: within 10 % of the straight line
+    linear = levels * slopes[0] / (levels[1] - levels[0])
+    deviation = np.max(np.abs(theta_x - linear)) / theta_x[-1]
+    assert 0.02 < deviation < 0.15  # mild
 
 
 def test_stiffness_equals_table_i_at_15_bar(params, arm) -> None:
-    st = statics(params, gravity=False)
+    st = statics(params, gravity=False, **PERFECT)
     p = np.full(16, 1.5 * BAR)
     tau = 0.05  # small moment about the tool x axis on the straight arm
     _, T, _ = solve(st, arm, p, wrench_local=np.array([0, 0, 0, tau, 0, 0]))
@@ -118,7 +130,7 @@ def test_stiffness_equals_table_i_at_15_bar(params, arm) -> None:
 
 @pytest.mark.parametrize("tau", [0.2, 1.0, -2.0])
 def test_pure_tool_torque_twists_by_series_torsional_compliance(params, arm, tau) -> None:
-    st = statics(params, gravity=False)
+    st = statics(params, gravity=False, **PERFECT)
     _, T, _ = solve(st, arm, np.full(16, 1.5 * BAR), wrench_local=np.array([0, 0, 0, 0, 0, tau]))
     twist = math.atan2(T[1, 0], T[0, 0])
     assert twist == pytest.approx(tau * np.sum(1.0 / params.hpn.k_torsion), rel=0.01)
@@ -126,7 +138,7 @@ def test_pure_tool_torque_twists_by_series_torsional_compliance(params, arm, tau
 
 
 def test_stiffness_grows_with_mean_pressure(params, arm) -> None:
-    st = statics(params, gravity=False)
+    st = statics(params, gravity=False, **PERFECT)
     twists = []
     for level in (0.5, 1.5, 2.5):
         _, T, _ = solve(st, arm, np.full(16, level * BAR), wrench_local=np.array([0, 0, 0, 0, 0, 0.5]))
@@ -174,7 +186,7 @@ def test_warm_start_needs_few_newton_iterations(params, arm) -> None:
     p = rng.uniform(0.0, 3.0 * BAR, 16)
     eq, _, _ = solve(st, arm, p)
     p2 = p + rng.uniform(-0.05, 0.05, 16) * BAR
-    x_rest, k = st.rest_and_stiffness(arm.pressures_to_inputs(np.clip(p2, 0, 3 * BAR)))
+    x_rest, k = st.rest_and_stiffness(np.clip(p2, 0, 3 * BAR))
     eq2 = st.solve(0.0, x_rest, k, x0=eq.x)
     assert eq2.iterations <= 3 and eq2.residual <= params.arm.residual_tol
 
@@ -182,7 +194,7 @@ def test_warm_start_needs_few_newton_iterations(params, arm) -> None:
 def test_follower_wrench_stiffness_matches_finite_differences(params) -> None:
     st = statics(params)
     rng = np.random.default_rng(1)
-    q = np.r_[0.3, st.rest_and_stiffness(rng.uniform(0, 1e5, 12))[0] + rng.normal(0, 0.05, st.nq - 1)]
+    q = np.r_[0.3, st.rest_and_stiffness(rng.uniform(0, 3e5, 16))[0] + rng.normal(0, 0.05, st.nq - 1)]
     w = rng.normal(size=6)
     model, data = st.model, st.data
 
@@ -199,8 +211,8 @@ def test_follower_wrench_stiffness_matches_finite_differences(params) -> None:
 
 
 def test_locked_end_returns_reaction_wrench(params, arm) -> None:
-    st = statics(params, gravity=False)
-    x_rest, k = st.rest_and_stiffness(arm.pressures_to_inputs(np.zeros(16)))
+    st = statics(params, gravity=False, **PERFECT)
+    x_rest, k = st.rest_and_stiffness(np.zeros(16))
     T_lock, _ = st.poses(0.0, x_rest)
     theta = 0.2
     eq = st.solve(theta, x_rest, k, T_lock=T_lock)

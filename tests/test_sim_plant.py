@@ -91,7 +91,7 @@ def test_rounding_outside_range_is_clipped_not_rejected() -> None:
 
 
 def test_default_plant_is_not_the_controllers_model() -> None:
-    """Same pressures, different poses: gravity, curved segments and the saturating map."""
+    """Same pressures, different poses: gravity, curved segments, the chamber-force balance."""
     p = np.zeros(16)
     p[[1, 6, 9, 14]] = 2.5 * BAR
     real, nominal = make_plant(noise=False), make_plant("nominal")
@@ -293,14 +293,14 @@ def test_advance_in_steps_matches_one_advance() -> None:
 def test_skipped_re_solve_equals_a_fresh_solve() -> None:
     """A frame whose equilibrium inputs are bitwise the last ones reuses the last solution: it must be
     exactly what a warm-started solve gives (zero Newton steps, the same bits)."""
-    p = make_plant("default", seed=0)
+    p = make_plant("default", seed=0, creep_ratio=0.0)  # creep would move the rest shape for minutes
     p.command(np.full(16, 1.2 * BAR), BIAS)
     p.advance(3.0)  # long enough for the valves to reach their fixed point and the rotor to stop
     before = p.truth()
     p.advance(0.1)
     assert p.newton_log[-1] == 0
     st, eq = p.statics, p._eq
-    x_rest, k = st.rest_and_stiffness(p.model_arm.pressures_to_inputs(p.valves.output[:16]))
+    x_rest, k = st.expand(p.memory.y + p.memory.c, st.segment_rest_state(p.chambers.p)[1])
     fresh = st.solve(p.pra.theta, x_rest, k, eq.x, None, None, eq.lam)
     assert fresh.iterations == 0 and fresh.residual == eq.residual and fresh.tau_load == eq.tau_load
     assert np.array_equal(fresh.x, eq.x) and np.array_equal(fresh.lam, eq.lam)

@@ -1,5 +1,6 @@
 """The simulated HPN arm's statics (DESIGN §5): the arm discretized into m sub-elements per segment as
-a Pinocchio chain, its rest shape and stiffness from the chamber pressures, and the quasi-static
+a Pinocchio chain, its rest shape and stiffness from the chamber pressures (:mod:`.honeycomb`: the
+chamber forces balanced on this unit's own stiffness), and the quasi-static
 equilibrium ∇U(q) = K(P) (q − q_rest(P)) + g(q) − Jᵀ f_ext = 0 solved by warm-started Newton
 (with the end effector optionally locked, the multiplier being the reaction wrench).
 
@@ -9,7 +10,6 @@ Plant configuration ``q`` (Pinocchio, nq = 1 + n_seg (4m + 1)): ``q[0] = θ_rot`
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -19,43 +19,15 @@ import pinocchio as pin
 from .. import lie
 from ..errors import EquilibriumError, InputError
 from ..robots.hpn import HPNParams
+from .chambers import ChamberPlantParams
+from .honeycomb import FabricatedUnit, HoneycombParams, fabricate, segment_rest
 from .hpn_params import ArmPlantParams
 
 _P, _RY, _RX, _RZ = 0, 1, 2, 3  # kinds of arm coordinates
 _LOCK_TOL = 1e-10  # [m, rad] locked-end constraint tolerance
 
 
-# ----------------------------------------------------------------------------- rest shape and stiffness
-def saturating(u: np.ndarray, a: float) -> np.ndarray:
-    """σ(u) = tanh(a u)/tanh(a): odd, σ(1) = 1, slope a/tanh a at 0 falling to a(1 − tanh²a)/tanh a."""
-    return np.tanh(a * u) / math.tanh(a)
-
-
-def segment_rest_state(P: np.ndarray, hpn: HPNParams, arm: ArmPlantParams) -> tuple[np.ndarray, ...]:
-    """Per-segment rest bending, elongation and stiffness scale from the equivalent inputs.
-
-    Args:
-        P: (n_seg, 3) equivalent inputs [Px, Py, Pz] [Pa].
-
-    Returns:
-        (θx, θy) [rad] total rest bending, ε [-] rest elongation ratio, s [-] stiffness scale; (n_seg,) each.
-        The bending vector keeps the direction of (Px, Py) and saturates in its magnitude, so full
-        differential pressure gives the Table I max bending and full common pressure the Table I
-        elongation.
-    """
-    span = hpn.p_max - hpn.p_min
-    ux, uy = P[:, 0] / span, P[:, 1] / span
-    mag = np.hypot(ux, uy)
-    safe = np.where(mag > 1e-12, mag, 1.0)
-    gain = np.where(mag > 1e-12, hpn.max_bending * saturating(mag, arm.bending_saturation) / safe,
-                    hpn.max_bending * arm.bending_saturation / math.tanh(arm.bending_saturation))
-    theta_x, theta_y = gain * ux, gain * uy
-    uz = np.clip((P[:, 2] - hpn.p_min) / span, 0.0, 1.0)
-    elong = hpn.elongation * saturating(uz, arm.extension_saturation)
-    scale = 1.0 + arm.stiffness_pressure_gain * (P[:, 2] - hpn.p_stiffness_ref) / hpn.p_stiffness_ref
-    return theta_x, theta_y, elong, scale
-
-
+# ----------------------------------------------------------------------------- loads
 def follower_wrench_stiffness(J_world: np.ndarray, T_tool: np.ndarray, wrench_local: np.ndarray) -> np.ndarray:
     """∂(J_localᵀ w)/∂q for a wrench w fixed in the end-effector frame, on a chain of 1-DoF joints.
 
@@ -117,8 +89,10 @@ class Equilibrium:
 class ArmStatics:
     """The discretized arm as a Pinocchio model and its quasi-static equilibrium solver."""
 
-    def __init__(self, hpn: HPNParams, arm: ArmPlantParams) -> None:
-        self.hpn, self.arm = hpn, arm
+    def __init__(self, hpn: HPNParams, arm: ArmPlantParams, chambers: ChamberPlantParams,
+                 honeycomb: HoneycombParams) -> None:
+        self.hpn, self.arm, self.chambers, self.honeycomb = hpn, arm, chambers, honeycomb
+        self.unit: FabricatedUnit = fabricate(hpn.chamber_azimuth, chambers.airbag_size, chambers, honeycomb)
         self.n_seg = len(hpn.length)
         self.m = arm.sub_elements
         self.model, self.tool, self.segment_ends = self._build()
@@ -168,9 +142,12 @@ class ArmStatics:
         self.seg = np.array(segs)
         self.base_len = np.array(base_len)
         is_p = self.kind == _P
+        self.k_bend = self.hpn.k_bend * self.unit.stiffness[:, 0]  # this unit's Table I values, scattered
+        k_torsion = self.hpn.k_torsion * self.unit.stiffness[:, 1]
+        self.k_axial = self.arm.axial_stiffness * self.unit.stiffness[:, 2]
         # series split: m bending/torsion springs per segment, axial springs ∝ 1/piece length
-        k_ref = np.where(self.kind == _RZ, m * self.hpn.k_torsion[self.seg], m * self.hpn.k_bend[self.seg])
-        k_ref[is_p] = self.arm.axial_stiffness[self.seg[is_p]] * self.hpn.length[self.seg[is_p]] / self.base_len[is_p]
+        k_ref = np.where(self.kind == _RZ, m * k_torsion[self.seg], m * self.k_bend[self.seg])
+        k_ref[is_p] = self.k_axial[self.seg[is_p]] * self.hpn.length[self.seg[is_p]] / self.base_len[is_p]
         self.k_ref = k_ref
 
     def set_gravity(self, magnitude: float, direction: np.ndarray) -> None:
@@ -189,14 +166,30 @@ class ArmStatics:
         self.payload = mass
 
     # ------------------------------------------------------------------ rest shape
-    def rest_and_stiffness(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) from the equivalent inputs (12,)."""
-        tx, ty, elong, scale = segment_rest_state(P.reshape(self.n_seg, 3), self.hpn, self.arm)
+    def segment_rest_state(self, p_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Static rest state (n_seg, 4) [θx, θy, ε, θz] and stiffness scale (n_seg,) of this unit at the
+        chamber pressures p_arm (16,) [Pa] (:func:`.honeycomb.segment_rest`)."""
+        hpn, arm = self.hpn, self.arm
+        return segment_rest(np.asarray(p_arm, dtype=float), self.unit, self.k_bend, self.k_axial, hpn.length,
+                            hpn.p_max, hpn.p_stiffness_ref, arm.stiffness_pressure_gain, arm.bending_saturation,
+                            arm.extension_saturation, self.honeycomb.bend_twist_coupling)
+
+    def expand(self, rest: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) of per-segment rest states
+        (n_seg, 4) and stiffness scales (n_seg,): each segment's bending and twist split evenly over
+        its m sub-elements, its extension over the piece lengths."""
         s = self.seg
         is_p, is_ry, is_rx = self._kind_masks
-        x_rest = np.where(is_p, self.base_len * (1.0 + elong[s]), 0.0)
-        x_rest += np.where(is_ry, ty[s] / self.m, 0.0) + np.where(is_rx, tx[s] / self.m, 0.0)
+        is_rz = self.kind == _RZ
+        x_rest = np.where(is_p, self.base_len * (1.0 + rest[s, 2]), 0.0)
+        x_rest += (np.where(is_rx, rest[s, 0], 0.0) + np.where(is_ry, rest[s, 1], 0.0)
+                   + np.where(is_rz, rest[s, 3], 0.0)) / self.m
         return x_rest, self.k_ref * scale[s]
+
+    def rest_and_stiffness(self, p_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Static rest coordinates q_rest[1:] and diagonal stiffness K (n,) at the chamber pressures
+        p_arm (16,) [Pa] (no hysteresis or creep: those live in the plant's state)."""
+        return self.expand(*self.segment_rest_state(p_arm))
 
     def full_q(self, theta: float, x: np.ndarray) -> np.ndarray:
         return np.concatenate([[theta], x])

@@ -19,6 +19,8 @@ import numpy as np
 from ..errors import InputError, ModelFileError
 from ..params import Bound, ModelReader, checked_field, model_path
 from ..robots.hpn import BAR, HPNParams, load_hpn_params
+from .chambers import ChamberPlantParams
+from .honeycomb import HoneycombParams
 from .mocap import MocapParams
 from .pra import PRAPlantParams
 from .valves import ValveParams
@@ -65,6 +67,8 @@ class HPNPlantParams:
 
     hpn: HPNParams
     arm: ArmPlantParams
+    chambers: ChamberPlantParams
+    honeycomb: HoneycombParams
     pra: PRAPlantParams
     valves: ValveParams
     mocap: MocapParams
@@ -88,6 +92,28 @@ PLANT_BOUNDS: dict[str, Bound] = {
     "gravity_direction": Bound(-1.0, 1.0),  # unit vector
     "residual_tol": Bound.positive(1e-2),  # N·m or N
     "newton_max_iterations": Bound(1, 10000, integer=True),
+    # arm chambers [SI]
+    "airbag_size": Bound(5e-3, 0.2),  # m
+    "lever_arm": Bound(5e-3, 0.2),  # m
+    "airbag_volume_fraction": Bound(0.05, 1.0),
+    "airbag_compliance": Bound(0.0, 2.0),  # relative swell at p_max
+    "tube_volume": Bound(0.0, 1e-3),  # m³
+    "sonic_conductance": Bound(1e-11, 1e-6),  # m³/(s·Pa): 0.001 … 100 l/(s·bar)
+    "critical_ratio": Bound(0.0, 0.53),  # ISO 6358 b; 0.528 is an ideal nozzle
+    "fill_polytropic_index": Bound(1.0, 1.4),  # isothermal … adiabatic
+    "temperature": Bound(200.0, 400.0),  # K
+    # honeycomb [SI]
+    "helix_angle": Bound(-0.2, 0.2),  # rad: within ±11°
+    "bend_twist_coupling": Bound(-1.0, 1.0),  # rad/rad²
+    "robot_seed": Bound(0, 2**32 - 1, integer=True),
+    "azimuth_scatter": Bound(0.0, 0.2),  # rad
+    "area_scatter": Bound(0.0, 0.3),
+    "stiffness_scatter": Bound(0.0, 0.3),
+    "helix_scatter": Bound(0.0, 0.1),  # rad
+    "play_bending": Bound(0.0, 0.1),  # rad
+    "play_elongation": Bound(0.0, 0.01),  # m
+    "creep_ratio": Bound(0.0, 0.5),
+    "creep_time_constant": Bound(0.0, 1e4),  # s
     # PRA [SI]
     "displacement": Bound.positive(1e-3),  # m³/rad
     "stroke": Bound(-2.0 * math.pi, 2.0 * math.pi),  # rad
@@ -168,6 +194,39 @@ def _arm_section(r: ModelReader, n: int) -> ArmPlantParams:
     )
 
 
+def _chamber_section(r: ModelReader, arm_file: ModelReader, n: int) -> ChamberPlantParams:
+    b = PLANT_BOUNDS
+    return ChamberPlantParams(
+        airbag_size=arm_file.si("segments.airbag_size_mm", b["airbag_size"], _mm, (n,)),
+        lever_arm=r.si("chambers.lever_arm_mm", b["lever_arm"], _mm, (n,)),
+        airbag_volume_fraction=r.si("chambers.airbag_volume_fraction", b["airbag_volume_fraction"]),
+        airbag_compliance=r.si("chambers.airbag_compliance", b["airbag_compliance"]),
+        tube_volume=r.si("chambers.tube_volume_cm3", b["tube_volume"], lambda x: x * 1e-6),
+        sonic_conductance=r.si("chambers.sonic_conductance_l_per_s_bar", b["sonic_conductance"],
+                               lambda x: x * 1e-3 / BAR),
+        critical_ratio=r.si("chambers.critical_ratio", b["critical_ratio"]),
+        fill_polytropic_index=r.si("chambers.polytropic_index", b["fill_polytropic_index"]),
+        temperature=r.si("chambers.temperature_K", b["temperature"]),
+    )
+
+
+def _honeycomb_section(r: ModelReader) -> HoneycombParams:
+    b = PLANT_BOUNDS
+    return HoneycombParams(
+        helix_angle=r.si("honeycomb.helix_angle_deg", b["helix_angle"], math.radians),
+        bend_twist_coupling=r.si("honeycomb.bend_twist_coupling_rad_per_rad2", b["bend_twist_coupling"]),
+        robot_seed=int(r.si("honeycomb.robot_seed", b["robot_seed"])),
+        azimuth_scatter=r.si("honeycomb.azimuth_scatter_deg", b["azimuth_scatter"], math.radians),
+        area_scatter=r.si("honeycomb.area_scatter", b["area_scatter"]),
+        stiffness_scatter=r.si("honeycomb.stiffness_scatter", b["stiffness_scatter"]),
+        helix_scatter=r.si("honeycomb.helix_scatter_deg", b["helix_scatter"], math.radians),
+        play_bending=r.si("honeycomb.play_bending_deg", b["play_bending"], math.radians),
+        play_elongation=r.si("honeycomb.play_elongation_mm", b["play_elongation"], _mm),
+        creep_ratio=r.si("honeycomb.creep_ratio", b["creep_ratio"]),
+        creep_time_constant=r.si("honeycomb.creep_time_constant_s", b["creep_time_constant"]),
+    )
+
+
 def _pra_section(r: ModelReader, hpn: HPNParams) -> PRAPlantParams:
     b = PLANT_BOUNDS
     return PRAPlantParams(
@@ -216,8 +275,10 @@ def load_plant_params(path: str | Path | None = None) -> HPNPlantParams:
         pra_rate_limit=r.si("valves.pra_rate_limit_bar_per_s", b["pra_rate_limit"], _bar),
         integration_rate=r.si("valves.integration_rate_Hz", b["integration_rate"]),
     )
+    n = len(hpn.length)
     params = HPNPlantParams(
-        hpn=hpn, arm=_arm_section(r, len(hpn.length)), pra=_pra_section(r, hpn), valves=valves,
+        hpn=hpn, arm=_arm_section(r, n), chambers=_chamber_section(r, ModelReader(arm_path), n),
+        honeycomb=_honeycomb_section(r), pra=_pra_section(r, hpn), valves=valves,
         mocap=_mocap_section(r),
         nominal_pra_stiffness=r.si("nominal.pra_stiffness_Nm_per_rad", b["nominal_pra_stiffness"]),
         arm_file=str(arm_path),
@@ -243,13 +304,15 @@ def _checked_override(name: str, value: Any, current: Any) -> Any:
 def with_overrides(params: HPNPlantParams, **overrides: Any) -> HPNPlantParams:
     """Replace fields of the parameter sections by name (each name lives in exactly one section).
 
-    Besides any field of :class:`ArmPlantParams`, :class:`PRAPlantParams`, :class:`ValveParams`,
+    Besides any field of :class:`ArmPlantParams`, :class:`ChamberPlantParams`, :class:`HoneycombParams`,
+    :class:`PRAPlantParams`, :class:`ValveParams`,
     :class:`MocapParams` and ``nominal_pra_stiffness``, two switches are accepted:
     ``gravity=False`` (no gravity) and ``noise=False`` (noise-free motion capture). Every value goes
     through the loader's checks (:data:`PLANT_BOUNDS` and the cross-field checks): InputError
     naming the field.
     """
-    sections = {"arm": params.arm, "pra": params.pra, "valves": params.valves, "mocap": params.mocap}
+    sections = {"arm": params.arm, "chambers": params.chambers, "honeycomb": params.honeycomb, "pra": params.pra,
+                "valves": params.valves, "mocap": params.mocap}
     changes: dict[str, dict[str, Any]] = {k: {} for k in sections}
     top: dict[str, Any] = {}
     for name, value in overrides.items():

@@ -5,10 +5,12 @@ The **default** plant is the truth the controllers face, deliberately not their 
 * **Arm** — each segment is m sub-elements (bending about y and x, passive torsion, extension),
   built as a Pinocchio chain ``RZ(θ_rot) · Πᵢ [PZ(h/2) · Π_k (RY RX RZ PZ(h or h/2))]``: the rotations
   sit at the sub-element midpoints, so a segment is a polygon inscribed in a curve instead of the
-  controller's single spherical joint. The rest shape comes from the 16 chamber pressures through a
-  mildly saturating map; the stiffness from Table I (series split over sub-elements, scaled with the
-  mean chamber pressure, equal to Table I at 1.5 bar). Masses are assumed (``models/hpn_plant.yaml``).
-  The arm is quasi-static: each motion-capture frame solves
+  controller's single spherical joint. The rest shape is the balance of the chamber forces on the
+  honeycomb (:mod:`.honeycomb`): bending moments and axial force from each airbag's area, azimuth and
+  lever arm, on this unit's stiffness (Table I with fabrication scatter, series split over
+  sub-elements, raised by the mean chamber pressure), with bending/extension–twist coupling of the
+  helical cells, TPU hysteresis and creep. It never goes through the controller's input map.
+  Masses are assumed (``models/hpn_plant.yaml``). The arm is quasi-static: each motion-capture frame solves
 
       ∇U(q) = K(P) (q − q_rest(P)) + g(q) − Jᵀ f_ext = 0                       (DESIGN §5)
 
@@ -19,7 +21,9 @@ The **default** plant is the truth the controllers face, deliberately not their 
   on the rotor as a rigid body between frames, its torsion is quasi-static). The slewing bearing
   takes the radial loads, so only the gravity torque about the axis (zero when it is vertical)
   and the arm's reaction reach the rotor.
-* **Valves** — 16 + 2 proportional valves (:mod:`.valves`), integrated with the PRA at 600 Hz.
+* **Valves and chambers** — 16 + 2 proportional valves (:mod:`.valves`); each arm chamber fills from
+  its valve through the hose (:mod:`.chambers`), so the arm reconfigures at the rate the air allows;
+  integrated with the PRA at 600 Hz.
 * **Motion capture** — 60 Hz frames with noise, latency, dropouts (:mod:`.mocap`).
 
 The **nominal** plant (:class:`~.nominal_plant.NominalHPNPlant`) is exactly the controller's model,
@@ -46,8 +50,9 @@ from ..interface import (
     pressure_arrays,
 )
 from ..params import Bound, checked_field
-from ..robots.hpn import HPNArm
-from .arm_statics import ArmStatics, Equilibrium, EquilibriumError, follower_wrench_stiffness, segment_rest_state
+from .arm_statics import ArmStatics, Equilibrium, EquilibriumError, follower_wrench_stiffness
+from .chambers import ChamberFill, chamber_volumes
+from .honeycomb import RestMemory
 from .hpn_params import ArmPlantParams, HPNPlantParams, load_plant_params, with_overrides
 from .mocap import MotionCapture
 from .nominal_plant import MAX_ADVANCE_S, NominalHPNPlant, check_advance
@@ -55,7 +60,7 @@ from .pra import PRA
 from .valves import ValveBank
 
 __all__ = ["MAX_ADVANCE_S", "ArmPlantParams", "ArmStatics", "Equilibrium", "EquilibriumError", "HPNPlant",
-           "HPNPlantParams", "NominalHPNPlant", "follower_wrench_stiffness", "load_plant_params", "make_plant", "segment_rest_state",
+           "HPNPlantParams", "NominalHPNPlant", "follower_wrench_stiffness", "load_plant_params", "make_plant",
            "with_overrides"]
 
 _FD_THETA = 1e-4  # [rad] step for the locked-end torque slope
@@ -68,20 +73,22 @@ class HPNPlant:
 
     Args:
         params: plant parameters (:func:`load_plant_params`, :func:`with_overrides`).
-        rng: the generator every random number comes from (noise, dropouts).
-        arm: the kinematic model (supplies the chamber → equivalent-input map).
+        rng: the generator every random number of the run comes from (noise, dropouts); the unit's
+            fabrication scatter comes from ``params.honeycomb.robot_seed`` instead.
 
     Time advances on the integration grid (1/600 s by default): :attr:`t` is the requested time and
     the state is integrated to the last grid step at or before it. Each motion-capture frame (60 Hz)
     re-solves the arm equilibrium with the valve pressures and PRA angle of that instant.
     """
 
-    def __init__(self, params: HPNPlantParams, rng: np.random.Generator, arm: HPNArm | None = None) -> None:
+    def __init__(self, params: HPNPlantParams, rng: np.random.Generator) -> None:
         self.params = params
         self.rng = rng
-        self.model_arm = arm if arm is not None else HPNArm(params.hpn)
-        self.statics = ArmStatics(params.hpn, params.arm)
+        self.statics = ArmStatics(params.hpn, params.arm, params.chambers, params.honeycomb)
         hpn, v = params.hpn, params.valves
+        v0, dv = chamber_volumes(self.statics.unit.area, hpn.length, params.chambers)
+        self.chambers = ChamberFill(v0, dv, params.chambers, hpn.p_max, params.pra.p_atm, np.zeros(N_ARM_CHAMBERS))
+        self.memory = RestMemory(params.honeycomb, hpn.length)
         self.dt = 1.0 / v.integration_rate
         self.steps_per_frame = round(v.integration_rate / params.mocap.frame_rate)
         lo = np.r_[np.full(N_ARM_CHAMBERS, hpn.p_min), np.full(N_PRA_CHAMBERS, hpn.pra.p_min)]
@@ -111,9 +118,12 @@ class HPNPlant:
         if not np.isfinite(theta) or not lo <= theta <= hi:
             raise InputError(f"theta_rot = {theta_rot} rad outside the stroke [{lo:.4f}, {hi:.4f}] rad")
         self.valves.reset(np.r_[p_arm, p_pra])
+        self.chambers.reset(p_arm)
+        self.memory.reset(self.statics.segment_rest_state(p_arm)[0])
         self.pra.reset(theta, p_pra[0], p_pra[1])
         self.t = 0.0
         self._k = 0
+        self._t_rest = 0.0
         self.T_lock = None
         self.wrench_local = None
         self.newton_log = []
@@ -161,17 +171,18 @@ class HPNPlant:
         self.valves.set_command(np.r_[p_arm, p_pra])
 
     def advance(self, duration_s: float) -> None:
-        """Integrate ``duration_s`` [s] (≤ :data:`MAX_ADVANCE_S`): valves + PRA every step, arm
-        equilibrium + mocap every frame.
+        """Integrate ``duration_s`` [s] (≤ :data:`MAX_ADVANCE_S`): valves, chamber fill and PRA every
+        step, arm equilibrium (with hysteresis and creep) + mocap every frame.
 
         :attr:`t` moves with every integration step, so an interrupted call (an exception, Ctrl-C)
         leaves the clock at the state's time, not at the requested end.
         """
         t_end = self.t + check_advance(duration_s)
         k_end = math.floor(t_end / self.dt + 1e-9)
-        dt, pra, valves = self.dt, self.pra, self.valves
+        dt, pra, valves, chambers = self.dt, self.pra, self.valves, self.chambers
         while self._k < k_end:
             p = valves.step(dt)
+            chambers.step(dt, p[:N_ARM_CHAMBERS])
             tau = self._tau0 + self._k_load * (pra.theta - self._theta0)
             pra.step(dt, float(p[16]), float(p[17]), self._inertia, tau)
             self._k += 1
@@ -194,10 +205,9 @@ class HPNPlant:
             reaction = -np.r_[R @ eq.lam[:3], R @ eq.lam[3:]]
         else:
             reaction = np.full(6, np.nan)
-        out = self.valves.output
         return PlantTruth(
             t=self.t, T_world_ee=T, theta_rot=self.pra.theta, omega_rot=self.pra.omega,
-            arm_pressures_Pa=out[:16].copy(), pra_pressures_Pa=np.array([self.pra.p_r, self.pra.p_l]),
+            arm_pressures_Pa=self.chambers.p.copy(), pra_pressures_Pa=np.array([self.pra.p_r, self.pra.p_l]),
             arm_commands_Pa=self.valves.command[:16].copy(), pra_commands_Pa=self.valves.command[16:].copy(),
             q=self.statics.full_q(self.pra.theta, eq.x), equilibrium_residual=eq.residual,
             newton_iterations=eq.iterations, reaction_wrench=reaction, pra_torque_Nm=self.pra.torque,
@@ -213,9 +223,12 @@ class HPNPlant:
     # ------------------------------------------------------------------ internals
     def _solve_arm(self) -> None:
         st = self.statics
-        p_arm = self.valves.output[:16]
+        t_now = self._k * self.dt
+        rest, scale = st.segment_rest_state(self.chambers.p)
+        x_rest, k = st.expand(self.memory.update(rest, t_now - self._t_rest), scale)
+        self._t_rest = t_now
         theta = self.pra.theta
-        inputs = self._equilibrium_inputs(p_arm, theta)
+        inputs = self._equilibrium_inputs(x_rest, k, theta)
         if self._eq is not None and inputs == self._eq_inputs:
             # the same inputs bit for bit: Newton warm-started at the last solution stops before its
             # first step, so the solve's result is the last one with zero iterations
@@ -224,8 +237,6 @@ class HPNPlant:
             self.newton_log.append(0)
             return
         self._eq_inputs = inputs
-        P = self.model_arm.pressures_to_inputs(p_arm)
-        x_rest, k = st.rest_and_stiffness(P)
         x0 = None if self._eq is None else self._eq.x
         lam0 = None if self._eq is None else self._eq.lam
         eq = st.solve(theta, x_rest, k, x0, self.wrench_local, self.T_lock, lam0)
@@ -242,12 +253,12 @@ class HPNPlant:
         self._tau0, self._theta0 = eq.tau_load, theta
         self._inertia = self.params.pra.rotor_inertia + inertia
 
-    def _equilibrium_inputs(self, p_arm: np.ndarray, theta: float) -> tuple:
+    def _equilibrium_inputs(self, x_rest: np.ndarray, k: np.ndarray, theta: float) -> tuple:
         """Everything the arm equilibrium depends on, as exact bits (float.hex keeps −0.0 apart)."""
         st = self.statics
         wrench = None if self.wrench_local is None else self.wrench_local.tobytes()
         lock = None if self.T_lock is None else self.T_lock.tobytes()
-        return (p_arm.tobytes(), float(theta).hex(), float(st.payload).hex(), st.has_gravity,
+        return (x_rest.tobytes(), k.tobytes(), float(theta).hex(), float(st.payload).hex(), st.has_gravity,
                 st.model.gravity.linear.tobytes(), wrench, lock)
 
     def _capture(self, available_now: bool = False) -> None:

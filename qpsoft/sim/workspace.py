@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..robots.hpn import HPNArm
 from .arm_statics import ArmStatics, EquilibriumError
 from .hpn_params import HPNPlantParams, load_plant_params, with_overrides
 
@@ -95,8 +94,7 @@ def sample_workspace(n: int, seed: int = 0, params: HPNPlantParams | None = None
             raise InputError(f"unknown sampling mode '{m}'; choose from {MODES}")
     params = with_overrides(params or load_plant_params(), **overrides)
     hpn = params.hpn
-    arm = HPNArm(hpn)
-    statics = ArmStatics(hpn, params.arm)
+    statics = ArmStatics(hpn, params.arm, params.chambers, params.honeycomb)
     statics.set_payload(payload_kg)
     rng = np.random.default_rng(seed)
     n_seg = len(hpn.length)
@@ -107,7 +105,7 @@ def sample_workspace(n: int, seed: int = 0, params: HPNPlantParams | None = None
         mode = modes[k % len(modes)]
         p = sample_pressures(rng, mode, n_seg, hpn.p_min, hpn.p_max)
         theta = float(rng.uniform(lo, hi))
-        x_rest, stiff = statics.rest_and_stiffness(arm.pressures_to_inputs(p))
+        x_rest, stiff = statics.rest_and_stiffness(p)
         try:
             eq = statics.solve(theta, x_rest, stiff)
         except EquilibriumError:

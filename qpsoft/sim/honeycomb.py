@@ -1,0 +1,171 @@
+"""The honeycomb's static response to its chamber pressures, per fabricated unit (DESIGN §5).
+
+Each segment's four airbag arrays (Sec. II-B) push on the TPU honeycomb at their azimuths φ_j with
+effective areas A_j on the lever arm r. The generalized forces are::
+
+    M = Σ_j p_j A_j r [sin φ_j, −cos φ_j],   F = Σ_j p_j A_j              (bending moment, axial force)
+
+and the rest shape is their balance on the segment's own stiffness, which the pressure raises
+(k(p̄) = k_ref (1 + c (p̄ − p_ref)/p_ref), p̄ the area-weighted mean) and the cell walls harden as
+they straighten::
+
+    θ_b = (M_ref/k_b) tanh(a |M|/M_ref)/a · M/|M|,   ε = (F_ref/(k_a L)) tanh(a_e F/F_ref)/a_e
+    θ_z = tan β · ε L / r + χ |θ_b|²                                      (helical cells: twist coupling)
+
+with M_ref = p_max A r (one chamber full) and F_ref = 4 p_max A. The printed cells lean by the helix
+angle β, so extension twists the segment, and bending twists it by χ |θ_b|². Every unit differs a
+little (:func:`fabricate`): chamber azimuths, areas, stiffnesses and β scatter with the robot seed.
+The TPU adds rate-independent hysteresis (a play operator) and slow creep on the rest coordinates
+(:class:`RestMemory`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .chambers import ChamberPlantParams, airbag_area
+
+N_CHAMBERS_PER_SEG = 4
+REST_COORDINATES = ("theta_x", "theta_y", "elongation", "twist")  # columns of a segment rest state
+
+
+@dataclass(frozen=True)
+class HoneycombParams:
+    """Twist coupling, fabrication scatter, hysteresis and creep of the honeycomb (SI).
+
+    Attributes:
+        helix_angle: [rad] β, mean cell lean of a printed segment.
+        bend_twist_coupling: [rad/rad²] χ.
+        robot_seed: seed of the simulated unit's fabrication scatter (not of the noise).
+        azimuth_scatter: [rad] σ of each chamber's azimuth offset.
+        area_scatter: [-] relative σ of each chamber's effective area.
+        stiffness_scatter: [-] relative σ of each segment's bending, torsion and axial stiffness.
+        helix_scatter: [rad] σ of each segment's β.
+        play_bending: [rad] half-width of the play operator on bending and twist.
+        play_elongation: [m] half-width of the play operator on the segment extension.
+        creep_ratio: [-] creep strain / elastic strain after a long hold.
+        creep_time_constant: [s] τ_c of the first-order creep.
+    """
+
+    helix_angle: float
+    bend_twist_coupling: float
+    robot_seed: int
+    azimuth_scatter: float
+    area_scatter: float
+    stiffness_scatter: float
+    helix_scatter: float
+    play_bending: float
+    play_elongation: float
+    creep_ratio: float
+    creep_time_constant: float
+
+
+@dataclass(frozen=True)
+class FabricatedUnit:
+    """One simulated robot: the as-built chamber layout and stiffness factors.
+
+    Attributes:
+        azimuth: [rad] (n_seg, 4) chamber azimuths; area: [m²] (n_seg, 4) effective areas;
+        lever_arm: [m] (n_seg,); stiffness: [-] (n_seg, 3) factors on [bending, torsion, axial];
+        helix: [rad] (n_seg,) cell lean; nominal_area: [m²] (n_seg,) π s²/4 of Table I.
+    """
+
+    azimuth: np.ndarray
+    area: np.ndarray
+    lever_arm: np.ndarray
+    stiffness: np.ndarray
+    helix: np.ndarray
+    nominal_area: np.ndarray
+
+
+def fabricate(azimuth: np.ndarray, airbag_size: np.ndarray, ch: ChamberPlantParams,
+              hc: HoneycombParams) -> FabricatedUnit:
+    """The unit built with ``hc.robot_seed``: nominal layout (azimuths (4,) [rad], Table I airbag
+    sizes (n_seg,) [m]) plus Gaussian fabrication scatter. Same seed, same unit."""
+    rng = np.random.default_rng(hc.robot_seed)
+    n_seg = len(airbag_size)
+    shape = (n_seg, N_CHAMBERS_PER_SEG)
+    nominal = airbag_area(airbag_size)
+    az = np.broadcast_to(azimuth, shape) + rng.normal(0.0, hc.azimuth_scatter, shape)
+    area = nominal[:, None] * (1.0 + rng.normal(0.0, hc.area_scatter, shape))
+    stiffness = 1.0 + rng.normal(0.0, hc.stiffness_scatter, (n_seg, 3))
+    helix = hc.helix_angle + rng.normal(0.0, hc.helix_scatter, n_seg)
+    return FabricatedUnit(az, area, np.asarray(ch.lever_arm, dtype=float), stiffness, helix, nominal)
+
+
+def generalized_forces(p: np.ndarray, unit: FabricatedUnit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M (n_seg, 2) [N·m] about x and y, F (n_seg,) [N], p̄ (n_seg,) [Pa]) from the chamber
+    pressures p (16,) [Pa], segment-major (the bending moment and axial force of the module text)."""
+    force = p.reshape(unit.area.shape) * unit.area
+    M = unit.lever_arm[:, None] * np.stack([np.sum(force * np.sin(unit.azimuth), axis=1),
+                                            -np.sum(force * np.cos(unit.azimuth), axis=1)], axis=1)
+    F = force.sum(axis=1)
+    return M, F, F / unit.area.sum(axis=1)
+
+
+def hardening(u: np.ndarray, a: float) -> np.ndarray:
+    """tanh(a u)/a: unit slope at 0, the secant falling to tanh(a)/a at u = 1 (cell walls straighten)."""
+    return np.tanh(a * u) / a
+
+
+def segment_rest(p: np.ndarray, unit: FabricatedUnit, k_bend: np.ndarray, k_axial: np.ndarray,
+                 length: np.ndarray, p_max: float, p_ref: float, pressure_gain: float,
+                 a_bend: float, a_axial: float, chi: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rest state (n_seg, 4) [θx, θy [rad], ε [-], θz [rad]] and stiffness scale (n_seg,) of the
+    chamber pressures p (16,) [Pa] (the balance of the module text).
+
+    Args:
+        k_bend: [N·m/rad] and k_axial: [N/m] (n_seg,) reference stiffnesses of this unit;
+        length: [m] (n_seg,); p_max, p_ref: [Pa] chamber range top and stiffness reference;
+        pressure_gain: c of k(p̄); a_bend, a_axial: hardening; chi: [rad/rad²] bend–twist coupling.
+    """
+    M, F, p_mean = generalized_forces(p, unit)
+    scale = 1.0 + pressure_gain * (p_mean - p_ref) / p_ref
+    m_ref = p_max * unit.nominal_area * unit.lever_arm
+    f_ref = N_CHAMBERS_PER_SEG * p_max * unit.nominal_area
+    mag = np.hypot(M[:, 0], M[:, 1])
+    theta = m_ref / (k_bend * scale) * hardening(mag / m_ref, a_bend)
+    direction = M / np.where(mag > 0.0, mag, 1.0)[:, None]
+    elong = f_ref / (k_axial * scale * length) * hardening(F / f_ref, a_axial)
+    twist = np.tan(unit.helix) * elong * length / unit.lever_arm + chi * theta * theta
+    rest = np.column_stack([theta * direction[:, 0], theta * direction[:, 1], elong, twist])
+    return rest, scale
+
+
+def play(y: np.ndarray, x: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """Play (backlash) operator: y follows x only once |x − y| exceeds ``width`` (rate-independent
+    hysteresis, the loop's area ∝ width)."""
+    return np.clip(y, x - width, x + width)
+
+
+class RestMemory:
+    """TPU hysteresis (play operator) and creep on the segment rest states (n_seg, 4)::
+
+        y = play(y, r, w),   ċ = (ρ y − c)/τ_c,   r_eff = y + c          (hysteresis + creep)
+
+    Args:
+        hc: widths and creep constants; length: [m] (n_seg,) converts the elongation width to strain.
+    """
+
+    def __init__(self, hc: HoneycombParams, length: np.ndarray) -> None:
+        strain = hc.play_elongation / np.asarray(length, dtype=float)
+        self.width = np.column_stack([np.full(len(length), hc.play_bending)] * 2 + [strain, np.full(len(length), hc.play_bending)])
+        self.ratio = hc.creep_ratio
+        self.tau = hc.creep_time_constant
+        self.y = np.zeros_like(self.width)
+        self.c = np.zeros_like(self.width)
+
+    def reset(self, rest: np.ndarray) -> None:
+        """Settled at ``rest`` after a long hold: no play offset, full creep."""
+        self.y = rest.copy()
+        self.c = self.ratio * rest
+
+    def update(self, rest: np.ndarray, dt: float) -> np.ndarray:
+        """Advance ``dt`` [s] with the static rest state ``rest``; returns the effective rest state."""
+        self.y = play(self.y, rest, self.width)
+        gain = 1.0 if self.tau <= 0.0 else -math.expm1(-dt / self.tau)
+        self.c = self.c + gain * (self.ratio * self.y - self.c)
+        return self.y + self.c
