@@ -72,15 +72,15 @@ honeycomb:
 
 pra:
   rotor_inertia_kg_m2: {value: 2.0e-3, source: assumed,
-    reason: "vane rotor + slewing-bearing inner ring + arm mounting plate (~0.5 kg within r ~ 0.06 m); the arm's own inertia is added from its current shape"}
+    reason: "vane rotor + slewing-bearing inner ring + arm mounting plate (~0.5 kg within r ~ 0.06 m); the arm's own inertia is added from its current shape. No public DRVS-32 rotor inertia was found; the public size-32 vane-drive weight (Festo DSR-32-P, 1285 g, mostly the die-cast zinc housing) puts the polymer vane and steel shaft well below the plate's share"}
   dead_volume_cm3: {value: 8.0, source: assumed,
-    reason: "per chamber: port, fittings and ~0.5 m of 4 mm hose to the valve"}
+    reason: "per chamber: port, fittings and ~0.5 m of 4 mm hose to the valve; no public DRVS-32 dead-volume figure was found"}
   polytropic_index: {value: 1.2, source: assumed,
     reason: "between isothermal (1.0) and adiabatic (1.4) for sub-second compression in small chambers"}
   fill_time_constant_s: {value: 0.04, source: assumed,
     reason: "valve-to-chamber flow (orifice + hose) time constant; chamber pressure relaxes to the valve output"}
   coulomb_friction_Nm: {value: 0.25, source: assumed,
-    reason: "vane-seal sliding friction ~3 % of the 7.5 N m rating; the slewing bearing adds little"}
+    reason: "vane-seal sliding friction ~3 % of the 7.5 N m rating; the slewing bearing adds little. No public DRVS-32 friction figure was found; Festo vane drives list a minimum operating pressure (1.8 bar for the DSM family), a bound for reliable swivelling under rated load, not a friction measurement"}
   breakaway_friction_Nm: {value: 0.40, source: assumed,
     reason: "static (breakaway) friction above Coulomb gives the stick-slip for small increments the paper cites in Sec. IV-A"}
   viscous_friction_Nm_s_per_rad: {value: 0.02, source: assumed, reason: "seal and bearing viscous drag"}

@@ -138,7 +138,6 @@ class ArmStatics:
                 segs += [i] * 4
                 base_len += [0.0, 0.0, 0.0, h if k < m - 1 else h / 2]
         self.kind = np.array(kinds)
-        self._kind_masks = (self.kind == _P, self.kind == _RY, self.kind == _RX)
         self.seg = np.array(segs)
         self.base_len = np.array(base_len)
         is_p = self.kind == _P
@@ -149,6 +148,14 @@ class ArmStatics:
         k_ref = np.where(self.kind == _RZ, m * k_torsion[self.seg], m * self.k_bend[self.seg])
         k_ref[is_p] = self.k_axial[self.seg[is_p]] * self.hpn.length[self.seg[is_p]] / self.base_len[is_p]
         self.k_ref = k_ref
+        # q_rest[1:] = base_len + spread · rest.ravel(), rest (n_seg, 4) = [θx, θy, ε, θz] per segment
+        spread = np.zeros((len(self.kind), 4 * self.n_seg))
+        rows = np.arange(len(self.kind))
+        column = {_RX: 0, _RY: 1, _P: 2, _RZ: 3}
+        for kind, col in column.items():
+            on = self.kind == kind
+            spread[rows[on], 4 * self.seg[on] + col] = self.base_len[on] if kind == _P else 1.0 / m
+        self._spread = spread
 
     def set_gravity(self, magnitude: float, direction: np.ndarray) -> None:
         """Gravity [m/s²] along the unit ``direction`` (world)."""
@@ -178,13 +185,7 @@ class ArmStatics:
         """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) of per-segment rest states
         (n_seg, 4) and stiffness scales (n_seg,): each segment's bending and twist split evenly over
         its m sub-elements, its extension over the piece lengths."""
-        s = self.seg
-        is_p, is_ry, is_rx = self._kind_masks
-        is_rz = self.kind == _RZ
-        x_rest = np.where(is_p, self.base_len * (1.0 + rest[s, 2]), 0.0)
-        x_rest += (np.where(is_rx, rest[s, 0], 0.0) + np.where(is_ry, rest[s, 1], 0.0)
-                   + np.where(is_rz, rest[s, 3], 0.0)) / self.m
-        return x_rest, self.k_ref * scale[s]
+        return self.base_len + self._spread @ rest.ravel(), self.k_ref * scale[self.seg]
 
     def rest_and_stiffness(self, p_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Static rest coordinates q_rest[1:] and diagonal stiffness K (n,) at the chamber pressures

@@ -72,12 +72,15 @@ class ChamberFill:
 
     def __init__(self, v0: np.ndarray, dv_full: np.ndarray, ch: ChamberPlantParams, p_max: float,
                  p_atm: float, p0: np.ndarray) -> None:
-        self.v0 = np.asarray(v0, dtype=float)
-        self.dv_dp = np.asarray(dv_full, dtype=float) / p_max
-        self.n = ch.fill_polytropic_index
+        n = ch.fill_polytropic_index
+        dv_dp = np.asarray(dv_full, dtype=float) / p_max
+        # V + n (p + p_atm) ∂V/∂p = den0 + den1 p, with V = V₀ + p ∂V/∂p
+        self.den0 = np.asarray(v0, dtype=float) + n * p_atm * dv_dp
+        self.den1 = (1.0 + n) * dv_dp
+        self.inv_span = 1.0 / (1.0 - ch.critical_ratio)
         self.b = ch.critical_ratio
         self.p_atm = p_atm
-        self.gain = ch.sonic_conductance * ISO6358_DENSITY * GAS_CONSTANT * ch.temperature * self.n
+        self.gain = ch.sonic_conductance * ISO6358_DENSITY * GAS_CONSTANT * ch.temperature * n
         self.p = np.asarray(p0, dtype=float).copy()
 
     def reset(self, p0: np.ndarray) -> None:
@@ -90,12 +93,23 @@ class ChamberFill:
         if p.tobytes() == p_valve.tobytes():
             return p  # no pressure difference, no flow
         diff = p_valve - p
-        p_up = np.maximum(p_valve, p) + self.p_atm
-        ratio = (np.minimum(p_valve, p) + self.p_atm) / p_up
-        sub = np.clip((ratio - self.b) / (1.0 - self.b), 0.0, 1.0)
-        psi = np.sqrt(1.0 - sub * sub)
-        p_abs = p + self.p_atm
-        dp = dt * self.gain * np.sign(diff) * p_up * psi / (self.v0 + self.dv_dp * p + self.n * p_abs * self.dv_dp)
+        p_up = np.maximum(p_valve, p)
+        p_up += self.p_atm
+        sub = np.minimum(p_valve, p)
+        sub += self.p_atm
+        sub /= p_up  # the pressure ratio p_dn/p_up …
+        sub -= self.b
+        sub *= self.inv_span
+        np.maximum(sub, 0.0, out=sub)  # … as (ratio − b)/(1 − b), 0 in the sonic range
+        np.multiply(sub, sub, out=sub)
+        np.subtract(1.0, sub, out=sub)
+        np.sqrt(sub, out=sub)  # ψ
+        sub *= p_up
+        sub *= dt * self.gain
+        sub /= self.den0 + self.den1 * p  # |Δp| of this step
         # the flow stops at the valve pressure: a step that would cross it lands on it
-        self.p = np.where(np.abs(dp) >= np.abs(diff), p_valve, p + dp)
-        return self.p
+        np.minimum(sub, np.abs(diff), out=sub)
+        sub *= np.sign(diff)
+        sub += p
+        self.p = sub
+        return sub

@@ -80,6 +80,16 @@ class FabricatedUnit:
     helix: np.ndarray
     nominal_area: np.ndarray
 
+    @property
+    def load_weights(self) -> np.ndarray:
+        """(n_seg, 4, 3) generalized force per unit chamber pressure: [A r sin φ, −A r cos φ, A]."""
+        return self._weights
+
+    def __post_init__(self) -> None:
+        ar = self.area * self.lever_arm[:, None]
+        object.__setattr__(self, "_weights", np.stack([ar * np.sin(self.azimuth), -ar * np.cos(self.azimuth),
+                                                       self.area], axis=2))
+
 
 def fabricate(azimuth: np.ndarray, airbag_size: np.ndarray, ch: ChamberPlantParams,
               hc: HoneycombParams) -> FabricatedUnit:
@@ -99,11 +109,8 @@ def fabricate(azimuth: np.ndarray, airbag_size: np.ndarray, ch: ChamberPlantPara
 def generalized_forces(p: np.ndarray, unit: FabricatedUnit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M (n_seg, 2) [N·m] about x and y, F (n_seg,) [N], p̄ (n_seg,) [Pa]) from the chamber
     pressures p (16,) [Pa], segment-major (the bending moment and axial force of the module text)."""
-    force = p.reshape(unit.area.shape) * unit.area
-    M = unit.lever_arm[:, None] * np.stack([np.sum(force * np.sin(unit.azimuth), axis=1),
-                                            -np.sum(force * np.cos(unit.azimuth), axis=1)], axis=1)
-    F = force.sum(axis=1)
-    return M, F, F / unit.area.sum(axis=1)
+    loads = np.einsum("sj,sjk->sk", p.reshape(unit.area.shape), unit.load_weights)
+    return loads[:, :2], loads[:, 2], loads[:, 2] / unit.area.sum(axis=1)
 
 
 def hardening(u: np.ndarray, a: float) -> np.ndarray:
