@@ -16,10 +16,10 @@ arm:
   end_effector_com_mm: {value: 15.0, source: assumed, reason: "centre of the distal cap, along the tool axis"}
   payload_com_mm: {value: 30.0, source: assumed,
     reason: "a payload hangs just beyond the flange; along the tool axis"}
-  axial_stiffness_N_per_mm: {value: [54.2, 32.8, 12.34, 8.23], source: assumed,
-    reason: "derived from Table I with the assumed airbag area: full common pressure (4 chambers x 3 bar x pi s^2/4) stretches each segment by its Table I elongation ratio through the hardening law at the 3-bar stiffness scale: k = F_ref tanh(a_e)/(a_e (1 + 1.5 c/1.5) eps L)"}
+  axial_stiffness_N_per_mm: {value: [75.92, 45.91, 17.28, 11.52], source: assumed,
+    reason: "derived from Table I with the assumed airbag area: full common pressure (4 chambers x 3 bar x pi s^2/4 = F_ref) stretches each segment by its Table I elongation ratio eps through the hardening law, k = F_ref tanh(a_e)/(a_e eps L)"}
   stiffness_pressure_gain: {value: 0.4, source: assumed,
-    reason: "k(p_mean) = k_ref (1 + c (p_mean - 1.5 bar)/1.5 bar): pressurised airbags pre-tension the frame; Table I only fixes k at 1.5 bar; 0.6-1.4 k_ref over 0-3 bar"}
+    reason: "bending and torsional k(p_mean) = k_ref (1 + c (p_mean - 1.5 bar)/1.5 bar): pressurised airbags pre-tension the frame; Table I only fixes k at 1.5 bar; 0.6-1.4 k_ref over 0-3 bar. The axial stiffness stays: the airbags' push is the axial load itself"}
   bending_saturation: {value: 0.6, source: assumed,
     reason: "honeycomb hardening a in theta = (M_ref/k) tanh(a M/M_ref)/a: small-moment stiffness is Table I, the secant stiffness rises ~10 % at one full chamber as the TPU cell walls straighten"}
   extension_saturation: {value: 0.6, source: assumed,

@@ -156,6 +156,7 @@ class ArmStatics:
             on = self.kind == kind
             spread[rows[on], 4 * self.seg[on] + col] = self.base_len[on] if kind == _P else 1.0 / m
         self._spread = spread
+        self._axial = self.kind == _P
 
     def set_gravity(self, magnitude: float, direction: np.ndarray) -> None:
         """Gravity [m/s²] along the unit ``direction`` (world)."""
@@ -183,9 +184,11 @@ class ArmStatics:
 
     def expand(self, rest: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) of per-segment rest states
-        (n_seg, 4) and stiffness scales (n_seg,): each segment's bending and twist split evenly over
-        its m sub-elements, its extension over the piece lengths."""
-        return self.base_len + self._spread @ rest.ravel(), self.k_ref * scale[self.seg]
+        (n_seg, 4) and bending/torsion stiffness scales (n_seg,): each segment's bending and twist
+        split evenly over its m sub-elements, its extension over the piece lengths."""
+        k = self.k_ref * scale[self.seg]
+        k[self._axial] = self.k_ref[self._axial]  # the pressure pre-tension stiffens bending and torsion only
+        return self.base_len + self._spread @ rest.ravel(), k
 
     def rest_and_stiffness(self, p_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Static rest coordinates q_rest[1:] and diagonal stiffness K (n,) at the chamber pressures

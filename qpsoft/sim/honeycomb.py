@@ -5,9 +5,10 @@ effective areas A_j on the lever arm r. The generalized forces are::
 
     M = Σ_j p_j A_j r [sin φ_j, −cos φ_j],   F = Σ_j p_j A_j              (bending moment, axial force)
 
-and the rest shape is their balance on the segment's own stiffness, which the pressure raises
-(k(p̄) = k_ref (1 + c (p̄ − p_ref)/p_ref), p̄ the area-weighted mean) and the cell walls harden as
-they straighten::
+and the rest shape is their balance on the segment's own stiffness. The pressurised airbags
+pre-tension the frame, which raises its bending and torsional stiffness (k(p̄) = k_ref (1 + c (p̄ −
+p_ref)/p_ref), p̄ the area-weighted mean); the axial force is the airbags' own push, balanced on the
+honeycomb's axial stiffness alone. The cell walls harden as they straighten::
 
     θ_b = (M_ref/k_b) tanh(a |M|/M_ref)/a · M/|M|,   ε = (F_ref/(k_a L)) tanh(a_e F/F_ref)/a_e
     θ_z = tan β · ε L / r + χ |θ_b|²                                      (helical cells: twist coupling)
@@ -121,8 +122,8 @@ def hardening(u: np.ndarray, a: float) -> np.ndarray:
 def segment_rest(p: np.ndarray, unit: FabricatedUnit, k_bend: np.ndarray, k_axial: np.ndarray,
                  length: np.ndarray, p_max: float, p_ref: float, pressure_gain: float,
                  a_bend: float, a_axial: float, chi: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rest state (n_seg, 4) [θx, θy [rad], ε [-], θz [rad]] and stiffness scale (n_seg,) of the
-    chamber pressures p (16,) [Pa] (the balance of the module text).
+    """Rest state (n_seg, 4) [θx, θy [rad], ε [-], θz [rad]] and bending/torsion stiffness scale
+    (n_seg,) of the chamber pressures p (16,) [Pa] (the balance of the module text).
 
     Args:
         k_bend: [N·m/rad] and k_axial: [N/m] (n_seg,) reference stiffnesses of this unit;
@@ -136,7 +137,7 @@ def segment_rest(p: np.ndarray, unit: FabricatedUnit, k_bend: np.ndarray, k_axia
     mag = np.hypot(M[:, 0], M[:, 1])
     theta = m_ref / (k_bend * scale) * hardening(mag / m_ref, a_bend)
     direction = M / np.where(mag > 0.0, mag, 1.0)[:, None]
-    elong = f_ref / (k_axial * scale * length) * hardening(F / f_ref, a_axial)
+    elong = f_ref / (k_axial * length) * hardening(F / f_ref, a_axial)
     twist = np.tan(unit.helix) * elong * length / unit.lever_arm + chi * theta * theta
     rest = np.column_stack([theta * direction[:, 0], theta * direction[:, 1], elong, twist])
     return rest, scale
