@@ -31,18 +31,12 @@ def params():
     return load_plant_params()
 
 
-@pytest.fixture(scope="module")
-def arm():
-    """Chamber pressures go to the arm directly: no controller map in between."""
-    return None
-
-
 def statics(params, **overrides) -> ArmStatics:
     p = with_overrides(params, **overrides)
     return ArmStatics(p.hpn, p.arm, p.chambers, p.honeycomb)
 
 
-def solve(st: ArmStatics, arm: None, p16: np.ndarray, theta: float = 0.0, **kw):
+def solve(st: ArmStatics, p16: np.ndarray, theta: float = 0.0, **kw):
     x_rest, k = st.rest_and_stiffness(p16)
     eq = st.solve(theta, x_rest, k, **kw)
     T, segs = st.poses(theta, eq.x)
@@ -54,9 +48,9 @@ def tip_bending(T_rel: np.ndarray) -> float:
     return math.acos(max(-1.0, min(1.0, T_rel[2, 2])))
 
 
-def test_straight_unpressurised_arm_is_055_m(params, arm) -> None:
+def test_straight_unpressurised_arm_is_055_m(params) -> None:
     st = statics(params, gravity=False)
-    eq, T, _ = solve(st, arm, np.zeros(16))
+    eq, T, _ = solve(st, np.zeros(16))
     assert np.allclose(T[:3, :3], np.eye(3), atol=1e-12)
     assert T[:3, 3] == pytest.approx([0.0, 0.0, 0.55], abs=1e-12)
     assert eq.residual <= params.arm.residual_tol
@@ -71,12 +65,12 @@ def test_model_has_at_least_four_sub_elements_per_segment(params) -> None:
 
 
 @pytest.mark.parametrize("seg", range(4))
-def test_full_common_pressure_gives_table_i_elongation(params, arm, seg) -> None:
+def test_full_common_pressure_gives_table_i_elongation(params, seg) -> None:
     """The axial stiffness in the plant file is the one that makes Table I's elongation."""
     st = statics(params, gravity=False, **PERFECT)
     p = np.zeros(16)
     p[4 * seg: 4 * seg + 4] = 3.0 * BAR
-    _, _, segs = solve(st, arm, p)
+    _, _, segs = solve(st, p)
     length = np.linalg.norm(segs[seg + 1][:3, 3] - segs[seg][:3, 3])
     L0 = params.hpn.length[seg]
     assert length / L0 - 1.0 == pytest.approx(params.hpn.elongation[seg], rel=0.02)
@@ -84,12 +78,12 @@ def test_full_common_pressure_gives_table_i_elongation(params, arm, seg) -> None
 
 @pytest.mark.parametrize("seg", range(4))
 @pytest.mark.parametrize("chamber", [1, 2, 3, 0])
-def test_one_full_chamber_bends_by_its_moment_near_table_i(params, arm, seg, chamber) -> None:
+def test_one_full_chamber_bends_by_its_moment_near_table_i(params, seg, chamber) -> None:
     """M = p A r on the honeycomb: the bend follows the chamber geometry, within 30 % of Table I."""
     st = statics(params, gravity=False, **PERFECT)
     p = np.zeros(16)
     p[4 * seg + chamber] = 3.0 * BAR
-    _, _, segs = solve(st, arm, p)
+    _, _, segs = solve(st, p)
     T_rel = np.linalg.solve(segs[seg], segs[seg + 1])
     c, a = params.chambers, params.arm.bending_saturation
     moment = 3.0 * BAR * math.pi * c.airbag_size[seg] ** 2 / 4 * c.lever_arm[seg]
@@ -119,41 +113,41 @@ def test_bending_hardens_mildly_with_differential_pressure(params) -> None:
     assert 0.02 < deviation < 0.15  # mild
 
 
-def test_stiffness_equals_table_i_at_15_bar(params, arm) -> None:
+def test_stiffness_equals_table_i_at_15_bar(params) -> None:
     st = statics(params, gravity=False, **PERFECT)
     p = np.full(16, 1.5 * BAR)
     tau = 0.05  # small moment about the tool x axis on the straight arm
-    _, T, _ = solve(st, arm, p, wrench_local=np.array([0, 0, 0, tau, 0, 0]))
+    _, T, _ = solve(st, p, wrench_local=np.array([0, 0, 0, tau, 0, 0]))
     bend = math.atan2(T[2, 1], T[1, 1])
     assert bend == pytest.approx(tau * np.sum(1.0 / params.hpn.k_bend), rel=0.01)
 
 
 @pytest.mark.parametrize("tau", [0.2, 1.0, -2.0])
-def test_pure_tool_torque_twists_by_series_torsional_compliance(params, arm, tau) -> None:
+def test_pure_tool_torque_twists_by_series_torsional_compliance(params, tau) -> None:
     st = statics(params, gravity=False, **PERFECT)
-    _, T, _ = solve(st, arm, np.full(16, 1.5 * BAR), wrench_local=np.array([0, 0, 0, 0, 0, tau]))
+    _, T, _ = solve(st, np.full(16, 1.5 * BAR), wrench_local=np.array([0, 0, 0, 0, 0, tau]))
     twist = math.atan2(T[1, 0], T[0, 0])
     assert twist == pytest.approx(tau * np.sum(1.0 / params.hpn.k_torsion), rel=0.01)
     assert T[:2, 3] == pytest.approx([0.0, 0.0], abs=1e-9)  # pure twist, no bending
 
 
-def test_stiffness_grows_with_mean_pressure(params, arm) -> None:
+def test_stiffness_grows_with_mean_pressure(params) -> None:
     st = statics(params, gravity=False, **PERFECT)
     twists = []
     for level in (0.5, 1.5, 2.5):
-        _, T, _ = solve(st, arm, np.full(16, level * BAR), wrench_local=np.array([0, 0, 0, 0, 0, 0.5]))
+        _, T, _ = solve(st, np.full(16, level * BAR), wrench_local=np.array([0, 0, 0, 0, 0, 0.5]))
         twists.append(math.atan2(T[1, 0], T[0, 0]))
     assert twists[0] > twists[1] > twists[2] > 0
 
 
-def test_sag_grows_monotonically_with_payload(params, arm) -> None:
+def test_sag_grows_monotonically_with_payload(params) -> None:
     st = statics(params)
     p = np.zeros(16)
     p[[1, 5, 9]] = 2.0 * BAR  # bent toward -y, so gravity acts across the arm
     z, x0 = [], None
     for mass in (0.0, 0.1, 0.2, 0.35, 0.5):
         st.set_payload(mass)
-        eq, T, _ = solve(st, arm, p, x0=x0)
+        eq, T, _ = solve(st, p, x0=x0)
         assert eq.residual <= params.arm.residual_tol
         z.append(T[2, 3])
         x0 = eq.x
@@ -161,30 +155,30 @@ def test_sag_grows_monotonically_with_payload(params, arm) -> None:
     assert z[0] - z[-1] > 0.005  # 0.5 kg visibly sags the bent arm
 
 
-def test_gravity_axis_is_configurable(params, arm) -> None:
+def test_gravity_axis_is_configurable(params) -> None:
     up = statics(params)
     hang = statics(params, gravity_direction=np.array([0.0, 0.0, 1.0]))
-    _, T_up, _ = solve(up, arm, np.zeros(16))
-    _, T_hang, _ = solve(hang, arm, np.zeros(16))
+    _, T_up, _ = solve(up, np.zeros(16))
+    _, T_hang, _ = solve(hang, np.zeros(16))
     assert T_up[2, 3] < 0.55 < T_hang[2, 3]  # compressed standing, stretched hanging
 
 
-def test_gravity_torque_on_pra_vanishes_about_a_vertical_axis(params, arm) -> None:
+def test_gravity_torque_on_pra_vanishes_about_a_vertical_axis(params) -> None:
     st = statics(params)
     p = np.zeros(16)
     p[[2, 6]] = 3.0 * BAR
-    eq, _, _ = solve(st, arm, p, theta=0.7)
+    eq, _, _ = solve(st, p, theta=0.7)
     assert abs(eq.tau_load) < 1e-9
     side = statics(params, gravity_direction=np.array([1.0, 0.0, 0.0]))
-    eq_side, _, _ = solve(side, arm, p, theta=0.7)
+    eq_side, _, _ = solve(side, p, theta=0.7)
     assert abs(eq_side.tau_load) > 1e-3
 
 
-def test_warm_start_needs_few_newton_iterations(params, arm) -> None:
+def test_warm_start_needs_few_newton_iterations(params) -> None:
     st = statics(params)
     rng = np.random.default_rng(3)
     p = rng.uniform(0.0, 3.0 * BAR, 16)
-    eq, _, _ = solve(st, arm, p)
+    eq, _, _ = solve(st, p)
     p2 = p + rng.uniform(-0.05, 0.05, 16) * BAR
     x_rest, k = st.rest_and_stiffness(np.clip(p2, 0, 3 * BAR))
     eq2 = st.solve(0.0, x_rest, k, x0=eq.x)
@@ -210,7 +204,7 @@ def test_follower_wrench_stiffness_matches_finite_differences(params) -> None:
     assert np.max(np.abs(D - fd)) < 1e-7
 
 
-def test_locked_end_returns_reaction_wrench(params, arm) -> None:
+def test_locked_end_returns_reaction_wrench(params) -> None:
     st = statics(params, gravity=False, **PERFECT)
     x_rest, k = st.rest_and_stiffness(np.zeros(16))
     T_lock, _ = st.poses(0.0, x_rest)
@@ -229,9 +223,9 @@ def test_locked_end_returns_reaction_wrench(params, arm) -> None:
     theta=st_.floats(-2.3, 2.3),
     payload=st_.sampled_from([0.0, 0.2, 0.5]),
 )
-def test_equilibrium_converges_below_tolerance_anywhere(params, arm, p, theta, payload) -> None:
+def test_equilibrium_converges_below_tolerance_anywhere(params, p, theta, payload) -> None:
     st = statics(params)
     st.set_payload(payload)
-    eq, T, _ = solve(st, arm, p, theta=theta)
+    eq, T, _ = solve(st, p, theta=theta)
     assert eq.residual <= params.arm.residual_tol
     assert np.all(np.isfinite(T)) and np.linalg.norm(T[:3, 3]) < 0.8
