@@ -186,3 +186,35 @@ def test_creep_grows_the_bend_under_a_held_pressure() -> None:
     assert bend_late > bend_early
     assert (bend_late - bend_early) / bend_early == pytest.approx(ratio * (1 - math.exp(-30 / 20)), rel=0.35)
     assert plant.truth().equilibrium_residual <= plant.params.arm.residual_tol
+
+
+@pytest.mark.parametrize("key, old, new", [
+    ("chambers.lever_arm_mm", "[26.0, 23.0, 20.0, 19.5]", "[26.0, 23.0, 2000.0, 19.5]"),
+    ("honeycomb.azimuth_scatter_deg", "value: 2.0", "value: 45.0"),
+    ("chambers.sonic_conductance_l_per_s_bar", "value: 0.4", "value: 4.0e+6"),
+])
+def test_new_plant_parameters_are_range_checked_by_the_loader(tmp_path, key, old, new) -> None:
+    from qpsoft.errors import ModelFileError
+    from qpsoft.params import model_path
+
+    src = model_path("hpn_plant.yaml").parent
+    for name in ("hpn_arm.yaml", "hpn_actuation_jacobian.yaml"):
+        (tmp_path / name).write_text((src / name).read_text())
+    text = (src / "hpn_plant.yaml").read_text()
+    section, leaf = key.split(".")
+    start = text.index(f"  {leaf}:")
+    assert text[:start].rfind(f"\n{section}:") > text[:start].rfind("\n\n")  # the leaf of that section
+    line_end = text.index("}", start)
+    edited = text[:start] + text[start:line_end].replace(old, new) + text[line_end:]
+    assert edited != text
+    (tmp_path / "hpn_plant.yaml").write_text(edited)
+    with pytest.raises(ModelFileError) as info:
+        load_plant_params(tmp_path / "hpn_plant.yaml")
+    assert key in str(info.value) and "hpn_plant.yaml" in str(info.value)
+
+
+def test_robot_seed_override_is_checked(params) -> None:
+    from qpsoft.errors import InputError
+
+    with pytest.raises(InputError, match="robot_seed"):
+        with_overrides(params, robot_seed=-1)
