@@ -71,7 +71,8 @@ class FabricatedUnit:
     Attributes:
         azimuth: [rad] (n_seg, 4) chamber azimuths; area: [m²] (n_seg, 4) effective areas;
         lever_arm: [m] (n_seg,); stiffness: [-] (n_seg, 3) factors on [bending, torsion, axial];
-        helix: [rad] (n_seg,) cell lean; nominal_area: [m²] (n_seg,) π s²/4 of Table I.
+        helix: [rad] (n_seg,) cell lean; nominal_area: [m²] (n_seg,) π s²/4 of Table I;
+        load_weights: (n_seg, 4, 3) generalized force per unit chamber pressure [A r sin φ, −A r cos φ, A].
     """
 
     azimuth: np.ndarray
@@ -81,15 +82,7 @@ class FabricatedUnit:
     helix: np.ndarray
     nominal_area: np.ndarray
 
-    @property
-    def load_weights(self) -> np.ndarray:
-        """(n_seg, 4, 3) generalized force per unit chamber pressure: [A r sin φ, −A r cos φ, A]."""
-        return self._weights
-
-    def __post_init__(self) -> None:
-        ar = self.area * self.lever_arm[:, None]
-        object.__setattr__(self, "_weights", np.stack([ar * np.sin(self.azimuth), -ar * np.cos(self.azimuth),
-                                                       self.area], axis=2))
+    load_weights: np.ndarray
 
 
 def fabricate(azimuth: np.ndarray, airbag_size: np.ndarray, ch: ChamberPlantParams,
@@ -104,7 +97,10 @@ def fabricate(azimuth: np.ndarray, airbag_size: np.ndarray, ch: ChamberPlantPara
     area = nominal[:, None] * (1.0 + rng.normal(0.0, hc.area_scatter, shape))
     stiffness = 1.0 + rng.normal(0.0, hc.stiffness_scatter, (n_seg, 3))
     helix = hc.helix_angle + rng.normal(0.0, hc.helix_scatter, n_seg)
-    return FabricatedUnit(az, area, np.asarray(ch.lever_arm, dtype=float), stiffness, helix, nominal)
+    lever_arm = np.asarray(ch.lever_arm, dtype=float)
+    ar = area * lever_arm[:, None]
+    weights = np.stack([ar * np.sin(az), -ar * np.cos(az), area], axis=2)
+    return FabricatedUnit(az, area, lever_arm, stiffness, helix, nominal, weights)
 
 
 def generalized_forces(p: np.ndarray, unit: FabricatedUnit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -160,7 +156,8 @@ class RestMemory:
 
     def __init__(self, hc: HoneycombParams, length: np.ndarray) -> None:
         strain = hc.play_elongation / np.asarray(length, dtype=float)
-        self.width = np.column_stack([np.full(len(length), hc.play_bending)] * 2 + [strain, np.full(len(length), hc.play_bending)])
+        bend = np.full(len(length), hc.play_bending)
+        self.width = np.column_stack([bend, bend, strain, bend])  # columns of REST_COORDINATES
         self.ratio = hc.creep_ratio
         self.tau = hc.creep_time_constant
         self.y = np.zeros_like(self.width)

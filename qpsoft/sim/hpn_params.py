@@ -36,9 +36,9 @@ class ArmPlantParams:
         segment_radius: [m] (n_seg,), for sub-element inertia.
         end_effector_mass: [kg]; end_effector_com: [m] along the tool axis.
         payload_com: [m] along the tool axis.
-        axial_stiffness: [N/m] (n_seg,) at the reference pressure.
-        stiffness_pressure_gain: c in k(p̄) = k_ref (1 + c (p̄ − p_ref)/p_ref).
-        bending_saturation, extension_saturation: a in σ(u) = tanh(a u)/tanh(a).
+        axial_stiffness: [N/m] (n_seg,) of the honeycomb (not raised by the pressure).
+        stiffness_pressure_gain: c in the bending/torsional k(p̄) = k_ref (1 + c (p̄ − p_ref)/p_ref).
+        bending_saturation, extension_saturation: hardening a of the cells (:func:`.honeycomb.hardening`).
         gravity: [m/s²] magnitude (0 disables gravity).
         gravity_direction: (3,) unit vector in the world frame.
         residual_tol: [N·m or N] Newton stops below this ‖∇U‖∞.

@@ -78,7 +78,7 @@ class HPNPlant:
 
     Time advances on the integration grid (1/600 s by default): :attr:`t` is the requested time and
     the state is integrated to the last grid step at or before it. Each motion-capture frame (60 Hz)
-    re-solves the arm equilibrium with the valve pressures and PRA angle of that instant.
+    re-solves the arm equilibrium with the chamber pressures and PRA angle of that instant.
     """
 
     def __init__(self, params: HPNPlantParams, rng: np.random.Generator) -> None:
