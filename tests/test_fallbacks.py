@@ -183,13 +183,13 @@ def test_nlp_solver_failure_raises_with_the_best_iterate() -> None:
 # ----------------------------------------------------------------------------- plant statics
 def test_equilibrium_capped_at_one_newton_step_raises(arm: HPNArm) -> None:
     p = with_overrides(load_plant_params(), newton_max_iterations=1)
-    st = ArmStatics(p.hpn, p.arm)
-    x_rest, k = st.rest_and_stiffness(bent_inputs())
+    st = ArmStatics(p.hpn, p.arm, p.chambers, p.honeycomb)
+    x_rest, k = st.rest_and_stiffness(arm.inputs_to_pressures(bent_inputs()))
     with pytest.raises(EquilibriumError, match="did not converge in 1 Newton steps"):
         st.solve(0.0, x_rest, k)
     # the same solve with the packaged cap converges: the cap, not the problem, made it fail
     full = load_plant_params()
-    eq = ArmStatics(full.hpn, full.arm).solve(0.0, x_rest, k)
+    eq = ArmStatics(full.hpn, full.arm, full.chambers, full.honeycomb).solve(0.0, x_rest, k)
     assert 1 < eq.iterations <= full.arm.newton_max_iterations and eq.residual <= full.arm.residual_tol
 
 
