@@ -125,3 +125,33 @@ sensing:
 control:
   rate_hz: {value: 200.0, source: paper, reason: "Sec. V-A: estimation, control and servo feedback at 200 Hz"}
   plant_rate_hz: {value: 400.0, source: assumed, reason: "simulation step: twice the control rate"}
+
+imperfections:
+  # What makes the simulated vehicle as imperfect as a flying one (qpsoft.sim.imperfections). Fixed
+  # before any evaluation run; no value here was chosen by looking at an experiment's result.
+  vehicle_seed: {value: 1, source: assumed,
+    reason: "seed of the per-vehicle draws (thrust-coefficient scatter, vibration directions): one vehicle for every run"}
+  turbulence_altitude_m: {value: 1.5, source: assumed,
+    reason: "flight height of the experiments; below the 10 ft floor of the MIL-F-8785C low-altitude model, which is then used at 10 ft"}
+  turbulence_w20_m_s: {value: 7.72, source: public,
+    reason: "MIL-F-8785C light turbulence: wind speed at 20 ft W20 = 15 kt; sigma_w = 0.1 W20"}
+  mean_wind_m_s: {value: 6.6, source: public,
+    reason: "MIL-F-8785C mean-wind profile W20 ln(h/z0) / ln(20/z0), z0 = 0.15 ft, at h = 10 ft; advects the frozen turbulence (Taylor)"}
+  wind_heading_deg: {value: 30.0, source: assumed, reason: "mean wind direction from the x axis of F_W, off every cube edge"}
+  drag_area_m2: {value: 0.08, source: assumed,
+    reason: "C_D A of the hexacopter frame with six tilt units and the arm: about 0.08 m^2 frontal area at C_D near 1"}
+  air_density_kg_m3: {value: 1.225, source: public, reason: "ISA sea-level air density"}
+  latency_pose_s: {value: 0.010, source: assumed,
+    reason: "motion capture to MSF pose and velocity: camera exposure, network and fusion, about two 200 Hz periods"}
+  latency_imu_s: {value: 0.0025, source: assumed, reason: "IMU sample to controller: one driver read at 400 Hz"}
+  latency_servo_s: {value: 0.005, source: assumed, reason: "servo feedback read over the bus once per 200 Hz cycle (Sec. V-A)"}
+  gyro_bias_walk_rad_s_rt_s: {value: 1.0e-4, source: assumed,
+    reason: "MEMS gyro bias random walk of the consumer class (about 0.3 deg/s after 100 s)"}
+  accel_bias_walk_m_s2_rt_s: {value: 1.0e-3, source: assumed,
+    reason: "MEMS accelerometer bias random walk of the consumer class (about 1 cm/s^2 after 100 s)"}
+  thrust_scatter: {value: 0.03, source: assumed,
+    reason: "standard deviation of thrust coefficients among nominally identical motor-propeller pairs, 3 %"}
+  vibration_accel_m_s2: {value: 0.3, source: assumed,
+    reason: "accelerometer vibration per rotor at hover speed from residual imbalance (twelve rotors: about 0.7 m/s^2 per axis together)"}
+  vibration_gyro_rad_s: {value: 0.01, source: assumed, reason: "gyro vibration per rotor at hover speed from the same imbalance"}
+  tilt_backlash_deg: {value: 1.0, source: assumed, reason: "gear backlash of a hobby-class tilt servo plus the tilt linkage, total dead band"}

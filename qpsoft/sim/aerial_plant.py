@@ -10,7 +10,9 @@ balance of the whole machine each RK4 stage:
 
 Actuators: each rotor a first-order lag to its clipped speed command; each tilt unit a first-order,
 rate-limited servo; each delta servo an internal PID with the XM430 torque–speed envelope
-(:mod:`qpsoft.sim.servo`). Gyroscopic and reaction effects of the rotors and tilt units on the
+(:mod:`qpsoft.sim.servo`). The vehicle's imperfections (:mod:`qpsoft.sim.imperfections`: wind and
+Dryden gusts, estimate latency and IMU drift, thrust-coefficient scatter, rotor vibration at the IMU,
+tilt backlash) are on in :meth:`AerialPlant.from_yaml` and off in the bare constructor. Gyroscopic and reaction effects of the rotors and tilt units on the
 airframe are not modelled, nor the servo rotors' own reaction (J_rotor·N ≈ 4e-6 kg m² per servo).
 The whole step is one CasADi function (compiled to C when a compiler is
 available, cached on disk), so one step costs tens of microseconds.
@@ -23,6 +25,7 @@ generator and :meth:`~AerialPlant.truth` gives the true state.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -37,19 +40,25 @@ from ..interface import AerialCommand, AerialMeasurement, AerialTruth, check_dur
 from ..params import ModelReader, model_path
 from ..robots.aerial_dynamics import ArmDynamics, pack_state
 from ..robots.omav import Omav
+from .estimator import DelayLine, FrameVibration, ImuBias
+from .imperfections import Imperfections
 from .servo import ServoParams, servo_torque
+from .turbulence import DrydenTurbulence
 
 MODEL_FILE = "delta_omav.yaml"
 MAX_ADVANCE_S = 3600.0  # [s] longest advance(): 1.44 M steps at 400 Hz; longer runs are a loop of calls
 
-# state layout
-P, QUAT, V, W, Q, QD, INT, WU, WL, TILT = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16),
-                                           slice(16, 19), slice(19, 22), slice(22, 28), slice(28, 34), slice(34, 40))
-NX = 40
-# input layout: q_ref, upper / lower rotor speed commands, tilt refs, world force, body torque, gravity
-U_QREF, U_WU, U_WL, U_TILT, U_F, U_TAU, U_G = (slice(0, 3), slice(3, 9), slice(9, 15), slice(15, 21), slice(21, 24),
-                                               slice(24, 27), slice(27, 28))
-NU = 28
+# state layout (TILT: servo horn angles; TILT_OUT: the tilt units' output angles behind the backlash)
+P, QUAT, V, W, Q, QD, INT, WU, WL, TILT, TILT_OUT = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16),
+                                                     slice(16, 19), slice(19, 22), slice(22, 28), slice(28, 34),
+                                                     slice(34, 40), slice(40, 46))
+NX = 46
+# input layout: q_ref, upper / lower rotor speed commands, tilt refs, world force, body torque, gravity,
+# per-rotor thrust-coefficient factors (upper, lower), tilt backlash dead band [rad]
+U_QREF, U_WU, U_WL, U_TILT, U_F, U_TAU, U_G, U_KF, U_BL = (slice(0, 3), slice(3, 9), slice(9, 15), slice(15, 21),
+                                                           slice(21, 24), slice(24, 27), slice(27, 28), slice(28, 40),
+                                                           slice(40, 41))
+NU = 41
 
 
 def _state_part(part: slice, doc: str) -> property:
@@ -90,14 +99,15 @@ class AerialPlant:
         dt: step [s] (default 1/400 s).
         noise: standard deviations of :meth:`measure`.
         rng: the generator every measurement noise sample comes from (default: seed 0);
-            :meth:`reset` can replace it for a fresh seeded trial.
+            :meth:`reset` can replace it for a fresh seeded trial (and reseeds the gusts and drift from it).
+        imperfections: the vehicle's imperfections (default: none).
         compiled: generate C and compile the step (falls back to the interpreter without a compiler).
         gravity: [m/s²].
     """
 
     def __init__(self, arm: ArmDynamics, omav: Omav, servo: ServoParams, delta_base_kg: float, dt: float = 1 / 400,
                  noise: SensorNoise | None = None, compiled: bool = True, gravity: float = 9.81,
-                 rng: np.random.Generator | None = None) -> None:
+                 rng: np.random.Generator | None = None, imperfections: Imperfections | None = None) -> None:
         if not dt > 0:
             raise InputError(f"dt must be > 0, got {dt}")
         self.arm, self.omav, self.servo, self.dt, self.gravity = arm, omav, servo, float(dt), float(gravity)
@@ -120,6 +130,7 @@ class AerialPlant:
         self.x[QUAT] = [1.0, 0.0, 0.0, 0.0]
         self._u = np.zeros(NU)
         self._u[U_G] = self.gravity
+        self._setup_imperfections(imperfections or Imperfections.none())
         self._cmd = AerialCommand(np.zeros(3), np.zeros(6), np.zeros(6))
 
     def __repr__(self) -> str:
@@ -132,8 +143,28 @@ class AerialPlant:
         kwargs.setdefault("dt", 1.0 / m.scalar("control.plant_rate_hz", lo=10.0, hi=1e5))
         kwargs.setdefault("noise", SensorNoise.from_yaml(path))
         kwargs.setdefault("gravity", m.scalar("environment.gravity_m_s2", lo=0.0, hi=30.0))
+        kwargs.setdefault("imperfections", Imperfections.from_yaml(path))
         return cls(ArmDynamics.from_yaml("complete", path), Omav.from_yaml(path), ServoParams.from_yaml(path),
                    m.scalar("masses.delta_base_kg", lo=0.0, hi=10.0), **kwargs)
+
+    def _setup_imperfections(self, imp: Imperfections) -> None:
+        """Fix the vehicle's draws (thrust scatter, vibration) and build the gust and estimate models."""
+        self.imperfections = imp
+        self.thrust_scale = imp.thrust_scale()
+        self._u[U_KF] = self.thrust_scale
+        self._u[U_BL] = imp.backlash
+        self.turbulence = None if imp.turbulence is None else DrydenTurbulence(imp.turbulence, self.dt)
+        hover = math.sqrt(self.total_mass() * self.gravity / (12.0 * self.omav.params.k_f)) if self.gravity > 0 else 1.0
+        self.vibration = FrameVibration(imp.vibration_accel, imp.vibration_gyro, hover, imp.vibration_rng())
+        self.imu_bias = ImuBias(imp.drift)
+        self._lag = imp.latency.steps(self.dt)
+        self._history = DelayLine(max(self._lag))
+        self._history.clear((self.x.copy(), self._u.copy()))
+        self.f_air = np.zeros(3)
+
+    def total_mass(self) -> float:
+        """Mass of the whole machine [kg]: base, delta mounting base and the arm's moving bodies."""
+        return self.base_mass + self.arm.moving_mass()
 
     # ------------------------------------------------------------------ symbolic model
     def _build(self) -> None:
@@ -144,7 +175,10 @@ class AerialPlant:
         g_B = ca.mtimes(R.T, ca.vertcat(0, 0, -u[U_G]))
         # actuator wrench (forward model of the tilt units, Sec. IV-A)
         tilt, wu, wl = x[TILT], x[WU], x[WL]
-        w_act = self.omav.symbolic_wrench(tilt, wu, wl)
+        tilt_out = _play(tilt, x[TILT_OUT], 0.5 * u[U_BL])
+        # thrust k_f,i ω² = k_f (√s_i ω)²: the scatter factor s_i enters as a speed factor √s_i
+        kf = ca.sqrt(u[U_KF])
+        w_act = self.omav.symbolic_wrench(tilt_out, wu * kf[0:6], wl * kf[6:12])
         f_act, t_act = w_act[0:3], w_act[3:6]
         tau_m, dint = servo_torque(sv, u[U_QREF], q, qd, x[INT])
         # 9-DoF balance, affine in the accelerations
@@ -167,7 +201,8 @@ class AerialPlant:
         clip = lambda v: ca.fmin(op.rotor_speed_max, ca.fmax(0.0, v))
         dtilt = ca.fmin(op.tilt_rate_max, ca.fmax(-op.tilt_rate_max, (u[U_TILT] - tilt) / op.tilt_tau))
         xdot = ca.vertcat(x[V], dquat, ca.mtimes(R, aB), dw, qd, qdd, dint,
-                          (clip(u[U_WU]) - wu) / op.motor_tau[0], (clip(u[U_WL]) - wl) / op.motor_tau[1], dtilt)
+                          (clip(u[U_WU]) - wu) / op.motor_tau[0], (clip(u[U_WL]) - wl) / op.motor_tau[1], dtilt,
+                          ca.SX.zeros(6))
         rhs = ca.Function("aerial_rhs", [x, u], [xdot])
         # RK4 in one function of z = [x; u; dt]
         z = ca.MX.sym("z", NX + NU + 1)
@@ -178,7 +213,8 @@ class AerialPlant:
         k4 = rhs(xm + dt * k3, um)
         xn = xm + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         qn = xn[QUAT] / ca.norm_2(xn[QUAT])
-        xn = ca.vertcat(xn[0:3], qn, xn[7:NX])
+        out = _play(xn[TILT], xm[TILT_OUT], 0.5 * um[U_BL])
+        xn = ca.vertcat(xn[0:3], qn, xn[7:TILT_OUT.start], out)
         step = ca.Function("aerial_step", [z], [xn])
         accf = ca.Function("aerial_acc", [x, u], [ca.vertcat(aB, dw, qdd, aB - g_B)])
         # total momentum of the machine in F_W (linear; angular about the world origin)
@@ -243,7 +279,8 @@ class AerialPlant:
 
         With ``hover`` the rotors and tilts start at the allocation of the static load and the servo
         integrators at the gravity torques, so the open-loop hover command is an equilibrium.
-        ``rng`` replaces the measurement-noise generator (a fresh seeded trial on the same plant).
+        ``rng`` replaces the measurement-noise generator (a fresh seeded trial on the same plant) and
+        seeds a fresh gust realisation and IMU drift from it; the vehicle's own draws stay.
         """
         R = lie.as_rotation(R)
         q = np.asarray(q, dtype=float)
@@ -265,9 +302,14 @@ class AerialPlant:
                 raise UnreachableError(f"the rotors cannot hold this attitude and arm pose (needs {wrench.round(2)})")
             self.x[INT] = tau / self.servo.ki if self.servo.ki > 0 else 0.0
             self.x[WU] = self.x[WL] = alloc.rotor_speed
-            self.x[TILT] = alloc.tilt
+            self.x[TILT] = self.x[TILT_OUT] = alloc.tilt
             cmd = AerialCommand(q.copy(), alloc.rotor_speed.copy(), alloc.tilt.copy())
         self.command(cmd)
+        if self.turbulence is not None:
+            self.turbulence.reset(np.random.default_rng(self.rng.integers(2 ** 63)))
+        self.vibration.reset()
+        self.imu_bias.reset()
+        self._history.clear((self.x.copy(), self._u.copy()))
         return cmd
 
     # ------------------------------------------------------------------ interface
@@ -289,27 +331,39 @@ class AerialPlant:
         if abs(n * self.dt - d) > 1e-9:
             raise InputError(f"duration {d} s must be a multiple of the plant step {self.dt} s")
         u = self._u
-        u[U_F] = 0.0 if f_ext is None else _external(f_ext, "f_ext")
+        f = np.zeros(3) if f_ext is None else _external(f_ext, "f_ext")
         u[U_TAU] = 0.0 if tau_ext is None else _external(tau_ext, "tau_ext")
         for _ in range(n):
+            if self.turbulence is not None:
+                self.f_air = self.turbulence.drag_force(self.turbulence.wind(self.turbulence.step()), self.x[V])
+            u[U_F] = f + self.f_air
             z = np.concatenate([self.x, u, [self.dt]])
             self.x = np.asarray(self.step_fun(z)).ravel()
             self.t += self.dt
+            self.vibration.advance(np.concatenate([self.x[WU], self.x[WL]]), self.dt)
+            self.imu_bias.advance(self.dt, self.rng)
+            self._history.push((self.x.copy(), u.copy()))
 
     def measure(self) -> AerialMeasurement:
-        """State estimate with the configured noise; the IMU reads the specific force at the F_B origin
-        under the current command."""
+        """The state estimate at :attr:`t`: each channel the truth of its latency ago plus the configured
+        noise; the IMU reads the specific force at the F_B origin (under the command and the external and
+        air forces of that step) plus its drifting bias and the rotors' vibration."""
         n, rng = self.noise, self.rng
-        acc = self.accelerations()
+        k_pose, k_imu, k_servo = self._lag
+        xp, _ = self._history.ago(k_pose)
+        xi, ui = self._history.ago(k_imu)
+        xs, _ = self._history.ago(k_servo)
+        sf = np.asarray(self.acc_fun(xi, ui)).ravel()[9:12]
+        vib_a, vib_g = self.vibration.readings(np.concatenate([self.x[WU], self.x[WL]]))
         return AerialMeasurement(
             t=self.t,
-            p=self.p + rng.normal(0.0, n.position, 3),
-            R=self.R @ lie.exp_so3(rng.normal(0.0, n.attitude, 3)),
-            v=self.v + rng.normal(0.0, n.velocity, 3),
-            gyro=self.omega + rng.normal(0.0, n.gyro, 3),
-            accel=acc["specific_force"] + rng.normal(0.0, n.accel, 3),
-            q=self.q + rng.normal(0.0, n.servo, 3),
-            qd=self.qd + rng.normal(0.0, n.servo_velocity, 3),
+            p=xp[P] + rng.normal(0.0, n.position, 3),
+            R=lie.quat_to_rot(xp[QUAT]) @ lie.exp_so3(rng.normal(0.0, n.attitude, 3)),
+            v=xp[V] + rng.normal(0.0, n.velocity, 3),
+            gyro=xi[W] + self.imu_bias.gyro + vib_g + rng.normal(0.0, n.gyro, 3),
+            accel=sf + self.imu_bias.accel + vib_a + rng.normal(0.0, n.accel, 3),
+            q=xs[Q] + rng.normal(0.0, n.servo, 3),
+            qd=xs[QD] + rng.normal(0.0, n.servo_velocity, 3),
         )
 
     def truth(self) -> AerialTruth:
@@ -351,6 +405,12 @@ class AerialPlant:
             self._pack_command(u, cmd)
         a = np.asarray(self.acc_fun(self.x, u)).ravel()
         return {"a_B": a[0:3], "domega": a[3:6], "qdd": a[6:9], "specific_force": a[9:12]}
+
+
+def _play(horn: Any, out: Any, half_band: Any) -> Any:
+    """Backlash (play operator): the output follows the horn only once it is more than the half dead
+    band away, staying where it was inside the band."""
+    return ca.fmin(horn + half_band, ca.fmax(horn - half_band, out))
 
 
 def _external(value: Any, name: str) -> np.ndarray:
