@@ -4,6 +4,8 @@
 # are ours (assumed), chosen once on the default plant and shared by every experiment and arm mode.
 name: delta_omav_control
 
+scheme: decoupled  # decoupled (the paper, Sec. III) or whole_body (one QP over base, arm and unit forces)
+
 rate_hz: {value: 200.0, source: paper, reason: "Sec. V-A: state estimation, control and servo feedback at 200 Hz"}
 
 base:
@@ -46,6 +48,26 @@ allocation:
   # true adds the tilt-rate sectors of Omav.allocate_qp; with estimate noise the sectors bind every few
   # cycles and the exact wrench is then met by near-zero rotor speeds the motors cannot follow, so off
   tilt_rate_limit: false
+
+whole_body:
+  # The whole-body QP (qpsoft/control/aerial/whole_body.py, beyond the paper). Chosen once, before any
+  # comparison run, from the bandwidths of the decoupled controller and the servo's limits.
+  ee_kp_s2: {value: [225.0, 225.0, 225.0], source: assumed,
+    reason: "EE task bandwidth 15 rad/s: above the base's 6 rad/s (the arm is the faster actuator), well below the servo's ~100 rad/s"}
+  ee_kd_s: {value: [27.0, 27.0, 27.0], source: assumed, reason: "damping ratio 0.9 at 15 rad/s"}
+  posture_kp_s2: {value: 36.0, source: assumed, reason: "arm returns to its nominal point at the base's 6 rad/s bandwidth"}
+  posture_kd_s: {value: 10.8, source: assumed, reason: "damping ratio 0.9 at 6 rad/s"}
+  weight_ee: {value: 1.0, source: assumed, reason: "the EE task leads: unit weight on its m/s^2 residual"}
+  weight_base_linear: {value: 0.3, source: assumed,
+    reason: "the base's position task yields to the EE task (weight^2 = 0.09 of it), so the arm takes the fast part of an EE error"}
+  weight_base_angular: {value: 1.0, source: assumed, reason: "attitude is not shared with the arm: as strong as the EE task"}
+  weight_posture: {value: 0.1, source: assumed, reason: "a weak pull to the nominal point: resolves the base/arm redundancy slowly"}
+  horizon_s: {value: 0.1, source: assumed,
+    reason: "braking horizon of the servo-range and workspace rows: the servo stops from full speed within it at the acceleration bound"}
+  servo_accel_max_rad_s2: {value: 200.0, source: assumed,
+    reason: "servo acceleration bound: the arm's ~2e-3 kg m^2 per servo at 200 rad/s^2 needs 0.4 N m, with the gravity load well inside the 3 N m stall torque"}
+  workspace_half_width_m: {value: 0.1, source: assumed,
+    reason: "half of the 0.2 m cube that fits about the nominal point (arm.nominal_point_m)"}
 
 # Protocols of the Sec. V experiments (qpsoft/experiments/aerial_*.py). The paper fixes the shapes and sizes;
 # durations, windows and the excitation of the validation run are not given, so those are ours.

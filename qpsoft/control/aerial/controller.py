@@ -10,6 +10,9 @@ Per cycle (:meth:`AerialController.step`):
    base (Eq. 10) minus the coupling wrench δ of Eq. (9) (:mod:`.base_control`);
 5. allocation of the body wrench (``pinv`` or ``qp:<solver>``; a QP that finds no solution falls
    back to the scaled pseudoinverse, reported in the status).
+
+With ``scheme="whole_body"`` steps 3–5 are one QP over base accelerations, servo accelerations and
+unit forces (:mod:`.whole_body`); the arm mode ``fixed`` locks the arm in it.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from .filters import AccelerationEstimator
 from .params import ROBOT_FILE, AerialControlParams
 from .reference import AerialReference
 from .status import AerialStepStatus, check_measurement_shapes, finite_measurement, servo_reading_problem
+from .whole_body import WholeBodyQP
 
 
 def base_inertia(m: ModelReader, omav: Omav, mount: DeltaMount) -> BaseInertia:
@@ -57,10 +61,14 @@ class AerialController:
             command is integrated into the position reference of a position-mode servo), or
             ``fixed`` (arm held at the nominal point: the fixed-manipulator baseline).
         gravity: [m/s²].
+        whole_body: the whole-body QP, required with ``params.scheme == "whole_body"``.
     """
 
     def __init__(self, params: AerialControlParams, delta: Delta, mount: DeltaMount, omav: Omav, arm: ArmDynamics,
-                 base: BaseInertia, arm_mode: str = "position", gravity: float = 9.81) -> None:
+                 base: BaseInertia, arm_mode: str = "position", gravity: float = 9.81,
+                 whole_body: WholeBodyQP | None = None) -> None:
+        if (params.scheme == "whole_body") != (whole_body is not None):
+            raise InputError(f"scheme '{params.scheme}' needs a whole-body QP exactly when it is 'whole_body'")
         servo = ServoCommander(delta, mount, params, arm_mode)
         if arm.model != params.arm_model:
             raise InputError(f"arm model '{arm.model}' differs from the settings' '{params.arm_model}'")
@@ -73,10 +81,11 @@ class AerialController:
         self.coupling = CouplingWrench(arm, delta, mount, params.compensation, self.gravity)
         self._last: AerialCommand | None = None
         self._tilt_prev = np.zeros(6)
+        self.whole_body = whole_body
 
     def __repr__(self) -> str:
         p = self.params
-        return (f"AerialController(arm={self.arm_mode}, compensation={p.compensation} [{p.arm_model}], "
+        return (f"AerialController({p.scheme}, arm={self.arm_mode}, compensation={p.compensation} [{p.arm_model}], "
                 f"allocation={p.allocation}, {p.rate_hz:g} Hz)")
 
     @classmethod
@@ -90,8 +99,14 @@ class AerialController:
         delta, mount = Delta.from_yaml(robot_path), DeltaMount.from_yaml(robot_path)
         arm = ArmDynamics(delta, mount, ArmInertia.from_yaml(delta, robot_path), params.arm_model, compiled=compiled)
         omav = Omav.from_yaml(robot_path)
-        return cls(params, delta, mount, omav, arm, base_inertia(m, omav, mount), arm_mode,
-                   m.scalar("environment.gravity_m_s2", lo=0.0))
+        base, g = base_inertia(m, omav, mount), m.scalar("environment.gravity_m_s2", lo=0.0)
+        wb = None
+        if params.scheme == "whole_body":
+            wb = WholeBodyQP.from_yaml(control_path, robot_path, delta=delta, mount=mount, omav=omav, arm=arm, base=base,
+                                       q_nominal=delta.ik(params.nominal_point, strict=True), dt=params.dt,
+                                       method=params.allocation if params.allocation != "pinv" else "qp:daqp",
+                                       compensate=params.compensation != "none", gravity=g, compiled=compiled)
+        return cls(params, delta, mount, omav, arm, base, arm_mode, g, wb)
 
     # ------------------------------------------------------------------ state
     def reset(self, meas: AerialMeasurement, preload: bool = True) -> None:
@@ -105,6 +120,8 @@ class AerialController:
         self.servo.reset(meas.q)
         self._last = None
         self._tilt_prev = np.zeros(6)
+        if self.whole_body is not None:
+            self.whole_body.reset(meas.q if self.arm_mode != "fixed" else self.q_nominal)
         if preload and self.params.compensation == "none":
             R = as_rotation(meas.R, "measurement R")
             # [a_B in F_B; ω̇] the PID must supply to hold the arm's weight
@@ -134,10 +151,13 @@ class AerialController:
         if self._last is None:
             self.reset(meas, preload=True)
         est = self.estimator.update(meas)
-        q_ref, qd_ref = self.servo.command(meas, R, ref, st)  # Sec. III-A
         e, de = pose_errors(meas.p, R, meas.v, meas.gyro, ref)  # Sec. III-B
         pid = self.pid(e, de, st)
         qdd_star = virtual_acceleration(ref, R, pid)  # Eq. (11)
+        st.qdd_star, st.pid = qdd_star, pid
+        if self.whole_body is not None:
+            return self._whole_body_step(meas, R, ref, qdd_star, fv, st)
+        q_ref, qd_ref = self.servo.command(meas, R, ref, st)  # Sec. III-A
         delta_w = self.coupling(est, R, ref, qdd_star, st)
         # Eq. (10): u_B = M_B q̈*_B + c_B − δ, plus the virtual force moved into F_B
         u_B = self.base.inverse_dynamics(R, meas.gyro, qdd_star[:3], qdd_star[3:], self.gravity) - delta_w
@@ -145,6 +165,30 @@ class AerialController:
         alloc = self._allocate(u_B, st)
         cmd = AerialCommand(q_ref, alloc.rotor_speed.copy(), alloc.tilt.copy())
         st.qdd_star, st.pid, st.delta, st.u_B, st.q_ref, st.qd_ref = qdd_star, pid, delta_w, u_B, q_ref, qd_ref
+        self._last = cmd
+        return cmd, st
+
+    def _whole_body_step(self, meas: AerialMeasurement, R: np.ndarray, ref: AerialReference, qdd_star: np.ndarray,
+                         fv: np.ndarray, st: AerialStepStatus) -> tuple[AerialCommand, AerialStepStatus]:
+        """Arm, base and allocation as one QP (:class:`~.whole_body.WholeBodyQP`)."""
+        wb = cast(WholeBodyQP, self.whole_body)
+        sector = None
+        if self.params.tilt_rate_limit and self._last is not None:
+            sector = (self._tilt_prev, self.omav.params.tilt_rate_max * self.params.dt)
+        try:
+            res = wb.step(meas.p, R, meas.v, meas.gyro, meas.q, meas.qd, ref, qdd_star, self.arm_mode == "fixed", fv,
+                          sector, self._tilt_prev)
+        except NoSolutionFound as exc:  # the same documented fallback as the decoupled allocation
+            st.fallback = f"whole-body QP failed ({exc.status}): last command held"
+            st.messages.append(st.fallback)
+            st.held = True
+            return cast(AerialCommand, self._last), st
+        st.messages.extend(res.notes)
+        alloc = res.allocation
+        st.allocation, st.allocation_residual = alloc.status, alloc.residual
+        self._tilt_prev = alloc.tilt.copy()
+        cmd = AerialCommand(wb.q_cmd.copy(), alloc.rotor_speed.copy(), alloc.tilt.copy())
+        st.delta, st.u_B, st.q_ref, st.qd_ref = res.delta, res.wrench, wb.q_cmd.copy(), wb.qd_cmd.copy()
         self._last = cmd
         return cmd, st
 

@@ -17,6 +17,7 @@ ROBOT_FILE = "delta_omav.yaml"
 COMPENSATION_MODES = ("none", "static", "measured", "reference")
 ALLOCATION_KINDS = ("pinv", "qp")
 ARM_MODELS = ("simplified", "complete")
+SCHEMES = ("decoupled", "whole_body")
 
 # Physical ranges of the settings, shared by the file loader and every override: wide enough for any
 # aerial manipulator of this size, narrow enough that a unit slip (Hz for rad/s, mm for m) falls out.
@@ -49,6 +50,8 @@ class AerialControlParams:
         arm_model: body set for δ (``simplified`` or ``complete``).
         allocation: the base allocation, ``pinv`` or ``qp:<solver>`` (any installed qpsolvers name).
         tilt_rate_limit: also keep each tilt within its rate limit of the last command in the QP.
+        scheme: ``decoupled`` (the paper: arm by Eq. 6-8, base by Eq. 10-13, then the allocation) or
+            ``whole_body`` (one QP over base, arm and unit forces, :mod:`.whole_body`).
     """
 
     rate_hz: float
@@ -64,6 +67,7 @@ class AerialControlParams:
     arm_model: str = "simplified"
     allocation: str = "qp:daqp"
     tilt_rate_limit: bool = False
+    scheme: str = "decoupled"
 
     def __post_init__(self) -> None:
         if not isinstance(self.tilt_rate_limit, bool):
@@ -79,6 +83,8 @@ class AerialControlParams:
             object.__setattr__(self, name, a)
         if self.compensation not in COMPENSATION_MODES:
             raise InputError(f"unknown compensation '{self.compensation}'; choose one of {COMPENSATION_MODES}")
+        if self.scheme not in SCHEMES:
+            raise InputError(f"unknown control scheme '{self.scheme}'; choose one of {SCHEMES}")
         if self.arm_model not in ARM_MODELS:
             raise InputError(f"unknown arm model '{self.arm_model}'; choose 'simplified' or 'complete'")
         if not self.rate_hz > 0:
@@ -134,5 +140,5 @@ def _read_fields(m: ModelReader) -> dict[str, Any]:
         projection_iterations=m.integer("arm.projection_iterations", lo=1, hi=200),
         accel_cutoff_hz=m.scalar("estimation.accel_cutoff_hz", positive=True),
         compensation=m.text("compensation.mode"), arm_model=m.text("compensation.model"),
-        allocation=m.text("allocation.method"), tilt_rate_limit=flag,
+        allocation=m.text("allocation.method"), tilt_rate_limit=flag, scheme=m.text("scheme"),
     )

@@ -1,0 +1,114 @@
+"""Limits and tasks of the whole-body QP of System A (:mod:`.whole_body`), each building its rows
+over the stacked decision variable z = [a_B (3), ω̇_B (3), q̈_D (3), f (12)] with array operations only.
+
+Units: a_B [m/s²] (F_W), ω̇_B [rad/s²] (F_B), q̈_D [rad/s²], f the (lateral, vertical) force of each
+tilt unit [N].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..limits import Constraint
+
+N_BASE, N_ARM, N_FORCES = 6, 3, 12
+N_Z = N_BASE + N_ARM + N_FORCES
+BASE, ARM, FORCES = slice(0, 6), slice(6, 9), slice(9, 21)
+
+
+def embed(block: np.ndarray, part: slice) -> np.ndarray:
+    """Rows ``block`` acting on one part of z, zero elsewhere."""
+    M = np.zeros((block.shape[0], N_Z))
+    M[:, part] = block
+    return M
+
+
+@dataclass(frozen=True)
+class ServoAccelerationBounds:
+    """Box on q̈_D [rad/s²] keeping the commanded servo motion (q, q̇) within the servo speed ``speed_max``
+    [rad/s] after one period ``dt`` [s], inside the range [q_min, q_max] [rad] after a braking horizon
+    ``horizon`` [s] (q + q̇ T + ½ q̈ T²), and under ``accel_max`` [rad/s²]. Where the rows conflict (a
+    state already past a bound) the box closes on its upper end, the nearest feasible point."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    q_min: float
+    q_max: float
+    speed_max: float
+    accel_max: float
+    horizon: float
+    dt: float
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        T = self.horizon
+        lo = np.maximum.reduce([(-self.speed_max - self.qd) / self.dt,
+                                2.0 * (self.q_min - self.q - self.qd * T) / T ** 2, np.full(3, -self.accel_max)])
+        hi = np.minimum.reduce([(self.speed_max - self.qd) / self.dt,
+                                2.0 * (self.q_max - self.q - self.qd * T) / T ** 2, np.full(3, self.accel_max)])
+        return np.minimum(lo, hi), hi
+
+    def constraint(self, n: int) -> Constraint:
+        lo, hi = self.bounds()
+        lb, ub = np.full(n, -np.inf), np.full(n, np.inf)
+        lb[ARM], ub[ARM] = lo, hi
+        return Constraint(lb=lb, ub=ub)
+
+
+@dataclass(frozen=True)
+class WorkspaceBox:
+    """The delta's EE point (F_D) after the braking horizon T [s] inside the box ``centre`` ± ``half_width``
+    [m], linearised: p + J (q̇ T + ½ q̈ T²) within the box (the largest box about the nominal point
+    that lies inside the reachable workspace)."""
+
+    p: np.ndarray
+    jacobian: np.ndarray
+    qd: np.ndarray
+    centre: np.ndarray
+    half_width: float
+    horizon: float
+
+    def constraint(self, n: int) -> Constraint:
+        T = self.horizon
+        drift = self.p + self.jacobian @ self.qd * T
+        JT = 0.5 * T ** 2 * self.jacobian
+        G = embed(np.vstack([JT, -JT]), ARM)
+        h = np.concatenate([self.centre + self.half_width - drift, drift - (self.centre - self.half_width)])
+        return Constraint(G, h)
+
+
+@dataclass(frozen=True)
+class EmbeddedRows:
+    """Constant inequality rows G_f f ≤ h_f on the unit forces (the thrust polygon, built once)."""
+
+    G: np.ndarray
+    h: np.ndarray
+
+    def constraint(self, n: int) -> Constraint:
+        return Constraint(self.G, self.h)
+
+
+def tilt_sector_rows(tilt_prev: np.ndarray, span: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each unit's force inside the sector it reaches from ``tilt_prev`` [rad] within ``span`` [rad]:
+    T sin(α − lo) ≥ 0 and T sin(hi − α) ≥ 0 as rows on z (the same half-planes as
+    :class:`~qpsoft.control.limits.TiltRateSector`, vectorised)."""
+    lo, hi = tilt_prev - span, tilt_prev + span
+    G = np.zeros((12, N_Z))
+    units = np.arange(6)
+    col = FORCES.start + 2 * units
+    G[2 * units, col], G[2 * units, col + 1] = -np.cos(lo), np.sin(lo)
+    G[2 * units + 1, col], G[2 * units + 1, col + 1] = np.cos(hi), -np.sin(hi)
+    return G, np.zeros(12)
+
+
+@dataclass(frozen=True)
+class BaseDynamicsEquality:
+    """Eq. (10) with the arm's coupling wrench linear in the accelerations (Eq. 9):
+    A f = M_B [R_Bᵀ a_B; ω̇_B] + h_B − (D z + δ₀), stacked as E z = e."""
+
+    E: np.ndarray
+    e: np.ndarray
+
+    def constraint(self, n: int) -> Constraint:
+        return Constraint(A=self.E, b=self.e)

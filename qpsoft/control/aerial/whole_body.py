@@ -1,0 +1,253 @@
+"""The whole-body QP of System A (DESIGN §7, beyond the paper's decoupled scheme): one QP per
+cycle over the base's acceleration, the arm's servo accelerations and the tilt units' forces,
+
+    min  ½‖W_E (a_E(z) − a_E*)‖² + ½‖W_B (ν̇_B − q̈*_B)‖² + ½‖W_q (q̈_D − q̈_q)‖² + ½ε‖f‖²
+    s.t. A f = M_B ν̇_B + h_B − δ(z)                  (Eq. 10, δ of Eq. 9 linear in the accelerations)
+         thrust polygon of every unit, (tilt-rate sectors), servo speed / range / acceleration,
+         delta workspace box,
+
+with z = [a_B, ω̇_B, q̈_D, f]. The end-effector task a_E(z) = a_B − R_B [r]× ω̇_B + R_B R_D J_D q̈_D + drift
+(the second derivative of Eq. 3) is shared between base and arm by the weights; the base task is the
+PID virtual acceleration of Eq. (11) and the posture task pulls the arm back to its nominal point.
+The servos are position controlled: the QP's q̈_D is integrated into their position reference.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ...compiled import compile_function
+from ...errors import InputError, NoSolutionFound
+from ...lie import hat
+from ...params import ModelReader, model_path
+from ...robots.aerial_dynamics import ArmDynamics
+from ...robots.delta import Delta, DeltaMount
+from ...robots.omav import Allocation, Omav
+from ...solvers import QPProblem, WarmOSQP, solve_qp
+from ..limits import ThrustPolygon, build_qp
+from ..tasks import LeastSquaresTask
+from .base_control import BaseInertia
+from .params import CONTROL_FILE, ROBOT_FILE
+from .reference import AerialReference, cross3
+from .wb_limits import (ARM, BASE, FORCES, N_Z, BaseDynamicsEquality, EmbeddedRows, ServoAccelerationBounds,
+                        WorkspaceBox, embed, tilt_sector_rows)
+
+ACC_INDEX = [0, 1, 2, 6, 7, 8, 15, 16, 17]  # s, ω̇, q̈ in the arm model's [s, ω, ω̇, q, q̇, q̈]
+
+
+@dataclass(frozen=True)
+class WholeBodyParams:
+    """Gains and weights of the whole-body QP (SI), from the ``whole_body`` section of the control file.
+
+    Attributes:
+        ee_kp, ee_kd: (3,) EE task gains [1/s², 1/s].
+        posture_kp, posture_kd: posture task gains [1/s², 1/s].
+        weight_ee, weight_base_linear, weight_base_angular, weight_posture: W of each task residual
+            (EE and base linear in m/s², base angular and posture in rad/s²).
+        horizon: braking horizon of the servo-range and workspace rows [s].
+        servo_accel_max: servo acceleration bound [rad/s²]; workspace_half_width: box half size [m].
+    """
+
+    ee_kp: np.ndarray
+    ee_kd: np.ndarray
+    posture_kp: float
+    posture_kd: float
+    weight_ee: float
+    weight_base_linear: float
+    weight_base_angular: float
+    weight_posture: float
+    horizon: float
+    servo_accel_max: float
+    workspace_half_width: float
+
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike[str] | None = None, **overrides: Any) -> WholeBodyParams:
+        m = ModelReader(model_path(CONTROL_FILE) if path is None else path)
+        k = "whole_body."
+        kw: dict[str, Any] = dict(
+            ee_kp=m.array(k + "ee_kp_s2", (3,), lo=0.0, hi=1e4), ee_kd=m.array(k + "ee_kd_s", (3,), lo=0.0, hi=1e3),
+            posture_kp=m.scalar(k + "posture_kp_s2", lo=0.0, hi=1e4), posture_kd=m.scalar(k + "posture_kd_s", lo=0.0, hi=1e3),
+            weight_ee=m.scalar(k + "weight_ee", lo=0.0, hi=1e3),
+            weight_base_linear=m.scalar(k + "weight_base_linear", lo=0.0, hi=1e3),
+            weight_base_angular=m.scalar(k + "weight_base_angular", lo=0.0, hi=1e3),
+            weight_posture=m.scalar(k + "weight_posture", lo=0.0, hi=1e3),
+            horizon=m.scalar(k + "horizon_s", positive=True, hi=2.0),
+            servo_accel_max=m.scalar(k + "servo_accel_max_rad_s2", positive=True, hi=1e5),
+            workspace_half_width=m.scalar(k + "workspace_half_width_m", positive=True, hi=0.5))
+        kw.update(overrides)
+        return cls(**kw)
+
+
+@dataclass
+class WholeBodyResult:
+    """One cycle's solution: base accelerations [m/s², rad/s²], servo accelerations [rad/s²], unit
+    forces [N], the body wrench they give [N, N m], δ at the solution, the allocation and what was
+    substituted."""
+
+    nu_dot: np.ndarray
+    qdd: np.ndarray
+    forces: np.ndarray
+    wrench: np.ndarray
+    delta: np.ndarray
+    allocation: Allocation
+    notes: list[str] = field(default_factory=list)
+
+
+def coupling_affine_function(arm: ArmDynamics) -> ca.Function:
+    """x (18) ↦ (δ(x) (6), ∂δ/∂[s, ω̇, q̈] (6×9)); δ is affine in those accelerations (Eq. 9), so δ at
+    an x with them zero and this Jacobian give δ at any of them exactly."""
+    x = ca.SX.sym("x", 18)
+    d = arm.symbolic(x)[0]
+    return ca.Function("coupling_affine", [x], [d, ca.jacobian(d, x)[:, ACC_INDEX]])
+
+
+class WholeBodyQP:
+    """The whole-body QP and the servo reference it integrates.
+
+    Args:
+        params: gains and weights; delta, mount, omav, arm, base: the controller's models.
+        q_nominal: servo angles of the nominal point [rad]; dt: control period [s].
+        speed_max: servo speed limit [rad/s]; method: ``qp:daqp`` (active set, direct) or
+            ``qp:osqp`` (a persistent workspace warm-started from the last solution).
+        compensate: include δ (linearised in z) in the dynamics; False: δ = 0 (uncompensated).
+        gravity: [m/s²].
+    """
+
+    def __init__(self, params: WholeBodyParams, delta: Delta, mount: DeltaMount, omav: Omav, arm: ArmDynamics,
+                 base: BaseInertia, q_nominal: np.ndarray, dt: float, speed_max: float, method: str = "qp:daqp",
+                 compensate: bool = True, gravity: float = 9.81, compiled: bool = True) -> None:
+        solver = method.split(":", 1)[-1]
+        if solver not in ("daqp", "osqp"):
+            raise InputError(f"whole-body QP solver must be daqp or osqp, got '{method}'")
+        self.params, self.delta, self.mount, self.omav, self.arm, self.base = params, delta, mount, omav, arm, base
+        self.q_nominal, self.dt, self.speed_max, self.solver = np.asarray(q_nominal, float), float(dt), float(speed_max), solver
+        self.compensate, self.gravity = bool(compensate), float(gravity)
+        fun = coupling_affine_function(arm)
+        self._coupling = compile_function(fun)[0] if compiled else fun
+        poly = ThrustPolygon(omav.polygon_normals, omav.polygon_offsets).constraint(12)
+        self._polygon = EmbeddedRows(embed(poly.G, FORCES), poly.h)
+        eps = np.sqrt(omav.params.regularization)
+        self._reg = LeastSquaresTask(embed(eps * np.eye(12), FORCES), np.zeros(12))
+        self._warm: WarmOSQP | None = None
+        self._ws_centre = delta.fk(self.q_nominal)  # the workspace box about the nominal point (F_D)
+        self.reset(self.q_nominal)
+
+    @classmethod
+    def from_yaml(cls, control_path: str | os.PathLike[str] | None, robot_path: str | os.PathLike[str] | None,
+                  **kwargs: Any) -> WholeBodyQP:
+        m = ModelReader(model_path(ROBOT_FILE) if robot_path is None else robot_path)
+        kwargs.setdefault("speed_max", m.scalar("servo.no_load_speed_rad_s", positive=True))
+        return cls(WholeBodyParams.from_yaml(control_path), **kwargs)
+
+    def reset(self, q: Any) -> None:
+        """Start the integrated servo reference at ``q`` [rad], at rest; forget the warm start."""
+        self.q_cmd, self.qd_cmd = np.asarray(q, float).copy(), np.zeros(3)
+        self._z = None
+
+    # ------------------------------------------------------------------ one cycle
+    def problem(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray,
+                qd: np.ndarray, ref: AerialReference, qdd_star: np.ndarray, arm_locked: bool,
+                f_virtual: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None = None,
+                workspace: bool = True) -> tuple[QPProblem, np.ndarray, np.ndarray]:
+        """The QP of one cycle from the measured base state (p, R, v [F_W], ω [F_B]) and servo state
+        (q, q̇), with the affine δ model (δ₀, D) returned beside it."""
+        wp, mount = self.params, self.mount
+        J, p_D = self.delta.jacobian(q), self.delta.fk(q)
+        r = mount.p_D + mount.R_D @ p_D  # EE point in F_B (Eq. 3)
+        rdot = mount.R_D @ (J @ qd)
+        p_E = p + R @ r
+        v_E = v + R @ (cross3(omega, r) + rdot)
+        drift = R @ (cross3(omega, cross3(omega, r)) + 2.0 * cross3(omega, rdot)
+                     + mount.R_D @ (self.delta.jacobian_dot(q, qd) @ qd))
+        a_E = ref.a_E + wp.ee_kp * (ref.p_E - p_E) + wp.ee_kd * (ref.v_E - v_E) - drift
+        ee = LeastSquaresTask(np.hstack([np.eye(3), -R @ hat(r), R @ mount.R_D @ J, np.zeros((3, 12))]), a_E,
+                              np.full(3, wp.weight_ee))
+        base = LeastSquaresTask(embed(np.eye(6), BASE), qdd_star,
+                                np.r_[np.full(3, wp.weight_base_linear), np.full(3, wp.weight_base_angular)])
+        q_post = wp.posture_kp * (self.q_nominal - self.q_cmd) - wp.posture_kd * self.qd_cmd
+        posture = LeastSquaresTask(embed(np.eye(3), ARM), q_post, np.full(3, wp.weight_posture))
+        d0, D = self._delta_model(R, omega, q, qd)
+        limits: list[Any] = [self._polygon, self._dynamics(R, omega, d0, D, f_virtual), self._servo_bounds(arm_locked)]
+        if tilt_sector is not None:
+            limits.append(EmbeddedRows(*tilt_sector_rows(*tilt_sector)))
+        if workspace:
+            limits.append(WorkspaceBox(self.delta.fk(self.q_cmd), self.delta.jacobian(self.q_cmd), self.qd_cmd,
+                                       self._ws_centre, wp.workspace_half_width, wp.horizon))
+        return build_qp(N_Z, [ee, base, posture, self._reg], limits), d0, D
+
+    def _delta_model(self, R: np.ndarray, omega: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """δ₀ (at s = R_Bᵀ g, no accelerations) and D = ∂δ/∂[a_B, ω̇_B, q̈_D] (6×9, a_B in F_W)."""
+        if not self.compensate:
+            return np.zeros(6), np.zeros((6, 9))
+        g = R.T @ np.array([0.0, 0.0, self.gravity])
+        x = np.concatenate([g, omega, np.zeros(3), q, qd, np.zeros(3)])
+        d0, Ds = (np.asarray(o) for o in self._coupling(x))
+        D = Ds.copy()
+        D[:, 0:3] = Ds[:, 0:3] @ R.T  # s = R_Bᵀ (a_B + g e_z)
+        return d0.ravel(), D
+
+    def _dynamics(self, R: np.ndarray, omega: np.ndarray, d0: np.ndarray, D: np.ndarray,
+                  f_virtual: np.ndarray) -> BaseDynamicsEquality:
+        M = self.base.M
+        h = self.base.inverse_dynamics(R, omega, np.zeros(3), np.zeros(3), self.gravity)
+        E = np.zeros((6, N_Z))
+        E[:, 0:3] = -M[:, 0:3] @ R.T + D[:, 0:3]
+        E[:, 3:6] = -M[:, 3:6] + D[:, 3:6]
+        E[:, ARM] = D[:, 6:9]
+        E[:, FORCES] = self.omav.A
+        e = h - d0
+        e[:3] -= R.T @ f_virtual
+        return BaseDynamicsEquality(E, e)
+
+    def _servo_bounds(self, arm_locked: bool) -> ServoAccelerationBounds | EmbeddedRows:
+        if arm_locked:  # the arm held: q̈ = 0 as two rows (keeps the workspace structure of the QP fixed)
+            return EmbeddedRows(embed(np.vstack([np.eye(3), -np.eye(3)]), ARM), np.zeros(6))
+        wp = self.params
+        return ServoAccelerationBounds(self.q_cmd, self.qd_cmd, self.delta.q_min, self.delta.q_max, self.speed_max,
+                                       wp.servo_accel_max, wp.horizon, self.dt)
+
+    def solve(self, problem: QPProblem) -> np.ndarray:
+        """z of ``problem``: DAQP directly, or the persistent OSQP workspace warm-started from the last z."""
+        if self.solver == "daqp":
+            return solve_qp(problem, "daqp").x
+        if self._warm is None:
+            self._warm = WarmOSQP(problem)
+        return self._warm.solve(problem).x
+
+    def step(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray, qd: np.ndarray,
+             ref: AerialReference, qdd_star: np.ndarray, arm_locked: bool, f_virtual: np.ndarray,
+             tilt_sector: tuple[np.ndarray, float] | None = None, tilt_prev: np.ndarray | None = None) -> WholeBodyResult:
+        """Solve one cycle and advance the servo reference by the QP's q̈ (held at the nominal angles
+        when ``arm_locked``). A QP without a solution is solved again without the workspace rows
+        (said in the result's notes); NoSolutionFound if that fails too."""
+        notes: list[str] = []
+        prob, d0, D = self.problem(p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, tilt_sector)
+        try:
+            z = self.solve(prob)
+        except NoSolutionFound:
+            prob, d0, D = self.problem(p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, tilt_sector,
+                                       workspace=False)
+            z = solve_qp(prob, "daqp").x
+            notes.append("whole-body QP infeasible with the workspace rows: solved without them")
+        self._z = z
+        f, qdd = z[FORCES], z[ARM]
+        self._integrate(qdd, arm_locked)
+        wrench = self.omav.A @ f
+        alloc = self.omav.allocation_from_forces(f, wrench, "exact", f"whole_body:{self.solver}", tilt_prev)
+        return WholeBodyResult(z[BASE], qdd, f, wrench, d0 + D @ z[0:9], alloc, notes)
+
+    def _integrate(self, qdd: np.ndarray, arm_locked: bool) -> None:
+        """q̇_ref += q̈ dt, q_ref += q̇_ref dt, inside the servo speed and range."""
+        if arm_locked:
+            self.q_cmd, self.qd_cmd = self.q_nominal.copy(), np.zeros(3)
+            return
+        qd_new = np.clip(self.qd_cmd + qdd * self.dt, -self.speed_max, self.speed_max)
+        q_new = self.q_cmd + 0.5 * (self.qd_cmd + qd_new) * self.dt
+        clipped = np.clip(q_new, self.delta.q_min, self.delta.q_max)
+        qd_new[clipped != q_new] = 0.0
+        self.q_cmd, self.qd_cmd = clipped, qd_new
