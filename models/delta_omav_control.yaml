@@ -61,7 +61,8 @@ whole_body:
   weight_base_linear: {value: 0.3, source: assumed,
     reason: "the base's position task yields to the EE task (weight^2 = 0.09 of it), so the arm takes the fast part of an EE error"}
   weight_base_angular: {value: 1.0, source: assumed, reason: "attitude is not shared with the arm: as strong as the EE task"}
-  weight_posture: {value: 0.1, source: assumed, reason: "a weak pull to the nominal point: resolves the base/arm redundancy slowly"}
+  weight_posture: {value: 0.015, source: assumed,
+    reason: "a weak pull to the nominal point, 0.1 of the EE weight in EE units (J_D is about 0.15 m/rad): resolves the base/arm redundancy slowly"}
   horizon_s: {value: 0.1, source: assumed,
     reason: "braking horizon of the servo-range and workspace rows: the servo stops from full speed within it at the acceleration bound"}
   servo_accel_max_rad_s2: {value: 200.0, source: assumed,

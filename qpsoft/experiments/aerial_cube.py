@@ -15,7 +15,7 @@ import numpy as np
 from ..control.aerial import AerialController, AerialReference, base_reference_for_ee
 from ..errors import InputError
 from ..sim.aerial_plant import AerialPlant
-from .aerial_sim import SimResult, simulate
+from .aerial_sim import SimResult, add_scheme_argument, simulate
 from .cli_args import ExperimentCommand, build_config, float_list, given, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, ee_start_point, rms
 from .output import Plot, Report, Table, markdown_table
@@ -36,13 +36,15 @@ class CubeConfig(AerialProtocol):
 
     Attributes:
         edge_times_s: seconds per edge, one run set each; edge_m: cube edge [m];
-        n_edges: edges of :data:`CUBE_ROUTE` traced; variants: (arm mode, δ mode) pairs.
+        n_edges: edges of :data:`CUBE_ROUTE` traced; variants: (arm mode, δ mode) pairs;
+        scheme: the control scheme (None: the control file's).
     """
 
     edge_times_s: tuple[float, ...] | None = None
     edge_m: float | None = None
     n_edges: int = len(CUBE_ROUTE) - 1
     variants: tuple[tuple[str, str], ...] = CUBE_VARIANTS
+    scheme: str | None = None
 
     QUICK: ClassVar[dict[str, Any]] = {"edge_times_s": (0.5,), "n_edges": 2, "variants": (("fixed", "none"), ("position", "none"))}
 
@@ -52,10 +54,21 @@ class CubeConfig(AerialProtocol):
             raise InputError("edge_times_s must be one or more times > 0 s")
 
 
+def variant_list(text: str) -> tuple[tuple[str, str], ...]:
+    """``fixed:none,position:measured`` as (arm mode, δ mode) pairs."""
+    pairs = tuple(tuple(item.split(":")) for item in text.split(",") if item)
+    if not pairs or any(len(p) != 2 for p in pairs):
+        raise InputError(f"variants must be arm:delta pairs separated by commas, got '{text}'")
+    return pairs  # type: ignore[return-value]
+
+
 COMMAND = ExperimentCommand(
-    "aerial_cube", __doc__, lambda a: build_config(CubeConfig, a, **given(a, edge_times_s="edge_times")),
+    "aerial_cube", __doc__, lambda a: build_config(CubeConfig, a, **given(a, edge_times_s="edge_times", scheme="scheme", variants="variants")),
     lambda cfg, a: run_cube(cfg, **run_options(a)), lambda r: cube_report(r), "cube.md",
-    lambda p: p.add_argument("--edge-times", type=float_list, default=None, help="seconds per edge, comma-separated (default 1,0.5)"), parallel=False)
+    lambda p: (p.add_argument("--edge-times", type=float_list, default=None, help="seconds per edge, comma-separated (default 1,0.5)"),
+               p.add_argument("--variants", type=variant_list, default=None,
+                              help="arm:delta pairs, comma-separated (default all of CUBE_VARIANTS)"),
+               add_scheme_argument(p)), parallel=False)
 
 
 def run_cube(cfg: CubeConfig, plant: AerialPlant | None = None, progress: bool = True) -> dict[str, Any]:
@@ -74,7 +87,7 @@ def run_cube(cfg: CubeConfig, plant: AerialPlant | None = None, progress: bool =
     for j, T in enumerate(times):
         for mode, comp in cfg.variants:
             label = mode if comp == "none" else f"{mode}+{comp}"
-            ctl = aerial_controller(cfg, mode, compensation=comp)
+            ctl = aerial_controller(cfg, mode, compensation=comp, **({"scheme": cfg.scheme} if cfg.scheme else {}))
             cube = CubeTrajectory(ee_start_point(ctl, P_B0, np.eye(3)), edge, float(T), settle, n_edges)
 
             def reference(t: float, ctl: AerialController = ctl, cube: CubeTrajectory = cube) -> AerialReference:
@@ -96,7 +109,8 @@ def run_cube(cfg: CubeConfig, plant: AerialPlant | None = None, progress: bool =
                          "unstable_at_s": r.unstable_at, "saturated_fraction": float(r.saturated[w].mean()) if w.any() else 0.0,
                          "unreachable_fraction": float(1.0 - r.reachable[w].mean()) if w.any() else 0.0,
                          "paper_rmse_mm": PAPER_CUBE_RMSE_MM.get(key), "paper_note": PAPER_CUBE_NOTE.get(key, "")})
-    return {"runs": runs, "rows": rows, "edge_m": edge, "seed": seed, "n_edges": n_edges}
+    return {"runs": runs, "rows": rows, "edge_m": edge, "seed": seed, "n_edges": n_edges, "scheme": ctl.params.scheme,
+            "imperfections": list(plant.imperfections.active())}
 
 
 def markdown_cube(result: dict[str, Any]) -> str:
@@ -110,6 +124,7 @@ def markdown_cube(result: dict[str, Any]) -> str:
     header = ["arm", "s/edge", "ours RMSE [mm]", "paper RMSE [mm]", "ours max [mm]", "base RMSE [mm]", "unreachable",
               "unstable"]
     return "\n".join(["# Cube trajectory (seed 001, Sec. V-B.2, Fig. 6-7)", "",
+                      f"Scheme: {result['scheme']}; vehicle imperfections on: {', '.join(result['imperfections']) or 'none'}.", "",
                       ("0.1 m cube edges; norm RMSE over the edge traversals. Labels: arm mode (delta = 0, the paper's "
                        "runs) or arm mode + delta mode."), "", *markdown_table(header, rows)]) + "\n"
 

@@ -17,8 +17,8 @@ from ..control.aerial import AerialController, AerialReference, base_reference_f
 from ..errors import InputError
 from ..lie import rot_y
 from ..sim.aerial_plant import AerialPlant
-from .aerial_sim import SimResult, simulate
-from .cli_args import ExperimentCommand, build_config, run_options
+from .aerial_sim import SimResult, add_scheme_argument, simulate
+from .cli_args import ExperimentCommand, build_config, given, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, ee_start_point, rms
 from .output import Plot, Report, Table, markdown_table
 from .trajectories import min_jerk
@@ -34,14 +34,16 @@ class DisturbanceConfig(AerialProtocol):
     Attributes:
         phases_s: durations [s] of (hover, pitch up, hold, pitch down, hold).
         force_windows_s: (start, end) [s] intervals of the push; force_N: its size [N].
-        pitch_max_deg: top of the arc [deg]; arm_modes: the arm modes compared.
+        pitch_max_deg: top of the arc [deg]; variants: the (arm mode, δ mode) pairs compared, δ mode
+        None for the control file's; scheme: the control scheme (None: the control file's).
     """
 
     phases_s: tuple[float, ...] | None = None
     force_windows_s: tuple[tuple[float, float], ...] | None = None
     force_N: float | None = None
     pitch_max_deg: float | None = None
-    arm_modes: tuple[str, ...] = ("fixed", "position")
+    variants: tuple[tuple[str, str | None], ...] = (("fixed", None), ("position", None), ("position", "none"))
+    scheme: str | None = None
 
     QUICK: ClassVar[dict[str, Any]] = {"phases_s": (0.5, 2.0, 1.0, 2.0, 0.5), "force_windows_s": ((1.0, 2.5),)}
 
@@ -52,8 +54,9 @@ class DisturbanceConfig(AerialProtocol):
 
 
 COMMAND = ExperimentCommand(
-    "aerial_disturbance", __doc__, lambda a: build_config(DisturbanceConfig, a),
-    lambda cfg, a: run_disturbance(cfg, **run_options(a)), lambda r: disturbance_report(r), "summary.md", parallel=False)
+    "aerial_disturbance", __doc__, lambda a: build_config(DisturbanceConfig, a, **given(a, scheme="scheme")),
+    lambda cfg, a: run_disturbance(cfg, **run_options(a)), lambda r: disturbance_report(r), "summary.md",
+    add_scheme_argument, parallel=False)
 
 
 def run_disturbance(cfg: DisturbanceConfig, plant: AerialPlant | None = None, progress: bool = True) -> dict[str, Any]:
@@ -82,8 +85,10 @@ def run_disturbance(cfg: DisturbanceConfig, plant: AerialPlant | None = None, pr
         return np.array([F if on else 0.0, 0.0, 0.0])
 
     runs: dict[str, SimResult] = {}
-    for i, mode in enumerate(cfg.arm_modes):
-        ctl = aerial_controller(cfg, mode)
+    for i, (mode, comp) in enumerate(cfg.variants):
+        ctl = aerial_controller(cfg, mode, **({"compensation": comp} if comp else {}),
+                                **({"scheme": cfg.scheme} if cfg.scheme else {}))
+        label = mode if comp is None else f"{mode}+{comp}"
         p_fix = ee_start_point(ctl, P_B0, np.eye(3))
 
         def reference(t: float, ctl: AerialController = ctl, p_fix: np.ndarray = p_fix) -> AerialReference:
@@ -92,8 +97,8 @@ def run_disturbance(cfg: DisturbanceConfig, plant: AerialPlant | None = None, pr
             return base_reference_for_ee(ctl.mount, ctl.params.nominal_point, p_fix, z, z, rot_y(th),
                                          [0.0, dth, 0.0], [0.0, ddth, 0.0])
 
-        runs[mode] = simulate(plant, ctl, reference, duration, np.random.default_rng(seed + i), f_ext=push,
-                              progress=progress, desc=f"disturbance {mode}")
+        runs[label] = simulate(plant, ctl, reference, duration, np.random.default_rng(seed), f_ext=push,
+                               progress=progress, desc=f"disturbance {label}")
     summary = {}
     for mode, r in runs.items():
         e = r.ee_error * 1e3
@@ -103,7 +108,8 @@ def run_disturbance(cfg: DisturbanceConfig, plant: AerialPlant | None = None, pr
                          "unreachable_fraction": float(1.0 - r.reachable.mean()),
                          "saturated_fraction": float(r.saturated.mean()), "unstable": r.unstable}
     return {"runs": runs, "summary": summary, "windows": win.tolist(), "force_N": F, "pitch_max_deg": math.degrees(th_max),
-            "phases_s": ph.tolist(), "seed": seed}
+            "phases_s": ph.tolist(), "seed": seed, "scheme": ctl.params.scheme,
+            "imperfections": list(plant.imperfections.active())}
 
 
 def markdown_disturbance(result: dict[str, Any]) -> str:
@@ -115,7 +121,9 @@ def markdown_disturbance(result: dict[str, Any]) -> str:
               "attitude RMSE [deg]", "unreachable", "unstable"]
     return "\n".join(["# Disturbance rejection (seed 001, Sec. V-B.1, Fig. 5)", "",
                       (f"Pitch arc to {result['pitch_max_deg']:.0f} deg, {result['force_N']:.0f} N push along x of F_W "
-                       f"in {result['windows']} s; fixed EE point."), "", *markdown_table(header, rows), "",
+                       f"in {result['windows']} s; fixed EE point. Scheme: {result['scheme']}; arm labels without a "
+                       f"delta mode use the control file's; vehicle imperfections on: "
+                       f"{', '.join(result['imperfections']) or 'none'}."), "", *markdown_table(header, rows), "",
                       "Paper: no numbers; Fig. 5 shows a significant EE error reduction with the active arm."]) + "\n"
 
 

@@ -9,13 +9,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.aerial import AerialController, AerialReference, AerialStepStatus
+import argparse
+
+from ..control.aerial import SCHEMES, AerialController, AerialReference, AerialStepStatus
 from ..errors import InputError
 from ..lie import log_so3
 from ..control.runner import Cycle, TrackingController, run_cycles
 from ..interface import AerialCommand, AerialMeasurement
 from ..sim.aerial_plant import AerialPlant
 from .progress import progress_bar
+
+
+def add_scheme_argument(p: argparse.ArgumentParser) -> None:
+    """The ``--scheme`` option of the System A experiment commands."""
+    p.add_argument("--scheme", choices=SCHEMES, default=None,
+                   help="control scheme: decoupled (the paper's, default) or whole_body (one QP over base and arm)")
 
 
 @dataclass

@@ -11,6 +11,8 @@
   dynamics (Eq. 10, :class:`BaseInertia`) and the coupling wrench δ (Eq. 9, :class:`CouplingWrench`);
 * :mod:`.filters` — :class:`LowPass` and the :class:`AccelerationEstimator` of Sec. III-B;
 * :mod:`.status` — :class:`AerialStepStatus`, what a step clipped, projected, held or substituted;
+* :mod:`.whole_body` — :class:`WholeBodyQP`, the one-QP alternative to the arm, base and allocation
+  stages (limits and tasks in :mod:`.wb_limits`);
 * :mod:`.controller` — :class:`AerialController`, the 200 Hz cycle over these stages.
 
 Frames and units: world F_W (z up), base F_B (body rates and wrenches about its origin), delta F_D;
@@ -22,12 +24,12 @@ from .arm_modes import (ARM_MODES, ServoCommander, project_to_workspace, servo_p
 from .base_control import BaseInertia, BasePID, CouplingWrench, pose_errors, virtual_acceleration
 from .controller import AerialController, base_inertia
 from .filters import AccelerationEstimator, LowPass, MotionEstimate
-from .params import (ALLOCATION_KINDS, ARM_MODELS, COMPENSATION_MODES, CONTROL_FILE, ROBOT_FILE,
+from .params import (ALLOCATION_KINDS, ARM_MODELS, COMPENSATION_MODES, CONTROL_FILE, ROBOT_FILE, SCHEMES,
                      AerialControlParams)
 from .reference import AerialReference, base_reference_for_ee, cross3, relative_ee_motion
 from .status import AerialStepStatus, check_measurement_shapes, finite_measurement
 
-__all__ = ["ALLOCATION_KINDS", "ARM_MODELS", "ARM_MODES", "COMPENSATION_MODES", "CONTROL_FILE", "ROBOT_FILE",
+__all__ = ["ALLOCATION_KINDS", "ARM_MODELS", "ARM_MODES", "COMPENSATION_MODES", "CONTROL_FILE", "ROBOT_FILE", "SCHEMES",
            "AccelerationEstimator", "AerialControlParams", "AerialController", "AerialReference",
            "AerialStepStatus", "BaseInertia", "BasePID", "CouplingWrench", "LowPass", "MotionEstimate",
            "ServoCommander", "base_inertia", "base_reference_for_ee", "check_measurement_shapes", "cross3",

@@ -177,7 +177,7 @@ class AerialController:
             sector = (self._tilt_prev, self.omav.params.tilt_rate_max * self.params.dt)
         try:
             res = wb.step(meas.p, R, meas.v, meas.gyro, meas.q, meas.qd, ref, qdd_star, self.arm_mode == "fixed", fv,
-                          sector, self._tilt_prev)
+                          self.pid.ki[:3] * self.pid.integral[:3], sector, self._tilt_prev)
         except NoSolutionFound as exc:  # the same documented fallback as the decoupled allocation
             st.fallback = f"whole-body QP failed ({exc.status}): last command held"
             st.messages.append(st.fallback)

@@ -8,7 +8,9 @@ cycle over the base's acceleration, the arm's servo accelerations and the tilt u
 
 with z = [a_B, ω̇_B, q̈_D, f]. The end-effector task a_E(z) = a_B − R_B [r]× ω̇_B + R_B R_D J_D q̈_D + drift
 (the second derivative of Eq. 3) is shared between base and arm by the weights; the base task is the
-PID virtual acceleration of Eq. (11) and the posture task pulls the arm back to its nominal point.
+PID virtual acceleration of Eq. (11) and the posture task pulls the arm back to its nominal point. The
+base PID's integral term estimates the acceleration the model misses (the arm's weight when δ = 0, a
+steady wind); the EE rides on the base, so its task carries the same term.
 The servos are position controlled: the QP's q̈_D is integrated into their position reference.
 """
 
@@ -152,10 +154,11 @@ class WholeBodyQP:
     # ------------------------------------------------------------------ one cycle
     def problem(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray,
                 qd: np.ndarray, ref: AerialReference, qdd_star: np.ndarray, arm_locked: bool,
-                f_virtual: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None = None,
+                f_virtual: np.ndarray, a_integral: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None = None,
                 workspace: bool = True) -> tuple[QPProblem, np.ndarray, np.ndarray]:
         """The QP of one cycle from the measured base state (p, R, v [F_W], ω [F_B]) and servo state
-        (q, q̇), with the affine δ model (δ₀, D) returned beside it."""
+        (q, q̇), the base PID's integral term ``a_integral`` [m/s²] (F_W), with the affine δ model
+        (δ₀, D) returned beside it."""
         wp, mount = self.params, self.mount
         J, p_D = self.delta.jacobian(q), self.delta.fk(q)
         r = mount.p_D + mount.R_D @ p_D  # EE point in F_B (Eq. 3)
@@ -164,7 +167,7 @@ class WholeBodyQP:
         v_E = v + R @ (cross3(omega, r) + rdot)
         drift = R @ (cross3(omega, cross3(omega, r)) + 2.0 * cross3(omega, rdot)
                      + mount.R_D @ (self.delta.jacobian_dot(q, qd) @ qd))
-        a_E = ref.a_E + wp.ee_kp * (ref.p_E - p_E) + wp.ee_kd * (ref.v_E - v_E) - drift
+        a_E = ref.a_E + wp.ee_kp * (ref.p_E - p_E) + wp.ee_kd * (ref.v_E - v_E) + a_integral - drift
         ee = LeastSquaresTask(np.hstack([np.eye(3), -R @ hat(r), R @ mount.R_D @ J, np.zeros((3, 12))]), a_E,
                               np.full(3, wp.weight_ee))
         base = LeastSquaresTask(embed(np.eye(6), BASE), qdd_star,
@@ -221,17 +224,18 @@ class WholeBodyQP:
 
     def step(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray, qd: np.ndarray,
              ref: AerialReference, qdd_star: np.ndarray, arm_locked: bool, f_virtual: np.ndarray,
-             tilt_sector: tuple[np.ndarray, float] | None = None, tilt_prev: np.ndarray | None = None) -> WholeBodyResult:
+             a_integral: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None = None, tilt_prev: np.ndarray | None = None) -> WholeBodyResult:
         """Solve one cycle and advance the servo reference by the QP's q̈ (held at the nominal angles
         when ``arm_locked``). A QP without a solution is solved again without the workspace rows
         (said in the result's notes); NoSolutionFound if that fails too."""
         notes: list[str] = []
-        prob, d0, D = self.problem(p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, tilt_sector)
+        prob, d0, D = self.problem(p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, a_integral,
+                                    tilt_sector)
         try:
             z = self.solve(prob)
         except NoSolutionFound:
-            prob, d0, D = self.problem(p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, tilt_sector,
-                                       workspace=False)
+            prob, d0, D = self.problem(p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, a_integral,
+                                       tilt_sector, workspace=False)
             z = solve_qp(prob, "daqp").x
             notes.append("whole-body QP infeasible with the workspace rows: solved without them")
         self._z = z
