@@ -9,9 +9,12 @@ Measures, on the same machine in one run, the per-call median [µs] of:
 * one step of the aerial plant (compiled step; the interpreted fallback for comparison);
 
 and the wall time of a 30 s open-loop hover at 400 Hz (12 000 steps, commands re-packed every step);
-and the System A control cycle (``AerialController.step``: estimation filters, Eq. 6 servo targets,
-Eq. 10–13 base control with δ, base allocation QP) on the 1 s/edge cube, median and p99 against the
-paper's 5 ms period at 200 Hz. Only the paper's decoupled scheme exists so far (no whole-body QP).
+and the System A control cycle (``AerialController.step``) on the 1 s/edge cube of the default
+(imperfect) vehicle, median and p99 against the paper's 5 ms period at 200 Hz, for both schemes in
+the same run: ``decoupled`` (estimation filters, Eq. 6 servo targets, Eq. 10–13 base control with δ,
+base allocation QP) and ``whole_body`` (the same estimation and PID, then one QP over base
+accelerations, servo accelerations and unit forces). ``headroom`` is 5 ms over the median,
+``headroom_p99`` 5 ms over the p99.
 
 Usage::
 
@@ -30,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qpsoft.control.aerial import AerialController, AerialReference, base_reference_for_ee
+from qpsoft.control.aerial import SCHEMES, AerialController, AerialReference, base_reference_for_ee
 from qpsoft.control.base_allocation import allocate_base_qp
 from qpsoft.experiments.aerial_sim import simulate
 from qpsoft.experiments.common import P_B0, ee_start_point
@@ -64,9 +67,9 @@ class _TimedController:
         return out
 
 
-def control_cycle_ms(plant: AerialPlant, seed: int) -> dict[str, float]:
-    """Median and p99 [ms] of the decoupled controller's step over the 1 s/edge cube (active arm, δ measured)."""
-    ctl = AerialController.from_yaml(arm_mode="position", compensation="measured")
+def control_cycle_ms(plant: AerialPlant, seed: int, scheme: str) -> dict[str, float]:
+    """Median and p99 [ms] of one scheme's controller step over the 1 s/edge cube (active arm, δ measured)."""
+    ctl = AerialController.from_yaml(arm_mode="position", compensation="measured", scheme=scheme)
     cube = CubeTrajectory(ee_start_point(ctl, P_B0, np.eye(3)), 0.1, 1.0, 0.5, 12)
     z = np.zeros(3)
 
@@ -78,7 +81,8 @@ def control_cycle_ms(plant: AerialPlant, seed: int) -> dict[str, float]:
     simulate(plant, timed, reference, cube.end, np.random.default_rng(seed), progress=False)
     t = np.asarray(timed.times[1:]) * 1e3  # the first step builds the solver workspaces
     return {"median_ms": float(np.median(t)), "p99_ms": float(np.percentile(t, 99)), "steps": int(t.size),
-            "headroom": float(ctl.params.dt * 1e3 / np.median(t))}
+            "headroom": float(ctl.params.dt * 1e3 / np.median(t)),
+            "headroom_p99": float(ctl.params.dt * 1e3 / np.percentile(t, 99))}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,11 +138,12 @@ def main(argv: list[str] | None = None) -> int:
     sim30 = time.perf_counter() - t0
     rows.append((f"30 s at {1 / plant.dt:.0f} Hz ({n} steps)", sim30, f"s wall (target ≤ {SIM30_TARGET_S:g})"))
     rows.append(("plant build (incl. C compile or cache load)", build_s, "s"))
-    cycle = {"decoupled": control_cycle_ms(plant, args.seed)}
+    cycle = {scheme: control_cycle_ms(AerialPlant.from_yaml(), args.seed, scheme) for scheme in SCHEMES}
     for scheme, c in cycle.items():
         rows.append((f"control cycle, {scheme}: median", c["median_ms"], f"ms ({c['steps']} steps)"))
         rows.append((f"control cycle, {scheme}: p99", c["p99_ms"], "ms"))
-        rows.append((f"control cycle, {scheme}: headroom vs 5 ms", c["headroom"], "x"))
+        rows.append((f"control cycle, {scheme}: headroom vs 5 ms (median)", c["headroom"], "x"))
+        rows.append((f"control cycle, {scheme}: headroom vs 5 ms (p99)", c["headroom_p99"], "x"))
 
     print(f"System A speed — {platform.processor() or platform.machine()}, Python {sys.version.split()[0]}")
     w = max(len(r[0]) for r in rows)
