@@ -11,11 +11,13 @@ from qpsoft.errors import InputError
 from qpsoft.lie import exp_so3, log_so3, rot_y
 from qpsoft.interface import AerialCommand, AerialTruth, Plant
 from qpsoft.sim.aerial_plant import MAX_ADVANCE_S, AerialPlant, SensorNoise
+from qpsoft.sim.imperfections import Imperfections
 
 
 @pytest.fixture(scope="module")
 def plant() -> AerialPlant:
-    return AerialPlant.from_yaml(noise=SensorNoise())
+    """The ideal vehicle (the imperfections have their own tests): physics checks need still air."""
+    return AerialPlant.from_yaml(noise=SensorNoise(), imperfections=Imperfections.none())
 
 
 @pytest.fixture(scope="module")
@@ -142,10 +144,9 @@ def test_measurement_and_imu(plant: AerialPlant, q0: np.ndarray) -> None:
     np.testing.assert_allclose(m.q, q0)
     # at hover the accelerometer reads gravity's reaction in the body frame
     np.testing.assert_allclose(m.accel, R0.T @ [0.0, 0.0, 9.81], atol=1e-9)
-    noisy = AerialPlant.from_yaml()  # default noise from the model file
+    noisy = AerialPlant.from_yaml(imperfections=Imperfections.none())  # default noise from the model file
     assert noisy.noise.position > 0
-    noisy.x = plant.x.copy()
-    noisy.command(cmd)
+    noisy.reset([0.0, 0.0, 1.0], R0, q0)
     ps = np.array([noisy.measure().p for _ in range(200)])  # the plant's own generator
     assert 0.5 * noisy.noise.position < ps.std(axis=0).mean() < 2 * noisy.noise.position
 
@@ -219,9 +220,11 @@ def test_bad_commands(plant: AerialPlant, q0: np.ndarray) -> None:
         AerialPlant(plant.arm, plant.omav, plant.servo, 0.44, dt=0.0)
 
 
-def test_compiled_step_equals_interpreted(plant: AerialPlant, q0: np.ndarray) -> None:
+def test_compiled_step_equals_interpreted(q0: np.ndarray) -> None:
+    """With every imperfection on (scatter and backlash live inside the step function)."""
+    plant = AerialPlant.from_yaml(noise=SensorNoise())
     interp = AerialPlant.from_yaml(noise=SensorNoise(), compiled=False)
-    assert not interp.compiled
+    assert not interp.compiled and plant.compiled
     cmd = plant.reset([0.0, 0.0, 1.0], rot_y(0.3), q0, omega=np.array([0.2, -0.1, 0.3]))
     interp.reset([0.0, 0.0, 1.0], rot_y(0.3), q0, omega=np.array([0.2, -0.1, 0.3]))
     c = AerialCommand(q0 + 0.2, cmd.rotor_speed * 1.01, cmd.tilt + 0.05)
