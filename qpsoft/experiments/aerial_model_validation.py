@@ -32,7 +32,7 @@ from ..robots.aerial_dynamics import ArmDynamics
 from ..robots.delta_masses import mass_budget
 from ..sim.aerial_plant import AerialPlant, pack_arm_state
 from ..sim.delta_truth import DeltaTruth
-from .aerial_sim import simulate
+from .aerial_sim import add_scheme_argument, simulate
 from .cli_args import ExperimentCommand, build_config, given, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, check_duration, ee_start_point, rms
 from .output import Plot, Report, Table
@@ -52,9 +52,11 @@ PAPER_MASSES = {"moving_kg": 0.28, "manipulator_kg": 0.72, "vehicle_kg": 4.1}
 
 @dataclass(frozen=True)
 class ValidationConfig(AerialProtocol):
-    """Settings of the Table I run: ``duration_s`` [s] (None: the control file's 27 s)."""
+    """Settings of the Table I run: ``duration_s`` [s] (None: the control file's 27 s); ``scheme`` the
+    control scheme flying the run (None: the control file's)."""
 
     duration_s: float | None = None
+    scheme: str | None = None
 
     QUICK: ClassVar[dict[str, Any]] = {"duration_s": 3.0}
 
@@ -64,9 +66,10 @@ class ValidationConfig(AerialProtocol):
 
 
 COMMAND = ExperimentCommand(
-    "aerial_model_validation", __doc__, lambda a: build_config(ValidationConfig, a, **given(a, duration_s="duration")),
+    "aerial_model_validation", __doc__, lambda a: build_config(ValidationConfig, a, **given(a, duration_s="duration", scheme="scheme")),
     lambda cfg, a: run_model_validation(cfg, **run_options(a)), lambda r: table1_report(r), "table1.md",
-    lambda p: p.add_argument("--duration", type=float, default=None, help="run length [s] (default 27)"), parallel=False)
+    lambda p: (p.add_argument("--duration", type=float, default=None, help="run length [s] (default 27)"),
+               add_scheme_argument(p)), parallel=False)
 
 
 def _to_delta_frame(plant: AerialPlant, w: np.ndarray) -> np.ndarray:
@@ -176,7 +179,7 @@ def run_model_validation(cfg: ValidationConfig, plant: AerialPlant | None = None
     st_ = m.scalar("experiments.validation.ft_torque_noise_Nm", lo=0.0)
     seed = cfg.base_seed()
     plant = plant or AerialPlant.from_yaml()
-    ctl = aerial_controller(cfg, "position")
+    ctl = aerial_controller(cfg, "position", **({"scheme": cfg.scheme} if cfg.scheme else {}))
     simp = ArmDynamics(ctl.delta, ctl.mount, ctl.arm.inertia, "simplified", compiled=True)
     comp = ArmDynamics(ctl.delta, ctl.mount, ctl.arm.inertia, "complete", compiled=True)
     truth = DeltaTruth.from_yaml()
@@ -205,7 +208,8 @@ def run_model_validation(cfg: ValidationConfig, plant: AerialPlant | None = None
     table, extra_rows = wrench_statistics(ex, ctl.params.rate_hz)
     return {"run": r, "wrenches": ex, "table": table, "extra_rows": extra_rows, "duration_s": T, "seed": seed,
             "unreachable_fraction": float(1.0 - r.reachable.mean()), "unstable": r.unstable,
-            "ee_rmse_mm": rms(r.ee_error * 1e3), "masses": mass_budget().as_dict(),
+            "ee_rmse_mm": rms(r.ee_error * 1e3), "masses": mass_budget().as_dict(), "scheme": ctl.params.scheme,
+            "imperfections": list(plant.imperfections.active()),
             "truth": {"moving_mass_kg": truth.moving_mass(), "samples": len(r.t),
                       "max_closure_residual_m": residual[0]}}
 
@@ -214,6 +218,8 @@ def markdown_table1(result: dict[str, Any]) -> str:
     """Our Table I beside the paper's, the further rows, and the masses beside the paper's."""
     tab, tr = result["table"], result["truth"]
     lines = ["# Model validation (seed 001, Sec. V-C.1, Table I)", "",
+             (f"Scheme: {result['scheme']}; vehicle imperfections on: "
+              f"{', '.join(result['imperfections']) or 'none'}; EE RMSE {result['ee_rmse_mm']:.2f} mm."), "",
              (f"Model error against the measured wrench in F_D, {result['duration_s']:g} s at 200 Hz; ours / paper. "
               "Measured: the independent truth (Pinocchio's closed delta chain, every link's own inertia, servo "
               f"rotors; {tr['moving_mass_kg']:.3f} kg moving) on the plant's true motion at each of the "
