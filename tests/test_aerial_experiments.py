@@ -67,7 +67,8 @@ def test_chirp_sweeps_and_is_smooth() -> None:
 
 # ----------------------------------------------------------------------------- smoke runs
 def test_disturbance_smoke(plant: AerialPlant, tmp_path) -> None:
-    cfg = aerial_disturbance.DisturbanceConfig(phases_s=(0.3, 1.2, 0.6, 1.2, 0.2), force_windows_s=((0.8, 2.2),))
+    cfg = aerial_disturbance.DisturbanceConfig(phases_s=(0.3, 1.2, 0.6, 1.2, 0.2), force_windows_s=((0.8, 2.2),),
+                                                 variants=(("fixed", None), ("position", None)))
     res = aerial_disturbance.run_disturbance(cfg, plant, progress=False)
     s = res["summary"]
     assert not s["fixed"]["unstable"] and not s["position"]["unstable"]

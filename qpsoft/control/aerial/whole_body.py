@@ -160,7 +160,7 @@ class WholeBodyQP:
         (q, q̇), the base PID's integral term ``a_integral`` [m/s²] (F_W), with the affine δ model
         (δ₀, D) returned beside it."""
         wp, mount = self.params, self.mount
-        J, p_D = self.delta.jacobian(q), self.delta.fk(q)
+        p_D, J = self.delta.fk_jacobian(q)
         r = mount.p_D + mount.R_D @ p_D  # EE point in F_B (Eq. 3)
         rdot = mount.R_D @ (J @ qd)
         p_E = p + R @ r
@@ -179,8 +179,8 @@ class WholeBodyQP:
         if tilt_sector is not None:
             limits.append(EmbeddedRows(*tilt_sector_rows(*tilt_sector)))
         if workspace:
-            limits.append(WorkspaceBox(self.delta.fk(self.q_cmd), self.delta.jacobian(self.q_cmd), self.qd_cmd,
-                                       self._ws_centre, wp.workspace_half_width, wp.horizon))
+            limits.append(WorkspaceBox(*self.delta.fk_jacobian(self.q_cmd), self.qd_cmd, self._ws_centre,
+                                       wp.workspace_half_width, wp.horizon))
         return build_qp(N_Z, [ee, base, posture, self._reg], limits), d0, D
 
     def _delta_model(self, R: np.ndarray, omega: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
