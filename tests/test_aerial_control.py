@@ -26,13 +26,16 @@ from qpsoft.lie import exp_so3, log_so3, rot_y
 from qpsoft.robots.aerial_dynamics import ArmDynamics
 from qpsoft.interface import AerialMeasurement
 from qpsoft.sim.aerial_plant import AerialPlant
+from qpsoft.sim.imperfections import Imperfections
 
 P0 = np.array([0.0, 0.0, 1.5])
 
 
 @pytest.fixture(scope="module")
 def plant() -> AerialPlant:
-    return AerialPlant.from_yaml()
+    """The ideal vehicle: these are the controller's own checks (the imperfect vehicle flies in
+    test_aerial_whole_body.py and the experiments)."""
+    return AerialPlant.from_yaml(imperfections=Imperfections.none())
 
 
 @pytest.fixture(scope="module")
@@ -244,7 +247,7 @@ def test_status_reports_saturation_and_projection(plant: AerialPlant) -> None:
 
 
 # ----------------------------------------------------------------------------- closed loop
-def test_hover_holds_position_on_the_default_plant(plant: AerialPlant) -> None:
+def test_hover_holds_position_on_the_ideal_plant(plant: AerialPlant) -> None:
     for mode in ("position", "velocity"):
         c = AerialController.from_yaml(arm_mode=mode)
         ref = _hover_ref(c, exp_so3([0.0, 0.3, 0.0]))
