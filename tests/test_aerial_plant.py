@@ -137,7 +137,7 @@ def test_tilt_servo_rate_limit(plant: AerialPlant, q0: np.ndarray) -> None:
 
 def test_measurement_and_imu(plant: AerialPlant, q0: np.ndarray) -> None:
     R0 = rot_y(0.5)
-    cmd = plant.reset([0.0, 0.0, 1.0], R0, q0)
+    plant.reset([0.0, 0.0, 1.0], R0, q0)
     m = plant.measure()  # noise-free plant: the truth
     np.testing.assert_allclose(m.p, plant.p)
     np.testing.assert_allclose(m.R, plant.R, atol=1e-12)

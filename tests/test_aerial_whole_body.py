@@ -144,3 +144,15 @@ def test_closed_loop_on_the_imperfect_vehicle_is_stable(scheme: str) -> None:
     w = r.window(*cube.route_window)
     assert np.sqrt(np.mean(r.ee_error[w] ** 2)) < 0.02
     assert r.base_error.max() < 0.05
+
+
+def test_warm_started_osqp_matches_daqp(ctl: AerialController) -> None:
+    """The persistent OSQP workspace, warm-started cycle to cycle, finds DAQP's solution."""
+    c = AerialController.from_yaml(scheme="whole_body", compensation="measured", allocation="qp:osqp")
+    assert c.whole_body.solver == "osqp"
+    for offset in ((0.01, 0.0, 0.0), (0.012, -0.003, 0.002)):
+        ref = _hover_ref(c, offset)
+        prob, z_daqp, _, _ = _solve(c, ref)
+        z_osqp = c.whole_body.solve(prob)
+        np.testing.assert_allclose(z_osqp, z_daqp, atol=1e-4)
+    assert c.whole_body._warm is not None and c.whole_body._warm.solves == 2
