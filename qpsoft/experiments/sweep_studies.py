@@ -98,24 +98,25 @@ def _paper_effect(ablated: str, metric: str) -> float:
     return float(PAPER_TABLE2[ablated][metric] - PAPER_TABLE2["full"][metric])
 
 
-#: The built-in studies. The plant keys are those of today's plant (``make_plant`` overrides).
+#: The built-in studies; plant keys are ``make_plant`` overrides of the default plant.
 STUDIES: dict[str, Study] = {
     "progress_mismatch": Study(
         name="progress_mismatch", title="Progress mismatch: PRA speed against the arm's reconfiguration rate",
         axes=(
             Axis("pra_valve_flow", "plant.pra_rate_limit", (2.0 * BAR, 6.0 * BAR, 20.0 * BAR), True, "bar/s",
                  1.0 / BAR, 20.0 * BAR),
-            Axis("arm_fill_rate", "plant.arm_rate_limit", (2.0 * BAR, 6.0 * BAR, 20.0 * BAR), True, "bar/s",
-                 1.0 / BAR, 20.0 * BAR),
+            Axis("arm_fill_conductance", "plant.sonic_conductance", (1e-9, 4e-9, 1.6e-8), True, "l/(s·bar)",
+                 1e8, 4e-9),
         ),
         # negligible: below the full framework's own Table II overshoot (8.06 mm)
         ablated="no_pbks", metric="overshoot_mm", paper_effect=_paper_effect("no_pbks", "overshoot_mm"),
         negligible=8.0, unit="mm"),
     "unmodelled_twist": Study(
-        name="unmodelled_twist", title="Unmodelled twist: payload torque against where the payload hangs",
+        name="unmodelled_twist", title="Unmodelled twist: bending-twist coupling, fabrication scatter and payload",
         axes=(
+            Axis("bend_twist", "plant.bend_twist_coupling", (0.0, 0.05, 0.15), False, "rad/rad²", 1.0, 0.05),
+            Axis("fabrication_scatter", "plant.stiffness_scatter", (0.0, 0.03, 0.1), False, "-", 1.0, 0.03),
             Axis("payload", "plant.payload_kg", (0.0, 0.25, 0.5), False, "kg", 1.0, 0.0),
-            Axis("payload_offset", "plant.payload_com", (0.03, 0.08, 0.15), False, "mm", 1e3, 0.03),
         ),
         # negligible: 3 of 30 targets, a failure count Table II's 30 targets cannot tell from none
         ablated="torsion_free", metric="failures", paper_effect=_paper_effect("torsion_free", "failures") / 30.0,
