@@ -22,6 +22,18 @@ global_ik:
     reason: "task weight of orientation residuals in the bounded QP/NLP: 1 rad counts as 0.1 m (arm scale)"}
   regularization: {value: 1.0e-6, source: assumed, reason: "step regularisation in the bounded QP"}
 
+paper:
+  # The paper algorithm's small-step iterations (Sec. IV-A.1, IV-B.1: alpha << 1 "until the residual
+  # threshold is met"). The thresholds are the ones above; only alpha and the iteration budget differ.
+  estimation:
+    step_size: {value: 0.1, source: assumed, reason: "the paper's alpha << 1 is unpublished; 0.1 reduces the residual by ~10 % per iteration"}
+    max_iters: {value: 400, source: assumed,
+      reason: "budget that converges: from q0 to the initial pose alpha = 0.1 needs 125 iterations to 1 um; 400 leaves 3x for bent targets, and a cycle that still ends above the threshold reports its residual"}
+  global_ik:
+    step_size: {value: 0.1, source: assumed, reason: "the paper's alpha << 1, the same as estimation"}
+    max_iters: {value: 400, source: assumed,
+      reason: "the same budget as estimation; global IK restarts from q_n every cycle and reports its final residual"}
+
 pbks:
   k_min: {value: 0.03, source: paper, reason: "Alg. 1 parameter"}
   eps_phi_deg: {value: 0.5, source: assumed, reason: "below this remaining phase distance PBKS treats the arm as synchronised"}

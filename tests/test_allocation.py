@@ -1,7 +1,7 @@
 """Allocators and the PID of the System S controller, against hand-built answers.
 
 ``ArmAllocator`` (Eq. 12, pseudoinverse and bounded-QP forms) against the least-squares step built
-here from J_a and the task Jacobian; ``allocate_pra`` (Eq. 14) against hand-computed pressures;
+here from J_a (torsion components of Δq produce no pressure); ``allocate_pra`` (Eq. 14) against hand-computed pressures;
 ``IncrementalPID`` (velocity form) against a hand computation and the position form it sums to.
 """
 
@@ -12,10 +12,11 @@ import pytest
 
 from qpsoft.control.allocation import ArmAllocator, IncrementalPID, allocate_pra
 from qpsoft.control.iterative import JacobianSource
-from qpsoft.robots.hpn import HPNArm, PRAParams
+from qpsoft.robots.hpn import TORSION_IDX, HPNArm, PRAParams
 
 PERIOD = 0.1  # [s]
 W = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1])  # the allocator's default rotation weight 0.1 m/rad
+TORSION_ARM = np.asarray(TORSION_IDX) - 1  # torsion coordinates among the 20 arm coordinates
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +48,7 @@ def test_pinv_step_is_the_least_squares_inverse_of_j_a(arm: HPNArm, state: dict)
     dP_true = np.random.default_rng(0).uniform(-0.5, 0.5, 12) * max_step(arm)
     dq = arm.J_a @ dP_true
     v = state["J_arm"] @ dq
-    res = alloc.allocate(state["P"], dq, state["J_arm"], v)
+    res = alloc.allocate(state["P"], dq, state["J_arm"])
     dP_ls = np.linalg.lstsq(arm.J_a, dq, rcond=None)[0]  # J_a has full column rank: dP_ls = dP_true
     np.testing.assert_allclose(res.P, state["P"] + dP_ls, atol=1e-6)
     np.testing.assert_allclose(res.P, state["P"] + dP_true, atol=1e-6)
@@ -62,7 +63,7 @@ def test_pinv_step_is_scaled_to_the_rate_limit(arm: HPNArm, state: dict) -> None
     dP_true *= max_step(arm)
     dq = arm.J_a @ dP_true
     v = state["J_arm"] @ dq
-    res = alloc.allocate(state["P"], dq, state["J_arm"], v)
+    res = alloc.allocate(state["P"], dq, state["J_arm"])
     np.testing.assert_allclose(res.P, state["P"] + dP_true / 3.0, atol=1e-6)  # direction kept, cut to 1/3
     assert np.max(np.abs(res.P - state["P"])) <= max_step(arm) + 1e-6
     assert res.scale == pytest.approx(1.0 / 3.0, rel=1e-6)
@@ -78,7 +79,7 @@ def test_pinv_step_out_of_the_polytope_is_clipped_to_the_chamber_range(arm: HPNA
     dP_true[2] = 0.9 * max_step(arm)  # inside the rate limit, 0.07 bar past p_max
     dq = arm.J_a @ dP_true
     v = state["J_arm"] @ dq
-    res = alloc.allocate(P, dq, state["J_arm"], v)
+    res = alloc.allocate(P, dq, state["J_arm"])
     p = arm.inputs_to_pressures(res.P, strict=False)
     assert np.all(p >= arm.params.p_min - 1.0) and np.all(p <= arm.params.p_max + 1.0)
     G, h = arm.input_polytope()
@@ -93,43 +94,38 @@ def test_pinv_step_out_of_the_polytope_is_clipped_to_the_chamber_range(arm: HPNA
 
 
 # ----------------------------------------------------------------------------- QP form
-def test_qp_step_inside_every_limit_is_the_minimum_norm_least_squares_step(arm: HPNArm, state: dict) -> None:
+def test_qp_step_inside_every_limit_is_eq_12(arm: HPNArm, state: dict) -> None:
+    """Inside every limit the bounded form is the least-squares fit of J_a ΔP to Δq (Eq. 12)."""
     alloc = ArmAllocator(arm, PERIOD, "qp:daqp")
     M = state["M"]
     dP_target = np.random.default_rng(1).uniform(-0.2, 0.2, 12) * max_step(arm)
-    v = M @ dP_target  # a reachable task step
-    res = alloc.allocate(state["P"], np.zeros(20), state["J_arm"], v)
-    # the 6 × 12 task leaves directions free: the regularisation ε ‖x‖² on the scaled step
-    # x = ΔP / (rate·dt), ε = 1e-6 × the mean curvature of the task, picks one; built by hand:
-    S = max_step(arm)
-    A = (W[:, None] * M) * S
-    H = A.T @ A
-    eps = alloc.reg * np.mean(np.diag(H))
-    dP_hand = S * np.linalg.solve(H + eps * np.eye(12), A.T @ (W * v))
-    assert np.max(np.abs(dP_hand)) < 0.5 * S  # so no limit is active
+    dq = arm.J_a @ dP_target
+    dq[TORSION_ARM] = np.random.default_rng(3).uniform(-0.05, 0.05, TORSION_ARM.size)  # no pressure
+    res = alloc.allocate(state["P"], dq, state["J_arm"])
     dP = res.P - state["P"]
-    np.testing.assert_allclose(dP, dP_hand, atol=1e-6 * S)
+    np.testing.assert_allclose(dP, np.linalg.pinv(arm.J_a) @ dq, atol=1e-4 * max_step(arm))
+    np.testing.assert_allclose(dP, dP_target, atol=1e-4 * max_step(arm))
     assert res.scale == pytest.approx(1.0, abs=1e-3)
-    assert res.scale == pytest.approx(fraction(M, dP, v), rel=1e-9)
+    assert res.scale == pytest.approx(fraction(M, dP, M @ dP_target), rel=1e-9)
     assert not res.clipped and not res.fallback and res.method == "qp:daqp"
 
 
 def test_qp_step_respects_the_rate_limit_and_reports_the_achieved_fraction(arm: HPNArm, state: dict) -> None:
     alloc = ArmAllocator(arm, PERIOD, "qp:daqp")
     M = state["M"]
-    v = M @ (np.random.default_rng(2).uniform(-4.0, 4.0, 12) * max_step(arm))  # far beyond one cycle
-    res = alloc.allocate(state["P"], np.zeros(20), state["J_arm"], v)
+    dP_far = np.random.default_rng(2).uniform(-4.0, 4.0, 12) * max_step(arm)  # far beyond one cycle
+    dq = arm.J_a @ dP_far
+    res = alloc.allocate(state["P"], dq, state["J_arm"])
     dP = res.P - state["P"]
     assert np.max(np.abs(dP)) <= max_step(arm) * (1 + 1e-6)
     assert np.isclose(np.max(np.abs(dP)), max_step(arm), rtol=1e-4)  # the limit is active
     assert res.clipped
     assert 0.0 < res.scale < 1.0
-    assert res.scale == pytest.approx(fraction(M, dP, v), rel=1e-9)
-    # and it is the best step the rate limit allows: the unconstrained answer scaled into the box
-    # does no better on the task
-    dP_ls = np.linalg.pinv(W[:, None] * M) @ (W * v)
-    boxed = dP_ls * max_step(arm) / np.max(np.abs(dP_ls))
-    assert np.linalg.norm(W * (M @ dP - v)) <= np.linalg.norm(W * (M @ boxed - v)) + 1e-9
+    assert res.scale == pytest.approx(fraction(M, dP, M @ dP_far), rel=1e-9)
+    # the best configuration fit the rate limit allows: the pseudoinverse step scaled into the box
+    # fits no better
+    boxed = dP_far * max_step(arm) / np.max(np.abs(dP_far))
+    assert np.linalg.norm(arm.J_a @ dP - dq) <= np.linalg.norm(arm.J_a @ boxed - dq) + 1e-12
 
 
 def test_qp_step_respects_the_pressure_polytope(arm: HPNArm, state: dict) -> None:
@@ -137,8 +133,7 @@ def test_qp_step_respects_the_pressure_polytope(arm: HPNArm, state: dict) -> Non
     M = state["M"]
     P = np.tile([0.0, 0.0, arm.params.p_max - 0.1e5], 4)  # unbent, every chamber 0.1 bar below p_max
     dP_want = np.tile([0.0, 0.0, 0.9 * max_step(arm)], 4)  # extend every segment: past p_max
-    v = M @ dP_want
-    res = alloc.allocate(P, np.zeros(20), state["J_arm"], v)
+    res = alloc.allocate(P, arm.J_a @ dP_want, state["J_arm"])
     G, h = arm.input_polytope()
     assert np.all(G @ res.P <= h + 1e-3)
     assert np.any(G @ (P + dP_want) > h)  # the requested step would not have
@@ -146,7 +141,7 @@ def test_qp_step_respects_the_pressure_polytope(arm: HPNArm, state: dict) -> Non
     assert np.all(p <= arm.params.p_max + 1.0)
     assert np.max(G @ res.P - h) > -1.0  # a polytope row is active at the answer
     assert res.clipped and res.scale < 0.9  # extension needs common pressure: at most 0.1 of 0.27 bar
-    assert res.scale == pytest.approx(fraction(M, res.P - P, v), rel=1e-9)
+    assert res.scale == pytest.approx(fraction(M, res.P - P, M @ dP_want), rel=1e-9)
 
 
 # ----------------------------------------------------------------------------- PRA, Eq. (14)

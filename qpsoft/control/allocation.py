@@ -24,10 +24,11 @@ class AllocationResult:
 
     Attributes:
         P: new equivalent inputs (12,) [Pa].
-        scale: the fraction of the requested task step v achieved, ‖W J_c,arm J_a ΔP‖ / ‖W v‖ capped
-            at 1 (the same measure in the pseudoinverse and QP forms).
+        scale: the fraction of the actuated task step achieved, ‖W J_c,arm J_a ΔP‖ / ‖W J_c,arm Δq_act‖
+            capped at 1, Δq_act the configuration step with its torsion components zeroed (they
+            produce no pressure, Eq. 12); the same measure in the pseudoinverse and QP forms.
         clipped: the step was cut (rate limit, pressure polytope, valve clipping) or, in the
-            pseudoinverse form, lands more than ``STEP_MISS_TOL`` off v.
+            pseudoinverse form, lands more than ``STEP_MISS_TOL`` off the actuated task step.
         method: ``"pinv"`` or ``"qp:<solver>"``.
         fallback: the QP failed and the scaled pseudoinverse step was used.
     """
@@ -40,21 +41,24 @@ class AllocationResult:
 
 
 class ArmAllocator:
-    """ΔP = J_a⁺ Δq (Eq. 12), kept inside the chamber-pressure polytope and the rate limit.
+    """ΔP = J_a⁺ Δq (Eq. 12), kept inside the chamber-pressure polytope (and the rate limit).
 
-    ``method="pinv"``: the paper's pseudoinverse step (rate-limited); chamber pressures outside
-    their range are clipped, as valves do, and the inputs actually applied are read back.
-    ``method="qp:<solver>"``: the task-space bounded form (SoftRobots.Inverse style),
-    min ‖W (J_c,arm J_a ΔP − v)‖² + ε ‖ΔP‖² s.t. G (P + ΔP) ≤ h and |ΔP| ≤ rate·dt, so that when some
-    inputs saturate the others take over their share of the task step v.
+    ``method="pinv"``: the paper's pseudoinverse step; chamber pressures outside their range are
+    clipped, as valves do, and the inputs actually applied are read back. With ``rate_limit`` the
+    step is first scaled to the valves' per-cycle slew.
+    ``method="qp:<solver>"``: the bounded form of the same fit, min ‖J_a ΔP − Δq‖² + ε ‖ΔP‖²
+    s.t. G (P + ΔP) ≤ h and |ΔP| ≤ rate·dt. J_a's torsion rows are zero, so the torsion
+    components of the torsion-aware Δq = J_c⁺ v produce no pressure (the roll residual stays with
+    the torsion coordinates and the PRA, Sec. IV-B.2); inside every limit it is Eq. (12).
     """
 
     def __init__(self, arm: HPNArm, period: float, method: str = "pinv", regularization: float = 1e-6,
-                 rotation_weight: float = 0.1) -> None:
+                 rotation_weight: float = 0.1, rate_limit: bool = True) -> None:
         self.arm = arm
         parsed = parse_method(method, ("pinv", "qp"))
         self.method = str(parsed)
         self.solver = parsed.solver
+        self.rate_limit = rate_limit
         self.J_a_pinv = np.linalg.pinv(arm.J_a)
         self.G, self.h = arm.input_polytope()
         self.h = self.h - 1e-6  # a hair inside, so rounding never leaves the polytope
@@ -62,37 +66,43 @@ class ArmAllocator:
         self.max_step = arm.params.p_rate_max * period
         self.reg = regularization
         self.rotation_weight = rotation_weight
+        self.actuated = arm.torsion_mask[1:].copy()  # arm coordinates pressure can move
         # columns scaled to O(1): the QP's variable is ΔP / (rate·dt), Pa are large numbers
         self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
 
-    def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray, v: np.ndarray) -> AllocationResult:
+    def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
         """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
-        Eq. (11), the arm Jacobian J_c,arm (6, 20) and the task step v (6,) [m, rad]."""
+        Eq. (11) and the arm Jacobian J_c,arm (6, 20) it was computed with."""
         fallback = False
+        task = self._actuated_task(J_arm, dq_arm)
         if self.solver:
-            res = self._qp(P, J_arm, v)
+            res = self._qp(P, dq_arm, task)
             if res is not None:
                 return res
             fallback = True
-        return self._pinv(P, dq_arm, J_arm, v, fallback)
+        return self._pinv(P, dq_arm, task, fallback)
 
-    def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray, v: np.ndarray,
-              fallback: bool) -> AllocationResult:
+    def _actuated_task(self, J_arm: np.ndarray, dq_arm: np.ndarray) -> LeastSquaresTask:
+        """The task step the actuated part of Δq makes, J_c,arm Δq_act, as a task in the scaled ΔP."""
+        S = self.column_scale
+        return pose_task(J_arm, J_arm @ (dq_arm * self.actuated), self.rotation_weight,
+                         input_map=self.arm.J_a * S)
+
+    def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask, fallback: bool) -> AllocationResult:
         dP = self.J_a_pinv @ dq_arm  # Eq. (12)
         big = float(np.max(np.abs(dP)))
-        rate_scale = min(1.0, self.max_step / big) if big > 0 else 1.0
+        rate_scale = min(1.0, self.max_step / big) if (big > 0 and self.rate_limit) else 1.0
         wanted = P + dP * rate_scale
         applied = self.arm.pressures_to_inputs(self.arm.inputs_to_pressures(wanted, strict=False))
         cut = rate_scale < 1.0 or bool(np.max(np.abs(applied - wanted)) > 1.0)
-        task = pose_task(J_arm, v, self.rotation_weight, input_map=self.arm.J_a)
-        step = applied - P
-        return AllocationResult(applied, task.achieved_fraction(step), cut or task.miss(step) > STEP_MISS_TOL,
+        x = (applied - P) / self.column_scale
+        return AllocationResult(applied, task.achieved_fraction(x), cut or task.miss(x) > STEP_MISS_TOL,
                                 "pinv", fallback)
 
-    def _qp(self, P: np.ndarray, J_arm: np.ndarray, v: np.ndarray) -> AllocationResult | None:
+    def _qp(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
         S = self.column_scale
-        task = pose_task(J_arm, v, self.rotation_weight, input_map=self.arm.J_a * S)
-        qp = build_qp(S.size, [task, self._regularization(task)],
+        fit = LeastSquaresTask(self.arm.J_a * S, dq_arm)  # Eq. (12) as a fit: ½ ‖J_a ΔP − Δq‖²
+        qp = build_qp(S.size, [fit, self._regularization(fit)],
                       [PressurePolytope(self.G, self.h, P, S), RateLimit(self.max_step, S)])
         try:
             x = solve_qp(qp, self.solver).x
@@ -104,9 +114,10 @@ class ArmAllocator:
         return AllocationResult(P + x * S, task.achieved_fraction(x), active_box or active_poly, self.method)
 
     def _regularization(self, task: LeastSquaresTask) -> Regularization:
-        """ε relative to the task's mean curvature, so it means the same whatever the input scale."""
+        """ε relative to the task's weakest curvature (J_a has full column rank; ε only keeps the QP
+        strictly convex), so even the least sensitive input is fitted to about ``reg``."""
         H, _ = task.objective(self.column_scale.size)
-        return Regularization(self.reg * max(float(np.mean(np.diag(H))), 1e-12))
+        return Regularization(self.reg * max(float(np.min(np.diag(H))), 1e-12))
 
 
 @dataclass

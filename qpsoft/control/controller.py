@@ -58,12 +58,12 @@ def _settings(base: IterativeSettings, step_size: float | None) -> IterativeSett
 def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     """The stages ``preset`` names, on the controller model ``arm`` with the settings ``params``."""
     jac = JacobianSource(arm, preset.jacobian)
-    est = preset.estimation
-    estimator = StateEstimator(arm, jac, _settings(params.estimation, est.step_size), est.warm_start)
-    ik = preset.global_ik
+    est, ik = preset.estimation, preset.global_ik
+    est_base, ik_base = params.iteration_settings(preset.algorithm)
+    estimator = StateEstimator(arm, jac, _settings(est_base, est.step_size), est.warm_start)
     global_ik = None if ik is None else GlobalIK(
-        arm, jac, _settings(params.ik, ik.step_size), ik.method, ik.limits, ik.warm_start,
-        params.rotation_weight, params.ik_regularization)
+        arm, jac, _settings(ik_base, ik.step_size), ik.method, ik.limits, ik.warm_start,
+        params.rotation_weight, params.ik_regularization, ik.plan)
     s = preset.sync
     sync: Synchronizer
     if s.variant == "pbks":
@@ -78,8 +78,8 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
         PRAHandoff(p.pra_handoff) if a.handoff else None,
         SlipRelease(p.pra_slip_threshold, p.pra_slip_lookahead) if a.slip_release else None,
         FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None)
-    return Stages(jac, estimator, global_ik, sync, ArmTaskStep(arm, params, jac, preset.arm.allocation,
-                                                               preset.arm.limit_step), pra)
+    arm_step = ArmTaskStep(arm, params, jac, preset.arm.allocation, preset.arm.limit_step, preset.arm.rate_limit)
+    return Stages(jac, estimator, global_ik, sync, arm_step, pra)
 
 
 class SoftArmController:
@@ -261,6 +261,8 @@ class SoftArmController:
         st, timings = self.stages, status.timings
         tic = time.perf_counter()
         cyc = st.estimator.cycle(frame.T_world_ee, frame.theta_rot, self.T_goal, self._goal_fresh, status)
+        status.estimation_residual_mm, status.estimation_residual_deg = lie.error_norms(
+            lie.pose_error_unchecked(self.arm.fk_arm(cyc.q_est), cyc.T_n_arm))
         tic = _lap(timings, "estimation", tic)
         goal = None
         if st.global_ik is not None:

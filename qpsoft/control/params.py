@@ -9,7 +9,7 @@ the file and the key).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -114,6 +114,8 @@ class ControlParams:
     pra_handoff: float  # [rad] PRA goal increments below this are handed to the arm (0: off)
     pra_slip_threshold: float  # [rad] per-cycle motion that counts as breaking free (0: off)
     pra_slip_lookahead: float  # [cycles] release only if the reference is this few cycles away
+    paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
+    paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -124,6 +126,15 @@ class ControlParams:
         for name, section in (("estimation", IterativeSettings), ("ik", IterativeSettings), ("pbks", PBKSSettings)):
             if not isinstance(getattr(self, name), section):
                 raise InputError(f"parameter '{name}' must be a {section.__name__}")
+        for name in ("paper_estimation", "paper_ik"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), IterativeSettings):
+                raise InputError(f"parameter '{name}' must be an IterativeSettings or None")
+
+    def iteration_settings(self, algorithm: str) -> tuple[IterativeSettings, IterativeSettings]:
+        """(estimation, global IK) settings of ``algorithm`` (``"paper"``: the small-step ones)."""
+        if algorithm == "paper":
+            return self.paper_estimation or self.estimation, self.paper_ik or self.ik
+        return self.estimation, self.ik
 
 
 def _iterative(r: ModelReader, key: str) -> IterativeSettings:
@@ -135,6 +146,13 @@ def _iterative(r: ModelReader, key: str) -> IterativeSettings:
         max_iters=int(r.si(f"{key}.max_iters", b["max_iters"])),
         damping=r.si(f"{key}.damping", b["damping"]),
     )
+
+
+def _paper_iterative(r: ModelReader, key: str, base: IterativeSettings) -> IterativeSettings:
+    """The paper algorithm's α and budget under ``paper.<key>``, the thresholds of ``base``."""
+    b = ITERATIVE_BOUNDS
+    return replace(base, step_size=r.si(f"paper.{key}.step_size", b["step_size"]),
+                   max_iters=int(r.si(f"paper.{key}.max_iters", b["max_iters"])))
 
 
 def _pbks(r: ModelReader) -> PBKSSettings:
@@ -158,10 +176,11 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
     path = Path(path) if path is not None else model_path("hpn_control.yaml")
     r = ModelReader(path)
     b = CONTROL_BOUNDS
+    estimation, ik = _iterative(r, "estimation"), _iterative(r, "global_ik")
     return ControlParams(
         period=r.si("period_s", b["period"]),
-        estimation=_iterative(r, "estimation"),
-        ik=_iterative(r, "global_ik"),
+        estimation=estimation,
+        ik=ik,
         rotation_weight=r.si("global_ik.rotation_weight_m_per_rad", b["rotation_weight"]),
         ik_regularization=r.si("global_ik.regularization", b["ik_regularization"]),
         pbks=_pbks(r),
@@ -178,5 +197,7 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_handoff=r.si("pra.handoff_deg", b["pra_handoff"], np.radians),
         pra_slip_threshold=r.si("pra.slip_release_threshold_deg", b["pra_slip_threshold"], np.radians),
         pra_slip_lookahead=r.si("pra.slip_release_lookahead_cycles", b["pra_slip_lookahead"]),
+        paper_estimation=_paper_iterative(r, "estimation", estimation),
+        paper_ik=_paper_iterative(r, "global_ik", ik),
         source=str(path),
     )

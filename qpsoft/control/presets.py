@@ -66,7 +66,8 @@ class EstimationSpec:
 
     @classmethod
     def paper(cls) -> "EstimationSpec":
-        """IV-B.1 as published: every cycle from the vertical q0, α from the settings."""
+        """IV-B.1 as published: every cycle from the vertical q0, with the small step α and the
+        iteration budget of the settings' ``paper`` section."""
         return cls(warm_start=False)
 
 
@@ -75,6 +76,10 @@ class GlobalIKSpec:
     """Global IK (IV-A.1, Eq. 9), reinitialised from q_n every cycle.
 
     Attributes:
+        plan: once per new goal, a constraint-aware multi-start goal configuration
+            (:func:`~qpsoft.control.planning.plan_target`) seeds the per-cycle IK (its actuated
+            coordinates; torsion from q_n), and an unreachable goal is replaced by the nearest
+            reachable pose (beyond the paper, whose IK starts from q_n).
         method: ``"pinv"`` (paper), ``"qp:<solver>"`` or ``"nlp:<solver>"``.
         limits: bounded-form limits, ``"actuation"`` (pressure headroom from the applied pressures,
             with the model limits as second opinion) or ``"model"`` (the model's absolute limits).
@@ -86,6 +91,7 @@ class GlobalIKSpec:
     limits: str = "actuation"
     warm_start: bool = False
     step_size: float | None = None
+    plan: bool = True
 
     def __post_init__(self) -> None:
         check_method(self.method, ("pinv", "qp", "nlp"), "global IK")
@@ -94,8 +100,9 @@ class GlobalIKSpec:
 
     @classmethod
     def paper(cls) -> "GlobalIKSpec":
-        """IV-A.1 as published: small-step pseudoinverse from q_n, α from the settings."""
-        return cls(method="pinv")
+        """IV-A.1 as published: small-step pseudoinverse from q_n every cycle (α and budget of the
+        settings' ``paper`` section), no goal planning."""
+        return cls(method="pinv", warm_start=False, plan=False)
 
 
 @dataclass(frozen=True)
@@ -135,20 +142,24 @@ class ArmSpec:
     """Arm task step (Eq. 11) and pressure allocation (Eq. 12).
 
     Attributes:
-        allocation: ``"pinv"`` (Eq. 12 as published) or ``"qp:<solver>"`` (bounded, task space).
+        allocation: ``"pinv"`` (Eq. 12 as published) or ``"qp:<solver>"`` (bounded: J_a ΔP fitted to
+            the torsion-aware configuration step Δq under the pressure polytope and rate bounds).
         limit_step: cap the task step per cycle (``arm.max_step_*`` of the settings), beyond the paper.
+        rate_limit: scale a pseudoinverse ΔP to the valves' per-cycle slew (False: the paper's, the
+            valves clip the pressures and slew as they can).
     """
 
     allocation: str = "qp:daqp"
     limit_step: bool = True
+    rate_limit: bool = True
 
     def __post_init__(self) -> None:
         check_method(self.allocation, ("pinv", "qp"), "allocation")
 
     @classmethod
     def paper(cls) -> "ArmSpec":
-        """Eq. (11)–(12) as published: pseudoinverse allocation, no task step cap."""
-        return cls(allocation="pinv", limit_step=False)
+        """Eq. (11)–(12) as published: pseudoinverse allocation, no task step cap, no rate scaling."""
+        return cls(allocation="pinv", limit_step=False, rate_limit=False)
 
 
 @dataclass(frozen=True)
@@ -213,7 +224,9 @@ class Preset:
 
     def as_paper(self) -> "Preset":
         """The same structure (model variant, which synchronizer, global IK or not) with every stage
-        in its ``paper`` form: Sec. IV of seed 000 as published."""
+        in its ``paper`` form: Sec. IV of seed 000 as published (finite-difference Jacobians, small
+        steps from q0 / q_n, Alg. 1 with principal-value phases, Eq. 11–12 two-step pseudoinverse
+        allocation, Eq. 13–14 PID without stiction aids)."""
         return replace(self, jacobian="fd", estimation=EstimationSpec.paper(),
                        global_ik=None if self.global_ik is None else GlobalIKSpec.paper(),
                        sync=SyncSpec.paper(self.sync.variant), arm=ArmSpec.paper(),
@@ -251,8 +264,9 @@ class SolverConfig:
     """How each optimisation step is computed, applied onto a preset's stages by :meth:`configure`.
 
     The default is the bounded QP form of each step (configuration and pressure limits hold at every
-    iterate); :meth:`paper_faithful` is the paper's solvers (the stiction aids stay as the preset has
-    them: ``get_preset(name, algorithm="paper")`` is the whole paper algorithm).
+    iterate); :meth:`paper_faithful` swaps in the paper's solvers only (the stiction aids, goal
+    planning and the model file's iteration budget stay): the paper's algorithm is
+    ``get_preset(name, algorithm="paper")`` (``--algorithm paper``).
 
     Attributes:
         ik: global IK method, ``"pinv"`` (paper), ``"qp:<solver>"`` or ``"nlp:<solver>"``.
@@ -288,6 +302,8 @@ class SolverConfig:
         exact_nlp = self.pbks_mode == "exact" and ik.method.startswith("nlp:")
         sync = replace(preset.sync, mode=self.pbks_mode, unwrap_phase=self.unwrap_phase,
                        exact_solver=ik.method if exact_nlp else "")
+        if preset.global_ik is not None:
+            ik = replace(ik, plan=preset.global_ik.plan)
         return replace(preset, jacobian=self.jacobian, estimation=EstimationSpec(self.estimation_warm_start,
                                                                                  self.step_size),
                        global_ik=ik if preset.global_ik is not None else None, sync=sync,

@@ -162,6 +162,8 @@ class Trace:
     ik_status: list[str] = field(default_factory=list)
     cycle_time_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     deadline_overrun: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # step > period
+    est_residual: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) estimation [mm, deg]
+    ik_residual: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) global IK [mm, deg]
 
     @property
     def overruns(self) -> int:
@@ -174,7 +176,8 @@ class Trace:
         with open(path, "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
             w.writerow(["t_s", "err_pos_mm", "err_rot_deg", "meas_err_pos_mm", "meas_err_rot_deg",
-                        "theta_rot_deg", "theta_d_deg", "cycle_time_ms", "deadline_overrun", "ik_status", "flags"]
+                        "theta_rot_deg", "theta_d_deg", "cycle_time_ms", "deadline_overrun", "ik_status", "flags",
+                        "est_residual_mm", "est_residual_deg", "ik_residual_mm", "ik_residual_deg"]
                        + [f"p_arm{i}_bar" for i in range(16)] + ["p_r_MPa", "p_l_MPa"])
             for k in range(self.t.size):
                 w.writerow([f"{self.t[k]:.3f}", f"{self.err_pos_mm[k]:.5f}", f"{self.err_rot_deg[k]:.5f}",
@@ -182,6 +185,7 @@ class Trace:
                             f"{np.degrees(self.theta_rot[k]):.4f}", f"{np.degrees(self.theta_d[k]):.4f}",
                             f"{self.cycle_time_s[k] * 1e3:.4f}", int(self.deadline_overrun[k]), self.ik_status[k],
                             self.flags[k]]
+                           + [f"{x:.6f}" for x in (*self.est_residual[k], *self.ik_residual[k])]
                            + [f"{p / 1e5:.5f}" for p in self.arm_pressures[k]]
                            + [f"{p / 1e6:.5f}" for p in self.pra_pressures[k]])
 
@@ -207,7 +211,7 @@ def run_closed_loop(controller: SoftArmController, plant: Any, T_goal: np.ndarra
         raise InputError(f"duration_s {duration_s} s at period {period} s is {n_cycles} cycles, over {MAX_CYCLES}")
     controller.set_goal(T_goal)
     cols: dict[str, list[Any]] = {k: [] for k in ("t", "ep", "er", "mp", "mr", "th", "thd", "pa", "pp", "fl", "ik", "ct",
-                                                  "ov")}
+                                                  "ov", "res", "ikr")}
 
     def record(c: Cycle) -> None:
         m, cmd = c.measurement, c.command
@@ -220,7 +224,9 @@ def run_closed_loop(controller: SoftArmController, plant: Any, T_goal: np.ndarra
         for key, val in (("t", tr.t), ("ep", ep), ("er", er), ("mp", mp), ("mr", mr), ("th", tr.theta_rot),
                          ("thd", controller.last.get("theta_d", np.nan)), ("pa", cmd.arm_pressures),
                          ("pp", cmd.pra_pressures), ("fl", cmd.status.flags()), ("ik", cmd.status.ik_status),
-                         ("ct", c.compute_s), ("ov", cmd.status.deadline_overrun)):
+                         ("ct", c.compute_s), ("ov", cmd.status.deadline_overrun),
+                         ("res", (cmd.status.estimation_residual_mm, cmd.status.estimation_residual_deg)),
+                         ("ikr", (cmd.status.ik_residual_mm, cmd.status.ik_residual_deg))):
             cols[key].append(val)
         if on_cycle is not None:
             on_cycle(c.k, ep)
@@ -229,4 +235,5 @@ def run_closed_loop(controller: SoftArmController, plant: Any, T_goal: np.ndarra
     return Trace(np.array(cols["t"]), np.array(cols["ep"]), np.array(cols["er"]), np.array(cols["mp"]),
                  np.array(cols["mr"]), np.array(cols["th"]), np.array(cols["thd"]), np.array(cols["pa"]),
                  np.array(cols["pp"]), cols["fl"], cols["ik"], np.array(cols["ct"]),
-                 np.array(cols["ov"], dtype=bool))
+                 np.array(cols["ov"], dtype=bool), np.array(cols["res"]).reshape(-1, 2),
+                 np.array(cols["ikr"]).reshape(-1, 2))

@@ -28,17 +28,19 @@ class ArmTaskStep:
         jac: FK + Jacobian source shared by the stages.
         allocation: ``"pinv"`` (Eq. 12 as published) or ``"qp:<solver>"`` (bounded, task space).
         limit_step: cap the task step per cycle (``params.arm_max_step_*``), beyond the paper.
+        rate_limit: scale a pseudoinverse ΔP to the valves' per-cycle slew (False: the paper's).
     """
 
     def __init__(self, arm: HPNArm, params: ControlParams, jac: JacobianSource, allocation: str,
-                 limit_step: bool) -> None:
+                 limit_step: bool, rate_limit: bool = True) -> None:
         if parse_method(allocation)[0] == "nlp":  # also checks that the solver is installed
             raise InputError(f"allocation must be 'pinv' or 'qp:<solver>', got '{allocation}'")
         self.arm, self.jac = arm, jac
         self.params = params
         self.damping = params.estimation.damping
         self.limit_step = limit_step
-        self.allocator = ArmAllocator(arm, params.period, allocation, rotation_weight=params.rotation_weight)
+        self.allocator = ArmAllocator(arm, params.period, allocation, rotation_weight=params.rotation_weight,
+                                      rate_limit=rate_limit)
         self.pid = IncrementalPID(params.arm_kp, params.arm_ki, params.arm_kd)
         self.P = np.zeros(12)  # equivalent inputs applied [Pa]
         self.saturated = False  # the last allocation had to cut its step
@@ -63,13 +65,12 @@ class ArmTaskStep:
         if ref.through_rotor:
             dq = damped_pinv_step(J, v, self.damping)  # through J_c incl. the θ_rot column
             dq_arm, J_arm = dq[1:], J[:, 1:]
-            v_arm = v - J[:, 0] * dq[0]  # the arm's share of the task step
             d_rot = float(dq[0])
         else:
             J_arm = J[:, 1:]
             dq_arm = damped_pinv_step(J_arm, v, self.damping)  # Eq. (11)
-            v_arm, d_rot = v, 0.0
-        alloc = self.allocator.allocate(self.P, dq_arm, J_arm, v_arm)  # Eq. (12)
+            d_rot = 0.0
+        alloc = self.allocator.allocate(self.P, dq_arm, J_arm)  # Eq. (12)
         self.P = alloc.P
         status.arm_clipped, status.arm_scale = alloc.clipped, alloc.scale
         self.saturated = alloc.clipped

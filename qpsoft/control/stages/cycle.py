@@ -24,9 +24,14 @@ class StepStatus:
     safe_state: bool = False  # the gate is in its safe state (pressures held until it recovers)
     estimation_iters: int = 0
     estimation_converged: bool = True
+    estimation_residual_mm: float = 0.0  # final estimation residual ‖ξ_pos‖ [mm]
+    estimation_residual_deg: float = 0.0  # and ‖ξ_rot‖ [deg]
     ik_status: str = ""
     ik_iters: int = 0
     ik_converged: bool = True
+    ik_residual_mm: float = 0.0  # final global IK residual [mm] (toward the nearest pose if unreachable)
+    ik_residual_deg: float = 0.0  # [deg]
+    goal_unreachable: bool = False  # goal planning found no reachable configuration: nearest pose used
     ik_binding: list[str] = field(default_factory=list)
     pbks_status: str = ""
     k_arm: float = 1.0
@@ -44,8 +49,9 @@ class StepStatus:
     @property
     def nominal(self) -> bool:
         """True when nothing was lost, rejected, clipped, limited or fell back."""
-        return not (self.measurement_lost or self.measurement_rejected or self.safe_state or self.arm_clipped or self.pra_clipped or self.theta_d_clipped
-                    or self.fallbacks or not self.ik_converged or not self.estimation_converged)
+        return not (self.measurement_lost or self.measurement_rejected or self.safe_state or self.arm_clipped
+                    or self.pra_clipped or self.theta_d_clipped or self.goal_unreachable or self.fallbacks
+                    or not self.ik_converged or not self.estimation_converged)
 
     def flags(self) -> str:
         """The cycle's flags, ``;``-separated (empty when nominal).
@@ -53,7 +59,8 @@ class StepStatus:
         A deadline overrun is not among them: it depends on the machine, the flags only on the data
         (see :attr:`deadline_overrun`)."""
         out = []
-        for name in ("measurement_lost", "arm_clipped", "pra_clipped", "theta_d_clipped", "task_step_limited"):
+        for name in ("measurement_lost", "arm_clipped", "pra_clipped", "theta_d_clipped", "task_step_limited",
+                     "goal_unreachable"):
             if getattr(self, name):
                 out.append(name)
         if self.measurement_rejected:

@@ -1,6 +1,10 @@
 """Global IK in the actuated subspace (Sec. IV-A.1, Eq. 9): the goal configuration q_g.
 
-Reinitialised every cycle from q_n (the paper's); ``method`` is ``"pinv"`` (the paper's small-step
+Reinitialised every cycle from q_n (the paper's), or, with goal planning (beyond the paper), from the
+goal configuration that :func:`~qpsoft.control.planning.plan_target` finds once per new goal by a
+constraint-aware multi-start search: the per-cycle IK then stays in the planned basin instead of
+stalling in a local minimum near the estimate, and an unreachable goal is replaced by the nearest
+reachable pose (flag ``goal_unreachable``). ``method`` is ``"pinv"`` (the paper's small-step
 pseudoinverse), ``"qp:<solver>"`` (bounded steps: configuration limits hold at every iterate) or
 ``"nlp:<solver>"`` (the whole problem at once). The bounded forms take their limits from the
 pressure headroom left by the applied pressures (``"actuation"``) or from the model (``"model"``);
@@ -18,6 +22,7 @@ from ... import lie
 from ...robots.hpn import ConfigLimits, HPNArm
 from ..iterative import IterResult, JacobianSource, PoseNLP, StepProblem, parse_method, solve_small_steps
 from ..params import IterativeSettings
+from ..planning import TargetPlan, plan_target
 from ..presets import IK_LIMITS, check_choice
 from .cycle import Cycle, StepStatus
 
@@ -61,10 +66,12 @@ class GlobalIK:
         warm_start: start from the previous cycle's q_g (torsion from q_n), beyond the paper.
         rotation_weight: [m/rad] orientation weight of the bounded forms.
         regularization: step regularisation of the bounded forms.
+        plan: plan the goal configuration once per new goal and seed every cycle's IK from it.
     """
 
     def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, method: str,
-                 limits: str, warm_start: bool, rotation_weight: float, regularization: float) -> None:
+                 limits: str, warm_start: bool, rotation_weight: float, regularization: float,
+                 plan: bool = False) -> None:
         self.method = parse_method(method)  # parsed (and the solver checked) once, not per cycle
         self.kind, self.solver = self.method
         check_choice(limits, IK_LIMITS, "ik_limits")
@@ -82,14 +89,33 @@ class GlobalIK:
             (PoseNLP(arm, free, self.limits, self.solver, rotation_weight, regularization)
              for free in (self.free, self.free_hold)) if self.kind == "nlp" else (None, None))
         self.q_g_prev: np.ndarray | None = None
+        self.planning = plan
+        self.plan: TargetPlan | None = None  # this goal's plan (None: not planned yet)
 
     def __repr__(self) -> str:
         method = "pinv" if self.kind == "pinv" else f"{self.kind}:{self.solver}"
-        return f"GlobalIK(method={method!r}, limits={self.limits_kind!r}, warm_start={self.warm_start})"
+        return (f"GlobalIK(method={method!r}, limits={self.limits_kind!r}, warm_start={self.warm_start}, "
+                f"plan={self.planning})")
 
     def new_goal(self) -> None:
-        """Drop the warm start of the previous goal."""
+        """Drop the warm start and the plan of the previous goal."""
         self.q_g_prev = None
+        self.plan = None
+
+    def planned_goal(self, q_n: np.ndarray, T_goal: np.ndarray) -> TargetPlan:
+        """This goal's plan, found once from q_n (21,) toward ``T_goal`` (4×4 world [m])."""
+        if self.plan is None:
+            self.plan = plan_target(self.arm, T_goal, q_start=q_n, rotation_weight=self.rotation_weight)
+        return self.plan
+
+    def _seed(self, q_n: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """Where this cycle's IK starts: the free coordinates of the previous q_g (warm start) or of
+        the plan, the others (torsion, a held θ_rot) from q_n; q_n itself otherwise (the paper's)."""
+        if self.warm_start and self.q_g_prev is not None:
+            return np.where(free > 0, self.q_g_prev, q_n)
+        if self.plan is not None:
+            return np.where(free > 0, self.plan.q, q_n)
+        return q_n
 
     def limits_at(self, q_n: np.ndarray, P: np.ndarray) -> ConfigLimits:
         """The bounded IK's limits this cycle, from q_n (21,) and the applied inputs P (12,) [Pa]."""
@@ -103,16 +129,15 @@ class GlobalIK:
             nlp = self.nlp_hold if hold_rot else self.nlp
             return nlp.solve(q_n, T_goal, self.settings, self.limits_at(q_n, P))
         free = self.free_hold if hold_rot else self.free
-        q_init = q_n
-        if self.warm_start and self.q_g_prev is not None:
-            q_init = np.where(free > 0, self.q_g_prev, q_n)  # torsion (and a held θ_rot) from q_n
+        q_init = self._seed(q_n, free)
         if self.kind == "pinv":
             return solve_small_steps(self.jac, q_init, T_goal, StepProblem(free), self.settings)
         res = solve_small_steps(self.jac, q_init, T_goal, self._bounded(free, self.limits_at(q_n, P)), self.settings)
         if not res.converged and self.limits_kind == "actuation":
             # the estimate q_n is one of many configurations with the measured pose, so its pressure
             # headroom can be too strict: the model's absolute limits are the second opinion
-            alt = solve_small_steps(self.jac, q_n, T_goal, self._bounded(free, self.model_limits), self.settings)
+            alt = solve_small_steps(self.jac, q_init, T_goal, self._bounded(free, self.model_limits),
+                                    self.settings)
             if ik_score(alt) < ik_score(res):
                 alt.status = f"{alt.status} (model limits)"
                 return alt
@@ -125,11 +150,18 @@ class GlobalIK:
     def goal(self, cyc: Cycle, solve: IKSolve, handoff: Handoff | None, arm_saturated: bool) -> Goal:
         """This cycle's q_g and θ_g, through the PRA hand-off when there is one."""
         status = cyc.status
+        T_goal = cyc.T_goal
+        if self.planning:
+            plan = self.planned_goal(cyc.q_n, cyc.T_goal)
+            status.goal_unreachable = not plan.reachable
+            if not plan.reachable:  # regulate to the nearest reachable pose instead
+                T_goal = plan.T_nearest
         if handoff is not None:
-            ik = handoff.solve(solve, cyc.q_n, cyc.T_goal, cyc.theta_n, arm_saturated, status)
+            ik = handoff.solve(solve, cyc.q_n, T_goal, cyc.theta_n, arm_saturated, status)
         else:
-            ik = solve(cyc.q_n, cyc.T_goal)
+            ik = solve(cyc.q_n, T_goal)
         status.ik_status, status.ik_iters, status.ik_converged = ik.status, ik.iterations, ik.converged
+        status.ik_residual_mm, status.ik_residual_deg = ik.error_mm_deg
         self.q_g_prev = ik.q.copy() if ik.converged else None
         status.ik_binding = ik.binding
         theta_g = float(np.clip(ik.q[0], *self.arm.params.pra.stroke))
