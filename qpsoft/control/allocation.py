@@ -46,10 +46,12 @@ class ArmAllocator:
     ``method="pinv"``: the paper's pseudoinverse step; chamber pressures outside their range are
     clipped, as valves do, and the inputs actually applied are read back. With ``rate_limit`` the
     step is first scaled to the valves' per-cycle slew.
-    ``method="qp:<solver>"``: the bounded form of the same fit, min ‖J_a ΔP − Δq‖² + ε ‖ΔP‖²
-    s.t. G (P + ΔP) ≤ h and |ΔP| ≤ rate·dt. J_a's torsion rows are zero, so the torsion
-    components of the torsion-aware Δq = J_c⁺ v produce no pressure (the roll residual stays with
-    the torsion coordinates and the PRA, Sec. IV-B.2); inside every limit it is Eq. (12).
+    ``method="qp:<solver>"``: the bounded form, min ‖W J_c,arm (J_a ΔP − Δq_act)‖² + ε ‖ΔP‖²
+    s.t. G (P + ΔP) ≤ h and |ΔP| ≤ rate·dt, with Δq_act the torsion-aware Δq = J_c⁺ v with its
+    torsion components zeroed: as in Eq. (12) (J_a's zero torsion rows) the torsion components
+    produce no pressure, so a roll residual stays with the torsion coordinates and the PRA
+    (Sec. IV-B.2) instead of bending the arm; the actuated part is fitted by its effect on the pose,
+    so where some inputs saturate the others take over their share of it.
     """
 
     def __init__(self, arm: HPNArm, period: float, method: str = "pinv", regularization: float = 1e-6,
@@ -76,7 +78,7 @@ class ArmAllocator:
         fallback = False
         task = self._actuated_task(J_arm, dq_arm)
         if self.solver:
-            res = self._qp(P, dq_arm, task)
+            res = self._qp(P, task)
             if res is not None:
                 return res
             fallback = True
@@ -99,10 +101,9 @@ class ArmAllocator:
         return AllocationResult(applied, task.achieved_fraction(x), cut or task.miss(x) > STEP_MISS_TOL,
                                 "pinv", fallback)
 
-    def _qp(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
+    def _qp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
         S = self.column_scale
-        fit = LeastSquaresTask(self.arm.J_a * S, dq_arm)  # Eq. (12) as a fit: ½ ‖J_a ΔP − Δq‖²
-        qp = build_qp(S.size, [fit, self._regularization(fit)],
+        qp = build_qp(S.size, [task, self._regularization(task)],
                       [PressurePolytope(self.G, self.h, P, S), RateLimit(self.max_step, S)])
         try:
             x = solve_qp(qp, self.solver).x
@@ -114,10 +115,9 @@ class ArmAllocator:
         return AllocationResult(P + x * S, task.achieved_fraction(x), active_box or active_poly, self.method)
 
     def _regularization(self, task: LeastSquaresTask) -> Regularization:
-        """ε relative to the task's weakest curvature (J_a has full column rank; ε only keeps the QP
-        strictly convex), so even the least sensitive input is fitted to about ``reg``."""
+        """ε relative to the task's mean curvature, so it means the same whatever the input scale."""
         H, _ = task.objective(self.column_scale.size)
-        return Regularization(self.reg * max(float(np.min(np.diag(H))), 1e-12))
+        return Regularization(self.reg * max(float(np.mean(np.diag(H))), 1e-12))
 
 
 @dataclass

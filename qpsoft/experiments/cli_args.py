@@ -3,7 +3,7 @@
 Each experiment module describes its command as an :class:`ExperimentCommand`: its own options,
 how they make its config, how it runs and writes. :func:`run_command` adds ``--seed``, ``--out``,
 ``--quick`` (and ``--workers``, ``--no-progress``), builds the config and checks the output folder
-before any work, and reports a bad argument or a failed run as one line ``<prog>: error: …`` with
+before any work (a System S command also ``--algorithm paper|qpsoft``), and reports a bad argument or a failed run as one line ``<prog>: error: …`` with
 exit status 2, like the ``qpsoft`` command.
 """
 
@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ..control.presets import ALGORITHMS
 from ..errors import QpsoftError
 from .output import Report, check_out_dir, write_report
 
@@ -84,8 +85,10 @@ def given(args: argparse.Namespace, **names: str) -> dict[str, Any]:
 
 
 def build_config(cls: Any, args: argparse.Namespace, **settings: Any) -> Any:
-    """``cls.quick(**settings)`` with ``--quick``, else ``cls(**settings)``; ``--seed`` when given."""
-    settings = {**given(args, seed="seed"), **settings}
+    """``cls.quick(**settings)`` with ``--quick``, else ``cls(**settings)``; ``--seed`` and
+    ``--algorithm`` when given."""
+    settings = {**given(args, seed="seed"), **({"algorithm": args.algorithm} if "algorithm" in args else {}),
+                **settings}
     return cls.quick(**settings) if args.quick else cls(**settings)
 
 
@@ -102,6 +105,7 @@ class ExperimentCommand:
         summary: the written Markdown file printed at the end.
         add_arguments: adds the experiment's own options.
         parallel: the experiment runs trials in a process pool (``--workers``).
+        algorithm: a System S experiment: ``--algorithm paper|qpsoft`` picks the controller.
     """
 
     name: str
@@ -112,6 +116,7 @@ class ExperimentCommand:
     summary: str
     add_arguments: Callable[[argparse.ArgumentParser], None] = lambda p: None
     parallel: bool = True
+    algorithm: bool = False
 
     @property
     def help(self) -> str:
@@ -138,6 +143,9 @@ def add_command_arguments(p: argparse.ArgumentParser, cmd: ExperimentCommand) ->
         p.add_argument("--workers", type=positive_int, default=None,
                        help="parallel processes (default: all cores; 1 = in process)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    if cmd.algorithm:
+        p.add_argument("--algorithm", choices=ALGORITHMS, default="qpsoft",
+                       help="controller: 'qpsoft' (ours, default) or 'paper' (Sec. IV as published)")
     cmd.add_arguments(p)
 
 

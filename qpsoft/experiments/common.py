@@ -22,6 +22,7 @@ from .. import lie
 from ..control.aerial import AerialController
 from ..control.controller import SoftArmController, SolverConfig
 from ..control.params import ControlParams
+from ..control.presets import ALGORITHMS, check_choice
 from ..control.runner import run_closed_loop
 from ..errors import InputError, QpsoftError
 from ..params import ModelReader, model_path
@@ -60,13 +61,18 @@ class ProtocolConfig:
 
 @dataclass(frozen=True)
 class SoftArmProtocol(ProtocolConfig):
-    """System S settings: the plant (``"default"`` simulator or ``"nominal"`` model), the solver of
-    each optimisation step, and the time [s] the start state is regulated for."""
+    """System S settings: the plant (``"default"`` simulator or ``"nominal"`` model), the controller's
+    ``algorithm`` (``"qpsoft"``: ours with ``solvers``; ``"paper"``: Sec. IV as published, which fixes
+    every solver), and the time [s] the start state is regulated for.
+
+    The start state of a protocol is established by our full framework whatever the algorithm under
+    test (it prepares the plant, it is not measured)."""
 
     seed: int = 0
     plant: str = "default"
     solvers: SolverConfig = field(default_factory=SolverConfig)
     settle_s: float = 40.0
+    algorithm: str = "qpsoft"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -74,6 +80,10 @@ class SoftArmProtocol(ProtocolConfig):
             raise InputError(f"unknown plant '{self.plant}'; choose one of {PLANTS}")
         if not self.settle_s > 0:
             raise InputError(f"settle_s must be > 0 s, got {self.settle_s}")
+        check_choice(self.algorithm, ALGORITHMS, "algorithm")
+        if self.algorithm == "paper" and self.solvers != SolverConfig():
+            raise InputError("algorithm 'paper' fixes every solver (Sec. IV); drop the solver options "
+                             "(--ik, --allocation) or use algorithm 'qpsoft'")
 
 
 @dataclass(frozen=True)
@@ -167,15 +177,16 @@ def settle_at(T_goal: np.ndarray, seed: Any, settle_s: float = 40.0, plant: str 
 
 
 def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.0, preset: str = "full",
-               solvers: SolverConfig | None = None,
-               params: ControlParams | None = None) -> tuple[Any, SoftArmController]:
-    """A fresh plant (noise ``seed``, payload [kg]) and controller (``params``: default settings),
-    both reset to the settled ``init``."""
+               solvers: SolverConfig | None = None, params: ControlParams | None = None,
+               algorithm: str = "qpsoft") -> tuple[Any, SoftArmController]:
+    """A fresh plant (noise ``seed``, payload [kg]) and controller (``params``: default settings;
+    ``algorithm`` ``"paper"`` takes no ``solvers``), both reset to the settled ``init``."""
     p = seeded_plant(plant, seed)
     if payload_kg:
         p.set_payload(payload_kg)
     p.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
-    ctrl = SoftArmController(controller_arm(), params=params, preset=preset, solvers=solvers)
+    ctrl = SoftArmController(controller_arm(), params=params, preset=preset,
+                             solvers=None if algorithm == "paper" else solvers, algorithm=algorithm)
     ctrl.reset(init.arm_commands, init.pra_commands)
     return p, ctrl
 

@@ -130,7 +130,7 @@ def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str
     preset = "full" if mode == "pra_only" else mode
     params = None if cfg.slip_release else replace(load_control_params(), pra_slip_threshold=0.0)
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 10, round(beta), round(extension * 100), i],
-                             0.0, preset, cfg.solvers, params)
+                             0.0, preset, cfg.solvers, params, cfg.algorithm)
     if beta == 0.0:
         # the straight arm: the vented rest, locked where it stands (a vertical tool axis is the
         # singularity of the arm phase, and regulating onto it from a bent start is not reliable)
@@ -309,4 +309,4 @@ def _configure(args: Any) -> BlockedConfig:
 COMMAND = ExperimentCommand(
     "fig10_blocked_torque", __doc__, _configure,
     lambda cfg, a: run_fig10(cfg, parts=tuple(a.parts), **run_options(a)),
-    fig10_report, "fig10.md", _arguments)
+    fig10_report, "fig10.md", _arguments, algorithm=True)

@@ -128,7 +128,8 @@ def run_door(cfg: TaskConfig) -> dict[str, Any]:
     """Turn the handle in place against its spring, hold, pull back along the tool axis."""
     T_grasp = lie.pose_from_user(INITIAL_POSE)
     init = settle_at(T_grasp, [cfg.seed, 999_999, 0], cfg.settle_s, cfg.plant, cfg.solvers)
-    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 1], 0.0, "full", cfg.solvers)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 1], 0.0, "full", cfg.solvers,
+                             algorithm=cfg.algorithm)
     psi0 = roll_and_tilt(T_grasp, plant.truth().T_world_ee)[0]
     state = {"psi": psi0}
 
@@ -196,7 +197,8 @@ def run_lightbulb(cfg: TaskConfig) -> dict[str, Any]:
     T_socket = lie.pose_from_user(cfg.lightbulb.socket_pose)
     plan, interval = plan_bulb(cfg, T_socket)
     init = settle_at(T_socket, [cfg.seed, 999_999, 0], cfg.settle_s, cfg.plant, cfg.solvers)
-    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 2], 0.0, "full", cfg.solvers)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 2], 0.0, "full", cfg.solvers,
+                             algorithm=cfg.algorithm)
     offsets: list[tuple[float, float]] = []
     strokes: list[dict[str, Any]] = []
     traces: dict[str, RollTrace] = {}
@@ -248,7 +250,8 @@ def run_pouring(cfg: TaskConfig) -> dict[str, Any]:
     A, B = pouring_poses(cfg)
     init = settle_at(A, [cfg.seed, 999_997, round(cfg.pouring.payload_kg * 1e3)], cfg.settle_s, cfg.plant, cfg.solvers,
                      cfg.pouring.payload_kg)
-    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 3], cfg.pouring.payload_kg, "full", cfg.solvers)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 3], cfg.pouring.payload_kg, "full", cfg.solvers,
+                             algorithm=cfg.algorithm)
     e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, B))[0]
     move = run_closed_loop(ctrl, plant, B, cfg.pouring.translate_s)
     pour = track_roll(ctrl, plant, B, 0.0, cfg.pouring.pour_deg, cfg.rate_deg_s, cfg.step_deg, cfg.hold_s)
@@ -375,4 +378,4 @@ def _configure(args: Any) -> TaskConfig:
 COMMAND = ExperimentCommand(
     "fig11_tasks", __doc__, _configure,
     lambda cfg, a: (cfg, run_tasks(cfg, tuple(a.tasks), **run_options(a))),
-    lambda res: tasks_report(*res), "tasks.md", _arguments)
+    lambda res: tasks_report(*res), "tasks.md", _arguments, algorithm=True)

@@ -84,7 +84,8 @@ def run_trial(task: tuple[Fig8Config, InitialState, str, float, int]) -> dict[st
     """One trial: ``preset`` with ``payload_kg`` [kg], noise seed index ``i``; error series from t = 0."""
     cfg, init, preset, payload, i = task
     T_goal = fig8_target()
-    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 8, i], payload, preset, cfg.solvers)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 8, i], payload, preset, cfg.solvers,
+                             algorithm=cfg.algorithm)
     t, ep, er, _ = regulate(ctrl, plant, T_goal, cfg.duration_s)
     k = int(np.argmin(np.abs(t - cfg.eval_s)))
     return {"preset": preset, "payload_kg": payload, "trial": i, "t": t, "e_pos_mm": ep, "e_rot_deg": er,
@@ -241,4 +242,4 @@ def _configure(args: Any) -> Fig8Config:
 
 COMMAND = ExperimentCommand(
     "fig8", __doc__, _configure, lambda cfg, a: run_fig8(cfg, **run_options(a)),
-    fig8_report, "fig8.md", _arguments)
+    fig8_report, "fig8.md", _arguments, algorithm=True)

@@ -62,7 +62,8 @@ def run_roll_trial(task: tuple[RollConfig, Any, int]) -> dict[str, Any]:
     """One sweep with noise seed index ``i``; metrics over the motion (hold excluded)."""
     cfg, init, i = task
     T_base = lie.pose_from_user(INITIAL_POSE)
-    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 9, i], 0.0, cfg.preset, cfg.solvers)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 9, i], 0.0, cfg.preset, cfg.solvers,
+                             algorithm=cfg.algorithm)
     roll0 = roll_and_tilt(T_base, plant.truth().T_world_ee)[0]
     tr = track_roll(ctrl, plant, T_base, cfg.phi_from_deg, cfg.phi_to_deg, cfg.rate_deg_s, cfg.step_deg, cfg.hold_s)
     t_motion = abs(cfg.phi_to_deg - cfg.phi_from_deg) / cfg.rate_deg_s
@@ -179,4 +180,4 @@ def _configure(args: Any) -> RollConfig:
 
 COMMAND = ExperimentCommand(
     "fig9_roll", __doc__, _configure, lambda cfg, a: run_fig9(cfg, **run_options(a)),
-    fig9_report, "fig9.md", _arguments)
+    fig9_report, "fig9.md", _arguments, algorithm=True)

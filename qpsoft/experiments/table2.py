@@ -1,6 +1,8 @@
 """Table II of seed 000: 6-DoF pose regulation over workspace targets, four control configurations.
 
-Protocol (Sec. V-A): targets sampled (seeded) from the plant's reachable workspace; each trial starts
+Protocol (Sec. V-A): targets sampled (seeded) from the plant's reachable workspace with plant-side
+criteria only (the controller's model is asked whether it reaches each one, and that is counted:
+``model_unreachable``); the controller is ``--algorithm qpsoft`` (ours) or ``paper``. Each trial starts
 at the common initial pose ``[0, 450, 300, −90, 0, 0]`` (mm, deg), regulates for 30 s, then returns
 to the initial pose for 20 s. The initial state is established once per run by regulating the
 plant there with the full framework; every trial is reset to that state, so trials are independent
@@ -77,39 +79,56 @@ class Table2Config(SoftArmProtocol):
                              f"are required, got {self.n_targets}, {self.regulation_s}, {self.return_s}")
 
 
-def sample_targets(cfg: Table2Config) -> list[np.ndarray]:
-    """Target poses (seeded): reachable by the plant, at least ``min_distance_mm`` from the start,
-    and reached by the controller model's bounded global IK from the start configuration.
+@dataclass(frozen=True)
+class TargetSet:
+    """Table II targets (world poses [m]) and, per target, whether the controller's model reaches it.
 
-    The last filter stands in for the paper's hand-guided target set (poses the arm was physically
-    moved through): it drops plant poses that the controller's kinematic model places beyond its
-    limits or on another IK branch than the one reachable from the start.
-    """
+    ``model_reachable`` is counted, not used to select: the targets come from the plant alone."""
+
+    poses: list[np.ndarray]
+    model_reachable: list[bool]
+
+    @property
+    def model_unreachable(self) -> int:
+        """Targets the controller's constraint-aware plan (:func:`plan_target`) calls unreachable."""
+        return int(sum(not r for r in self.model_reachable))
+
+
+def _plant_side_ok(cfg: Table2Config, T: np.ndarray, theta: float, pressures: np.ndarray,
+                   T0: np.ndarray) -> bool:
+    """The plant-side criteria: PRA within ±``theta_range_deg`` of the stroke centre, at least
+    ``min_distance_mm`` from the start, every chamber pressure inside the published limits."""
+    params = controller_arm().params
+    if abs(theta - 0.5 * sum(params.pra.stroke)) > np.radians(cfg.theta_range_deg):
+        return False
+    if np.linalg.norm(T[:3, 3] - T0[:3, 3]) * 1e3 < cfg.min_distance_mm:
+        return False
+    return bool(np.all(pressures >= params.p_min) and np.all(pressures <= params.p_max))
+
+
+def sample_targets(cfg: Table2Config) -> TargetSet:
+    """Target poses (seeded) from the plant's reachable workspace with plant-side criteria only
+    (:func:`_plant_side_ok`); the controller's model is asked afterwards whether it can reach each one
+    (constraint-aware multi-start plan from the start configuration), and that is only counted."""
     from ..control.planning import plan_target
     from ..sim.workspace import sample_workspace
 
     T0 = lie.pose_from_user(INITIAL_POSE)
     arm = controller_arm()
-    q_start = plan_target(arm, T0, restarts=0).q
-    lim = np.radians(cfg.theta_range_deg)
     out: list[np.ndarray] = []
     batch = 0
     while len(out) < cfg.n_targets:
         ws = sample_workspace(4 * cfg.n_targets, seed=cfg.seed * 1000 + batch, modes=("uniform",))
-        for T, th in zip(ws.T_world_ee, ws.theta_rot):
-            if abs(th - 0.5 * sum(arm.params.pra.stroke)) > lim:
-                continue
-            if np.linalg.norm(T[:3, 3] - T0[:3, 3]) * 1e3 < cfg.min_distance_mm:
-                continue
-            if not plan_target(arm, T, q_start=q_start, restarts=0, tol_mm=1.0, tol_deg=0.5).reachable:
-                continue
-            out.append(T)
+        for T, th, p in zip(ws.T_world_ee, ws.theta_rot, ws.arm_pressures_Pa):
+            if _plant_side_ok(cfg, T, float(th), p, T0):
+                out.append(T)
             if len(out) == cfg.n_targets:
                 break
         batch += 1
         if batch > 20:
             raise InputError("could not sample enough targets; relax theta_range_deg / min_distance_mm")
-    return out
+    q_start = plan_target(arm, T0, restarts=0).q
+    return TargetSet(out, [plan_target(arm, T, q_start=q_start).reachable for T in out])
 
 
 def settle_initial_state(cfg: Table2Config) -> InitialState:
@@ -120,7 +139,8 @@ def settle_initial_state(cfg: Table2Config) -> InitialState:
 def run_trial(task: tuple[Table2Config, InitialState, int, np.ndarray, str]) -> dict[str, Any]:
     """One preset on one target: 30 s regulation + 20 s return. Returns metrics and the time series."""
     cfg, init, k, T_goal, preset = task
-    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, k], 0.0, preset, cfg.solvers)
+    plant, ctrl = start_from(init, cfg.plant, [cfg.seed, k], 0.0, preset, cfg.solvers,
+                             algorithm=cfg.algorithm)
     t, ep, er, tr = regulate(ctrl, plant, T_goal, cfg.regulation_s)
     T0 = lie.pose_from_user(INITIAL_POSE)
     back = run_closed_loop(ctrl, plant, T0, cfg.return_s) if cfg.return_s > 0 else None
@@ -134,6 +154,9 @@ def run_trial(task: tuple[Table2Config, InitialState, int, np.ndarray, str]) -> 
         # steps longer than the control period: wall time, so machine-dependent (kept out of the flags)
         "deadline_overruns": tr.overruns + (back.overruns if back is not None else 0),
         "flag_counts": _count_flags(flags),
+        # the iterations' final residuals (never cut silently): the worst estimation cycle, the last IK
+        "estimation_residual_max": [float(x) for x in np.max(tr.est_residual, axis=0)],
+        "ik_residual_final": [float(x) for x in tr.ik_residual[-1]],
     }
 
 
@@ -150,6 +173,7 @@ class Table2Result:
     config: Table2Config
     initial: InitialState
     trials: list[dict[str, Any]]
+    targets: TargetSet
 
     def by_preset(self, preset: str) -> list[dict[str, Any]]:
         return sorted((tr for tr in self.trials if tr["preset"] == preset), key=lambda tr: tr["target"])
@@ -183,9 +207,11 @@ def run_table2(cfg: Table2Config, workers: int | None = None, progress: bool = T
     """Run the whole protocol; ``workers`` processes (default: all cores, 1 = in process)."""
     targets = sample_targets(cfg)
     init = settle_initial_state(cfg)
-    tasks = [(cfg, init, k, T, p) for k, T in enumerate(targets) for p in cfg.presets]
+    tasks = [(cfg, init, k, T, p) for k, T in enumerate(targets.poses) for p in cfg.presets]
     trials = parallel_map(run_trial, tasks, workers, progress, "Table II trials")
-    return Table2Result(cfg, init, trials)
+    for tr in trials:
+        tr["model_reachable"] = targets.model_reachable[tr["target"]]
+    return Table2Result(cfg, init, trials, targets)
 
 
 # ----------------------------------------------------------------------------- outputs
@@ -215,6 +241,14 @@ def markdown_table(result: Table2Result) -> str:
                 t1 = t2 = fl = ""
             lines.append(f"| {p if key == 'mm' else ''} | {unit} | {ov} | {st} | {t1} | {t2} | {fl} |")
     return "\n".join(lines)
+
+
+def _markdown_doc(result: Table2Result) -> str:
+    """table2.md: which algorithm, how many targets the controller's model deems unreachable, the table."""
+    n, bad = result.config.n_targets, result.targets.model_unreachable
+    return (f"# Table II (ours / paper)\n\nAlgorithm: `{result.config.algorithm}`; plant `{result.config.plant}`, "
+            f"seed {result.config.seed}. Targets from the plant's workspace; {bad} of {n} are unreachable for the "
+            "controller's model (constraint-aware plan), counted, not removed.\n\n" + markdown_table(result) + "\n")
 
 
 def plot_fig7b(result: Table2Result, plt: Any) -> Any:
@@ -259,11 +293,13 @@ def table2_report(result: Table2Result) -> Report:
                    _trial_rows(result))
     doc = {"config": asdict(result.config),
            "initial_state": {"error_mm": result.initial.error_mm, "error_deg": result.initial.error_deg},
+           "model_unreachable": result.targets.model_unreachable,
+           "model_reachable": result.targets.model_reachable,
            "ours": result.summary(), "paper": PAPER_TABLE2}
     return Report(tables={"trials.csv": trials,
                           "curves.csv": Table(["preset", "target", "t_s", "e_pos_mm", "e_rot_deg"], _curve_rows(result))},
                   documents={"table2.json": doc},
-                  markdown={"table2.md": "# Table II (ours / paper)\n\n" + markdown_table(result) + "\n"},
+                  markdown={"table2.md": _markdown_doc(result)},
                   figures={"fig7b.png": Plot(lambda plt: plot_fig7b(result, plt))})
 
 
@@ -283,14 +319,17 @@ def _configure(args: Any) -> Table2Config:
     cfg = build_config(Table2Config, args, solvers=solvers, **given(args, n_targets="targets", plant="plant",
                        regulation_s="regulation_s", return_s="return_s"),
                        **({"presets": tuple(args.presets)} if args.presets else {}))
-    check_solvers(cfg.solvers)
+    if cfg.algorithm == "qpsoft":
+        check_solvers(cfg.solvers)
     return cfg
 
 
 def _run(cfg: Table2Config, args: Any) -> Table2Result:
+    solvers = "Sec. IV solvers" if cfg.algorithm == "paper" else f"IK {cfg.solvers.ik}, allocation {cfg.solvers.allocation}"
     print(f"Table II: {cfg.n_targets} targets × {len(cfg.presets)} presets on the '{cfg.plant}' plant "
-          f"(seed {cfg.seed}, IK {cfg.solvers.ik}, allocation {cfg.solvers.allocation})")
+          f"(seed {cfg.seed}, algorithm {cfg.algorithm}, {solvers})")
     return run_table2(cfg, **run_options(args))
 
 
-COMMAND = ExperimentCommand("table2", __doc__, _configure, _run, table2_report, "table2.md", _arguments)
+COMMAND = ExperimentCommand("table2", __doc__, _configure, _run, table2_report, "table2.md", _arguments,
+                            algorithm=True)

@@ -108,28 +108,43 @@ class GlobalIK:
             self.plan = plan_target(self.arm, T_goal, q_start=q_n, rotation_weight=self.rotation_weight)
         return self.plan
 
-    def _seed(self, q_n: np.ndarray, free: np.ndarray) -> np.ndarray:
-        """Where this cycle's IK starts: the free coordinates of the previous q_g (warm start) or of
-        the plan, the others (torsion, a held θ_rot) from q_n; q_n itself otherwise (the paper's)."""
-        if self.warm_start and self.q_g_prev is not None:
-            return np.where(free > 0, self.q_g_prev, q_n)
-        if self.plan is not None:
-            return np.where(free > 0, self.plan.q, q_n)
-        return q_n
-
     def limits_at(self, q_n: np.ndarray, P: np.ndarray) -> ConfigLimits:
         """The bounded IK's limits this cycle, from q_n (21,) and the applied inputs P (12,) [Pa]."""
         if self.limits_kind == "actuation":
             return self.arm.actuation_limits(q_n, P)
         return self.model_limits
 
+    def _seeds(self, q_n: np.ndarray, free: np.ndarray) -> list[np.ndarray]:
+        """Where this cycle's IK may start, in order: q_n (the paper's) or, warm-started, the free
+        coordinates of the previous q_g; then, with a plan, the plan's free coordinates. The others
+        (torsion, a held θ_rot) always come from q_n."""
+        first = q_n if (not self.warm_start or self.q_g_prev is None) else np.where(free > 0, self.q_g_prev, q_n)
+        return [first] + ([np.where(free > 0, self.plan.q, q_n)] if self.plan is not None else [])
+
     def solve(self, q_n: np.ndarray, T_goal: np.ndarray, P: np.ndarray, hold_rot: bool = False) -> IterResult:
-        """q_g from q_n (21,) toward ``T_goal`` (4×4 world [m]); ``hold_rot`` keeps θ_rot at q_n[0]."""
+        """q_g from q_n (21,) toward ``T_goal`` (4×4 world [m]); ``hold_rot`` keeps θ_rot at q_n[0].
+
+        A start that does not converge (a local minimum near the estimate) is followed by the next
+        seed (the plan); the best result is returned."""
         if self.nlp is not None:
             nlp = self.nlp_hold if hold_rot else self.nlp
             return nlp.solve(q_n, T_goal, self.settings, self.limits_at(q_n, P))
         free = self.free_hold if hold_rot else self.free
-        q_init = self._seed(q_n, free)
+        best: IterResult | None = None
+        for k, q_init in enumerate(self._seeds(q_n, free)):
+            res = self._solve_from(q_init, q_n, T_goal, P, free)
+            if k > 0:
+                res.status = f"{res.status} (planned seed)"
+            if best is None or ik_score(res) < ik_score(best):
+                best = res
+            if best.converged:
+                break
+        assert best is not None
+        return best
+
+    def _solve_from(self, q_init: np.ndarray, q_n: np.ndarray, T_goal: np.ndarray, P: np.ndarray,
+                    free: np.ndarray) -> IterResult:
+        """One small-step solve from ``q_init`` (bounded: the model limits' second opinion)."""
         if self.kind == "pinv":
             return solve_small_steps(self.jac, q_init, T_goal, StepProblem(free), self.settings)
         res = solve_small_steps(self.jac, q_init, T_goal, self._bounded(free, self.limits_at(q_n, P)), self.settings)
