@@ -94,19 +94,31 @@ def test_pinv_step_out_of_the_polytope_is_clipped_to_the_chamber_range(arm: HPNA
 
 
 # ----------------------------------------------------------------------------- QP form
-def test_qp_step_inside_every_limit_is_eq_12(arm: HPNArm, state: dict) -> None:
-    """Inside every limit the bounded form is the least-squares fit of J_a ΔP to Δq (Eq. 12)."""
+def test_qp_step_inside_every_limit_is_the_minimum_norm_step_of_the_actuated_task(arm: HPNArm,
+                                                                                   state: dict) -> None:
+    """Inside every limit: the regularised least-squares ΔP making the task step of Δq's actuated
+    part, J_c,arm Δq_act; Δq's torsion components change nothing (they produce no pressure)."""
     alloc = ArmAllocator(arm, PERIOD, "qp:daqp")
     M = state["M"]
     dP_target = np.random.default_rng(1).uniform(-0.2, 0.2, 12) * max_step(arm)
     dq = arm.J_a @ dP_target
-    dq[TORSION_ARM] = np.random.default_rng(3).uniform(-0.05, 0.05, TORSION_ARM.size)  # no pressure
+    v = M @ dP_target  # the actuated part's task step
     res = alloc.allocate(state["P"], dq, state["J_arm"])
+    twisted = dq.copy()
+    twisted[TORSION_ARM] = np.random.default_rng(3).uniform(-0.05, 0.05, TORSION_ARM.size)
+    np.testing.assert_allclose(alloc.allocate(state["P"], twisted, state["J_arm"]).P, res.P, atol=1e-6)
+    # the 6 × 12 task leaves directions free: the regularisation ε ‖x‖² on the scaled step
+    # x = ΔP / (rate·dt), ε = 1e-6 × the mean curvature of the task, picks one; built by hand:
+    S = max_step(arm)
+    A = (W[:, None] * M) * S
+    H = A.T @ A
+    eps = alloc.reg * np.mean(np.diag(H))
+    dP_hand = S * np.linalg.solve(H + eps * np.eye(12), A.T @ (W * v))
+    assert np.max(np.abs(dP_hand)) < 0.5 * S  # so no limit is active
     dP = res.P - state["P"]
-    np.testing.assert_allclose(dP, np.linalg.pinv(arm.J_a) @ dq, atol=1e-4 * max_step(arm))
-    np.testing.assert_allclose(dP, dP_target, atol=1e-4 * max_step(arm))
+    np.testing.assert_allclose(dP, dP_hand, atol=1e-6 * S)
     assert res.scale == pytest.approx(1.0, abs=1e-3)
-    assert res.scale == pytest.approx(fraction(M, dP, M @ dP_target), rel=1e-9)
+    assert res.scale == pytest.approx(fraction(M, dP, v), rel=1e-9)
     assert not res.clipped and not res.fallback and res.method == "qp:daqp"
 
 
@@ -114,18 +126,19 @@ def test_qp_step_respects_the_rate_limit_and_reports_the_achieved_fraction(arm: 
     alloc = ArmAllocator(arm, PERIOD, "qp:daqp")
     M = state["M"]
     dP_far = np.random.default_rng(2).uniform(-4.0, 4.0, 12) * max_step(arm)  # far beyond one cycle
-    dq = arm.J_a @ dP_far
-    res = alloc.allocate(state["P"], dq, state["J_arm"])
+    v = M @ dP_far
+    res = alloc.allocate(state["P"], arm.J_a @ dP_far, state["J_arm"])
     dP = res.P - state["P"]
     assert np.max(np.abs(dP)) <= max_step(arm) * (1 + 1e-6)
     assert np.isclose(np.max(np.abs(dP)), max_step(arm), rtol=1e-4)  # the limit is active
     assert res.clipped
     assert 0.0 < res.scale < 1.0
-    assert res.scale == pytest.approx(fraction(M, dP, M @ dP_far), rel=1e-9)
-    # the best configuration fit the rate limit allows: the pseudoinverse step scaled into the box
-    # fits no better
-    boxed = dP_far * max_step(arm) / np.max(np.abs(dP_far))
-    assert np.linalg.norm(arm.J_a @ dP - dq) <= np.linalg.norm(arm.J_a @ boxed - dq) + 1e-12
+    assert res.scale == pytest.approx(fraction(M, dP, v), rel=1e-9)
+    # and it is the best step the rate limit allows: the unconstrained answer scaled into the box
+    # does no better on the task
+    dP_ls = np.linalg.pinv(W[:, None] * M) @ (W * v)
+    boxed = dP_ls * max_step(arm) / np.max(np.abs(dP_ls))
+    assert np.linalg.norm(W * (M @ dP - v)) <= np.linalg.norm(W * (M @ boxed - v)) + 1e-9
 
 
 def test_qp_step_respects_the_pressure_polytope(arm: HPNArm, state: dict) -> None:

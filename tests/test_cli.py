@@ -211,3 +211,42 @@ def test_a_small_table2_writes_what_it_reports(capsys, tmp_path):
     assert len(curves) - 1 == 1 + 5 * 10  # t = 0, then one row per 100 ms cycle of the regulation
     assert (out / "fig7b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "incremental" in (out / "table2.md").read_text()
+
+
+# ----------------------------------------------------------------------------- --algorithm
+SYSTEM_S = ("table2", "fig8", "fig9_roll", "fig10_blocked_torque", "fig11_tasks")
+
+
+@pytest.mark.parametrize("script", [p for p in SCRIPTS if p.stem in SYSTEM_S], ids=lambda p: p.stem)
+def test_every_system_s_script_takes_the_algorithm_and_rejects_a_bad_one(script: Path, monkeypatch, capsys,
+                                                                          tmp_path):
+    assert _run_script(script, ["--help"], monkeypatch) == 0
+    assert "--algorithm {qpsoft,paper}" in capsys.readouterr().out
+    assert _run_script(script, ["--algorithm", "fastest", "--out", str(tmp_path / "never")], monkeypatch) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "argument --algorithm" in err[0] and not (tmp_path / "never").exists()
+
+
+def test_system_a_scripts_have_no_algorithm_option(monkeypatch, capsys):
+    path = next(p for p in SCRIPTS if p.stem == "aerial_chirp")
+    assert _run_script(path, ["--help"], monkeypatch) == 0
+    assert "--algorithm" not in capsys.readouterr().out
+
+
+def test_the_paper_algorithm_refuses_solver_options_before_any_work(capsys, tmp_path):
+    assert main(["table2", "--algorithm", "paper", "--ik", "pinv", "--no-progress",
+                 "--out", str(tmp_path / "never")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fixes every solver" in err[0] and not (tmp_path / "never").exists()
+
+
+def test_a_small_paper_table2_records_its_algorithm(capsys, tmp_path):
+    out = tmp_path / "t2p"
+    assert main(["table2", "--algorithm", "paper", "--targets", "1", "--presets", "incremental",
+                 "--regulation-s", "5", "--return-s", "1", "--workers", "1", "--no-progress", "--seed", "3",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "algorithm paper" in printed and "Algorithm: `paper`" in printed
+    doc = json.loads((out / "table2.json").read_text())
+    assert doc["config"]["algorithm"] == "paper" and doc["model_unreachable"] in (0, 1)
+    assert doc["ours"]["incremental"]["n"] == 1

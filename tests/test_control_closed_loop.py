@@ -153,7 +153,7 @@ def default_protocol():
     from qpsoft.experiments.table2 import sample_targets as protocol_targets
 
     cfg = Table2Config(n_targets=3, seed=0, return_s=0.0)
-    return protocol_targets(cfg), settle_initial_state(cfg)
+    return protocol_targets(cfg).poses, settle_initial_state(cfg)
 
 
 # What each preset does on the first seeded targets of the default plant (30 s, from ~500-700 mm):

@@ -2,7 +2,8 @@
 bending pressures (Sec. IV-B.2, Eq. 11–12), the torsion-free model bends the arm to absorb it.
 
 Both algorithms: the paper's two-step pseudoinverse (Δq = J_c⁺ v, then ΔP = J_a⁺ Δq) and ours
-(the bounded fit of J_a ΔP to the same Δq under the pressure polytope and rate bounds).
+(the bounded fit of J_a ΔP to the task effect of the same Δq's actuated part, under the pressure
+polytope and rate bounds).
 """
 
 from __future__ import annotations
@@ -39,9 +40,3 @@ def test_roll_residual_gives_no_bending_pressure_with_torsion(arm: HPNArm, algor
     torsion_free = bending_bar(arm, "torsion_free", algorithm)
     assert full < 0.01  # near zero: the torsion coordinates take the roll
     assert torsion_free > 0.05 and torsion_free > 10.0 * full
-
-
-def test_both_algorithms_agree_inside_the_limits(arm: HPNArm) -> None:
-    """Inside every limit the bounded fit is Eq. (12): the same pressures as the paper's pinv."""
-    assert bending_bar(arm, "full", "qpsoft") == pytest.approx(bending_bar(arm, "full", "paper"), rel=1e-3,
-                                                                abs=1e-5)

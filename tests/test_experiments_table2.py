@@ -9,11 +9,14 @@ import pytest
 from matplotlib import image as plt_image
 from matplotlib.colors import to_rgb
 
+from qpsoft import lie
 from qpsoft.control.controller import SolverConfig
 from qpsoft.errors import InputError
+from qpsoft.experiments.common import INITIAL_POSE, controller_arm
 from qpsoft.experiments.metrics import mean_std, overshoot, steady_state, threshold_time, trial_metrics
 from qpsoft.experiments.output import write_report
-from qpsoft.experiments.table2 import PAPER_TABLE2, Table2Config, markdown_table, run_table2, table2_report
+from qpsoft.experiments.table2 import (PAPER_TABLE2, Table2Config, markdown_table, run_table2, sample_targets,
+                                      table2_report)
 
 
 def test_overshoot_is_clipped_at_zero_and_measured_from_t0():
@@ -80,6 +83,10 @@ def test_short_protocol_runs_and_reports_every_trial(short_run, tmp_path):
     paths = write_report(table2_report(res), tmp_path)
     doc = json.loads(paths["table2.json"].read_text())
     assert set(doc["ours"]) == {"full", "incremental"} and doc["paper"]["full"]["failures"] == 0
+    assert doc["config"]["algorithm"] == "qpsoft"
+    assert doc["model_unreachable"] == sum(not r for r in doc["model_reachable"]) and len(doc["model_reachable"]) == 2
+    for key in ("failures", "failures_2mm_1deg", "overshoot_mm", "steady_mm", "T_5mm_2deg"):
+        assert key in doc["ours"]["full"]
     # the figure as drawn: 7 × 6 in at the report's 120 dpi, with both presets' curves on it
     img = plt_image.imread(paths["fig7b.png"])
     assert img.shape[:2] == (6 * 120, 7 * 120)
@@ -127,3 +134,35 @@ def test_paper_values_are_the_published_table():
     assert printed == PAPER_TABLE2  # every entry of the transcription, not a few spot checks
     assert Table2Config().n_targets == 30  # the "/30" of the failure column is the protocol's size
     assert SolverConfig().ik.startswith("qp:")
+
+
+# ----------------------------------------------------------------------------- targets from the plant
+def test_targets_come_from_the_plant_and_model_unreachable_ones_are_counted_not_removed(monkeypatch):
+    """A controller model that reaches nothing removes no target: every one is counted instead."""
+    from qpsoft.control import planning
+
+    cfg = Table2Config(n_targets=3, seed=4)
+    real = planning.plan_target(controller_arm(), lie.pose_from_user(INITIAL_POSE), restarts=0)
+
+    def nothing_reachable(arm, T_goal, **kw):
+        return planning.TargetPlan(False, T_goal, real.T_nearest, real.q, 99.0, 9.0)
+
+    monkeypatch.setattr(planning, "plan_target", nothing_reachable)
+    targets = sample_targets(cfg)
+    assert len(targets.poses) == 3 and targets.model_unreachable == 3
+    T0 = lie.pose_from_user(INITIAL_POSE)
+    for T in targets.poses:
+        assert np.linalg.norm(T[:3, 3] - T0[:3, 3]) * 1e3 >= cfg.min_distance_mm
+    monkeypatch.undo()
+    again = sample_targets(cfg)  # the same plant poses, whatever the model says
+    for a, b in zip(again.poses, targets.poses):
+        np.testing.assert_array_equal(a, b)
+    assert len(again.model_reachable) == 3
+
+
+def test_the_paper_algorithm_takes_no_solver_options():
+    assert Table2Config(algorithm="paper").algorithm == "paper"
+    with pytest.raises(InputError, match="algorithm 'paper' fixes every solver"):
+        Table2Config(algorithm="paper", solvers=SolverConfig(ik="pinv"))
+    with pytest.raises(InputError, match="algorithm"):
+        Table2Config(algorithm="fastest")
