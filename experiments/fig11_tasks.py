@@ -2,6 +2,7 @@
 
     python experiments/fig11_tasks.py --out results/fig11_tasks
     python experiments/fig11_tasks.py --quick --out results/fig11_tasks_quick
+    python experiments/fig11_tasks.py --algorithm paper --out results/fig11_tasks_paper
 
 Writes traces.csv, tasks.json, tasks.md (measured beside what the paper shows) and fig11_tasks.png.
 The machinery is qpsoft.experiments.fig11_tasks.

@@ -2,6 +2,7 @@
 
     python experiments/fig8.py --out results/fig8            # 10 trials × 4 presets + 2 payloads
     python experiments/fig8.py --quick --out results/fig8_quick
+    python experiments/fig8.py --algorithm paper --out results/fig8_paper   # Sec. IV as published
 
 Writes trials.csv, curves.csv, fig8.json, fig8.md (our numbers beside the paper's) and fig8.png.
 The machinery is qpsoft.experiments.fig8.

@@ -2,6 +2,7 @@
 
     python experiments/fig9_roll.py --out results/fig9
     python experiments/fig9_roll.py --quick --out results/fig9_quick
+    python experiments/fig9_roll.py --algorithm paper --out results/fig9_paper
 
 Writes trace.csv, fig9.json, fig9.md (our numbers beside the paper's) and fig9.png.
 The machinery is qpsoft.experiments.fig9_roll.

@@ -2,6 +2,7 @@
 
     python experiments/table2.py --targets 30 --out results/table2
     python experiments/table2.py --quick --out results/table2_quick
+    python experiments/table2.py --algorithm paper --targets 30 --out results/table2_paper
 
 The same command as ``qpsoft table2`` (same options); the machinery is qpsoft.experiments.table2.
 """

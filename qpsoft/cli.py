@@ -78,6 +78,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from .experiments.cli_args import ArgumentParser, add_command_arguments, execute
+    from .experiments.fig8 import COMMAND as FIG8
+    from .experiments.fig9_roll import COMMAND as FIG9
+    from .experiments.fig10_blocked_torque import COMMAND as FIG10
+    from .experiments.fig11_tasks import COMMAND as FIG11
     from .experiments.table2 import COMMAND as TABLE2
 
     p = ArgumentParser(prog="qpsoft", description=__doc__.strip() + " See README.md.")
@@ -89,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("demo", help="kinematics demo: FK at the initial configuration, J_c, timing")
     s.add_argument("--model", default=None, help="HPN model YAML (default: the packaged model)")
     s.set_defaults(func=_cmd_demo)
-    for cmd in (TABLE2,):
+    for cmd in (TABLE2, FIG8, FIG9, FIG10, FIG11):  # the System S experiments, each with --algorithm
         s = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
         add_command_arguments(s, cmd)
         s.set_defaults(func=lambda args, cmd=cmd: execute(cmd, args))
