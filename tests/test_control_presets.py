@@ -102,6 +102,21 @@ def test_paper_algorithm_puts_every_stage_in_its_paper_form() -> None:
         assert paper.sync.mode == "realtime" and not paper.sync.unwrap_phase
     assert GlobalIKSpec.paper().method == "pinv" and ArmSpec.paper().allocation == "pinv"
     assert PRASpec.paper() == PRASpec(False, False, False)
+    # Sec. IV: IK from q_n every cycle (no plan, no warm start), valves clip (no rate scaling, no step cap)
+    ik = GlobalIKSpec.paper()
+    assert not ik.plan and not ik.warm_start and GlobalIKSpec().plan
+    assert not ArmSpec.paper().rate_limit and not ArmSpec.paper().limit_step and ArmSpec().rate_limit
+
+
+def test_the_paper_algorithm_runs_its_own_small_step_budget(arm: HPNArm) -> None:
+    """α ≪ 1 and a budget that converges, from the settings' ``paper`` section; ours keeps its own."""
+    paper, ours = SoftArmController(arm, algorithm="paper"), SoftArmController(arm)
+    p = paper.params
+    assert paper.est_settings == p.paper_estimation and paper.ik_settings == p.paper_ik
+    assert paper.est_settings.step_size <= 0.2 and paper.est_settings.max_iters >= 300
+    assert (paper.est_settings.tol_pos, paper.est_settings.tol_rot) == (p.estimation.tol_pos, p.estimation.tol_rot)
+    assert ours.est_settings == p.estimation and ours.ik_settings == p.ik
+    assert not paper.allocator.rate_limit and ours.allocator.rate_limit
 
 
 def test_controller_takes_a_name_an_object_or_the_paper_algorithm(arm: HPNArm) -> None:
