@@ -87,6 +87,10 @@ def test_short_protocol_runs_and_reports_every_trial(short_run, tmp_path):
     assert doc["model_unreachable"] == sum(not r for r in doc["model_reachable"]) and len(doc["model_reachable"]) == 2
     for key in ("failures", "failures_2mm_1deg", "overshoot_mm", "steady_mm", "T_5mm_2deg"):
         assert key in doc["ours"]["full"]
+    # the iterations' residuals are reported, not cut silently
+    assert len(doc["ours"]["full"]["estimation_residual_max"]) == 2
+    header = paths["trials.csv"].read_text().splitlines()[0].split(",")
+    assert {"model_reachable", "estimation_residual_max_mm", "ik_residual_final_mm"} <= set(header)
     # the figure as drawn: 7 × 6 in at the report's 120 dpi, with both presets' curves on it
     img = plt_image.imread(paths["fig7b.png"])
     assert img.shape[:2] == (6 * 120, 7 * 120)

@@ -199,6 +199,9 @@ class Table2Result:
                 "n": len(M),
                 "median_cycle_ms": float(np.median([tr["median_cycle_ms"] for tr in trs])),
                 "deadline_overruns": int(sum(tr["deadline_overruns"] for tr in trs)),
+                # the worst final residual of any cycle's estimation [mm, deg] (the iterations report it)
+                "estimation_residual_max": [float(x) for x in np.max([tr["estimation_residual_max"] for tr in trs],
+                                                                     axis=0)],
             }
         return out
 
@@ -275,7 +278,9 @@ def _trial_rows(result: Table2Result) -> list[list[Any]]:
     return [[tr["preset"], tr["target"]] + [f"{v:.2f}" for v in tr["target_pose"]]
             + [f"{tr['initial_error'][0]:.2f}", f"{tr['initial_error'][1]:.2f}"]
             + [tr["metrics"][k] for k in keys]
-            + [tr["cycles_flagged"], f"{tr['median_cycle_ms']:.3f}", tr["deadline_overruns"]]
+            + [tr["cycles_flagged"], f"{tr['median_cycle_ms']:.3f}", tr["deadline_overruns"],
+               int(tr["model_reachable"])]
+            + [f"{x:.5f}" for x in (*tr["estimation_residual_max"], *tr["ik_residual_final"])]
             for tr in sorted(result.trials, key=lambda r: (r["preset"], r["target"]))]
 
 
@@ -289,7 +294,10 @@ def table2_report(result: Table2Result) -> Report:
     """trials.csv, curves.csv, table2.json, table2.md and fig7b.png."""
     keys = list(result.trials[0]["metrics"].keys())
     trials = Table(["preset", "target", "x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg", "initial_error_mm",
-                    "initial_error_deg"] + keys + ["cycles_flagged", "median_cycle_ms", "deadline_overruns"],
+                    "initial_error_deg"] + keys + ["cycles_flagged", "median_cycle_ms", "deadline_overruns",
+                                                   "model_reachable", "estimation_residual_max_mm",
+                                                   "estimation_residual_max_deg", "ik_residual_final_mm",
+                                                   "ik_residual_final_deg"],
                    _trial_rows(result))
     doc = {"config": asdict(result.config),
            "initial_state": {"error_mm": result.initial.error_mm, "error_deg": result.initial.error_deg},
