@@ -77,9 +77,10 @@ class GlobalIKSpec:
 
     Attributes:
         plan: once per new goal, a constraint-aware multi-start goal configuration
-            (:func:`~qpsoft.control.planning.plan_target`) seeds the per-cycle IK (its actuated
-            coordinates; torsion from q_n), and an unreachable goal is replaced by the nearest
-            reachable pose (beyond the paper, whose IK starts from q_n).
+            (:func:`~qpsoft.control.planning.plan_target`) is the per-cycle IK's second seed
+            (its actuated coordinates, torsion from q_n) whenever the start from q_n does not
+            converge, and an unreachable goal is replaced by the nearest reachable pose (beyond the
+            paper, whose IK starts from q_n only).
         method: ``"pinv"`` (paper), ``"qp:<solver>"`` or ``"nlp:<solver>"``.
         limits: bounded-form limits, ``"actuation"`` (pressure headroom from the applied pressures,
             with the model limits as second opinion) or ``"model"`` (the model's absolute limits).

@@ -2,9 +2,9 @@
 
 Reinitialised every cycle from q_n (the paper's), or, with goal planning (beyond the paper), from the
 goal configuration that :func:`~qpsoft.control.planning.plan_target` finds once per new goal by a
-constraint-aware multi-start search: the per-cycle IK then stays in the planned basin instead of
-stalling in a local minimum near the estimate, and an unreachable goal is replaced by the nearest
-reachable pose (flag ``goal_unreachable``). ``method`` is ``"pinv"`` (the paper's small-step
+constraint-aware multi-start search: a cycle whose IK from q_n stalls in a local minimum near the
+estimate starts again from the plan, and an unreachable goal is replaced by the nearest reachable
+pose (flag ``goal_unreachable``). ``method`` is ``"pinv"`` (the paper's small-step
 pseudoinverse), ``"qp:<solver>"`` (bounded steps: configuration limits hold at every iterate) or
 ``"nlp:<solver>"`` (the whole problem at once). The bounded forms take their limits from the
 pressure headroom left by the applied pressures (``"actuation"``) or from the model (``"model"``);
