@@ -195,6 +195,9 @@ def test_randomized_faults(arm: HPNArm, monkeypatch: pytest.MonkeyPatch, preset:
             if not st.ik_converged:
                 assert f"ik_{st.ik_status}" in flags
                 seen["ik_not_converged"] += 1
+            if st.goal_unreachable:
+                assert "goal_unreachable" in flags
+                seen["flagged_unreachable"] += 1
             if not st.estimation_converged:
                 assert "estimation_not_converged" in flags and "estimation_best_effort" in flags
             if st.theta_d_clipped:
@@ -211,8 +214,9 @@ def test_randomized_faults(arm: HPNArm, monkeypatch: pytest.MonkeyPatch, preset:
     assert seen["rejected"] >= 0.02 * n_steps, seen
     assert seen["goal_unreachable"] >= 2 and seen["saturated_start"] >= 1, seen
     assert seen["arm_clipped"] >= 1, seen
-    if preset != "incremental" and solvers.ik != "pinv":
-        assert seen["ik_not_converged"] >= 1, seen  # the bounded IK reports unreachable goals
+    if preset != "incremental":
+        # goal planning flags every unreachable goal (and regulates to the nearest reachable pose)
+        assert seen["flagged_unreachable"] >= 1, seen
     if solvers.ik == "pinv":
         # the paper's unbounded IK "reaches" unreachable goals with infeasible configurations; what
         # is reported then is the PRA reference cut to the stroke and the clipped allocation
@@ -237,10 +241,11 @@ def test_unreachable_goal_reports_binding_limits(arm: HPNArm) -> None:
     ctrl = SoftArmController(arm, nominal_params())
     ctrl.reset()
     tr = run_closed_loop(ctrl, plant, lie.pose_from_user([0, 0, 900, 0, 0, 0]), 2.0)
-    assert all("ik_" in f for f in tr.flags), tr.flags
+    assert all("goal_unreachable" in f for f in tr.flags), tr.flags
     ctrl.set_goal(lie.pose_from_user([0, 0, 900, 0, 0, 0]))
     st = ctrl.step(plant.measure()).status
-    assert not st.ik_converged and st.ik_binding
+    # the plan finds no configuration: the nearest reachable pose is regulated, with what binds there
+    assert st.goal_unreachable and st.ik_binding
     # straight up beyond full extension: the length limits (full common pressure) bind
     assert any("upper bound" in b or "high common pressure" in b for b in st.ik_binding), st.ik_binding
 

@@ -165,12 +165,12 @@ class GlobalIK:
     def goal(self, cyc: Cycle, solve: IKSolve, handoff: Handoff | None, arm_saturated: bool) -> Goal:
         """This cycle's q_g and θ_g, through the PRA hand-off when there is one."""
         status = cyc.status
-        T_goal = cyc.T_goal
+        T_goal, binding = cyc.T_goal, []
         if self.planning:
             plan = self.planned_goal(cyc.q_n, cyc.T_goal)
             status.goal_unreachable = not plan.reachable
-            if not plan.reachable:  # regulate to the nearest reachable pose instead
-                T_goal = plan.T_nearest
+            if not plan.reachable:  # regulate to the nearest reachable pose instead, saying what binds
+                T_goal, binding = plan.T_nearest, plan.binding
         if handoff is not None:
             ik = handoff.solve(solve, cyc.q_n, T_goal, cyc.theta_n, arm_saturated, status)
         else:
@@ -178,7 +178,7 @@ class GlobalIK:
         status.ik_status, status.ik_iters, status.ik_converged = ik.status, ik.iterations, ik.converged
         status.ik_residual_mm, status.ik_residual_deg = ik.error_mm_deg
         self.q_g_prev = ik.q.copy() if ik.converged else None
-        status.ik_binding = ik.binding
+        status.ik_binding = ik.binding or binding
         theta_g = float(np.clip(ik.q[0], *self.arm.params.pra.stroke))
         status.theta_d_clipped = theta_g != ik.q[0]
         return Goal(ik.q, theta_g)
