@@ -214,8 +214,9 @@ def test_randomized_faults(arm: HPNArm, monkeypatch: pytest.MonkeyPatch, preset:
     assert seen["rejected"] >= 0.02 * n_steps, seen
     assert seen["goal_unreachable"] >= 2 and seen["saturated_start"] >= 1, seen
     assert seen["arm_clipped"] >= 1, seen
-    if preset != "incremental":
-        # goal planning flags every unreachable goal (and regulates to the nearest reachable pose)
+    if preset != "incremental" and solvers.ik != "pinv":
+        # goal planning flags the unreachable goals the bounded IK cannot reach (and regulates to the
+        # nearest reachable pose); the unbounded pinv IK "reaches" them, see below
         assert seen["flagged_unreachable"] >= 1, seen
     if solvers.ik == "pinv":
         # the paper's unbounded IK "reaches" unreachable goals with infeasible configurations; what

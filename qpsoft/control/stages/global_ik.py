@@ -162,19 +162,24 @@ class GlobalIK:
         """The bounded step problem over ``free`` within ``limits``."""
         return StepProblem(free, self.method, limits, self.rotation_weight, self.regularization)
 
+    def _goal_ik(self, cyc: Cycle, T_goal: np.ndarray, solve: IKSolve, handoff: Handoff | None,
+                 arm_saturated: bool) -> IterResult:
+        """This cycle's IK toward ``T_goal``, through the PRA hand-off when there is one."""
+        if handoff is not None:
+            return handoff.solve(solve, cyc.q_n, T_goal, cyc.theta_n, arm_saturated, cyc.status)
+        return solve(cyc.q_n, T_goal)
+
     def goal(self, cyc: Cycle, solve: IKSolve, handoff: Handoff | None, arm_saturated: bool) -> Goal:
         """This cycle's q_g and θ_g, through the PRA hand-off when there is one."""
         status = cyc.status
-        T_goal, binding = cyc.T_goal, []
-        if self.planning:
-            plan = self.planned_goal(cyc.q_n, cyc.T_goal)
-            status.goal_unreachable = not plan.reachable
-            if not plan.reachable:  # regulate to the nearest reachable pose instead, saying what binds
-                T_goal, binding = plan.T_nearest, plan.binding
-        if handoff is not None:
-            ik = handoff.solve(solve, cyc.q_n, T_goal, cyc.theta_n, arm_saturated, status)
-        else:
-            ik = solve(cyc.q_n, T_goal)
+        plan = self.planned_goal(cyc.q_n, cyc.T_goal) if self.planning else None
+        ik = self._goal_ik(cyc, cyc.T_goal, solve, handoff, arm_saturated)
+        binding: list[str] = []
+        if plan is not None and not plan.reachable and not ik.converged:
+            # neither the plan nor this cycle's IK reaches the goal: regulate to the nearest reachable
+            # pose instead, saying what binds there
+            status.goal_unreachable = True
+            ik, binding = self._goal_ik(cyc, plan.T_nearest, solve, handoff, arm_saturated), plan.binding
         status.ik_status, status.ik_iters, status.ik_converged = ik.status, ik.iterations, ik.converged
         status.ik_residual_mm, status.ik_residual_deg = ik.error_mm_deg
         self.q_g_prev = ik.q.copy() if ik.converged else None
