@@ -40,6 +40,9 @@ class Handoff(Protocol):
               status: StepStatus) -> IterResult: ...
 
 
+STALL_SCORE = 1.0  # [mm + deg] an unconverged IK ending farther than this is stalled: try the plan
+
+
 @dataclass
 class Goal:
     """The goal configuration of one cycle."""
@@ -137,8 +140,8 @@ class GlobalIK:
                 res.status = f"{res.status} (planned seed)"
             if best is None or ik_score(res) < ik_score(best):
                 best = res
-            if best.converged:
-                break
+            if best.converged or ik_score(best) < STALL_SCORE:
+                break  # converged, or only short of the thresholds: not a local minimum to escape
         assert best is not None
         return best
 
