@@ -1,6 +1,10 @@
 """Global IK in the actuated subspace (Sec. IV-A.1, Eq. 9): the goal configuration q_g.
 
-Reinitialised every cycle from q_n (the paper's); ``method`` is ``"pinv"`` (the paper's small-step
+Reinitialised every cycle from q_n (the paper's), or, with goal planning (beyond the paper), from the
+goal configuration that :func:`~qpsoft.control.planning.plan_target` finds once per new goal by a
+constraint-aware multi-start search: a cycle whose IK from q_n stalls in a local minimum near the
+estimate starts again from the plan, and an unreachable goal is replaced by the nearest reachable
+pose (flag ``goal_unreachable``). ``method`` is ``"pinv"`` (the paper's small-step
 pseudoinverse), ``"qp:<solver>"`` (bounded steps: configuration limits hold at every iterate) or
 ``"nlp:<solver>"`` (the whole problem at once). The bounded forms take their limits from the
 pressure headroom left by the applied pressures (``"actuation"``) or from the model (``"model"``);
@@ -18,6 +22,7 @@ from ... import lie
 from ...robots.hpn import ConfigLimits, HPNArm
 from ..iterative import IterResult, JacobianSource, PoseNLP, StepProblem, parse_method, solve_small_steps
 from ..params import IterativeSettings
+from ..planning import TargetPlan, plan_target
 from ..presets import IK_LIMITS, check_choice
 from .cycle import Cycle, StepStatus
 
@@ -33,6 +38,9 @@ class Handoff(Protocol):
 
     def solve(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
               status: StepStatus) -> IterResult: ...
+
+
+STALL_SCORE = 1.0  # [mm + deg] an unconverged IK ending farther than this is stalled: try the plan
 
 
 @dataclass
@@ -61,10 +69,12 @@ class GlobalIK:
         warm_start: start from the previous cycle's q_g (torsion from q_n), beyond the paper.
         rotation_weight: [m/rad] orientation weight of the bounded forms.
         regularization: step regularisation of the bounded forms.
+        plan: plan the goal configuration once per new goal and seed every cycle's IK from it.
     """
 
     def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, method: str,
-                 limits: str, warm_start: bool, rotation_weight: float, regularization: float) -> None:
+                 limits: str, warm_start: bool, rotation_weight: float, regularization: float,
+                 plan: bool = False) -> None:
         self.method = parse_method(method)  # parsed (and the solver checked) once, not per cycle
         self.kind, self.solver = self.method
         check_choice(limits, IK_LIMITS, "ik_limits")
@@ -82,14 +92,24 @@ class GlobalIK:
             (PoseNLP(arm, free, self.limits, self.solver, rotation_weight, regularization)
              for free in (self.free, self.free_hold)) if self.kind == "nlp" else (None, None))
         self.q_g_prev: np.ndarray | None = None
+        self.planning = plan
+        self.plan: TargetPlan | None = None  # this goal's plan (None: not planned yet)
 
     def __repr__(self) -> str:
         method = "pinv" if self.kind == "pinv" else f"{self.kind}:{self.solver}"
-        return f"GlobalIK(method={method!r}, limits={self.limits_kind!r}, warm_start={self.warm_start})"
+        return (f"GlobalIK(method={method!r}, limits={self.limits_kind!r}, warm_start={self.warm_start}, "
+                f"plan={self.planning})")
 
     def new_goal(self) -> None:
-        """Drop the warm start of the previous goal."""
+        """Drop the warm start and the plan of the previous goal."""
         self.q_g_prev = None
+        self.plan = None
+
+    def planned_goal(self, q_n: np.ndarray, T_goal: np.ndarray) -> TargetPlan:
+        """This goal's plan, found once from q_n (21,) toward ``T_goal`` (4×4 world [m])."""
+        if self.plan is None:
+            self.plan = plan_target(self.arm, T_goal, q_start=q_n, rotation_weight=self.rotation_weight)
+        return self.plan
 
     def limits_at(self, q_n: np.ndarray, P: np.ndarray) -> ConfigLimits:
         """The bounded IK's limits this cycle, from q_n (21,) and the applied inputs P (12,) [Pa]."""
@@ -97,22 +117,45 @@ class GlobalIK:
             return self.arm.actuation_limits(q_n, P)
         return self.model_limits
 
+    def _seeds(self, q_n: np.ndarray, free: np.ndarray) -> list[np.ndarray]:
+        """Where this cycle's IK may start, in order: q_n (the paper's) or, warm-started, the free
+        coordinates of the previous q_g; then, with a plan, the plan's free coordinates. The others
+        (torsion, a held θ_rot) always come from q_n."""
+        first = q_n if (not self.warm_start or self.q_g_prev is None) else np.where(free > 0, self.q_g_prev, q_n)
+        return [first] + ([np.where(free > 0, self.plan.q, q_n)] if self.plan is not None else [])
+
     def solve(self, q_n: np.ndarray, T_goal: np.ndarray, P: np.ndarray, hold_rot: bool = False) -> IterResult:
-        """q_g from q_n (21,) toward ``T_goal`` (4×4 world [m]); ``hold_rot`` keeps θ_rot at q_n[0]."""
+        """q_g from q_n (21,) toward ``T_goal`` (4×4 world [m]); ``hold_rot`` keeps θ_rot at q_n[0].
+
+        A start that does not converge (a local minimum near the estimate) is followed by the next
+        seed (the plan); the best result is returned."""
         if self.nlp is not None:
             nlp = self.nlp_hold if hold_rot else self.nlp
             return nlp.solve(q_n, T_goal, self.settings, self.limits_at(q_n, P))
         free = self.free_hold if hold_rot else self.free
-        q_init = q_n
-        if self.warm_start and self.q_g_prev is not None:
-            q_init = np.where(free > 0, self.q_g_prev, q_n)  # torsion (and a held θ_rot) from q_n
+        best: IterResult | None = None
+        for k, q_init in enumerate(self._seeds(q_n, free)):
+            res = self._solve_from(q_init, q_n, T_goal, P, free)
+            if k > 0:
+                res.status = f"{res.status} (planned seed)"
+            if best is None or ik_score(res) < ik_score(best):
+                best = res
+            if best.converged or ik_score(best) < STALL_SCORE:
+                break  # converged, or only short of the thresholds: not a local minimum to escape
+        assert best is not None
+        return best
+
+    def _solve_from(self, q_init: np.ndarray, q_n: np.ndarray, T_goal: np.ndarray, P: np.ndarray,
+                    free: np.ndarray) -> IterResult:
+        """One small-step solve from ``q_init`` (bounded: the model limits' second opinion)."""
         if self.kind == "pinv":
             return solve_small_steps(self.jac, q_init, T_goal, StepProblem(free), self.settings)
         res = solve_small_steps(self.jac, q_init, T_goal, self._bounded(free, self.limits_at(q_n, P)), self.settings)
         if not res.converged and self.limits_kind == "actuation":
             # the estimate q_n is one of many configurations with the measured pose, so its pressure
             # headroom can be too strict: the model's absolute limits are the second opinion
-            alt = solve_small_steps(self.jac, q_n, T_goal, self._bounded(free, self.model_limits), self.settings)
+            alt = solve_small_steps(self.jac, q_init, T_goal, self._bounded(free, self.model_limits),
+                                    self.settings)
             if ik_score(alt) < ik_score(res):
                 alt.status = f"{alt.status} (model limits)"
                 return alt
@@ -122,16 +165,28 @@ class GlobalIK:
         """The bounded step problem over ``free`` within ``limits``."""
         return StepProblem(free, self.method, limits, self.rotation_weight, self.regularization)
 
+    def _goal_ik(self, cyc: Cycle, T_goal: np.ndarray, solve: IKSolve, handoff: Handoff | None,
+                 arm_saturated: bool) -> IterResult:
+        """This cycle's IK toward ``T_goal``, through the PRA hand-off when there is one."""
+        if handoff is not None:
+            return handoff.solve(solve, cyc.q_n, T_goal, cyc.theta_n, arm_saturated, cyc.status)
+        return solve(cyc.q_n, T_goal)
+
     def goal(self, cyc: Cycle, solve: IKSolve, handoff: Handoff | None, arm_saturated: bool) -> Goal:
         """This cycle's q_g and θ_g, through the PRA hand-off when there is one."""
         status = cyc.status
-        if handoff is not None:
-            ik = handoff.solve(solve, cyc.q_n, cyc.T_goal, cyc.theta_n, arm_saturated, status)
-        else:
-            ik = solve(cyc.q_n, cyc.T_goal)
+        plan = self.planned_goal(cyc.q_n, cyc.T_goal) if self.planning else None
+        ik = self._goal_ik(cyc, cyc.T_goal, solve, handoff, arm_saturated)
+        binding: list[str] = []
+        if plan is not None and not plan.reachable and not ik.converged:
+            # neither the plan nor this cycle's IK reaches the goal: regulate to the nearest reachable
+            # pose instead, saying what binds there
+            status.goal_unreachable = True
+            ik, binding = self._goal_ik(cyc, plan.T_nearest, solve, handoff, arm_saturated), plan.binding
         status.ik_status, status.ik_iters, status.ik_converged = ik.status, ik.iterations, ik.converged
+        status.ik_residual_mm, status.ik_residual_deg = ik.error_mm_deg
         self.q_g_prev = ik.q.copy() if ik.converged else None
-        status.ik_binding = ik.binding
+        status.ik_binding = ik.binding or binding
         theta_g = float(np.clip(ik.q[0], *self.arm.params.pra.stroke))
         status.theta_d_clipped = theta_g != ik.q[0]
         return Goal(ik.q, theta_g)
