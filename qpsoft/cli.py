@@ -1,4 +1,4 @@
-"""The ``qpsoft`` command line."""
+"""The qpsoft command line: the experiments of both papers, sweeps, replays and the reproduction report."""
 
 from __future__ import annotations
 
@@ -82,7 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
     from .experiments.fig9_roll import COMMAND as FIG9
     from .experiments.fig10_blocked_torque import COMMAND as FIG10
     from .experiments.fig11_tasks import COMMAND as FIG11
+    from .experiments.reproduce import add_parser as add_reproduce
+    from .experiments.sweep import COMMAND as SWEEP
     from .experiments.table2 import COMMAND as TABLE2
+    from .viz.cli import COMMAND as VIEW
 
     p = ArgumentParser(prog="qpsoft", description=__doc__.strip() + " See README.md.")
     p.add_argument("--version", action="version", version=f"qpsoft {_version()}")
@@ -97,6 +100,14 @@ def build_parser() -> argparse.ArgumentParser:
         s = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
         add_command_arguments(s, cmd)
         s.set_defaults(func=lambda args, cmd=cmd: execute(cmd, args))
+    for cmd in (SWEEP,):
+        s = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+        add_command_arguments(s, cmd)
+        s.set_defaults(func=lambda args, cmd=cmd: execute(cmd, args))
+    s = sub.add_parser(VIEW.name, help=VIEW.help, description=VIEW.help)
+    VIEW.add_arguments(s)
+    s.set_defaults(func=VIEW.run)
+    add_reproduce(sub)
     return p
 
 

@@ -30,7 +30,7 @@ from .allocation import ArmAllocator
 from .iterative import IterResult, JacobianSource, parse_method
 from .params import ControlParams, IterativeSettings, load_control_params
 from .pbks import PBKS
-from .presets import PRESETS, Preset, SolverConfig, get_preset
+from .presets import JACOBIANS, PRESETS, Preset, SolverConfig, check_choice, get_preset
 from .stages import (LOST, ArmTaskStep, Command, FrictionFeedForward, GateSettings, GlobalIK, IncrementalReference,
                      MeasurementGate, PassThrough, PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease,
                      StateEstimator, StepStatus, Synchronizer, load_gate_settings)
@@ -95,12 +95,17 @@ class SoftArmController:
         algorithm: ``"qpsoft"`` (the preset as given) or ``"paper"`` (every stage in its paper form;
             takes no ``solvers``).
         gate: measurement gate limits (default: ``measurement_gate`` of ``models/hpn_control.yaml``).
+        jacobian: ``"analytic"`` or ``"fd"`` in place of the preset's (``None``: the preset's; the paper
+            form uses finite differences, the analytic J_c gives the same iterates ~30x faster).
     """
 
     def __init__(self, arm: HPNArm | None = None, params: ControlParams | None = None,
                  preset: str | Preset = "full", solvers: SolverConfig | None = None,
-                 algorithm: str = "qpsoft", gate: GateSettings | None = None) -> None:
+                 algorithm: str = "qpsoft", gate: GateSettings | None = None, jacobian: str | None = None) -> None:
         chosen = get_preset(preset, algorithm)
+        if jacobian is not None:
+            check_choice(jacobian, JACOBIANS, "jacobian")
+            chosen = replace(chosen, jacobian=jacobian)
         if solvers is not None:
             if algorithm == "paper":
                 raise InputError("algorithm='paper' fixes every solver setting; pass solvers=None")

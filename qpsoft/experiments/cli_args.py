@@ -88,6 +88,7 @@ def build_config(cls: Any, args: argparse.Namespace, **settings: Any) -> Any:
     """``cls.quick(**settings)`` with ``--quick``, else ``cls(**settings)``; ``--seed`` and
     ``--algorithm`` when given."""
     settings = {**given(args, seed="seed"), **({"algorithm": args.algorithm} if "algorithm" in args else {}),
+                **({"paper_jacobian": args.paper_jacobian} if "paper_jacobian" in args else {}),
                 **settings}
     return cls.quick(**settings) if args.quick else cls(**settings)
 
@@ -146,6 +147,9 @@ def add_command_arguments(p: argparse.ArgumentParser, cmd: ExperimentCommand) ->
     if cmd.algorithm:
         p.add_argument("--algorithm", choices=ALGORITHMS, default="qpsoft",
                        help="controller: 'qpsoft' (ours, default) or 'paper' (Sec. IV as published)")
+        p.add_argument("--paper-jacobian", choices=("fd", "analytic"), default="fd",
+                       help="J_c of the paper algorithm: 'fd' (finite differences, as published; default) or "
+                            "'analytic' (the same iterates, about 30x faster)")
     cmd.add_arguments(p)
 
 

@@ -22,7 +22,7 @@ from .. import lie
 from ..control.aerial import AerialController
 from ..control.controller import SoftArmController, SolverConfig
 from ..control.params import ControlParams
-from ..control.presets import ALGORITHMS, check_choice
+from ..control.presets import ALGORITHMS, JACOBIANS, check_choice
 from ..control.runner import run_closed_loop
 from ..errors import InputError, QpsoftError
 from ..params import ModelReader, model_path
@@ -73,6 +73,7 @@ class SoftArmProtocol(ProtocolConfig):
     solvers: SolverConfig = field(default_factory=SolverConfig)
     settle_s: float = 40.0
     algorithm: str = "qpsoft"
+    paper_jacobian: str = "fd"  # the paper algorithm's J_c: "fd" (Sec. III-B) or "analytic" (same iterates)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -81,6 +82,7 @@ class SoftArmProtocol(ProtocolConfig):
         if not self.settle_s > 0:
             raise InputError(f"settle_s must be > 0 s, got {self.settle_s}")
         check_choice(self.algorithm, ALGORITHMS, "algorithm")
+        check_choice(self.paper_jacobian, JACOBIANS, "paper_jacobian")
         if self.algorithm == "paper" and self.solvers != SolverConfig():
             raise InputError("algorithm 'paper' fixes every solver (Sec. IV); drop the solver options "
                              "(--ik, --allocation) or use algorithm 'qpsoft'")
@@ -178,15 +180,17 @@ def settle_at(T_goal: np.ndarray, seed: Any, settle_s: float = 40.0, plant: str 
 
 def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.0, preset: str = "full",
                solvers: SolverConfig | None = None, params: ControlParams | None = None,
-               algorithm: str = "qpsoft") -> tuple[Any, SoftArmController]:
+               algorithm: str = "qpsoft", paper_jacobian: str = "fd") -> tuple[Any, SoftArmController]:
     """A fresh plant (noise ``seed``, payload [kg]) and controller (``params``: default settings;
-    ``algorithm`` ``"paper"`` takes no ``solvers``), both reset to the settled ``init``."""
+    ``algorithm`` ``"paper"`` takes no ``solvers`` and uses ``paper_jacobian``), both reset to the
+    settled ``init``."""
     p = seeded_plant(plant, seed)
     if payload_kg:
         p.set_payload(payload_kg)
     p.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
     ctrl = SoftArmController(controller_arm(), params=params, preset=preset,
-                             solvers=None if algorithm == "paper" else solvers, algorithm=algorithm)
+                             solvers=None if algorithm == "paper" else solvers, algorithm=algorithm,
+                             jacobian=paper_jacobian if algorithm == "paper" else None)
     ctrl.reset(init.arm_commands, init.pra_commands)
     return p, ctrl
 
@@ -212,7 +216,7 @@ def _picklable(value: Any) -> bool:
 
 
 @dataclass(frozen=True)
-class _TypedErrors:
+class TypedErrors:
     """``fn`` for a worker process: a :class:`QpsoftError` whose attributes cannot be pickled (a
     NoSolutionFound carrying a compiled CasADi solver) is raised again as the same type with those
     attributes None, so that it reaches the caller typed instead of as a pickling error."""
@@ -251,7 +255,7 @@ def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | 
             bar.update(1)
     else:
         with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
-            for res in pool.map(_TypedErrors(fn), tasks, chunksize=1):
+            for res in pool.map(TypedErrors(fn), tasks, chunksize=1):
                 out.append(res)
                 bar.update(1)
     bar.close()

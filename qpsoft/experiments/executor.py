@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .common import _TypedErrors
+from .common import TypedErrors
 from .progress import progress_bar
 from .trial_cache import TrialCache, trial_key
 
@@ -72,7 +72,7 @@ def _run_dask(client: Any, fn: Callable[[Any], Any], tasks: Sequence[Any], todo:
     index = {}
     futures = []
     for i in todo:
-        fut = client.submit(_TypedErrors(fn), tasks[i], pure=False)
+        fut = client.submit(TypedErrors(fn), tasks[i], pure=False)
         index[fut.key] = i
         futures.append(fut)
     try:

@@ -129,7 +129,7 @@ def run_door(cfg: TaskConfig) -> dict[str, Any]:
     T_grasp = lie.pose_from_user(INITIAL_POSE)
     init = settle_at(T_grasp, [cfg.seed, 999_999, 0], cfg.settle_s, cfg.plant, cfg.solvers)
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 1], 0.0, "full", cfg.solvers,
-                             algorithm=cfg.algorithm)
+                             algorithm=cfg.algorithm, paper_jacobian=cfg.paper_jacobian)
     psi0 = roll_and_tilt(T_grasp, plant.truth().T_world_ee)[0]
     state = {"psi": psi0}
 
@@ -198,7 +198,7 @@ def run_lightbulb(cfg: TaskConfig) -> dict[str, Any]:
     plan, interval = plan_bulb(cfg, T_socket)
     init = settle_at(T_socket, [cfg.seed, 999_999, 0], cfg.settle_s, cfg.plant, cfg.solvers)
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 2], 0.0, "full", cfg.solvers,
-                             algorithm=cfg.algorithm)
+                             algorithm=cfg.algorithm, paper_jacobian=cfg.paper_jacobian)
     offsets: list[tuple[float, float]] = []
     strokes: list[dict[str, Any]] = []
     traces: dict[str, RollTrace] = {}
@@ -251,7 +251,7 @@ def run_pouring(cfg: TaskConfig) -> dict[str, Any]:
     init = settle_at(A, [cfg.seed, 999_997, round(cfg.pouring.payload_kg * 1e3)], cfg.settle_s, cfg.plant, cfg.solvers,
                      cfg.pouring.payload_kg)
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 11, 3], cfg.pouring.payload_kg, "full", cfg.solvers,
-                             algorithm=cfg.algorithm)
+                             algorithm=cfg.algorithm, paper_jacobian=cfg.paper_jacobian)
     e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, B))[0]
     move = run_closed_loop(ctrl, plant, B, cfg.pouring.translate_s)
     pour = track_roll(ctrl, plant, B, 0.0, cfg.pouring.pour_deg, cfg.rate_deg_s, cfg.step_deg, cfg.hold_s)

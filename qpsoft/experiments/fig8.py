@@ -85,7 +85,7 @@ def run_trial(task: tuple[Fig8Config, InitialState, str, float, int]) -> dict[st
     cfg, init, preset, payload, i = task
     T_goal = fig8_target()
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 8, i], payload, preset, cfg.solvers,
-                             algorithm=cfg.algorithm)
+                             algorithm=cfg.algorithm, paper_jacobian=cfg.paper_jacobian)
     t, ep, er, _ = regulate(ctrl, plant, T_goal, cfg.duration_s)
     k = int(np.argmin(np.abs(t - cfg.eval_s)))
     return {"preset": preset, "payload_kg": payload, "trial": i, "t": t, "e_pos_mm": ep, "e_rot_deg": er,

@@ -63,7 +63,7 @@ def run_roll_trial(task: tuple[RollConfig, Any, int]) -> dict[str, Any]:
     cfg, init, i = task
     T_base = lie.pose_from_user(INITIAL_POSE)
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, 9, i], 0.0, cfg.preset, cfg.solvers,
-                             algorithm=cfg.algorithm)
+                             algorithm=cfg.algorithm, paper_jacobian=cfg.paper_jacobian)
     roll0 = roll_and_tilt(T_base, plant.truth().T_world_ee)[0]
     tr = track_roll(ctrl, plant, T_base, cfg.phi_from_deg, cfg.phi_to_deg, cfg.rate_deg_s, cfg.step_deg, cfg.hold_s)
     t_motion = abs(cfg.phi_to_deg - cfg.phi_from_deg) / cfg.rate_deg_s

@@ -35,11 +35,12 @@ from .common import (
     SoftArmProtocol,
     check_solvers,
     controller_arm,
-    parallel_map,
     regulate,
     settle_at,
     start_from,
 )
+from .executor import add_executor_arguments, executor_options, map_trials
+from .trial_cache import TrialCache
 from .metrics import mean_std, threshold_time, trial_metrics
 from .output import Plot, Report, Table
 
@@ -140,7 +141,7 @@ def run_trial(task: tuple[Table2Config, InitialState, int, np.ndarray, str]) -> 
     """One preset on one target: 30 s regulation + 20 s return. Returns metrics and the time series."""
     cfg, init, k, T_goal, preset = task
     plant, ctrl = start_from(init, cfg.plant, [cfg.seed, k], 0.0, preset, cfg.solvers,
-                             algorithm=cfg.algorithm)
+                             algorithm=cfg.algorithm, paper_jacobian=cfg.paper_jacobian)
     t, ep, er, tr = regulate(ctrl, plant, T_goal, cfg.regulation_s)
     T0 = lie.pose_from_user(INITIAL_POSE)
     back = run_closed_loop(ctrl, plant, T0, cfg.return_s) if cfg.return_s > 0 else None
@@ -206,12 +207,15 @@ class Table2Result:
         return out
 
 
-def run_table2(cfg: Table2Config, workers: int | None = None, progress: bool = True) -> Table2Result:
-    """Run the whole protocol; ``workers`` processes (default: all cores, 1 = in process)."""
+def run_table2(cfg: Table2Config, workers: int | None = None, progress: bool = True, scheduler: str | None = None,
+               cache: TrialCache | None = None) -> Table2Result:
+    """Run the whole protocol; ``workers`` processes of a local Dask cluster (default: all cores,
+    1 = in process) or a running cluster at ``scheduler``; trials found in ``cache`` are not re-run.
+    The result does not depend on the executor or the worker count."""
     targets = sample_targets(cfg)
     init = settle_initial_state(cfg)
     tasks = [(cfg, init, k, T, p) for k, T in enumerate(targets.poses) for p in cfg.presets]
-    trials = parallel_map(run_trial, tasks, workers, progress, "Table II trials")
+    trials = map_trials(run_trial, tasks, workers, progress, "Table II trials", scheduler=scheduler, cache=cache)
     for tr in trials:
         tr["model_reachable"] = targets.model_reachable[tr["target"]]
     return Table2Result(cfg, init, trials, targets)
@@ -320,6 +324,7 @@ def _arguments(p: Any) -> None:
     p.add_argument("--allocation", default=None, help="arm allocation: pinv | qp:<solver> (default qp:daqp)")
     p.add_argument("--regulation-s", type=float, default=None, help="regulation time per target [s] (paper: 30)")
     p.add_argument("--return-s", type=float, default=None, help="return time to the initial pose [s] (paper: 20)")
+    add_executor_arguments(p)
 
 
 def _configure(args: Any) -> Table2Config:
@@ -336,7 +341,7 @@ def _run(cfg: Table2Config, args: Any) -> Table2Result:
     solvers = "Sec. IV solvers" if cfg.algorithm == "paper" else f"IK {cfg.solvers.ik}, allocation {cfg.solvers.allocation}"
     print(f"Table II: {cfg.n_targets} targets × {len(cfg.presets)} presets on the '{cfg.plant}' plant "
           f"(seed {cfg.seed}, algorithm {cfg.algorithm}, {solvers})")
-    return run_table2(cfg, **run_options(args))
+    return run_table2(cfg, **run_options(args), **executor_options(args))
 
 
 COMMAND = ExperimentCommand("table2", __doc__, _configure, _run, table2_report, "table2.md", _arguments,
