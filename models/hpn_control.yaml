@@ -44,21 +44,16 @@ pbks:
     reason: "below this arm-projection radius the phase is ill-defined; PBKS then releases the phase constraint"}
 
 arm:
-  kp: {value: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2], source: assumed,
-    reason: "incremental PID (Eq. 11) proportional gains on [x y z rx ry rz]; shared by all presets"}
-  ki: {value: [0.35, 0.35, 0.35, 0.35, 0.35, 0.35], source: assumed,
-    reason: "incremental PID integral gains: ~4 cycles time constant at 10 Hz, stable with model error"}
+  kp: {value: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2], source: assumed, reason: "chosen by experiments/tune_system_s.py on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  ki: {value: [0.35, 0.35, 0.35, 0.35, 0.35, 0.35], source: assumed, reason: "chosen by experiments/tune_system_s.py on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   kd: {value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], source: assumed, reason: "no derivative action: mocap noise would be amplified"}
   max_step_mm: {value: 40.0, source: assumed, reason: "per-cycle task-space step limit of the arm loop (keeps steps inside the linear range)"}
   max_step_deg: {value: 8.0, source: assumed, reason: "per-cycle orientation step limit of the arm loop"}
 
 pra:
-  kp: {value: 0.05, source: assumed,
-    reason: "incremental PID (Eq. 13) gain on the error change [MPa/rad]; chosen with ki, kd and the stiction measures below on 8 hard Table II targets of seed 0, the same for all presets"}
-  ki: {value: 0.01, source: assumed,
-    reason: "gain on the error [MPa/rad per cycle]: with the friction feed-forward and slip release below, leaves stiction within a few cycles without stick-slip hunting"}
-  kd: {value: 0.05, source: assumed,
-    reason: "gain on the second difference [MPa/rad]: damping for the low-friction rotor; larger values over-correct at 10 Hz when the arm is near vertical (low inertia)"}
+  kp: {value: 0.02, source: assumed, reason: "chosen by experiments/tune_system_s.py on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  ki: {value: 0.01, source: assumed, reason: "chosen by experiments/tune_system_s.py on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  kd: {value: 0.1, source: assumed, reason: "chosen by experiments/tune_system_s.py on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   friction_feedforward_Nm: {value: 0.2, source: assumed,
     reason: "beyond the paper: the controller's estimate of the vane seal's Coulomb friction (below a typical ~0.25 N m, ~3 % of the 7.5 N m rating, so it never drives the rotor on its own), added in the direction of the angle error so a small correction is not lost in stiction"}
   friction_band_deg: {value: 0.5, source: assumed,

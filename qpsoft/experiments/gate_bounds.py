@@ -55,7 +55,9 @@ def peak_rates(task: RateTask) -> dict[str, float]:
     plant = seeded_plant(task.plant, [task.seed, task.target_index])
     init = task.initial
     plant.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
-    ctrl = SoftArmController(controller_arm(), preset=task.preset, algorithm=task.algorithm)
+    # the paper algorithm with the analytic J_c: the same iterates as its finite differences, faster
+    ctrl = SoftArmController(controller_arm(), preset=task.preset, algorithm=task.algorithm,
+                             jacobian="analytic" if task.algorithm == "paper" else None)
     ctrl.reset(init.arm_commands, init.pra_commands)
     ctrl.set_goal(task.T_goal)
     frames = [_true_frame(plant)]
@@ -92,7 +94,7 @@ def derive_gate_bounds(n_targets: int = 4, presets: Sequence[str] | None = None,
                          f"{n_targets}, {margin}, {duration_s}")
     presets = tuple(presets or PRESETS)
     cfg = Table2Config(seed=seed, n_targets=n_targets, plant=plant, return_s=0.0)
-    targets = sample_targets(cfg)
+    targets = sample_targets(cfg).poses
     init = settle_initial_state(cfg)
     tasks = [RateTask(p, a, k, T, init, plant, seed, duration_s)
              for a in algorithms for p in presets for k, T in enumerate(targets)]

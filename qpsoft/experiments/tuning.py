@@ -170,7 +170,7 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
     if not (n_targets >= 1 and 5.0 <= regulation_s < math.inf):
         raise InputError(f"n_targets >= 1 and regulation_s >= 5 s required, got {n_targets}, {regulation_s}")
     cfg = Table2Config(seed=seed, n_targets=n_targets, plant=plant, regulation_s=regulation_s, return_s=0.0)
-    targets = sample_targets(cfg)
+    targets = sample_targets(cfg).poses
     init = settle_initial_state(cfg)
     grid = dict(grid or DEFAULT_GRID)
 

@@ -140,7 +140,7 @@ def record_table2_trial(result_dir: str | Path, target: int, preset: str) -> Sof
         raise InputError(f"target must be in [0, {cfg.n_targets - 1}] for this result, got {target}")
     if preset not in cfg.presets:
         raise InputError(f"preset '{preset}' is not in this result's presets {list(cfg.presets)}")
-    T_goal = sample_targets(cfg)[target]
+    T_goal = sample_targets(cfg).poses[target]
     plant, ctrl = start_from(settle_initial_state(cfg), cfg.plant, [cfg.seed, target], 0.0, preset, cfg.solvers)
     log = _TruthLog(plant)
     log.goal = T_goal
