@@ -70,12 +70,9 @@ measurement_gate:
     reason: "max |R^T R - I| and |last row - [0 0 0 1]| of a measured pose: mocap rotations are orthonormal to ~1e-15, a marker swap or a scaled frame is off by > 1e-2"}
   stroke_margin_deg: {value: 5.0, source: assumed,
     reason: "theta_rot may read beyond the 270 deg stroke by the rotor-body noise (0.15 deg RMS) and end-stop compliance; 5 deg is far above both, far below a marker swap"}
-  max_ee_speed_m_per_s: {value: 1.5, source: assumed,
-    reason: "end effector relative to the PRA rotor (arm frame): only the valves move it there (<= 20 bar/s slew); under this controller (<= 40 mm task step per 0.1 s cycle) the tip moves <= 0.56 m/s on the default plant, 1.5 m/s leaves 2.7x. Open-loop bang-bang valves can move it faster (~8 m/s in simulation): such frames are rejected and re-acquired through the safe state"}
-  max_angular_rate_deg_per_s: {value: 300.0, source: assumed,
-    reason: "end-effector orientation relative to the rotor: <= 105 deg/s under this controller on the default plant (the 8 deg per cycle arm step limit plus the valve lag), 300 deg/s leaves ~3x"}
-  max_pra_rate_deg_per_s: {value: 3000.0, source: assumed,
-    reason: "the vane rotor under the full +/-0.45 MPa differential (7.5 N m on the rotor and arm inertia) reaches ~2100 deg/s on the default plant in open loop, ~220 deg/s when breaking free under this controller; the controller model's static PRA moves as fast as its command. A wrong theta_rot still moves the arm-frame pose, which the bounds above check"}
+  max_ee_speed_m_per_s: {value: 8.2, source: assumed, reason: "3 x the peak true rate over 3 tuning-seed-100 targets, every preset under qpsoft/paper on the default plant (experiments/derive_gate_bounds.py)"}
+  max_angular_rate_deg_per_s: {value: 1510, source: assumed, reason: "3 x the peak true rate over 3 tuning-seed-100 targets, every preset under qpsoft/paper on the default plant (experiments/derive_gate_bounds.py)"}
+  max_pra_rate_deg_per_s: {value: 871, source: assumed, reason: "3 x the peak true rate over 3 tuning-seed-100 targets, every preset under qpsoft/paper on the default plant (experiments/derive_gate_bounds.py)"}
   noise_allowance_mm: {value: 10.0, source: assumed,
     reason: "on top of the motion bound: 0.2 mm RMS marker noise plus the rotor-heading noise (0.15 deg at a 0.55 m reach ~1.4 mm) in the arm frame, > 7 sigma"}
   noise_allowance_deg: {value: 2.0, source: assumed,
