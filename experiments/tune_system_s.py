@@ -5,42 +5,47 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write
 """
 
-import argparse
 import json
 import sys
-from pathlib import Path
 
-from qpsoft.errors import QpsoftError
+from qpsoft.experiments.cli_args import ArgumentParser, non_negative_int, positive_int, report_errors
+from qpsoft.experiments.output import check_out_dir
 from qpsoft.experiments.tuning import TUNING_SEED, tune, write_gains
 
+QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description="Tune the System S gains on the tuning seed.")
-    ap.add_argument("--targets", type=int, default=6, help="tuning targets (default 6)")
-    ap.add_argument("--seed", type=int, default=TUNING_SEED, help=f"tuning seed (default {TUNING_SEED})")
+
+def main(argv: list[str]) -> int:
+    ap = ArgumentParser(prog="tune_system_s", description="Tune the System S gains on the tuning seed.")
+    ap.add_argument("--targets", type=positive_int, default=6, help="tuning targets (default 6)")
+    ap.add_argument("--seed", type=non_negative_int, default=TUNING_SEED, help=f"tuning seed (default {TUNING_SEED})")
     ap.add_argument("--presets", nargs="+", default=["full"], help="presets scored (default: full)")
     ap.add_argument("--algorithms", nargs="+", default=["qpsoft"], choices=["qpsoft", "paper"],
                     help="algorithms scored (default: qpsoft)")
     ap.add_argument("--regulation-s", type=float, default=20.0, help="regulation time per target [s]")
-    ap.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    ap.add_argument("--out", type=Path, default=Path("results/tuning"), help="output folder")
+    ap.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: all cores)")
+    ap.add_argument("--out", default="results/tuning", help="output folder")
+    ap.add_argument("--quick", action="store_true", help="a smoke run: 1 target, 5 s, two candidates (never written)")
+    ap.add_argument("--no-progress", action="store_true", help="no per-candidate lines")
     ap.add_argument("--write", action="store_true", help="write the chosen gains into models/hpn_control.yaml")
     args = ap.parse_args(argv)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-        res = tune(args.targets, args.presets, args.algorithms, args.regulation_s, seed=args.seed,
-                   workers=args.workers)
-    except QpsoftError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
-           "history": [{"candidate": c, "score": s} for c, s in res.history]}
-    (args.out / "tuning.json").write_text(json.dumps(doc, indent=2))
-    print(f"chosen: {res.best}  score (failures, time inside 5 mm/2 deg [s], steady [mm]) {res.best_score}")
-    if args.write:
-        print(f"wrote {write_gains(res.best, args.seed)}")
-    return 0
+
+    def run() -> int:
+        out = check_out_dir(args.out)
+        quick = QUICK if args.quick else {}
+        res = tune(quick.get("targets", args.targets), args.presets, args.algorithms,
+                   quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=quick.get("grid"),
+                   workers=args.workers, progress=not args.no_progress)
+        doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
+               "history": [{"candidate": c, "score": s} for c, s in res.history]}
+        (out / "tuning.json").write_text(json.dumps(doc, indent=2))
+        print(f"chosen: {res.best}  score (failures, time inside 5 mm/2 deg [s], steady [mm]) {res.best_score}")
+        if args.write and not args.quick:
+            print(f"wrote {write_gains(res.best, args.seed)}")
+        return 0
+
+    return report_errors("tune_system_s", run)
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(sys.argv[1:]))

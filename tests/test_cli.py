@@ -45,7 +45,9 @@ def test_module_entry_point():
 
 
 # ----------------------------------------------------------------------------- experiment scripts
-SCRIPTS = sorted((Path(__file__).resolve().parents[1] / "experiments").glob("*.py"))
+# the tools beside the experiments take no seed and run no protocol: the README checker and the viewer
+TOOLS = {"readme_results", "view_replay", "view_screenshot"}
+SCRIPTS = sorted(p for p in (Path(__file__).resolve().parents[1] / "experiments").glob("*.py") if p.stem not in TOOLS)
 
 
 def _run_script(path: Path, argv: list[str], monkeypatch) -> int:
@@ -194,14 +196,14 @@ def test_parallel_map_rejects_a_bad_worker_count():
 def test_a_small_table2_writes_what_it_reports(capsys, tmp_path):
     out = tmp_path / "t2"
     assert main(["table2", "--targets", "1", "--presets", "incremental", "--regulation-s", "5", "--return-s", "1",
-                 "--workers", "1", "--no-progress", "--seed", "3", "--out", str(out)]) == 0
+                 "--workers", "1", "--no-progress", "--seed", "0", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "# Table II" in printed and "wrote" in printed
     assert sorted(p.name for p in out.iterdir()) == ["curves.csv", "fig7b.png", "table2.json", "table2.md",
                                                    "trials.csv"]
     doc = json.loads((out / "table2.json").read_text())
     assert set(doc) >= {"config", "initial_state", "ours", "paper"}
-    assert doc["config"]["n_targets"] == 1 and doc["config"]["seed"] == 3
+    assert doc["config"]["n_targets"] == 1 and doc["config"]["seed"] == 0
     assert doc["config"]["regulation_s"] == 5.0 and doc["config"]["return_s"] == 1.0
     assert list(doc["ours"]) == ["incremental"] and doc["ours"]["incremental"]["n"] == 1
     trials = (out / "trials.csv").read_text().strip().splitlines()
@@ -243,7 +245,7 @@ def test_the_paper_algorithm_refuses_solver_options_before_any_work(capsys, tmp_
 def test_a_small_paper_table2_records_its_algorithm(capsys, tmp_path):
     out = tmp_path / "t2p"
     assert main(["table2", "--algorithm", "paper", "--targets", "1", "--presets", "incremental",
-                 "--regulation-s", "5", "--return-s", "1", "--workers", "1", "--no-progress", "--seed", "3",
+                 "--regulation-s", "5", "--return-s", "1", "--workers", "1", "--no-progress", "--seed", "0", "--paper-jacobian", "analytic",
                  "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "algorithm paper" in printed and "Algorithm: `paper`" in printed
