@@ -27,15 +27,22 @@ def arm() -> HPNArm:
 
 
 def stalling_case(arm: HPNArm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(q_n with estimated torsion, inputs P, goal pose): the IK from q_n stalls ~85 mm / 76° off."""
-    qs = sample_feasible_configs(arm, 68, seed=11, shrink=0.95)
+    """(q_n with estimated torsion, inputs P, goal pose) where the IK from q_n stalls > 20 mm off:
+    the first such pair of seeded feasible configurations (a local minimum is common: about one pair
+    in ten; 40 pairs are searched so that a changed model still yields a case)."""
+    qs = sample_feasible_configs(arm, 80, seed=11, shrink=0.95)
     rng = np.random.default_rng(0)
-    for i in range(0, 66, 2):
-        rng.uniform(-0.3, 0.3, len(TORSION_IDX))  # the draws of the earlier pairs
-    q_n = qs[66].copy()
-    P = np.linalg.lstsq(arm.J_a, q_n[1:] - arm.q0[1:], rcond=None)[0]
-    q_n[TORSION_IDX] = rng.uniform(-0.3, 0.3, len(TORSION_IDX))
-    return q_n, P, arm.fk(qs[67])
+    ik = SoftArmController(arm).stages.global_ik
+    for i in range(0, 80, 2):
+        q_n = qs[i].copy()
+        P = np.linalg.lstsq(arm.J_a, q_n[1:] - arm.q0[1:], rcond=None)[0]
+        q_n[TORSION_IDX] = rng.uniform(-0.3, 0.3, len(TORSION_IDX))
+        T_goal = arm.fk(qs[i + 1])
+        ik.new_goal()
+        res = ik.solve(q_n, T_goal, P)  # no plan yet: from q_n only
+        if not res.converged and res.error_mm_deg[0] > 20.0:
+            return q_n, P, T_goal
+    raise AssertionError("no IK from q_n stalled on 40 seeded pairs: the premise of this test is gone")
 
 
 def test_the_planned_seed_reaches_a_goal_where_the_ik_from_q_n_stalls(arm: HPNArm) -> None:

@@ -61,7 +61,7 @@ def test_unreachable_far_pose_nearest_is_reachable_and_closer_than_samples(arm: 
     assert not plan.reachable
     assert plan.binding, "an unreachable request must name the limits that bind"
     lim = arm.configuration_limits()
-    assert violation(lim, plan.q) <= 1e-5
+    assert violation(lim, plan.q) <= 1e-4  # [rad, m]: the bounded steps' feasibility tolerance
     # the nearest pose is itself reachable
     assert plan_target(arm, plan.T_nearest, q_start=plan.q).reachable
     # and no sampled reachable pose is nearer (in the position sense) than it

@@ -4,7 +4,10 @@ The jump gate (:mod:`qpsoft.control.stages.gate`) bounds how far the end effecto
 relative to the PRA rotor), its orientation and θ_rot can move between two accepted frames. This
 protocol runs every preset under both algorithms on the tuning seed's targets (never an evaluation
 seed, :mod:`.tuning`), records the *true* motion between consecutive control cycles, and sets each
-bound to ``margin`` × the largest rate seen (noise has its own allowance in the gate):
+end-effector bound to ``margin`` × the largest rate seen (noise has its own allowance in the gate).
+The PRA rate bound stays physical (the rotor's open-loop rate under full differential pressure): a
+held command followed by a release moves the rotor faster than any regulation run does, and a bound
+from the closed loop rejected such valid frames. Its closed-loop peak is reported beside it.
 
     python experiments/derive_gate_bounds.py --targets 4 --out results/gate_bounds [--write]
 """
@@ -29,6 +32,8 @@ from .tuning import EVALUATION_SEEDS, TUNING_SEED, write_model_values
 GATE_KEYS = {"ee_speed": "measurement_gate.max_ee_speed_m_per_s",
              "angular_rate": "measurement_gate.max_angular_rate_deg_per_s",
              "pra_rate": "measurement_gate.max_pra_rate_deg_per_s"}
+
+WRITTEN = ("ee_speed", "angular_rate")  # the PRA rate bound is physical (module docstring)
 
 
 @dataclass(frozen=True)
@@ -111,7 +116,7 @@ def derive_gate_bounds(n_targets: int = 4, presets: Sequence[str] | None = None,
 def write_gate_bounds(result: dict[str, Any], path: Any = None) -> Any:
     """Write the derived bounds into the control model file, with the protocol in the reason."""
     s = result["settings"]
-    values = {GATE_KEYS[k]: float(f"{v:.3g}") for k, v in result["bounds"].items()}
+    values = {GATE_KEYS[k]: float(f"{v:.3g}") for k, v in result["bounds"].items() if k in WRITTEN}
     reason = (f"{s['margin']:g} x the peak true rate over {s['n_targets']} tuning-seed-{s['seed']} targets, every "
               f"preset under {'/'.join(s['algorithms'])} on the {s['plant']} plant "
               "(experiments/derive_gate_bounds.py)")
