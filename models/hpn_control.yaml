@@ -70,8 +70,8 @@ measurement_gate:
     reason: "max |R^T R - I| and |last row - [0 0 0 1]| of a measured pose: mocap rotations are orthonormal to ~1e-15, a marker swap or a scaled frame is off by > 1e-2"}
   stroke_margin_deg: {value: 5.0, source: assumed,
     reason: "theta_rot may read beyond the 270 deg stroke by the rotor-body noise (0.15 deg RMS) and end-stop compliance; 5 deg is far above both, far below a marker swap"}
-  max_ee_speed_m_per_s: {value: 8.2, source: assumed, reason: "3 x the peak true rate over 3 tuning-seed-100 targets, every preset under qpsoft/paper on the default plant (experiments/derive_gate_bounds.py)"}
-  max_angular_rate_deg_per_s: {value: 1510, source: assumed, reason: "3 x the peak true rate over 3 tuning-seed-100 targets, every preset under qpsoft/paper on the default plant (experiments/derive_gate_bounds.py)"}
+  max_ee_speed_m_per_s: {value: 2.37, source: assumed, reason: "3 x the peak true rate over 3 tuning-seed-100 targets, every preset under qpsoft on the default plant (experiments/derive_gate_bounds.py)"}
+  max_angular_rate_deg_per_s: {value: 393, source: assumed, reason: "3 x the peak true rate over 3 tuning-seed-100 targets, every preset under qpsoft on the default plant (experiments/derive_gate_bounds.py)"}
   max_pra_rate_deg_per_s: {value: 3000.0, source: assumed,
     reason: "physics, not the closed loop: the vane rotor under the full +/-0.45 MPa differential (7.5 N m on the rotor and arm inertia) reaches ~2100 deg/s in open loop; the closed-loop peak on tuning seed 100 was 290 deg/s (experiments/derive_gate_bounds.py), and a bound of 3x that rejected valid frames after held commands in the fault tests"}
   noise_allowance_mm: {value: 10.0, source: assumed,

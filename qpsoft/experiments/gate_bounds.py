@@ -2,7 +2,9 @@
 
 The jump gate (:mod:`qpsoft.control.stages.gate`) bounds how far the end effector (in the arm frame,
 relative to the PRA rotor), its orientation and θ_rot can move between two accepted frames. This
-protocol runs every preset under both algorithms on the tuning seed's targets (never an evaluation
+protocol runs every preset (by default under the ``qpsoft`` algorithm, whose steps are capped; the
+paper algorithm's uncapped steps move the tip up to ~3x faster, and such frames are re-acquired
+through the safe state) on the tuning seed's targets (never an evaluation
 seed, :mod:`.tuning`), records the *true* motion between consecutive control cycles, and sets each
 end-effector bound to ``margin`` × the largest rate seen (noise has its own allowance in the gate).
 The PRA rate bound stays physical (the rotor's open-loop rate under full differential pressure): a
@@ -81,7 +83,7 @@ def peak_rates(task: RateTask) -> dict[str, float]:
 
 
 def derive_gate_bounds(n_targets: int = 4, presets: Sequence[str] | None = None,
-                       algorithms: Sequence[str] = ("qpsoft", "paper"), duration_s: float = 20.0,
+                       algorithms: Sequence[str] = ("qpsoft",), duration_s: float = 20.0,
                        margin: float = 3.0, plant: str = "default", seed: int = TUNING_SEED,
                        workers: int | None = None, progress: bool = True) -> dict[str, Any]:
     """Run the protocol (module docstring): the peak rates seen and the bounds ``margin`` × peak.
