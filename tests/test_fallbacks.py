@@ -119,10 +119,9 @@ def test_allocation_qp_failure_falls_back_to_the_pinv_step(arm: HPNArm, monkeypa
     P = bent_inputs()
     J_arm = ctrl_jacobian(arm, P)
     dq = arm.J_a @ np.full(12, 1e3)
-    v = J_arm @ dq
-    expected = ArmAllocator(arm, 0.1, "pinv").allocate(P, dq, J_arm, v)
+    expected = ArmAllocator(arm, 0.1, "pinv").allocate(P, dq, J_arm)
     monkeypatch.setattr(allocation_module, "solve_qp", failing_solve_qp)
-    res = ArmAllocator(arm, 0.1, "qp:daqp").allocate(P, dq, J_arm, v)
+    res = ArmAllocator(arm, 0.1, "qp:daqp").allocate(P, dq, J_arm)
     assert res.fallback and res.method == "pinv"
     np.testing.assert_array_equal(res.P, expected.P)
     assert res.scale == expected.scale and res.clipped == expected.clipped

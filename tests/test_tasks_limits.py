@@ -226,7 +226,7 @@ def test_arm_allocation_is_the_same_with_every_solver_and_never_falls_back(arm: 
     ref_alloc = ArmAllocator(arm, period, "qp:daqp", rotation_weight=0.1)
     alloc = ArmAllocator(arm, period, f"qp:{solver}", rotation_weight=0.1)
     for P, dq, J_arm, v in _alloc_cases(arm):
-        ref, res = ref_alloc.allocate(P, dq, J_arm, v), alloc.allocate(P, dq, J_arm, v)
+        ref, res = ref_alloc.allocate(P, dq, J_arm), alloc.allocate(P, dq, J_arm)
         # ΔP = 0 is always feasible: no solver may report the QP as failed
         assert not res.fallback and res.method == f"qp:{solver}"
         np.testing.assert_allclose((res.P - P) / alloc.max_step, (ref.P - P) / alloc.max_step,
@@ -268,19 +268,26 @@ def test_base_problems_are_built_from_the_allocation_matrix(omav: Omav) -> None:
 
 
 # ----------------------------------------------------------------------------- one status meaning
+def _actuated_task(arm: HPNArm, J_arm: np.ndarray, dq: np.ndarray):
+    """The task step of Δq's actuated part, J_c,arm Δq_act (torsion components make no pressure),
+    written from the definition, independently of the allocator."""
+    dq_act = dq * arm.torsion_mask[1:]
+    return pose_task(J_arm, J_arm @ dq_act, 0.1, input_map=arm.J_a)
+
+
 def test_allocation_scale_is_the_task_step_fraction_in_both_forms(arm: HPNArm) -> None:
     period = load_control_params().period
     pinv, qp = ArmAllocator(arm, period, "pinv", rotation_weight=0.1), ArmAllocator(arm, period, "qp:daqp",
                                                                                       rotation_weight=0.1)
     for P, dq, J_arm, v in _alloc_cases(arm):
         for alloc in (pinv, qp):
-            res = alloc.allocate(P, dq, J_arm, v)
-            task = pose_task(J_arm, v, 0.1, input_map=arm.J_a)
+            res = alloc.allocate(P, dq, J_arm)
+            task = _actuated_task(arm, J_arm, dq)
             assert res.scale == pytest.approx(task.achieved_fraction(res.P - P), rel=1e-9), alloc.method
             if res.scale < 1.0 - 1e-6:
                 assert res.clipped, (alloc.method, res.scale)
-        res = pinv.allocate(P, dq, J_arm, v)
-        # the pseudoinverse step reports a cut whenever it lands off the requested task step
+        res = pinv.allocate(P, dq, J_arm)
+        # the pseudoinverse step reports a cut whenever it lands off the actuated task step
         if task.miss(res.P - P) > STEP_MISS_TOL:
             assert res.clipped
 
@@ -294,8 +301,8 @@ def test_an_uncut_pseudoinverse_step_that_misses_v_is_reported(arm: HPNArm) -> N
     J_arm = JacobianSource(arm)(arm.full_q(arm.q_arm_from_inputs(P), 0.0))[1][:, 1:]
     v = 2e-4 * np.random.default_rng(12).normal(size=6)
     dq = damped_pinv_step(J_arm, v, 1e-6)
-    res = pinv.allocate(P, dq, J_arm, v)
-    task = pose_task(J_arm, v, 0.1, input_map=arm.J_a)
+    res = pinv.allocate(P, dq, J_arm)
+    task = _actuated_task(arm, J_arm, dq)
     assert np.max(np.abs(res.P - P)) < pinv.max_step  # not rate limited
     np.testing.assert_allclose(res.P, P + pinv.J_a_pinv @ dq, atol=1.0)  # nor clipped by a valve
     assert task.miss(res.P - P) > STEP_MISS_TOL and res.clipped
