@@ -72,8 +72,10 @@ def _forbid_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
 @pytest.mark.slow
 def test_rerun_from_cache_is_identical_and_simulates_nothing(small_study: SweepConfig, reference, monkeypatch) -> None:
     ref, cache_dir = reference
-    assert len(ref.cells) == 4 and len(ref.trials) == 8
-    assert len(TrialCache(cache_dir)) == 1 + 4 + 8  # targets, settled cells, trials
+    # cells whose slow arm valves cannot settle the start in the protocol's 40 s run no trials
+    settled = sum(not isinstance(i, Unsettled) for i in ref.initial)
+    assert len(ref.cells) == 4 and 1 <= settled and len(ref.trials) == 2 * settled
+    assert len(TrialCache(cache_dir)) == 1 + 4 + 2 * settled  # targets, cells, trials
     _forbid_simulation(monkeypatch)
     assert _same(run_sweep(small_study, workers=1, progress=False, cache=TrialCache(cache_dir)), ref)
 
@@ -107,7 +109,7 @@ def test_interrupted_sweep_is_marked_incomplete_and_resumes_on_dask_to_the_same_
     monkeypatch.setattr(sweep_mod, "run_closed_loop", real)
     resumed = run_sweep(small_study, workers=2, progress=False, cache=TrialCache(cache_dir))
     assert _same(resumed, ref)
-    assert len(TrialCache(cache_dir)) == 1 + 4 + 8
+    assert len(TrialCache(cache_dir)) == 1 + 4 + len(ref.trials)
 
 
 @pytest.mark.slow
@@ -118,7 +120,7 @@ def test_command_writes_tables_heat_map_and_summary(small_study: SweepConfig, re
     assert execute(COMMAND, _args(tmp_path, cache_dir)) == 0
     doc = load_sweep(tmp_path)
     assert doc["complete"] is True and len(doc["cells"]) == 4
-    assert np.allclose(doc["effects"], ref.effects())
+    assert np.allclose(np.array(doc["effects"], dtype=float), ref.effects(), equal_nan=True)  # JSON null: unsettled
     png = (tmp_path / "heatmap_pra_valve_flow_arm_fill_rate.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     md = (tmp_path / "sweep.md").read_text()

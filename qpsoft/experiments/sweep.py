@@ -65,7 +65,7 @@ class SweepConfig(SoftArmProtocol):
     regulation_s: float = 30.0
     return_s: float = 20.0
 
-    QUICK: ClassVar[dict[str, Any]] = {"n_targets": 1, "regulation_s": 5.0, "return_s": 0.0, "settle_s": 10.0}
+    QUICK: ClassVar[dict[str, Any]] = {"n_targets": 1, "regulation_s": 5.0, "return_s": 0.0}  # the settle keeps the protocol's 40 s: the start must be the same pose
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -222,6 +222,11 @@ class SweepResult:
         return np.array([self.cell_summary(c.index)["effect"] for c in self.cells])
 
 
+def sweep_targets(protocol: Table2Config) -> list[np.ndarray]:
+    """The Table II targets of the protocol (plant-side sampling), shared by every cell."""
+    return sample_targets(protocol).poses
+
+
 def run_sweep(cfg: SweepConfig, workers: int | None = None, progress: bool = True, scheduler: str | None = None,
               cache: TrialCache | None = None) -> SweepResult:
     """Settle every cell, then run every trial (``workers`` local processes, or the Dask cluster at
@@ -229,7 +234,7 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, progress: bool = Tru
     protocol = cfg.protocol()
     cells = sweep_cells(cfg)
     # the targets once, in this process (every cell shares them), stored with the trials
-    targets = map_trials(sample_targets, [protocol], workers=1, progress=False, cache=cache)[0]
+    targets = map_trials(sweep_targets, [protocol], workers=1, progress=False, cache=cache)[0]
     run = {"workers": workers, "progress": progress, "scheduler": scheduler, "cache": cache}
     inits = map_trials(settle_cell, [SettleTask(protocol, c) for c in cells], desc="settling cells", **run)
     tasks = [TrialTask(protocol, c, init, k, T, p) for c, init in zip(cells, inits) if isinstance(init, InitialState)
