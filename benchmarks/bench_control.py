@@ -80,7 +80,7 @@ def settle(arm: HPNArm, seed: int) -> tuple[dict, np.ndarray]:
     start = {"arm": tr.arm_pressures_Pa.copy(), "pra": tr.pra_pressures_Pa.copy(), "theta": float(tr.theta_rot),
              "arm_cmd": tr.arm_commands_Pa.copy(), "pra_cmd": tr.pra_commands_Pa.copy(),
              "error": lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T0))}
-    T_goal = sample_targets(Table2Config(n_targets=1, seed=seed))[0]
+    T_goal = sample_targets(Table2Config(n_targets=1, seed=seed)).poses[0]
     return start, T_goal
 
 

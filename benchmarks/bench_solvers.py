@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = Table2Config(n_targets=args.targets, seed=args.seed, presets=("full",),
                            regulation_s=args.duration, return_s=0.0)
-        target = sample_targets(cfg)[0]
+        target = sample_targets(cfg).poses[0]
         init = settle_initial_state(cfg)
         rows = {s: regulate(cfg, s, init, target) for s in args.solvers}
     except QpsoftError as exc:
