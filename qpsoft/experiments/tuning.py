@@ -24,12 +24,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .. import lie
-from ..control import SoftArmController
 from ..control.params import ControlParams, load_control_params
 from ..errors import InputError
 from ..params import model_path
-from .common import INITIAL_POSE, controller_arm, parallel_map, seeded_plant
+from .common import INITIAL_POSE, parallel_map, regulate, start_from
 from .metrics import trial_metrics
 
 TUNING_SEED = 100  # never an evaluation seed: Table II is evaluated on seeds 0 and 1
@@ -89,23 +87,18 @@ def current_gains(params: ControlParams) -> dict[str, float]:
 
 def run_tuning_trial(task: TuningTask) -> dict[str, Any]:
     """Regulate from the settled start to one tuning target with the candidate gains."""
-    from ..control.runner import run_closed_loop
-
-    plant = seeded_plant(task.plant, [task.seed, task.target_index])
-    init = task.initial
-    plant.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
-    ctrl = SoftArmController(controller_arm(), params=apply_gains(load_control_params(), task.candidate),
-                             preset=task.preset, algorithm=task.algorithm)
-    ctrl.reset(init.arm_commands, init.pra_commands)
-    e0 = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, task.T_goal))
-    tr = run_closed_loop(ctrl, plant, task.T_goal, task.regulation_s)
-    t = np.concatenate([[0.0], tr.t - tr.t[0] + ctrl.params.period])
-    ep, er = np.concatenate([[e0[0]], tr.err_pos_mm]), np.concatenate([[e0[1]], tr.err_rot_deg])
+    plant, ctrl = start_from(task.initial, task.plant, [task.seed, task.target_index], 0.0, task.preset,
+                             params=apply_gains(load_control_params(), task.candidate), algorithm=task.algorithm)
+    t, ep, er, _ = regulate(ctrl, plant, task.T_goal, task.regulation_s)
     m = trial_metrics(t, ep, er, task.regulation_s)
-    inside = (ep <= 5.0) & (er <= 2.0)
     # time from which the trial stays inside 5 mm / 2 deg (the regulation time if it never does)
-    outside = np.flatnonzero(~inside)
-    t_in = float(t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < t.size else (0.0 if not outside.size else task.regulation_s)
+    outside = np.flatnonzero((ep > 5.0) | (er > 2.0))
+    if not outside.size:
+        t_in = 0.0
+    elif outside[-1] + 1 < t.size:
+        t_in = float(t[outside[-1] + 1])
+    else:
+        t_in = task.regulation_s
     return {"preset": task.preset, "algorithm": task.algorithm, "target": task.target_index,
             "fail": bool(m.fail_5mm_2deg), "t_inside_s": t_in, "steady_mm": float(m.steady_mm),
             "steady_deg": float(m.steady_deg)}
