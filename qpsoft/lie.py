@@ -9,6 +9,8 @@ exact and finite at the identity and near π, with finite derivatives at the ide
 
 from __future__ import annotations
 
+import math
+
 from typing import Any
 
 import casadi as ca
@@ -102,17 +104,25 @@ def vee(W: Any) -> np.ndarray:
 def exp_so3(w: Any) -> np.ndarray:
     """Rodrigues' formula: the rotation by angle ‖w‖ [rad] about w/‖w‖ (angles above ``_WRAP_ABOVE``
     reduced mod 2π first, so that ‖w‖² and [w]×² neither overflow nor lose the angle)."""
-    w = _wrapped_rotation_vector(as_vector(w, 3, "w"))
-    th2 = float(w @ w)
-    K = hat(w)
+    return exp_so3_unchecked(_wrapped_rotation_vector(as_vector(w, 3, "w")))
+
+
+def exp_so3_unchecked(w: np.ndarray) -> np.ndarray:
+    """:func:`exp_so3` of a finite (3,) vector of moderate size, unvalidated (simulators' noise):
+    R = I + a [w]× + b [w]×², a = sin θ/θ, b = (1 − cos θ)/θ², with [w]×² = w wᵀ − θ² I."""
+    x, y, z = float(w[0]), float(w[1]), float(w[2])
+    th2 = x * x + y * y + z * z
     if th2 < _SMALL:
         a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0
         b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0
     else:
-        th = np.sqrt(th2)
-        a = np.sin(th) / th
-        b = (1.0 - np.cos(th)) / th2
-    return np.eye(3) + a * K + b * (K @ K)
+        th = math.sqrt(th2)
+        a = math.sin(th) / th
+        b = (1.0 - math.cos(th)) / th2
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    return np.array([[1.0 - b * (y * y + z * z), bxy - a * z, bxz + a * y],
+                     [bxy + a * z, 1.0 - b * (x * x + z * z), byz - a * x],
+                     [bxz - a * y, byz + a * x, 1.0 - b * (x * x + y * y)]])
 
 
 def _wrapped_rotation_vector(w: np.ndarray) -> np.ndarray:

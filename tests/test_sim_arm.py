@@ -182,7 +182,33 @@ def test_warm_start_needs_few_newton_iterations(params) -> None:
     p2 = p + rng.uniform(-0.05, 0.05, 16) * BAR
     x_rest, k = st.rest_and_stiffness(np.clip(p2, 0, 3 * BAR))
     eq2 = st.solve(0.0, x_rest, k, x0=eq.x)
-    assert eq2.iterations <= 3 and eq2.residual <= params.arm.residual_tol
+    # simplified Newton on the reused matrix: more, cheaper steps than Newton's 2-3
+    assert eq2.iterations <= 6 and eq2.residual <= params.arm.residual_tol
+    st._factor = None  # a fresh Newton matrix at the warm start reaches the same equilibrium
+    fresh = st.solve(0.0, x_rest, k, x0=eq.x)
+    assert fresh.residual <= params.arm.residual_tol
+    np.testing.assert_allclose(eq2.x, fresh.x, rtol=0.0, atol=1e-9)
+
+
+def test_reused_newton_matrix_is_rebuilt_when_the_stiffness_changes(params) -> None:
+    """A matrix built at one pressure level is not reused at a very different one (the chord would
+    contract slowly): the solve rebuilds it and still converges to the tolerance."""
+    st = statics(params)
+    eq, _, _ = solve(st, np.full(16, 0.2 * BAR))
+    old = st._factor
+    x_rest, k = st.rest_and_stiffness(np.full(16, 2.8 * BAR))
+    eq2 = st.solve(0.0, x_rest, k, x0=eq.x)
+    assert st._factor is not old and eq2.residual <= params.arm.residual_tol
+
+
+def test_axis_inertia_equals_the_crba_entry(params) -> None:
+    st = statics(params)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        eq, _, _ = solve(st, rng.uniform(0.0, 3.0 * BAR, 16))
+        theta = rng.uniform(-2.0, 2.0)
+        M = pin.crba(st.model, st.data, st.full_q(theta, eq.x))
+        assert st.axis_inertia(theta, eq.x) == pytest.approx(M[0, 0], rel=1e-12)
 
 
 def test_follower_wrench_stiffness_matches_finite_differences(params) -> None:

@@ -258,24 +258,24 @@ def test_interrupted_advance_leaves_time_and_state_together() -> None:
     plant = make_plant(noise=False)
     plant.command(np.full(16, 1.0 * BAR), [0.3 * MPA, 0.15 * MPA])
     calls = {"n": 0}
-    real_step = plant.pra.step
+    real_run = plant.air.run
 
-    def step_then_fail(*args, **kwargs):
+    def run_then_fail(*args, **kwargs):
         calls["n"] += 1
-        if calls["n"] > 130:  # a KeyboardInterrupt or a fault deep inside a long advance
+        if calls["n"] > 13:  # a KeyboardInterrupt or a fault deep inside a long advance
             raise RuntimeError("interrupted")
-        return real_step(*args, **kwargs)
+        return real_run(*args, **kwargs)
 
-    plant.pra.step = step_then_fail
+    plant.air.run = run_then_fail
     with pytest.raises(RuntimeError, match="interrupted"):
         plant.advance(1000.0)
-    assert plant._k == 130
-    assert plant.t == pytest.approx(130 * plant.dt)  # not the requested 1000 s
+    assert plant._k == 13 * plant.steps_per_frame  # 13 whole frames
+    assert plant.t == pytest.approx(plant._k * plant.dt)  # not the requested 1000 s
     assert plant.truth().t == plant.t
     assert plant.measure().t <= plant.t
-    plant.pra.step = real_step
+    plant.air.run = real_run
     plant.advance(0.5)  # it goes on from where it stopped
-    assert plant.t == pytest.approx(130 * plant.dt + 0.5)
+    assert plant.t == pytest.approx(13 * plant.steps_per_frame * plant.dt + 0.5)
     assert plant._k == math.floor(plant.t / plant.dt + 1e-9)
 
 

@@ -15,19 +15,31 @@ from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import get_lapack_funcs
 
 from .. import lie
 from ..errors import EquilibriumError, InputError
 from ..robots.hpn import HPNParams
 from .chambers import ChamberPlantParams
-from .honeycomb import FabricatedUnit, HoneycombParams, fabricate, segment_rest
+from .honeycomb import FabricatedUnit, HoneycombParams, fabricate, rest_model, segment_rest
 from .hpn_params import ArmPlantParams
 
 _P, _RY, _RX, _RZ = 0, 1, 2, 3  # kinds of arm coordinates
 _LOCK_TOL = 1e-10  # [m, rad] locked-end constraint tolerance
+_CHORD_CONTRACTION = 0.1  # a reused Newton matrix is kept while each step cuts the residual at least 10×
+_CHORD_STIFFNESS_CHANGE = 0.01  # … and while no stiffness has changed by more than 1 % since it was built
+_NO_CONSTRAINT = np.zeros(0)
+_NO_JACOBIAN = np.zeros((6, 0))
+_ZERO6 = np.zeros(6)
+_getrf, _getrs = get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
 
 
 # ----------------------------------------------------------------------------- loads
+def _close(k: np.ndarray, k_ref: np.ndarray) -> bool:
+    """Every stiffness within :data:`_CHORD_STIFFNESS_CHANGE` of the one a Newton matrix was built with."""
+    return k.shape == k_ref.shape and bool(np.all(np.abs(k - k_ref) <= _CHORD_STIFFNESS_CHANGE * k_ref))
+
+
 def follower_wrench_stiffness(J_world: np.ndarray, T_tool: np.ndarray, wrench_local: np.ndarray) -> np.ndarray:
     """∂(J_localᵀ w)/∂q for a wrench w fixed in the end-effector frame, on a chain of 1-DoF joints.
 
@@ -98,8 +110,12 @@ class ArmStatics:
         self.model, self.tool, self.segment_ends = self._build()
         self.data = self.model.createData()
         self.nq = self.model.nq
+        self._zero_v = np.zeros(self.model.nv)
         self._tool_inertia = self.model.inertias[self.tool].copy()
         self.payload = 0.0
+        self._factor: tuple[np.ndarray, np.ndarray] | None = None  # LU of the last Newton matrix
+        self._factor_kind: tuple[bool, bool] | None = None  # (locked, with Jacobian) it was built for
+        self._factor_k = np.zeros(0)  # and the stiffness it was built with
         self.set_gravity(arm.gravity, arm.gravity_direction)
         self._index()
 
@@ -157,6 +173,10 @@ class ArmStatics:
             spread[rows[on], 4 * self.seg[on] + col] = self.base_len[on] if kind == _P else 1.0 / m
         self._spread = spread
         self._axial = self.kind == _P
+        hpn, arm = self.hpn, self.arm
+        self.rest_model = rest_model(self.unit, self.k_bend, self.k_axial, hpn.length, hpn.p_max,
+                                     hpn.p_stiffness_ref, arm.stiffness_pressure_gain, arm.bending_saturation,
+                                     arm.extension_saturation, self.honeycomb.bend_twist_coupling)
 
     def set_gravity(self, magnitude: float, direction: np.ndarray) -> None:
         """Gravity [m/s²] along the unit ``direction`` (world)."""
@@ -177,10 +197,7 @@ class ArmStatics:
     def segment_rest_state(self, p_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Static rest state (n_seg, 4) [θx, θy, ε, θz] and stiffness scale (n_seg,) of this unit at the
         chamber pressures p_arm (16,) [Pa] (:func:`.honeycomb.segment_rest`)."""
-        hpn, arm = self.hpn, self.arm
-        return segment_rest(np.asarray(p_arm, dtype=float), self.unit, self.k_bend, self.k_axial, hpn.length,
-                            hpn.p_max, hpn.p_stiffness_ref, arm.stiffness_pressure_gain, arm.bending_saturation,
-                            arm.extension_saturation, self.honeycomb.bend_twist_coupling)
+        return segment_rest(np.asarray(p_arm, dtype=float), self.rest_model)
 
     def expand(self, rest: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) of per-segment rest states
@@ -204,6 +221,11 @@ class ArmStatics:
               lam0: np.ndarray | None = None) -> Equilibrium:
         """Newton on K(x − x_rest) + g(q) − J_xᵀ (w + λ) = 0 (+ pose constraint when ``T_lock`` is set).
 
+        Simplified Newton: the factorized Newton matrix of an earlier solve is reused while its steps
+        contract the residual by at least :data:`_CHORD_CONTRACTION` (between frames the arm moves
+        little, so the matrix barely changes); otherwise it is rebuilt and factorized at the current
+        iterate and the step taken with backtracking. The stopping test is the same either way.
+
         Args:
             theta: [rad] PRA angle (held fixed); x_rest, k: rest shape and stiffness;
             x0: warm start (default x_rest); wrench_local: (6,) [f; τ] applied at the end effector in
@@ -212,7 +234,6 @@ class ArmStatics:
         Raises:
             EquilibriumError: no convergence to ``residual_tol`` within the iteration cap.
         """
-        model, data, tool = self.model, self.data, self.tool
         locked = T_lock is not None
         need_J = locked or wrench_local is not None
         x = (x_rest if x0 is None else x0).copy()
@@ -221,51 +242,99 @@ class ArmStatics:
         q = np.empty(self.nq)
         q[0] = theta
         tol = self.arm.residual_tol
+        kind = (locked, need_J)
+        reuse = self._factor is not None and self._factor_kind == kind and _close(k, self._factor_k)
 
-        def evaluate(x_: np.ndarray, lam_: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-            q[1:] = x_
-            g = pin.computeGeneralizedGravity(model, data, q) if self.has_gravity else np.zeros(self.nq)
-            F = k * (x_ - x_rest) + g[1:]
-            c = np.zeros(0)
-            J = np.zeros((6, self.nq))
-            if need_J:
-                pin.computeJointJacobians(model, data, q)  # also refreshes data.oMi
-                J = pin.getJointJacobian(model, data, tool, pin.ReferenceFrame.LOCAL)
-                F -= J[:, 1:].T @ (w + lam_)
-                if locked:
-                    c = lie.pose_error_unchecked(T_lock, data.oMi[tool].homogeneous)
-            return F, c, g, J
+        def evaluate(x_: np.ndarray, lam_: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                                 float, float]:
+            F, c, g, J = self._residual(q, x_, lam_, x_rest, k, w, need_J, T_lock)
+            res_f = float(np.abs(F).max())
+            res_c = float(np.abs(c).max()) if locked else 0.0
+            return F, c, g, J, res_f, res_c
 
-        F, c, g, J = evaluate(x, lam)
+        F, c, g, J, res_f, res_c = evaluate(x, lam)
         it = 0
-        while True:
-            res_f = float(np.max(np.abs(F)))
-            res_c = float(np.max(np.abs(c))) if locked else 0.0
-            if res_f <= tol and res_c <= _LOCK_TOL:
-                break
+        while res_f > tol or res_c > _LOCK_TOL:
             if it >= self.arm.newton_max_iterations:
                 raise EquilibriumError(
                     f"arm equilibrium did not converge in {it} Newton steps: residual {res_f:.3e} "
                     f"(tolerance {tol:.1e}), constraint {res_c:.3e}"
                 )
-            q[1:] = x
-            H = self._hessian(q, k, w + lam if need_J else None)
-            dx, dlam = _newton_step(H, F, c, J) if locked else (np.linalg.solve(H, -F), np.zeros(6))
             merit = res_f + res_c
-            alpha = 1.0
-            for _ in range(12):  # backtracking on the residual
-                F_new, c_new, g_new, J_new = evaluate(x + alpha * dx, lam + alpha * dlam)
-                new = float(np.max(np.abs(F_new))) + (float(np.max(np.abs(c_new))) if locked else 0.0)
-                if new < merit or alpha < 1e-3:
-                    break
-                alpha *= 0.5
-            x, lam = x + alpha * dx, lam + alpha * dlam
-            F, c, g, J = F_new, c_new, g_new, J_new
+            trial = None
+            if reuse:
+                dx, dlam = self._step(F, c, locked)
+                trial = evaluate(x + dx, lam + dlam)
+                if trial[4] + trial[5] > _CHORD_CONTRACTION * merit:
+                    trial = None  # the reused matrix no longer contracts: rebuild it here
+                    if need_J:  # the follower term reads the Jacobian and pose left in ``data`` at x
+                        self._residual(q, x, lam, x_rest, k, w, need_J, T_lock)
+            if trial is None:
+                q[1:] = x
+                self._factorize(q, k, w + lam if need_J else None, J, kind)
+                reuse = True
+                dx, dlam = self._step(F, c, locked)
+                alpha = 1.0
+                for _ in range(12):  # backtracking on the residual
+                    trial = evaluate(x + alpha * dx, lam + alpha * dlam)
+                    if trial[4] + trial[5] < merit or alpha < 1e-3:
+                        break
+                    alpha *= 0.5
+                dx, dlam = alpha * dx, alpha * dlam
+            x, lam = x + dx, lam + dlam
+            F, c, g, J, res_f, res_c = trial
             it += 1
         tau = -float(g[0])
         if need_J:
             tau += float(J[:, 0] @ (w + lam))
         return Equilibrium(x=x, residual=res_f, iterations=it, lam=lam, tau_load=tau)
+
+    def _residual(self, q: np.ndarray, x: np.ndarray, lam: np.ndarray, x_rest: np.ndarray, k: np.ndarray,
+                  w: np.ndarray, need_J: bool, T_lock: np.ndarray | None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(∇U (n,), pose constraint c (6,) or (0,), g(q) (nq,), J LOCAL (6, nq)) at q = [θ, x]."""
+        model, data = self.model, self.data
+        q[1:] = x
+        g = pin.computeGeneralizedGravity(model, data, q) if self.has_gravity else np.zeros(self.nq)
+        F = k * (x - x_rest) + g[1:]
+        c = _NO_CONSTRAINT
+        J = _NO_JACOBIAN
+        if need_J:
+            pin.computeJointJacobians(model, data, q)  # also refreshes data.oMi
+            J = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.LOCAL)
+            F -= J[:, 1:].T @ (w + lam)
+            if T_lock is not None:
+                c = lie.pose_error_unchecked(T_lock, data.oMi[self.tool].homogeneous)
+        return F, c, g, J
+
+    def _factorize(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None, J: np.ndarray,
+                   kind: tuple[bool, bool]) -> None:
+        """LU factors of the Newton matrix at q: H (free) or the KKT matrix [[H, −J_xᵀ], [J_x, 0]]
+        (locked end), kept for the following steps and solves."""
+        H = self._hessian(q, k, follower)
+        if kind[0]:
+            n = H.shape[0]
+            Jx = J[:, 1:]
+            A = np.zeros((n + 6, n + 6))
+            A[:n, :n] = H
+            A[:n, n:] = -Jx.T
+            A[n:, :n] = Jx
+        else:
+            A = H
+        lu, piv, info = _getrf(A)
+        if info != 0:
+            raise EquilibriumError(f"singular Newton matrix of the arm equilibrium (LAPACK getrf info {info})")
+        self._factor, self._factor_kind, self._factor_k = (lu, piv), kind, k.copy()
+
+    def _step(self, F: np.ndarray, c: np.ndarray, locked: bool) -> tuple[np.ndarray, np.ndarray]:
+        """(Δx, Δλ) of the factorized Newton system with right-hand side −[F; c]."""
+        lu, piv = self._factor
+        rhs = -np.concatenate([F, c]) if locked else -F
+        step, _ = _getrs(lu, piv, rhs)
+        if locked:
+            n = F.shape[0]
+            return step[:n], step[n:]
+        return step, _ZERO6
 
     def _hessian(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None) -> np.ndarray:
         """∂(∇U)/∂x at q: K + ∂g/∂x, minus the stiffness of the follower wrench [f; τ] (LOCAL) if any.
@@ -299,17 +368,10 @@ class ArmStatics:
         return self.data.oMi[self.tool].homogeneous.copy()
 
     def axis_inertia(self, theta: float, x: np.ndarray) -> float:
-        """Arm inertia about the PRA axis at its current shape, M₀₀ from the CRBA [kg·m²]."""
-        return float(pin.crba(self.model, self.data, self.full_q(theta, x))[0, 0])
+        """Arm inertia about the PRA axis at its current shape, M₀₀ [kg·m²]: the PRA joint turns about
+        world z through the origin, so M₀₀ = I_G,zz + m (c_x² + c_y²) from the centroidal composite
+        inertia (Pinocchio ``ccrba``; the same number as the CRBA's M₀₀ for a fraction of its cost)."""
+        pin.ccrba(self.model, self.data, self.full_q(theta, x), self._zero_v)
+        c = self.data.com[0]
+        return float(self.data.Ig.inertia[2, 2] + self.data.Ig.mass * (c[0] * c[0] + c[1] * c[1]))
 
-
-def _newton_step(H: np.ndarray, F: np.ndarray, c: np.ndarray, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(Δx, Δλ) of the locked-end KKT system [[H, −J_xᵀ], [J_x, 0]] [Δx; Δλ] = −[F; c]."""
-    n = H.shape[0]
-    Jx = J[:, 1:]
-    KKT = np.zeros((n + 6, n + 6))
-    KKT[:n, :n] = H
-    KKT[:n, n:] = -Jx.T
-    KKT[n:, :n] = Jx
-    step = np.linalg.solve(KKT, -np.concatenate([F, c]))
-    return step[:n], step[n:]

@@ -17,7 +17,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from typing import Any
+
 import numpy as np
+
+from .array_ops import NUMPY, ArrayOps
 
 GAS_CONSTANT = 287.05  # [J/(kg·K)] dry air
 ISO6358_DENSITY = 1.185  # [kg/m³] ISO 6358 reference density (20 °C, 1 atm)
@@ -75,12 +79,10 @@ class ChamberFill:
         n = ch.fill_polytropic_index
         dv_dp = np.asarray(dv_full, dtype=float) / p_max
         # V + n (p + p_atm) ∂V/∂p = den0 + den1 p, with V = V₀ + p ∂V/∂p
-        self.den0 = np.asarray(v0, dtype=float) + n * p_atm * dv_dp
-        self.den1 = (1.0 + n) * dv_dp
-        self.inv_span = 1.0 / (1.0 - ch.critical_ratio)
-        self.b = ch.critical_ratio
-        self.p_atm = p_atm
-        self.gain = ch.sonic_conductance * ISO6358_DENSITY * GAS_CONSTANT * ch.temperature * n
+        self.constants = FillConstants(
+            gain=ch.sonic_conductance * ISO6358_DENSITY * GAS_CONSTANT * ch.temperature * n,
+            den0=np.asarray(v0, dtype=float) + n * p_atm * dv_dp, den1=(1.0 + n) * dv_dp,
+            b=ch.critical_ratio, inv_span=1.0 / (1.0 - ch.critical_ratio), p_atm=p_atm)
         self.p = np.asarray(p0, dtype=float).copy()
 
     def reset(self, p0: np.ndarray) -> None:
@@ -89,27 +91,32 @@ class ChamberFill:
 
     def step(self, dt: float, p_valve: np.ndarray) -> np.ndarray:
         """Advance by ``dt`` [s] toward the valve outputs ``p_valve`` (n,) [Pa]; returns the pressures."""
-        p = self.p
-        if p.tobytes() == p_valve.tobytes():
-            return p  # no pressure difference, no flow
-        diff = p_valve - p
-        p_up = np.maximum(p_valve, p)
-        p_up += self.p_atm
-        sub = np.minimum(p_valve, p)
-        sub += self.p_atm
-        sub /= p_up  # the pressure ratio p_dn/p_up …
-        sub -= self.b
-        sub *= self.inv_span
-        np.maximum(sub, 0.0, out=sub)  # … as (ratio − b)/(1 − b), 0 in the sonic range
-        np.multiply(sub, sub, out=sub)
-        np.subtract(1.0, sub, out=sub)
-        np.sqrt(sub, out=sub)  # ψ
-        sub *= p_up
-        sub *= dt * self.gain
-        sub /= self.den0 + self.den1 * p  # |Δp| of this step
-        # the flow stops at the valve pressure: a step that would cross it lands on it
-        np.minimum(sub, np.abs(diff), out=sub)
-        sub *= np.sign(diff)
-        sub += p
-        self.p = sub
-        return sub
+        self.p = fill_update(self.p, np.asarray(p_valve, dtype=float), dt, self.constants, NUMPY)
+        return self.p
+
+
+@dataclass(frozen=True)
+class FillConstants:
+    """Constants of the chamber-fill step (SI): the gain C ρ₀ R T n [m³/s], the denominator
+    V + n (p + p_atm) ∂V/∂p = den0 + den1 p [m³, m³/Pa], b and 1/(1 − b) [-], p_atm [Pa]."""
+
+    gain: float
+    den0: np.ndarray
+    den1: np.ndarray
+    b: float
+    inv_span: float
+    p_atm: float
+
+
+def fill_update(p: Any, p_valve: Any, dt: float, c: FillConstants, ops: ArrayOps) -> Any:
+    """One explicit step of the polytropic fill through the ISO 6358 flow path (module text).
+
+    The step never crosses the valve pressure (the flow stops there), which keeps it monotone where
+    ψ has its √ at ratio → 1.
+    """
+    diff = p_valve - p
+    p_up = ops.fmax(p_valve, p) + c.p_atm
+    s = ops.fmax(((ops.fmin(p_valve, p) + c.p_atm) / p_up - c.b) * c.inv_span, 0.0)  # (ratio − b)/(1 − b), ≥ 0
+    psi = ops.sqrt(1.0 - s * s)
+    dp = psi * p_up * (dt * c.gain) / (c.den0 + c.den1 * p)  # |Δp| of this step
+    return p + ops.sign(diff) * ops.fmin(dp, ops.fabs(diff))

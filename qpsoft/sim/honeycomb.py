@@ -115,27 +115,75 @@ def hardening(u: np.ndarray, a: float) -> np.ndarray:
     return np.tanh(a * u) / a
 
 
-def segment_rest(p: np.ndarray, unit: FabricatedUnit, k_bend: np.ndarray, k_axial: np.ndarray,
-                 length: np.ndarray, p_max: float, p_ref: float, pressure_gain: float,
-                 a_bend: float, a_axial: float, chi: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rest state (n_seg, 4) [θx, θy [rad], ε [-], θz [rad]] and bending/torsion stiffness scale
-    (n_seg,) of the chamber pressures p (16,) [Pa] (the balance of the module text).
+@dataclass(frozen=True)
+class RestModel:
+    """The balance of the module text for one unit, with its constant factors gathered once (it is
+    evaluated at every motion-capture frame).
+
+    Attributes:
+        loads: (3 n_seg, 16) generalized forces [M_x, M_y, F] per segment per unit chamber pressure;
+        inv_area: [1/m²] (n_seg,) 1 / Σ_j A_j (area-weighted mean pressure);
+        m_ref, f_ref: [N·m, N] (n_seg,) one chamber full, all four full;
+        theta_gain: [rad] (n_seg,) M_ref/(k_b a_b) (divided by the pressure scale at run time);
+        elong_gain: [-] (n_seg,) F_ref/(k_a L a_e); twist_gain: [rad] (n_seg,) tan β · L / r;
+        p_ref: [Pa]; pressure_gain: c of k(p̄); a_bend, a_axial: hardening; chi: [rad/rad²].
+    """
+
+    loads: np.ndarray
+    inv_area: np.ndarray
+    m_ref: np.ndarray
+    f_ref: np.ndarray
+    theta_gain: np.ndarray
+    elong_gain: np.ndarray
+    twist_gain: np.ndarray
+    p_ref: float
+    pressure_gain: float
+    a_bend: float
+    a_axial: float
+    chi: float
+
+
+def rest_model(unit: FabricatedUnit, k_bend: np.ndarray, k_axial: np.ndarray, length: np.ndarray, p_max: float,
+               p_ref: float, pressure_gain: float, a_bend: float, a_axial: float, chi: float) -> RestModel:
+    """The :class:`RestModel` of ``unit``.
 
     Args:
         k_bend: [N·m/rad] and k_axial: [N/m] (n_seg,) reference stiffnesses of this unit;
         length: [m] (n_seg,); p_max, p_ref: [Pa] chamber range top and stiffness reference;
         pressure_gain: c of k(p̄); a_bend, a_axial: hardening; chi: [rad/rad²] bend–twist coupling.
     """
-    M, F, p_mean = generalized_forces(p, unit)
-    scale = 1.0 + pressure_gain * (p_mean - p_ref) / p_ref
+    n_seg = unit.area.shape[0]
+    loads = np.zeros((3 * n_seg, n_seg * N_CHAMBERS_PER_SEG))
+    for s in range(n_seg):
+        loads[3 * s:3 * s + 3, N_CHAMBERS_PER_SEG * s:N_CHAMBERS_PER_SEG * (s + 1)] = unit.load_weights[s].T
+    length = np.asarray(length, dtype=float)
     m_ref = p_max * unit.nominal_area * unit.lever_arm
     f_ref = N_CHAMBERS_PER_SEG * p_max * unit.nominal_area
-    mag = np.hypot(M[:, 0], M[:, 1])
-    theta = m_ref / (k_bend * scale) * hardening(mag / m_ref, a_bend)
-    direction = M / np.where(mag > 0.0, mag, 1.0)[:, None]
-    elong = f_ref / (k_axial * length) * hardening(F / f_ref, a_axial)
-    twist = np.tan(unit.helix) * elong * length / unit.lever_arm + chi * theta * theta
-    rest = np.column_stack([theta * direction[:, 0], theta * direction[:, 1], elong, twist])
+    return RestModel(loads=loads, inv_area=1.0 / unit.area.sum(axis=1), m_ref=m_ref, f_ref=f_ref,
+                     theta_gain=m_ref / (k_bend * a_bend), elong_gain=f_ref / (k_axial * length * a_axial),
+                     twist_gain=np.tan(unit.helix) * length / unit.lever_arm, p_ref=p_ref,
+                     pressure_gain=pressure_gain, a_bend=a_bend, a_axial=a_axial, chi=chi)
+
+
+def segment_rest(p: np.ndarray, model: RestModel) -> tuple[np.ndarray, np.ndarray]:
+    """Rest state (n_seg, 4) [θx, θy [rad], ε [-], θz [rad]] and bending/torsion stiffness scale
+    (n_seg,) of the chamber pressures p (16,) [Pa] (the balance of the module text)::
+
+        k(p̄) = k_ref (1 + c (p̄ − p_ref)/p_ref),   θ_b = (M_ref/k_b) tanh(a |M|/M_ref)/a · M/|M|,
+        ε = (F_ref/(k_a L)) tanh(a_e F/F_ref)/a_e,   θ_z = tan β · ε L / r + χ |θ_b|²
+    """
+    loads = (model.loads @ p).reshape(-1, 3)
+    mx, my, force = loads[:, 0], loads[:, 1], loads[:, 2]
+    scale = 1.0 + model.pressure_gain * (force * model.inv_area - model.p_ref) / model.p_ref
+    mag = np.hypot(mx, my)
+    theta = model.theta_gain / scale * np.tanh(model.a_bend * mag / model.m_ref)
+    inv_mag = theta / np.where(mag > 0.0, mag, 1.0)  # θ_b along M/|M|
+    elong = model.elong_gain * np.tanh(model.a_axial * force / model.f_ref)
+    rest = np.empty((loads.shape[0], 4))
+    rest[:, 0] = mx * inv_mag
+    rest[:, 1] = my * inv_mag
+    rest[:, 2] = elong
+    rest[:, 3] = model.twist_gain * elong + model.chi * theta * theta
     return rest, scale
 
 

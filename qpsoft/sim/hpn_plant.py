@@ -50,6 +50,7 @@ from ..interface import (
     pressure_arrays,
 )
 from ..params import Bound, checked_field
+from .air_frame import N_VALVES, AirFrameIntegrator
 from .arm_statics import ArmStatics, Equilibrium, EquilibriumError, follower_wrench_stiffness
 from .chambers import ChamberFill, chamber_volumes
 from .honeycomb import RestMemory
@@ -96,6 +97,8 @@ class HPNPlant:
         rate = np.r_[np.full(N_ARM_CHAMBERS, v.arm_rate_limit), np.full(N_PRA_CHAMBERS, v.pra_rate_limit)]
         self.valves = ValveBank(lo, hi, rate, v.valve_time_constant, lo)
         self.pra = PRA(params.pra)
+        self.air = AirFrameIntegrator(self.dt, self.steps_per_frame, v.valve_time_constant, rate, lo, hi,
+                                      self.chambers.constants, params.pra)
         self.mocap = MotionCapture(params.mocap, rng)
         self.wrench_local: np.ndarray | None = None
         self.T_lock: np.ndarray | None = None
@@ -179,18 +182,31 @@ class HPNPlant:
         """
         t_end = self.t + check_advance(duration_s)
         k_end = math.floor(t_end / self.dt + 1e-9)
-        dt, pra, valves, chambers = self.dt, self.pra, self.valves, self.chambers
+        air, spf = self.air, self.steps_per_frame
+        air.state[:N_VALVES] = self.valves.output
+        air.state[N_VALVES:N_VALVES + N_ARM_CHAMBERS] = self.chambers.p
+        pra = self.pra
+        air.state[N_VALVES + N_ARM_CHAMBERS:] = (pra.theta, pra.omega, pra.p_r, pra.p_l)
+        air.command[:] = self.valves.command
         while self._k < k_end:
-            p = valves.step(dt)
-            chambers.step(dt, p[:N_ARM_CHAMBERS])
-            tau = self._tau0 + self._k_load * (pra.theta - self._theta0)
-            pra.step(dt, float(p[16]), float(p[17]), self._inertia, tau)
-            self._k += 1
-            self.t = min(max(self.t, self._k * dt), t_end)
-            if self._k % self.steps_per_frame == 0:
+            n = min(spf - self._k % spf, k_end - self._k)  # up to the next frame
+            air.load[:] = (self._inertia, self._tau0, self._k_load, self._theta0)
+            friction, at_stop = air.run(n)
+            self._k += n
+            self.t = min(max(self.t, self._k * self.dt), t_end)
+            self._unpack_air(friction, at_stop)
+            if self._k % spf == 0:
                 self._solve_arm()
                 self._capture()
         self.t = t_end
+
+    def _unpack_air(self, friction: float, at_stop: bool) -> None:
+        """Valve outputs, chamber pressures and rotor state from the integrator's packed state."""
+        x = self.air.state
+        self.valves.output = x[:N_VALVES].copy()
+        self.chambers.p = x[N_VALVES:N_VALVES + N_ARM_CHAMBERS].copy()
+        theta, omega, p_r, p_l = x[N_VALVES + N_ARM_CHAMBERS:]
+        self.pra.set_state(float(theta), float(omega), float(p_r), float(p_l), friction, at_stop)
 
     def measure(self) -> Measurement:
         """The newest motion-capture frame delivered by now."""

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..lie import exp_so3, rot_z
+from ..lie import exp_so3_unchecked, rot_z
 from ..interface import Measurement
 
 
@@ -54,7 +54,7 @@ def noisy_rotation(rng: np.random.Generator, rot_rms: float) -> np.ndarray:
     """A random rotation exp(ω), ω ~ N(0, (rot_rms²/3) I) [rad]; identity when rot_rms = 0."""
     if rot_rms <= 0.0:
         return np.eye(3)
-    return exp_so3(rng.normal(0.0, rot_rms / math.sqrt(3.0), 3))
+    return exp_so3_unchecked(rng.normal(0.0, rot_rms / math.sqrt(3.0), 3))
 
 
 def heading(R: np.ndarray) -> float:

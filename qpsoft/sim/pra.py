@@ -18,6 +18,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
+
+from .array_ops import NUMPY, ArrayOps
 
 
 @dataclass(frozen=True)
@@ -86,43 +89,51 @@ class PRA:
     def step(self, dt: float, pv_r: float, pv_l: float, inertia: float, tau_load: float) -> None:
         """Advance by ``dt`` [s] with valve outputs ``pv_r, pv_l`` [Pa], total inertia about the axis
         [kg·m²] and external (arm-side) torque on the rotor ``tau_load`` [N·m]."""
-        pr = self.params
-        D = pr.displacement
-        lo, hi = pr.stroke
-        # chamber air: fill toward the valve, polytropic compression by the vane
-        fill = 1.0 if pr.fill_time_constant <= 0.0 else -math.expm1(-dt / pr.fill_time_constant)
-        dv = D * self.omega * dt
-        v_r = pr.dead_volume + D * (self.theta - lo)
-        v_l = pr.dead_volume + D * (hi - self.theta)
-        p_r = self.p_r + fill * (pv_r - self.p_r) - pr.polytropic_index * (self.p_r + pr.p_atm) * dv / v_r
-        p_l = self.p_l + fill * (pv_l - self.p_l) + pr.polytropic_index * (self.p_l + pr.p_atm) * dv / v_l
-        floor = -0.9 * pr.p_atm  # vacuum bound (gauge)
-        self.p_r, self.p_l = max(p_r, floor), max(p_l, floor)
+        state = pra_update((self.theta, self.omega, self.p_r, self.p_l), pv_r, pv_l, inertia, tau_load,
+                           dt, self.params, NUMPY)
+        self.set_state(*(float(v) for v in state[:5]), bool(state[5]))
 
-        drive = D * (self.p_r - self.p_l) + tau_load
-        J, b = inertia, pr.viscous_friction
-        w = self.omega
-        if abs(w) < pr.stick_velocity:
-            if abs(drive) <= pr.breakaway_friction:  # stuck: friction balances the drive
-                self.omega, self.friction = 0.0, -drive
-                self._hold_stops(drive)
-                return
-            w_new = dt * (drive - math.copysign(pr.coulomb_friction, drive)) / (J + dt * b)
-        else:
-            w_new = (J * w + dt * (drive - math.copysign(pr.coulomb_friction, w))) / (J + dt * b)
-            if w_new * w < 0.0:  # friction reversed the motion within the step: stick
-                w_new = 0.0
-        self.friction = -(math.copysign(pr.coulomb_friction, w_new) + b * w_new) if w_new else 0.0
-        self.omega = w_new
-        self.theta += w_new * dt
-        self._hold_stops(drive)
+    def set_state(self, theta: float, omega: float, p_r: float, p_l: float, friction: float,
+                  at_stop: bool) -> None:
+        """The state after a step (:func:`pra_update`'s outputs)."""
+        self.theta, self.omega, self.p_r, self.p_l, self.friction, self.at_stop = (
+            theta, omega, p_r, p_l, friction, at_stop)
 
-    def _hold_stops(self, drive: float) -> None:
-        lo, hi = self.params.stroke
-        if self.theta >= hi:
-            self.theta = hi
-            self.omega = min(self.omega, 0.0)
-        elif self.theta <= lo:
-            self.theta = lo
-            self.omega = max(self.omega, 0.0)
-        self.at_stop = (self.theta >= hi and drive >= 0.0) or (self.theta <= lo and drive <= 0.0)
+
+def pra_update(state: tuple[Any, Any, Any, Any], pv_r: Any, pv_l: Any, inertia: Any, tau_load: Any,
+               dt: float, pr: PRAPlantParams, ops: ArrayOps) -> tuple[Any, Any, Any, Any, Any, Any]:
+    """One step of the rotor and its chambers (module text); ``state`` = (θ [rad], ω [rad/s], p_r,
+    p_l [Pa]). Returns (θ, ω, p_r, p_l, friction torque [N·m], at an end stop and pushed into it).
+
+    The chambers fill toward the valves and are compressed by the vane; the rotor follows Karnopp's
+    stick-slip friction (stuck while the drive is below breakaway, a moving rotor whose friction
+    reverses it within the step sticks); the end stops are rigid.
+    """
+    theta, omega, p_r, p_l = state
+    D = pr.displacement
+    lo, hi = pr.stroke
+    fill = 1.0 if pr.fill_time_constant <= 0.0 else -math.expm1(-dt / pr.fill_time_constant)
+    dv = D * omega * dt
+    v_r = pr.dead_volume + D * (theta - lo)
+    v_l = pr.dead_volume + D * (hi - theta)
+    floor = -0.9 * pr.p_atm  # vacuum bound (gauge)
+    p_r = ops.fmax(p_r + fill * (pv_r - p_r) - pr.polytropic_index * (p_r + pr.p_atm) * dv / v_r, floor)
+    p_l = ops.fmax(p_l + fill * (pv_l - p_l) + pr.polytropic_index * (p_l + pr.p_atm) * dv / v_l, floor)
+
+    drive = D * (p_r - p_l) + tau_load
+    b, tau_c = pr.viscous_friction, pr.coulomb_friction
+    slow = ops.fabs(omega) < pr.stick_velocity
+    stuck = ops.logic_and(slow, ops.fabs(drive) <= pr.breakaway_friction)  # friction balances the drive
+    w_start = dt * (drive - ops.copysign(tau_c, drive)) / (inertia + dt * b)
+    w_move = (inertia * omega + dt * (drive - ops.copysign(tau_c, omega))) / (inertia + dt * b)
+    w_move = ops.if_else(w_move * omega < 0.0, 0.0, w_move)  # friction reversed the motion: stick
+    w_new = ops.if_else(stuck, 0.0, ops.if_else(slow, w_start, w_move))
+    moving = -(ops.copysign(tau_c, w_new) + b * w_new)
+    friction = ops.if_else(stuck, -drive, ops.if_else(w_new != 0.0, moving, 0.0))
+    theta = theta + w_new * dt
+
+    at_hi, at_lo = theta >= hi, theta <= lo  # rigid stops: the rotor stops dead and stays while pushed
+    theta = ops.if_else(at_hi, hi, ops.if_else(at_lo, lo, theta))
+    w_new = ops.if_else(at_hi, ops.fmin(w_new, 0.0), ops.if_else(at_lo, ops.fmax(w_new, 0.0), w_new))
+    at_stop = ops.logic_or(ops.logic_and(at_hi, drive >= 0.0), ops.logic_and(at_lo, drive <= 0.0))
+    return theta, w_new, p_r, p_l, friction, at_stop

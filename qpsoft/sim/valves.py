@@ -5,7 +5,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from typing import Any
+
 import numpy as np
+
+from .array_ops import NUMPY, ArrayOps
 
 
 @dataclass(frozen=True)
@@ -33,26 +37,19 @@ def valve_step(p: np.ndarray, p_cmd: np.ndarray, dt: float, tau: float, rate: np
         p: (n,) valve outputs [Pa]; p_cmd: (n,) commands [Pa]; dt: [s]; tau: [s] lag (0: instant);
         rate: (n,) [Pa/s]; lo, hi: (n,) output range [Pa].
     """
-    return _lag_step(p, p_cmd, *step_constants(dt, tau, rate), lo, hi)
+    gain, limit = step_constants(dt, tau, rate)
+    return valve_update(p, p_cmd, gain, limit, lo, hi, NUMPY)
 
 
-def step_constants(dt: float, tau: float, rate: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """(lag gain 1 − e^(−dt/τ), slew limit rate·dt [Pa], its negative) of one step of ``dt`` [s]."""
+def step_constants(dt: float, tau: float, rate: np.ndarray) -> tuple[float, np.ndarray]:
+    """(lag gain 1 − e^(−dt/τ), slew limit rate·dt [Pa]) of one step of ``dt`` [s]."""
     gain = 1.0 if tau <= 0.0 else -math.expm1(-dt / tau)
-    limit = rate * dt
-    return gain, limit, -limit
+    return gain, rate * dt
 
 
-def _lag_step(p: np.ndarray, p_cmd: np.ndarray, gain: float, limit: np.ndarray, neg_limit: np.ndarray,
-              lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    # one buffer for every intermediate: this runs at the integration rate (np.clip is slower here)
-    out = np.subtract(p_cmd, p)
-    np.multiply(gain, out, out=out)
-    np.maximum(out, neg_limit, out=out)
-    np.minimum(out, limit, out=out)
-    np.add(p, out, out=out)
-    np.maximum(out, lo, out=out)
-    return np.minimum(out, hi, out=out)
+def valve_update(p: Any, p_cmd: Any, gain: float, limit: Any, lo: Any, hi: Any, ops: ArrayOps) -> Any:
+    """p + clip(gain (p_cmd − p), ±limit), clipped to [lo, hi] (:func:`valve_step` with its constants)."""
+    return ops.clip(p + ops.clip(gain * (p_cmd - p), -limit, limit), lo, hi)
 
 
 class ValveBank:
@@ -92,7 +89,7 @@ class ValveBank:
             return self.output
         if dt != self._constants_dt:
             self._constants_dt, self._constants = dt, step_constants(dt, self.tau, self.rate)
-        new = _lag_step(self.output, self.command, *self._constants, self.lo, self.hi)
+        new = valve_update(self.output, self.command, *self._constants, self.lo, self.hi, NUMPY)
         self._fixed_dt = dt if new.tobytes() == self.output.tobytes() else None
         self.output = new
         return self.output
