@@ -140,23 +140,25 @@ def _wrapped_rotation_vector(w: np.ndarray) -> np.ndarray:
 
 
 def _log_so3_unchecked(R: np.ndarray) -> np.ndarray:
-    a = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin θ · n
-    c = 0.5 * (np.trace(R) - 1.0)  # cos θ
-    s2 = float(a @ a)
-    if c < _NEAR_PI_COS:
-        # near π the antisymmetric part vanishes; (R + Rᵀ)/2 − c I = (1 − c) n nᵀ gives the axis
-        B = 0.5 * (R + R.T) - c * np.eye(3)
-        k = int(np.argmax(np.diag(B)))
-        n = B[:, k] / np.sqrt(max(B[k, k], 1e-300))
-        n /= np.linalg.norm(n)
-        if n @ a < 0:
-            n = -n
-        th = np.arctan2(np.sqrt(s2), c)
-        return th * n
-    if s2 < _SMALL:
-        return a * (1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0)  # asin(s)/s series
-    s = np.sqrt(s2)
-    return a * (np.arctan2(s, c) / s)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()  # plain floats: this runs in inner loops
+    a0, a1, a2 = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)  # sin θ · n
+    c = 0.5 * (r00 + r11 + r22 - 1.0)  # cos θ
+    s2 = a0 * a0 + a1 * a1 + a2 * a2
+    if c >= _NEAR_PI_COS:
+        if s2 < _SMALL:
+            f = 1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0  # asin(s)/s series
+        else:
+            s = math.sqrt(s2)
+            f = math.atan2(s, c) / s
+        return np.array([a0 * f, a1 * f, a2 * f])
+    # near π the antisymmetric part vanishes; (R + Rᵀ)/2 − c I = (1 − c) n nᵀ gives the axis
+    B = 0.5 * (R + R.T) - c * np.eye(3)
+    k = int(np.argmax(np.diag(B)))
+    n = B[:, k] / np.sqrt(max(B[k, k], 1e-300))
+    n /= np.linalg.norm(n)
+    if n[0] * a0 + n[1] * a1 + n[2] * a2 < 0:
+        n = -n
+    return math.atan2(math.sqrt(s2), c) * n
 
 
 def log_so3(R: Any) -> np.ndarray:

@@ -74,3 +74,14 @@ def test_same_seed_same_measurements() -> None:
         p.advance(0.5)
     assert np.array_equal(a.measure().T_world_ee, b.measure().T_world_ee)
     assert not np.array_equal(a.measure().T_world_ee, c.measure().T_world_ee)
+
+
+def test_rotor_heading_is_the_heading_of_the_rotated_noise() -> None:
+    from qpsoft.lie import exp_so3
+    from qpsoft.sim.mocap import rotor_heading
+
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        theta = rng.uniform(-math.pi, math.pi)
+        N = exp_so3(rng.normal(0.0, 0.3, 3))
+        assert rotor_heading(theta, N) == pytest.approx(heading(rot_z(theta) @ N), abs=1e-12)

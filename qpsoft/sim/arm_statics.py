@@ -26,7 +26,7 @@ from .hpn_params import ArmPlantParams
 
 _P, _RY, _RX, _RZ = 0, 1, 2, 3  # kinds of arm coordinates
 _LOCK_TOL = 1e-10  # [m, rad] locked-end constraint tolerance
-_CHORD_CONTRACTION = 0.1  # a reused Newton matrix is kept while each step cuts the residual at least 10×
+_CHORD_CONTRACTION = 0.3  # a reused Newton matrix is kept while each step cuts the residual to 30 % or less
 _CHORD_STIFFNESS_CHANGE = 0.01  # … and while no stiffness has changed by more than 1 % since it was built
 _NO_CONSTRAINT = np.zeros(0)
 _NO_JACOBIAN = np.zeros((6, 0))
@@ -368,10 +368,17 @@ class ArmStatics:
         return self.data.oMi[self.tool].homogeneous.copy()
 
     def axis_inertia(self, theta: float, x: np.ndarray) -> float:
-        """Arm inertia about the PRA axis at its current shape, M₀₀ [kg·m²]: the PRA joint turns about
-        world z through the origin, so M₀₀ = I_G,zz + m (c_x² + c_y²) from the centroidal composite
-        inertia (Pinocchio ``ccrba``; the same number as the CRBA's M₀₀ for a fraction of its cost)."""
+        """Arm inertia about the PRA axis at its current shape, M₀₀ [kg·m²] (:meth:`inertia_and_pose`)."""
+        return self.inertia_and_pose(theta, x)[0]
+
+    def inertia_and_pose(self, theta: float, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """(M₀₀ [kg·m²], T_world_ee (4, 4)) at q = [θ, x] from one Pinocchio pass.
+
+        The PRA joint turns about world z through the origin, so M₀₀ = I_G,zz + m (c_x² + c_y²) from
+        the centroidal composite inertia (``ccrba``, the same number as the CRBA's M₀₀ for a fraction
+        of its cost); the pass also places every joint, which gives the tool pose.
+        """
         pin.ccrba(self.model, self.data, self.full_q(theta, x), self._zero_v)
         c = self.data.com[0]
-        return float(self.data.Ig.inertia[2, 2] + self.data.Ig.mass * (c[0] * c[0] + c[1] * c[1]))
-
+        inertia = float(self.data.Ig.inertia[2, 2] + self.data.Ig.mass * (c[0] * c[0] + c[1] * c[1]))
+        return inertia, self.data.oMi[self.tool].homogeneous.copy()

@@ -190,7 +190,7 @@ def segment_rest(p: np.ndarray, model: RestModel) -> tuple[np.ndarray, np.ndarra
 def play(y: np.ndarray, x: np.ndarray, width: np.ndarray) -> np.ndarray:
     """Play (backlash) operator: y follows x only once |x − y| exceeds ``width`` (rate-independent
     hysteresis, the loop's area ∝ width)."""
-    return np.clip(y, x - width, x + width)
+    return np.minimum(np.maximum(y, x - width), x + width)
 
 
 class RestMemory:
@@ -210,6 +210,7 @@ class RestMemory:
         self.tau = hc.creep_time_constant
         self.y = np.zeros_like(self.width)
         self.c = np.zeros_like(self.width)
+        self._gain_dt, self._gain = math.nan, 0.0
 
     def reset(self, rest: np.ndarray) -> None:
         """Settled at ``rest`` after a long hold: no play offset, full creep."""
@@ -219,6 +220,7 @@ class RestMemory:
     def update(self, rest: np.ndarray, dt: float) -> np.ndarray:
         """Advance ``dt`` [s] with the static rest state ``rest``; returns the effective rest state."""
         self.y = play(self.y, rest, self.width)
-        gain = 1.0 if self.tau <= 0.0 else -math.expm1(-dt / self.tau)
-        self.c = self.c + gain * (self.ratio * self.y - self.c)
+        if dt != self._gain_dt:  # the creep gain of the last step length, kept (frames are regular)
+            self._gain_dt, self._gain = dt, (1.0 if self.tau <= 0.0 else -math.expm1(-dt / self.tau))
+        self.c = self.c + self._gain * (self.ratio * self.y - self.c)
         return self.y + self.c

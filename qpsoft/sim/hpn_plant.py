@@ -257,7 +257,7 @@ class HPNPlant:
         lam0 = None if self._eq is None else self._eq.lam
         eq = st.solve(theta, x_rest, k, x0, self.wrench_local, self.T_lock, lam0)
         self.newton_log.append(eq.iterations)
-        inertia = st.axis_inertia(theta, eq.x)
+        inertia, self._T_tool = st.inertia_and_pose(theta, eq.x)
         self._k_load = 0.0
         if self.T_lock is not None:
             # the locked arm is a torsion spring on the rotor: linearize its torque between frames;
@@ -278,8 +278,8 @@ class HPNPlant:
                 st.model.gravity.linear.tobytes(), wrench, lock)
 
     def _capture(self, available_now: bool = False) -> None:
-        T = self.statics.tool_pose(self.pra.theta, self._eq.x)
-        self.mocap.capture(self._k * self.dt, T, self.pra.theta, available_now)
+        # the pose of the last solved equilibrium (its θ is the PRA angle of this frame)
+        self.mocap.capture(self._k * self.dt, self._T_tool, self.pra.theta, available_now)
 
     def __repr__(self) -> str:
         return (f"HPNPlant(t={self.t:.3f} s, sub_elements={self.statics.m}, nq={self.statics.nq}, "

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..lie import exp_so3_unchecked, rot_z
+from ..lie import exp_so3_unchecked
 from ..interface import Measurement
 
 
@@ -46,7 +46,7 @@ def noisy_pose(T: np.ndarray, rng: np.random.Generator, pos_rms: float, rot_rms:
     if pos_rms > 0.0:
         out[:3, 3] += rng.normal(0.0, pos_rms / math.sqrt(3.0), 3)
     if rot_rms > 0.0:
-        out[:3, :3] = out[:3, :3] @ noisy_rotation(rng, rot_rms)
+        out[:3, :3] = T[:3, :3] @ noisy_rotation(rng, rot_rms)
     return out
 
 
@@ -60,6 +60,14 @@ def noisy_rotation(rng: np.random.Generator, rot_rms: float) -> np.ndarray:
 def heading(R: np.ndarray) -> float:
     """Rotation about world z of a body frame [rad], atan2(R₁₀, R₀₀) ∈ (−π, π]."""
     return math.atan2(R[1, 0], R[0, 0])
+
+
+def rotor_heading(theta: float, noise: np.ndarray) -> float:
+    """:func:`heading` of the rotor body R = Rz(θ) · N with orientation noise N (3, 3): only the
+    first column of R is needed, (cos θ N₀₀ − sin θ N₁₀, sin θ N₀₀ + cos θ N₁₀)."""
+    c, s = math.cos(theta), math.sin(theta)
+    n00, n10 = float(noise[0, 0]), float(noise[1, 0])
+    return math.atan2(s * n00 + c * n10, c * n00 - s * n10)
 
 
 def dropout_measurement(t: float) -> Measurement:
@@ -87,8 +95,8 @@ class MotionCapture:
             meas = dropout_measurement(t)
         else:
             T_meas = noisy_pose(T_world_ee, self.rng, p.position_noise_rms, p.orientation_noise_rms)
-            R_rotor = rot_z(theta_rot) @ noisy_rotation(self.rng, p.rotor_orientation_noise_rms)
-            meas = Measurement(t=t, T_world_ee=T_meas, theta_rot=heading(R_rotor), valid=True)
+            noise = noisy_rotation(self.rng, p.rotor_orientation_noise_rms)
+            meas = Measurement(t=t, T_world_ee=T_meas, theta_rot=rotor_heading(theta_rot, noise), valid=True)
         self._frames.append((t if available_now else t + p.latency, meas))
 
     def latest(self, now: float) -> Measurement:
