@@ -26,7 +26,7 @@ from .hpn_params import ArmPlantParams
 
 _P, _RY, _RX, _RZ = 0, 1, 2, 3  # kinds of arm coordinates
 _LOCK_TOL = 1e-10  # [m, rad] locked-end constraint tolerance
-_CHORD_CONTRACTION = 0.3  # a reused Newton matrix is kept while each step cuts the residual to 30 % or less
+_CHORD_CONTRACTION = 0.5  # a reused Newton matrix is kept while each step at least halves the residual
 _CHORD_STIFFNESS_CHANGE = 0.01  # … and while no stiffness has changed by more than 1 % since it was built
 _NO_CONSTRAINT = np.zeros(0)
 _NO_JACOBIAN = np.zeros((6, 0))
