@@ -9,8 +9,6 @@ exact and finite at the identity and near π, with finite derivatives at the ide
 
 from __future__ import annotations
 
-import math
-
 from typing import Any
 
 import casadi as ca
@@ -108,21 +106,17 @@ def exp_so3(w: Any) -> np.ndarray:
 
 
 def exp_so3_unchecked(w: np.ndarray) -> np.ndarray:
-    """:func:`exp_so3` of a finite (3,) vector of moderate size, unvalidated (simulators' noise):
-    R = I + a [w]× + b [w]×², a = sin θ/θ, b = (1 − cos θ)/θ², with [w]×² = w wᵀ − θ² I."""
-    x, y, z = float(w[0]), float(w[1]), float(w[2])
-    th2 = x * x + y * y + z * z
+    """:func:`exp_so3` of a finite (3,) float vector of moderate size, unvalidated (inner loops)."""
+    th2 = float(w @ w)
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])  # hat(w)
     if th2 < _SMALL:
         a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0
         b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0
     else:
-        th = math.sqrt(th2)
-        a = math.sin(th) / th
-        b = (1.0 - math.cos(th)) / th2
-    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
-    return np.array([[1.0 - b * (y * y + z * z), bxy - a * z, bxz + a * y],
-                     [bxy + a * z, 1.0 - b * (x * x + z * z), byz - a * x],
-                     [bxz - a * y, byz + a * x, 1.0 - b * (x * x + y * y)]])
+        th = np.sqrt(th2)
+        a = np.sin(th) / th
+        b = (1.0 - np.cos(th)) / th2
+    return np.eye(3) + a * K + b * (K @ K)
 
 
 def _wrapped_rotation_vector(w: np.ndarray) -> np.ndarray:
@@ -140,25 +134,23 @@ def _wrapped_rotation_vector(w: np.ndarray) -> np.ndarray:
 
 
 def _log_so3_unchecked(R: np.ndarray) -> np.ndarray:
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()  # plain floats: this runs in inner loops
-    a0, a1, a2 = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)  # sin θ · n
-    c = 0.5 * (r00 + r11 + r22 - 1.0)  # cos θ
-    s2 = a0 * a0 + a1 * a1 + a2 * a2
-    if c >= _NEAR_PI_COS:
-        if s2 < _SMALL:
-            f = 1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0  # asin(s)/s series
-        else:
-            s = math.sqrt(s2)
-            f = math.atan2(s, c) / s
-        return np.array([a0 * f, a1 * f, a2 * f])
-    # near π the antisymmetric part vanishes; (R + Rᵀ)/2 − c I = (1 − c) n nᵀ gives the axis
-    B = 0.5 * (R + R.T) - c * np.eye(3)
-    k = int(np.argmax(np.diag(B)))
-    n = B[:, k] / np.sqrt(max(B[k, k], 1e-300))
-    n /= np.linalg.norm(n)
-    if n[0] * a0 + n[1] * a1 + n[2] * a2 < 0:
-        n = -n
-    return math.atan2(math.sqrt(s2), c) * n
+    a = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin θ · n
+    c = 0.5 * (np.trace(R) - 1.0)  # cos θ
+    s2 = float(a @ a)
+    if c < _NEAR_PI_COS:
+        # near π the antisymmetric part vanishes; (R + Rᵀ)/2 − c I = (1 − c) n nᵀ gives the axis
+        B = 0.5 * (R + R.T) - c * np.eye(3)
+        k = int(np.argmax(np.diag(B)))
+        n = B[:, k] / np.sqrt(max(B[k, k], 1e-300))
+        n /= np.linalg.norm(n)
+        if n @ a < 0:
+            n = -n
+        th = np.arctan2(np.sqrt(s2), c)
+        return th * n
+    if s2 < _SMALL:
+        return a * (1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0)  # asin(s)/s series
+    s = np.sqrt(s2)
+    return a * (np.arctan2(s, c) / s)
 
 
 def log_so3(R: Any) -> np.ndarray:

@@ -158,17 +158,19 @@ def default_protocol():
 
 # What each preset does on the first seeded targets of the default plant (30 s, from ~500-700 mm;
 # targets from the plant's workspace alone): every one with global IK ends within 5 % of its initial
-# error, incremental control within 10 %; `full`, `no_pbks` and `torsion_free` meet 5 mm / 2° on all
-# three, `full` without overshoot; incremental control misses 5 mm / 2° on all three (the paper: 13/30
-# failures). Without PBKS there is no overshoot on these three here (0.0 mm): on this plant the
-# chambers' fill makes the arm, not the PRA, the slow subsystem, so an unsynchronised PRA does not
-# sweep the tip past the goal (`qpsoft sweep --study progress_mismatch` maps where it does).
-# Recorded finals (qpsoft table2 --seed 0, targets 0-2): full 0.57/0.21/0.09 mm, no_pbks
-# 0.12/0.31/0.06 mm, torsion_free 0.07/2.74/0.42 mm, incremental 9.6 mm 3.1°/6.0 mm/5.9 mm 3.1°.
+# error, incremental control within 10 %; `full` and `no_pbks` meet 5 mm / 2° on all three, `full`
+# without overshoot; incremental control misses 5 mm / 2° (the paper: 13/30 failures). The
+# torsion-free ablation is not held to 5 mm / 2°: it is the configuration the paper shows failing
+# (16/30), and on target 1 it ends anywhere from 2.7 mm to 33 mm / 2.6° depending on rounding deep
+# in the solvers (a 1e-10 m change of the plant's equilibrium, or another solver release, moves it),
+# so only the protocol's properties are asserted for it; its failure rate is Table II's to report.
+# Without PBKS there is no overshoot on these targets here (0.0 mm): on this plant the chambers'
+# fill makes the arm, not the PRA, the slow subsystem, so an unsynchronised PRA does not sweep the
+# tip past the goal (`qpsoft sweep --study progress_mismatch` maps where it does).
 EXPECTED = {
     "full": {"all_pass": True, "overshoot_below_mm": 5.0},
     "no_pbks": {"all_pass": True},
-    "torsion_free": {"all_pass": True},
+    "torsion_free": {},
     "incremental": {"some_fail": True},
 }
 

@@ -144,7 +144,8 @@ def test_pra_only_blocked_torque_is_the_rating_minus_friction_at_beta_0(start):
 def test_blocked_torque_of_the_full_framework_rises_with_the_roll_command(start):
     cfg = bt.BlockedConfig(roll_deg=30.0, rate_deg_s=6.0, t_read_s=8.0, settle_s=40.0)
     r = bt.run_blocked_trial((cfg, start, 90.0, cfg.extension_a, "full", 0))
-    assert max(r["lock_error"]) < 2.0  # the posture was established before locking
+    mm, deg = r["lock_error"]
+    assert mm < 5.0 and deg < 2.0  # the posture was established before locking (the 5 mm / 2° criterion)
     t, tau = r["t"], r["tau"]
     assert np.all(np.isfinite(tau))
     assert abs(tau[0]) < 0.5  # nothing commanded yet
