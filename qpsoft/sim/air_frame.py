@@ -6,8 +6,9 @@ torque τ(θ) = τ₀ + k (θ − θ₀) linearized at the last frame; everythin
 the 18 valve outputs, the 16 chamber pressures and the rotor state. :class:`AirFrameIntegrator` writes
 the integration step once — :func:`.valves.valve_update`, :func:`.chambers.fill_update` and
 :func:`.pra.pra_update` with the CasADi namespace — unrolls it over the steps of a frame into one
-SX function, and calls it through CasADi's buffer interface (no argument conversion per call). The
-packed state is ``[valve outputs (18), chamber pressures (16), θ, ω, p_r, p_l]``.
+SX function, compiled and called through :class:`qpsoft.compiled.FastFunction` (the package's one
+compile path: C once per code hash, buffers, the virtual machine without a compiler). The packed
+state is ``[valve outputs (18), chamber pressures (16), θ, ω, p_r, p_l]``.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..compiled import FastFunction
 from .array_ops import CASADI
 from .chambers import FillConstants, fill_update
 from .pra import PRAPlantParams, pra_update
@@ -30,11 +32,10 @@ N_LOAD = 4  # [inertia (kg·m²), τ₀ (N·m), k (N·m/rad), θ₀ (rad)]
 
 def _build(n_steps: int, dt: float, valve_tau: float, rate: tuple[float, ...], lo: tuple[float, ...],
            hi: tuple[float, ...], fill: FillConstants, pra: PRAPlantParams) -> ca.Function:
-    """The SX function (state (38,), commands (18,), load (4,)) → (state (38,), friction, at_stop)
-    of ``n_steps`` integration steps of ``dt`` [s]."""
-    x = ca.SX.sym("x", N_STATE)
-    cmd = ca.SX.sym("cmd", N_VALVES)
-    load = ca.SX.sym("load", N_LOAD)
+    """The SX function [state (38); commands (18); load (4)] → [state (38); friction; at_stop] of
+    ``n_steps`` integration steps of ``dt`` [s]."""
+    packed = ca.SX.sym("x", N_STATE + N_VALVES + N_LOAD)
+    x, cmd, load = packed[:N_STATE], packed[N_STATE:N_STATE + N_VALVES], packed[N_STATE + N_VALVES:]
     inertia, tau0, k_load, theta0 = load[0], load[1], load[2], load[3]
     gain, limit = step_constants(dt, valve_tau, np.asarray(rate))
     lo_, hi_, limit_ = ca.DM(lo), ca.DM(hi), ca.DM(limit)
@@ -47,21 +48,22 @@ def _build(n_steps: int, dt: float, valve_tau: float, rate: tuple[float, ...], l
         tau = tau0 + k_load * (rotor[0] - theta0)
         *rotor, friction, at_stop = pra_update(tuple(rotor), valves[N_ARM], valves[N_ARM + 1], inertia, tau,
                                                dt, pra, CASADI)
-    return ca.Function(f"air_frame_{n_steps}", [x, cmd, load], [ca.vertcat(valves, chambers, *rotor), friction, at_stop])
+    out = ca.vertcat(valves, chambers, *rotor, friction, at_stop)
+    return ca.Function(f"air_frame_{n_steps}", [packed], [out])
 
 
 @lru_cache(maxsize=16)
 def _cached(n_steps: int, dt: float, valve_tau: float, rate: tuple[float, ...], lo: tuple[float, ...],
-            hi: tuple[float, ...], fill: tuple, pra: PRAPlantParams) -> ca.Function:
+            hi: tuple[float, ...], fill: tuple, pra: PRAPlantParams) -> FastFunction:
     den0, den1, *scalars = fill
     constants = FillConstants(gain=scalars[0], den0=np.asarray(den0), den1=np.asarray(den1), b=scalars[1],
                               inv_span=scalars[2], p_atm=scalars[3])
-    return _build(n_steps, dt, valve_tau, rate, lo, hi, constants, pra)
+    return FastFunction(_build(n_steps, dt, valve_tau, rate, lo, hi, constants, pra))
 
 
 class AirFrameIntegrator:
     """Valves + chambers + PRA over ``steps_per_frame`` integration steps in one call (and single steps
-    for partial frames), on buffers it owns.
+    for partial frames).
 
     Args:
         dt: [s] integration step; steps_per_frame: steps per motion-capture frame;
@@ -75,33 +77,27 @@ class AirFrameIntegrator:
                (tuple(map(float, fill.den0)), tuple(map(float, fill.den1)), fill.gain, fill.b, fill.inv_span,
                 fill.p_atm), pra)
         self.steps_per_frame = steps_per_frame
-        self.state = np.zeros(N_STATE)
-        self.command = np.zeros(N_VALVES)
-        self.load = np.zeros(N_LOAD)
-        self._out = np.zeros(N_STATE)
-        self._friction = np.zeros(1)
-        self._at_stop = np.zeros(1)
-        self._calls = {n: self._bind(_cached(n, *key)) for n in {1, steps_per_frame}}
+        self._packed = np.zeros(N_STATE + N_VALVES + N_LOAD)
+        self.state = self._packed[:N_STATE]  # views: writing them fills the function's input
+        self.command = self._packed[N_STATE:N_STATE + N_VALVES]
+        self.load = self._packed[N_STATE + N_VALVES:]
+        # compiled once per process and parameter set, shared by its plants: every call's result is
+        # copied out of the function's buffer before the next call (plants run in one thread each)
+        self._frame = _cached(steps_per_frame, *key)
+        self._single = _cached(1, *key)
 
-    def _bind(self, f: ca.Function):
-        buf, trigger = f.buffer()
-        for i, arr in enumerate((self.state, self.command, self.load)):
-            buf.set_arg(i, memoryview(arr))
-        for i, arr in enumerate((self._out, self._friction, self._at_stop)):
-            buf.set_res(i, memoryview(arr))
-        return buf, trigger  # the buffer object must stay alive with its trigger
+    @property
+    def backend(self) -> str:
+        """``compiled-c`` or ``casadi-vm`` (:class:`qpsoft.compiled.FastFunction`)."""
+        return self._frame.backend
 
     def run(self, n_steps: int) -> tuple[float, bool]:
         """Advance the packed :attr:`state` by ``n_steps`` (a whole frame or single steps) with
         :attr:`command` and :attr:`load`; returns the last step's (friction [N·m], at_stop)."""
-        frame = self._calls[self.steps_per_frame][1]
-        single = self._calls[1][1]
+        out = self._packed[:N_STATE + 2]
         while n_steps > 0:
-            if n_steps >= self.steps_per_frame:
-                frame()
-                n_steps -= self.steps_per_frame
-            else:
-                single()
-                n_steps -= 1
-            self.state[:] = self._out
-        return float(self._friction[0]), bool(self._at_stop[0])
+            f = self._frame if n_steps >= self.steps_per_frame else self._single
+            out = f(self._packed)
+            self.state[:] = out[:N_STATE]
+            n_steps -= self.steps_per_frame if f is self._frame else 1
+        return float(out[N_STATE]), bool(out[N_STATE + 1])
