@@ -1,7 +1,7 @@
 """The simulated HPN arm's statics (DESIGN §5): the arm discretized into m sub-elements per segment as
 a Pinocchio chain, its rest shape and stiffness from the chamber pressures (:mod:`.honeycomb`: the
 chamber forces balanced on this unit's own stiffness), and the quasi-static
-equilibrium ∇U(q) = K(P) (q − q_rest(P)) + g(q) − Jᵀ f_ext = 0 solved by warm-started Newton
+equilibrium ∇U(q) = K(P) (q − q_rest(P)) + g(q) − Jᵀ f_ext = 0 solved by warm-started simplified Newton
 (with the end effector optionally locked, the multiplier being the reaction wrench).
 
 Plant configuration ``q`` (Pinocchio, nq = 1 + n_seg (4m + 1)): ``q[0] = θ_rot``; per segment

@@ -14,7 +14,8 @@ The **default** plant is the truth the controllers face, deliberately not their 
 
       ∇U(q) = K(P) (q − q_rest(P)) + g(q) − Jᵀ f_ext = 0                       (DESIGN §5)
 
-  by warm-started Newton (H = K + ∂g/∂q from Pinocchio; :mod:`.arm_statics`). With the end locked,
+  by warm-started simplified Newton (H = K + ∂g/∂q from Pinocchio, its LU reused between frames
+  while it contracts; :mod:`.arm_statics`). With the end locked,
   the end-effector pose is held by a constraint and the multiplier is the reaction wrench.
 * **PRA** — a dynamic rotor (:mod:`.pra`) with air compliance, stick-slip friction and end stops,
   carrying the arm's inertia about the axis (from its current shape, Pinocchio CRBA; the arm rides
@@ -23,7 +24,7 @@ The **default** plant is the truth the controllers face, deliberately not their 
   and the arm's reaction reach the rotor.
 * **Valves and chambers** — 16 + 2 proportional valves (:mod:`.valves`); each arm chamber fills from
   its valve through the hose (:mod:`.chambers`), so the arm reconfigures at the rate the air allows;
-  integrated with the PRA at 600 Hz.
+  integrated with the PRA at 600 Hz, one compiled function per frame (:mod:`.air_frame`).
 * **Motion capture** — 60 Hz frames with noise, latency, dropouts (:mod:`.mocap`).
 
 The **nominal** plant (:class:`~.nominal_plant.NominalHPNPlant`) is exactly the controller's model,
