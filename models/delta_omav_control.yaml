@@ -70,6 +70,37 @@ whole_body:
   workspace_half_width_m: {value: 0.1, source: assumed,
     reason: "half of the 0.2 m cube that fits about the nominal point (arm.nominal_point_m)"}
 
+# Measurement gate of the state estimate (qpsoft/control/aerial/gate.py). Every motion bound is physics,
+# from the robot file delta_omav.yaml (rotor thrust, inertia, the servo's data sheet), with a margin;
+# the noise allowances come from its sensing section. None was fitted to a closed-loop run.
+measurement_gate:
+  rotation_tol: {value: 1.0e-4, source: assumed,
+    reason: "max |R^T R - I| of the estimated attitude: a unit-quaternion estimate is orthonormal to ~1e-12, a mirrored axis or a scaled matrix is off by > 1e-2"}
+  servo_range_margin_deg: {value: 10.0, source: assumed,
+    reason: "encoder readings this far past the servo range (delta.q_min_rad, q_max_rad) are not physical: 10 deg is far above the 0.09 deg encoder noise and the gear compliance"}
+  max_servo_rate_rad_s: {value: 20.0, source: assumed,
+    reason: "physics: 2.5 x the XM430-W210 no-load speed (servo.no_load_speed_rad_s = 7.9 rad/s in delta_omav.yaml), its speed limit under drive; back-driven by the arm it overshoots that by far less"}
+  max_base_acceleration_m_s2: {value: 80.0, source: assumed,
+    reason: "physics: all twelve rotors at vehicle.rotor_speed_max_rad_s give 12 k_f w_max^2 = 250 N, 52 m/s^2 on the 4.82 kg vehicle with arm; with gravity, air drag and a 10 N push at most 64 m/s^2; 1.25 x that"}
+  max_base_angular_acceleration_rad_s2: {value: 2000.0, source: assumed,
+    reason: "physics: the units' full thrust (41.6 N each at 0.3 m) gives at most 43 N m about y over 0.041 kg m^2 (airframe and delta base), 1050 rad/s^2, the largest axis; with the arm's reaction (3 servos at 3 N m stall) 1300 rad/s^2; 1.5 x that"}
+  position_noise_allowance_mm: {value: 5.0, source: assumed,
+    reason: "on top of the motion bound: the difference of two 0.5 mm RMS position estimates (sensing.position_noise_m) exceeds 5 mm in norm with probability < 1e-10"}
+  velocity_noise_allowance_m_s: {value: 0.1, source: assumed,
+    reason: "on top of the acceleration bound: two 0.01 m/s RMS velocity estimates (sensing.velocity_noise_m_s) differ by 0.1 m/s in norm at > 7 sigma"}
+  attitude_noise_allowance_deg: {value: 2.0, source: assumed,
+    reason: "on top of the rate bound: two 0.1 deg RMS attitude estimates (sensing.attitude_noise_rad) differ by 2 deg at > 10 sigma"}
+  rate_noise_allowance_rad_s: {value: 0.5, source: assumed,
+    reason: "on top of the angular-acceleration bound: gyro white noise 0.005 rad/s plus the twelve rotors' vibration (0.01 rad/s each) stay below 0.05 rad/s per axis; 0.5 rad/s is > 10 sigma"}
+  servo_noise_allowance_deg: {value: 1.0, source: assumed,
+    reason: "on top of the servo speed bound: two encoder readings of 0.086 deg RMS noise (sensing.servo_position_noise_rad) differ by 1 deg at > 8 sigma"}
+  jump_horizon_s: {value: 0.05, source: assumed,
+    reason: "ten 200 Hz periods: the bounds grow with the elapsed time up to this, and a stamp more than this after the newest is rejected (a future stamp); a longer real gap is re-acquired through the safe state"}
+  reject_limit: {value: 5, source: assumed,
+    reason: "5 consecutive rejects (25 ms) enter the safe state: holding a command with up to ~5 m/s^2 of demand that long moves the base < 2 mm; a longer loss needs the hover command"}
+  recover_frames: {value: 3, source: assumed,
+    reason: "3 consecutive frames, each later than and within the jump bound of the one before, end the safe state: an isolated outlier cannot, a real estimate does in 15 ms"}
+
 # Protocols of the Sec. V experiments (qpsoft/experiments/aerial_*.py). The paper fixes the shapes and sizes;
 # durations, windows and the excitation of the validation run are not given, so those are ours.
 experiments:

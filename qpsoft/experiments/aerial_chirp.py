@@ -16,7 +16,7 @@ import numpy as np
 from ..control.aerial import AerialController, AerialReference, LowPass
 from ..errors import InputError
 from ..sim.aerial_plant import AerialPlant
-from .aerial_sim import SimResult, simulate
+from .aerial_sim import SimResult, gate_note, run_counts, simulate
 from .cli_args import ExperimentCommand, build_config, given, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, check_duration, ee_start_point, rms
 from .output import Plot, Report, Table, markdown_table
@@ -96,7 +96,7 @@ def run_chirp(cfg: ChirpConfig, plant: AerialPlant | None = None, progress: bool
             w_all = r.window(settle, settle + T)
             row = {"axis": axis, "compensation": comp, "unstable": r.unstable,
                    "acc_rms_m_s2": rms(acc[w_all]), "base_rmse_mm": rms(r.base_error[w_all] * 1e3),
-                   "ee_rmse_mm": rms(r.ee_error[w_all] * 1e3)}
+                   "ee_rmse_mm": rms(r.ee_error[w_all] * 1e3), **run_counts(r)}
             for lo, hi in ((0.5, 1.0), (0.9, 1.1), (1.5, 2.0), (1.8, 2.0)):
                 w = w_all & (r.extra["freq"] >= lo) & (r.extra["freq"] <= hi)
                 row[f"acc_rms_{lo:g}_{hi:g}Hz"] = rms(acc[w])
@@ -123,7 +123,7 @@ def markdown_chirp(result: dict[str, Any]) -> str:
                        f"{result['amplitude_m']:g} m; base reference fixed and level. RMS of the true base acceleration "
                        "along the excited axis (world frame)."), "", *markdown_table(header, rows), "",
                       f"Delay of the acceleration estimates (2nd-order low-pass, phase lag as time): {delay_txt}.",
-                      PAPER_CHIRP]) + "\n"
+                      gate_note(result["rows"]), PAPER_CHIRP]) + "\n"
 
 
 def _series_rows(result: dict[str, Any]) -> list[list[Any]]:

@@ -15,7 +15,7 @@ import numpy as np
 from ..control.aerial import AerialController, AerialReference, base_reference_for_ee
 from ..errors import InputError
 from ..sim.aerial_plant import AerialPlant
-from .aerial_sim import SimResult, add_scheme_argument, simulate
+from .aerial_sim import SimResult, add_scheme_argument, gate_note, run_counts, simulate
 from .cli_args import ExperimentCommand, build_config, float_list, given, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, ee_start_point, rms
 from .output import Plot, Report, Table, markdown_table
@@ -108,7 +108,8 @@ def run_cube(cfg: CubeConfig, plant: AerialPlant | None = None, progress: bool =
                          "base_rmse_mm": rms(r.base_error[w] * 1e3), "unstable": r.unstable,
                          "unstable_at_s": r.unstable_at, "saturated_fraction": float(r.saturated[w].mean()) if w.any() else 0.0,
                          "unreachable_fraction": float(1.0 - r.reachable[w].mean()) if w.any() else 0.0,
-                         "paper_rmse_mm": PAPER_CUBE_RMSE_MM.get(key), "paper_note": PAPER_CUBE_NOTE.get(key, "")})
+                         "paper_rmse_mm": PAPER_CUBE_RMSE_MM.get(key), "paper_note": PAPER_CUBE_NOTE.get(key, ""),
+                         **run_counts(r)})
     return {"runs": runs, "rows": rows, "edge_m": edge, "seed": seed, "n_edges": n_edges, "scheme": ctl.params.scheme,
             "imperfections": list(plant.imperfections.active())}
 
@@ -126,7 +127,8 @@ def markdown_cube(result: dict[str, Any]) -> str:
     return "\n".join(["# Cube trajectory (seed 001, Sec. V-B.2, Fig. 6-7)", "",
                       f"Scheme: {result['scheme']}; vehicle imperfections on: {', '.join(result['imperfections']) or 'none'}.", "",
                       ("0.1 m cube edges; norm RMSE over the edge traversals. Labels: arm mode (delta = 0, the paper's "
-                       "runs) or arm mode + delta mode."), "", *markdown_table(header, rows)]) + "\n"
+                       "runs) or arm mode + delta mode."), "", *markdown_table(header, rows), "",
+                      gate_note(result["rows"])]) + "\n"
 
 
 def plot_cube(result: dict[str, Any], plt: Any) -> Any:

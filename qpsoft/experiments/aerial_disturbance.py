@@ -17,7 +17,7 @@ from ..control.aerial import AerialController, AerialReference, base_reference_f
 from ..errors import InputError
 from ..lie import rot_y
 from ..sim.aerial_plant import AerialPlant
-from .aerial_sim import SimResult, add_scheme_argument, simulate
+from .aerial_sim import SimResult, add_scheme_argument, gate_note, run_counts, simulate
 from .cli_args import ExperimentCommand, build_config, given, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, ee_start_point, rms
 from .output import Plot, Report, Table, markdown_table
@@ -106,7 +106,7 @@ def run_disturbance(cfg: DisturbanceConfig, plant: AerialPlant | None = None, pr
                          "ee_max_mm": float(e.max()), "base_rmse_mm": rms(r.base_error * 1e3),
                          "base_max_mm": float(r.base_error.max() * 1e3), "attitude_rmse_deg": rms(r.att_err_deg),
                          "unreachable_fraction": float(1.0 - r.reachable.mean()),
-                         "saturated_fraction": float(r.saturated.mean()), "unstable": r.unstable}
+                         "saturated_fraction": float(r.saturated.mean()), "unstable": r.unstable, **run_counts(r)}
     return {"runs": runs, "summary": summary, "windows": win.tolist(), "force_N": F, "pitch_max_deg": math.degrees(th_max),
             "phases_s": ph.tolist(), "seed": seed, "scheme": ctl.params.scheme,
             "imperfections": list(plant.imperfections.active())}
@@ -124,6 +124,7 @@ def markdown_disturbance(result: dict[str, Any]) -> str:
                        f"in {result['windows']} s; fixed EE point. Scheme: {result['scheme']}; arm labels without a "
                        f"delta mode use the control file's; vehicle imperfections on: "
                        f"{', '.join(result['imperfections']) or 'none'}."), "", *markdown_table(header, rows), "",
+                      gate_note(list(result["summary"].values())), "",
                       "Paper: no numbers; Fig. 5 shows a significant EE error reduction with the active arm."]) + "\n"
 
 

@@ -32,7 +32,7 @@ from ..robots.aerial_dynamics import ArmDynamics
 from ..robots.delta_masses import mass_budget
 from ..sim.aerial_plant import AerialPlant, pack_arm_state
 from ..sim.delta_truth import DeltaTruth
-from .aerial_sim import add_scheme_argument, simulate
+from .aerial_sim import add_scheme_argument, gate_note, simulate
 from .cli_args import ExperimentCommand, build_config, given, run_options
 from .common import P_B0, AerialProtocol, aerial_controller, check_duration, ee_start_point, rms
 from .output import Plot, Report, Table
@@ -209,7 +209,7 @@ def run_model_validation(cfg: ValidationConfig, plant: AerialPlant | None = None
     return {"run": r, "wrenches": ex, "table": table, "extra_rows": extra_rows, "duration_s": T, "seed": seed,
             "unreachable_fraction": float(1.0 - r.reachable.mean()), "unstable": r.unstable,
             "ee_rmse_mm": rms(r.ee_error * 1e3), "masses": mass_budget().as_dict(), "scheme": ctl.params.scheme,
-            "imperfections": list(plant.imperfections.active()),
+            "imperfections": list(plant.imperfections.active()), "gate": r.gate_counts(),
             "truth": {"moving_mass_kg": truth.moving_mass(), "samples": len(r.t),
                       "max_closure_residual_m": residual[0]}}
 
@@ -220,6 +220,7 @@ def markdown_table1(result: dict[str, Any]) -> str:
     lines = ["# Model validation (seed 001, Sec. V-C.1, Table I)", "",
              (f"Scheme: {result['scheme']}; vehicle imperfections on: "
               f"{', '.join(result['imperfections']) or 'none'}; EE RMSE {result['ee_rmse_mm']:.2f} mm."), "",
+             gate_note([result["gate"]]), "",
              (f"Model error against the measured wrench in F_D, {result['duration_s']:g} s at 200 Hz; ours / paper. "
               "Measured: the independent truth (Pinocchio's closed delta chain, every link's own inertia, servo "
               f"rotors; {tr['moving_mass_kg']:.3f} kg moving) on the plant's true motion at each of the "
@@ -266,7 +267,7 @@ def table1_report(result: dict[str, Any]) -> Report:
     doc = {"ours": tab, "paper": PAPER_TABLE1, "extra": result["extra_rows"], "duration_s": result["duration_s"],
            "seed": result["seed"], "unreachable_fraction": result["unreachable_fraction"],
            "ee_rmse_mm": result["ee_rmse_mm"], "masses": result["masses"], "paper_masses": PAPER_MASSES,
-           "truth": result["truth"]}
+           "truth": result["truth"], "gate": result["gate"]}
     return Report(tables={"wrenches.csv": wrenches, "table1.csv": Table(["stat", "model", "source", *AXES], rows)},
                   documents={"table1.json": doc}, markdown={"table1.md": markdown_table1(result)},
                   figures={"table1.png": Plot(lambda plt: plot_table1(result, plt), 110)})

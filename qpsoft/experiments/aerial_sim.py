@@ -3,13 +3,14 @@ controller against a reference and logs a :class:`SimResult` at the control rate
 
 from __future__ import annotations
 
+import argparse
 import math
+from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-
-import argparse
 
 from ..control.aerial import SCHEMES, AerialController, AerialReference, AerialStepStatus
 from ..errors import InputError
@@ -28,7 +29,12 @@ def add_scheme_argument(p: argparse.ArgumentParser) -> None:
 
 @dataclass
 class SimResult:
-    """Logged closed-loop run at the control rate (arrays with one row per control step, SI)."""
+    """Logged closed-loop run at the control rate (arrays with one row per control step, SI).
+
+    ``rejected``: the gate's reason per step ("" for a frame used); ``safe_state``: the step ran in the
+    safe state; ``cycle_time_s`` and ``overrun``: the step's wall time [s] and whether it exceeded the
+    control period (machine-dependent, unlike every other field).
+    """
 
     t: np.ndarray
     p_B: np.ndarray
@@ -45,6 +51,10 @@ class SimResult:
     unstable: bool
     unstable_at: float | None
     extra: dict[str, np.ndarray]
+    rejected: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=str))
+    safe_state: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    cycle_time_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    overrun: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     @property
     def ee_error(self) -> np.ndarray:
@@ -63,6 +73,34 @@ class SimResult:
 
     def window(self, t0: float, t1: float) -> np.ndarray:
         return (self.t >= t0) & (self.t <= t1)
+
+    def gate_counts(self) -> dict[str, Any]:
+        """Frames rejected (in all and by reason), safe-state steps, deadline overruns and the longest
+        step [ms] of the run: what its JSON and CSV record (the last two are wall-time figures)."""
+        by_reason = Counter(str(r) for r in self.rejected if r)
+        return {"frames_rejected": int(sum(by_reason.values())), "rejected_by_reason": dict(sorted(by_reason.items())),
+                "safe_state_steps": int(np.count_nonzero(self.safe_state)),
+                "deadline_overruns": int(np.count_nonzero(self.overrun)),
+                "cycle_time_max_ms": float(self.cycle_time_s.max() * 1e3) if self.cycle_time_s.size else 0.0}
+
+
+#: The per-run counts a row of an experiment's CSV and JSON carries (the last two are wall-time figures).
+RUN_COUNT_KEYS = ("frames_rejected", "safe_state_steps", "deadline_overruns", "cycle_time_max_ms")
+
+
+def run_counts(r: SimResult) -> dict[str, Any]:
+    """The scalar :meth:`SimResult.gate_counts` of one run, for a CSV row."""
+    counts = r.gate_counts()
+    return {k: counts[k] for k in RUN_COUNT_KEYS}
+
+
+def gate_note(rows: list[dict[str, Any]]) -> str:
+    """One Markdown line on the runs' rejected frames and deadline overruns (``rows`` carry
+    :data:`RUN_COUNT_KEYS`)."""
+    rej, safe, over = (sum(int(r[k]) for r in rows) for k in RUN_COUNT_KEYS[:3])
+    worst = max((float(r["cycle_time_max_ms"]) for r in rows), default=0.0)
+    return (f"Measurement gate: {rej} frames rejected, {safe} steps in the safe state. Control steps over the "
+            f"200 Hz period (wall time, this machine): {over}; longest step {worst:.2f} ms.")
 
 
 def simulate(plant: AerialPlant, controller: AerialController, reference: Callable[[float], AerialReference],
@@ -86,7 +124,7 @@ def simulate(plant: AerialPlant, controller: AerialController, reference: Callab
     controller.reset(plant.measure())
     tracker = TrackingController(controller, reference, dt)
     logs: dict[str, list] = {k: [] for k in ("t", "p_B", "p_B_ref", "att", "v_B", "p_E", "p_E_ref", "q", "pid",
-                                             "delta", "sat", "reach")}
+                                             "delta", "sat", "reach", "rejected", "safe", "cycle", "overrun")}
     extra: dict[str, list] = {}
     unstable_at = []
     bar = progress_bar(n, progress, desc, "step", mininterval=0.5, leave=False)
@@ -96,7 +134,8 @@ def simulate(plant: AerialPlant, controller: AerialController, reference: Callab
         att = math.degrees(float(np.linalg.norm(log_so3(ref.R_B.T @ tr.R))))
         for key, val in (("t", c.t), ("p_B", tr.p), ("p_B_ref", ref.p_B), ("att", att), ("v_B", tr.v),
                          ("p_E", tr.p_E), ("p_E_ref", ref.p_E), ("q", tr.q), ("pid", st.pid), ("delta", st.delta),
-                         ("sat", st.saturated), ("reach", st.arm_reachable)):
+                         ("sat", st.saturated), ("reach", st.arm_reachable), ("rejected", st.measurement_rejected),
+                         ("safe", st.safe_state), ("cycle", st.cycle_time_s), ("overrun", st.deadline_overrun)):
             logs[key].append(val)
         if on_step is not None:
             for key, val in on_step(plant, c.command, c.measurement, st).items():
@@ -116,4 +155,6 @@ def simulate(plant: AerialPlant, controller: AerialController, reference: Callab
     return SimResult(arr["t"], arr["p_B"], arr["p_B_ref"], arr["att"], arr["v_B"], arr["p_E"], arr["p_E_ref"],
                      arr["q"], arr["pid"], arr["delta"], arr["sat"].astype(bool), arr["reach"].astype(bool),
                      bool(unstable_at), unstable_at[0] if unstable_at else None,
-                     {k: np.asarray(v) for k, v in extra.items()})
+                     {k: np.asarray(v) for k, v in extra.items()}, rejected=np.asarray(logs["rejected"], dtype=str),
+                     safe_state=arr["safe"].astype(bool), cycle_time_s=arr["cycle"].astype(float),
+                     overrun=arr["overrun"].astype(bool))

@@ -10,7 +10,9 @@
 * :mod:`.base_control` — pose errors (Eq. 12–13), the PID (Eq. 11, :class:`BasePID`), the base inverse
   dynamics (Eq. 10, :class:`BaseInertia`) and the coupling wrench δ (Eq. 9, :class:`CouplingWrench`);
 * :mod:`.filters` — :class:`LowPass` and the :class:`AccelerationEstimator` of Sec. III-B;
-* :mod:`.status` — :class:`AerialStepStatus`, what a step clipped, projected, held or substituted;
+* :mod:`.gate` — :class:`AerialGate`, which state estimates the controller uses (the safe state), and
+  its :class:`AerialGateSettings`;
+* :mod:`.status` — :class:`AerialStepStatus`, what a step clipped, projected, held, rejected or substituted;
 * :mod:`.whole_body` — :class:`WholeBodyQP`, the one-QP alternative to the arm, base and allocation
   stages (limits and tasks in :mod:`.wb_limits`);
 * :mod:`.controller` — :class:`AerialController`, the 200 Hz cycle over these stages.
@@ -24,14 +26,17 @@ from .arm_modes import (ARM_MODES, ServoCommander, project_to_workspace, servo_p
 from .base_control import BaseInertia, BasePID, CouplingWrench, pose_errors, virtual_acceleration
 from .controller import AerialController, base_inertia
 from .filters import AccelerationEstimator, LowPass, MotionEstimate
+from .gate import (AerialGate, AerialGateSettings, AerialVerdict, check_measurement_shapes, finite_measurement,
+                   load_aerial_gate_settings)
 from .params import (ALLOCATION_KINDS, ARM_MODELS, COMPENSATION_MODES, CONTROL_FILE, ROBOT_FILE, SCHEMES,
                      AerialControlParams)
 from .reference import AerialReference, base_reference_for_ee, cross3, relative_ee_motion
-from .status import AerialStepStatus, check_measurement_shapes, finite_measurement
+from .status import AerialStepStatus
 
 __all__ = ["ALLOCATION_KINDS", "ARM_MODELS", "ARM_MODES", "COMPENSATION_MODES", "CONTROL_FILE", "ROBOT_FILE", "SCHEMES",
-           "AccelerationEstimator", "AerialControlParams", "AerialController", "AerialReference",
+           "AccelerationEstimator", "AerialControlParams", "AerialController", "AerialGate",
+           "AerialGateSettings", "AerialReference", "AerialVerdict",
            "AerialStepStatus", "BaseInertia", "BasePID", "CouplingWrench", "LowPass", "MotionEstimate",
            "ServoCommander", "base_inertia", "base_reference_for_ee", "check_measurement_shapes", "cross3",
-           "finite_measurement", "pose_errors", "project_to_workspace", "relative_ee_motion",
+           "finite_measurement", "load_aerial_gate_settings", "pose_errors", "project_to_workspace", "relative_ee_motion",
            "servo_position_targets", "servo_velocity_commands", "virtual_acceleration"]

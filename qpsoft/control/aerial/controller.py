@@ -2,7 +2,7 @@
 
 Per cycle (:meth:`AerialController.step`):
 
-1. validate the measurement (a NaN or lost estimate holds the last command, and says so);
+1. gate the measurement (:mod:`.gate`): a rejected frame holds the last command, and says why;
 2. estimate accelerations (:class:`~.filters.AccelerationEstimator`);
 3. arm: servo targets by Eq. (6), velocity commands by Eq. (7)–(8), or the arm held fixed
    (:class:`~.arm_modes.ServoCommander`);
@@ -13,18 +13,35 @@ Per cycle (:meth:`AerialController.step`):
 
 With ``scheme="whole_body"`` steps 3–5 are one QP over base accelerations, servo accelerations and
 unit forces (:mod:`.whole_body`); the arm mode ``fixed`` locks the arm in it.
+
+Safe state: after the gate's ``reject_limit`` consecutive rejects the controller sends the *hover
+command* instead of the held one: Eq. (10) with zero velocity and only the PID's integral part as
+q̈* (what a settled loop holds against the model's offsets), minus the arm's static weight at its
+nominal point as δ (δ = 0 when compensation is ``none``, the integral then holds it), at the last
+accepted attitude, with the servos sent to the nominal point. A held command keeps the feedback and
+feed-forward acceleration demand of its cycle, which open loop keeps accelerating the base; the
+hover command demands none at the last known attitude, for the arm posture it was computed for
+(the one every protocol's base reference is built around). It is open loop: the base keeps its
+velocity and drifts under disturbances until the gate re-acquires the estimate. Recovery (the
+gate's ``recover_frames`` consistent frames): the acceleration estimator restarts at the recovering
+frame (its backward differences would span the gap), the velocity-mode and whole-body servo
+references restart at the held servo target; the PID integral is kept (it did not integrate while
+held and holds the offsets the hover command relied on; its anti-windup bound still applies).
+
+Every step is timed against the control period (``cycle_time_s``, ``deadline_overrun``; data-only
+flags never include the overrun, which depends on the machine).
 """
 
 from __future__ import annotations
 
 import os
+from time import perf_counter
 from typing import Any, cast
 
 import numpy as np
 
-from ...errors import InputError, NoSolutionFound, NotARotationError
+from ...errors import InputError, NoSolutionFound
 from ...interface import AerialCommand, AerialMeasurement
-from ...lie import as_rotation
 from ...params import ModelReader, model_path
 from ...robots.aerial_dynamics import ArmDynamics, ArmInertia
 from ...robots.delta import Delta, DeltaMount
@@ -33,9 +50,10 @@ from ..base_allocation import allocate_base_qp
 from .arm_modes import ServoCommander
 from .base_control import BaseInertia, BasePID, CouplingWrench, pose_errors, virtual_acceleration
 from .filters import AccelerationEstimator
+from .gate import AerialGate, AerialGateSettings, AerialVerdict, Frame, load_aerial_gate_settings
 from .params import ROBOT_FILE, AerialControlParams
 from .reference import AerialReference
-from .status import AerialStepStatus, check_measurement_shapes, finite_measurement, servo_reading_problem
+from .status import AerialStepStatus
 from .whole_body import WholeBodyQP
 
 
@@ -62,11 +80,12 @@ class AerialController:
             ``fixed`` (arm held at the nominal point: the fixed-manipulator baseline).
         gravity: [m/s²].
         whole_body: the whole-body QP, required with ``params.scheme == "whole_body"``.
+        gate: measurement gate limits (default: ``measurement_gate`` of ``models/delta_omav_control.yaml``).
     """
 
     def __init__(self, params: AerialControlParams, delta: Delta, mount: DeltaMount, omav: Omav, arm: ArmDynamics,
                  base: BaseInertia, arm_mode: str = "position", gravity: float = 9.81,
-                 whole_body: WholeBodyQP | None = None) -> None:
+                 whole_body: WholeBodyQP | None = None, gate: AerialGateSettings | None = None) -> None:
         if (params.scheme == "whole_body") != (whole_body is not None):
             raise InputError(f"scheme '{params.scheme}' needs a whole-body QP exactly when it is 'whole_body'")
         servo = ServoCommander(delta, mount, params, arm_mode)
@@ -82,6 +101,9 @@ class AerialController:
         self._last: AerialCommand | None = None
         self._tilt_prev = np.zeros(6)
         self.whole_body = whole_body
+        self.gate = AerialGate(gate if gate is not None else load_aerial_gate_settings(), (delta.q_min, delta.q_max))
+        self._safe: AerialCommand | None = None  # the hover command while the safe state lasts
+        self._periods = 1  # control periods since the last accepted frame
 
     def __repr__(self) -> str:
         p = self.params
@@ -106,24 +128,34 @@ class AerialController:
                                        q_nominal=delta.ik(params.nominal_point, strict=True), dt=params.dt,
                                        method=params.allocation if params.allocation != "pinv" else "qp:daqp",
                                        compensate=params.compensation != "none", gravity=g, compiled=compiled)
-        return cls(params, delta, mount, omav, arm, base, arm_mode, g, wb)
+        return cls(params, delta, mount, omav, arm, base, arm_mode, g, wb, load_aerial_gate_settings(control_path))
 
     # ------------------------------------------------------------------ state
     def reset(self, meas: AerialMeasurement, preload: bool = True) -> None:
         """Start from a measured hover: filters at steady state, integrators zero or, with ``preload``
-        and δ = 0, holding the arm's static weight (what a settled integrator would hold)."""
-        check_measurement_shapes(meas)
-        if not finite_measurement(meas):
-            raise InputError("reset needs a finite measurement")
+        and δ = 0, holding the arm's static weight (what a settled integrator would hold). The gate
+        forgets every frame (a fresh trial).
+
+        Raises:
+            InputError: ``meas`` fails the gate's static checks (naming the reason).
+        """
+        self.gate.reset()
+        reason, detail, frame = self.gate.screen(meas)
+        if frame is None:
+            raise InputError(f"reset needs a usable measurement: {detail} ({reason})")
+        self._reset_state(frame.meas, preload)
+
+    def _reset_state(self, meas: AerialMeasurement, preload: bool) -> None:
+        """Every internal state from the gated estimate ``meas`` (the gate's own state untouched)."""
         self.estimator.reset(meas)
         self.pid.reset()
         self.servo.reset(meas.q)
-        self._last = None
+        self._last, self._safe, self._periods = None, None, 1
         self._tilt_prev = np.zeros(6)
         if self.whole_body is not None:
             self.whole_body.reset(meas.q if self.arm_mode != "fixed" else self.q_nominal)
         if preload and self.params.compensation == "none":
-            R = as_rotation(meas.R, "measurement R")
+            R = meas.R
             # [a_B in F_B; ω̇] the PID must supply to hold the arm's weight
             acc = np.linalg.solve(self.base.M, -self.coupling.static(R, meas.q))
             self.pid.reset(np.concatenate([R @ acc[:3], acc[3:]]))
@@ -131,26 +163,41 @@ class AerialController:
     # ------------------------------------------------------------------ one cycle
     def step(self, meas: AerialMeasurement, ref: AerialReference,
              f_virtual: Any | None = None) -> tuple[AerialCommand, AerialStepStatus]:
-        """One control cycle: (command, status).
+        """One control cycle: (command, status), the step's wall time against the period in the status.
 
         Args:
-            meas: the state estimate (shapes are checked; a non-finite estimate holds the last command).
+            meas: the state estimate; a frame the gate rejects holds the last command (the status
+                names the reason), in the safe state the hover command is sent.
             ref: the desired motion at ``meas.t``.
             f_virtual: optional extra world force [N] the base controller is told it must produce
                 (a "virtual disturbance" injected in the controller); ``None`` for none.
 
         Raises:
-            InputError: wrong measurement shapes, a reference of the wrong type, a non-finite
-                virtual force, or a non-finite first measurement.
+            InputError: a reference of the wrong type, a non-finite virtual force, or a first
+                measurement the gate rejects (no command to hold yet).
         """
-        fv = self._check_inputs(meas, ref, f_virtual)
-        st = AerialStepStatus(t=float(meas.t), arm_mode=self.arm_mode, compensation=self.params.compensation)
-        R = self._measured_attitude(meas, st)
-        if R is None:
-            return cast(AerialCommand, self._last), st
+        start = perf_counter()
+        cmd, st = self._cycle(meas, ref, f_virtual)
+        st.cycle_time_s = perf_counter() - start
+        st.deadline_overrun = st.cycle_time_s > self.params.dt
+        return cmd, st
+
+    def _cycle(self, meas: Any, ref: AerialReference, f_virtual: Any | None) -> tuple[AerialCommand, AerialStepStatus]:
+        """The gate's verdict on ``meas``, then the held or hover command, or the stages."""
+        fv = self._check_inputs(ref, f_virtual)
+        verdict = self.gate.check(meas)
+        frame = verdict.frame
+        st = AerialStepStatus(t=frame.t if frame is not None else _time_stamp(meas), arm_mode=self.arm_mode,
+                              compensation=self.params.compensation, safe_state=verdict.safe_state)
+        if frame is None:
+            return self._held(verdict, st), st
+        meas, R = frame.meas, frame.meas.R
         if self._last is None:
-            self.reset(meas, preload=True)
-        est = self.estimator.update(meas)
+            self._reset_state(meas, preload=True)
+        elif verdict.recovered:
+            self._reinitialise(meas, st)
+        est = self.estimator.update(meas, self._periods)
+        self._periods = 1
         e, de = pose_errors(meas.p, R, meas.v, meas.gyro, ref)  # Sec. III-B
         pid = self.pid(e, de, st)
         qdd_star = virtual_acceleration(ref, R, pid)  # Eq. (11)
@@ -167,6 +214,47 @@ class AerialController:
         st.qdd_star, st.pid, st.delta, st.u_B, st.q_ref, st.qd_ref = qdd_star, pid, delta_w, u_B, q_ref, qd_ref
         self._last = cmd
         return cmd, st
+
+    def _held(self, verdict: AerialVerdict, st: AerialStepStatus) -> AerialCommand:
+        """A rejected frame: the last command or, in the safe state, the hover command (said in ``st``)."""
+        if self._last is None:
+            self.gate.reset()  # nothing accepted yet: a first frame neither counts nor starts the lock-out
+            raise InputError(f"the first measurement is not usable: {verdict.detail} ({verdict.reason}); "
+                             "no safe command to hold")
+        self._periods += 1
+        st.measurement_ok, st.held, st.measurement_rejected = False, True, verdict.reason
+        st.messages.append(f"measurement rejected ({verdict.reason}): {verdict.detail}; holding the last command")
+        if verdict.safe_state:
+            if self._safe is None:
+                self._safe = self._hover_command(cast(Frame, self.gate.last), st)
+            st.messages.append("safe state: hover command at the last accepted attitude, arm at its nominal point")
+            self._last = self._safe
+        st.q_ref = np.asarray(self._last.q_ref, float).copy()
+        return self._last
+
+    def _hover_command(self, last: Frame, st: AerialStepStatus) -> AerialCommand:
+        """The safe state's command (module docstring): Eq. (10) at the last accepted attitude with
+        zero velocity, q̈* = K_I ∫e and δ the arm's static weight at its nominal point."""
+        R = last.meas.R
+        hold = self.pid.ki * self.pid.integral  # [m/s² world; rad/s² body]
+        u_B = self.base.inverse_dynamics(R, np.zeros(3), hold[:3], hold[3:], self.gravity)
+        if self.params.compensation != "none":
+            u_B = u_B - self.coupling.static(R, self.q_nominal)
+        alloc = self._allocate(u_B, st)
+        st.u_B = u_B
+        return AerialCommand(self.q_nominal.copy(), alloc.rotor_speed.copy(), alloc.tilt.copy())
+
+    def _reinitialise(self, meas: AerialMeasurement, st: AerialStepStatus) -> None:
+        """Leaving the safe state (module docstring): estimator restarted at ``meas``, servo references
+        at the held target; the PID integral kept."""
+        q_held = np.asarray(cast(AerialCommand, self._last).q_ref, float)
+        self.estimator.reset(meas)
+        self.servo.reset(q_held)
+        if self.whole_body is not None:
+            self.whole_body.reset(q_held)
+        self._safe, self._periods = None, 1
+        st.recovered = True
+        st.messages.append("safe state left: estimator and servo references re-initialised")
 
     def _whole_body_step(self, meas: AerialMeasurement, R: np.ndarray, ref: AerialReference, qdd_star: np.ndarray,
                          fv: np.ndarray, st: AerialStepStatus) -> tuple[AerialCommand, AerialStepStatus]:
@@ -192,42 +280,14 @@ class AerialController:
         self._last = cmd
         return cmd, st
 
-    def _check_inputs(self, meas: AerialMeasurement, ref: AerialReference, f_virtual: Any | None) -> np.ndarray:
-        """The virtual force [N] as a (3,) array, after checking the measurement shapes and the reference."""
-        check_measurement_shapes(meas)
+    def _check_inputs(self, ref: AerialReference, f_virtual: Any | None) -> np.ndarray:
+        """The virtual force [N] as a (3,) array, after checking the reference."""
         if not isinstance(ref, AerialReference):
             raise InputError(f"expected an AerialReference, got {type(ref).__name__}")
         fv = np.zeros(3) if f_virtual is None else np.asarray(f_virtual, dtype=float)
         if fv.shape != (3,) or not np.all(np.isfinite(fv)):
             raise InputError(f"f_virtual must be a finite (3,) force, got {fv}")
         return fv
-
-    def _measured_attitude(self, meas: AerialMeasurement, st: AerialStepStatus) -> np.ndarray | None:
-        """W_R_B of a usable measurement, or None when the last command must be held (said in ``st``)."""
-        if not finite_measurement(meas):
-            if self._last is None:
-                raise InputError("the first measurement is not finite: no safe command to hold")
-            st.measurement_ok, st.held = False, True
-            st.messages.append("non-finite measurement: holding the last command")
-            st.q_ref = np.asarray(self._last.q_ref, float).copy()
-            return None
-        try:
-            R = as_rotation(meas.R, "measurement R", tol=1e-4)
-        except NotARotationError:
-            if self._last is None:
-                raise
-            st.measurement_ok, st.held = False, True
-            st.messages.append("measured attitude is not a rotation: holding the last command")
-            return None
-        problem = servo_reading_problem(meas, self.delta.q_min, self.delta.q_max)
-        if problem is not None:
-            if self._last is None:
-                raise InputError(f"the first measurement is not usable: {problem}")
-            st.measurement_ok, st.held = False, True
-            st.messages.append(f"{problem}: holding the last command")
-            st.q_ref = np.asarray(self._last.q_ref, float).copy()
-            return None
-        return R
 
     def _allocate(self, u_B: np.ndarray, st: AerialStepStatus) -> Allocation:
         """Rotor speeds and tilts for the body wrench ``u_B`` [N, N m] (F_B), every substitution in ``st``."""
@@ -248,3 +308,11 @@ class AerialController:
             st.messages.append(f"allocation saturated (residual {alloc.residual:.3g})")
         self._tilt_prev = alloc.tilt.copy()
         return alloc
+
+
+def _time_stamp(m: Any) -> float:
+    """The frame's time stamp [s] for the status, NaN when it has none usable."""
+    try:
+        return float(m.t)
+    except (AttributeError, TypeError, ValueError):
+        return float("nan")

@@ -75,12 +75,15 @@ class AccelerationEstimator:
         self._f_qdd.reset(np.zeros(3))
         self._prev = (meas.gyro.copy(), meas.qd.copy())
 
-    def update(self, meas: AerialMeasurement) -> MotionEstimate:
+    def update(self, meas: AerialMeasurement, periods: int = 1) -> MotionEstimate:
+        """The filtered motion after ``meas``, ``periods`` control periods after the last update
+        (more than one when the frames between were rejected: the backward differences span them)."""
         if self._prev is None:
             self.reset(meas)
         w0, qd0 = self._prev  # type: ignore[misc]
-        dw = self._f_dw((meas.gyro - w0) / self.dt)
-        qdd = self._f_qdd((meas.qd - qd0) / self.dt)
+        h = periods * self.dt  # [s]
+        dw = self._f_dw((meas.gyro - w0) / h)
+        qdd = self._f_qdd((meas.qd - qd0) / h)
         s = self._f_s(meas.accel)
         self._prev = (meas.gyro.copy(), meas.qd.copy())
         return MotionEstimate(s, meas.gyro.copy(), dw, meas.q.copy(), meas.qd.copy(), qdd)

@@ -1,15 +1,11 @@
-"""What one System A control step reports (every clip, projection, hold and substitution), and the
-checks of the measurement it starts from."""
+"""What one System A control step reports: every clip, projection, hold, rejection and substitution,
+the safe state, and the step's wall time against the control period."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from ...errors import InputError
-from ...interface import AerialMeasurement
 
 
 @dataclass
@@ -17,8 +13,14 @@ class AerialStepStatus:
     """What one control step did, and everything it had to clip, project or substitute.
 
     Attributes:
-        t: measurement time [s].
-        measurement_ok: the measurement was finite; if not, ``held`` is True and the last command kept.
+        t: measurement time [s] (NaN when the frame has no usable stamp).
+        measurement_ok: the measurement passed the gate (:mod:`.gate`); if not, ``held`` is True and
+            the last command (or, in the safe state, the hover command) was sent again.
+        measurement_rejected: why the gate rejected the frame ("" when it did not; ``recovering``
+            for a consistent frame held while the safe state lasts).
+        safe_state: the gate is in its safe state: the hover command at the last accepted attitude
+            with the arm at its nominal point is sent until the gate re-acquires the estimate.
+        recovered: this frame ended the safe state (estimator and servo references re-initialised).
         arm_mode: ``fixed``, ``position`` or ``velocity``.
         arm_reachable: the EE target lay inside the workspace; if not, the arm was sent to the
             nearest point on the way to it and ``arm_projection_m`` says how far that was from the target.
@@ -33,11 +35,16 @@ class AerialStepStatus:
         u_B: (6,) requested base wrench of Eq. (10) [N, N m] in F_B.
         q_ref: (3,) servo position reference sent [rad]; qd_ref: velocity command [rad/s] (velocity mode).
         messages: human-readable notes of every substitution this step.
+        cycle_time_s: wall time of the whole step [s]; deadline_overrun: it exceeded the control
+            period (machine-dependent, so not among :meth:`flags`).
     """
 
     t: float
     measurement_ok: bool = True
     held: bool = False
+    measurement_rejected: str = ""
+    safe_state: bool = False
+    recovered: bool = False
     arm_mode: str = "position"
     arm_reachable: bool = True
     arm_projection_m: float = 0.0
@@ -53,6 +60,8 @@ class AerialStepStatus:
     q_ref: np.ndarray = field(default_factory=lambda: np.zeros(3))
     qd_ref: np.ndarray | None = None
     messages: list[str] = field(default_factory=list)
+    cycle_time_s: float = 0.0
+    deadline_overrun: bool = False
 
     @property
     def saturated(self) -> bool:
@@ -65,34 +74,14 @@ class AerialStepStatus:
         return (self.measurement_ok and self.arm_reachable and not self.servo_clipped and not self.saturated
                 and self.fallback is None)
 
-
-def finite_measurement(meas: AerialMeasurement) -> bool:
-    """Every field of the measurement is finite (a lost estimate is not)."""
-    parts = (meas.p, meas.R, meas.v, meas.gyro, meas.accel, meas.q, meas.qd)
-    return math.isfinite(meas.t) and all(np.all(np.isfinite(np.asarray(x, float))) for x in parts)
-
-
-SERVO_READING_MARGIN_RAD = math.radians(10.0)  # encoder readings this far past the servo range are not physical
-SERVO_RATE_MAX_RAD_S = 20.0  # 2.5× the XM430-W210's no-load speed (7.9 rad/s): a faster reading is corrupt
-
-
-def servo_reading_problem(meas: AerialMeasurement, q_min: float, q_max: float) -> str | None:
-    """Why the servo readings cannot be real (angle past the range plus a margin, rate past the motor's
-    capability), or ``None`` when they can."""
-    q, qd = np.asarray(meas.q, float), np.asarray(meas.qd, float)
-    if np.any(q < q_min - SERVO_READING_MARGIN_RAD) or np.any(q > q_max + SERVO_READING_MARGIN_RAD):
-        return f"servo angles {np.round(q, 3).tolist()} rad outside the range [{q_min:.3f}, {q_max:.3f}] rad"
-    if np.any(np.abs(qd) > SERVO_RATE_MAX_RAD_S):
-        return f"servo rates {np.round(qd, 2).tolist()} rad/s beyond {SERVO_RATE_MAX_RAD_S:g} rad/s"
-    return None
-
-
-def check_measurement_shapes(meas: AerialMeasurement) -> None:
-    """Raise :class:`~qpsoft.errors.InputError` naming the first field of the wrong type or shape."""
-    if not isinstance(meas, AerialMeasurement):
-        raise InputError(f"expected an AerialMeasurement, got {type(meas).__name__}")
-    for name, shape in (("p", (3,)), ("R", (3, 3)), ("v", (3,)), ("gyro", (3,)), ("accel", (3,)), ("q", (3,)),
-                        ("qd", (3,))):
-        a = np.asarray(getattr(meas, name))
-        if a.shape != shape:
-            raise InputError(f"measurement {name} must have shape {shape}, got {a.shape}")
+    def flags(self) -> str:
+        """The step's flags, ``;``-separated (empty when nothing was rejected, held, clipped, projected
+        or substituted). A deadline overrun is not among them: it depends on the machine, the flags
+        only on the data (see :attr:`deadline_overrun`)."""
+        out = [f"measurement_rejected:{self.measurement_rejected}"] if self.measurement_rejected else []
+        out += [name for name in ("safe_state", "recovered", "held", "servo_clipped", "saturated") if getattr(self, name)]
+        if not self.arm_reachable:
+            out.append("arm_unreachable")
+        if self.fallback is not None:
+            out.append("fallback")
+        return ";".join(out)

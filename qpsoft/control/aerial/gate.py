@@ -1,0 +1,298 @@
+"""Measurement gating of System A: which state estimates the controller may use (seed 001, Sec. V-A:
+estimation, control and servo feedback at 200 Hz).
+
+The design is the System S gate's (:mod:`qpsoft.control.stages.gate`), whose pure checks it reuses
+(:func:`~qpsoft.control.stages.gate.rigid_transform_problem`, :func:`~qpsoft.control.stages.gate.time_problem`).
+A frame is *rejected* for a named reason, else *accepted*. Checks, in order:
+
+1. every field a number of the right shape (``non_numeric``: text, booleans, ragged or missing
+   fields; ``wrong_shape``);
+2. a finite time stamp (``time_not_finite``) and finite fields (``non_finite``: a lost estimate);
+3. the base attitude a proper rotation: RᵀR = I (``not_a_rotation``), det R = +1 (``reflection``);
+4. physical servo readings: angles inside the servo range plus a margin (``servo_outside_range``),
+   rates within the servo's speed bound (``servo_rate``);
+5. the time stamp later than every one received (``stale_frame`` when equal, ``time_backwards``
+   when earlier) and at most ``jump_horizon`` after the newest (``time_jump``: a stamp from the future);
+6. the jump gate, the largest motion physically possible in the elapsed time Δt since the last
+   accepted frame (capped at ``jump_horizon``), each plus a noise allowance: the base position
+   within ½ a_max Δt² of its prediction p + v Δt (``jump_position``), its velocity within a_max Δt
+   (``jump_velocity``), its attitude turned by at most |ω| Δt + ½ α_max Δt² (``jump_attitude``), its
+   body rates within α_max Δt (``jump_rate``), each servo angle within its speed bound × Δt
+   (``jump_servo``). a_max and α_max are what the rotors can give the vehicle at full thrust, so a
+   real motion of any speed passes while a jump of the estimate does not.
+
+Unlike System S's dropouts, a lost (non-finite) estimate counts as a reject: a flying base cannot
+hold a command open loop for long, so a lasting loss must reach the safe state.
+
+Lock-out rule (System S's): after ``reject_limit`` consecutive rejects the gate is in the *safe
+state*. It leaves it after ``recover_frames`` consecutive frames that pass checks 1–4, each later
+than (by at most the horizon) and within the jump bound of the one before; the last of them is
+accepted and becomes the new reference. An isolated outlier is therefore never accepted, and a real
+motion faster than the bounds costs a bounded hold.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...errors import InputError
+from ...interface import AerialMeasurement
+from ...lie import as_array, pose_error_unchecked
+from ...params import ModelReader, model_path
+from ..stages.gate import rigid_transform_problem, time_problem
+from .params import CONTROL_FILE
+
+#: (field, shape) of an :class:`~qpsoft.interface.AerialMeasurement` besides ``t``.
+FIELDS = (("p", (3,)), ("R", (3, 3)), ("v", (3,)), ("gyro", (3,)), ("accel", (3,)), ("q", (3,)), ("qd", (3,)))
+
+
+@dataclass(frozen=True)
+class AerialGateSettings:
+    """Limits of the System A gate (SI), the ``measurement_gate`` section of ``delta_omav_control.yaml``."""
+
+    rotation_tol: float  # max |RᵀR − I| [-]
+    servo_margin: float  # [rad] allowed beyond each end of the servo range
+    max_servo_rate: float  # [rad/s] servo speed bound (readings and the jump gate)
+    max_base_acceleration: float  # [m/s²] base origin in F_W
+    max_base_angular_acceleration: float  # [rad/s²] base attitude
+    noise_pos: float  # [m] allowed on top of the position bound (estimate noise)
+    noise_vel: float  # [m/s] on top of the velocity bound
+    noise_rot: float  # [rad] on top of the attitude bound
+    noise_gyro: float  # [rad/s] on top of the body-rate bound
+    noise_servo: float  # [rad] on top of the servo bound (encoder noise)
+    jump_horizon: float  # [s] elapsed time the bounds grow with, at most; the largest forward stamp step
+    reject_limit: int  # consecutive rejects that enter the safe state
+    recover_frames: int  # consecutive consistent frames that leave it
+
+
+def load_aerial_gate_settings(path: str | os.PathLike[str] | None = None) -> AerialGateSettings:
+    """The gate settings of ``path`` (``None``: the packaged ``models/delta_omav_control.yaml``)."""
+    r = ModelReader(model_path(CONTROL_FILE) if path is None else path)
+    k = "measurement_gate."
+    return AerialGateSettings(
+        rotation_tol=r.scalar(k + "rotation_tol", positive=True, hi=0.1),
+        servo_margin=math.radians(r.scalar(k + "servo_range_margin_deg", lo=0.0, hi=45.0)),
+        max_servo_rate=r.scalar(k + "max_servo_rate_rad_s", positive=True, hi=1e3),
+        max_base_acceleration=r.scalar(k + "max_base_acceleration_m_s2", positive=True, hi=1e3),
+        max_base_angular_acceleration=r.scalar(k + "max_base_angular_acceleration_rad_s2", positive=True, hi=1e5),
+        noise_pos=r.scalar(k + "position_noise_allowance_mm", lo=0.0, hi=100.0) * 1e-3,
+        noise_vel=r.scalar(k + "velocity_noise_allowance_m_s", lo=0.0, hi=10.0),
+        noise_rot=math.radians(r.scalar(k + "attitude_noise_allowance_deg", lo=0.0, hi=30.0)),
+        noise_gyro=r.scalar(k + "rate_noise_allowance_rad_s", lo=0.0, hi=10.0),
+        noise_servo=math.radians(r.scalar(k + "servo_noise_allowance_deg", lo=0.0, hi=30.0)),
+        jump_horizon=r.scalar(k + "jump_horizon_s", positive=True, hi=10.0),
+        reject_limit=r.integer(k + "reject_limit", lo=1, hi=1000),
+        recover_frames=r.integer(k + "recover_frames", lo=1, hi=1000),
+    )
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A frame that passed checks 1–4: the estimate with float fields, and the base pose T (4×4 [m])."""
+
+    meas: AerialMeasurement
+    T: np.ndarray
+
+    @property
+    def t(self) -> float:
+        return self.meas.t
+
+
+def _time_stamp(x: Any) -> float:
+    """A real scalar time stamp [s] (NaN allowed here), or InputError (text, booleans, arrays)."""
+    if isinstance(x, (bool, np.bool_)):
+        raise InputError(f"time stamp is a boolean: {x!r}")
+    arr = as_array(x, "measurement t")
+    if arr.shape != ():
+        raise InputError(f"measurement t must be a single number, got shape {arr.shape}")
+    return float(arr)
+
+
+def parse_measurement(m: Any) -> tuple[str, str, AerialMeasurement | None]:
+    """Checks 1–2: ``("", "", estimate)`` with float fields, or ``(reason, detail, None)``."""
+    try:
+        t = _time_stamp(m.t)
+        fields = {}
+        for name, shape in FIELDS:
+            raw = getattr(m, name)
+            if np.asarray(raw).dtype.kind == "b":
+                raise InputError(f"measurement {name} holds booleans")
+            fields[name] = as_array(raw, f"measurement {name}")
+    except AttributeError as exc:
+        return "non_numeric", f"measurement field missing: {exc}", None
+    except (InputError, TypeError, ValueError) as exc:
+        return "non_numeric", str(exc), None
+    for name, shape in FIELDS:
+        if fields[name].shape != shape:
+            return "wrong_shape", f"measurement {name} must have shape {shape}, got {fields[name].shape}", None
+    if not math.isfinite(t):
+        return "time_not_finite", f"time stamp {t} is not finite", None
+    bad = [name for name, _ in FIELDS if not np.all(np.isfinite(fields[name]))]
+    if bad:
+        return "non_finite", f"non-finite estimate ({', '.join(bad)})", None
+    return "", "", AerialMeasurement(t=t, **fields)
+
+
+def check_measurement_shapes(meas: Any) -> None:
+    """Raise :class:`~qpsoft.errors.InputError` naming the first field that is not numeric or of the
+    wrong shape (check 1)."""
+    reason, detail, _ = parse_measurement(meas)
+    if reason in ("non_numeric", "wrong_shape"):
+        raise InputError(detail)
+
+
+def finite_measurement(meas: Any) -> bool:
+    """Every field of the measurement is numeric, well shaped and finite (a lost estimate is not)."""
+    return parse_measurement(meas)[2] is not None
+
+
+def servo_reading_problem(meas: AerialMeasurement, q_min: float, q_max: float, margin: float,
+                          rate_max: float) -> str | None:
+    """Why the servo readings cannot be real (angle past the range [q_min, q_max] [rad] plus
+    ``margin`` [rad], rate past ``rate_max`` [rad/s]), or ``None`` when they can."""
+    q, qd = np.asarray(meas.q, float), np.asarray(meas.qd, float)
+    if np.any(q < q_min - margin) or np.any(q > q_max + margin):
+        return f"servo angles {np.round(q, 3).tolist()} rad outside the range [{q_min:.3f}, {q_max:.3f}] rad"
+    if np.any(np.abs(qd) > rate_max):
+        return f"servo rates {np.round(qd, 2).tolist()} rad/s beyond {rate_max:g} rad/s"
+    return None
+
+
+def order_problem(t: float, newest: float | None, horizon: float) -> str:
+    """Why the finite stamp ``t`` [s] cannot follow ``newest`` (check 5; "" when it can)."""
+    reason = time_problem(t, newest)
+    if not reason and newest is not None and t - newest > horizon:
+        return "time_jump"
+    return reason
+
+
+def jump_problem(a: Frame, b: Frame, s: AerialGateSettings) -> str:
+    """Why ``b`` cannot follow ``a`` physically (check 6; "" when it can)."""
+    dt = min(b.t - a.t, s.jump_horizon)
+    A, B = a.meas, b.meas
+    a_max, al_max = s.max_base_acceleration, s.max_base_angular_acceleration
+    if np.linalg.norm(B.p - A.p - A.v * dt) > s.noise_pos + 0.5 * a_max * dt * dt:
+        return "jump_position"
+    if np.linalg.norm(B.v - A.v) > s.noise_vel + a_max * dt:
+        return "jump_velocity"
+    turn = np.linalg.norm(pose_error_unchecked(a.T, b.T)[3:])  # |Log(R_aᵀ R_b)| [rad]
+    if turn > s.noise_rot + np.linalg.norm(A.gyro) * dt + 0.5 * al_max * dt * dt:
+        return "jump_attitude"
+    if np.linalg.norm(B.gyro - A.gyro) > s.noise_gyro + al_max * dt:
+        return "jump_rate"
+    if np.max(np.abs(b.meas.q - a.meas.q)) > s.noise_servo + s.max_servo_rate * dt:
+        return "jump_servo"
+    return ""
+
+
+@dataclass
+class AerialVerdict:
+    """What the gate decided for one frame.
+
+    ``reason``: "" (accepted), the rejection reason, or ``recovering`` (a consistent frame held in the
+    safe state); ``detail``: a readable why; ``safe_state``: the gate is in the safe state after this
+    frame; ``recovered``: this frame ends the safe state (the controller re-initialises from it)."""
+
+    reason: str
+    detail: str = ""
+    frame: Frame | None = None
+    safe_state: bool = False
+    recovered: bool = False
+
+
+class AerialGate:
+    """The per-frame decision and the lock-out rule of the module docstring.
+
+    Args:
+        settings: the gate's limits.
+        servo_range: (q_min, q_max) of the delta servos [rad].
+    """
+
+    def __init__(self, settings: AerialGateSettings, servo_range: tuple[float, float]) -> None:
+        self.settings = settings
+        self.servo_range = (float(servo_range[0]), float(servo_range[1]))
+        self.reset()
+
+    def __repr__(self) -> str:
+        return f"AerialGate(rejects={self.rejects}, safe_state={self.safe_state})"
+
+    def reset(self) -> None:
+        """Forget every frame (a fresh trial: the plant clock may restart)."""
+        self.last: Frame | None = None  # last accepted frame
+        self.newest: float | None = None  # newest time stamp received that passed check 5 [s]
+        self.rejects = 0  # consecutive rejects
+        self.safe_state = False
+        self.chain: list[Frame] = []  # consecutive consistent frames in the safe state
+
+    def screen(self, m: Any) -> tuple[str, str, Frame | None]:
+        """Checks 1–4, which need no history: ``("", "", frame)`` or ``(reason, detail, None)``."""
+        reason, detail, meas = parse_measurement(m)
+        if meas is None:
+            return reason, detail, None
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = meas.R, meas.p
+        reason = rigid_transform_problem(T, self.settings.rotation_tol)
+        if reason:
+            return reason, f"measured attitude is not a rotation ({reason})", None
+        s = self.settings
+        problem = servo_reading_problem(meas, *self.servo_range, s.servo_margin, s.max_servo_rate)
+        if problem is not None:
+            return ("servo_rate" if problem.startswith("servo rates") else "servo_outside_range"), problem, None
+        return "", "", Frame(meas, T)
+
+    def check(self, m: Any) -> AerialVerdict:
+        """Decide on the measurement ``m`` (an :class:`~qpsoft.interface.AerialMeasurement`)."""
+        reason, detail, frame = self.screen(m)
+        if frame is None:
+            self._note_time(m)
+            return self._reject(reason, detail)
+        if self.safe_state:
+            return self._recover(frame)
+        reason = order_problem(frame.t, self.newest, self.settings.jump_horizon)
+        if reason:
+            return self._reject(reason, f"time stamp {frame.t:.6f} s after {self.newest:.6f} s ({reason})")
+        self.newest = frame.t
+        if self.last is not None:
+            reason = jump_problem(self.last, frame, self.settings)
+            if reason:
+                return self._reject(reason, f"{reason.replace('_', ' ')} beyond the physical bound since "
+                                            f"{self.last.t:.6f} s")
+        self.last, self.rejects = frame, 0
+        return AerialVerdict("", "", frame)
+
+    def _reject(self, reason: str, detail: str) -> AerialVerdict:
+        """Count a reject; the safe state starts at the limit, and a reject breaks its chain."""
+        self.rejects += 1
+        self.safe_state = self.safe_state or self.rejects >= self.settings.reject_limit
+        if self.safe_state:
+            self.chain.clear()
+        return AerialVerdict(reason, detail, safe_state=self.safe_state)
+
+    def _note_time(self, m: Any) -> None:
+        """Remember the finite stamp of a frame that failed checks 1–4 if it may follow the newest."""
+        try:
+            t = _time_stamp(m.t)
+        except (AttributeError, InputError):
+            return
+        if math.isfinite(t) and not order_problem(t, self.newest, self.settings.jump_horizon):
+            self.newest = t
+
+    def _recover(self, frame: Frame) -> AerialVerdict:
+        """Safe state: extend or restart the chain of consistent frames; leave after enough."""
+        prev = self.chain[-1] if self.chain else None
+        if prev is not None and (order_problem(frame.t, prev.t, self.settings.jump_horizon)
+                                 or jump_problem(prev, frame, self.settings)):
+            self.chain.clear()
+        self.chain.append(frame)
+        if len(self.chain) < self.settings.recover_frames:
+            return AerialVerdict("recovering", f"consistent frame {len(self.chain)} of "
+                                               f"{self.settings.recover_frames} in the safe state", safe_state=True)
+        self.chain.clear()
+        self.safe_state = False
+        self.last, self.rejects, self.newest = frame, 0, frame.t
+        return AerialVerdict("", "", frame, recovered=True)
