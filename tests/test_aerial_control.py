@@ -240,7 +240,8 @@ def test_status_reports_saturation_and_projection(plant: AerialPlant) -> None:
         assert st.saturated and not st.ok and st.allocation_residual > 1.0
         assert np.all(cmd.rotor_speed <= c.omav.params.rotor_speed_max + 1e-9)
         far = dataclasses.replace(ref, p_E=ref.p_E + [0.5, 0.0, 0.0])
-        cmd, st = c.step(m, far)
+        cmd, st = c.step(dataclasses.replace(m, t=m.t + c.params.dt), far)  # the same estimate again would be stale
+        assert st.measurement_ok
         assert not st.arm_reachable and st.arm_projection_m > 0.3
         assert np.all(cmd.q_ref >= c.delta.q_min) and np.all(cmd.q_ref <= c.delta.q_max)
         assert any("workspace" in s for s in st.messages)

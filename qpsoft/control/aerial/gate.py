@@ -42,7 +42,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...interface import AerialMeasurement
-from ...lie import as_array, pose_error_unchecked
+from ...lie import pose_error_unchecked
 from ...params import ModelReader, model_path
 from ..stages.gate import rigid_transform_problem, time_problem
 from .params import CONTROL_FILE
@@ -105,24 +105,29 @@ class Frame:
 
 def _time_stamp(x: Any) -> float:
     """A real scalar time stamp [s] (NaN allowed here), or InputError (text, booleans, arrays)."""
-    if isinstance(x, (bool, np.bool_)):
-        raise InputError(f"time stamp is a boolean: {x!r}")
-    arr = as_array(x, "measurement t")
+    arr = _real_array(x, "t")
     if arr.shape != ():
         raise InputError(f"measurement t must be a single number, got shape {arr.shape}")
     return float(arr)
+
+
+def _real_array(x: Any, name: str) -> np.ndarray:
+    """``x`` as a float array, or InputError when it is not real numbers (text, booleans, None,
+    complex, ragged nesting)."""
+    try:
+        arr = np.asarray(x)
+    except ValueError as exc:  # ragged
+        raise InputError(f"measurement {name} is not an array of numbers: {exc}") from exc
+    if arr.dtype.kind not in "iuf":
+        raise InputError(f"measurement {name} is not numeric (dtype {arr.dtype}): {x!r}")
+    return arr.astype(float, copy=False)
 
 
 def parse_measurement(m: Any) -> tuple[str, str, AerialMeasurement | None]:
     """Checks 1–2: ``("", "", estimate)`` with float fields, or ``(reason, detail, None)``."""
     try:
         t = _time_stamp(m.t)
-        fields = {}
-        for name, shape in FIELDS:
-            raw = getattr(m, name)
-            if np.asarray(raw).dtype.kind == "b":
-                raise InputError(f"measurement {name} holds booleans")
-            fields[name] = as_array(raw, f"measurement {name}")
+        fields = {name: _real_array(getattr(m, name), name) for name, _ in FIELDS}
     except AttributeError as exc:
         return "non_numeric", f"measurement field missing: {exc}", None
     except (InputError, TypeError, ValueError) as exc:
