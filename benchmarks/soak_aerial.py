@@ -4,17 +4,18 @@ The plant's ``measure()`` is wrapped so that a share of the state estimates (def
 corrupted, spread over every class the measurement gate must catch: a reflected or non-orthonormal
 attitude, jumps of the base position, velocity, attitude, body rates and servo angles, servo angles
 outside the range, impossible servo rates, time stamps going backwards, repeated, NaN or from the
-future, non-numeric fields, wrong shapes and non-finite fields. Each jump is larger than the largest
-physical motion in the longest gap the gate can see outside its safe state (``reject_limit`` periods,
-25 ms: e.g. 36 deg of attitude at the gate's 2000 rad/s^2), so none can be told from a real motion
-only by luck. Now and then a burst of consecutive
-corrupted frames drives the controller into its safe state and out again. The EE target steps every
-second, inside the arm's workspace or far outside it (projected), and the base reference steps by up
-to 0.1 m. Every command is checked against its ranges (rotor speeds, hence unit thrusts; tilt angles;
-servo targets). Printed: cycles run, corrupted frames by class, frames rejected by reason, corrupted
-frames used as valid (must be 0), commands out of range (must be 0), deadline overruns flagged.
+future, non-numeric fields, wrong shapes and non-finite fields. Each jump exceeds the largest
+physical motion over the longest gap the gate can see outside its safe state (``reject_limit``
+periods, 25 ms; e.g. 36 deg of attitude at the gate's 2000 rad/s^2), so every corrupted frame is
+physically impossible. Now and then a burst of consecutive corrupted frames drives the controller
+into its safe state and out again. The EE target steps every second, inside the arm's workspace or
+far outside it (projected), and the base reference jumps within ±0.1 m (±0.05 m vertically) of the
+hover point. Every command is checked against its ranges (rotor speeds, hence unit thrusts; tilt
+angles; servo targets). Printed: cycles run, corrupted frames by class, frames rejected by reason,
+corrupted frames used as valid (must be 0), commands out of range (must be 0), deadline overruns.
 
     python benchmarks/soak_aerial.py [--cycles 10000] [--seed 0] [--rate 0.2] [--scheme decoupled]
+                                     [--unreachable 0.3]
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ P0 = np.array([0.0, 0.0, 1.5])
 def corrupted(kind: str, m: AerialMeasurement, previous: Any, last_t: float, servo_range: tuple[float, float],
               rng: np.random.Generator) -> Any:
     """The clean estimate ``m`` corrupted by ``kind`` (``previous``: the frame delivered before;
-    ``last_t``: the newest finite time stamp delivered [s])."""
+    ``last_t``: the plant's stamp of the frame before [s])."""
     u = rng.normal(size=3)
     u /= np.linalg.norm(u)
     sign = rng.choice([-1.0, 1.0])
@@ -128,18 +129,17 @@ class CorruptingPlant:
 
     def measure(self) -> Any:
         m = self.plant.measure()
+        clean_t = m.t
         self.kind = ""
         if self.previous is not None:
-            if self.burst == 0 and self.rng.uniform() < BURST_START:
+            if self.burst == 0 and self.rate > 0.0 and self.rng.uniform() < BURST_START:
                 self.burst = int(self.rng.integers(*BURST_LENGTH))
             if self.burst > 0 or self.rng.uniform() < self.rate:
                 self.burst = max(self.burst - 1, 0)
                 self.kind = CLASSES[self.rng.integers(len(CLASSES))]
                 m = corrupted(self.kind, m, self.previous, self.last_t, self.servo_range, self.rng)
         self.previous = m
-        t = getattr(m, "t", None)
-        if isinstance(t, float) and math.isfinite(t) and self.kind != "time_future":
-            self.last_t = max(self.last_t, t)
+        self.last_t = max(self.last_t, clean_t)  # the plant's own stamp, whatever was delivered
         return m
 
 
@@ -149,7 +149,7 @@ class SoakResult:
     corrupted: Counter = field(default_factory=Counter)  # by class
     rejected: Counter = field(default_factory=Counter)  # by reason
     corrupted_used: Counter = field(default_factory=Counter)  # by class: must stay empty
-    clean_rejected: int = 0
+    clean_rejected: Counter = field(default_factory=Counter)  # by reason
     out_of_range: int = 0
     overruns: int = 0
     safe_states: int = 0
@@ -173,18 +173,23 @@ def in_range(cmd: Any, ctl: AerialController) -> bool:
                 and np.all(q >= d.q_min - 1e-12) and np.all(q <= d.q_max + 1e-12))
 
 
-def random_reference(rng: np.random.Generator, ctl: AerialController) -> tuple[str, AerialReference]:
-    """A hover reference near P0 with an EE target inside the arm's reach or 0.3–0.6 m outside it."""
+def random_reference(rng: np.random.Generator, ctl: AerialController,
+                     unreachable: float = UNREACHABLE_SHARE) -> tuple[str, AerialReference]:
+    """A hover reference near P0 with an EE target inside the arm's reach or, with probability
+    ``unreachable``, 0.3–0.6 m outside it."""
     p_B = P0 + np.r_[rng.uniform(-0.1, 0.1, 2), rng.uniform(-0.05, 0.05)]
     nominal = p_B + ctl.mount.p_D + ctl.mount.R_D @ ctl.params.nominal_point
-    if rng.uniform() < UNREACHABLE_SHARE:
+    if rng.uniform() < unreachable:
         d = rng.normal(size=3)
-        return "unreachable", AerialReference.hover(p_B, np.eye(3), nominal + d / np.linalg.norm(d) * rng.uniform(0.3, 0.6))
+        far = nominal + d / np.linalg.norm(d) * rng.uniform(0.3, 0.6)
+        return "unreachable", AerialReference.hover(p_B, np.eye(3), far)
     return "reachable", AerialReference.hover(p_B, np.eye(3), nominal + rng.uniform(-0.05, 0.05, 3))
 
 
-def soak(cycles: int = 10_000, seed: int = 0, rate: float = 0.2, scheme: str = "decoupled") -> SoakResult:
-    """Run ``cycles`` control cycles with a share ``rate`` of corrupted frames; count what happened."""
+def soak(cycles: int = 10_000, seed: int = 0, rate: float = 0.2, scheme: str = "decoupled",
+         unreachable: float = UNREACHABLE_SHARE) -> SoakResult:
+    """Run ``cycles`` control cycles with a share ``rate`` of corrupted frames and a share
+    ``unreachable`` of EE targets outside the arm's reach; count what happened."""
     rng = np.random.default_rng([seed, 21])
     ctl = AerialController.from_yaml(scheme=scheme)
     inner = AerialPlant.from_yaml()
@@ -197,7 +202,7 @@ def soak(cycles: int = 10_000, seed: int = 0, rate: float = 0.2, scheme: str = "
     start = time.perf_counter()
     for k in range(cycles):
         if k % GOAL_EVERY == 0 and k > 0:
-            kind, ref = random_reference(rng, ctl)
+            kind, ref = random_reference(rng, ctl, unreachable)
             res.goals[kind] += 1
         m = plant.measure()
         cmd, st = ctl.step(m, ref)
@@ -208,11 +213,10 @@ def soak(cycles: int = 10_000, seed: int = 0, rate: float = 0.2, scheme: str = "
         plant.command(cmd)
         plant.advance(ctl.params.dt)
         res.cycles += 1
-        tr = plant.truth()
         if not np.all(np.isfinite(inner.x)):
             res.diverged_at = k
             break
-        res.max_base_error_m = max(res.max_base_error_m, float(np.linalg.norm(tr.p - ref.p_B)))
+        res.max_base_error_m = max(res.max_base_error_m, float(np.linalg.norm(inner.p - ref.p_B)))
     res.wall_s = time.perf_counter() - start
     return res
 
@@ -227,7 +231,7 @@ def _count(res: SoakResult, kind: str, st: Any) -> None:
         if not st.measurement_rejected:
             res.corrupted_used[kind] += 1
     elif st.measurement_rejected:
-        res.clean_rejected += 1
+        res.clean_rejected[st.measurement_rejected] += 1
 
 
 def report(res: SoakResult) -> str:
@@ -239,11 +243,12 @@ def report(res: SoakResult) -> str:
              f"corrupted frames: {n_bad} ({n_bad / max(res.cycles, 1):.1%}); by class:"]
     lines += [f"  {c}: {res.corrupted[c]}" for c in CLASSES]
     lines += [f"frames rejected: {sum(res.rejected.values())}; by reason: {dict(sorted(res.rejected.items()))}",
-              f"clean frames held by the gate (after a reject: stale or jump reference, safe state): {res.clean_rejected}",
+              f"clean frames held by the gate: {sum(res.clean_rejected.values())} {dict(res.clean_rejected)}",
               f"safe state entered: {res.safe_states} times, left: {res.recoveries} times",
               f"corrupted frames used as valid: {sum(res.corrupted_used.values())} {dict(res.corrupted_used)}",
               f"commands out of range: {res.out_of_range}",
-              f"largest true base distance from its reference: {res.max_base_error_m * 1e3:.1f} mm",
+              f"largest true base distance from its reference (its steps reach 0.3 m): "
+              f"{res.max_base_error_m * 1e3:.1f} mm",
               f"deadline overruns flagged (wall time, this machine): {res.overruns}"]
     return "\n".join(lines)
 
@@ -254,10 +259,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--rate", type=float, default=0.2, help="share of corrupted frames")
     ap.add_argument("--scheme", default="decoupled", choices=("decoupled", "whole_body"))
+    ap.add_argument("--unreachable", type=float, default=UNREACHABLE_SHARE,
+                    help="share of EE targets 0.3-0.6 m outside the arm's reach")
     args = ap.parse_args()
-    if args.cycles < 1 or args.seed < 0 or not 0.0 <= args.rate <= 1.0:
-        ap.error("need --cycles >= 1, --seed >= 0 and --rate in [0, 1]")
-    res = soak(args.cycles, args.seed, args.rate, args.scheme)
+    if args.cycles < 1 or args.seed < 0 or not (0.0 <= args.rate <= 1.0 and 0.0 <= args.unreachable <= 1.0):
+        ap.error("need --cycles >= 1, --seed >= 0, --rate and --unreachable in [0, 1]")
+    res = soak(args.cycles, args.seed, args.rate, args.scheme, args.unreachable)
     print(report(res))
     if sum(res.corrupted_used.values()) or res.out_of_range or res.diverged_at is not None:
         raise SystemExit(1)

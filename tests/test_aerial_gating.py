@@ -166,7 +166,8 @@ def test_safe_state_after_n_rejects_hover_command_and_recovery(flying, plant: Ae
     np.testing.assert_array_equal(cmd.q_ref, c.q_nominal)
     R = c.gate.last.meas.R
     a_hold = c.pid.ki * c.pid.integral
-    expected = c.base.inverse_dynamics(R, np.zeros(3), a_hold[:3], a_hold[3:], c.gravity) - c.coupling.static(R, c.q_nominal)
+    expected = (c.base.inverse_dynamics(R, np.zeros(3), a_hold[:3], a_hold[3:], c.gravity)
+                - c.coupling.static(R, c.q_nominal))
     np.testing.assert_allclose(st.u_B, expected)
     realised = c.omav.wrench(cmd.tilt, cmd.rotor_speed)
     np.testing.assert_allclose(realised, expected, atol=1e-6)
@@ -265,7 +266,8 @@ def test_gate_bounds_cover_the_physical_limits_of_the_robot_file() -> None:
     f = op.unit_thrust_max  # [N] per unit; each unit's force points anywhere in its tilt plane
     mass = c.base.mass + robot.scalar("masses.paper_moving_kg")  # airframe, delta base and moving arm
     assert SETTINGS.max_base_acceleration >= 6 * f / mass + c.gravity
-    # unit k at r_k = L (cos ψ, sin ψ, 0): ±f along z gives L f (|sin ψ|, |cos ψ|) about x, y; tangential f gives L f about z
+    # unit k at r_k = L (cos ψ, sin ψ, 0): ±f along z gives L f (|sin ψ|, |cos ψ|) about x, y;
+    # the tangential force L f about z
     tau = f * op.arm_length * np.array([np.abs(np.sin(op.yaw)).sum(), np.abs(np.cos(op.yaw)).sum(), 6.0])
     assert SETTINGS.max_base_angular_acceleration >= np.max(tau / np.diag(c.base.inertia))
     assert SETTINGS.max_servo_rate >= robot.scalar("servo.no_load_speed_rad_s")

@@ -75,8 +75,9 @@ class SimResult:
         return (self.t >= t0) & (self.t <= t1)
 
     def gate_counts(self) -> dict[str, Any]:
-        """Frames rejected (in all and by reason), safe-state steps, deadline overruns and the longest
-        step [ms] of the run: what its JSON and CSV record (the last two are wall-time figures)."""
+        """Frames not used (in all and by the gate's reason; ``recovering`` counts the consistent frames
+        held while the safe state lasts), safe-state steps, deadline overruns and the longest step [ms]
+        of the run: what its JSON and CSV record (the last two are wall-time figures)."""
         by_reason = Counter(str(r) for r in self.rejected if r)
         return {"frames_rejected": int(sum(by_reason.values())), "rejected_by_reason": dict(sorted(by_reason.items())),
                 "safe_state_steps": int(np.count_nonzero(self.safe_state)),

@@ -38,5 +38,6 @@ __all__ = ["ALLOCATION_KINDS", "ARM_MODELS", "ARM_MODES", "COMPENSATION_MODES", 
            "AerialGateSettings", "AerialReference", "AerialVerdict",
            "AerialStepStatus", "BaseInertia", "BasePID", "CouplingWrench", "LowPass", "MotionEstimate",
            "ServoCommander", "base_inertia", "base_reference_for_ee", "check_measurement_shapes", "cross3",
-           "finite_measurement", "load_aerial_gate_settings", "pose_errors", "project_to_workspace", "relative_ee_motion",
+           "finite_measurement", "load_aerial_gate_settings", "pose_errors", "project_to_workspace",
+           "relative_ee_motion",
            "servo_position_targets", "servo_velocity_commands", "virtual_acceleration"]

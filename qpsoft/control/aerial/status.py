@@ -79,7 +79,7 @@ class AerialStepStatus:
         or substituted). A deadline overrun is not among them: it depends on the machine, the flags
         only on the data (see :attr:`deadline_overrun`)."""
         out = [f"measurement_rejected:{self.measurement_rejected}"] if self.measurement_rejected else []
-        out += [name for name in ("safe_state", "recovered", "held", "servo_clipped", "saturated") if getattr(self, name)]
+        out += [k for k in ("safe_state", "recovered", "held", "servo_clipped", "saturated") if getattr(self, k)]
         if not self.arm_reachable:
             out.append("arm_unreachable")
         if self.fallback is not None:
