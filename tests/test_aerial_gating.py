@@ -146,8 +146,11 @@ def test_first_frame_rejected_raises_and_counts_nothing(plant: AerialPlant) -> N
     assert st.measurement_ok
 
 
-def test_safe_state_after_n_rejects_hover_command_and_recovery(flying, plant: AerialPlant) -> None:
+def test_safe_state_after_n_rejects_hover_command_and_recovery(flying, plant: AerialPlant, monkeypatch) -> None:
     c, ref, last, m = flying
+    restarts: list[float] = []
+    estimator_reset = c.estimator.reset
+    monkeypatch.setattr(c.estimator, "reset", lambda meas: (restarts.append(meas.t), estimator_reset(meas)))
     N, K = SETTINGS.reject_limit, SETTINGS.recover_frames
     held = c._last
     c.pid.integral = 0.3 * c.pid.bound * np.array([1.0, -1.0, 0.5, 0.2, -0.4, 1.0])  # a settled loop's offsets
@@ -189,12 +192,38 @@ def test_safe_state_after_n_rejects_hover_command_and_recovery(flying, plant: Ae
             assert st.safe_state and st.measurement_rejected == "recovering" and cmd is safe_cmd
     assert st.recovered and st.measurement_ok and not st.safe_state and not st.measurement_rejected
     assert cmd is not safe_cmd and c.gate.rejects == 0
-    np.testing.assert_array_equal(c.estimator._prev[0], m.gyro)  # estimator restarted at the recovering frame
+    assert restarts == [m.t]  # the estimator restarted once, at the recovering frame
     assert np.allclose(c.pid.integral, integral, atol=1e-2)  # kept (one more period integrated)
     plant.command(cmd)
     plant.advance(c.params.dt)
     cmd, st = c.step(plant.measure(), ref)
     assert st.measurement_ok and not st.recovered
+
+
+def test_whole_body_safe_state_and_recovery(plant: AerialPlant) -> None:
+    c = AerialController.from_yaml(scheme="whole_body")
+    ref = _hover(c)
+    plant.reset(ref.p_B, ref.R_B, c.q_nominal, rng=np.random.default_rng(6))
+    c.reset(plant.measure())
+    m = _fly(c, plant, ref, 20)
+    for _ in range(SETTINGS.reject_limit):
+        m = _t(m, c.params.dt)
+        cmd, st = c.step(dataclasses.replace(m, R=m.R @ np.diag([-1.0, 1.0, 1.0])), ref)
+    assert st.safe_state and st.measurement_rejected == "reflection"
+    np.testing.assert_array_equal(cmd.q_ref, c.q_nominal)
+    R = c.gate.last.meas.R
+    a_hold = c.pid.ki * c.pid.integral
+    expected = (c.base.inverse_dynamics(R, np.zeros(3), a_hold[:3], a_hold[3:], c.gravity)
+                - c.coupling.static(R, c.q_nominal))
+    np.testing.assert_allclose(c.omav.wrench(cmd.tilt, cmd.rotor_speed), expected, atol=1e-6)
+    c.whole_body.q_cmd = c.q_nominal + 0.1  # a stale servo reference the recovery must replace
+    for _ in range(SETTINGS.recover_frames):
+        plant.command(cmd)
+        plant.advance(c.params.dt)
+        cmd, st = c.step(plant.measure(), ref)
+    assert st.recovered and st.measurement_ok
+    # the whole-body servo reference restarted at the held target (one QP step from it)
+    assert np.max(np.abs(cmd.q_ref - c.q_nominal)) < 0.02
 
 
 def test_a_corrupt_frame_restarts_the_recovery_chain(flying, plant: AerialPlant) -> None:
