@@ -283,7 +283,8 @@ def test_cube_outputs_count_overruns_and_rejections(monkeypatch) -> None:
     report = cube_report(res)
     header = list(report.tables["cube.csv"].header)
     assert {"deadline_overruns", "frames_rejected", "safe_state_steps", "cycle_time_max_ms"} <= set(header)
-    assert f"over the 200 Hz period (wall time, this machine): {len(r.t)}" in report.markdown["cube.md"]
+    assert "Measurement gate: 0 frames rejected, 0 steps in the safe state" in report.markdown["cube.md"]
+    assert str(len(r.t)) not in report.markdown["cube.md"].split("Measurement gate")[1]  # wall time stays out of it
 
 
 def test_gate_bounds_cover_the_physical_limits_of_the_robot_file() -> None:

@@ -96,12 +96,12 @@ def run_counts(r: SimResult) -> dict[str, Any]:
 
 
 def gate_note(rows: list[dict[str, Any]]) -> str:
-    """One Markdown line on the runs' rejected frames and deadline overruns (``rows`` carry
-    :data:`RUN_COUNT_KEYS`)."""
-    rej, safe, over = (sum(int(r[k]) for r in rows) for k in RUN_COUNT_KEYS[:3])
-    worst = max((float(r["cycle_time_max_ms"]) for r in rows), default=0.0)
-    return (f"Measurement gate: {rej} frames rejected, {safe} steps in the safe state. Control steps over the "
-            f"200 Hz period (wall time, this machine): {over}; longest step {worst:.2f} ms.")
+    """One Markdown line on the runs' rejected frames (``rows`` carry :data:`RUN_COUNT_KEYS`). The
+    deadline overruns and step times are wall-time figures of the machine: they go to the JSON and
+    CSV only, so that the report is the same on every machine."""
+    rej, safe = (sum(int(r[k]) for r in rows) for k in RUN_COUNT_KEYS[:2])
+    return (f"Measurement gate: {rej} frames rejected, {safe} steps in the safe state (deadline overruns "
+            f"and step times, which depend on the machine, are in the JSON and CSV).")
 
 
 def simulate(plant: AerialPlant, controller: AerialController, reference: Callable[[float], AerialReference],
