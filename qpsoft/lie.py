@@ -107,8 +107,7 @@ def exp_so3(w: Any) -> np.ndarray:
 
 def exp_so3_unchecked(w: np.ndarray) -> np.ndarray:
     """:func:`exp_so3` of a finite (3,) float vector of moderate size, unvalidated (inner loops)."""
-    th2 = float(w @ w)
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])  # hat(w)
+    th2, K = float(w @ w), np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])  # hat(w)
     if th2 < _SMALL:
         a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0
         b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0
