@@ -186,3 +186,19 @@ def test_straight_locked_arm_transmits_the_pra_torque_once_slip_release_is_off(s
     # measured 7.02 N m at the read (rating 7.5 less 0.40 breakaway less the locked arm's twist load)
     assert rating - pra.breakaway_friction - 0.1 <= r["tau_at_read"] <= rating + 0.05
     assert np.all(np.diff(r["tau"][: np.searchsorted(r["t"], 5.0)]) > -0.3)  # winds up, no release drops
+
+
+def test_a_lost_blocked_trial_is_reported_and_left_out_of_the_means() -> None:
+    cfg = bt.BlockedConfig(betas_deg=(90.0,), n_trials=2)
+    t = np.linspace(0.0, cfg.t_read_s, 5)
+
+    def trial(i: int, lost: str | None) -> dict:
+        tau = np.full(5, 2.0 + i)
+        return {"beta_deg": 90.0, "extension": cfg.extension_b, "mode": "torsion_free", "trial": i, "t": t[:3] if lost else t,
+                "tau": tau[:3] if lost else tau, "theta_deg": t, "tau_pra": tau, "tau_at_read": float("nan") if lost else tau[-1],
+                "tau_pra_at_read": 0.0, "tau_late_std": 0.1, "lock_error": (0.5, 0.1), "equilibrium_lost": lost}
+
+    res = bt.BlockedResult(cfg, [trial(0, None), trial(1, "arm equilibrium not found")])
+    b = res.summary()["b"]["torsion_free"]
+    assert b["n"] == 1 and b["mean_Nm"] == 2.0 and len(res.lost()) == 1
+    assert "1 trial(s) lost before the read time" in bt.markdown_fig10(res)

@@ -305,3 +305,26 @@ def test_skipped_re_solve_equals_a_fresh_solve() -> None:
     assert fresh.iterations == 0 and fresh.residual == eq.residual and fresh.tau_load == eq.tau_load
     assert np.array_equal(fresh.x, eq.x) and np.array_equal(fresh.lam, eq.lam)
     assert np.array_equal(p.truth().T_world_ee, before.T_world_ee)
+
+
+def test_equilibrium_continuation_when_newton_fails_from_the_last_one() -> None:
+    """A change of the inputs too large for Newton from the last equilibrium (here: a 3-step cap and
+    the arm pressurised in one frame) is walked in sub-steps; the result meets the tolerance. When
+    even that fails the error says so."""
+    from dataclasses import replace
+
+    from qpsoft.errors import EquilibriumError
+
+    p = make_plant(noise=False)
+    st = p.statics
+    x_rest, k = st.rest_and_stiffness(np.full(16, 2.5 * BAR))
+    with pytest.raises(EquilibriumError):  # Newton alone, capped at 3 steps, does not get there
+        capped = replace(st.arm, newton_max_iterations=3)
+        st.arm, full = capped, st.arm
+        st.solve(p.pra.theta, x_rest, k, p._eq.x)
+    eq = p._equilibrium(p.pra.theta, x_rest, k)  # 4 or 16 sub-steps of at most 3 steps each
+    assert eq.residual <= full.residual_tol
+    st.arm = replace(full, newton_max_iterations=0)
+    with pytest.raises(EquilibriumError, match="continuation"):
+        p._equilibrium(p.pra.theta, x_rest, k)
+    st.arm = full

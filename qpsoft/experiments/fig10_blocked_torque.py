@@ -34,7 +34,7 @@ from .. import lie
 from ..control.params import load_control_params
 from ..control.planning import plan_target
 from ..control.runner import run_closed_loop
-from ..errors import InputError
+from ..errors import EquilibriumError, InputError
 from .cli_args import ExperimentCommand, build_config, float_list, given, positive_int, run_options, word_list
 from .common import (
     INITIAL_POSE,
@@ -154,6 +154,29 @@ def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str
         log["tau_pra"].append(float(tr.pra_torque_Nm))
 
     n = round(cfg.t_read_s / ctrl.params.period)
+    try:
+        _blocked_motion(cfg, plant, ctrl, mode, T_b, n, record)
+        lost = None
+    except EquilibriumError as exc:  # the locked arm gave way (no quasi-static equilibrium): a lost trial
+        lost = str(exc)
+    t = np.array(log["t"])
+    tau = np.array(log["tau"])
+    if lost is not None or not t.size:
+        nan = float("nan")
+        return {"beta_deg": beta, "extension": extension, "mode": mode, "trial": i, "t": t, "tau": tau,
+                "theta_deg": np.array(log["theta"]), "tau_pra": np.array(log["tau_pra"]), "tau_at_read": nan,
+                "tau_pra_at_read": nan, "tau_late_std": nan, "lock_error": lock_err, "equilibrium_lost": lost}
+    k = int(np.argmin(np.abs(t - cfg.t_read_s)))
+    late = t >= cfg.t_read_s - 5.0
+    return {"beta_deg": beta, "extension": extension, "mode": mode, "trial": i, "t": t, "tau": tau,
+            "theta_deg": np.array(log["theta"]), "tau_pra": np.array(log["tau_pra"]),
+            "tau_at_read": float(tau[k]), "tau_pra_at_read": float(log["tau_pra"][k]),
+            "tau_late_std": float(np.std(tau[late])), "lock_error": lock_err, "equilibrium_lost": None}
+
+
+def _blocked_motion(cfg: BlockedConfig, plant: Any, ctrl: Any, mode: str, T_b: np.ndarray, n: int,
+                    record: Any) -> None:
+    """After the lock: the PRA-only open-loop pressure ramp, or the controller's roll command."""
     if mode == "pra_only":
         pra = controller_arm().params.pra
         ramp_s = cfg.roll_deg / cfg.rate_deg_s
@@ -168,14 +191,6 @@ def run_blocked_trial(task: tuple[BlockedConfig, InitialState, float, float, str
         t_roll = cfg.roll_deg / cfg.rate_deg_s
         track_roll(ctrl, plant, T_b, 0.0, cfg.roll_deg, cfg.rate_deg_s, cfg.step_deg,
                    hold_s=max(0.0, cfg.t_read_s - t_roll), on_cycle=record)
-    t = np.array(log["t"])
-    tau = np.array(log["tau"])
-    k = int(np.argmin(np.abs(t - cfg.t_read_s)))
-    late = t >= cfg.t_read_s - 5.0
-    return {"beta_deg": beta, "extension": extension, "mode": mode, "trial": i, "t": t, "tau": tau,
-            "theta_deg": np.array(log["theta"]), "tau_pra": np.array(log["tau_pra"]),
-            "tau_at_read": float(tau[k]), "tau_pra_at_read": float(log["tau_pra"][k]),
-            "tau_late_std": float(np.std(tau[late])), "lock_error": lock_err}
 
 
 @dataclass
@@ -183,9 +198,14 @@ class BlockedResult:
     config: BlockedConfig
     trials: list[dict[str, Any]]
 
-    def select(self, mode: str, beta: float, extension: float) -> list[dict[str, Any]]:
+    def select(self, mode: str, beta: float, extension: float, lost: bool = False) -> list[dict[str, Any]]:
+        """The trials of one condition that ran to the read time (``lost``: those that did not)."""
         return [tr for tr in self.trials if tr["mode"] == mode and tr["beta_deg"] == beta
-                and tr["extension"] == extension]
+                and tr["extension"] == extension and (tr.get("equilibrium_lost") is not None) == lost]
+
+    def lost(self) -> list[dict[str, Any]]:
+        """Trials in which the locked arm had no quasi-static equilibrium before the read time."""
+        return [tr for tr in self.trials if tr.get("equilibrium_lost") is not None]
 
     def summary(self) -> dict[str, Any]:
         """(a) torque at t_read per β for the full framework and the PRA-only baseline and their
@@ -247,6 +267,12 @@ def markdown_fig10(result: BlockedResult) -> str:
              "## (b) β = 90°, full vs torsion-free", "",
              *markdown_table(["preset", "torque mean ± std [N·m]", "fluctuation (std over the last 5 s) [N·m]", "paper"],
                              rows_b)]
+    lost = result.lost()
+    if lost:
+        lines += ["", f"{len(lost)} trial(s) lost before the read time and left out above: the locked arm had no "
+                  "quasi-static equilibrium (it gives way under the twist; the plant cannot follow a snap-through): "
+                  + "; ".join(f"{tr['mode']} β = {tr['beta_deg']:g}° extension {tr['extension']:g} trial "
+                              f"{tr['trial']} at t = {tr['t'][-1] if tr['t'].size else 0.0:.1f} s" for tr in lost) + "."]
     return "\n".join(lines) + "\n"
 
 

@@ -66,6 +66,7 @@ __all__ = ["MAX_ADVANCE_S", "ArmPlantParams", "ArmStatics", "Equilibrium", "Equi
            "with_overrides"]
 
 _FD_THETA = 1e-4  # [rad] step for the locked-end torque slope
+_CONTINUATION_STEPS = (4, 16)  # sub-steps of the inputs when Newton fails from the last equilibrium
 PAYLOAD_BOUND = Bound(0.0, 5.0)  # [kg] the arm lifts 0.5 kg in Fig. 8; 5 kg would crush it
 
 
@@ -132,6 +133,7 @@ class HPNPlant:
         self.wrench_local = None
         self.newton_log = []
         self._eq: Equilibrium | None = None
+        self._solved: tuple[float, np.ndarray, np.ndarray] | None = None  # (θ, q_rest, K) of self._eq
         self._solve_arm()
         self.mocap.reset()
         self._capture(available_now=True)
@@ -253,10 +255,8 @@ class HPNPlant:
             self._eq = replace(eq, x=eq.x.copy(), lam=eq.lam.copy(), iterations=0)
             self.newton_log.append(0)
             return
+        eq = self._equilibrium(theta, x_rest, k)
         self._eq_inputs = inputs
-        x0 = None if self._eq is None else self._eq.x
-        lam0 = None if self._eq is None else self._eq.lam
-        eq = st.solve(theta, x_rest, k, x0, self.wrench_local, self.T_lock, lam0)
         self.newton_log.append(eq.iterations)
         inertia, self._T_tool = st.inertia_and_pose(theta, eq.x)
         self._k_load = 0.0
@@ -267,8 +267,41 @@ class HPNPlant:
             self._k_load = (eq2.tau_load - eq.tau_load) / _FD_THETA
             inertia /= 3.0
         self._eq = eq
+        self._solved = (theta, x_rest, k)
         self._tau0, self._theta0 = eq.tau_load, theta
         self._inertia = self.params.pra.rotor_inertia + inertia
+
+    def _equilibrium(self, theta: float, x_rest: np.ndarray, k: np.ndarray) -> Equilibrium:
+        """The arm equilibrium at (θ, q_rest, K), warm-started at the last one.
+
+        When Newton does not converge from there (a large change within one frame, e.g. the PRA
+        twisting a locked arm), the inputs are walked from the last solved ones in 4, then 16 equal
+        steps, each solve warm-started at the one before (continuation); the iterations of all of
+        them are counted. EquilibriumError when even that fails.
+        """
+        st, w, lock = self.statics, self.wrench_local, self.T_lock
+        x0 = None if self._eq is None else self._eq.x
+        lam0 = None if self._eq is None else self._eq.lam
+        try:
+            return st.solve(theta, x_rest, k, x0, w, lock, lam0)
+        except EquilibriumError:
+            if self._solved is None:
+                raise
+            error = None
+        theta_0, x_rest_0, k_0 = self._solved
+        for n in _CONTINUATION_STEPS:
+            x, lam, its = x0, lam0, 0
+            try:
+                for i in range(1, n + 1):
+                    s = i / n
+                    eq = st.solve(theta_0 + s * (theta - theta_0), x_rest_0 + s * (x_rest - x_rest_0),
+                                  k_0 + s * (k - k_0), x, w, lock, lam)
+                    x, lam, its = eq.x, eq.lam, its + eq.iterations
+                return replace(eq, iterations=its)
+            except EquilibriumError as exc:
+                error = exc
+        raise EquilibriumError(f"arm equilibrium not found even by continuation in {_CONTINUATION_STEPS[-1]} steps "
+                               f"from the last one (θ {theta_0:.4f} → {theta:.4f} rad): {error}") from error
 
     def _equilibrium_inputs(self, x_rest: np.ndarray, k: np.ndarray, theta: float) -> tuple:
         """Everything the arm equilibrium depends on, as exact bits (float.hex keeps −0.0 apart)."""
