@@ -121,3 +121,29 @@ def test_paper_iteration_analytic_equals_finite_differences(arm: HPNArm) -> None
         fd = small_step_solve(JacobianSource(arm, "fd"), arm.q0, T, free, PAPER_STEP)
         assert (analytic.status, analytic.iterations) == (fd.status, fd.iterations)
         np.testing.assert_allclose(analytic.q, fd.q, rtol=0, atol=1e-5)
+
+
+@pytest.mark.parametrize("unwrap", [True, False], ids=["unwrapped", "principal"])
+def test_compiled_pbks_target_equals_the_python_loop(arm: HPNArm, unwrap: bool) -> None:
+    """PBKS's real-time target (small steps, phase-crossing stop, Newton phase correction) in one
+    compiled call: the same status and q_d as the Python loop, crossings and misses both."""
+    from qpsoft.control.params import load_control_params
+    from qpsoft.control.pbks import PBKS
+    from qpsoft.lie import unwrap_to
+
+    pbks = PBKS(arm, load_control_params().pbks, "realtime", unwrap)
+    rng = np.random.default_rng(7)
+    statuses = set()
+    for k in range(16):
+        q_n = arm.q0[1:] + rng.normal(0.0, 0.15, 20) * arm.torsion_mask[1:]
+        q_g = arm.q0[1:] + rng.normal(0.0, 0.15, 20) * arm.torsion_mask[1:]
+        phi_n, phi_g = arm.phase(q_n), arm.phase(q_g)
+        phi_g = unwrap_to(phi_g, phi_n) if unwrap else phi_g
+        phi_d = phi_n + rng.uniform(-0.2, 1.1) * (phi_g - phi_n)  # some beyond φ_g: never crossed
+        T_goal, side = arm.fk_arm(q_g), float(np.sign(phi_d - phi_n))
+        fast = pbks._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, side)
+        ref = pbks._realtime_loop(q_n, q_g, T_goal, phi_n, phi_d, side)
+        assert fast[1] == ref[1], k
+        np.testing.assert_allclose(fast[0], ref[0], rtol=0, atol=1e-10)
+        statuses.add(ref[1])
+    assert statuses == {"realtime:crossed", "realtime:converged"}

@@ -7,11 +7,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
 
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import parse_method, solve_qp
+from .bounded_steps import FEAS_TOL
 from .limits import PressurePolytope, RateLimit, build_qp
 from .tasks import LeastSquaresTask, Regularization, pose_task
 
@@ -71,6 +73,7 @@ class ArmAllocator:
         self.actuated = arm.torsion_mask[1:].copy()  # arm coordinates pressure can move
         # columns scaled to O(1): the QP's variable is ΔP / (rate·dt), Pa are large numbers
         self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
+        self._daqp_const: tuple | None = None  # the direct DAQP form's constant rows and buffers
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
         """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
@@ -102,6 +105,8 @@ class ArmAllocator:
                                 "pinv", fallback)
 
     def _qp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
+        if self.solver == "daqp":
+            return self._daqp(P, task)
         S = self.column_scale
         qp = build_qp(S.size, [task, self._regularization(task)],
                       [PressurePolytope(self.G, self.h, P, S), RateLimit(self.max_step, S)])
@@ -113,6 +118,38 @@ class ArmAllocator:
         active_box = bool(np.any(np.abs(x) > qp.ub - 1e-7))
         active_poly = bool(np.any(qp.G @ x >= qp.h - 1e-6 * np.maximum(1.0, np.abs(qp.h))))
         return AllocationResult(P + x * S, task.achieved_fraction(x), active_box or active_poly, self.method)
+
+    def _daqp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
+        """:meth:`_qp` with DAQP called directly on the same rows (bounds, then the polytope), its
+        constant parts formed once: the same QP bit for bit, judged as the QP layer judges it."""
+        if self._daqp_const is None:
+            G = self.G * self.column_scale  # PressurePolytope rows on the scaled step
+            bound = self.max_step / self.column_scale  # RateLimit
+            n, m = bound.size, G.shape[0]
+            bu = np.empty(n + m)
+            bu[:n] = bound
+            bl = np.full(n + m, -1e30)
+            bl[:n] = -bound
+            self._daqp_const = (np.ascontiguousarray(G), bound, bu, bl, np.zeros(n + m, dtype=np.int32), n)
+        G, bound, bu, bl, sense, n = self._daqp_const
+        WM = task.weighted_matrix()
+        H_task = WM.T @ WM
+        H = H_task + self.reg * max(float(np.mean(np.diag(H_task))), 1e-12) * np.eye(n)  # + Regularization
+        c = -WM.T @ task.weighted_target() + 0.0
+        h = np.maximum(self.h - self.G @ P, 0.0)
+        bu[n:] = np.where(np.isinf(h), 1e30, h)
+        x, _, flag, _ = daqp.solve(H, c, G, bu, bl, sense)
+        x = np.asarray(x, dtype=float)
+        if flag < 1 or not np.all(np.isfinite(x)):
+            return None
+        viol = max(float(np.max(G @ x - h, initial=0.0)), float(np.max(-bound - x, initial=0.0)),
+                   float(np.max(x - bound, initial=0.0)))
+        if viol > FEAS_TOL * max(1.0, float(np.max(np.abs(x), initial=0.0))):
+            return None
+        active_box = bool(np.any(np.abs(x) > bound - 1e-7))
+        active_poly = bool(np.any(G @ x >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
+        return AllocationResult(P + x * self.column_scale, task.achieved_fraction(x), active_box or active_poly,
+                                self.method)
 
     def _regularization(self, task: LeastSquaresTask) -> Regularization:
         """ε relative to the task's mean curvature, so it means the same whatever the input scale."""

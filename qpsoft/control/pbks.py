@@ -28,9 +28,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..lie import unwrap_to
-from ..robots.hpn import TORSION_IDX_ARM, HPNArm
+from ..robots.hpn import NQ, NQ_ARM, TORSION_IDX_ARM, HPNArm
 from ..solvers import NLPSolver
-from .iterative import IterativeSettings, JacobianSource, small_step_solve
+from . import compiled_pbks
+from .iterative import MAX_JOINT_STEP, IterativeSettings, JacobianSource, small_step_solve
 from .params import PBKSSettings
 
 
@@ -81,6 +82,13 @@ class PBKS:
         self._free = arm.torsion_mask.copy()
         self._free[0] = 0.0  # arm-frame solve: θ_rot held at 0
         self._nlp = self._build_nlp(nlp_solver) if (mode == "exact" and nlp_solver) else None
+        # the real-time reading's small-step settings: thresholds far below reach, so only the
+        # phase crossing (or the cap) ends it; built once, not per cycle
+        self._realtime_settings = IterativeSettings(settings.step_size, 1e-9, 1e-9, settings.max_iters, 1e-6)
+        self._step_mask = self._free * arm.active_mask  # the small steps' Jacobian columns
+        self._projection_mask = np.ones(NQ_ARM)
+        self._projection_mask[TORSION_IDX_ARM] = 0.0  # the phase correction leaves torsion alone
+        self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle
 
     # ------------------------------------------------------------------ phases
     def measured_phase(self, q_arm: np.ndarray) -> float:
@@ -153,6 +161,14 @@ class PBKS:
                          phi_d: float) -> tuple[np.ndarray, str]:
         T_goal = self.arm.fk_arm(q_g)
         side = np.sign(phi_d - phi_n)
+        if self.jac.kind == "analytic":
+            return self._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, float(side))
+        return self._realtime_loop(q_n, q_g, T_goal, phi_n, phi_d, side)
+
+    def _realtime_loop(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
+                       phi_d: float, side: float) -> tuple[np.ndarray, str]:
+        """The real-time target as a Python loop, one FK + J_c per step (finite differences; the
+        reference the compiled form is tested against)."""
         track = {"ref": phi_n}
 
         def crossed(_q_prev: np.ndarray, q: np.ndarray) -> bool:
@@ -160,11 +176,27 @@ class PBKS:
             track["ref"] = phi if self.unwrap else track["ref"]
             return side == 0 or np.sign(phi_d - phi) != side or abs(phi_d - phi) < 1e-9
 
-        settings = IterativeSettings(self.s.step_size, 1e-9, 1e-9, self.s.max_iters, 1e-6)
-        res = small_step_solve(self.jac, np.concatenate([[0.0], q_n]), T_goal, self._free, settings, stop=crossed)
+        res = small_step_solve(self.jac, np.concatenate([[0.0], q_n]), T_goal, self._free, self._realtime_settings,
+                               stop=crossed)
         if res.status != "stopped":
             return q_g.copy(), f"realtime:{res.status}"
         return self._project_phase(res.q[1:], phi_d, track["ref"]), "realtime:crossed"
+
+    def _realtime_compiled(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
+                           phi_d: float, side: float) -> tuple[np.ndarray, str]:
+        """:meth:`_realtime_target` in one compiled call (:mod:`~qpsoft.control.compiled_pbks`)."""
+        s = self._realtime_settings
+        f = compiled_pbks.realtime_function(self.arm, s.max_iters, MAX_JOINT_STEP)
+        self._packed[0] = 0.0
+        self._packed[1:NQ] = q_n
+        compiled_pbks.pack_input(self._packed, self._packed[:NQ], T_goal, self._step_mask,
+                                 (s.step_size, s.tol_pos, s.tol_rot, s.damping), phi_d, side, phi_n, self.unwrap,
+                                 self._projection_mask)
+        out = f(self._packed)
+        status = compiled_pbks.STATUS[float(out[NQ + 7])]
+        if status != "stopped":
+            return q_g.copy(), f"realtime:{status}"
+        return out[compiled_pbks.N_STATE:].copy(), "realtime:crossed"
 
     def _exact_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
                       phi_d: float) -> tuple[np.ndarray, str]:
