@@ -98,10 +98,11 @@ def test_bounded_daqp_steps_equal_the_generic_qp_path(arm: HPNArm) -> None:
         problem = StepProblem(arm.torsion_mask.copy(), method, limits, 0.1, 1e-6)
         fast = solve_small_steps(jac, q_n, T, problem, GAUSS_NEWTON)
         ref = iterate_small_steps(jac, q_n, T, problem, GAUSS_NEWTON)
-        # the same QPs in the same order: the same iterates bit for bit
+        # the same QPs in the same order (matrices formed in compiled code): the same stops and
+        # iteration counts, the iterates to rounding carried through the steps
         assert (fast.status, fast.iterations, fast.binding) == (ref.status, ref.iterations, ref.binding), k
-        np.testing.assert_array_equal(fast.q, ref.q)
-        np.testing.assert_array_equal(fast.residual, ref.residual)
+        np.testing.assert_allclose(fast.q, ref.q, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(fast.residual, ref.residual, rtol=0, atol=1e-8)
         # the bounds hold, or (for a start outside them) the iterate moved no further out
         moved = arm.torsion_mask > 0
         assert np.all(fast.q[moved] >= np.minimum(limits.lb, q_n)[moved] - 1e-9), k

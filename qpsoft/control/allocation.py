@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import parse_method, solve_qp
-from .bounded_steps import FEAS_TOL
+from .compiled_bounded import FEAS_TOL
 from .limits import PressurePolytope, RateLimit, build_qp
 from .tasks import LeastSquaresTask, Regularization, pose_task
 

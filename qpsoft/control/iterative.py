@@ -23,7 +23,7 @@ from .. import lie
 from ..errors import InputError, NoSolutionFound
 from ..robots.hpn import COORDINATE_NAMES, NQ, ConfigLimits, HPNArm
 from ..solvers import Method, NLPSolver, parse_method, solve_qp
-from . import bounded_steps, compiled_steps
+from . import compiled_bounded, compiled_steps
 from .limits import ConfigurationLimit, build_qp, normalized_rows
 from .params import IterativeSettings
 from .tasks import Regularization, pose_task, task_weights
@@ -67,12 +67,20 @@ class JacobianSource:
         self.arm = arm
         self.kind = kind
         self._packed = np.zeros(compiled_steps.N_IN)  # the compiled solve's input, reused every call
+        self._bounded: dict[int, compiled_bounded.CompiledBoundedSteps] = {}
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.kind == "analytic":
             T, J = self.arm.fk_jacobian(q)
             return T, J * self.arm.active_mask
         return self.arm.fk(q), self.arm.jacobian_fd(q)
+
+    def bounded_steps(self, m: int) -> compiled_bounded.CompiledBoundedSteps:
+        """The compiled bounded (``qp:daqp``) iteration for m polytope rows, built once per source."""
+        steps = self._bounded.get(m)
+        if steps is None:
+            steps = self._bounded[m] = compiled_bounded.CompiledBoundedSteps(self.arm, m, MAX_JOINT_STEP)
+        return steps
 
     def pinv_solve(self, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,
                    settings: IterativeSettings) -> IterResult:
@@ -131,7 +139,7 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
     """Iterate Δq = α J̃⁺ ξ from ``q_init`` toward ``T_target`` (4×4 [m]) over ``problem.free``.
 
     With analytic Jacobians and no ``stop``, the ``pinv`` method runs as one compiled call
-    (:mod:`~qpsoft.control.compiled_steps`) and ``qp:daqp`` through :mod:`~qpsoft.control.bounded_steps`;
+    (:mod:`~qpsoft.control.compiled_steps`) and ``qp:daqp`` through :mod:`~qpsoft.control.compiled_bounded`;
     every other form runs :func:`iterate_small_steps`.
 
     Args:
@@ -148,13 +156,15 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
 
 def _solve_bounded_daqp(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
                         settings: IterativeSettings) -> IterResult:
-    """The ``qp:daqp`` form of :func:`iterate_small_steps` through :mod:`~qpsoft.control.bounded_steps`."""
+    """The ``qp:daqp`` form of :func:`iterate_small_steps` through :mod:`~qpsoft.control.compiled_bounded`."""
     if problem.limits is None:
         raise InputError("a bounded ('qp:') step needs configuration limits")
-    step = bounded_steps.DaqpStep(normalized_rows(problem.limits), problem.free.astype(float),
-                                  problem.rotation_weight, problem.regularization)
-    out = bounded_steps.iterate_bounded(jac, q_init, T_target, step, settings.step_size, settings.max_iters,
-                                        lambda e: _converged(e, settings), MAX_JOINT_STEP)
+    lim = normalized_rows(problem.limits)
+    G = lim.G if lim.G.size else np.zeros((0, NQ))
+    steps = jac.bounded_steps(G.shape[0])
+    steps.set_problem(T_target, problem.free.astype(float), (settings.step_size, settings.tol_pos, settings.tol_rot),
+                      problem.rotation_weight, problem.regularization, lim.lb, lim.ub, lim.h, G)
+    out = steps.solve(np.asarray(q_init, dtype=float), settings.max_iters)
     converged = out.status == "converged"
     binding = [] if converged else binding_constraints(problem.limits, out.q, problem.free)
     return IterResult(out.q, out.residual, out.iterations, converged, out.status, binding)
