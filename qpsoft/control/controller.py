@@ -265,9 +265,8 @@ class SoftArmController:
             status.fallbacks.append("safe_state_recovered")
         st, timings = self.stages, status.timings
         tic = time.perf_counter()
-        cyc = st.estimator.cycle(frame.T_world_ee, frame.theta_rot, self.T_goal, self._goal_fresh, status)
-        status.estimation_residual_mm, status.estimation_residual_deg = lie.error_norms(
-            lie.pose_error_unchecked(self.arm.fk_arm(cyc.q_est), cyc.T_n_arm))
+        cyc = st.estimator.cycle(frame.T_world_ee, frame.theta_rot, self.T_goal, self._goal_fresh, status,
+                                 frame.T_arm)
         tic = _lap(timings, "estimation", tic)
         goal = None
         if st.global_ik is not None:

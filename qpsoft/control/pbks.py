@@ -91,9 +91,10 @@ class PBKS:
         self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle
 
     # ------------------------------------------------------------------ phases
-    def measured_phase(self, q_arm: np.ndarray) -> float:
-        """Φ(q_n) unwrapped continuously across cycles (or principal value if unwrap is off)."""
-        raw = self.arm.phase(q_arm)
+    def measured_phase(self, q_arm: np.ndarray, raw: float | None = None) -> float:
+        """Φ(q_n) unwrapped continuously across cycles (or principal value if unwrap is off);
+        ``raw``: the principal Φ(q_n) when already evaluated."""
+        raw = self.arm.phase(q_arm) if raw is None else raw
         if not self.unwrap:
             return raw
         self._phi_track = raw if self._phi_track is None else unwrap_to(raw, self._phi_track)
@@ -112,11 +113,11 @@ class PBKS:
         st = self.state
         assert st is not None
         s = self.s
-        phi_n = self.measured_phase(q_n_arm)  # step 1
-        phi_g_raw = self.arm.phase(q_g_arm)
-        phi_g = unwrap_to(phi_g_raw, phi_n) if self.unwrap else phi_g_raw
-        rho_n = float(np.hypot(*self.arm.fk_arm(q_n_arm)[:2, 3]))
-        rho_g = float(np.hypot(*self.arm.fk_arm(q_g_arm)[:2, 3]))
+        ev_n, ev_g = self.arm.evaluate(self.arm.full_q(q_n_arm)), self.arm.evaluate(self.arm.full_q(q_g_arm))
+        phi_n = self.measured_phase(q_n_arm, ev_n.phase)  # step 1
+        phi_g = unwrap_to(ev_g.phase, phi_n) if self.unwrap else ev_g.phase
+        rho_n = float(np.hypot(*ev_n.T_arm[:2, 3]))
+        rho_g = float(np.hypot(*ev_g.T_arm[:2, 3]))
         k_arm = kappa(phi_n - st.phi_n, phi_g - st.phi_n, s.eps_phi, s.k_min)  # step 3
         k_rot = kappa(theta_n - st.theta_n, theta_g - st.theta_n, s.eps_theta, s.k_min)
         phase_defined = min(rho_n, rho_g) >= s.rho_min
@@ -128,8 +129,8 @@ class PBKS:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
             phi_d = phi_g if not phase_defined else phi_d
         else:
-            q_d, status = (self._realtime_target if self.mode == "realtime" else self._exact_target)(
-                q_n_arm, q_g_arm, phi_n, phi_g, phi_d)
+            q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, ev_g.T_arm)
+                           if self.mode == "realtime" else self._exact_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d))
             binding = True
         self.state = PBKSState(theta_n, phi_n, theta_d, phi_d)
         return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
@@ -158,8 +159,9 @@ class PBKS:
         return q
 
     def _realtime_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
-                         phi_d: float) -> tuple[np.ndarray, str]:
-        T_goal = self.arm.fk_arm(q_g)
+                         phi_d: float, T_goal: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+        """Step 5, real-time reading; ``T_goal``: the arm-frame pose of q_g when already evaluated."""
+        T_goal = self.arm.fk_arm(q_g) if T_goal is None else T_goal
         side = np.sign(phi_d - phi_n)
         if self.jac.kind == "analytic":
             return self._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, float(side))

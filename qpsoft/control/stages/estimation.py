@@ -52,12 +52,16 @@ class StateEstimator:
         return res
 
     def cycle(self, T_n: np.ndarray, theta_n: float, T_goal: np.ndarray, goal_fresh: bool,
-              status: StepStatus) -> Cycle:
-        """The cycle's measured state from a checked measurement (world pose [m], PRA angle [rad])."""
-        T_n_arm = lie.transform(lie.rot_z(theta_n).T) @ T_n  # S0 frame after PRA rotation (Fig. 4b)
+              status: StepStatus, T_n_arm: np.ndarray | None = None) -> Cycle:
+        """The cycle's measured state from a checked measurement (world pose [m], PRA angle [rad]);
+        ``T_n_arm``: the pose in S0 when the gate has already formed it."""
+        if T_n_arm is None:
+            T_n_arm = lie.transform(lie.rot_z(theta_n).T) @ T_n  # S0 frame after PRA rotation (Fig. 4b)
         est = self.estimate(T_n_arm)
         self.q_est = est.q[1:].copy()
         status.estimation_iters, status.estimation_converged = est.iterations, est.converged
+        # the solve's final ξ is the residual of q_est against the measured arm-frame pose
+        status.estimation_residual_mm, status.estimation_residual_deg = lie.error_norms(est.residual)
         if not est.converged:
             status.fallbacks.append("estimation_best_effort")
         q_n = np.concatenate([[theta_n], self.q_est])
