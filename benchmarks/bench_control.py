@@ -11,7 +11,13 @@ paper-faithful configuration (finite differences, small-step pseudoinverse from 
 its median, and the paper algorithm with analytic Jacobians ≥ 20× faster than with finite
 differences, with the same iteration counts.
 
-    python benchmarks/bench_control.py [--cycles 100] [--seed 0] [--all] [--nlp] [--out control.json]
+    python benchmarks/bench_control.py [--cycles 100] [--seed 0] [--all] [--nlp] [--repeat 1]
+                                       [--baseline TREE] [--out control.json]
+
+``--baseline TREE`` runs the same benchmark with the ``qpsoft`` of another checkout (a ``git worktree``
+of the old commit) in a child process of this run, first, so both sets of figures come from one
+machine at one time; the JSON then carries ``baseline`` (its report) and ``comparison`` (speed-up per
+configuration, both runs' ratios).
 """
 
 from __future__ import annotations
@@ -19,8 +25,12 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
+import os
 import platform
 import pstats
+import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -113,14 +123,16 @@ def time_config(arm: HPNArm, cfg: SolverConfig, start: dict, T_goal: np.ndarray,
     wall, cpu, stages, iters, flagged = [], [], {s: [] for s in STAGES}, [], 0
     for _ in range(cycles):
         m = plant.measure()
+        c0 = time.process_time()  # outside the wall-time window: a CPU clock read costs ~1 µs
         if profiler is not None:
             profiler.enable()
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0 = time.perf_counter()
         cmd = ctrl.step(m)
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
+        t1 = time.perf_counter()
         if profiler is not None:
             profiler.disable()
+        cpu.append(time.process_time() - c0)
+        wall.append(t1 - t0)
         st = cmd.status
         if not st.measurement_lost:
             for s in STAGES:
@@ -215,30 +227,77 @@ def print_table(report: dict[str, Any]) -> None:
               f"{row['calls_per_cycle']:.1f} calls/cycle")
 
 
+def time_baseline(tree: str, args: argparse.Namespace) -> dict[str, Any]:
+    """The same benchmark run with the ``qpsoft`` of checkout ``tree`` (a ``git worktree`` of the old
+    commit) in a child process of this run: its report."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "baseline.json"
+        env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
+        cmd = [sys.executable, __file__, "--cycles", str(args.cycles), "--seed", str(args.seed),
+               "--repeat", str(args.repeat), "--out", str(out)] + ["--all"] * args.all + ["--nlp"] * args.nlp
+        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+        record = json.loads(out.read_text())
+    record["tree"] = str(tree)
+    return record
+
+
+def compare(report: dict[str, Any], baseline: dict[str, Any]) -> dict[str, Any]:
+    """This run against the baseline's: per configuration the baseline's median and p99 over this
+    one's (> 1: faster now), and both runs' ratios."""
+    now, old = report["configurations"], baseline["configurations"]
+    speedup = {name: {"median": old[name]["median_cycle_ms"] / now[name]["median_cycle_ms"],
+                      "p99": old[name]["p99_cycle_ms"] / now[name]["p99_cycle_ms"]}
+               for name in now if name in old}
+    return {"speedup": speedup, "ratios": {"this": report["ratios"], "baseline": baseline["ratios"]}}
+
+
+def print_comparison(report: dict[str, Any]) -> None:
+    """The baseline's cycle figures beside this run's, and both runs' ratios."""
+    old = report["baseline"]["configurations"]
+    print(f"\nbaseline ({report['baseline']['tree']}) against this tree, same run [ms]:")
+    print(f"{'configuration':42s} {'old median':>10s} {'old p99':>8s} {'median':>8s} {'p99':>8s} {'speedup':>8s}")
+    for name, r in report["configurations"].items():
+        if name in old:
+            print(f"{name:42s} {old[name]['median_cycle_ms']:10.3f} {old[name]['p99_cycle_ms']:8.3f} "
+                  f"{r['median_cycle_ms']:8.3f} {r['p99_cycle_ms']:8.3f} "
+                  f"{report['comparison']['speedup'][name]['median']:7.2f}x")
+    for k in report["ratios"]:
+        print(f"{k:28s} baseline {report['baseline']['ratios'][k]:8.2f}   this {report['ratios'][k]:8.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=100, help="control cycles timed per configuration")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--all", action="store_true", help="also time the other solver combinations")
     ap.add_argument("--nlp", action="store_true", help="also time the nlp:ipopt IK configuration")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="time each configuration this many times and keep the run with the lowest median")
+    ap.add_argument("--baseline", help="a checkout of the old code to time in the same run (child process)")
     ap.add_argument("--out", type=Path, default=None, help="write the report as JSON")
     args = ap.parse_args()
 
+    baseline = time_baseline(args.baseline, args) if args.baseline else None
     arm = HPNArm.from_yaml()
     start, T_goal = settle(arm, args.seed)
     print(f"settled at the initial pose: {start['error'][0]:.3f} mm / {start['error'][1]:.3f} deg; "
           f"target {np.round(lie.pose_to_user(T_goal), 1).tolist()}; {args.cycles} cycles each")
     unit_us = fk_jc_unit_us(arm, args.seed)
-    results = {name: time_config(arm, cfg, start, T_goal, args.cycles, args.seed)
+    results = {name: min((time_config(arm, cfg, start, T_goal, args.cycles, args.seed) for _ in range(args.repeat)),
+                         key=lambda r: r["median_cycle_ms"])
                for name, cfg in configurations(args.all, args.nlp).items()}
     profiler = cProfile.Profile()
     time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed, profiler)
     meta = {"machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
                         "compiled": arm.backend},
             "initial_pose": list(INITIAL_POSE), "target_pose": lie.pose_to_user(T_goal).tolist(),
-            "cycles": args.cycles}
+            "cycles": args.cycles, "repeat": args.repeat}
     report = build_report(results, unit_us, top_costs(profiler, args.cycles), meta)
     print_table(report)
+    if baseline is not None:
+        report["baseline"] = baseline
+        report["comparison"] = compare(report, baseline)
+        print_comparison(report)
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(report, indent=2))

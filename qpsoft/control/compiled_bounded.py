@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import lie
 from ..compiled import FastFunction
-from ..robots.hpn import NQ, HPNArm
+from ..robots.hpn import NQ, ConfigLimits, HPNArm
 from .compiled_steps import STALL_STEP
 
 INF = 1e30  # DAQP's stand-in for an absent bound
@@ -136,22 +136,30 @@ class CompiledBoundedSteps:
         self.m = m
         self.z = np.zeros(self.L["n_in"])
         self.sense = np.zeros(NQ + m, dtype=np.int32)
+        self.G = np.zeros((m, NQ))  # unit polytope rows of the current limits
+        self._norms = np.ones(m)
+        self._G_source: np.ndarray | None = None  # the limits' G they were scaled from
 
     def set_problem(self, T_target: np.ndarray, free: np.ndarray, settings: tuple[float, float, float],
-                    rotation_weight: float, regularization: float, lb: np.ndarray, ub: np.ndarray, h: np.ndarray,
-                    G: np.ndarray) -> None:
+                    rotation_weight: float, regularization: float, limits: ConfigLimits) -> None:
         """The solve's fixed part: target pose (4×4 [m]), mask (21,), (α, tol_pos [m], tol_rot [rad]),
-        W_rot [m/rad], μ and the limits (unit polytope rows ``G`` (m, 21), ``h``, bounds)."""
+        W_rot [m/rad], μ and the limits, their polytope rows scaled to unit norm
+        (:func:`~qpsoft.control.limits.normalized_rows`; the scaled matrix is kept while the limits
+        bring the same G)."""
         z, L = self.z, self.L
         fixed = z[L["in_fixed"]]
         fixed[:16] = T_target.ravel(order="F")
         fixed[16:16 + NQ] = free
         fixed[16 + NQ:21 + NQ] = (*settings, rotation_weight, regularization)
-        fixed[21 + NQ:21 + 2 * NQ] = np.clip(lb, -INF, INF)
-        fixed[21 + 2 * NQ:] = np.clip(ub, -INF, INF)
-        z[L["in_h"]] = np.minimum(h, INF)
-        z[L["in_G"]] = G.ravel(order="F")
-        self.G = np.ascontiguousarray(G)
+        fixed[21 + NQ:21 + 2 * NQ] = np.clip(limits.lb, -INF, INF)
+        fixed[21 + 2 * NQ:] = np.clip(limits.ub, -INF, INF)
+        if limits.G is not self._G_source:
+            norms = np.linalg.norm(limits.G, axis=1) if self.m else np.ones(0)
+            norms[norms == 0] = 1.0
+            self.G = np.ascontiguousarray(limits.G / norms[:, None]) if self.m else np.zeros((0, NQ))
+            self._norms, self._G_source = norms, limits.G
+            z[L["in_G"]] = self.G.ravel(order="F")
+        z[L["in_h"]] = np.minimum(limits.h / self._norms if self.m else limits.h, INF)
 
     def solve(self, q_init: np.ndarray, max_iters: int) -> CompiledOutcome:
         """Iterate from ``q_init`` (21,) for at most ``max_iters`` steps."""

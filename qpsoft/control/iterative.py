@@ -159,11 +159,9 @@ def _solve_bounded_daqp(jac: JacobianSource, q_init: np.ndarray, T_target: np.nd
     """The ``qp:daqp`` form of :func:`iterate_small_steps` through :mod:`~qpsoft.control.compiled_bounded`."""
     if problem.limits is None:
         raise InputError("a bounded ('qp:') step needs configuration limits")
-    lim = normalized_rows(problem.limits)
-    G = lim.G if lim.G.size else np.zeros((0, NQ))
-    steps = jac.bounded_steps(G.shape[0])
+    steps = jac.bounded_steps(problem.limits.G.shape[0] if problem.limits.G.size else 0)
     steps.set_problem(T_target, problem.free.astype(float), (settings.step_size, settings.tol_pos, settings.tol_rot),
-                      problem.rotation_weight, problem.regularization, lim.lb, lim.ub, lim.h, G)
+                      problem.rotation_weight, problem.regularization, problem.limits)
     out = steps.solve(np.asarray(q_init, dtype=float), settings.max_iters)
     converged = out.status == "converged"
     binding = [] if converged else binding_constraints(problem.limits, out.q, problem.free)
