@@ -74,6 +74,7 @@ class ArmAllocator:
         # columns scaled to O(1): the QP's variable is ΔP / (rate·dt), Pa are large numbers
         self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
         self._daqp_const: tuple | None = None  # the direct DAQP form's constant rows and buffers
+        self._input_map = arm.J_a * self.column_scale  # J_a on the scaled step, formed once
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
         """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
@@ -89,9 +90,7 @@ class ArmAllocator:
 
     def _actuated_task(self, J_arm: np.ndarray, dq_arm: np.ndarray) -> LeastSquaresTask:
         """The task step the actuated part of Δq makes, J_c,arm Δq_act, as a task in the scaled ΔP."""
-        S = self.column_scale
-        return pose_task(J_arm, J_arm @ (dq_arm * self.actuated), self.rotation_weight,
-                         input_map=self.arm.J_a * S)
+        return pose_task(J_arm, J_arm @ (dq_arm * self.actuated), self.rotation_weight, input_map=self._input_map)
 
     def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask, fallback: bool) -> AllocationResult:
         dP = self.J_a_pinv @ dq_arm  # Eq. (12)
@@ -132,10 +131,10 @@ class ArmAllocator:
             bl[:n] = -bound
             self._daqp_const = (np.ascontiguousarray(G), bound, bu, bl, np.zeros(n + m, dtype=np.int32), n)
         G, bound, bu, bl, sense, n = self._daqp_const
-        WM = task.weighted_matrix()
+        WM, wt = task.weighted_matrix(), task.weighted_target()
         H_task = WM.T @ WM
         H = H_task + self.reg * max(float(np.mean(np.diag(H_task))), 1e-12) * np.eye(n)  # + Regularization
-        c = -WM.T @ task.weighted_target() + 0.0
+        c = -WM.T @ wt + 0.0
         h = np.maximum(self.h - self.G @ P, 0.0)
         bu[n:] = np.where(np.isinf(h), 1e30, h)
         x, _, flag, _ = daqp.solve(H, c, G, bu, bl, sense)
@@ -148,8 +147,9 @@ class ArmAllocator:
             return None
         active_box = bool(np.any(np.abs(x) > bound - 1e-7))
         active_poly = bool(np.any(G @ x >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
-        return AllocationResult(P + x * self.column_scale, task.achieved_fraction(x), active_box or active_poly,
-                                self.method)
+        # LeastSquaresTask.achieved_fraction on the matrices formed above
+        achieved = min(float(np.linalg.norm(WM @ x)) / max(float(np.linalg.norm(wt)), 1e-30), 1.0)
+        return AllocationResult(P + x * self.column_scale, achieved, active_box or active_poly, self.method)
 
     def _regularization(self, task: LeastSquaresTask) -> Regularization:
         """ε relative to the task's mean curvature, so it means the same whatever the input scale."""

@@ -37,6 +37,7 @@ from ... import lie
 from ...params import ModelReader, model_path
 
 LOST = "lost"
+_EYE3 = np.eye(3)
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
@@ -86,6 +87,8 @@ class Frame:
 
 def _number(x: Any) -> float:
     """A real scalar, or ValueError (strings, booleans and arrays are not numbers here)."""
+    if type(x) is float or type(x) is np.float64:  # the usual case, without the generic checks
+        return float(x)
     if isinstance(x, (str, bytes, bool, np.bool_)) or np.ndim(x) != 0:
         raise ValueError(f"not a number: {x!r}")
     return float(x)
@@ -120,18 +123,32 @@ def parse_frame(m: Any, tol: float) -> tuple[str, Frame | None]:
     reason = rigid_transform_problem(T, tol)
     if reason:
         return reason, None
-    T_arm = lie.transform(lie.rot_z(theta).T) @ T  # S0 frame after the PRA rotation (Fig. 4b)
+    T_arm = arm_frame_rotation(theta) @ T  # S0 frame after the PRA rotation (Fig. 4b)
     return "", Frame(t, T, T_arm, theta)
+
+
+def arm_frame_rotation(theta: float) -> np.ndarray:
+    """The 4×4 transform R_z(θ_rot)ᵀ that takes a world pose into S0 (Fig. 4b); the entries of
+    ``lie.transform(lie.rot_z(θ).T)`` without its checks."""
+    c, s = np.cos(theta), np.sin(theta)
+    A = np.eye(4)
+    A[0, 0], A[0, 1], A[1, 0], A[1, 1] = c, s, -s, c
+    return A
 
 
 def rigid_transform_problem(T: np.ndarray, tol: float) -> str:
     """Why a finite 4×4 ``T`` is not a rigid transform within ``tol`` ("" when it is)."""
-    if np.max(np.abs(T[3] - _LAST_ROW)) > tol:
+    if np.abs(T[3] - _LAST_ROW).max() > tol:
         return "bad_last_row"
     R = T[:3, :3]
-    if np.max(np.abs(R.T @ R - np.eye(3))) > tol:
+    if np.abs(R.T @ R - _EYE3).max() > tol:
         return "not_a_rotation"
-    if np.linalg.det(R) < 0.0:
+    # det R as the triple product: its sign is that of the LU determinant for any R within tol
+    # (≤ 0.1) of orthonormal, where |det R| is near 1
+    r0, r1, r2 = R[0], R[1], R[2]
+    det = (r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
+           + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0]))
+    if det < 0.0:
         return "reflection"
     return ""
 
