@@ -39,7 +39,7 @@ def kappa(delta: float, d: float, eps: float, k_min: float) -> float:
     """Alg. 1 step 3: κ(δ, d; ε) = 1 if |d| < ε else clip(δ/d, k_min, 1)."""
     if abs(d) < eps:
         return 1.0
-    return float(np.clip(delta / d, k_min, 1.0))
+    return float(min(max(delta / d, k_min), 1.0))  # np.clip's value, without its array machinery
 
 
 @dataclass
