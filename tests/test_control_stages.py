@@ -193,3 +193,18 @@ def test_paper_algorithm_regulates_on_the_nominal_plant(arm: HPNArm) -> None:
         assert tr.err_pos_mm[0] > 100.0
         assert np.all(tr.err_pos_mm[-10:] <= 0.05) and np.all(tr.err_rot_deg[-10:] <= 0.01), (
             preset, tr.err_pos_mm[-1], tr.err_rot_deg[-1])
+
+
+def test_gate_arm_frame_rotation_and_rigid_checks_match_the_checked_forms() -> None:
+    """The gate's unchecked R_z(θ)ᵀ has the entries of ``lie.transform(lie.rot_z(θ).T)`` bit for bit,
+    and its triple-product determinant tells a reflection from a rotation."""
+    from qpsoft.control.stages.gate import arm_frame_rotation, rigid_transform_problem
+
+    rng = np.random.default_rng(4)
+    for theta in np.concatenate([rng.uniform(-3.5, 3.5, 50), [0.0, np.pi, -np.pi / 2]]):
+        np.testing.assert_array_equal(arm_frame_rotation(theta), lie.transform(lie.rot_z(theta).T))
+    T = lie.transform(lie.rot_z(0.3) @ lie.rot_x(0.2), [0.1, 0.2, 0.3])
+    assert rigid_transform_problem(T, 1e-3) == ""
+    mirrored = T.copy()
+    mirrored[:3, 0] *= -1.0
+    assert rigid_transform_problem(mirrored, 1e-3) == "reflection"
