@@ -10,7 +10,7 @@ import numpy as np
 
 from ... import lie
 from ...robots.hpn import HPNArm
-from ..iterative import IterResult, JacobianSource, small_step_solve
+from ..iterative import IterResult, JacobianSource, StepProblem, solve_small_steps
 from ..params import IterativeSettings
 from .cycle import Cycle, StepStatus
 
@@ -34,6 +34,7 @@ class StateEstimator:
         self.free = arm.active_mask.copy()
         self.free[0] = 0.0  # θ_rot is measured, not estimated
         self.q_est: np.ndarray | None = None  # (20,) last estimate
+        self.problem = StepProblem(self.free)  # the pinv small-step problem, built once
 
     def __repr__(self) -> str:
         return f"StateEstimator(warm_start={self.warm_start}, step_size={self.settings.step_size})"
@@ -46,9 +47,9 @@ class StateEstimator:
         """q (21,, θ_rot = 0) whose arm-frame pose matches ``T_arm`` (4×4 [m])."""
         warm = self.warm_start and self.q_est is not None
         q_init = np.concatenate([[0.0], self.q_est]) if warm else self.arm.q0.copy()
-        res = small_step_solve(self.jac, q_init, T_arm, self.free, self.settings)
+        res = solve_small_steps(self.jac, q_init, T_arm, self.problem, self.settings)
         if warm and not res.converged:  # a warm start that failed falls back to the paper's cold start
-            res = small_step_solve(self.jac, self.arm.q0.copy(), T_arm, self.free, self.settings)
+            res = solve_small_steps(self.jac, self.arm.q0.copy(), T_arm, self.problem, self.settings)
         return res
 
     def cycle(self, T_n: np.ndarray, theta_n: float, T_goal: np.ndarray, goal_fresh: bool,
