@@ -129,24 +129,25 @@ class ArmAllocator:
             bu[:n] = bound
             bl = np.full(n + m, -1e30)
             bl[:n] = -bound
-            self._daqp_const = (np.ascontiguousarray(G), bound, bu, bl, np.zeros(n + m, dtype=np.int32), n)
-        G, bound, bu, bl, sense, n = self._daqp_const
+            self._daqp_const = (np.ascontiguousarray(G), bound, bu, bl, np.zeros(n + m, dtype=np.int32), np.eye(n))
+        G, bound, bu, bl, sense, eye = self._daqp_const
+        n = bound.size
         WM, wt = task.weighted_matrix(), task.weighted_target()
         H_task = WM.T @ WM
-        H = H_task + self.reg * max(float(np.mean(np.diag(H_task))), 1e-12) * np.eye(n)  # + Regularization
+        H = H_task + self.reg * max(float(H_task.diagonal().mean()), 1e-12) * eye  # + Regularization
         c = -WM.T @ wt + 0.0
         h = np.maximum(self.h - self.G @ P, 0.0)
-        bu[n:] = np.where(np.isinf(h), 1e30, h)
+        bu[n:] = np.minimum(h, 1e30)  # h ≥ 0: only +inf (absent rows) is replaced
         x, _, flag, _ = daqp.solve(H, c, G, bu, bl, sense)
         x = np.asarray(x, dtype=float)
         if flag < 1 or not np.all(np.isfinite(x)):
             return None
-        viol = max(float(np.max(G @ x - h, initial=0.0)), float(np.max(-bound - x, initial=0.0)),
-                   float(np.max(x - bound, initial=0.0)))
-        if viol > FEAS_TOL * max(1.0, float(np.max(np.abs(x), initial=0.0))):
+        Gx, ax = G @ x, np.abs(x)
+        viol = max(0.0, float((Gx - h).max()), float((-bound - x).max()), float((x - bound).max()))
+        if viol > FEAS_TOL * max(1.0, float(ax.max())):
             return None
-        active_box = bool(np.any(np.abs(x) > bound - 1e-7))
-        active_poly = bool(np.any(G @ x >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
+        active_box = bool(np.any(ax > bound - 1e-7))
+        active_poly = bool(np.any(Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
         # LeastSquaresTask.achieved_fraction on the matrices formed above
         achieved = min(float(np.linalg.norm(WM @ x)) / max(float(np.linalg.norm(wt)), 1e-30), 1.0)
         return AllocationResult(P + x * self.column_scale, achieved, active_box or active_poly, self.method)

@@ -116,8 +116,8 @@ class PBKS:
         ev_n, ev_g = self.arm.evaluate(self.arm.full_q(q_n_arm)), self.arm.evaluate(self.arm.full_q(q_g_arm))
         phi_n = self.measured_phase(q_n_arm, ev_n.phase)  # step 1
         phi_g = unwrap_to(ev_g.phase, phi_n) if self.unwrap else ev_g.phase
-        rho_n = float(np.hypot(*ev_n.T_arm[:2, 3]))
-        rho_g = float(np.hypot(*ev_g.T_arm[:2, 3]))
+        rho_n = float(np.hypot(ev_n.T_arm[0, 3], ev_n.T_arm[1, 3]))
+        rho_g = float(np.hypot(ev_g.T_arm[0, 3], ev_g.T_arm[1, 3]))
         k_arm = kappa(phi_n - st.phi_n, phi_g - st.phi_n, s.eps_phi, s.k_min)  # step 3
         k_rot = kappa(theta_n - st.theta_n, theta_g - st.theta_n, s.eps_theta, s.k_min)
         phase_defined = min(rho_n, rho_g) >= s.rho_min
