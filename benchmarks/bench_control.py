@@ -221,7 +221,8 @@ def print_table(report: dict[str, Any]) -> None:
     print("final errors after the timed cycles [mm, deg]: "
           + "; ".join(f"{n}: {r['final_error_mm_deg'][0]:.2f}, {r['final_error_mm_deg'][1]:.2f}"
                       for n, r in report["configurations"].items()))
-    print("default cycle, largest own costs (cProfile):")
+    print("default cycle, largest own costs (cProfile; a function's own time includes the C extension "
+          "calls it makes, e.g. DAQP, and a compiled call's the generated C code):")
     for row in report["profile_default"]:
         print(f"  {row['function']:60s} {row['own_ms_per_cycle']:8.3f} ms/cycle  {100 * row['share']:5.1f}%  "
               f"{row['calls_per_cycle']:.1f} calls/cycle")
