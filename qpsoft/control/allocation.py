@@ -7,11 +7,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
 
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import parse_method, solve_qp
+from .compiled_bounded import FEAS_TOL
 from .limits import PressurePolytope, RateLimit, build_qp
 from .tasks import LeastSquaresTask, Regularization, pose_task
 
@@ -71,6 +73,8 @@ class ArmAllocator:
         self.actuated = arm.torsion_mask[1:].copy()  # arm coordinates pressure can move
         # columns scaled to O(1): the QP's variable is ΔP / (rate·dt), Pa are large numbers
         self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
+        self._daqp_const: tuple | None = None  # the direct DAQP form's constant rows and buffers
+        self._input_map = arm.J_a * self.column_scale  # J_a on the scaled step, formed once
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
         """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
@@ -86,9 +90,7 @@ class ArmAllocator:
 
     def _actuated_task(self, J_arm: np.ndarray, dq_arm: np.ndarray) -> LeastSquaresTask:
         """The task step the actuated part of Δq makes, J_c,arm Δq_act, as a task in the scaled ΔP."""
-        S = self.column_scale
-        return pose_task(J_arm, J_arm @ (dq_arm * self.actuated), self.rotation_weight,
-                         input_map=self.arm.J_a * S)
+        return pose_task(J_arm, J_arm @ (dq_arm * self.actuated), self.rotation_weight, input_map=self._input_map)
 
     def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask, fallback: bool) -> AllocationResult:
         dP = self.J_a_pinv @ dq_arm  # Eq. (12)
@@ -102,6 +104,8 @@ class ArmAllocator:
                                 "pinv", fallback)
 
     def _qp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
+        if self.solver == "daqp":
+            return self._daqp(P, task)
         S = self.column_scale
         qp = build_qp(S.size, [task, self._regularization(task)],
                       [PressurePolytope(self.G, self.h, P, S), RateLimit(self.max_step, S)])
@@ -113,6 +117,40 @@ class ArmAllocator:
         active_box = bool(np.any(np.abs(x) > qp.ub - 1e-7))
         active_poly = bool(np.any(qp.G @ x >= qp.h - 1e-6 * np.maximum(1.0, np.abs(qp.h))))
         return AllocationResult(P + x * S, task.achieved_fraction(x), active_box or active_poly, self.method)
+
+    def _daqp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
+        """:meth:`_qp` with DAQP called directly on the same rows (bounds, then the polytope), its
+        constant parts formed once: the same QP bit for bit, judged as the QP layer judges it."""
+        if self._daqp_const is None:
+            G = self.G * self.column_scale  # PressurePolytope rows on the scaled step
+            bound = self.max_step / self.column_scale  # RateLimit
+            n, m = bound.size, G.shape[0]
+            bu = np.empty(n + m)
+            bu[:n] = bound
+            bl = np.full(n + m, -1e30)
+            bl[:n] = -bound
+            self._daqp_const = (np.ascontiguousarray(G), bound, bu, bl, np.zeros(n + m, dtype=np.int32), np.eye(n))
+        G, bound, bu, bl, sense, eye = self._daqp_const
+        n = bound.size
+        WM, wt = task.weighted_matrix(), task.weighted_target()
+        H_task = WM.T @ WM
+        H = H_task + self.reg * max(float(H_task.diagonal().mean()), 1e-12) * eye  # + Regularization
+        c = -WM.T @ wt + 0.0
+        h = np.maximum(self.h - self.G @ P, 0.0)
+        bu[n:] = np.minimum(h, 1e30)  # h ≥ 0: only +inf (absent rows) is replaced
+        x, _, flag, _ = daqp.solve(H, c, G, bu, bl, sense)
+        x = np.asarray(x, dtype=float)
+        if flag < 1 or not np.all(np.isfinite(x)):
+            return None
+        Gx, ax = G @ x, np.abs(x)
+        viol = max(0.0, float((Gx - h).max()), float((-bound - x).max()), float((x - bound).max()))
+        if viol > FEAS_TOL * max(1.0, float(ax.max())):
+            return None
+        active_box = bool(np.any(ax > bound - 1e-7))
+        active_poly = bool(np.any(Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
+        # LeastSquaresTask.achieved_fraction on the matrices formed above
+        achieved = min(float(np.linalg.norm(WM @ x)) / max(float(np.linalg.norm(wt)), 1e-30), 1.0)
+        return AllocationResult(P + x * self.column_scale, achieved, active_box or active_poly, self.method)
 
     def _regularization(self, task: LeastSquaresTask) -> Regularization:
         """ε relative to the task's mean curvature, so it means the same whatever the input scale."""

@@ -28,9 +28,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..lie import unwrap_to
-from ..robots.hpn import TORSION_IDX_ARM, HPNArm
+from ..robots.hpn import NQ, NQ_ARM, TORSION_IDX_ARM, HPNArm
 from ..solvers import NLPSolver
-from .iterative import IterativeSettings, JacobianSource, small_step_solve
+from . import compiled_pbks
+from .iterative import MAX_JOINT_STEP, IterativeSettings, JacobianSource, small_step_solve
 from .params import PBKSSettings
 
 
@@ -38,7 +39,7 @@ def kappa(delta: float, d: float, eps: float, k_min: float) -> float:
     """Alg. 1 step 3: κ(δ, d; ε) = 1 if |d| < ε else clip(δ/d, k_min, 1)."""
     if abs(d) < eps:
         return 1.0
-    return float(np.clip(delta / d, k_min, 1.0))
+    return float(min(max(delta / d, k_min), 1.0))  # np.clip's value, without its array machinery
 
 
 @dataclass
@@ -81,11 +82,19 @@ class PBKS:
         self._free = arm.torsion_mask.copy()
         self._free[0] = 0.0  # arm-frame solve: θ_rot held at 0
         self._nlp = self._build_nlp(nlp_solver) if (mode == "exact" and nlp_solver) else None
+        # the real-time reading's small-step settings: thresholds far below reach, so only the
+        # phase crossing (or the cap) ends it; built once, not per cycle
+        self._realtime_settings = IterativeSettings(settings.step_size, 1e-9, 1e-9, settings.max_iters, 1e-6)
+        self._step_mask = self._free * arm.active_mask  # the small steps' Jacobian columns
+        self._projection_mask = np.ones(NQ_ARM)
+        self._projection_mask[TORSION_IDX_ARM] = 0.0  # the phase correction leaves torsion alone
+        self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle
 
     # ------------------------------------------------------------------ phases
-    def measured_phase(self, q_arm: np.ndarray) -> float:
-        """Φ(q_n) unwrapped continuously across cycles (or principal value if unwrap is off)."""
-        raw = self.arm.phase(q_arm)
+    def measured_phase(self, q_arm: np.ndarray, raw: float | None = None) -> float:
+        """Φ(q_n) unwrapped continuously across cycles (or principal value if unwrap is off);
+        ``raw``: the principal Φ(q_n) when already evaluated."""
+        raw = self.arm.phase(q_arm) if raw is None else raw
         if not self.unwrap:
             return raw
         self._phi_track = raw if self._phi_track is None else unwrap_to(raw, self._phi_track)
@@ -104,11 +113,11 @@ class PBKS:
         st = self.state
         assert st is not None
         s = self.s
-        phi_n = self.measured_phase(q_n_arm)  # step 1
-        phi_g_raw = self.arm.phase(q_g_arm)
-        phi_g = unwrap_to(phi_g_raw, phi_n) if self.unwrap else phi_g_raw
-        rho_n = float(np.hypot(*self.arm.fk_arm(q_n_arm)[:2, 3]))
-        rho_g = float(np.hypot(*self.arm.fk_arm(q_g_arm)[:2, 3]))
+        ev_n, ev_g = self.arm.evaluate(self.arm.full_q(q_n_arm)), self.arm.evaluate(self.arm.full_q(q_g_arm))
+        phi_n = self.measured_phase(q_n_arm, ev_n.phase)  # step 1
+        phi_g = unwrap_to(ev_g.phase, phi_n) if self.unwrap else ev_g.phase
+        rho_n = float(np.hypot(ev_n.T_arm[0, 3], ev_n.T_arm[1, 3]))
+        rho_g = float(np.hypot(ev_g.T_arm[0, 3], ev_g.T_arm[1, 3]))
         k_arm = kappa(phi_n - st.phi_n, phi_g - st.phi_n, s.eps_phi, s.k_min)  # step 3
         k_rot = kappa(theta_n - st.theta_n, theta_g - st.theta_n, s.eps_theta, s.k_min)
         phase_defined = min(rho_n, rho_g) >= s.rho_min
@@ -120,8 +129,8 @@ class PBKS:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
             phi_d = phi_g if not phase_defined else phi_d
         else:
-            q_d, status = (self._realtime_target if self.mode == "realtime" else self._exact_target)(
-                q_n_arm, q_g_arm, phi_n, phi_g, phi_d)
+            q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, ev_g.T_arm)
+                           if self.mode == "realtime" else self._exact_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d))
             binding = True
         self.state = PBKSState(theta_n, phi_n, theta_d, phi_d)
         return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
@@ -150,9 +159,18 @@ class PBKS:
         return q
 
     def _realtime_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
-                         phi_d: float) -> tuple[np.ndarray, str]:
-        T_goal = self.arm.fk_arm(q_g)
+                         phi_d: float, T_goal: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+        """Step 5, real-time reading; ``T_goal``: the arm-frame pose of q_g when already evaluated."""
+        T_goal = self.arm.fk_arm(q_g) if T_goal is None else T_goal
         side = np.sign(phi_d - phi_n)
+        if self.jac.kind == "analytic":
+            return self._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, float(side))
+        return self._realtime_loop(q_n, q_g, T_goal, phi_n, phi_d, side)
+
+    def _realtime_loop(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
+                       phi_d: float, side: float) -> tuple[np.ndarray, str]:
+        """The real-time target as a Python loop, one FK + J_c per step (finite differences; the
+        reference the compiled form is tested against)."""
         track = {"ref": phi_n}
 
         def crossed(_q_prev: np.ndarray, q: np.ndarray) -> bool:
@@ -160,11 +178,27 @@ class PBKS:
             track["ref"] = phi if self.unwrap else track["ref"]
             return side == 0 or np.sign(phi_d - phi) != side or abs(phi_d - phi) < 1e-9
 
-        settings = IterativeSettings(self.s.step_size, 1e-9, 1e-9, self.s.max_iters, 1e-6)
-        res = small_step_solve(self.jac, np.concatenate([[0.0], q_n]), T_goal, self._free, settings, stop=crossed)
+        res = small_step_solve(self.jac, np.concatenate([[0.0], q_n]), T_goal, self._free, self._realtime_settings,
+                               stop=crossed)
         if res.status != "stopped":
             return q_g.copy(), f"realtime:{res.status}"
         return self._project_phase(res.q[1:], phi_d, track["ref"]), "realtime:crossed"
+
+    def _realtime_compiled(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
+                           phi_d: float, side: float) -> tuple[np.ndarray, str]:
+        """:meth:`_realtime_target` in one compiled call (:mod:`~qpsoft.control.compiled_pbks`)."""
+        s = self._realtime_settings
+        f = compiled_pbks.realtime_function(self.arm, s.max_iters, MAX_JOINT_STEP)
+        self._packed[0] = 0.0
+        self._packed[1:NQ] = q_n
+        compiled_pbks.pack_input(self._packed, self._packed[:NQ], T_goal, self._step_mask,
+                                 (s.step_size, s.tol_pos, s.tol_rot, s.damping), phi_d, side, phi_n, self.unwrap,
+                                 self._projection_mask)
+        out = f(self._packed)
+        status = compiled_pbks.STATUS[float(out[NQ + 7])]
+        if status != "stopped":
+            return q_g.copy(), f"realtime:{status}"
+        return out[compiled_pbks.N_STATE:].copy(), "realtime:crossed"
 
     def _exact_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
                       phi_d: float) -> tuple[np.ndarray, str]:
