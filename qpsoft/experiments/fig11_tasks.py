@@ -101,8 +101,9 @@ class TaskConfig(SoftArmProtocol):
     pouring: PouringTask = field(default_factory=PouringTask)
 
     QUICK: ClassVar[dict[str, Any]] = {"door": DoorTask(turn_deg=30.0), "lightbulb": LightbulbTask(bulb_total_deg=300.0),
-                                       "pouring": PouringTask(pour_deg=45.0, translate_s=12.0), "hold_s": 2.0,
-                                       "settle_s": 30.0}
+                                       "pouring": PouringTask(pour_deg=45.0, translate_s=12.0), "hold_s": 2.0}
+    # (the settle keeps the protocol's 40 s: on the default plant the door's grasp pose is 6.5 mm /
+    # 2.7° away after 30 s, outside the 5 mm / 2° a start must meet)
 
     def __post_init__(self) -> None:
         super().__post_init__()
