@@ -29,6 +29,7 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+from _soak import CorruptingPlantBase
 
 from qpsoft import lie
 from qpsoft.control.aerial import AerialController, AerialReference
@@ -102,7 +103,7 @@ def corrupted(kind: str, m: AerialMeasurement, previous: Any, last_t: float, ser
     raise ValueError(f"unknown corruption class '{kind}'")
 
 
-class CorruptingPlant:
+class CorruptingPlant(CorruptingPlantBase):
     """The plant with a ``measure()`` that corrupts a share ``rate`` of the frames (all classes equally
     often), plus bursts of consecutive corrupted frames.
 
@@ -112,20 +113,9 @@ class CorruptingPlant:
 
     def __init__(self, plant: AerialPlant, rate: float, rng: np.random.Generator,
                  servo_range: tuple[float, float]) -> None:
-        self.plant, self.rate, self.rng, self.servo_range = plant, rate, rng, servo_range
-        self.kind = ""
-        self.previous: Any = None
-        self.last_t = 0.0
+        super().__init__(plant, rate, rng)
+        self.servo_range = servo_range
         self.burst = 0
-
-    def command(self, cmd: Any) -> None:
-        self.plant.command(cmd)
-
-    def advance(self, duration_s: float) -> None:
-        self.plant.advance(duration_s)
-
-    def truth(self) -> Any:
-        return self.plant.truth()
 
     def measure(self) -> Any:
         m = self.plant.measure()

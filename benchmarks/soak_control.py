@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from _soak import CorruptingPlantBase
 
 from qpsoft import lie
 from qpsoft.control import SoftArmController
@@ -70,7 +71,7 @@ def corrupted(kind: str, m: Measurement, previous: Any, last_t: float, stroke: t
     return Measurement(m.t, T, m.theta_rot, True)
 
 
-class CorruptingPlant:
+class CorruptingPlant(CorruptingPlantBase):
     """A plant whose ``measure()`` corrupts a share ``rate`` of the frames, all classes equally often.
 
     Attributes:
@@ -78,20 +79,8 @@ class CorruptingPlant:
     """
 
     def __init__(self, plant: Any, rate: float, rng: np.random.Generator) -> None:
-        self.plant, self.rate, self.rng = plant, rate, rng
+        super().__init__(plant, rate, rng)
         self.stroke = tuple(plant.params.hpn.pra.stroke)
-        self.kind = ""
-        self.previous: Any = None
-        self.last_t = 0.0
-
-    def command(self, cmd: Any) -> None:
-        self.plant.command(cmd)
-
-    def advance(self, duration_s: float) -> None:
-        self.plant.advance(duration_s)
-
-    def truth(self) -> Any:
-        return self.plant.truth()
 
     def measure(self) -> Any:
         m = self.plant.measure()

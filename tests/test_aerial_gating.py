@@ -10,14 +10,11 @@ the default plant with 20 % corrupted frames uses none of them and keeps every c
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import math
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from bench_scripts import load_script
 
 from qpsoft.control.aerial import AerialController, AerialReference, load_aerial_gate_settings
 from qpsoft.control.aerial.gate import AerialGate, parse_measurement
@@ -306,12 +303,7 @@ def test_gate_bounds_cover_the_physical_limits_of_the_robot_file() -> None:
 
 # ----------------------------------------------------------------------------- soak
 def _soak_module():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "soak_aerial.py"
-    spec = importlib.util.spec_from_file_location("soak_aerial", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # its dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("soak_aerial")
 
 
 @pytest.mark.slow

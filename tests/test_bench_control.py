@@ -3,26 +3,18 @@
 from __future__ import annotations
 
 import cProfile
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
+from bench_scripts import load_script
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.fixture(scope="module")
 def bench():
-    sys.path.insert(0, str(BENCH))  # the script imports its sibling _timing
-    try:
-        spec = importlib.util.spec_from_file_location("bench_control", BENCH / "bench_control.py")
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        yield mod
-    finally:
-        sys.path.remove(str(BENCH))
+    return load_script("bench_control")
 
 
 def _result(bench, median_ms: float, p99_ms: float, iterations: list[list[int]]) -> dict:

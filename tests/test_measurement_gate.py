@@ -8,13 +8,11 @@ no corrupted frame and sends no command out of range.
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from bench_scripts import load_script
 
 import qpsoft.control.controller as controller_mod
 from qpsoft import lie
@@ -202,12 +200,7 @@ def test_every_step_is_timed_against_the_period(arm: HPNArm, monkeypatch: pytest
 
 # ----------------------------------------------------------------------------- soak (smoke)
 def _soak_module():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "soak_control.py"
-    spec = importlib.util.spec_from_file_location("soak_control", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # its dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("soak_control")
 
 
 @pytest.mark.slow

@@ -26,7 +26,7 @@ import numpy as np
 from .. import lie
 from ..compiled import FastFunction
 from ..robots.hpn import NQ, NQ_ARM, HPNArm
-from .compiled_steps import RUNNING, STALL_STEP
+from .compiled_steps import RUNNING, STALL_STEP, idle_branch
 
 STOPPED = 4.0
 STATUS = {1.0: "converged", 2.0: "stalled", 3.0: "max_iters", STOPPED: "stopped"}
@@ -107,16 +107,10 @@ def _projection(arm: HPNArm) -> ca.Function:
                        [q_next, ca.if_else(stop, ref, phi), ca.if_else(stop, 1.0, 0.0)])
 
 
-def _idle() -> ca.Function:
-    x = ca.SX.sym("x", N_STATE)
-    p = ca.SX.sym("p", N_PARAM)
-    last = ca.SX.sym("last")
-    return ca.Function("pbks_idle", [x, p, last], [x])
-
-
 def build_realtime_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> ca.Function:
     """The whole real-time target (steps, crossing stop, phase correction) as one MX function."""
-    step = ca.Function.if_else("pbks_small_step", _iteration(arm, max_joint_step), _idle())
+    idle = idle_branch("pbks_idle", N_STATE, N_PARAM)
+    step = ca.Function.if_else("pbks_small_step", _iteration(arm, max_joint_step), idle)
     project = _projection(arm)
     z = ca.MX.sym("z", N_IN)
     p = z[NQ:]

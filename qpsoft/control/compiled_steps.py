@@ -61,17 +61,18 @@ def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
     return ca.Function("step", [x, p, last], [ca.vertcat(q_next, e, it_next, code)])
 
 
-def _idle() -> ca.Function:
-    """The branch of an iteration after the solve has stopped: the state unchanged."""
-    x = ca.SX.sym("x", N_STATE)
-    p = ca.SX.sym("p", N_PARAM)
+def idle_branch(name: str, n_state: int = N_STATE, n_param: int = N_PARAM) -> ca.Function:
+    """The branch of an iteration after the solve has stopped, (state, parameters, last) → the state
+    unchanged: the ``if_else`` partner of an iteration function with the same signature."""
+    x = ca.SX.sym("x", n_state)
+    p = ca.SX.sym("p", n_param)
     last = ca.SX.sym("last")
-    return ca.Function("idle", [x, p, last], [x])
+    return ca.Function(name, [x, p, last], [x])
 
 
 def build_small_step_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> ca.Function:
     """The whole small-step solve of ``max_iters`` iterations as one MX function of the packed input."""
-    step = ca.Function.if_else("small_step", _iteration(arm, max_joint_step), _idle())
+    step = ca.Function.if_else("small_step", _iteration(arm, max_joint_step), idle_branch("idle"))
     z = ca.MX.sym("z", N_IN)
     p = z[NQ:]
     x = ca.vertcat(z[:NQ], ca.MX.zeros(6), 0.0, RUNNING)
