@@ -165,9 +165,10 @@ def default_protocol():
 # error, incremental control within 10 %; `full` and `no_pbks` meet 5 mm / 2° on all three, `full`
 # without overshoot; incremental control misses 5 mm / 2° (the paper: 13/30 failures). The
 # torsion-free ablation is not held to 5 mm / 2°: it is the configuration the paper shows failing
-# (16/30), and on target 1 it ends anywhere from 2.7 mm to 33 mm / 2.6° depending on rounding deep
-# in the solvers (a 1e-10 m change of the plant's equilibrium, or another solver release, moves it),
-# so only the protocol's properties are asserted for it; its failure rate is Table II's to report.
+# (16/30), and on target 1 it stalls anywhere from 2.7 mm to 60 mm / 5.7° (of 704 mm) depending on
+# rounding deep in the solvers (a 1e-10 m change of the plant's equilibrium or of an IK iterate, or
+# another solver release, moves it), so it is held to 15 % of its initial error and the protocol's
+# properties only; its failure rate is Table II's to report.
 # Without PBKS there is no overshoot on these targets here (0.0 mm): on this plant the chambers'
 # fill makes the arm, not the PRA, the slow subsystem, so an unsynchronised PRA does not sweep the
 # tip past the goal (`qpsoft sweep --study progress_mismatch` maps where it does).
@@ -196,7 +197,8 @@ def test_default_plant_presets_run_the_protocol(arm: HPNArm, default_protocol, p
         assert np.all(np.isfinite(tr.err_pos_mm)) and np.all(np.isfinite(tr.err_rot_deg))
         assert np.all(tr.arm_pressures >= hpn.p_min) and np.all(tr.arm_pressures <= hpn.p_max)
         assert np.all(tr.pra_pressures >= hpn.pra.p_min) and np.all(tr.pra_pressures <= hpn.pra.p_max)
-        progress = 0.1 if preset == "incremental" else 0.05  # incremental: 35 mm of 493 on target 0
+        # incremental: 35 mm of 493 on target 0; torsion-free target 1 stalls at 12-60 mm of 704
+        progress = {"incremental": 0.1, "torsion_free": 0.15}.get(preset, 0.05)
         assert tr.err_pos_mm[-1] < progress * tr.err_pos_mm[0], (k, tr.err_pos_mm[0], tr.err_pos_mm[-1])
         metrics.append(trial_metrics(tr.t, tr.err_pos_mm, tr.err_rot_deg))
     exp = EXPECTED[preset]
