@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -25,3 +31,17 @@ def per_call_median_us(fn: Callable[[Any], Any], args: Sequence[Any], repeat: in
             fn(a)
         rounds.append((time.perf_counter() - t0) / inner)
     return 1e6 * statistics.median(rounds)
+
+
+def run_in_tree(script: str, tree: str | Path, argv: Sequence[str]) -> dict[str, Any]:
+    """Run benchmark ``script`` (a path) with the ``qpsoft`` of checkout ``tree`` (a ``git worktree``
+    of an old commit) in a child process, with ``argv`` and ``--out FILE``; returns the JSON it wrote,
+    with ``tree`` added. The child runs in this run, so both figures come from one machine at one time."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "baseline.json"
+        env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
+        subprocess.run([sys.executable, str(script), *argv, "--out", str(out)], env=env, check=True,
+                       stdout=subprocess.DEVNULL)
+        record = json.loads(out.read_text())
+    record["tree"] = str(tree)
+    return record

@@ -16,9 +16,12 @@ base allocation QP) and ``whole_body`` (the same estimation and PID, then one QP
 accelerations, servo accelerations and unit forces). ``headroom`` is 5 ms over the median,
 ``headroom_p99`` 5 ms over the p99.
 
+``--baseline TREE`` also times both schemes' control cycles with the ``qpsoft`` of another checkout (a
+``git worktree`` of the old commit) in a child process of the same run.
+
 Usage::
 
-    python benchmarks/bench_aerial.py --repeat 2000 --out benchmarks/bench_aerial.json
+    python benchmarks/bench_aerial.py --repeat 2000 --out benchmarks/bench_aerial.json [--baseline TREE]
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ from qpsoft.robots.delta import Delta
 from qpsoft.robots.omav import Omav
 from qpsoft.sim.aerial_plant import AerialPlant, SensorNoise
 
-from _timing import per_call_median_us
+from _timing import per_call_median_us, run_in_tree
 
 FK_J_TARGET_US = 20.0
 STEP_TARGET_US = 100.0
@@ -90,7 +93,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=2000, help="timing rounds per entry")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
+    ap.add_argument("--baseline", help="a checkout of the old code whose control cycles to time in the same run")
+    ap.add_argument("--cycle-only", action="store_true", help=argparse.SUPPRESS)  # the baseline child
     args = ap.parse_args(argv)
+    if args.cycle_only:
+        cycle = {scheme: control_cycle_ms(AerialPlant.from_yaml(), args.seed, scheme) for scheme in SCHEMES}
+        args.out.write_text(json.dumps({"control_cycle": cycle}, indent=2))
+        return 0
+    baseline = (run_in_tree(__file__, args.baseline, ["--seed", str(args.seed), "--cycle-only"])
+                if args.baseline else None)
     rng = np.random.default_rng(args.seed)
     rows: list[tuple[str, float, str]] = []
 
@@ -145,6 +156,10 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((f"control cycle, {scheme}: headroom vs 5 ms (median)", c["headroom"], "x"))
         rows.append((f"control cycle, {scheme}: headroom vs 5 ms (p99)", c["headroom_p99"], "x"))
 
+    if baseline is not None:
+        for scheme, c in baseline["control_cycle"].items():
+            rows.append((f"baseline control cycle, {scheme}: median / p99", c["median_ms"], f"/ {c['p99_ms']:.3f} ms"))
+            rows.append((f"baseline control cycle, {scheme}: headroom vs 5 ms (p99)", c["headroom_p99"], "x"))
     print(f"System A speed — {platform.processor() or platform.machine()}, Python {sys.version.split()[0]}")
     w = max(len(r[0]) for r in rows)
     for name, val, unit in rows:
@@ -154,6 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None:
         out = {name: val for name, val, _ in rows}
         out["control_cycle"] = cycle
+        if baseline is not None:
+            out["baseline"] = baseline
         args.out.write_text(json.dumps(out, indent=2))
     return 0 if ok else 1
 

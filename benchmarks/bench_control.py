@@ -25,12 +25,8 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
-import os
 import platform
 import pstats
-import subprocess
-import sys
-import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -45,7 +41,7 @@ from qpsoft.experiments.common import INITIAL_POSE
 from qpsoft.robots.hpn import NQ, HPNArm
 from qpsoft.sim import make_plant
 
-from _timing import per_call_median_us
+from _timing import per_call_median_us, run_in_tree
 
 STAGES = ("estimation", "global_ik", "sync", "arm", "pra")
 DEFAULT = "qp:daqp (default), cold estimation"
@@ -231,15 +227,8 @@ def print_table(report: dict[str, Any]) -> None:
 def time_baseline(tree: str, args: argparse.Namespace) -> dict[str, Any]:
     """The same benchmark run with the ``qpsoft`` of checkout ``tree`` (a ``git worktree`` of the old
     commit) in a child process of this run: its report."""
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "baseline.json"
-        env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
-        cmd = [sys.executable, __file__, "--cycles", str(args.cycles), "--seed", str(args.seed),
-               "--repeat", str(args.repeat), "--out", str(out)] + ["--all"] * args.all + ["--nlp"] * args.nlp
-        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
-        record = json.loads(out.read_text())
-    record["tree"] = str(tree)
-    return record
+    argv = ["--cycles", str(args.cycles), "--seed", str(args.seed), "--repeat", str(args.repeat)]
+    return run_in_tree(__file__, tree, argv + ["--all"] * args.all + ["--nlp"] * args.nlp)
 
 
 def compare(report: dict[str, Any], baseline: dict[str, Any]) -> dict[str, Any]:

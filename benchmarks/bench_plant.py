@@ -17,16 +17,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from qpsoft.sim.hpn_plant import make_plant
+
+from _timing import run_in_tree
 
 BAR = 1e5
 
@@ -76,15 +74,8 @@ def summary(results: dict[tuple[str, str], dict[str, float]], seconds: float) ->
 
 def time_baseline(tree: str, seconds: float, seed: int, repeat: int) -> dict:
     """The free and locked rows timed with the ``qpsoft`` of checkout ``tree`` (a child process)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "baseline.json"
-        env = dict(os.environ, PYTHONPATH=str(Path(tree).resolve()))
-        cmd = [sys.executable, __file__, "--seconds", str(seconds), "--seed", str(seed), "--out", str(out),
-               "--repeat", str(repeat), "--key-rows-only"]
-        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
-        record = json.loads(out.read_text())
-    record["tree"] = str(tree)
-    return record
+    return run_in_tree(__file__, tree, ["--seconds", str(seconds), "--seed", str(seed), "--repeat", str(repeat),
+                                        "--key-rows-only"])
 
 
 def print_row(label: str, kind: str, mode: str, seconds: float, r: dict[str, float]) -> None:
