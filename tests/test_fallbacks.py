@@ -9,6 +9,7 @@ the plant's arm equilibrium capped at one Newton step (``EquilibriumError``).
 from __future__ import annotations
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
@@ -115,12 +116,24 @@ def failing_solve_qp(*args, **kwargs):
     raise NoSolutionFound(None, None, "forced failure", "daqp")
 
 
+def failing_daqp_solve(H, c, *args, **kwargs):
+    """DAQP's answer when it finds no solution: a negative exit flag."""
+    return np.zeros(len(c)), 0.0, -1, {}
+
+
+def force_allocation_qp_failure(monkeypatch) -> None:
+    """Make the allocation QP fail, on the generic QP layer and on the DAQP call the allocator makes
+    itself (only the allocation module's DAQP: the IK's QPs still solve)."""
+    monkeypatch.setattr(allocation_module, "solve_qp", failing_solve_qp)
+    monkeypatch.setattr(allocation_module, "daqp", SimpleNamespace(solve=failing_daqp_solve))
+
+
 def test_allocation_qp_failure_falls_back_to_the_pinv_step(arm: HPNArm, monkeypatch) -> None:
     P = bent_inputs()
     J_arm = ctrl_jacobian(arm, P)
     dq = arm.J_a @ np.full(12, 1e3)
     expected = ArmAllocator(arm, 0.1, "pinv").allocate(P, dq, J_arm)
-    monkeypatch.setattr(allocation_module, "solve_qp", failing_solve_qp)
+    force_allocation_qp_failure(monkeypatch)
     res = ArmAllocator(arm, 0.1, "qp:daqp").allocate(P, dq, J_arm)
     assert res.fallback and res.method == "pinv"
     np.testing.assert_array_equal(res.P, expected.P)
@@ -135,7 +148,7 @@ def test_allocation_qp_failure_in_a_cycle_is_flagged(arm: HPNArm, monkeypatch) -
     P = bent_inputs()
     ctrl = started(arm, P)
     ctrl.set_goal(T_INITIAL)
-    monkeypatch.setattr(allocation_module, "solve_qp", failing_solve_qp)
+    force_allocation_qp_failure(monkeypatch)
     cmd = ctrl.step(measurement_of(arm, P))
     assert "allocation_qp_failed_pinv_used" in cmd.status.fallbacks
     assert "allocation_qp_failed_pinv_used" in cmd.status.flags() and not cmd.status.nominal
