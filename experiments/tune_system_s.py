@@ -3,6 +3,7 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
 
     python experiments/tune_system_s.py --targets 6 --out results/tuning
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write
+    python experiments/tune_system_s.py --roll --out results/tuning_roll --write
 """
 
 import json
@@ -10,7 +11,7 @@ import sys
 
 from qpsoft.experiments.cli_args import ArgumentParser, non_negative_int, positive_int, report_errors
 from qpsoft.experiments.output import check_out_dir
-from qpsoft.experiments.tuning import TUNING_SEED, tune, write_gains
+from qpsoft.experiments.tuning import TUNING_SEED, tune, tune_roll, write_gains
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 
@@ -28,20 +29,28 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--quick", action="store_true", help="a smoke run: 1 target, 5 s, two candidates (never written)")
     ap.add_argument("--no-progress", action="store_true", help="no per-candidate lines")
     ap.add_argument("--write", action="store_true", help="write the chosen gains into models/hpn_control.yaml")
+    ap.add_argument("--roll", action="store_true",
+                    help="choose the PRA rate feed-forward on the Fig. 9 roll of the tuning seed instead")
+    ap.add_argument("--roll-trials", type=positive_int, default=1, help="noise seeds of the roll tuning (default 1)")
     args = ap.parse_args(argv)
 
     def run() -> int:
         out = check_out_dir(args.out)
         quick = QUICK if args.quick else {}
-        res = tune(quick.get("targets", args.targets), args.presets, args.algorithms,
-                   quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=quick.get("grid"),
-                   workers=args.workers, progress=not args.no_progress)
+        if args.roll:
+            res = tune_roll(seed=args.seed, n_trials=args.roll_trials, workers=args.workers,
+                            grid={"pra_rate_ff": (0.0, 0.2)} if args.quick else None, progress=not args.no_progress)
+        else:
+            res = tune(quick.get("targets", args.targets), args.presets, args.algorithms,
+                       quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=quick.get("grid"),
+                       workers=args.workers, progress=not args.no_progress)
         doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
                "history": [{"candidate": c, "score": s} for c, s in res.history]}
         (out / "tuning.json").write_text(json.dumps(doc, indent=2))
-        print(f"chosen: {res.best}  score (failures, time inside 5 mm/2 deg [s], steady [mm]) {res.best_score}")
+        what = "(mean position [mm], non-roll [deg])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
+        print(f"chosen: {res.best}  score {what} {res.best_score}")
         if args.write and not args.quick:
-            print(f"wrote {write_gains(res.best, args.seed)}")
+            print(f"wrote {write_gains(res.best, args.seed, how='--roll' if args.roll else '')}")
         return 0
 
     return report_errors("tune_system_s", run)

@@ -32,7 +32,8 @@ from .params import ControlParams, IterativeSettings, load_control_params
 from .pbks import PBKS
 from .presets import JACOBIANS, PRESETS, Preset, SolverConfig, check_choice, get_preset
 from .stages import (LOST, ArmTaskStep, Command, FrictionFeedForward, GateSettings, GlobalIK, IncrementalReference,
-                     MeasurementGate, PassThrough, PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease,
+                     MeasurementGate, PassThrough, PBKSSynchronizer, PRAController, PRAHandoff, RateFeedForward,
+                     SlipRelease,
                      StateEstimator, StepStatus, Synchronizer, load_gate_settings)
 
 __all__ = ["PRESETS", "Command", "Preset", "SoftArmController", "SolverConfig", "Stages", "StepStatus",
@@ -77,7 +78,9 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
         arm.params.pra, params,
         PRAHandoff(p.pra_handoff) if a.handoff else None,
         SlipRelease(p.pra_slip_threshold, p.pra_slip_lookahead) if a.slip_release else None,
-        FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None)
+        FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None,
+        RateFeedForward(p.pra_rate_ff, p.pra_rate_band, p.pra_rate_smoothing, p.period)
+        if a.rate_feedforward and p.pra_rate_ff > 0.0 else None)
     arm_step = ArmTaskStep(arm, params, jac, preset.arm.allocation, preset.arm.limit_step, preset.arm.rate_limit)
     return Stages(jac, estimator, global_ik, sync, arm_step, pra)
 
@@ -203,7 +206,20 @@ class SoftArmController:
         if self.stages.global_ik is not None:
             self.stages.global_ik.new_goal()
         self.stages.pra.new_goal()
+        self.stages.arm.new_goal()
         self.stages.sync.new_goal()
+
+    def move_goal(self, T_goal: Any) -> None:
+        """The goal of a time-indexed reference moves on (4×4, world frame [m]): the same motion
+        continued, so PBKS, the goal plan and the PID states carry on (:meth:`set_goal` restarts
+        them). While the goal moves, the PRA hand-off is suspended: the PRA follows the moving goal
+        (with the rate feed-forward) instead of handing each per-cycle increment to the arm, and the
+        arm feeds its reference's increment forward."""
+        if self.T_goal is None:
+            raise InputError("set_goal() must be called before move_goal()")
+        self.T_goal = lie.as_transform(T_goal, "T_goal").copy()
+        self.stages.pra.follow_moving_goal()
+        self.stages.arm.follow_moving_goal()
 
     # ------------------------------------------------------------------ stages callable alone
     def _hold(self, status: StepStatus) -> Command:
@@ -278,7 +294,7 @@ class SoftArmController:
         tic = _lap(timings, "sync", tic)
         theta_d = st.sync.rotor_reference(cyc, st.arm.step(cyc, ref))
         tic = _lap(timings, "arm", tic)
-        theta_d = st.pra.step(theta_d, cyc.theta_n, status)
+        theta_d = st.pra.step(theta_d, cyc.theta_n, status, None if goal is None else goal.theta)
         _lap(timings, "pra", tic)
         self.last = {"theta_d": theta_d, "e_arm": ref.e, "q_n": cyc.q_n}
         return self._hold(status)

@@ -52,6 +52,10 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_handoff": Bound(0.0, math.pi / 2),  # rad
     "pra_slip_threshold": Bound(0.0, math.pi / 4),  # rad
     "pra_slip_lookahead": Bound.positive(100.0),  # cycles
+    "pra_rate_ff": Bound(0.0, 10.0),  # N·m
+    "arm_rate_ff": Bound(0.0, 2.0),  # -
+    "pra_rate_band": Bound.positive(1.0),  # rad/s
+    "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
 }
 ARM_GAINS = ("arm_kp", "arm_ki", "arm_kd")
 
@@ -114,6 +118,10 @@ class ControlParams:
     pra_handoff: float  # [rad] PRA goal increments below this are handed to the arm (0: off)
     pra_slip_threshold: float  # [rad] per-cycle motion that counts as breaking free (0: off)
     pra_slip_lookahead: float  # [cycles] release only if the reference is this few cycles away
+    arm_rate_ff: float = 0.0  # [-] gain of a moving arm reference's increment fed forward (0: off)
+    pra_rate_ff: float = 0.0  # [N·m] kinetic friction fed forward along a moving goal (0: off)
+    pra_rate_band: float = np.radians(1.0)  # [rad/s] goal rate over which it fades in (tanh)
+    pra_rate_smoothing: float = 10.0  # [cycles] low-pass of the goal rate
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     source: str = ""
@@ -197,6 +205,10 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_handoff=r.si("pra.handoff_deg", b["pra_handoff"], np.radians),
         pra_slip_threshold=r.si("pra.slip_release_threshold_deg", b["pra_slip_threshold"], np.radians),
         pra_slip_lookahead=r.si("pra.slip_release_lookahead_cycles", b["pra_slip_lookahead"]),
+        arm_rate_ff=r.si("arm.rate_feedforward", b["arm_rate_ff"]),
+        pra_rate_ff=r.si("pra.rate_feedforward_Nm", b["pra_rate_ff"]),
+        pra_rate_band=r.si("pra.rate_band_deg_s", b["pra_rate_band"], np.radians),
+        pra_rate_smoothing=r.si("pra.rate_smoothing_cycles", b["pra_rate_smoothing"]),
         paper_estimation=_paper_iterative(r, "estimation", estimation),
         paper_ik=_paper_iterative(r, "global_ik", ik),
         source=str(path),

@@ -171,17 +171,19 @@ class PRASpec:
         handoff: small PRA goal increments handed to the arm (needs global IK).
         slip_release: drop the stiction torque when the rotor breaks free toward θ_d.
         friction_feedforward: the seal friction added in the direction of the angle error.
+        rate_feedforward: the kinetic friction added in the direction a moving goal's θ_g travels.
     The aids' thresholds are settings (``pra.*`` of the control model file).
     """
 
     handoff: bool = True
     slip_release: bool = True
     friction_feedforward: bool = True
+    rate_feedforward: bool = True
 
     @classmethod
     def paper(cls) -> "PRASpec":
         """Eq. (13)–(14) as published: no stiction aid."""
-        return cls(handoff=False, slip_release=False, friction_feedforward=False)
+        return cls(handoff=False, slip_release=False, friction_feedforward=False, rate_feedforward=False)
 
 
 @dataclass(frozen=True)

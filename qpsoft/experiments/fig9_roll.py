@@ -2,7 +2,8 @@
 
 Protocol (Sec. V-B.1): the end effector rolls 180° about its own (tool, z) axis while its position
 and the two other orientation components are held at their initial values. The roll reference is
-time-indexed (:func:`~qpsoft.experiments.roll.track_roll`).
+time-indexed (:func:`~qpsoft.experiments.roll.track_roll`): by default the goal moves on every
+control cycle (``step_deg = 0``); ``--step`` > 0 gives discretised goals, each a new goal.
 
 At the initial pose ``[0, 450, 300, −90, 0, 0]`` the controller's model reaches about ±165° of tool
 roll before the PRA meets its ±135° end stops, so the 180° sweep runs from −90° to +90° about the
@@ -43,7 +44,7 @@ class RollConfig(SoftArmProtocol):
     phi_from_deg: float = -90.0
     phi_to_deg: float = 90.0
     rate_deg_s: float = 3.0
-    step_deg: float = 6.0  # PRA increments per goal above the controller's 4° hand-off threshold
+    step_deg: float = 0.0  # 0: the goal moves every cycle (the paper's time-indexed roll); > 0: discretised goals
     hold_s: float = 5.0
     n_trials: int = 3
     preset: str = "full"
@@ -54,8 +55,8 @@ class RollConfig(SoftArmProtocol):
     def __post_init__(self) -> None:
         super().__post_init__()
         get_preset(self.preset)
-        if self.n_trials < 1 or not 0 < self.step_deg < 90 or self.rate_deg_s <= 0:
-            raise InputError("n_trials >= 1, 0 < step_deg < 90 and rate_deg_s > 0 are required")
+        if self.n_trials < 1 or not 0 <= self.step_deg < 90 or self.rate_deg_s <= 0:
+            raise InputError("n_trials >= 1, 0 <= step_deg < 90 (0: continuous) and rate_deg_s > 0 are required")
 
 
 def run_roll_trial(task: tuple[RollConfig, Any, int]) -> dict[str, Any]:
@@ -168,7 +169,7 @@ def _arguments(p: Any) -> None:
     p.add_argument("--from-deg", type=float, default=None, help="roll at the start of the sweep [deg] (default -90)")
     p.add_argument("--to-deg", type=float, default=None, help="roll at the end of the sweep [deg] (default 90)")
     p.add_argument("--rate", type=float, default=None, help="roll rate [deg/s] (default 3)")
-    p.add_argument("--step", type=float, default=None, help="roll goal step [deg] (default 6)")
+    p.add_argument("--step", type=float, default=None, help="roll goal step [deg] (default 0: the goal moves every cycle)")
     p.add_argument("--preset", default=None, help="controller preset (default full)")
 
 

@@ -1,10 +1,12 @@
 """Rolls about the tool axis with the other five DoFs regulated (seed 000, Sec. V-B), shared by
 Fig. 9 (:mod:`.fig9_roll`), Fig. 10 (:mod:`.fig10_blocked_torque`) and the Fig. 11 tasks.
 
-The roll reference is time-indexed: a sequence of intermediate goals ``T_base · Rz(φ_k)`` that
-advance by ``step_deg`` every ``step_deg / rate`` seconds (:func:`track_roll`). Small steps matter:
-``pose_error``'s Log takes the short way round, so a goal more than 180° away would be approached in
-the wrong direction.
+The roll reference is time-indexed (:func:`track_roll`): either continuous, the goal
+``T_base · Rz(φ(t))`` moving on every control cycle (``step_deg = 0``; the controller's
+:meth:`~qpsoft.control.controller.SoftArmController.move_goal`, so PBKS and the PID states carry on),
+or discretised, intermediate goals that advance by ``step_deg`` every ``step_deg / rate`` seconds,
+each a new goal. Small steps matter: ``pose_error``'s Log takes the short way round, so a goal more
+than 180° away would be approached in the wrong direction.
 
 :func:`check_roll_fits` solves the model's bounded IK for every intermediate goal and asks
 :func:`plan_roll` whether the PRA travel fits one stroke; a roll that needs release-and-reset is
@@ -22,7 +24,7 @@ import numpy as np
 from .. import lie
 from ..control.controller import SoftArmController
 from ..control.planning import RollPlan, plan_roll, plan_target
-from ..control.runner import run_closed_loop
+from ..control.runner import run_closed_loop, run_cycles
 from ..errors import InputError
 from .common import controller_arm
 
@@ -78,7 +80,8 @@ def track_roll(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, phi_from
                rate_deg_s: float, step_deg: float = 6.0, hold_s: float = 0.0,
                on_cycle: Callable[[Any], None] | None = None, roll_offset_deg: float | None = None) -> RollTrace:
     """Regulate ``plant`` along the roll ``T_base · Rz(φ)``, φ from ``phi_from_deg`` to ``phi_to_deg``
-    at ``rate_deg_s`` [deg/s] in goal steps of at most ``step_deg``, then hold the last goal ``hold_s`` [s].
+    at ``rate_deg_s`` [deg/s] in goal steps of at most ``step_deg`` (0: a goal that moves on every
+    cycle), then hold the last goal ``hold_s`` [s].
 
     Args:
         ctrl: the controller (its state carries over from earlier calls).
@@ -89,12 +92,14 @@ def track_roll(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, phi_from
     Returns:
         The per-cycle :class:`RollTrace` (goal i+1 is set once goal i's time is over).
     """
-    if not (np.isfinite(rate_deg_s) and rate_deg_s > 0 and np.isfinite(step_deg) and step_deg > 0):
-        raise InputError("rate and step must be positive")
+    if not (np.isfinite(rate_deg_s) and rate_deg_s > 0 and np.isfinite(step_deg) and step_deg >= 0):
+        raise InputError("rate must be positive and step non-negative (0: continuous)")
     if not (abs(step_deg) < 90.0):
         raise InputError("roll goal steps must be below 90 deg (pose_error takes the short way)")
     period = ctrl.params.period
     span = phi_to_deg - phi_from_deg
+    continuous = step_deg == 0.0
+    step_deg = step_deg if not continuous else max(abs(span), 1.0)
     n_steps = max(1, int(np.ceil(abs(span) / step_deg - 1e-9)))
     cycles_per_step = max(1, round(abs(span) / n_steps / rate_deg_s / period)) if span else 1
     if span == 0.0:
@@ -120,6 +125,10 @@ def track_roll(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, phi_from
                 on_cycle(plant)
         return cycle
 
+    if continuous:
+        _run_moving_goal(ctrl, plant, T_base, phi_from_deg, span, rate_deg_s, round(hold_s / period), log, flags)
+        return RollTrace(np.array(cols["t"]), np.array(cols["ref"]), np.array(cols["roll"]), np.array(cols["ep"]),
+                         np.array(cols["et"]), np.array(cols["th"]), flags)
     goals = [phi_from_deg + span * (i + 1) / n_steps for i in range(n_steps)]
     segments = [(phi, cycles_per_step) for phi in goals]
     n_hold = round(hold_s / period)
@@ -131,6 +140,38 @@ def track_roll(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, phi_from
         flags.extend(tr.flags)
     return RollTrace(np.array(cols["t"]), np.array(cols["ref"]), np.array(cols["roll"]), np.array(cols["ep"]),
                      np.array(cols["et"]), np.array(cols["th"]), flags)
+
+
+def _run_moving_goal(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, phi_from_deg: float, span: float,
+                     rate_deg_s: float, n_hold: int, log: Callable[[float, np.ndarray], Callable[[int, float], None]],
+                     flags: list[str]) -> None:
+    """The continuous reference: cycle k's goal is ``T_base · Rz(φ_from + rate · (k + 1) · T)`` (capped
+    at the end of the span), then ``n_hold`` cycles at the last goal; ``log(φ, T_goal)`` per cycle."""
+    period = ctrl.params.period
+    n_move = max(1, round(abs(span) / rate_deg_s / period))
+
+    class MovingGoal:
+        """The controller on the time-indexed goal (one :meth:`move_goal` per cycle)."""
+
+        def __init__(self) -> None:
+            self.k, self.phi, self.T_goal = 0, phi_from_deg, T_base
+
+        def step(self, m: Any) -> Any:
+            self.phi = phi_from_deg + span * min(self.k + 1, n_move) / n_move
+            self.T_goal = rolled(T_base, self.phi)
+            (ctrl.set_goal if self.k == 0 else ctrl.move_goal)(self.T_goal)
+            self.k += 1
+            return ctrl.step(m)
+
+    moving = MovingGoal()
+
+    def after(c: Any) -> None:  # after the plant advanced, as run_closed_loop logs
+        flags.append(c.command.status.flags())
+        tr = plant.truth()
+        ep = 1e3 * float(np.linalg.norm(tr.T_world_ee[:3, 3] - moving.T_goal[:3, 3]))
+        log(moving.phi, moving.T_goal)(c.k, ep)
+
+    run_cycles(plant, moving, n_move + n_hold, period, on_cycle=after)
 
 
 def pra_path(T_base: np.ndarray, phi_from_deg: float, phi_to_deg: float, step_deg: float = 5.0) -> np.ndarray:

@@ -12,6 +12,10 @@ tuning seed whose targets and noise no evaluation ever uses, and then written to
 
     python experiments/tune_system_s.py --targets 6 --out results/tuning           # search, report
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write   # and write the YAML
+    python experiments/tune_system_s.py --roll --out results/tuning_roll --write   # the rate feed-forward
+
+The rate feed-forward acts only on a goal that moves, which no Table II trial has: :func:`tune_roll`
+chooses it on the Fig. 9 roll with the tuning seed's plant (fabrication scatter) and noise.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import numpy as np
 from ..control.params import ControlParams, load_control_params
 from ..errors import InputError
 from ..params import model_path
-from .common import INITIAL_POSE, parallel_map, regulate, start_from
+from .common import INITIAL_POSE, parallel_map, regulate, settle_at, start_from
 from .metrics import trial_metrics
 
 TUNING_SEED = 100  # never an evaluation seed: Table II is evaluated on seeds 0 and 1
@@ -40,7 +44,10 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_kd": ("pra.kd", 1e-6),
     "arm_kp": ("arm.kp", 1.0),
     "arm_ki": ("arm.ki", 1.0),
+    "pra_rate_ff": ("pra.rate_feedforward_Nm", 1.0),  # [N·m]
+    "arm_rate_ff": ("arm.rate_feedforward", 1.0),  # [-]
 }
+PER_AXIS = ("arm_kp", "arm_ki")  # one value in the search, the same on all six axes
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "pra_kp": (0.02, 0.05, 0.1, 0.2),
     "pra_ki": (0.005, 0.01, 0.02, 0.05),
@@ -48,6 +55,9 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "arm_ki": (0.2, 0.35, 0.5),
     "arm_kp": (0.1, 0.2, 0.3),
 }
+#: The rate feed-forwards act only on a moving goal, so they are scored on the Fig. 9 roll (:func:`tune_roll`).
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_rate_ff": (0.0, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4),
+                                           "arm_rate_ff": (0.0, 0.25, 0.5, 0.75, 1.0)}
 
 
 @dataclass(frozen=True)
@@ -72,7 +82,7 @@ def apply_gains(base: ControlParams, candidate: dict[str, float]) -> ControlPara
         if name not in GAINS:
             raise InputError(f"unknown gain {name!r}; tunable: {sorted(GAINS)}")
         si = value / GAINS[name][1]
-        changes[name] = np.full(6, si) if name.startswith("arm_") else si
+        changes[name] = np.full(6, si) if name in PER_AXIS else si
     return replace(base, **changes)
 
 
@@ -183,14 +193,61 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
     return TuningResult(best, best_score, history, settings)
 
 
+def run_roll_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[str, Any]:
+    """The Fig. 9 roll (−90° → +90° at 3°/s, goal moving every cycle) on the plant and noise of the
+    tuning seed, with the candidate's gains: mean position [mm] and non-roll [deg] errors in motion."""
+    from .fig9_roll import RollConfig
+    from .roll import rolled, track_roll
+    from .. import lie
+
+    candidate, plant, seed, trial = task
+    cfg = RollConfig(seed=seed, plant=plant)
+    T_base = lie.pose_from_user(INITIAL_POSE)
+    init = settle_at(rolled(T_base, cfg.phi_from_deg), [seed, 999_998], cfg.settle_s, plant)
+    p, ctrl = start_from(init, plant, [seed, 9, trial], 0.0, "full",
+                         params=apply_gains(load_control_params(), candidate))
+    tr = track_roll(ctrl, p, T_base, cfg.phi_from_deg, cfg.phi_to_deg, cfg.rate_deg_s, 0.0, 0.0)
+    return {"mean_pos_mm": float(np.mean(tr.e_pos_mm)), "mean_tilt_deg": float(np.mean(tr.e_tilt_deg))}
+
+
+def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1,
+              grid: dict[str, Sequence[float]] | None = None, workers: int | None = None,
+              progress: bool = True) -> TuningResult:
+    """Choose the rate feed-forwards (:data:`ROLL_GRID`, two coordinate sweeps) on the Fig. 9 roll of
+    the tuning seed's plant and ``n_trials`` noise seeds, scored by (mean position error [mm], mean
+    non-roll error [deg]) in motion; the other gains stay as in the model file.
+
+    Raises:
+        InputError: ``seed`` is an evaluation seed.
+    """
+    if seed in EVALUATION_SEEDS:
+        raise InputError(f"seed {seed} is an evaluation seed {EVALUATION_SEEDS}; tuning must use another")
+    grid = dict(grid or ROLL_GRID)
+
+    def evaluate(candidate: dict[str, float]) -> tuple:
+        runs = parallel_map(run_roll_tuning_trial, [(candidate, plant, seed, i) for i in range(n_trials)],
+                            workers, False)
+        s = (float(np.mean([r["mean_pos_mm"] for r in runs])), float(np.mean([r["mean_tilt_deg"] for r in runs])))
+        if progress:
+            print(f"  {candidate} -> mean position {s[0]:.2f} mm, non-roll {s[1]:.2f} deg", flush=True)
+        return s
+
+    start = {k: current_gains(load_control_params())[k] for k in grid}
+    best, best_score, history = coordinate_search(evaluate, start, grid, sweeps=2)  # the two interact
+    settings = {"seed": seed, "task": "fig9 roll -90 -> +90 deg at 3 deg/s, goal moving every cycle", "plant": plant,
+                "n_trials": n_trials, "grid": {k: list(v) for k, v in grid.items()}}
+    return TuningResult(best, best_score, history, settings)
+
+
 _VALUE = re.compile(r"^(?P<indent>\s*)(?P<key>\w+): \{value: (?P<value>\[[^\]]*\]|[^,]+),(?P<rest>.*)$")
 
 
-def write_gains(best: dict[str, float], seed: int, path: str | Path | None = None) -> Path:
+def write_gains(best: dict[str, float], seed: int, path: str | Path | None = None, how: str = "") -> Path:
     """Write the chosen gains into the control model file (in place, comments kept), with a reason
-    naming the tuning script and seed."""
-    values = {GAINS[n][0]: ([v] * 6 if n.startswith("arm_") else v) for n, v in best.items()}
-    return write_model_values(values, f"chosen by experiments/tune_system_s.py on tuning seed {seed} (coordinate "
+    naming the tuning script and seed (``how``: the command's option, e.g. ``--roll``)."""
+    values = {GAINS[n][0]: ([v] * 6 if n in PER_AXIS else v) for n, v in best.items()}
+    script = "experiments/tune_system_s.py" + (f" {how}" if how else "")
+    return write_model_values(values, f"chosen by {script} on tuning seed {seed} (coordinate "
                               "search, its targets never evaluated); shared by all presets", path)
 
 

@@ -20,10 +20,10 @@ from .cycle import ArmReference, Command, Cycle, StepStatus
 from .estimation import StateEstimator
 from .gate import LOST, GateSettings, MeasurementGate, Verdict, load_gate_settings, parse_frame
 from .global_ik import Goal, GlobalIK, ik_score
-from .pra import FrictionFeedForward, PRAController, PRAHandoff, SlipRelease
+from .pra import FrictionFeedForward, PRAController, PRAHandoff, RateFeedForward, SlipRelease
 from .sync import IncrementalReference, PassThrough, PBKSSynchronizer, Synchronizer
 
 __all__ = ["LOST", "ArmReference", "ArmTaskStep", "Command", "Cycle", "FrictionFeedForward", "GateSettings",
            "GlobalIK", "Goal", "IncrementalReference", "MeasurementGate", "Verdict", "load_gate_settings",
            "parse_frame", "PBKSSynchronizer", "PRAController", "PRAHandoff", "PassThrough",
-           "SlipRelease", "StateEstimator", "StepStatus", "Synchronizer", "ik_score", "limit_task_step"]
+           "RateFeedForward", "SlipRelease", "StateEstimator", "StepStatus", "Synchronizer", "ik_score", "limit_task_step"]

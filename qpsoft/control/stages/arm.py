@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import lie
 from ...errors import InputError
 from ...robots.hpn import HPNArm
 from ..allocation import ArmAllocator, IncrementalPID
@@ -44,6 +45,9 @@ class ArmTaskStep:
         self.pid = IncrementalPID(params.arm_kp, params.arm_ki, params.arm_kd)
         self.P = np.zeros(12)  # equivalent inputs applied [Pa]
         self.saturated = False  # the last allocation had to cut its step
+        self.rate_ff = params.arm_rate_ff  # [-] gain of the moving reference's increment (0: off)
+        self.moving_goal = False  # the goal moves with a time-indexed reference (move_goal)
+        self.T_d_prev: np.ndarray | None = None  # last cycle's arm reference T_d^arm
 
     def __repr__(self) -> str:
         return f"ArmTaskStep(allocation={self.allocator.method!r}, limit_step={self.limit_step})"
@@ -53,11 +57,32 @@ class ArmTaskStep:
         self.P = P
         self.pid.reset()
         self.saturated = False
+        self.new_goal()
+
+    def new_goal(self) -> None:
+        """A new (fixed) goal: no reference feed-forward."""
+        self.moving_goal, self.T_d_prev = False, None
+
+    def follow_moving_goal(self) -> None:
+        """The goal moves on (time-indexed reference): feed the reference's increment forward."""
+        self.moving_goal = True
+
+    def _feedforward(self, cyc: Cycle, e: np.ndarray) -> np.ndarray:
+        """ξ_ff (6,): ``rate_ff`` times the arm reference's motion since the last cycle, in the frame of
+        e (T_d = T_n Exp(e), Eq. 5–6), so a reference that moves at a steady rate is followed without
+        the PI loop's ramp lag; zero unless the goal moves."""
+        R, p = cyc.T_n_arm[:3, :3], cyc.T_n_arm[:3, 3]
+        T_d = np.eye(4)
+        T_d[:3, :3], T_d[:3, 3] = R @ lie.exp_so3_unchecked(e[3:]), p + R @ e[:3]
+        prev, self.T_d_prev = self.T_d_prev, T_d
+        if not (self.moving_goal and self.rate_ff > 0.0 and prev is not None):
+            return np.zeros(6)
+        return self.rate_ff * (e - lie.pose_error_unchecked(cyc.T_n_arm, prev))
 
     def step(self, cyc: Cycle, ref: ArmReference) -> float:
         """Update P from the reference; returns the θ_rot share of the step [rad] (0 unless through_rotor)."""
         status = cyc.status
-        v = self.pid(ref.e)
+        v = self.pid(ref.e) + (self._feedforward(cyc, ref.e) if not ref.through_rotor else 0.0)
         if self.limit_step:
             v, status.task_step_limited = limit_task_step(v, self.params.arm_max_step_pos,
                                                           self.params.arm_max_step_rot)

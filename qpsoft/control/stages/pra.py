@@ -6,7 +6,10 @@ and the three stiction aids beyond the paper, each an optional part:
 * :class:`SlipRelease` — when the rotor breaks free toward θ_d and would pass it within a few
   cycles, the torque built up against stiction is dropped;
 * :class:`FrictionFeedForward` — the expected Coulomb friction added in the direction of the error
-  (on the command only, not integrated).
+  (on the command only, not integrated);
+* :class:`RateFeedForward` — while the reference θ_d moves (a time-indexed roll), the kinetic
+  friction torque in the direction of its motion, so a rotor that is sliding with the reference is
+  kept sliding instead of stopping and sticking again (on the command only, not integrated).
 """
 
 from __future__ import annotations
@@ -28,17 +31,21 @@ class PRAHandoff:
     def __init__(self, threshold: float) -> None:
         self.threshold = threshold
         self.active = False  # the arm took over the last increment and keeps it while the held IK converges
+        self.suspended = False  # the goal moves (time-indexed reference): no hand-off until a new goal
 
     def __repr__(self) -> str:
         return f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg)"
 
     def reset(self) -> None:
-        """No hand-off in progress."""
+        """No hand-off in progress (and none suspended)."""
         self.active = False
+        self.suspended = False
 
     def solve(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
               status: StepStatus) -> IterResult:
         """Global IK with the hand-off: the held solve while it converges, else the free one."""
+        if self.suspended:
+            return solve(q_n, T_goal)
         if self.active and not arm_saturated:
             held = solve(q_n, T_goal, hold_rot=True)
             if held.converged:
@@ -107,26 +114,66 @@ class FrictionFeedForward:
         return self.torque / pra.k_tau * float(np.tanh(e_rot / self.band))
 
 
+class RateFeedForward:
+    """ΔP_ff = τ_c / k_τ · tanh(ω̂_g / ω_band): the kinetic (Coulomb) friction τ_c [N·m] in the direction
+    the goal's PRA angle θ_g moves, ω̂_g [rad/s] its rate low-passed over ``smoothing`` cycles.
+
+    A rotor sliding with a moving goal needs this torque (Karnopp: τ_c sign ω) whatever the sign of
+    the momentary error, so while the goal moves it replaces the error-direction feed-forward (which
+    would brake a rotor that is slightly ahead and let it stick again). With a fixed goal ω̂_g decays
+    to 0 and the aid fades out: regulation to a static goal is left to the PID and the
+    error-direction feed-forward.
+    """
+
+    def __init__(self, torque: float, band: float, smoothing: float, period: float) -> None:
+        self.torque, self.band, self.smoothing, self.period = torque, band, smoothing, period
+        self.theta_prev: float | None = None  # the goal's PRA angle last cycle [rad]
+        self.rate = 0.0  # ω̂_g [rad/s]
+
+    def __repr__(self) -> str:
+        return (f"RateFeedForward(torque={self.torque} N m, band={np.degrees(self.band):.2f} deg/s, "
+                f"smoothing={self.smoothing} cycles)")
+
+    def reset(self) -> None:
+        """No reference motion known."""
+        self.theta_prev, self.rate = None, 0.0
+
+    def direction(self, theta_g: float) -> float:
+        """tanh(ω̂_g / ω_band) ∈ (−1, 1) after this cycle's goal angle θ_g [rad]: where, and how surely,
+        the rotor is expected to move."""
+        if self.theta_prev is not None:
+            w = (theta_g - self.theta_prev) / self.period
+            self.rate += (w - self.rate) / max(self.smoothing, 1.0)  # first-order low-pass
+        self.theta_prev = theta_g
+        return float(np.tanh(self.rate / self.band))
+
+    def differential(self, direction: float, pra: PRAParams) -> float:
+        """The feed-forward differential pressure [Pa] for ``direction`` (see :meth:`direction`)."""
+        return self.torque / pra.k_tau * direction
+
+
 class PRAController:
     """θ_d → [p_r, p_l]: Eq. (13) PID on e^rot = θ_d − θ_n, Eq. (14) allocation, optional aids."""
 
     def __init__(self, pra: PRAParams, params: ControlParams, handoff: PRAHandoff | None,
-                 slip: SlipRelease | None, friction: FrictionFeedForward | None) -> None:
+                 slip: SlipRelease | None, friction: FrictionFeedForward | None,
+                 rate: RateFeedForward | None = None) -> None:
         self.pra = pra
         self.pid = IncrementalPID(params.pra_kp, params.pra_ki, params.pra_kd)
-        self.handoff, self.slip, self.friction = handoff, slip, friction
+        self.handoff, self.slip, self.friction, self.rate = handoff, slip, friction, rate
         self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14) [Pa]
         self.p_pra_cmd = self.p_pra.copy()  # what was sent (state + friction feed-forward) [Pa]
 
     def __repr__(self) -> str:
-        return f"PRAController(handoff={self.handoff}, slip={self.slip}, friction={self.friction})"
+        return (f"PRAController(handoff={self.handoff}, slip={self.slip}, friction={self.friction}, "
+                f"rate={self.rate})")
 
     def reset(self, p_pra: np.ndarray) -> None:
         """Start from the applied PRA pressures [p_r, p_l] [Pa]."""
         self.p_pra = p_pra.copy()
         self.p_pra_cmd = self.p_pra.copy()
         self.pid.reset()
-        for aid in (self.handoff, self.slip):
+        for aid in (self.handoff, self.slip, self.rate):
             if aid is not None:
                 aid.reset()
 
@@ -135,8 +182,18 @@ class PRAController:
         if self.handoff is not None:
             self.handoff.reset()
 
-    def step(self, theta_d: float, theta_n: float, status: StepStatus) -> float:
-        """One cycle toward θ_d [rad] from the measured θ_n; returns θ_d clipped to the stroke."""
+    def follow_moving_goal(self) -> None:
+        """The goal moves with a time-indexed reference: the per-cycle PRA increments are the
+        motion's, not a small correction, so the hand-off is suspended until the next new goal."""
+        if self.handoff is not None:
+            self.handoff.active = False
+            self.handoff.suspended = True
+
+    def step(self, theta_d: float, theta_n: float, status: StepStatus, theta_g: float | None = None) -> float:
+        """One cycle toward θ_d [rad] from the measured θ_n; returns θ_d clipped to the stroke.
+
+        ``theta_g`` [rad], the goal's PRA angle this cycle (default θ_d), is what the rate
+        feed-forward differentiates: a moving goal keeps its rate while PBKS holds θ_d back."""
         theta_d = float(np.clip(theta_d, *self.pra.stroke))
         e_rot = theta_d - theta_n
         if self.slip is not None:
@@ -145,9 +202,16 @@ class PRAController:
         pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.pra)  # Eq. (14)
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
         clipped = pra_cmd.clipped
+        ff, moving = 0.0, 0.0
+        if self.rate is not None:
+            # friction in the direction the rotor is expected to move: the moving goal's ...
+            moving = self.rate.direction(theta_d if theta_g is None else theta_g)
+            ff += self.rate.differential(moving, self.pra)
         if self.friction is not None:
-            # on top of the PID state (not integrated): breaks stiction for small e
-            ff = self.friction.differential(e_rot, self.pra)
+            # ... or, as the goal stops, the error's (breaks stiction for small e)
+            ff += (1.0 - abs(moving)) * self.friction.differential(e_rot, self.pra)
+        if self.friction is not None or self.rate is not None:
+            # on top of the PID state (not integrated)
             sent = allocate_pra(pra_cmd.p_r, pra_cmd.p_l, ff, self.pra)
             self.p_pra_cmd = np.array([sent.p_r, sent.p_l])
             clipped = clipped or sent.clipped
