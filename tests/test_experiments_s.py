@@ -127,7 +127,9 @@ def test_roll_sweep_reaches_the_roll_and_holds_the_other_dofs(start):
     assert r["roll_achieved_deg"] == pytest.approx(24.0, abs=2.0)
     assert r["mean_pos_mm"] < 60.0 and r["mean_tilt_deg"] < 10.0  # transients while the PRA breaks free
     assert tr.e_pos_mm[-1] < 5.0 and abs(tr.e_roll_deg[-1]) < 2.0
-    assert np.all(np.diff(tr.phi_ref_deg) >= 0) and np.max(np.diff(tr.phi_ref_deg)) <= cfg.step_deg + 1e-9
+    # the time-indexed goal moves on every cycle by rate · period (step_deg = 0)
+    assert np.all(np.diff(tr.phi_ref_deg) >= 0)
+    assert np.max(np.diff(tr.phi_ref_deg)) <= cfg.rate_deg_s * 0.1 + 1e-9
 
 
 def test_pra_only_blocked_torque_is_the_rating_minus_friction_at_beta_0(start):

@@ -32,9 +32,9 @@ from .params import ControlParams, IterativeSettings, load_control_params
 from .pbks import PBKS
 from .presets import JACOBIANS, PRESETS, Preset, SolverConfig, check_choice, get_preset
 from .stages import (LOST, ArmTaskStep, Command, FrictionFeedForward, GateSettings, GlobalIK, IncrementalReference,
-                     MeasurementGate, PassThrough, PBKSSynchronizer, PRAController, PRAHandoff, RateFeedForward,
-                     SlipRelease,
+                     MeasurementGate, PassThrough, PBKSSynchronizer, PRAController, PRAHandoff, SlipRelease,
                      StateEstimator, StepStatus, Synchronizer, load_gate_settings)
+from .stages.pra import BreakawayKick, RateFeedForward
 
 __all__ = ["PRESETS", "Command", "Preset", "SoftArmController", "SolverConfig", "Stages", "StepStatus",
            "build_stages", "get_preset"]
@@ -80,8 +80,11 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
         SlipRelease(p.pra_slip_threshold, p.pra_slip_lookahead) if a.slip_release else None,
         FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None,
         RateFeedForward(p.pra_rate_ff, p.pra_rate_band, p.pra_rate_smoothing, p.period)
-        if a.rate_feedforward and p.pra_rate_ff > 0.0 else None)
-    arm_step = ArmTaskStep(arm, params, jac, preset.arm.allocation, preset.arm.limit_step, preset.arm.rate_limit)
+        if a.rate_feedforward and p.pra_rate_ff > 0.0 else None,
+        BreakawayKick(p.pra_kick, p.pra_kick_min_error, p.pra_slip_threshold)
+        if a.breakaway_kick and p.pra_kick > 0.0 else None)
+    arm_step = ArmTaskStep(arm, params, jac, preset.arm.allocation, preset.arm.limit_step, preset.arm.rate_limit,
+                           preset.arm.rate_feedforward)
     return Stages(jac, estimator, global_ik, sync, arm_step, pra)
 
 

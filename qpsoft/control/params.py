@@ -54,6 +54,8 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_slip_lookahead": Bound.positive(100.0),  # cycles
     "pra_rate_ff": Bound(0.0, 10.0),  # N·m
     "arm_rate_ff": Bound(0.0, 2.0),  # -
+    "pra_kick": Bound(0.0, 10.0),  # N·m
+    "pra_kick_min_error": Bound(0.0, math.pi / 2),  # rad
     "pra_rate_band": Bound.positive(1.0),  # rad/s
     "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
 }
@@ -122,6 +124,8 @@ class ControlParams:
     pra_rate_ff: float = 0.0  # [N·m] kinetic friction fed forward along a moving goal (0: off)
     pra_rate_band: float = np.radians(1.0)  # [rad/s] goal rate over which it fades in (tanh)
     pra_rate_smoothing: float = 10.0  # [cycles] low-pass of the goal rate
+    pra_kick: float = 0.0  # [N·m] breakaway torque sent to a rotor stuck far from θ_d (0: off)
+    pra_kick_min_error: float = np.radians(2.0)  # [rad] no kick closer to θ_d than this
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     source: str = ""
@@ -209,6 +213,8 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_rate_ff=r.si("pra.rate_feedforward_Nm", b["pra_rate_ff"]),
         pra_rate_band=r.si("pra.rate_band_deg_s", b["pra_rate_band"], np.radians),
         pra_rate_smoothing=r.si("pra.rate_smoothing_cycles", b["pra_rate_smoothing"]),
+        pra_kick=r.si("pra.breakaway_kick_Nm", b["pra_kick"]),
+        pra_kick_min_error=r.si("pra.breakaway_min_error_deg", b["pra_kick_min_error"], np.radians),
         paper_estimation=_paper_iterative(r, "estimation", estimation),
         paper_ik=_paper_iterative(r, "global_ik", ik),
         source=str(path),

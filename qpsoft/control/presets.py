@@ -148,11 +148,14 @@ class ArmSpec:
         limit_step: cap the task step per cycle (``arm.max_step_*`` of the settings), beyond the paper.
         rate_limit: scale a pseudoinverse ΔP to the valves' per-cycle slew (False: the paper's, the
             valves clip the pressures and slew as they can).
+        rate_feedforward: while the goal moves (a time-indexed reference), add the arm reference's
+            per-cycle motion to the task step (``arm.rate_feedforward`` of the settings), beyond the paper.
     """
 
     allocation: str = "qp:daqp"
     limit_step: bool = True
     rate_limit: bool = True
+    rate_feedforward: bool = True
 
     def __post_init__(self) -> None:
         check_method(self.allocation, ("pinv", "qp"), "allocation")
@@ -160,7 +163,7 @@ class ArmSpec:
     @classmethod
     def paper(cls) -> "ArmSpec":
         """Eq. (11)–(12) as published: pseudoinverse allocation, no task step cap, no rate scaling."""
-        return cls(allocation="pinv", limit_step=False, rate_limit=False)
+        return cls(allocation="pinv", limit_step=False, rate_limit=False, rate_feedforward=False)
 
 
 @dataclass(frozen=True)
@@ -172,6 +175,7 @@ class PRASpec:
         slip_release: drop the stiction torque when the rotor breaks free toward θ_d.
         friction_feedforward: the seal friction added in the direction of the angle error.
         rate_feedforward: the kinetic friction added in the direction a moving goal's θ_g travels.
+        breakaway_kick: the static friction sent at once to a rotor stuck far from θ_d.
     The aids' thresholds are settings (``pra.*`` of the control model file).
     """
 
@@ -179,11 +183,13 @@ class PRASpec:
     slip_release: bool = True
     friction_feedforward: bool = True
     rate_feedforward: bool = True
+    breakaway_kick: bool = True
 
     @classmethod
     def paper(cls) -> "PRASpec":
         """Eq. (13)–(14) as published: no stiction aid."""
-        return cls(handoff=False, slip_release=False, friction_feedforward=False, rate_feedforward=False)
+        return cls(handoff=False, slip_release=False, friction_feedforward=False, rate_feedforward=False,
+                   breakaway_kick=False)
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,7 @@ GAINS: dict[str, tuple[str, float]] = {
     "arm_ki": ("arm.ki", 1.0),
     "pra_rate_ff": ("pra.rate_feedforward_Nm", 1.0),  # [N·m]
     "arm_rate_ff": ("arm.rate_feedforward", 1.0),  # [-]
+    "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
 }
 PER_AXIS = ("arm_kp", "arm_ki")  # one value in the search, the same on all six axes
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
@@ -196,9 +197,9 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
 def run_roll_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[str, Any]:
     """The Fig. 9 roll (−90° → +90° at 3°/s, goal moving every cycle) on the plant and noise of the
     tuning seed, with the candidate's gains: mean position [mm] and non-roll [deg] errors in motion."""
+    from .. import lie
     from .fig9_roll import RollConfig
     from .roll import rolled, track_roll
-    from .. import lie
 
     candidate, plant, seed, trial = task
     cfg = RollConfig(seed=seed, plant=plant)

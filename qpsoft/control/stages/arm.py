@@ -30,10 +30,12 @@ class ArmTaskStep:
         allocation: ``"pinv"`` (Eq. 12 as published) or ``"qp:<solver>"`` (bounded, task space).
         limit_step: cap the task step per cycle (``params.arm_max_step_*``), beyond the paper.
         rate_limit: scale a pseudoinverse ΔP to the valves' per-cycle slew (False: the paper's).
+        rate_feedforward: feed a moving reference's increment forward (``params.arm_rate_ff``), beyond
+            the paper.
     """
 
     def __init__(self, arm: HPNArm, params: ControlParams, jac: JacobianSource, allocation: str,
-                 limit_step: bool, rate_limit: bool = True) -> None:
+                 limit_step: bool, rate_limit: bool = True, rate_feedforward: bool = False) -> None:
         if parse_method(allocation)[0] == "nlp":  # also checks that the solver is installed
             raise InputError(f"allocation must be 'pinv' or 'qp:<solver>', got '{allocation}'")
         self.arm, self.jac = arm, jac
@@ -45,7 +47,7 @@ class ArmTaskStep:
         self.pid = IncrementalPID(params.arm_kp, params.arm_ki, params.arm_kd)
         self.P = np.zeros(12)  # equivalent inputs applied [Pa]
         self.saturated = False  # the last allocation had to cut its step
-        self.rate_ff = params.arm_rate_ff  # [-] gain of the moving reference's increment (0: off)
+        self.rate_ff = params.arm_rate_ff if rate_feedforward else 0.0  # [-] (0: off)
         self.moving_goal = False  # the goal moves with a time-indexed reference (move_goal)
         self.T_d_prev: np.ndarray | None = None  # last cycle's arm reference T_d^arm
 

@@ -7,6 +7,8 @@ and the three stiction aids beyond the paper, each an optional part:
   cycles, the torque built up against stiction is dropped;
 * :class:`FrictionFeedForward` — the expected Coulomb friction added in the direction of the error
   (on the command only, not integrated);
+* :class:`BreakawayKick` — a rotor that sticks while its error is large gets the static
+  (breakaway) friction torque in the error's direction at once, instead of the PID winding up to it;
 * :class:`RateFeedForward` — while the reference θ_d moves (a time-indexed roll), the kinetic
   friction torque in the direction of its motion, so a rotor that is sliding with the reference is
   kept sliding instead of stopping and sticking again (on the command only, not integrated).
@@ -114,6 +116,35 @@ class FrictionFeedForward:
         return self.torque / pra.k_tau * float(np.tanh(e_rot / self.band))
 
 
+class BreakawayKick:
+    """ΔP_kick = τ_s / k_τ · sign(e) while the rotor is stuck (moved less than ``still`` [rad] in the
+    last cycle) and |e| ≥ ``min_error`` [rad]: the static friction τ_s [N·m] a stuck vane rotor needs to
+    break free (Karnopp), sent at once instead of after the PID has wound up to it (during which the
+    arm, paced by PBKS's k_min, sweeps the tool away). Below ``min_error`` the hand-off and the
+    error-direction feed-forward act, so a rotor at rest near its reference is never kicked.
+    """
+
+    def __init__(self, torque: float, min_error: float, still: float) -> None:
+        self.torque, self.min_error, self.still = torque, min_error, still
+        self.theta_prev: float | None = None
+
+    def __repr__(self) -> str:
+        return (f"BreakawayKick(torque={self.torque} N m, min_error={np.degrees(self.min_error):.2f} deg, "
+                f"still={np.degrees(self.still):.2f} deg)")
+
+    def reset(self) -> None:
+        """Forget the previous angle."""
+        self.theta_prev = None
+
+    def differential(self, e_rot: float, theta_n: float, pra: PRAParams) -> float | None:
+        """The kick [Pa] for the error e_rot [rad] at the measured θ_n [rad], or None (no kick)."""
+        moved = abs(theta_n - self.theta_prev) if self.theta_prev is not None else 0.0
+        self.theta_prev = theta_n
+        if self.torque <= 0.0 or moved >= self.still or abs(e_rot) < self.min_error:
+            return None
+        return self.torque / pra.k_tau * float(np.sign(e_rot))
+
+
 class RateFeedForward:
     """ΔP_ff = τ_c / k_τ · tanh(ω̂_g / ω_band): the kinetic (Coulomb) friction τ_c [N·m] in the direction
     the goal's PRA angle θ_g moves, ω̂_g [rad/s] its rate low-passed over ``smoothing`` cycles.
@@ -157,23 +188,23 @@ class PRAController:
 
     def __init__(self, pra: PRAParams, params: ControlParams, handoff: PRAHandoff | None,
                  slip: SlipRelease | None, friction: FrictionFeedForward | None,
-                 rate: RateFeedForward | None = None) -> None:
+                 rate: RateFeedForward | None = None, kick: BreakawayKick | None = None) -> None:
         self.pra = pra
         self.pid = IncrementalPID(params.pra_kp, params.pra_ki, params.pra_kd)
-        self.handoff, self.slip, self.friction, self.rate = handoff, slip, friction, rate
+        self.handoff, self.slip, self.friction, self.rate, self.kick = handoff, slip, friction, rate, kick
         self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14) [Pa]
         self.p_pra_cmd = self.p_pra.copy()  # what was sent (state + friction feed-forward) [Pa]
 
     def __repr__(self) -> str:
         return (f"PRAController(handoff={self.handoff}, slip={self.slip}, friction={self.friction}, "
-                f"rate={self.rate})")
+                f"rate={self.rate}, kick={self.kick})")
 
     def reset(self, p_pra: np.ndarray) -> None:
         """Start from the applied PRA pressures [p_r, p_l] [Pa]."""
         self.p_pra = p_pra.copy()
         self.p_pra_cmd = self.p_pra.copy()
         self.pid.reset()
-        for aid in (self.handoff, self.slip, self.rate):
+        for aid in (self.handoff, self.slip, self.rate, self.kick):
             if aid is not None:
                 aid.reset()
 
@@ -210,7 +241,11 @@ class PRAController:
         if self.friction is not None:
             # ... or, as the goal stops, the error's (breaks stiction for small e)
             ff += (1.0 - abs(moving)) * self.friction.differential(e_rot, self.pra)
-        if self.friction is not None or self.rate is not None:
+        kick = self.kick.differential(e_rot, theta_n, self.pra) if self.kick is not None else None
+        if kick is not None:
+            ff = kick  # stuck far from θ_d: the breakaway torque replaces the sliding estimates
+            status.fallbacks.append("pra_breakaway_kick")
+        if self.friction is not None or self.rate is not None or self.kick is not None:
             # on top of the PID state (not integrated)
             sent = allocate_pra(pra_cmd.p_r, pra_cmd.p_l, ff, self.pra)
             self.p_pra_cmd = np.array([sent.p_r, sent.p_l])
