@@ -3,7 +3,7 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
 
     python experiments/tune_system_s.py --targets 6 --out results/tuning
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write
-    python experiments/tune_system_s.py --roll --out results/tuning_roll --write
+    python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
 """
 
 import json
@@ -30,7 +30,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--no-progress", action="store_true", help="no per-candidate lines")
     ap.add_argument("--write", action="store_true", help="write the chosen gains into models/hpn_control.yaml")
     ap.add_argument("--roll", action="store_true",
-                    help="choose the PRA rate feed-forward on the Fig. 9 roll of the tuning seed instead")
+                    help="choose the tracking aids (rate feed-forwards, breakaway kick) on Fig. 9 and Fig. 8 "
+                         "of the tuning seed instead")
     ap.add_argument("--roll-trials", type=positive_int, default=1, help="noise seeds of the roll tuning (default 1)")
     args = ap.parse_args(argv)
 
@@ -39,7 +40,7 @@ def main(argv: list[str]) -> int:
         quick = QUICK if args.quick else {}
         if args.roll:
             res = tune_roll(seed=args.seed, n_trials=args.roll_trials, workers=args.workers,
-                            grid={"pra_rate_ff": (0.0, 0.2)} if args.quick else None, progress=not args.no_progress)
+                            grid={"pra_kick": (0.0, 0.4)} if args.quick else None, progress=not args.no_progress)
         else:
             res = tune(quick.get("targets", args.targets), args.presets, args.algorithms,
                        quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=quick.get("grid"),
@@ -47,7 +48,7 @@ def main(argv: list[str]) -> int:
         doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
                "history": [{"candidate": c, "score": s} for c, s in res.history]}
         (out / "tuning.json").write_text(json.dumps(doc, indent=2))
-        what = "(mean position [mm], non-roll [deg])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
+        what = "(normalised sum, Fig. 9 position [mm], Fig. 8 overshoot [mm])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
         print(f"chosen: {res.best}  score {what} {res.best_score}")
         if args.write and not args.quick:
             print(f"wrote {write_gains(res.best, args.seed, how='--roll' if args.roll else '')}")

@@ -13,6 +13,7 @@ from qpsoft import lie
 from qpsoft.control.controller import SoftArmController
 from qpsoft.control.params import load_control_params
 from qpsoft.control.stages import FrictionFeedForward, PRAController, PRAHandoff, RateFeedForward, StepStatus
+from qpsoft.control.stages.pra import BreakawayKick
 from qpsoft.errors import InputError
 from qpsoft.experiments import fig9_roll, roll
 from qpsoft.experiments.common import INITIAL_POSE, controller_arm
@@ -58,6 +59,23 @@ def test_a_moving_goal_keeps_the_rotor_pushed_along_even_when_it_is_ahead(arm):
     assert diff - state == pytest.approx(0.3 / arm.params.pra.k_tau * np.tanh(3.0), rel=0.02)
 
 
+def test_a_rotor_stuck_far_from_its_reference_is_kicked_with_the_breakaway_torque(arm):
+    pra = arm.params.pra
+    kick = BreakawayKick(torque=0.4, min_error=np.radians(2.0), still=np.radians(0.5))
+    assert kick.differential(np.radians(-5.0), 0.0, pra) == pytest.approx(-0.4 / pra.k_tau)  # stuck, far
+    assert kick.differential(np.radians(1.0), 0.0, pra) is None  # near its reference: no kick
+    assert kick.differential(np.radians(5.0), np.radians(2.0), pra) is None  # it moved 2 deg: sliding
+    assert kick.differential(np.radians(5.0), np.radians(2.1), pra) == pytest.approx(0.4 / pra.k_tau)
+    status = StepStatus(t=0.0)
+    ctrl = PRAController(pra, load_control_params(), None, None, FrictionFeedForward(0.2, np.radians(0.5)), None,
+                         BreakawayKick(0.4, np.radians(2.0), np.radians(0.5)))
+    ctrl.reset(np.array([pra.bias] * 2))
+    ctrl.step(np.radians(10.0), 0.0, status)
+    sent = ctrl.p_pra_cmd[0] - ctrl.p_pra_cmd[1]
+    assert sent - (ctrl.p_pra[0] - ctrl.p_pra[1]) == pytest.approx(0.4 / pra.k_tau)  # replaces the sliding estimate
+    assert "pra_breakaway_kick" in status.fallbacks
+
+
 def test_the_handoff_is_suspended_while_the_goal_moves_and_back_on_a_new_goal(arm):
     params = load_control_params()
     handoff = PRAHandoff(np.radians(4.0))
@@ -85,7 +103,7 @@ def test_the_handoff_is_suspended_while_the_goal_moves_and_back_on_a_new_goal(ar
 def test_arm_feedforward_is_the_reference_increment_only_while_the_goal_moves(arm):
     ctrl = SoftArmController(arm, params=apply_gains(load_control_params(), {"arm_rate_ff": 0.5}))
     step = ctrl.stages.arm
-    T_n = arm.fk_arm(arm.q0)
+    T_n = arm.fk_arm(arm.q0[1:])
     cyc = SimpleNamespace(T_n_arm=T_n)
     T_d0 = T_n @ lie.transform(lie.rot_z(0.02), [0.01, 0.0, 0.0])
     T_d1 = T_d0 @ lie.transform(lie.rot_z(0.01), [0.0, 0.002, 0.0])
@@ -101,8 +119,9 @@ def test_arm_feedforward_is_the_reference_increment_only_while_the_goal_moves(ar
 
 def test_the_paper_algorithm_has_no_tracking_aids(arm):
     ctrl = SoftArmController(arm, algorithm="paper", jacobian="analytic")
-    assert ctrl.stages.pra.rate is None and ctrl.stages.pra.friction is None and ctrl.stages.pra.handoff is None
-    assert ctrl.stages.arm.rate_ff == 0.0
+    st = ctrl.stages
+    assert st.pra.rate is None and st.pra.friction is None and st.pra.handoff is None and st.pra.kick is None
+    assert st.arm.rate_ff == 0.0
     ours = SoftArmController(arm)
     assert ours.stages.pra.rate is not None and ours.stages.arm.rate_ff > 0.0
 

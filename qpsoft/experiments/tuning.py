@@ -12,10 +12,11 @@ tuning seed whose targets and noise no evaluation ever uses, and then written to
 
     python experiments/tune_system_s.py --targets 6 --out results/tuning           # search, report
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write   # and write the YAML
-    python experiments/tune_system_s.py --roll --out results/tuning_roll --write   # the rate feed-forward
+    python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
 
-The rate feed-forward acts only on a goal that moves, which no Table II trial has: :func:`tune_roll`
-chooses it on the Fig. 9 roll with the tuning seed's plant (fabrication scatter) and noise.
+The tracking aids (the moving goal's rate feed-forwards, the breakaway kick) act where no Table II
+trial looks: :func:`tune_roll` chooses them on the Fig. 9 roll and the Fig. 8 regulation with the
+tuning seed's plant (fabrication scatter) and noise.
 """
 
 from __future__ import annotations
@@ -56,9 +57,14 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "arm_ki": (0.2, 0.35, 0.5),
     "arm_kp": (0.1, 0.2, 0.3),
 }
-#: The rate feed-forwards act only on a moving goal, so they are scored on the Fig. 9 roll (:func:`tune_roll`).
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_rate_ff": (0.0, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4),
-                                           "arm_rate_ff": (0.0, 0.25, 0.5, 0.75, 1.0)}
+#: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
+#: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
+#: (:func:`tune_roll`); the kick first, the feed-forwards then re-checked with it.
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_kick": (0.0, 0.35, 0.4, 0.45, 0.5),
+                                           "pra_rate_ff": (0.2, 0.25, 0.3, 0.35),
+                                           "arm_rate_ff": (0.25, 0.5, 0.75)}
+#: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
+TRACKING_TARGETS = {"fig9_pos_mm": 4.8, "fig9_tilt_deg": 1.0, "fig8_overshoot_mm": 8.0}
 
 
 @dataclass(frozen=True)
@@ -211,12 +217,33 @@ def run_roll_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[
     return {"mean_pos_mm": float(np.mean(tr.e_pos_mm)), "mean_tilt_deg": float(np.mean(tr.e_tilt_deg))}
 
 
+def run_fig8_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[str, Any]:
+    """The Fig. 8 regulation (200 mm and 60° of roll from the initial pose) of the full framework for
+    10 s on the plant and noise of the tuning seed: its position overshoot [mm]."""
+    from .. import lie
+    from .fig8 import fig8_target
+    from .metrics import overshoot
+
+    candidate, plant, seed, trial = task
+    init = settle_at(lie.pose_from_user(INITIAL_POSE), [seed, 999_999, 0], 40.0, plant)
+    p, ctrl = start_from(init, plant, [seed, 8, trial], 0.0, "full",
+                         params=apply_gains(load_control_params(), candidate))
+    ep = regulate(ctrl, p, fig8_target(), 10.0)[1]
+    return {"overshoot_mm": overshoot(ep)}
+
+
+def _tracking_trial(task: tuple[str, dict[str, float], str, int, int]) -> dict[str, Any]:
+    run = run_roll_tuning_trial if task[0] == "fig9" else run_fig8_tuning_trial
+    return run(task[1:])
+
+
 def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1,
               grid: dict[str, Sequence[float]] | None = None, workers: int | None = None,
               progress: bool = True) -> TuningResult:
-    """Choose the rate feed-forwards (:data:`ROLL_GRID`, two coordinate sweeps) on the Fig. 9 roll of
-    the tuning seed's plant and ``n_trials`` noise seeds, scored by (mean position error [mm], mean
-    non-roll error [deg]) in motion; the other gains stay as in the model file.
+    """Choose the tracking aids (:data:`ROLL_GRID`, one coordinate sweep from the model file's values)
+    on the Fig. 9 roll and the Fig. 8 regulation of the tuning seed's plant and ``n_trials`` noise
+    seeds, scored by (Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm],
+    Fig. 8 overshoot [mm]); the other gains stay as in the model file.
 
     Raises:
         InputError: ``seed`` is an evaluation seed.
@@ -226,17 +253,24 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
     grid = dict(grid or ROLL_GRID)
 
     def evaluate(candidate: dict[str, float]) -> tuple:
-        runs = parallel_map(run_roll_tuning_trial, [(candidate, plant, seed, i) for i in range(n_trials)],
-                            workers, False)
-        s = (float(np.mean([r["mean_pos_mm"] for r in runs])), float(np.mean([r["mean_tilt_deg"] for r in runs])))
+        tasks = [(kind, candidate, plant, seed, i) for kind in ("fig9", "fig8") for i in range(n_trials)]
+        runs = parallel_map(_tracking_trial, tasks, workers, False)
+        pos = float(np.mean([r["mean_pos_mm"] for r in runs[:n_trials]]))
+        tilt = float(np.mean([r["mean_tilt_deg"] for r in runs[:n_trials]]))
+        over = float(np.mean([r["overshoot_mm"] for r in runs[n_trials:]]))
+        t = TRACKING_TARGETS
+        s = (pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
         if progress:
-            print(f"  {candidate} -> mean position {s[0]:.2f} mm, non-roll {s[1]:.2f} deg", flush=True)
+            print(f"  {candidate} -> score {s[0]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} deg, Fig. 8 overshoot "
+                  f"{over:.2f} mm", flush=True)
         return s
 
     start = {k: current_gains(load_control_params())[k] for k in grid}
-    best, best_score, history = coordinate_search(evaluate, start, grid, sweeps=2)  # the two interact
-    settings = {"seed": seed, "task": "fig9 roll -90 -> +90 deg at 3 deg/s, goal moving every cycle", "plant": plant,
-                "n_trials": n_trials, "grid": {k: list(v) for k, v in grid.items()}}
+    best, best_score, history = coordinate_search(evaluate, start, grid)
+    settings = {"seed": seed, "tasks": ["fig9 roll -90 -> +90 deg at 3 deg/s, goal moving every cycle",
+                                        "fig8 full framework, 10 s"],
+                "targets": TRACKING_TARGETS, "plant": plant, "n_trials": n_trials,
+                "grid": {k: list(v) for k, v in grid.items()}}
     return TuningResult(best, best_score, history, settings)
 
 
