@@ -74,6 +74,8 @@ pra:
     reason: "beyond the paper: the controller's estimate of the vane seal's static (breakaway) friction, sent at once in the error's direction to a rotor that is stuck far from its reference (placeholder until tuned)"}
   breakaway_min_error_deg: {value: 2.0, source: assumed,
     reason: "no kick closer to the reference than this (~13x the 0.15 deg angle noise): nearer, the hand-off and the error-direction feed-forward act, so a rotor at rest near its reference is never kicked"}
+  breakaway_window_cycles: {value: 3.0, source: assumed,
+    reason: "stuck = moved less than the slip-release threshold (0.5 deg) over 3 cycles: a rotor crawling with a 3 deg/s roll (0.9 deg in 0.3 s) is sliding, not stuck, while 0.5 deg is still > 2x the difference of two noisy angles"}
 
 measurement_gate:
   rotation_tol: {value: 1.0e-3, source: assumed,

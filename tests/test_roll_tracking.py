@@ -61,11 +61,15 @@ def test_a_moving_goal_keeps_the_rotor_pushed_along_even_when_it_is_ahead(arm):
 
 def test_a_rotor_stuck_far_from_its_reference_is_kicked_with_the_breakaway_torque(arm):
     pra = arm.params.pra
-    kick = BreakawayKick(torque=0.4, min_error=np.radians(2.0), still=np.radians(0.5))
+    kick = BreakawayKick(torque=0.4, min_error=np.radians(2.0), still=np.radians(0.5), window=1)
     assert kick.differential(np.radians(-5.0), 0.0, pra) == pytest.approx(-0.4 / pra.k_tau)  # stuck, far
     assert kick.differential(np.radians(1.0), 0.0, pra) is None  # near its reference: no kick
     assert kick.differential(np.radians(5.0), np.radians(2.0), pra) is None  # it moved 2 deg: sliding
     assert kick.differential(np.radians(5.0), np.radians(2.1), pra) == pytest.approx(0.4 / pra.k_tau)
+    # over a 3-cycle window a rotor crawling 0.3 deg a cycle (a 3 deg/s roll) is sliding, not stuck
+    crawl = BreakawayKick(torque=0.4, min_error=np.radians(2.0), still=np.radians(0.5), window=3)
+    kicks = [crawl.differential(np.radians(3.0), np.radians(0.3 * k), pra) for k in range(8)]
+    assert kicks[0] is not None and all(k is None for k in kicks[2:])
     status = StepStatus(t=0.0)
     ctrl = PRAController(pra, load_control_params(), None, None, FrictionFeedForward(0.2, np.radians(0.5)), None,
                          BreakawayKick(0.4, np.radians(2.0), np.radians(0.5)))

@@ -81,7 +81,7 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
         FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None,
         RateFeedForward(p.pra_rate_ff, p.pra_rate_band, p.pra_rate_smoothing, p.period)
         if a.rate_feedforward and p.pra_rate_ff > 0.0 else None,
-        BreakawayKick(p.pra_kick, p.pra_kick_min_error, p.pra_slip_threshold)
+        BreakawayKick(p.pra_kick, p.pra_kick_min_error, p.pra_slip_threshold, round(p.pra_kick_window))
         if a.breakaway_kick and p.pra_kick > 0.0 else None)
     arm_step = ArmTaskStep(arm, params, jac, preset.arm.allocation, preset.arm.limit_step, preset.arm.rate_limit,
                            preset.arm.rate_feedforward)

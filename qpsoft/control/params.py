@@ -56,6 +56,7 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "arm_rate_ff": Bound(0.0, 2.0),  # -
     "pra_kick": Bound(0.0, 10.0),  # N·m
     "pra_kick_min_error": Bound(0.0, math.pi / 2),  # rad
+    "pra_kick_window": Bound(1.0, 50.0),  # cycles
     "pra_rate_band": Bound.positive(1.0),  # rad/s
     "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
 }
@@ -126,6 +127,7 @@ class ControlParams:
     pra_rate_smoothing: float = 10.0  # [cycles] low-pass of the goal rate
     pra_kick: float = 0.0  # [N·m] breakaway torque sent to a rotor stuck far from θ_d (0: off)
     pra_kick_min_error: float = np.radians(2.0)  # [rad] no kick closer to θ_d than this
+    pra_kick_window: float = 3.0  # [cycles] stuck: moved less than the slip threshold over this many
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     source: str = ""
@@ -215,6 +217,7 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_rate_smoothing=r.si("pra.rate_smoothing_cycles", b["pra_rate_smoothing"]),
         pra_kick=r.si("pra.breakaway_kick_Nm", b["pra_kick"]),
         pra_kick_min_error=r.si("pra.breakaway_min_error_deg", b["pra_kick_min_error"], np.radians),
+        pra_kick_window=r.si("pra.breakaway_window_cycles", b["pra_kick_window"]),
         paper_estimation=_paper_iterative(r, "estimation", estimation),
         paper_ik=_paper_iterative(r, "global_ik", ik),
         source=str(path),

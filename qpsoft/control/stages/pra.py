@@ -117,29 +117,31 @@ class FrictionFeedForward:
 
 
 class BreakawayKick:
-    """ΔP_kick = τ_s / k_τ · sign(e) while the rotor is stuck (moved less than ``still`` [rad] in the
-    last cycle) and |e| ≥ ``min_error`` [rad]: the static friction τ_s [N·m] a stuck vane rotor needs to
-    break free (Karnopp), sent at once instead of after the PID has wound up to it (during which the
-    arm, paced by PBKS's k_min, sweeps the tool away). Below ``min_error`` the hand-off and the
-    error-direction feed-forward act, so a rotor at rest near its reference is never kicked.
+    """ΔP_kick = τ_s / k_τ · sign(e) while the rotor is stuck (moved less than ``still`` [rad] over the
+    last ``window`` cycles) and |e| ≥ ``min_error`` [rad]: the static friction τ_s [N·m] a stuck vane
+    rotor needs to break free (Karnopp), sent at once instead of after the PID has wound up to it
+    (during which the arm, paced by PBKS's k_min, sweeps the tool away). The window makes a rotor
+    that crawls with a slow goal (3°/s: 0.3° a cycle) count as sliding, not stuck. Below
+    ``min_error`` the hand-off and the error-direction feed-forward act, so a rotor at rest near its
+    reference is never kicked.
     """
 
-    def __init__(self, torque: float, min_error: float, still: float) -> None:
-        self.torque, self.min_error, self.still = torque, min_error, still
-        self.theta_prev: float | None = None
+    def __init__(self, torque: float, min_error: float, still: float, window: int = 3) -> None:
+        self.torque, self.min_error, self.still, self.window = torque, min_error, still, max(1, int(window))
+        self.history: list[float] = []  # the last ``window`` measured angles [rad]
 
     def __repr__(self) -> str:
         return (f"BreakawayKick(torque={self.torque} N m, min_error={np.degrees(self.min_error):.2f} deg, "
-                f"still={np.degrees(self.still):.2f} deg)")
+                f"still={np.degrees(self.still):.2f} deg over {self.window} cycles)")
 
     def reset(self) -> None:
-        """Forget the previous angle."""
-        self.theta_prev = None
+        """Forget the previous angles."""
+        self.history = []
 
     def differential(self, e_rot: float, theta_n: float, pra: PRAParams) -> float | None:
         """The kick [Pa] for the error e_rot [rad] at the measured θ_n [rad], or None (no kick)."""
-        moved = abs(theta_n - self.theta_prev) if self.theta_prev is not None else 0.0
-        self.theta_prev = theta_n
+        moved = abs(theta_n - self.history[0]) if self.history else 0.0
+        self.history = (self.history + [theta_n])[-self.window:]
         if self.torque <= 0.0 or moved >= self.still or abs(e_rot) < self.min_error:
             return None
         return self.torque / pra.k_tau * float(np.sign(e_rot))
