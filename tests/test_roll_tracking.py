@@ -48,6 +48,9 @@ def test_a_moving_goal_keeps_the_rotor_pushed_along_even_when_it_is_ahead(arm):
     pra = PRAController(arm.params.pra, params, None, None, FrictionFeedForward(0.2, np.radians(0.5)),
                         RateFeedForward(0.3, np.radians(1.0), 5.0, PERIOD))
     pra.reset(np.array([arm.params.pra.bias] * 2))
+    pra.step(0.0, 0.0, StepStatus(t=0.0), 0.0)
+    assert pra.p_pra_cmd[0] == pra.p_pra_cmd[1]  # a fixed goal: no rate feed-forward
+    pra.follow_moving_goal()
     theta_g = 0.0
     for _ in range(40):
         theta_g += np.radians(3.0) * PERIOD

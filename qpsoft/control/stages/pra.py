@@ -196,6 +196,7 @@ class PRAController:
         self.handoff, self.slip, self.friction, self.rate, self.kick = handoff, slip, friction, rate, kick
         self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14) [Pa]
         self.p_pra_cmd = self.p_pra.copy()  # what was sent (state + friction feed-forward) [Pa]
+        self.moving_goal = False  # the goal moves with a time-indexed reference (follow_moving_goal)
 
     def __repr__(self) -> str:
         return (f"PRAController(handoff={self.handoff}, slip={self.slip}, friction={self.friction}, "
@@ -211,13 +212,18 @@ class PRAController:
                 aid.reset()
 
     def new_goal(self) -> None:
-        """A new goal ends a hand-off in progress."""
+        """A new goal ends a hand-off in progress and the moving goal's rate feed-forward."""
         if self.handoff is not None:
             self.handoff.reset()
+        self.moving_goal = False
+        if self.rate is not None:
+            self.rate.reset()
 
     def follow_moving_goal(self) -> None:
         """The goal moves with a time-indexed reference: the per-cycle PRA increments are the
-        motion's, not a small correction, so the hand-off is suspended until the next new goal."""
+        motion's, not a small correction, so the hand-off is suspended until the next new goal, and
+        the rate feed-forward acts."""
+        self.moving_goal = True
         if self.handoff is not None:
             self.handoff.active = False
             self.handoff.suspended = True
@@ -226,7 +232,8 @@ class PRAController:
         """One cycle toward θ_d [rad] from the measured θ_n; returns θ_d clipped to the stroke.
 
         ``theta_g`` [rad], the goal's PRA angle this cycle (default θ_d), is what the rate
-        feed-forward differentiates: a moving goal keeps its rate while PBKS holds θ_d back."""
+        feed-forward differentiates (only while the goal moves, :meth:`follow_moving_goal`): a moving
+        goal keeps its rate while PBKS holds θ_d back."""
         theta_d = float(np.clip(theta_d, *self.pra.stroke))
         e_rot = theta_d - theta_n
         if self.slip is not None:
@@ -236,7 +243,7 @@ class PRAController:
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
         clipped = pra_cmd.clipped
         ff, moving = 0.0, 0.0
-        if self.rate is not None:
+        if self.rate is not None and self.moving_goal:
             # friction in the direction the rotor is expected to move: the moving goal's ...
             moving = self.rate.direction(theta_d if theta_g is None else theta_g)
             ff += self.rate.differential(moving, self.pra)
