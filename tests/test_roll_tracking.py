@@ -79,7 +79,7 @@ def test_a_rotor_stuck_far_from_its_reference_is_kicked_with_the_breakaway_torqu
     ctrl.reset(np.array([pra.bias] * 2))
     ctrl.step(np.radians(10.0), 0.0, status)
     sent = ctrl.p_pra_cmd[0] - ctrl.p_pra_cmd[1]
-    assert sent - (ctrl.p_pra[0] - ctrl.p_pra[1]) == pytest.approx(0.4 / pra.k_tau)  # replaces the sliding estimate
+    assert sent == pytest.approx(0.4 / pra.k_tau)  # the breakaway torque, whatever the PID state holds
     assert "pra_breakaway_kick" in status.fallbacks
 
 

@@ -60,7 +60,7 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
 #: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
 #: (:func:`tune_roll`); the kick first, the feed-forwards then re-checked with it.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_kick": (0.0, 0.35, 0.4, 0.45, 0.5),
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_kick": (0.0, 0.4, 0.45, 0.5, 0.55, 0.6),
                                            "pra_rate_ff": (0.2, 0.25, 0.3, 0.35),
                                            "arm_rate_ff": (0.25, 0.5, 0.75)}
 #: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.

@@ -117,7 +117,7 @@ class FrictionFeedForward:
 
 
 class BreakawayKick:
-    """ΔP_kick = τ_s / k_τ · sign(e) while the rotor is stuck (moved less than ``still`` [rad] over the
+    """ΔP_kick = τ_s / k_τ · sign(e), the least differential sent, while the rotor is stuck (moved less than ``still`` [rad] over the
     last ``window`` cycles) and |e| ≥ ``min_error`` [rad]: the static friction τ_s [N·m] a stuck vane
     rotor needs to break free (Karnopp), sent at once instead of after the PID has wound up to it
     (during which the arm, paced by PBKS's k_min, sweeps the tool away). The window makes a rotor
@@ -252,7 +252,10 @@ class PRAController:
             ff += (1.0 - abs(moving)) * self.friction.differential(e_rot, self.pra)
         kick = self.kick.differential(e_rot, theta_n, self.pra) if self.kick is not None else None
         if kick is not None:
-            ff = kick  # stuck far from θ_d: the breakaway torque replaces the sliding estimates
+            # stuck far from θ_d: at least the breakaway torque in the error's direction is sent,
+            # whatever the PID state holds (the sliding estimates are dropped for this cycle)
+            state = self.p_pra[0] - self.p_pra[1]
+            ff = kick - state if np.sign(kick) * state < abs(kick) else 0.0
             status.fallbacks.append("pra_breakaway_kick")
         if self.friction is not None or self.rate is not None or self.kick is not None:
             # on top of the PID state (not integrated)
