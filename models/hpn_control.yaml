@@ -49,7 +49,7 @@ arm:
   kd: {value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], source: assumed, reason: "no derivative action: mocap noise would be amplified"}
   max_step_mm: {value: 40.0, source: assumed, reason: "per-cycle task-space step limit of the arm loop (keeps steps inside the linear range)"}
   max_step_deg: {value: 8.0, source: assumed, reason: "per-cycle orientation step limit of the arm loop"}
-  rate_feedforward: {value: 0.25, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  rate_feedforward: {value: 0.5, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
 
 pra:
   kp: {value: 0.02, source: assumed, reason: "chosen by experiments/tune_system_s.py on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
@@ -63,7 +63,8 @@ pra:
     reason: "beyond the paper: when global IK asks the PRA for less than this, the PRA holds and IK re-solves with theta_rot fixed, so the arm takes the remainder instead of the PRA stick-slipping (Sec. IV-A.1 names the problem)"}
   slip_release_threshold_deg: {value: 0.5, source: assumed,
     reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; if at that pace it reaches the reference within the look-ahead below, the torque built up against stiction is dropped so it does not overshoot"}
-  slip_release_lookahead_cycles: {value: 1, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  slip_release_lookahead_cycles: {value: 3.0, source: assumed,
+    reason: "release only when the remaining error is under 3 cycles of the current motion: a breakaway about to overshoot, not a rotor winding up a held load (locked end) with its error still large"}
   rate_feedforward_Nm: {value: 0.3, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   rate_band_deg_s: {value: 1.0, source: assumed,
     reason: "the rate feed-forward fades in as tanh(goal rate / band): a 3 deg/s roll gets it in full, a goal that stops loses it"}
