@@ -48,7 +48,6 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_rate_ff": ("pra.rate_feedforward_Nm", 1.0),  # [N·m]
     "arm_rate_ff": ("arm.rate_feedforward", 1.0),  # [-]
     "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
-    "pra_slip_lookahead": ("pra.slip_release_lookahead_cycles", 1.0),  # [cycles]
 }
 PER_AXIS = ("arm_kp", "arm_ki")  # one value in the search, the same on all six axes
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
@@ -60,10 +59,8 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
 }
 #: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
-#: (:func:`tune_roll`); the slip release's look-ahead (a kicked rotor must not be released while its
-#: reference runs ahead) and the kick first, the feed-forwards then re-checked with them.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_slip_lookahead": (0.5, 1.0, 2.0, 3.0),
-                                           "pra_kick": (0.0, 0.4, 0.45, 0.5, 0.55, 0.6),
+#: (:func:`tune_roll`); the kick first, the feed-forwards then re-checked with it.
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_kick": (0.0, 0.4, 0.45, 0.5, 0.55, 0.6),
                                            "pra_rate_ff": (0.2, 0.25, 0.3, 0.35),
                                            "arm_rate_ff": (0.25, 0.5, 0.75)}
 #: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
