@@ -48,7 +48,7 @@ def main(argv: list[str]) -> int:
         doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
                "history": [{"candidate": c, "score": s} for c, s in res.history]}
         (out / "tuning.json").write_text(json.dumps(doc, indent=2))
-        what = "(normalised sum, Fig. 9 position [mm], Fig. 8 overshoot [mm])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
+        what = "(Table II failures, normalised sum, Fig. 9 position [mm], Fig. 8 overshoot [mm])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
         print(f"chosen: {res.best}  score {what} {res.best_score}")
         if args.write and not args.quick:
             print(f"wrote {write_gains(res.best, args.seed, how='--roll' if args.roll else '')}")

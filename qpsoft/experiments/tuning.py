@@ -60,9 +60,12 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
 #: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
 #: (:func:`tune_roll`); the kick first, the feed-forwards then re-checked with it.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_kick": (0.0, 0.4, 0.45, 0.5, 0.55, 0.6),
-                                           "pra_rate_ff": (0.2, 0.25, 0.3, 0.35),
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_kick": (0.0, 0.4, 0.45, 0.5),
+                                           "pra_rate_ff": (0.25, 0.3, 0.35),
                                            "arm_rate_ff": (0.25, 0.5, 0.75)}
+#: The kick also acts in regulation: a candidate is first scored by its Table II failures (5 mm / 2°)
+#: over these presets on the tuning seed's targets, so the tracking aids cannot buy Fig. 8/9 with them.
+ROLL_TABLE2_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
 TRACKING_TARGETS = {"fig9_pos_mm": 4.8, "fig9_tilt_deg": 1.0, "fig8_overshoot_mm": 8.0}
 
@@ -239,30 +242,38 @@ def _tracking_trial(task: tuple[str, dict[str, float], str, int, int]) -> dict[s
 
 def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1,
               grid: dict[str, Sequence[float]] | None = None, workers: int | None = None,
-              progress: bool = True) -> TuningResult:
+              progress: bool = True, n_targets: int = 3, regulation_s: float = 30.0) -> TuningResult:
     """Choose the tracking aids (:data:`ROLL_GRID`, one coordinate sweep from the model file's values)
     on the Fig. 9 roll and the Fig. 8 regulation of the tuning seed's plant and ``n_trials`` noise
-    seeds, scored by (Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm],
-    Fig. 8 overshoot [mm]); the other gains stay as in the model file.
+    seeds, scored by (Table II failures over :data:`ROLL_TABLE2_PRESETS` on ``n_targets`` tuning
+    targets, Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm], Fig. 8
+    overshoot [mm]); the other gains stay as in the model file.
 
     Raises:
         InputError: ``seed`` is an evaluation seed.
     """
     if seed in EVALUATION_SEEDS:
         raise InputError(f"seed {seed} is an evaluation seed {EVALUATION_SEEDS}; tuning must use another")
+    from .table2 import Table2Config, sample_targets, settle_initial_state
+
     grid = dict(grid or ROLL_GRID)
+    cfg = Table2Config(seed=seed, n_targets=n_targets, plant=plant, regulation_s=regulation_s, return_s=0.0)
+    targets, init = sample_targets(cfg).poses, settle_initial_state(cfg)
 
     def evaluate(candidate: dict[str, float]) -> tuple:
+        table2 = [TuningTask(candidate, p, "qpsoft", k, T, init, plant, seed, regulation_s)
+                  for p in ROLL_TABLE2_PRESETS for k, T in enumerate(targets)]
+        fails = sum(tr["fail"] for tr in parallel_map(run_tuning_trial, table2, workers, False))
         tasks = [(kind, candidate, plant, seed, i) for kind in ("fig9", "fig8") for i in range(n_trials)]
         runs = parallel_map(_tracking_trial, tasks, workers, False)
         pos = float(np.mean([r["mean_pos_mm"] for r in runs[:n_trials]]))
         tilt = float(np.mean([r["mean_tilt_deg"] for r in runs[:n_trials]]))
         over = float(np.mean([r["overshoot_mm"] for r in runs[n_trials:]]))
         t = TRACKING_TARGETS
-        s = (pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
+        s = (fails, pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
         if progress:
-            print(f"  {candidate} -> score {s[0]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} deg, Fig. 8 overshoot "
-                  f"{over:.2f} mm", flush=True)
+            print(f"  {candidate} -> Table II failures {fails}, score {s[1]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} "
+                  f"deg, Fig. 8 overshoot {over:.2f} mm", flush=True)
         return s
 
     start = {k: current_gains(load_control_params())[k] for k in grid}
@@ -270,6 +281,7 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
     settings = {"seed": seed, "tasks": ["fig9 roll -90 -> +90 deg at 3 deg/s, goal moving every cycle",
                                         "fig8 full framework, 10 s"],
                 "targets": TRACKING_TARGETS, "plant": plant, "n_trials": n_trials,
+                "table2": {"presets": list(ROLL_TABLE2_PRESETS), "n_targets": n_targets, "regulation_s": regulation_s},
                 "grid": {k: list(v) for k, v in grid.items()}}
     return TuningResult(best, best_score, history, settings)
 
