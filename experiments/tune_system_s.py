@@ -4,14 +4,16 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
     python experiments/tune_system_s.py --targets 6 --out results/tuning
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write
     python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
+    python experiments/tune_system_s.py --roll --roll-trials 2 --only pra_rate_ff arm_rate_ff --write
 """
 
 import json
 import sys
 
+from qpsoft.errors import InputError
 from qpsoft.experiments.cli_args import ArgumentParser, non_negative_int, positive_int, report_errors
 from qpsoft.experiments.output import check_out_dir
-from qpsoft.experiments.tuning import TUNING_SEED, tune, tune_roll, write_gains
+from qpsoft.experiments.tuning import ROLL_GRID, TUNING_SEED, tune, tune_roll, write_gains
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 
@@ -33,14 +35,21 @@ def main(argv: list[str]) -> int:
                     help="choose the tracking aids (rate feed-forwards, breakaway kick) on Fig. 9 and Fig. 8 "
                          "of the tuning seed instead")
     ap.add_argument("--roll-trials", type=positive_int, default=1, help="noise seeds of the roll tuning (default 1)")
+    ap.add_argument("--only", nargs="+", default=None,
+                    help="with --roll: search only these gains (the others stay as in the model file)")
     args = ap.parse_args(argv)
 
     def run() -> int:
         out = check_out_dir(args.out)
         quick = QUICK if args.quick else {}
         if args.roll:
-            res = tune_roll(seed=args.seed, n_trials=args.roll_trials, workers=args.workers,
-                            grid={"pra_kick": (0.0, 0.4)} if args.quick else None, progress=not args.no_progress)
+            grid = {"pra_kick": (0.0, 0.4)} if args.quick else None
+            if args.only and not args.quick:
+                grid = {k: v for k, v in ROLL_GRID.items() if k in args.only}
+                if set(args.only) - set(grid):
+                    raise InputError(f"--only: not tracking gains: {sorted(set(args.only) - set(grid))}")
+            res = tune_roll(seed=args.seed, n_trials=args.roll_trials, workers=args.workers, grid=grid,
+                            progress=not args.no_progress)
         else:
             res = tune(quick.get("targets", args.targets), args.presets, args.algorithms,
                        quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=quick.get("grid"),

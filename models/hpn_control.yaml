@@ -49,7 +49,7 @@ arm:
   kd: {value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], source: assumed, reason: "no derivative action: mocap noise would be amplified"}
   max_step_mm: {value: 40.0, source: assumed, reason: "per-cycle task-space step limit of the arm loop (keeps steps inside the linear range)"}
   max_step_deg: {value: 8.0, source: assumed, reason: "per-cycle orientation step limit of the arm loop"}
-  rate_feedforward: {value: 0.5, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  rate_feedforward: {value: 0.25, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
 
 pra:
   kp: {value: 0.02, source: assumed, reason: "chosen by experiments/tune_system_s.py on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
@@ -70,7 +70,8 @@ pra:
     reason: "the rate feed-forward fades in as tanh(goal rate / band): a 3 deg/s roll gets it in full, a goal that stops loses it"}
   rate_smoothing_cycles: {value: 10.0, source: assumed,
     reason: "low-pass of the goal's PRA rate over 1 s: the per-cycle IK goal jitters by the angle noise"}
-  breakaway_kick_Nm: {value: 0.45, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  breakaway_kick_Nm: {value: 0.0, source: assumed,
+    reason: "off: experiments/tune_system_s.py --roll --roll-trials 2 on tuning seed 100 scores Table II failures first (4 presets x 3 tuning targets); 0.4/0.45/0.5 N m gave 3/5/5 failures against 4 with it off from the same settled start, and the printed seed-100 Table II (3 targets) lost 1 no_pbks, 1 torsion_free and 1 incremental target at 0.45, so the kick that brings the Fig. 8 overshoot down (6 mm on seed 100 with a 1-cycle slip look-ahead) costs regulation; kept as an option"}
   breakaway_min_error_deg: {value: 2.0, source: assumed,
     reason: "no kick closer to the reference than this (~13x the 0.15 deg angle noise): nearer, the hand-off and the error-direction feed-forward act, so a rotor at rest near its reference is never kicked"}
   breakaway_window_cycles: {value: 3.0, source: assumed,
