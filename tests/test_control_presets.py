@@ -101,11 +101,12 @@ def test_paper_algorithm_puts_every_stage_in_its_paper_form() -> None:
         assert paper.global_ik == (None if qp.global_ik is None else GlobalIKSpec.paper())
         assert paper.sync.mode == "realtime" and not paper.sync.unwrap_phase
     assert GlobalIKSpec.paper().method == "pinv" and ArmSpec.paper().allocation == "pinv"
-    assert PRASpec.paper() == PRASpec(False, False, False)
+    assert PRASpec.paper() == PRASpec(False, False, False, False, False)  # no stiction or tracking aid
     # Sec. IV: IK from q_n every cycle (no plan, no warm start), valves clip (no rate scaling, no step cap)
     ik = GlobalIKSpec.paper()
     assert not ik.plan and not ik.warm_start and GlobalIKSpec().plan
     assert not ArmSpec.paper().rate_limit and not ArmSpec.paper().limit_step and ArmSpec().rate_limit
+    assert not ArmSpec.paper().rate_feedforward and ArmSpec().rate_feedforward
 
 
 def test_the_paper_algorithm_runs_its_own_small_step_budget(arm: HPNArm) -> None:

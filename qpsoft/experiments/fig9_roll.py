@@ -149,7 +149,9 @@ def markdown_fig9(result: RollResult) -> str:
     cfg = result.config
     return "\n".join(["# Fig. 9: independent roll (ours beside the paper's)", "",
                       (f"Roll {cfg.phi_from_deg:+.0f}° → {cfg.phi_to_deg:+.0f}° about the initial pose at "
-                       f"{cfg.rate_deg_s:g}°/s, {s['n']} trials (mean ± std across trials)."), "",
+                       f"{cfg.rate_deg_s:g}°/s, {s['n']} trials (mean ± std across trials); "
+                       + ("the goal moves on every control cycle." if cfg.step_deg == 0 else
+                          f"goals advance in {cfg.step_deg:g}° steps.")), "",
                       *markdown_table(["Metric (during the motion)", "Ours", "Paper"], rows)]) + "\n"
 
 
