@@ -12,6 +12,11 @@ tuning seed whose targets and noise no evaluation ever uses, and then written to
 
     python experiments/tune_system_s.py --targets 6 --out results/tuning           # search, report
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write   # and write the YAML
+    python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
+
+The tracking aids (the moving goal's rate feed-forwards, the breakaway kick) act where no Table II
+trial looks: :func:`tune_roll` chooses them on the Fig. 9 roll and the Fig. 8 regulation with the
+tuning seed's plant (fabrication scatter) and noise.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import numpy as np
 from ..control.params import ControlParams, load_control_params
 from ..errors import InputError
 from ..params import model_path
-from .common import INITIAL_POSE, parallel_map, regulate, start_from
+from .common import INITIAL_POSE, parallel_map, regulate, settle_at, start_from
 from .metrics import trial_metrics
 
 TUNING_SEED = 100  # never an evaluation seed: Table II is evaluated on seeds 0 and 1
@@ -40,7 +45,11 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_kd": ("pra.kd", 1e-6),
     "arm_kp": ("arm.kp", 1.0),
     "arm_ki": ("arm.ki", 1.0),
+    "pra_rate_ff": ("pra.rate_feedforward_Nm", 1.0),  # [N·m]
+    "arm_rate_ff": ("arm.rate_feedforward", 1.0),  # [-]
+    "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
 }
+PER_AXIS = ("arm_kp", "arm_ki")  # one value in the search, the same on all six axes
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "pra_kp": (0.02, 0.05, 0.1, 0.2),
     "pra_ki": (0.005, 0.01, 0.02, 0.05),
@@ -48,6 +57,17 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "arm_ki": (0.2, 0.35, 0.5),
     "arm_kp": (0.1, 0.2, 0.3),
 }
+#: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
+#: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
+#: (:func:`tune_roll`); the kick first, the feed-forwards then re-checked with it.
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_kick": (0.0, 0.4, 0.45, 0.5),
+                                           "pra_rate_ff": (0.25, 0.3, 0.35),
+                                           "arm_rate_ff": (0.25, 0.5, 0.75)}
+#: The kick also acts in regulation: a candidate is first scored by its Table II failures (5 mm / 2°)
+#: over these presets on the tuning seed's targets, so the tracking aids cannot buy Fig. 8/9 with them.
+ROLL_TABLE2_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
+#: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
+TRACKING_TARGETS = {"fig9_pos_mm": 4.8, "fig9_tilt_deg": 1.0, "fig8_overshoot_mm": 8.0}
 
 
 @dataclass(frozen=True)
@@ -72,7 +92,7 @@ def apply_gains(base: ControlParams, candidate: dict[str, float]) -> ControlPara
         if name not in GAINS:
             raise InputError(f"unknown gain {name!r}; tunable: {sorted(GAINS)}")
         si = value / GAINS[name][1]
-        changes[name] = np.full(6, si) if name.startswith("arm_") else si
+        changes[name] = np.full(6, si) if name in PER_AXIS else si
     return replace(base, **changes)
 
 
@@ -183,14 +203,98 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
     return TuningResult(best, best_score, history, settings)
 
 
+def run_roll_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[str, Any]:
+    """The Fig. 9 roll (−90° → +90° at 3°/s, goal moving every cycle) on the plant and noise of the
+    tuning seed, with the candidate's gains: mean position [mm] and non-roll [deg] errors in motion."""
+    from .. import lie
+    from .fig9_roll import RollConfig
+    from .roll import rolled, track_roll
+
+    candidate, plant, seed, trial = task
+    cfg = RollConfig(seed=seed, plant=plant)
+    T_base = lie.pose_from_user(INITIAL_POSE)
+    init = settle_at(rolled(T_base, cfg.phi_from_deg), [seed, 999_998], cfg.settle_s, plant)
+    p, ctrl = start_from(init, plant, [seed, 9, trial], 0.0, "full",
+                         params=apply_gains(load_control_params(), candidate))
+    tr = track_roll(ctrl, p, T_base, cfg.phi_from_deg, cfg.phi_to_deg, cfg.rate_deg_s, 0.0, 0.0)
+    return {"mean_pos_mm": float(np.mean(tr.e_pos_mm)), "mean_tilt_deg": float(np.mean(tr.e_tilt_deg))}
+
+
+def run_fig8_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[str, Any]:
+    """The Fig. 8 regulation (200 mm and 60° of roll from the initial pose) of the full framework for
+    10 s on the plant and noise of the tuning seed: its position overshoot [mm]."""
+    from .. import lie
+    from .fig8 import fig8_target
+    from .metrics import overshoot
+
+    candidate, plant, seed, trial = task
+    init = settle_at(lie.pose_from_user(INITIAL_POSE), [seed, 999_999, 0], 40.0, plant)
+    p, ctrl = start_from(init, plant, [seed, 8, trial], 0.0, "full",
+                         params=apply_gains(load_control_params(), candidate))
+    ep = regulate(ctrl, p, fig8_target(), 10.0)[1]
+    return {"overshoot_mm": overshoot(ep)}
+
+
+def _tracking_trial(task: tuple[str, dict[str, float], str, int, int]) -> dict[str, Any]:
+    run = run_roll_tuning_trial if task[0] == "fig9" else run_fig8_tuning_trial
+    return run(task[1:])
+
+
+def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1,
+              grid: dict[str, Sequence[float]] | None = None, workers: int | None = None,
+              progress: bool = True, n_targets: int = 3, regulation_s: float = 30.0) -> TuningResult:
+    """Choose the tracking aids (:data:`ROLL_GRID`, one coordinate sweep from the model file's values)
+    on the Fig. 9 roll and the Fig. 8 regulation of the tuning seed's plant and ``n_trials`` noise
+    seeds, scored by (Table II failures over :data:`ROLL_TABLE2_PRESETS` on ``n_targets`` tuning
+    targets, Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm], Fig. 8
+    overshoot [mm]); the other gains stay as in the model file.
+
+    Raises:
+        InputError: ``seed`` is an evaluation seed.
+    """
+    if seed in EVALUATION_SEEDS:
+        raise InputError(f"seed {seed} is an evaluation seed {EVALUATION_SEEDS}; tuning must use another")
+    from .table2 import Table2Config, sample_targets, settle_initial_state
+
+    grid = dict(grid or ROLL_GRID)
+    cfg = Table2Config(seed=seed, n_targets=n_targets, plant=plant, regulation_s=regulation_s, return_s=0.0)
+    targets, init = sample_targets(cfg).poses, settle_initial_state(cfg)
+
+    def evaluate(candidate: dict[str, float]) -> tuple:
+        table2 = [TuningTask(candidate, p, "qpsoft", k, T, init, plant, seed, regulation_s)
+                  for p in ROLL_TABLE2_PRESETS for k, T in enumerate(targets)]
+        fails = sum(tr["fail"] for tr in parallel_map(run_tuning_trial, table2, workers, False))
+        tasks = [(kind, candidate, plant, seed, i) for kind in ("fig9", "fig8") for i in range(n_trials)]
+        runs = parallel_map(_tracking_trial, tasks, workers, False)
+        pos = float(np.mean([r["mean_pos_mm"] for r in runs[:n_trials]]))
+        tilt = float(np.mean([r["mean_tilt_deg"] for r in runs[:n_trials]]))
+        over = float(np.mean([r["overshoot_mm"] for r in runs[n_trials:]]))
+        t = TRACKING_TARGETS
+        s = (fails, pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
+        if progress:
+            print(f"  {candidate} -> Table II failures {fails}, score {s[1]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} "
+                  f"deg, Fig. 8 overshoot {over:.2f} mm", flush=True)
+        return s
+
+    start = {k: current_gains(load_control_params())[k] for k in grid}
+    best, best_score, history = coordinate_search(evaluate, start, grid)
+    settings = {"seed": seed, "tasks": ["fig9 roll -90 -> +90 deg at 3 deg/s, goal moving every cycle",
+                                        "fig8 full framework, 10 s"],
+                "targets": TRACKING_TARGETS, "plant": plant, "n_trials": n_trials,
+                "table2": {"presets": list(ROLL_TABLE2_PRESETS), "n_targets": n_targets, "regulation_s": regulation_s},
+                "grid": {k: list(v) for k, v in grid.items()}}
+    return TuningResult(best, best_score, history, settings)
+
+
 _VALUE = re.compile(r"^(?P<indent>\s*)(?P<key>\w+): \{value: (?P<value>\[[^\]]*\]|[^,]+),(?P<rest>.*)$")
 
 
-def write_gains(best: dict[str, float], seed: int, path: str | Path | None = None) -> Path:
+def write_gains(best: dict[str, float], seed: int, path: str | Path | None = None, how: str = "") -> Path:
     """Write the chosen gains into the control model file (in place, comments kept), with a reason
-    naming the tuning script and seed."""
-    values = {GAINS[n][0]: ([v] * 6 if n.startswith("arm_") else v) for n, v in best.items()}
-    return write_model_values(values, f"chosen by experiments/tune_system_s.py on tuning seed {seed} (coordinate "
+    naming the tuning script and seed (``how``: the command's option, e.g. ``--roll``)."""
+    values = {GAINS[n][0]: ([v] * 6 if n in PER_AXIS else v) for n, v in best.items()}
+    script = "experiments/tune_system_s.py" + (f" {how}" if how else "")
+    return write_model_values(values, f"chosen by {script} on tuning seed {seed} (coordinate "
                               "search, its targets never evaluated); shared by all presets", path)
 
 

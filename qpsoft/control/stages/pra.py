@@ -6,7 +6,12 @@ and the three stiction aids beyond the paper, each an optional part:
 * :class:`SlipRelease` — when the rotor breaks free toward θ_d and would pass it within a few
   cycles, the torque built up against stiction is dropped;
 * :class:`FrictionFeedForward` — the expected Coulomb friction added in the direction of the error
-  (on the command only, not integrated).
+  (on the command only, not integrated);
+* :class:`BreakawayKick` — a rotor that sticks while its error is large gets the static
+  (breakaway) friction torque in the error's direction at once, instead of the PID winding up to it;
+* :class:`RateFeedForward` — while the reference θ_d moves (a time-indexed roll), the kinetic
+  friction torque in the direction of its motion, so a rotor that is sliding with the reference is
+  kept sliding instead of stopping and sticking again (on the command only, not integrated).
 """
 
 from __future__ import annotations
@@ -28,17 +33,21 @@ class PRAHandoff:
     def __init__(self, threshold: float) -> None:
         self.threshold = threshold
         self.active = False  # the arm took over the last increment and keeps it while the held IK converges
+        self.suspended = False  # the goal moves (time-indexed reference): no hand-off until a new goal
 
     def __repr__(self) -> str:
         return f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg)"
 
     def reset(self) -> None:
-        """No hand-off in progress."""
+        """No hand-off in progress (and none suspended)."""
         self.active = False
+        self.suspended = False
 
     def solve(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
               status: StepStatus) -> IterResult:
         """Global IK with the hand-off: the held solve while it converges, else the free one."""
+        if self.suspended:
+            return solve(q_n, T_goal)
         if self.active and not arm_saturated:
             held = solve(q_n, T_goal, hold_rot=True)
             if held.converged:
@@ -107,36 +116,124 @@ class FrictionFeedForward:
         return self.torque / pra.k_tau * float(np.tanh(e_rot / self.band))
 
 
+class BreakawayKick:
+    """ΔP_kick = τ_s / k_τ · sign(e), the least differential sent, while the rotor is stuck (moved less than ``still`` [rad] over the
+    last ``window`` cycles) and |e| ≥ ``min_error`` [rad]: the static friction τ_s [N·m] a stuck vane
+    rotor needs to break free (Karnopp), sent at once instead of after the PID has wound up to it
+    (during which the arm, paced by PBKS's k_min, sweeps the tool away). The window makes a rotor
+    that crawls with a slow goal (3°/s: 0.3° a cycle) count as sliding, not stuck. Below
+    ``min_error`` the hand-off and the error-direction feed-forward act, so a rotor at rest near its
+    reference is never kicked.
+    """
+
+    def __init__(self, torque: float, min_error: float, still: float, window: int = 3) -> None:
+        self.torque, self.min_error, self.still, self.window = torque, min_error, still, max(1, int(window))
+        self.history: list[float] = []  # the last ``window`` measured angles [rad]
+
+    def __repr__(self) -> str:
+        return (f"BreakawayKick(torque={self.torque} N m, min_error={np.degrees(self.min_error):.2f} deg, "
+                f"still={np.degrees(self.still):.2f} deg over {self.window} cycles)")
+
+    def reset(self) -> None:
+        """Forget the previous angles."""
+        self.history = []
+
+    def differential(self, e_rot: float, theta_n: float, pra: PRAParams) -> float | None:
+        """The kick [Pa] for the error e_rot [rad] at the measured θ_n [rad], or None (no kick)."""
+        moved = abs(theta_n - self.history[0]) if self.history else 0.0
+        self.history = (self.history + [theta_n])[-self.window:]
+        if self.torque <= 0.0 or moved >= self.still or abs(e_rot) < self.min_error:
+            return None
+        return self.torque / pra.k_tau * float(np.sign(e_rot))
+
+
+class RateFeedForward:
+    """ΔP_ff = τ_c / k_τ · tanh(ω̂_g / ω_band): the kinetic (Coulomb) friction τ_c [N·m] in the direction
+    the goal's PRA angle θ_g moves, ω̂_g [rad/s] its rate low-passed over ``smoothing`` cycles.
+
+    A rotor sliding with a moving goal needs this torque (Karnopp: τ_c sign ω) whatever the sign of
+    the momentary error, so while the goal moves it replaces the error-direction feed-forward (which
+    would brake a rotor that is slightly ahead and let it stick again). With a fixed goal ω̂_g decays
+    to 0 and the aid fades out: regulation to a static goal is left to the PID and the
+    error-direction feed-forward.
+    """
+
+    def __init__(self, torque: float, band: float, smoothing: float, period: float) -> None:
+        self.torque, self.band, self.smoothing, self.period = torque, band, smoothing, period
+        self.theta_prev: float | None = None  # the goal's PRA angle last cycle [rad]
+        self.rate = 0.0  # ω̂_g [rad/s]
+
+    def __repr__(self) -> str:
+        return (f"RateFeedForward(torque={self.torque} N m, band={np.degrees(self.band):.2f} deg/s, "
+                f"smoothing={self.smoothing} cycles)")
+
+    def reset(self) -> None:
+        """No reference motion known."""
+        self.theta_prev, self.rate = None, 0.0
+
+    def direction(self, theta_g: float) -> float:
+        """tanh(ω̂_g / ω_band) ∈ (−1, 1) after this cycle's goal angle θ_g [rad]: where, and how surely,
+        the rotor is expected to move."""
+        if self.theta_prev is not None:
+            w = (theta_g - self.theta_prev) / self.period
+            self.rate += (w - self.rate) / max(self.smoothing, 1.0)  # first-order low-pass
+        self.theta_prev = theta_g
+        return float(np.tanh(self.rate / self.band))
+
+    def differential(self, direction: float, pra: PRAParams) -> float:
+        """The feed-forward differential pressure [Pa] for ``direction`` (see :meth:`direction`)."""
+        return self.torque / pra.k_tau * direction
+
+
 class PRAController:
     """θ_d → [p_r, p_l]: Eq. (13) PID on e^rot = θ_d − θ_n, Eq. (14) allocation, optional aids."""
 
     def __init__(self, pra: PRAParams, params: ControlParams, handoff: PRAHandoff | None,
-                 slip: SlipRelease | None, friction: FrictionFeedForward | None) -> None:
+                 slip: SlipRelease | None, friction: FrictionFeedForward | None,
+                 rate: RateFeedForward | None = None, kick: BreakawayKick | None = None) -> None:
         self.pra = pra
         self.pid = IncrementalPID(params.pra_kp, params.pra_ki, params.pra_kd)
-        self.handoff, self.slip, self.friction = handoff, slip, friction
+        self.handoff, self.slip, self.friction, self.rate, self.kick = handoff, slip, friction, rate, kick
         self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14) [Pa]
         self.p_pra_cmd = self.p_pra.copy()  # what was sent (state + friction feed-forward) [Pa]
+        self.moving_goal = False  # the goal moves with a time-indexed reference (follow_moving_goal)
 
     def __repr__(self) -> str:
-        return f"PRAController(handoff={self.handoff}, slip={self.slip}, friction={self.friction})"
+        return (f"PRAController(handoff={self.handoff}, slip={self.slip}, friction={self.friction}, "
+                f"rate={self.rate}, kick={self.kick})")
 
     def reset(self, p_pra: np.ndarray) -> None:
         """Start from the applied PRA pressures [p_r, p_l] [Pa]."""
         self.p_pra = p_pra.copy()
         self.p_pra_cmd = self.p_pra.copy()
         self.pid.reset()
-        for aid in (self.handoff, self.slip):
+        for aid in (self.handoff, self.slip, self.rate, self.kick):
             if aid is not None:
                 aid.reset()
 
     def new_goal(self) -> None:
-        """A new goal ends a hand-off in progress."""
+        """A new goal ends a hand-off in progress and the moving goal's rate feed-forward."""
         if self.handoff is not None:
             self.handoff.reset()
+        self.moving_goal = False
+        if self.rate is not None:
+            self.rate.reset()
 
-    def step(self, theta_d: float, theta_n: float, status: StepStatus) -> float:
-        """One cycle toward θ_d [rad] from the measured θ_n; returns θ_d clipped to the stroke."""
+    def follow_moving_goal(self) -> None:
+        """The goal moves with a time-indexed reference: the per-cycle PRA increments are the
+        motion's, not a small correction, so the hand-off is suspended until the next new goal, and
+        the rate feed-forward acts."""
+        self.moving_goal = True
+        if self.handoff is not None:
+            self.handoff.active = False
+            self.handoff.suspended = True
+
+    def step(self, theta_d: float, theta_n: float, status: StepStatus, theta_g: float | None = None) -> float:
+        """One cycle toward θ_d [rad] from the measured θ_n; returns θ_d clipped to the stroke.
+
+        ``theta_g`` [rad], the goal's PRA angle this cycle (default θ_d), is what the rate
+        feed-forward differentiates (only while the goal moves, :meth:`follow_moving_goal`): a moving
+        goal keeps its rate while PBKS holds θ_d back."""
         theta_d = float(np.clip(theta_d, *self.pra.stroke))
         e_rot = theta_d - theta_n
         if self.slip is not None:
@@ -145,9 +242,23 @@ class PRAController:
         pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.pra)  # Eq. (14)
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
         clipped = pra_cmd.clipped
+        ff, moving = 0.0, 0.0
+        if self.rate is not None and self.moving_goal:
+            # friction in the direction the rotor is expected to move: the moving goal's ...
+            moving = self.rate.direction(theta_d if theta_g is None else theta_g)
+            ff += self.rate.differential(moving, self.pra)
         if self.friction is not None:
-            # on top of the PID state (not integrated): breaks stiction for small e
-            ff = self.friction.differential(e_rot, self.pra)
+            # ... or, as the goal stops, the error's (breaks stiction for small e)
+            ff += (1.0 - abs(moving)) * self.friction.differential(e_rot, self.pra)
+        kick = self.kick.differential(e_rot, theta_n, self.pra) if self.kick is not None else None
+        if kick is not None:
+            # stuck far from θ_d: at least the breakaway torque in the error's direction is sent,
+            # whatever the PID state holds (the sliding estimates are dropped for this cycle)
+            state = self.p_pra[0] - self.p_pra[1]
+            ff = kick - state if np.sign(kick) * state < abs(kick) else 0.0
+            status.fallbacks.append("pra_breakaway_kick")
+        if self.friction is not None or self.rate is not None or self.kick is not None:
+            # on top of the PID state (not integrated)
             sent = allocate_pra(pra_cmd.p_r, pra_cmd.p_l, ff, self.pra)
             self.p_pra_cmd = np.array([sent.p_r, sent.p_l])
             clipped = clipped or sent.clipped
