@@ -66,9 +66,12 @@ def find_blocks(lines: list[str]) -> list[Block]:
     return blocks
 
 
+DEMOTE = "##"  # the output's own sections sit two levels lower in the README (under its ### headings)
+
+
 def block_body(markdown: str) -> list[str]:
     """The lines of an experiment's Markdown output that go into the README: its first heading and
-    the blank lines around the content dropped."""
+    the blank lines around the content dropped, its other headings demoted by :data:`DEMOTE`."""
     lines = markdown.splitlines()
     if lines and lines[0].startswith("#"):
         lines = lines[1:]
@@ -76,7 +79,7 @@ def block_body(markdown: str) -> list[str]:
         lines.pop(0)
     while lines and not lines[-1].strip():
         lines.pop()
-    return lines
+    return [DEMOTE + line if line.startswith("#") else line for line in lines]
 
 
 def render(lines: list[str], root: Path) -> list[str]:

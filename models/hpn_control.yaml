@@ -90,8 +90,8 @@ measurement_gate:
     reason: "on top of the motion bound: 0.2 mm RMS marker noise plus the rotor-heading noise (0.15 deg at a 0.55 m reach ~1.4 mm) in the arm frame, > 7 sigma"}
   noise_allowance_deg: {value: 2.0, source: assumed,
     reason: "on top of the rate bounds: 0.1 deg end-effector and 0.15 deg rotor-body orientation noise, > 10 sigma"}
-  jump_horizon_s: {value: 0.2, source: assumed,
-    reason: "two control periods: the bound grows with the elapsed time up to this, so frames after a gap are still held to a bounded motion; a real larger move is re-acquired through the safe state"}
+  jump_horizon_s: {value: 0.1, source: assumed,
+    reason: "one control period: the bound grows with the elapsed time up to this (2.37 m/s x 0.1 s + 10 mm = 0.25 m), so a frame after a gap is still held to a bounded motion; at two periods (0.48 m) a 0.5 m marker jump whose direction opposed the tip's own motion since the last accepted frame passed (5 of 198 in the 10 000-cycle soak); the largest true motion over a 0.3 s gap (0.79 m/s peak) is 0.24 m, and a real larger move is re-acquired through the safe state"}
   reject_limit: {value: 5, source: assumed,
     reason: "5 consecutive rejects (0.5 s at 10 Hz) enter the safe state (arm and PRA pressures held); at a 20 % corruption rate this happens ~3 times in 10 000 cycles"}
   recover_frames: {value: 3, source: assumed,

@@ -69,3 +69,8 @@ def test_the_repository_readme_blocks_name_a_command_each():
     lines = (Path(__file__).parents[1] / "README.md").read_text().splitlines()
     for b in rr.find_blocks(lines):
         assert b.command.split()[0] in ("qpsoft", "python"), b
+
+
+def test_the_outputs_own_sections_are_demoted_under_the_readme_headings():
+    body = rr.block_body("# Fig. 10\n\n## (a) posture sweep\n\n| a |\n|---|\n| 1 |\n")
+    assert body == ["#### (a) posture sweep", "", "| a |", "|---|", "| 1 |"]
