@@ -30,7 +30,10 @@ def test_gains_round_trip_through_the_model_file(tmp_path):
     chosen = {"pra_kp": 0.1, "pra_ki": 0.02, "pra_kd": 0.0, "arm_kp": 0.3, "arm_ki": 0.5}
     tuning.write_gains(chosen, seed=123, path=f)
     p = load_control_params(f)
-    assert tuning.current_gains(p) == pytest.approx(chosen)
+    current = tuning.current_gains(p)
+    assert {k: current[k] for k in chosen} == pytest.approx(chosen)
+    assert {k: v for k, v in current.items() if k not in chosen} == pytest.approx(
+        {k: v for k, v in tuning.current_gains(load_control_params()).items() if k not in chosen})
     assert np.all(p.arm_ki == 0.5)
     assert "tuning seed 123" in f.read_text()
     # everything else is untouched
