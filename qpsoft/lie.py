@@ -1,5 +1,4 @@
-"""SO(3) and SE(3) for qpsoft: hat/vee, exp, Log, the pose error of Eq. (5)–(6), user 6-vectors,
-unit quaternions.
+"""SO(3) and SE(3) for qpsoft: hat/vee, exp, Log, the pose error of Eq. (5)–(6), user 6-vectors, quaternions.
 
 Two twins of each map: the plain functions take and return numpy arrays; the ``ca_`` functions take
 CasADi ``SX``/``MX`` expressions and are what the symbolic robot models are built from. Both are
@@ -19,6 +18,7 @@ from .errors import InputError, NotARotationError
 _SMALL = 1e-8  # below this squared sine, Log uses its Taylor series
 _NEAR_PI_COS = -0.99  # below this cos θ, Log takes the axis from the symmetric part
 _ROT_TOL = 1e-6
+_MAX_TRANSLATION = 1e150  # [m] a checked transform's translation (its mm, Log and products stay finite)
 _WRAP_ABOVE = 1e6  # [rad] exp_so3 reduces larger angles mod 2π (below, Rodrigues on w as given)
 
 
@@ -74,8 +74,8 @@ def as_transform(T: Any, name: str = "T") -> np.ndarray:
     arr = as_array(T, name)
     if arr.shape != (4, 4):
         raise InputError(f"{name} must have shape (4, 4), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} contains NaN or inf")
+    if not (np.all(np.isfinite(arr)) and np.max(np.abs(arr[:3, 3])) <= _MAX_TRANSLATION):
+        raise InputError(f"{name} contains NaN or inf, or a translation beyond {_MAX_TRANSLATION:g} m")
     if np.max(np.abs(arr[3] - [0.0, 0.0, 0.0, 1.0])) > 1e-9:
         raise InputError(f"{name} last row must be [0, 0, 0, 1], got {arr[3]}")
     as_rotation(arr[:3, :3], f"{name}[:3, :3]")
@@ -96,7 +96,8 @@ def vee(W: Any) -> np.ndarray:
         raise InputError(f"W must have shape (3, 3), got {W.shape}")
     if not np.all(np.isfinite(W)):
         raise InputError("W contains NaN or inf")
-    return 0.5 * np.array([W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1]])
+    h = 0.5 * W  # halved first, so the differences cannot overflow
+    return np.array([h[2, 1] - h[1, 2], h[0, 2] - h[2, 0], h[1, 0] - h[0, 1]])
 
 
 def exp_so3(w: Any) -> np.ndarray:
@@ -119,8 +120,7 @@ def exp_so3_unchecked(w: np.ndarray) -> np.ndarray:
 
 
 def _wrapped_rotation_vector(w: np.ndarray) -> np.ndarray:
-    """``w`` itself up to ``_WRAP_ABOVE``; beyond, the same axis with the angle reduced mod 2π.
-    InputError when the angle is too large to represent (‖w‖ overflows)."""
+    """``w`` up to ``_WRAP_ABOVE``; beyond, its axis with the angle mod 2π (InputError: ‖w‖ overflows)."""
     m = float(np.max(np.abs(w)))
     if m <= _WRAP_ABOVE / 2.0 and float(w @ w) <= _WRAP_ABOVE**2:  # w @ w cannot overflow here
         return w
@@ -289,7 +289,7 @@ def wrap_angle(a: float) -> float:
 
 def unwrap_to(angle: float, reference: float) -> float:
     """The branch of ``angle`` (mod 2π) nearest ``reference`` [rad]: continuity across a branch cut."""
-    return reference + wrap_angle(as_scalar(angle, "angle") - as_scalar(reference, "reference"))
+    return (ref := as_scalar(reference, "reference")) + wrap_angle(as_scalar(angle, "angle") - ref)
 
 
 # ----------------------------------------------------------------------------- unit quaternions

@@ -178,9 +178,10 @@ class HPNArm:
             raise InputError(f"{name} must be numbers, got {type(q).__name__}: {exc}") from exc
         if arr.shape != (NQ,):
             raise InputError(f"{name} must have shape ({NQ},) ordered [θ_rot, q¹..q⁴], got {arr.shape}")
-        # NaN/inf propagate into the sum; one scalar test is ~1 µs cheaper than np.all(np.isfinite(·))
-        if not math.isfinite(arr.sum()):
-            raise InputError(f"{name} contains NaN or inf: {arr}")
+        # NaN/inf propagate into q·q, and so does a coordinate beyond ~1e154 (its square overflows; the
+        # pose would not be representable): one scalar test, ~1 µs cheaper than np.all(np.isfinite(·))
+        if not math.isfinite(arr @ arr):
+            raise InputError(f"{name} contains NaN, inf or a value too large for a pose: {arr}")
         return arr
 
     def full_q(self, q_arm: Any, theta_rot: float = 0.0) -> np.ndarray:

@@ -10,6 +10,8 @@ bounded IK (:class:`ConfigLimits`). :class:`~qpsoft.robots.hpn.HPNArm` exposes a
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -79,8 +81,8 @@ def pressures_to_inputs(p: Any) -> np.ndarray:
         raise InputError(f"arm pressures must be numbers [Pa], got {type(p).__name__}: {exc}") from exc
     if p.shape != (4 * N_SEG,):
         raise InputError(f"arm pressures must have shape ({4 * N_SEG},), got {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise InputError(f"arm pressures contain NaN or inf: {p}")
+    if not math.isfinite(float(p @ p)):  # NaN, inf, or values whose differences would overflow
+        raise InputError(f"arm pressures contain NaN, inf or values too large to represent [Pa]: {p}")
     c = p.reshape(N_SEG, 4)
     return np.stack([c[:, 1] - c[:, 3], c[:, 2] - c[:, 0], c.mean(axis=1)], axis=1).ravel()
 
