@@ -23,10 +23,9 @@ import weakref
 import casadi as ca
 import numpy as np
 
-from .. import lie
 from ..compiled import FastFunction
 from ..robots.hpn import NQ, NQ_ARM, HPNArm
-from .compiled_steps import RUNNING, STALL_STEP, idle_branch
+from .compiled_steps import RUNNING, idle_branch, small_step
 
 STOPPED = 4.0
 STATUS = {1.0: "converged", 2.0: "stalled", 3.0: "max_iters", STOPPED: "stopped"}
@@ -62,7 +61,6 @@ def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
     q, e_prev, it, ref = x[:NQ], x[NQ:NQ + 6], x[NQ + 6], x[NQ + 8]
     T_target = ca.reshape(p[:16], 4, 4)
     mask = p[16:16 + NQ]
-    alpha, tol_pos, tol_rot, damping = p[16 + NQ], p[17 + NQ], p[18 + NQ], p[19 + NQ]
     phi_d, side, unwrap = p[20 + NQ], p[21 + NQ], p[23 + NQ]
     kin = ca.Function("kin", [arm._q_sym], [arm._T_sym, arm._J_sym])
     T, J = kin(q)
@@ -71,14 +69,7 @@ def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
     crossed = ca.logic_or(ca.logic_or(side == 0, ca.sign(phi_d - phi) != side), ca.fabs(phi_d - phi) < CROSS_TOL)
     stop = ca.logic_and(moved, crossed)
     ref_next = ca.if_else(ca.logic_and(moved, unwrap > 0), phi, ref)
-    e = lie.ca_pose_error(T, T_target)  # Eq. (5)–(6)
-    converged = ca.logic_and(ca.norm_2(e[:3]) < tol_pos, ca.norm_2(e[3:]) < tol_rot)
-    Jm = J * ca.repmat(mask.T, 6, 1)
-    JJt = ca.mtimes(Jm, Jm.T) + damping * ca.SX.eye(6)
-    dq = alpha * ca.mtimes(Jm.T, ca.solve(JJt, e))  # Δq = α Jᵀ (J Jᵀ + λ² I)⁻¹ ξ
-    big = ca.mmax(ca.fabs(dq))
-    dq = ca.if_else(big > max_joint_step, dq * (max_joint_step / big), dq)
-    stalled = ca.mmax(ca.fabs(dq)) < STALL_STEP
+    e, converged, dq, stalled = small_step(T, J, T_target, mask, p[16 + NQ:20 + NQ], max_joint_step)
     code = ca.if_else(stop, STOPPED, ca.if_else(converged, 1.0, ca.if_else(
         last, 3.0, ca.if_else(stalled, 2.0, RUNNING))))
     moves = code == RUNNING

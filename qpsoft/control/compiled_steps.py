@@ -35,6 +35,23 @@ STALL_STEP = 1e-12  # [rad or m] a step below this in every coordinate ends the 
 _CACHE: "weakref.WeakKeyDictionary[HPNArm, dict[int, FastFunction]]" = weakref.WeakKeyDictionary()
 
 
+def small_step(T: ca.SX, J: ca.SX, T_target: ca.SX, mask: ca.SX, settings: ca.SX,
+               max_joint_step: float) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """One damped small step of Eq. (9) at the pose T with J_c: (ξ, converged, Δq, stalled).
+
+    ``settings`` = [α, tol_pos, tol_rot, damping]; Δq is capped at ``max_joint_step`` in every
+    coordinate, and a step below :data:`STALL_STEP` everywhere counts as stalled."""
+    alpha, tol_pos, tol_rot, damping = settings[0], settings[1], settings[2], settings[3]
+    e = lie.ca_pose_error(T, T_target)  # Eq. (5)–(6)
+    converged = ca.logic_and(ca.norm_2(e[:3]) < tol_pos, ca.norm_2(e[3:]) < tol_rot)
+    Jm = J * ca.repmat(mask.T, 6, 1)
+    JJt = ca.mtimes(Jm, Jm.T) + damping * ca.SX.eye(6)
+    dq = alpha * ca.mtimes(Jm.T, ca.solve(JJt, e))  # Δq = α Jᵀ (J Jᵀ + λ² I)⁻¹ ξ
+    big = ca.mmax(ca.fabs(dq))
+    dq = ca.if_else(big > max_joint_step, dq * (max_joint_step / big), dq)
+    return e, converged, dq, ca.mmax(ca.fabs(dq)) < STALL_STEP
+
+
 def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
     """One iteration on the running branch: (state, params, last) → state (SX, inlined FK + J_c)."""
     x = ca.SX.sym("x", N_STATE)
@@ -43,17 +60,9 @@ def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
     q, it = x[:NQ], x[NQ + 6]
     T_target = ca.reshape(p[:16], 4, 4)
     mask = p[16:16 + NQ]
-    alpha, tol_pos, tol_rot, damping = p[16 + NQ], p[17 + NQ], p[18 + NQ], p[19 + NQ]
     kin = ca.Function("kin", [arm._q_sym], [arm._T_sym, arm._J_sym])
     T, J = kin(q)
-    e = lie.ca_pose_error(T, T_target)  # Eq. (5)–(6)
-    converged = ca.logic_and(ca.norm_2(e[:3]) < tol_pos, ca.norm_2(e[3:]) < tol_rot)
-    Jm = J * ca.repmat(mask.T, 6, 1)
-    JJt = ca.mtimes(Jm, Jm.T) + damping * ca.SX.eye(6)
-    dq = alpha * ca.mtimes(Jm.T, ca.solve(JJt, e))  # Δq = α Jᵀ (J Jᵀ + λ² I)⁻¹ ξ
-    big = ca.mmax(ca.fabs(dq))
-    dq = ca.if_else(big > max_joint_step, dq * (max_joint_step / big), dq)
-    stalled = ca.mmax(ca.fabs(dq)) < STALL_STEP
+    e, converged, dq, stalled = small_step(T, J, T_target, mask, p[16 + NQ:20 + NQ], max_joint_step)
     code = ca.if_else(converged, 1.0, ca.if_else(last, 3.0, ca.if_else(stalled, 2.0, RUNNING)))
     moves = code == RUNNING
     q_next = ca.if_else(moves, q + dq, q)
