@@ -96,8 +96,8 @@ def vee(W: Any) -> np.ndarray:
         raise InputError(f"W must have shape (3, 3), got {W.shape}")
     if not np.all(np.isfinite(W)):
         raise InputError("W contains NaN or inf")
-    h = 0.5 * W  # halved first, so the differences cannot overflow
-    return np.array([h[2, 1] - h[1, 2], h[0, 2] - h[2, 0], h[1, 0] - h[0, 1]])
+    h, k = (W, 0.5) if np.max(np.abs(W)) < 8e307 else (0.5 * W, 1.0)  # halved first only near overflow
+    return k * np.array([h[2, 1] - h[1, 2], h[0, 2] - h[2, 0], h[1, 0] - h[0, 1]])
 
 
 def exp_so3(w: Any) -> np.ndarray:
