@@ -93,6 +93,26 @@ def test_pinv_step_out_of_the_polytope_is_clipped_to_the_chamber_range(arm: HPNA
     assert res.scale == pytest.approx(fraction(state["M"], res.P - P, v), rel=1e-9)
 
 
+def test_pinv_step_at_a_saturated_vertex_is_clipped_whole_and_the_next_starts_from_the_applied(
+        arm: HPNArm, state: dict) -> None:
+    """The paper path's stall on the tuning seed: a segment with every chamber at p_max has no bending
+    authority; a step asking more P_z there plus some bending is clipped whole (scale 0, nothing
+    applied), and P_{k-1} of the next step is the applied input, not the wanted one (no windup)."""
+    alloc = ArmAllocator(arm, PERIOD, "pinv", rate_limit=False)
+    P = state["P"].copy()
+    P[:3] = [0.0, 0.0, arm.params.p_max]  # segment 1: all four chambers at 3 bar
+    dP_true = np.zeros(12)
+    dP_true[:3] = [0.3e5, 0.1e5, 2.0e5]  # bending + P_z past the range (|P_x|/2 < ΔP_z)
+    dq = arm.J_a @ dP_true
+    res = alloc.allocate(P, dq, state["J_arm"])
+    np.testing.assert_allclose(res.P, P, atol=1e-6)  # nothing of the step reaches the arm
+    assert res.clipped and res.scale == pytest.approx(0.0, abs=1e-9)
+    again = alloc.allocate(res.P, dq, state["J_arm"])  # the same demand next cycle: still nothing
+    np.testing.assert_allclose(again.P, P, atol=1e-6)
+    G, h = arm.input_polytope()
+    assert np.all(G @ again.P <= h + 1.0)
+
+
 # ----------------------------------------------------------------------------- QP form
 def test_qp_step_inside_every_limit_is_the_minimum_norm_step_of_the_actuated_task(arm: HPNArm,
                                                                                    state: dict) -> None:

@@ -96,6 +96,11 @@ class ArmAllocator:
         dP = self.J_a_pinv @ dq_arm  # Eq. (12)
         big = float(np.max(np.abs(dP)))
         rate_scale = min(1.0, self.max_step / big) if (big > 0 and self.rate_limit) else 1.0
+        # P_{k-1} of Eq. (12) is the applied input: each chamber clipped to its range as a valve does,
+        # read back, so the increments never accumulate beyond the valves (no windup). At a polytope
+        # vertex with no bending authority (all four chambers at p_min or p_max) a step that pushes
+        # P_z further out is clipped whole, its bending with it (scale 0): Eq. (11)-(12) cannot
+        # redistribute the step to the segments that still have range.
         wanted = P + dP * rate_scale
         applied = self.arm.pressures_to_inputs(self.arm.inputs_to_pressures(wanted, strict=False))
         cut = rate_scale < 1.0 or bool(np.max(np.abs(applied - wanted)) > 1.0)
