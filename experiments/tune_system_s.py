@@ -5,15 +5,17 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write
     python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
     python experiments/tune_system_s.py --roll --roll-trials 2 --only pra_rate_ff arm_rate_ff --write
+    python experiments/tune_system_s.py --algorithm paper --targets 4 --out results/tuning_paper --write
 """
 
 import json
 import sys
+import time
 
 from qpsoft.errors import InputError
 from qpsoft.experiments.cli_args import ArgumentParser, non_negative_int, positive_int, report_errors
 from qpsoft.experiments.output import check_out_dir
-from qpsoft.experiments.tuning import ROLL_GRID, TUNING_SEED, tune, tune_roll, write_gains
+from qpsoft.experiments.tuning import PAPER_PRESETS, ROLL_GRID, TUNING_SEED, tune, tune_roll, write_gains
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 
@@ -22,9 +24,12 @@ def main(argv: list[str]) -> int:
     ap = ArgumentParser(prog="tune_system_s", description="Tune the System S gains on the tuning seed.")
     ap.add_argument("--targets", type=positive_int, default=6, help="tuning targets (default 6)")
     ap.add_argument("--seed", type=non_negative_int, default=TUNING_SEED, help=f"tuning seed (default {TUNING_SEED})")
-    ap.add_argument("--presets", nargs="+", default=["full"], help="presets scored (default: full)")
-    ap.add_argument("--algorithms", nargs="+", default=["qpsoft"], choices=["qpsoft", "paper"],
-                    help="algorithms scored (default: qpsoft)")
+    ap.add_argument("--algorithm", choices=["qpsoft", "paper"], default="qpsoft",
+                    help="whose gains are tuned and written (paper: its own section, scored on the paper "
+                         "algorithm with all four presets unless --presets says otherwise; default qpsoft)")
+    ap.add_argument("--presets", nargs="+", default=None, help="presets scored (default: full; paper: all four)")
+    ap.add_argument("--algorithms", nargs="+", default=None, choices=["qpsoft", "paper"],
+                    help="algorithms scored (default: the one of --algorithm)")
     ap.add_argument("--regulation-s", type=float, default=20.0, help="regulation time per target [s]")
     ap.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: all cores)")
     ap.add_argument("--out", default="results/tuning", help="output folder")
@@ -42,6 +47,12 @@ def main(argv: list[str]) -> int:
     def run() -> int:
         out = check_out_dir(args.out)
         quick = QUICK if args.quick else {}
+        start = time.perf_counter()
+        paper = args.algorithm == "paper"
+        if paper and args.roll:
+            raise InputError("--roll tunes the qpsoft tracking aids; the paper algorithm has none")
+        presets = args.presets or (list(PAPER_PRESETS) if paper else ["full"])
+        algorithms = args.algorithms or [args.algorithm]
         if args.roll:
             grid = {"pra_kick": (0.0, 0.4)} if args.quick else None
             if args.only and not args.quick:
@@ -51,16 +62,19 @@ def main(argv: list[str]) -> int:
             res = tune_roll(seed=args.seed, n_trials=args.roll_trials, workers=args.workers, grid=grid,
                             progress=not args.no_progress)
         else:
-            res = tune(quick.get("targets", args.targets), args.presets, args.algorithms,
-                       quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=quick.get("grid"),
-                       workers=args.workers, progress=not args.no_progress)
+            grid = ({"pra_kp": (0.02, 0.05)} if args.quick else None)
+            res = tune(quick.get("targets", args.targets), presets, algorithms,
+                       quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=grid,
+                       workers=args.workers, progress=not args.no_progress, gains=args.algorithm)
         doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
-               "history": [{"candidate": c, "score": s} for c, s in res.history]}
+               "history": [{"candidate": c, "score": s} for c, s in res.history],
+               "wall_s": round(time.perf_counter() - start, 1)}
         (out / "tuning.json").write_text(json.dumps(doc, indent=2))
         what = "(Table II failures, normalised sum, Fig. 9 position [mm], Fig. 8 overshoot [mm])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
         print(f"chosen: {res.best}  score {what} {res.best_score}")
         if args.write and not args.quick:
-            print(f"wrote {write_gains(res.best, args.seed, how='--roll' if args.roll else '')}")
+            how = "--roll" if args.roll else ("--algorithm paper" if paper else "")
+            print(f"wrote {write_gains(res.best, args.seed, how=how, algorithm=args.algorithm)}")
         return 0
 
     return report_errors("tune_system_s", run)

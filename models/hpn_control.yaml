@@ -33,6 +33,17 @@ paper:
     step_size: {value: 0.1, source: assumed, reason: "the paper's alpha << 1, the same as estimation"}
     max_iters: {value: 400, source: assumed,
       reason: "the same budget as estimation; global IK restarts from q_n every cycle and reports its final residual"}
+  # The paper algorithm's own PID gains (Eq. 11 arm, Eq. 13 PRA; unpublished), the same for all four presets as
+  # in the paper, chosen by experiments/tune_system_s.py --algorithms paper on tuning seed 100. The qpsoft gains
+  # below (arm, pra) were tuned for the bounded steps of the qpsoft algorithm and are not used by it.
+  arm:
+    kp: {value: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2], source: assumed, reason: "not yet tuned: the qpsoft value"}
+    ki: {value: [0.35, 0.35, 0.35, 0.35, 0.35, 0.35], source: assumed, reason: "not yet tuned: the qpsoft value"}
+    kd: {value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], source: assumed, reason: "not yet tuned: the qpsoft value"}
+  pra:
+    kp: {value: 0.02, source: assumed, reason: "not yet tuned: the qpsoft value"}
+    ki: {value: 0.01, source: assumed, reason: "not yet tuned: the qpsoft value"}
+    kd: {value: 0.1, source: assumed, reason: "not yet tuned: the qpsoft value"}
 
 pbks:
   k_min: {value: 0.03, source: paper, reason: "Alg. 1 parameter"}

@@ -58,6 +58,7 @@ def _settings(base: IterativeSettings, step_size: float | None) -> IterativeSett
 
 def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     """The stages ``preset`` names, on the controller model ``arm`` with the settings ``params``."""
+    params = params.for_algorithm(preset.algorithm)  # the paper algorithm runs with its own gains
     jac = JacobianSource(arm, preset.jacobian)
     est, ik = preset.estimation, preset.global_ik
     est_base, ik_base = params.iteration_settings(preset.algorithm)

@@ -61,6 +61,7 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
 }
 ARM_GAINS = ("arm_kp", "arm_ki", "arm_kd")
+PID_GAINS = ARM_GAINS + ("pra_kp", "pra_ki", "pra_kd")  # what :class:`GainSet` holds
 
 
 def _mm(x: Any) -> Any:
@@ -99,6 +100,26 @@ class PBKSSettings:
 
 
 @dataclass(frozen=True)
+class GainSet:
+    """One algorithm's PID gains (SI): Eq. (11) arm gains (6,) per task axis [-], Eq. (13) PRA gains
+    [Pa/rad]. The paper publishes none; the ``paper`` algorithm has its own, tuned for its unbounded
+    steps (``paper.arm`` / ``paper.pra`` of the control model file)."""
+
+    arm_kp: np.ndarray
+    arm_ki: np.ndarray
+    arm_kd: np.ndarray
+    pra_kp: float
+    pra_ki: float
+    pra_kd: float
+
+    def __post_init__(self) -> None:
+        for name in ARM_GAINS:
+            if np.shape(getattr(self, name)) != (6,):
+                raise InputError(f"gain '{name}' must have shape (6,), got {np.shape(getattr(self, name))}")
+        check_fields(self, {k: CONTROL_BOUNDS[k] for k in PID_GAINS})
+
+
+@dataclass(frozen=True)
 class ControlParams:
     """Everything the four presets share: period, iteration settings, PBKS, gains (SI)."""
 
@@ -130,6 +151,7 @@ class ControlParams:
     pra_kick_window: float = 3.0  # [cycles] stuck: moved less than the slip threshold over this many
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
+    paper_gains: GainSet | None = None  # the paper algorithm's PID gains (None: the ones above)
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -143,6 +165,22 @@ class ControlParams:
         for name in ("paper_estimation", "paper_ik"):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), IterativeSettings):
                 raise InputError(f"parameter '{name}' must be an IterativeSettings or None")
+        if self.paper_gains is not None and not isinstance(self.paper_gains, GainSet):
+            raise InputError("parameter 'paper_gains' must be a GainSet or None")
+
+    def gains(self, algorithm: str = "qpsoft") -> GainSet:
+        """The PID gains ``algorithm`` runs with (``"paper"``: its own section when there is one)."""
+        if algorithm == "paper" and self.paper_gains is not None:
+            return self.paper_gains
+        return GainSet(*(getattr(self, name) for name in PID_GAINS))
+
+    def for_algorithm(self, algorithm: str) -> "ControlParams":
+        """These settings with the PID gains of ``algorithm`` in the gain fields the stages read
+        (``"qpsoft"``: unchanged)."""
+        if algorithm != "paper" or self.paper_gains is None:
+            return self
+        g = self.paper_gains
+        return replace(self, **{name: getattr(g, name) for name in PID_GAINS})
 
     def iteration_settings(self, algorithm: str) -> tuple[IterativeSettings, IterativeSettings]:
         """(estimation, global IK) settings of ``algorithm`` (``"paper"``: the small-step ones)."""
@@ -169,6 +207,19 @@ def _paper_iterative(r: ModelReader, key: str, base: IterativeSettings) -> Itera
                    max_iters=int(r.si(f"paper.{key}.max_iters", b["max_iters"])))
 
 
+def _gains(r: ModelReader, prefix: str) -> GainSet:
+    """Eq. (11) and (13) gains under ``<prefix>arm`` / ``<prefix>pra`` (PRA gains in MPa/rad)."""
+    b = CONTROL_BOUNDS
+    return GainSet(
+        arm_kp=r.si(f"{prefix}arm.kp", b["arm_kp"], np.asarray, (6,)),
+        arm_ki=r.si(f"{prefix}arm.ki", b["arm_ki"], np.asarray, (6,)),
+        arm_kd=r.si(f"{prefix}arm.kd", b["arm_kd"], np.asarray, (6,)),
+        pra_kp=r.si(f"{prefix}pra.kp", b["pra_kp"], _mpa),
+        pra_ki=r.si(f"{prefix}pra.ki", b["pra_ki"], _mpa),
+        pra_kd=r.si(f"{prefix}pra.kd", b["pra_kd"], _mpa),
+    )
+
+
 def _pbks(r: ModelReader) -> PBKSSettings:
     b = PBKS_BOUNDS
     return PBKSSettings(
@@ -191,6 +242,7 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
     r = ModelReader(path)
     b = CONTROL_BOUNDS
     estimation, ik = _iterative(r, "estimation"), _iterative(r, "global_ik")
+    g = _gains(r, "")
     return ControlParams(
         period=r.si("period_s", b["period"]),
         estimation=estimation,
@@ -198,14 +250,14 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         rotation_weight=r.si("global_ik.rotation_weight_m_per_rad", b["rotation_weight"]),
         ik_regularization=r.si("global_ik.regularization", b["ik_regularization"]),
         pbks=_pbks(r),
-        arm_kp=r.si("arm.kp", b["arm_kp"], np.asarray, (6,)),
-        arm_ki=r.si("arm.ki", b["arm_ki"], np.asarray, (6,)),
-        arm_kd=r.si("arm.kd", b["arm_kd"], np.asarray, (6,)),
+        arm_kp=g.arm_kp,
+        arm_ki=g.arm_ki,
+        arm_kd=g.arm_kd,
         arm_max_step_pos=r.si("arm.max_step_mm", b["arm_max_step_pos"], _mm),
         arm_max_step_rot=r.si("arm.max_step_deg", b["arm_max_step_rot"], np.radians),
-        pra_kp=r.si("pra.kp", b["pra_kp"], _mpa),
-        pra_ki=r.si("pra.ki", b["pra_ki"], _mpa),
-        pra_kd=r.si("pra.kd", b["pra_kd"], _mpa),
+        pra_kp=g.pra_kp,
+        pra_ki=g.pra_ki,
+        pra_kd=g.pra_kd,
         pra_friction_ff=r.si("pra.friction_feedforward_Nm", b["pra_friction_ff"]),
         pra_friction_band=r.si("pra.friction_band_deg", b["pra_friction_band"], np.radians),
         pra_handoff=r.si("pra.handoff_deg", b["pra_handoff"], np.radians),
@@ -220,5 +272,6 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_kick_window=r.si("pra.breakaway_window_cycles", b["pra_kick_window"]),
         paper_estimation=_paper_iterative(r, "estimation", estimation),
         paper_ik=_paper_iterative(r, "global_ik", ik),
+        paper_gains=_gains(r, "paper."),
         source=str(path),
     )

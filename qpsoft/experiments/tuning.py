@@ -13,6 +13,12 @@ tuning seed whose targets and noise no evaluation ever uses, and then written to
     python experiments/tune_system_s.py --targets 6 --out results/tuning           # search, report
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write   # and write the YAML
     python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
+    python experiments/tune_system_s.py --algorithm paper --targets 4 --out results/tuning_paper --write
+
+The ``paper`` algorithm (Sec. IV as published: unbounded pseudoinverse steps, valves clip) has its own
+PID gains (:data:`PAPER_GAINS`, the ``paper.arm`` / ``paper.pra`` section of the model file): only what
+the paper leaves open, the same for its four presets, searched over :data:`PAPER_GRID` with every
+preset scored.
 
 The tracking aids (the moving goal's rate feed-forwards, the breakaway kick) act where no Table II
 trial looks: :func:`tune_roll` chooses them on the Fig. 9 roll and the Fig. 8 regulation with the
@@ -49,7 +55,16 @@ GAINS: dict[str, tuple[str, float]] = {
     "arm_rate_ff": ("arm.rate_feedforward", 1.0),  # [-]
     "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
 }
-PER_AXIS = ("arm_kp", "arm_ki")  # one value in the search, the same on all six axes
+#: The paper algorithm's gains (Eq. 11 arm, Eq. 13 PRA): the paper publishes none of them.
+PAPER_GAINS: dict[str, tuple[str, float]] = {
+    "arm_kp": ("paper.arm.kp", 1.0),
+    "arm_ki": ("paper.arm.ki", 1.0),
+    "arm_kd": ("paper.arm.kd", 1.0),
+    "pra_kp": ("paper.pra.kp", 1e-6),  # [Pa/rad] -> [MPa/rad]
+    "pra_ki": ("paper.pra.ki", 1e-6),
+    "pra_kd": ("paper.pra.kd", 1e-6),
+}
+PER_AXIS = ("arm_kp", "arm_ki", "arm_kd")  # one value in the search, the same on all six axes
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "pra_kp": (0.02, 0.05, 0.1, 0.2),
     "pra_ki": (0.005, 0.01, 0.02, 0.05),
@@ -57,6 +72,17 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "arm_ki": (0.2, 0.35, 0.5),
     "arm_kp": (0.1, 0.2, 0.3),
 }
+#: The paper algorithm's search: the arm loop first (its steps are unbounded, so the integral gain
+#: sets how hard the pseudoinverse drives the valves into their limits), then the PRA loop.
+PAPER_GRID: dict[str, tuple[float, ...]] = {
+    "arm_ki": (0.05, 0.1, 0.2, 0.35, 0.5),
+    "arm_kp": (0.0, 0.1, 0.2, 0.4),
+    "arm_kd": (0.0, 0.05, 0.1),
+    "pra_kp": (0.01, 0.02, 0.05),
+    "pra_ki": (0.005, 0.01, 0.02),
+    "pra_kd": (0.0, 0.05, 0.1),
+}
+PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
 #: (:func:`tune_roll`); the kick first, the feed-forwards then re-checked with it.
@@ -83,24 +109,37 @@ class TuningTask:
     plant: str
     seed: int
     regulation_s: float
+    gains: str = "qpsoft"  # whose gains the candidate sets: "qpsoft" or "paper"
 
 
-def apply_gains(base: ControlParams, candidate: dict[str, float]) -> ControlParams:
-    """``base`` with the candidate's gains (file units) set; arm gains apply to all six axes."""
+def gain_table(algorithm: str = "qpsoft") -> dict[str, tuple[str, float]]:
+    """The tunable gains of ``algorithm``: name -> (model file key, SI -> file unit factor)."""
+    if algorithm not in ("qpsoft", "paper"):
+        raise InputError(f"algorithm must be 'qpsoft' or 'paper', got {algorithm!r}")
+    return PAPER_GAINS if algorithm == "paper" else GAINS
+
+
+def apply_gains(base: ControlParams, candidate: dict[str, float], algorithm: str = "qpsoft") -> ControlParams:
+    """``base`` with the candidate's gains (file units) set for ``algorithm`` (``"paper"``: its own
+    gain section, the qpsoft gains untouched); arm gains apply to all six axes."""
+    table = gain_table(algorithm)
     changes: dict[str, Any] = {}
     for name, value in candidate.items():
-        if name not in GAINS:
-            raise InputError(f"unknown gain {name!r}; tunable: {sorted(GAINS)}")
-        si = value / GAINS[name][1]
+        if name not in table:
+            raise InputError(f"unknown gain {name!r} of the {algorithm} algorithm; tunable: {sorted(table)}")
+        si = value / table[name][1]
         changes[name] = np.full(6, si) if name in PER_AXIS else si
+    if algorithm == "paper":
+        return replace(base, paper_gains=replace(base.gains("paper"), **changes))
     return replace(base, **changes)
 
 
-def current_gains(params: ControlParams) -> dict[str, float]:
-    """The tunable gains of ``params`` in file units (arm gains: their common value)."""
+def current_gains(params: ControlParams, algorithm: str = "qpsoft") -> dict[str, float]:
+    """The tunable gains of ``algorithm`` in ``params``, file units (arm gains: their common value)."""
+    source: Any = params.gains("paper") if algorithm == "paper" else params
     out = {}
-    for name, (_, factor) in GAINS.items():
-        v = np.atleast_1d(getattr(params, name))
+    for name, (_, factor) in gain_table(algorithm).items():
+        v = np.atleast_1d(getattr(source, name))
         out[name] = float(f"{v[0] * factor:.6g}")  # the file's digits, not the unit conversion's rounding
     return out
 
@@ -108,7 +147,8 @@ def current_gains(params: ControlParams) -> dict[str, float]:
 def run_tuning_trial(task: TuningTask) -> dict[str, Any]:
     """Regulate from the settled start to one tuning target with the candidate gains."""
     plant, ctrl = start_from(task.initial, task.plant, [task.seed, task.target_index], 0.0, task.preset,
-                             params=apply_gains(load_control_params(), task.candidate), algorithm=task.algorithm)
+                             params=apply_gains(load_control_params(), task.candidate, task.gains),
+                             algorithm=task.algorithm, paper_jacobian="analytic")
     t, ep, er, _ = regulate(ctrl, plant, task.T_goal, task.regulation_s)
     m = trial_metrics(t, ep, er, task.regulation_s)
     # time from which the trial stays inside 5 mm / 2 deg (the regulation time if it never does)
@@ -170,8 +210,10 @@ def coordinate_search(evaluate: Any, start: dict[str, float], grid: dict[str, Se
 def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Sequence[str] = ("qpsoft",),
          regulation_s: float = 20.0, plant: str = "default", seed: int = TUNING_SEED,
          grid: dict[str, Sequence[float]] | None = None, workers: int | None = None,
-         progress: bool = True) -> TuningResult:
-    """Run the tuning protocol (module docstring) and return the chosen gains.
+         progress: bool = True, gains: str = "qpsoft") -> TuningResult:
+    """Run the tuning protocol (module docstring) and return the chosen gains of ``gains``
+    (``"qpsoft"``: the qpsoft algorithm's, :data:`DEFAULT_GRID`; ``"paper"``: the paper
+    algorithm's own, :data:`PAPER_GRID`), scored on ``algorithms`` × ``presets``.
 
     Raises:
         InputError: ``seed`` is an evaluation seed, or bad counts/durations.
@@ -185,10 +227,10 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
     cfg = Table2Config(seed=seed, n_targets=n_targets, plant=plant, regulation_s=regulation_s, return_s=0.0)
     targets = sample_targets(cfg).poses
     init = settle_initial_state(cfg)
-    grid = dict(grid or DEFAULT_GRID)
+    grid = dict(grid or (PAPER_GRID if gain_table(gains) is PAPER_GAINS else DEFAULT_GRID))
 
     def evaluate(candidate: dict[str, float]) -> tuple:
-        tasks = [TuningTask(candidate, p, a, k, T, init, plant, seed, regulation_s)
+        tasks = [TuningTask(candidate, p, a, k, T, init, plant, seed, regulation_s, gains)
                  for a in algorithms for p in presets for k, T in enumerate(targets)]
         s = score(parallel_map(run_tuning_trial, tasks, workers, False))
         if progress:
@@ -196,8 +238,9 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
                   flush=True)
         return s
 
-    best, best_score, history = coordinate_search(evaluate, current_gains(load_control_params()), grid)
+    best, best_score, history = coordinate_search(evaluate, current_gains(load_control_params(), gains), grid)
     settings = {"seed": seed, "n_targets": n_targets, "presets": list(presets), "algorithms": list(algorithms),
+                "gains": gains,
                 "regulation_s": regulation_s, "plant": plant, "grid": {k: list(v) for k, v in grid.items()},
                 "initial_pose": list(INITIAL_POSE)}
     return TuningResult(best, best_score, history, settings)
@@ -286,16 +329,21 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
     return TuningResult(best, best_score, history, settings)
 
 
+_SECTION = re.compile(r"^(?P<indent>\s*)(?P<key>\w+):\s*(#.*)?$")
 _VALUE = re.compile(r"^(?P<indent>\s*)(?P<key>\w+): \{value: (?P<value>\[[^\]]*\]|[^,]+),(?P<rest>.*)$")
 
 
-def write_gains(best: dict[str, float], seed: int, path: str | Path | None = None, how: str = "") -> Path:
-    """Write the chosen gains into the control model file (in place, comments kept), with a reason
-    naming the tuning script and seed (``how``: the command's option, e.g. ``--roll``)."""
-    values = {GAINS[n][0]: ([v] * 6 if n in PER_AXIS else v) for n, v in best.items()}
+def write_gains(best: dict[str, float], seed: int, path: str | Path | None = None, how: str = "",
+                algorithm: str = "qpsoft") -> Path:
+    """Write the chosen gains of ``algorithm`` into the control model file (in place, comments kept;
+    ``"paper"``: its ``paper.arm`` / ``paper.pra`` section), with a reason naming the tuning script
+    and seed (``how``: the command's option, e.g. ``--roll``)."""
+    table = gain_table(algorithm)
+    values = {table[n][0]: ([v] * 6 if n in PER_AXIS else v) for n, v in best.items()}
     script = "experiments/tune_system_s.py" + (f" {how}" if how else "")
+    what = " with every preset of the paper algorithm scored" if algorithm == "paper" else ""
     return write_model_values(values, f"chosen by {script} on tuning seed {seed} (coordinate "
-                              "search, its targets never evaluated); shared by all presets", path)
+                              f"search{what}, its targets never evaluated); shared by all presets", path)
 
 
 def write_model_values(values: dict[str, Any], reason: str, path: str | Path | None = None) -> Path:
@@ -308,14 +356,18 @@ def write_model_values(values: dict[str, Any], reason: str, path: str | Path | N
     path = Path(path) if path is not None else model_path("hpn_control.yaml")
     lines = path.read_text(encoding="utf-8").splitlines()
     wanted = dict(values)
-    section = None
+    sections: list[tuple[int, str]] = []  # (indent, name) of the open (nested) sections
     i = 0
     while i < len(lines):
         line = lines[i]
-        if line and not line.startswith(" ") and line.rstrip().endswith(":"):
-            section = line.rstrip()[:-1]
+        head = _SECTION.match(line)
+        if head:
+            indent = len(head["indent"])
+            sections = [s for s in sections if s[0] < indent] + [(indent, head["key"])]
         m = _VALUE.match(line)
-        key = f"{section}.{m['key']}" if m and section else None
+        if m:
+            sections = [s for s in sections if s[0] < len(m["indent"])]
+        key = ".".join([name for _, name in sections] + [m["key"]]) if m and sections else None
         if key in wanted:
             v = wanted.pop(key)
             text = f"[{', '.join(_g(x) for x in v)}]" if isinstance(v, (list, tuple)) else _g(v)
