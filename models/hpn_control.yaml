@@ -34,16 +34,20 @@ paper:
     max_iters: {value: 400, source: assumed,
       reason: "the same budget as estimation; global IK restarts from q_n every cycle and reports its final residual"}
   # The paper algorithm's own PID gains (Eq. 11 arm, Eq. 13 PRA; unpublished), the same for all four presets as
-  # in the paper, chosen by experiments/tune_system_s.py --algorithms paper on tuning seed 100. The qpsoft gains
-  # below (arm, pra) were tuned for the bounded steps of the qpsoft algorithm and are not used by it.
+  # in the paper, chosen by `python experiments/tune_system_s.py --algorithm paper --targets 6 --regulation-s 20`
+  # on tuning seed 100 (16 candidates of PAPER_GRID, each scored on 6 targets x 4 presets). The best candidate
+  # still fails 23 of those 24 trials: the Eq. (11)-(12) pseudoinverse drives segments 1-2 to all chambers at
+  # p_max and 3-4 to p_min, where a segment has no bending authority and every further step is clipped whole;
+  # a smaller integral gain only slows the approach (steady state 216 mm at ki 0.35, 173-179 mm at 0.05).
+  # The qpsoft gains below (arm, pra) were tuned for the bounded steps of the qpsoft algorithm and are not used by it.
   arm:
-    kp: {value: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2], source: assumed, reason: "not yet tuned: the qpsoft value"}
-    ki: {value: [0.35, 0.35, 0.35, 0.35, 0.35, 0.35], source: assumed, reason: "not yet tuned: the qpsoft value"}
-    kd: {value: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0], source: assumed, reason: "not yet tuned: the qpsoft value"}
+    kp: {value: [0, 0, 0, 0, 0, 0], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    ki: {value: [0.05, 0.05, 0.05, 0.05, 0.05, 0.05], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    kd: {value: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
   pra:
-    kp: {value: 0.02, source: assumed, reason: "not yet tuned: the qpsoft value"}
-    ki: {value: 0.01, source: assumed, reason: "not yet tuned: the qpsoft value"}
-    kd: {value: 0.1, source: assumed, reason: "not yet tuned: the qpsoft value"}
+    kp: {value: 0.02, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    ki: {value: 0.01, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    kd: {value: 0.1, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
 
 pbks:
   k_min: {value: 0.03, source: paper, reason: "Alg. 1 parameter"}
