@@ -240,7 +240,7 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
 
     best, best_score, history = coordinate_search(evaluate, current_gains(load_control_params(), gains), grid)
     settings = {"seed": seed, "n_targets": n_targets, "presets": list(presets), "algorithms": list(algorithms),
-                "gains": gains,
+                "gains": gains, "paper_jacobian": "analytic",  # the paper algorithm's J_c: same iterates as fd
                 "regulation_s": regulation_s, "plant": plant, "grid": {k: list(v) for k, v in grid.items()},
                 "initial_pose": list(INITIAL_POSE)}
     return TuningResult(best, best_score, history, settings)
