@@ -48,6 +48,7 @@ from ...robots.delta import Delta, DeltaMount
 from ...robots.omav import Allocation, Omav
 from ..base_allocation import allocate_base_qp
 from .arm_modes import ServoCommander
+from .daqp_direct import DirectBaseAllocation
 from .base_control import BaseInertia, BasePID, CouplingWrench, pose_errors, virtual_acceleration
 from .filters import AccelerationEstimator
 from .gate import AerialGate, AerialGateSettings, AerialVerdict, Frame, load_aerial_gate_settings
@@ -104,6 +105,8 @@ class AerialController:
         self.gate = AerialGate(gate if gate is not None else load_aerial_gate_settings(), (delta.q_min, delta.q_max))
         self._safe: AerialCommand | None = None  # the hover command while the safe state lasts
         self._periods = 1  # control periods since the last accepted frame
+        # the bounded allocation without the tilt sector, its DAQP arrays formed once
+        self._direct_allocation = DirectBaseAllocation(omav, params.allocation) if params.allocation == "qp:daqp" else None
 
     def __repr__(self) -> str:
         p = self.params
@@ -293,10 +296,12 @@ class AerialController:
         """Rotor speeds and tilts for the body wrench ``u_B`` [N, N m] (F_B), every substitution in ``st``."""
         p = self.params
         try:
+            sector = p.tilt_rate_limit and self._last is not None
             if p.allocation == "pinv":
                 alloc = self.omav.allocate_pinv(u_B)
+            elif not sector and self._direct_allocation is not None:
+                alloc = self._direct_allocation(u_B)
             else:
-                sector = p.tilt_rate_limit and self._last is not None
                 alloc = allocate_base_qp(self.omav, u_B, tilt_prev=self._tilt_prev if sector else None,
                                          dt=p.dt if sector else None, method=p.allocation)
         except NoSolutionFound as exc:  # documented fallback: the pseudoinverse, scaled to the thrust limit
