@@ -31,7 +31,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..compiled import compile_function
+from ..compiled import BACKEND_COMPILED, FastFunction
 from ..errors import InputError
 from ..lie import ca_rot_y, ca_rot_z, ca_vee
 from ..params import ModelReader, model_path
@@ -212,9 +212,10 @@ class ArmDynamics:
         self.wrench_fun = ca.Function(f"delta_{model}", [x], [ca.vertcat(delta_w, tau)], ["x"], ["delta_tau"])
         self.kinematics_fun = ca.Function(f"bodies_{model}", [x], [kin_all], ["x"], ["kin"])
         self._symbolic_fun = self.wrench_fun
-        self.compiled = False
-        if compiled:
-            self.wrench_fun, self.compiled = compile_function(self.wrench_fun)
+        # one packed state in, [δ; τ_D] out through preallocated buffers (compiled when asked)
+        self._fast = FastFunction(self.wrench_fun, compile=compiled)
+        self.wrench_fun = self._fast.function
+        self.compiled = self._fast.backend == BACKEND_COMPILED
 
     def __repr__(self) -> str:
         return f"ArmDynamics(model={self.model!r}, bodies={len(self.bodies)}, moving mass={self.moving_mass():.4f} kg)"
@@ -241,8 +242,7 @@ class ArmDynamics:
             omega, domega: base body rate [rad/s] and its derivative [rad/s²] in F_B.
             q, qd, qdd: servo angles [rad], rates, accelerations.
         """
-        x = pack_state(s, omega, domega, q, qd, qdd)
-        out = np.asarray(self.wrench_fun(x)).ravel()
+        out = self._fast(pack_state(s, omega, domega, q, qd, qdd)).copy()
         return out[:6], out[6:]
 
     def center_of_mass(self, q: Any) -> np.ndarray:
@@ -270,17 +270,21 @@ class ArmDynamics:
                  "w": K[18:21, k], "dw": K[21:24, k]} for k in range(K.shape[1])]
 
 
+_STATE_PARTS = ("s", "omega", "domega", "q", "qd", "qdd")
+
+
 def pack_state(s: Any, omega: Any, domega: Any, q: Any, qd: Any, qdd: Any) -> np.ndarray:
-    """Validate and pack ``[s, ω, ω̇, q, q̇, q̈]`` into the 18-vector the functions take."""
-    parts = []
-    for name, v in (("s", s), ("omega", omega), ("domega", domega), ("q", q), ("qd", qd), ("qdd", qdd)):
-        a = np.asarray(v, dtype=float)
+    """Validate and pack ``[s, ω, ω̇, q, q̇, q̈]`` into the 18-vector the functions take (one shape
+    check per part, one finite check of the whole; an error names the part)."""
+    parts = [np.asarray(v, dtype=float) for v in (s, omega, domega, q, qd, qdd)]
+    for name, a in zip(_STATE_PARTS, parts):
         if a.shape != (3,):
             raise InputError(f"{name} must have shape (3,), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise InputError(f"{name} contains NaN or inf: {a}")
-        parts.append(a)
-    return np.concatenate(parts)
+    x = np.concatenate(parts)
+    if not np.isfinite(x).all():
+        name, a = next((n, a) for n, a in zip(_STATE_PARTS, parts) if not np.isfinite(a).all())
+        raise InputError(f"{name} contains NaN or inf: {a}")
+    return x
 
 
 def specific_force(R_B: Any, a_B: Any, gravity: float = 9.81) -> np.ndarray:

@@ -280,17 +280,19 @@ class Delta:
 
     # ------------------------------------------------------------------ singularities and workspace
     def _distal_angles(self, p, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per chain: serial margin, out-of-plane swing and elbow angle [rad]."""
+        """Per chain: serial margin, out-of-plane swing and elbow angle [rad], from the unit distal
+        direction d = (p − c_i)/l_D against the proximal tangent, the chain-plane normal and the
+        proximal direction (plain floats: three 3-vector products per chain)."""
         serial, swing, elbow = np.empty(3), np.empty(3), np.empty(3)
         for i in range(3):
             c = self._elbow(i, q[i])
-            dv = np.array([p[0] - c[0], p[1] - c[1], p[2] - c[2]]) / self.l_D
-            u = np.array([math.cos(q[i]) * COS_GAMMA[i], math.cos(q[i]) * SIN_GAMMA[i], math.sin(q[i])])
-            t = np.array(self._elbow_tangent(i, q[i])) / self.l_P
-            a = np.array([-SIN_GAMMA[i], COS_GAMMA[i], 0.0])
-            serial[i] = math.asin(max(-1.0, min(1.0, float(dv @ t))))
-            swing[i] = math.asin(max(-1.0, min(1.0, float(dv @ a))))
-            elbow[i] = math.acos(max(-1.0, min(1.0, float(dv @ u))))
+            d0, d1, d2 = (p[0] - c[0]) / self.l_D, (p[1] - c[1]) / self.l_D, (p[2] - c[2]) / self.l_D
+            cq, sq, cg, sg = math.cos(q[i]), math.sin(q[i]), COS_GAMMA[i], SIN_GAMMA[i]
+            t = self._elbow_tangent(i, q[i])
+            t0, t1, t2 = t[0] / self.l_P, t[1] / self.l_P, t[2] / self.l_P
+            serial[i] = math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2)))
+            swing[i] = math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg)))
+            elbow[i] = math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq)))
         return serial, swing, elbow
 
     def singularity(self, q: Any, tol: float = 1e-6) -> SingularityReport:

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -123,8 +123,26 @@ def _real_array(x: Any, name: str) -> np.ndarray:
     return arr.astype(float, copy=False)
 
 
+def _well_formed(m: Any) -> bool:
+    """Checks 1–2 in one test for the common frame: an :class:`AerialMeasurement` whose stamp is a
+    float and whose fields are float arrays of their shapes, every number finite (the sum of finite
+    numbers is finite; NaN and ±inf carry into it, and a sum that overflows only sends the frame to
+    the full checks)."""
+    if type(m) is not AerialMeasurement or type(m.t) not in (float, np.float64):
+        return False
+    total = float(m.t)
+    for name, shape in FIELDS:
+        a = getattr(m, name)
+        if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != shape:
+            return False
+        total += a.sum()
+    return math.isfinite(total)
+
+
 def parse_measurement(m: Any) -> tuple[str, str, AerialMeasurement | None]:
     """Checks 1–2: ``("", "", estimate)`` with float fields, or ``(reason, detail, None)``."""
+    if _well_formed(m):  # the full checks would rebuild it with the same float fields
+        return "", "", m if type(m.t) is float else replace(m, t=float(m.t))
     try:
         t = _time_stamp(m.t)
         fields = {name: _real_array(getattr(m, name), name) for name, _ in FIELDS}
@@ -161,9 +179,9 @@ def servo_reading_problem(meas: AerialMeasurement, q_min: float, q_max: float, m
     """Why the servo readings cannot be real (angle past the range [q_min, q_max] [rad] plus
     ``margin`` [rad], rate past ``rate_max`` [rad/s]), or ``None`` when they can."""
     q, qd = np.asarray(meas.q, float), np.asarray(meas.qd, float)
-    if np.any(q < q_min - margin) or np.any(q > q_max + margin):
+    if q.min() < q_min - margin or q.max() > q_max + margin:
         return f"servo angles {np.round(q, 3).tolist()} rad outside the range [{q_min:.3f}, {q_max:.3f}] rad"
-    if np.any(np.abs(qd) > rate_max):
+    if np.abs(qd).max() > rate_max:
         return f"servo rates {np.round(qd, 2).tolist()} rad/s beyond {rate_max:g} rad/s"
     return None
 
@@ -176,21 +194,26 @@ def order_problem(t: float, newest: float | None, horizon: float) -> str:
     return reason
 
 
+def _norm(x: np.ndarray) -> float:
+    """‖x‖ of a finite vector: √(x·x), what ``numpy.linalg.norm`` computes for it, without its dispatch."""
+    return math.sqrt(x.dot(x))
+
+
 def jump_problem(a: Frame, b: Frame, s: AerialGateSettings) -> str:
     """Why ``b`` cannot follow ``a`` physically (check 6; "" when it can)."""
     dt = min(b.t - a.t, s.jump_horizon)
     A, B = a.meas, b.meas
     a_max, al_max = s.max_base_acceleration, s.max_base_angular_acceleration
-    if np.linalg.norm(B.p - A.p - A.v * dt) > s.noise_pos + 0.5 * a_max * dt * dt:
+    if _norm(B.p - A.p - A.v * dt) > s.noise_pos + 0.5 * a_max * dt * dt:
         return "jump_position"
-    if np.linalg.norm(B.v - A.v) > s.noise_vel + a_max * dt:
+    if _norm(B.v - A.v) > s.noise_vel + a_max * dt:
         return "jump_velocity"
-    turn = np.linalg.norm(pose_error_unchecked(a.T, b.T)[3:])  # |Log(R_aᵀ R_b)| [rad]
-    if turn > s.noise_rot + np.linalg.norm(A.gyro) * dt + 0.5 * al_max * dt * dt:
+    turn = _norm(pose_error_unchecked(a.T, b.T)[3:])  # |Log(R_aᵀ R_b)| [rad]
+    if turn > s.noise_rot + _norm(A.gyro) * dt + 0.5 * al_max * dt * dt:
         return "jump_attitude"
-    if np.linalg.norm(B.gyro - A.gyro) > s.noise_gyro + al_max * dt:
+    if _norm(B.gyro - A.gyro) > s.noise_gyro + al_max * dt:
         return "jump_rate"
-    if np.max(np.abs(b.meas.q - a.meas.q)) > s.noise_servo + s.max_servo_rate * dt:
+    if np.abs(b.meas.q - a.meas.q).max() > s.noise_servo + s.max_servo_rate * dt:
         return "jump_servo"
     return ""
 
