@@ -64,6 +64,8 @@ class WorkspaceMargins:
 
     def violated(self, tol: float = 0.0) -> list[tuple[int, str]]:
         """(1-based chain, limit name) for every limit violated by more than ``tol``."""
+        if self.minimum() >= -tol:  # the common case: nothing violated
+            return []
         out = []
         for name in ("joint_lower", "joint_upper", "buffer", "swing", "fold"):
             for i, m in enumerate(getattr(self, name)):

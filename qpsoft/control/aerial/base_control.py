@@ -17,6 +17,7 @@ SI throughout (m, rad, s, N, N m).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -53,9 +54,10 @@ class BaseInertia:
     com: np.ndarray
     inertia: np.ndarray
 
-    @property
+    @cached_property
     def M(self) -> np.ndarray:
-        """M_B of Eq. (9) in body coordinates for [a_B (in F_B); ω̇]: 6×6, symmetric positive definite."""
+        """M_B of Eq. (9) in body coordinates for [a_B (in F_B); ω̇]: 6×6, symmetric positive definite
+        (formed once; read only)."""
         m, C = self.mass, hat(self.com)
         return np.block([[m * np.eye(3), -m * C], [m * C, self.inertia]])
 

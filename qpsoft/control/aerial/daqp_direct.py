@@ -90,14 +90,16 @@ class DaqpForm:
         self._bl[:nb] = np.where(np.isinf(lb), -BIG, lb)
 
     def violation(self, x: np.ndarray) -> float:
-        """Largest constraint violation at x (:meth:`QPProblem.violation` on the buffers)."""
+        """Largest constraint violation at x (:meth:`QPProblem.violation` on the buffers, the rows'
+        residuals from one product with [G; A])."""
+        r = self.rows @ x - self._bu[self._nb:]  # [G x − h; A x − b]
         v = 0.0
         if self.m_G:
-            v = max(v, float(np.max(self.G @ x - self.h)))
+            v = max(v, float(r[:self.m_G].max()))
         if self.m_A:
-            v = max(v, float(np.max(np.abs(self.A @ x - self.b))))
+            v = max(v, float(np.abs(r[self.m_G:]).max()))
         if self.has_box:
-            v = max(v, float(np.max(self.lb - x)), float(np.max(x - self.ub)))
+            v = max(v, float((self.lb - x).max()), float((x - self.ub).max()))
         return v
 
     def solve(self) -> np.ndarray | None:

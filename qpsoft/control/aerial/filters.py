@@ -66,13 +66,12 @@ class AccelerationEstimator:
 
     def __init__(self, cutoff_hz: float, rate_hz: float) -> None:
         self.dt = 1.0 / rate_hz
-        self._f_s, self._f_dw, self._f_qdd = (LowPass(cutoff_hz, rate_hz, 3) for _ in range(3))
+        # one filter over [s (3); ω̇ (3); q̈ (3)]: per channel the same recursion as three filters
+        self._filter = LowPass(cutoff_hz, rate_hz, 9)
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
 
     def reset(self, meas: AerialMeasurement) -> None:
-        self._f_s.reset(meas.accel)
-        self._f_dw.reset(np.zeros(3))
-        self._f_qdd.reset(np.zeros(3))
+        self._filter.reset(np.concatenate([meas.accel, np.zeros(6)]))
         self._prev = (meas.gyro.copy(), meas.qd.copy())
 
     def update(self, meas: AerialMeasurement, periods: int = 1) -> MotionEstimate:
@@ -82,8 +81,6 @@ class AccelerationEstimator:
             self.reset(meas)
         w0, qd0 = self._prev  # type: ignore[misc]
         h = periods * self.dt  # [s]
-        dw = self._f_dw((meas.gyro - w0) / h)
-        qdd = self._f_qdd((meas.qd - qd0) / h)
-        s = self._f_s(meas.accel)
+        y = self._filter(np.concatenate([meas.accel, (meas.gyro - w0) / h, (meas.qd - qd0) / h]))
         self._prev = (meas.gyro.copy(), meas.qd.copy())
-        return MotionEstimate(s, meas.gyro.copy(), dw, meas.q.copy(), meas.qd.copy(), qdd)
+        return MotionEstimate(y[0:3], meas.gyro.copy(), y[3:6], meas.q.copy(), meas.qd.copy(), y[6:9])

@@ -125,18 +125,16 @@ def _real_array(x: Any, name: str) -> np.ndarray:
 
 def _well_formed(m: Any) -> bool:
     """Checks 1–2 in one test for the common frame: an :class:`AerialMeasurement` whose stamp is a
-    float and whose fields are float arrays of their shapes, every number finite (the sum of finite
-    numbers is finite; NaN and ±inf carry into it, and a sum that overflows only sends the frame to
-    the full checks)."""
-    if type(m) is not AerialMeasurement or type(m.t) not in (float, np.float64):
+    float and whose fields are float arrays of their shapes, every number finite."""
+    if type(m) is not AerialMeasurement or type(m.t) not in (float, np.float64) or not math.isfinite(m.t):
         return False
-    total = float(m.t)
+    parts = []
     for name, shape in FIELDS:
         a = getattr(m, name)
         if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != shape:
             return False
-        total += a.sum()
-    return math.isfinite(total)
+        parts.append(a.ravel())
+    return bool(np.isfinite(np.concatenate(parts)).all())
 
 
 def parse_measurement(m: Any) -> tuple[str, str, AerialMeasurement | None]:

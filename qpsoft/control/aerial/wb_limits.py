@@ -103,6 +103,35 @@ def tilt_sector_rows(tilt_prev: np.ndarray, span: float) -> tuple[np.ndarray, np
 
 
 @dataclass(frozen=True)
+class FixedRowsTask:
+    """½‖W (M z − b)‖² of a task whose rows W M are constant (the base, posture and regularisation
+    tasks): W M and its Gram matrix formed once, the target b set each cycle. Its objective is
+    :meth:`~qpsoft.control.tasks.LeastSquaresTask.objective`'s, (H, c) = ((W M)ᵀ W M, −(W M)ᵀ W b).
+
+    Attributes:
+        weighted: W M (m, N_Z); gram: (W M)ᵀ W M; weights: diag W (m,); target: b (m,).
+    """
+
+    weighted: np.ndarray
+    gram: np.ndarray
+    weights: np.ndarray
+    target: np.ndarray
+
+    @classmethod
+    def of(cls, matrix: np.ndarray, weights: np.ndarray, target: np.ndarray | None = None) -> FixedRowsTask:
+        """The task of rows ``matrix`` and weights ``weights`` (target zero unless given)."""
+        WM = weights[:, None] * matrix
+        return cls(WM, WM.T @ WM, weights, np.zeros(matrix.shape[0]) if target is None else target)
+
+    def at(self, target: np.ndarray) -> FixedRowsTask:
+        """The same rows with target ``target``."""
+        return FixedRowsTask(self.weighted, self.gram, self.weights, target)
+
+    def objective(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.gram, -self.weighted.T @ (self.weights * self.target)
+
+
+@dataclass(frozen=True)
 class BaseDynamicsEquality:
     """Eq. (10) with the arm's coupling wrench linear in the accelerations (Eq. 9):
     A f = M_B [R_Bᵀ a_B; ω̇_B] + h_B − (D z + δ₀), stacked as E z = e."""

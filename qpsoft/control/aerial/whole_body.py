@@ -23,7 +23,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ...compiled import compile_function
+from ...compiled import FastFunction
 from ...errors import InputError, NoSolutionFound
 from ...lie import hat
 from ...params import ModelReader, model_path
@@ -34,10 +34,11 @@ from ...solvers import QPProblem, WarmOSQP, solve_qp
 from ..limits import ThrustPolygon, build_qp
 from ..tasks import LeastSquaresTask
 from .base_control import BaseInertia
+from .daqp_direct import DaqpForm
 from .params import CONTROL_FILE, ROBOT_FILE
 from .reference import AerialReference, cross3
-from .wb_limits import (ARM, BASE, FORCES, N_Z, BaseDynamicsEquality, EmbeddedRows, ServoAccelerationBounds,
-                        WorkspaceBox, embed, tilt_sector_rows)
+from .wb_limits import (ARM, BASE, FORCES, N_Z, BaseDynamicsEquality, EmbeddedRows, FixedRowsTask,
+                        ServoAccelerationBounds, WorkspaceBox, embed, tilt_sector_rows)
 
 ACC_INDEX = [0, 1, 2, 6, 7, 8, 15, 16, 17]  # s, ω̇, q̈ in the arm model's [s, ω, ω̇, q, q̇, q̈]
 
@@ -101,11 +102,12 @@ class WholeBodyResult:
 
 
 def coupling_affine_function(arm: ArmDynamics) -> ca.Function:
-    """x (18) ↦ (δ(x) (6), ∂δ/∂[s, ω̇, q̈] (6×9)); δ is affine in those accelerations (Eq. 9), so δ at
-    an x with them zero and this Jacobian give δ at any of them exactly."""
+    """x (18) ↦ [δ(x) (6); vec ∂δ/∂[s, ω̇, q̈] (54, column-major)]; δ is affine in those accelerations
+    (Eq. 9), so δ at an x with them zero and this Jacobian give δ at any of them exactly."""
     x = ca.SX.sym("x", 18)
     d = arm.symbolic(x)[0]
-    return ca.Function("coupling_affine", [x], [d, ca.jacobian(d, x)[:, ACC_INDEX]])
+    out = ca.vertcat(d, ca.vec(ca.densify(ca.jacobian(d, x)[:, ACC_INDEX])))
+    return ca.Function("coupling_affine", [x], [ca.densify(out)])
 
 
 class WholeBodyQP:
@@ -129,13 +131,17 @@ class WholeBodyQP:
         self.params, self.delta, self.mount, self.omav, self.arm, self.base = params, delta, mount, omav, arm, base
         self.q_nominal, self.dt, self.speed_max, self.solver = np.asarray(q_nominal, float), float(dt), float(speed_max), solver
         self.compensate, self.gravity = bool(compensate), float(gravity)
-        fun = coupling_affine_function(arm)
-        self._coupling = compile_function(fun)[0] if compiled else fun
+        self._coupling = FastFunction(coupling_affine_function(arm), compile=compiled)
         poly = ThrustPolygon(omav.polygon_normals, omav.polygon_offsets).constraint(12)
         self._polygon = EmbeddedRows(embed(poly.G, FORCES), poly.h)
         eps = np.sqrt(omav.params.regularization)
-        self._reg = LeastSquaresTask(embed(eps * np.eye(12), FORCES), np.zeros(12))
+        self._reg = FixedRowsTask.of(embed(eps * np.eye(12), FORCES), np.ones(12))
+        # the base and posture tasks' rows and weights (their targets change each cycle)
+        self._base_task = FixedRowsTask.of(embed(np.eye(6), BASE), np.r_[np.full(3, params.weight_base_linear),
+                                                                         np.full(3, params.weight_base_angular)])
+        self._posture_task = FixedRowsTask.of(embed(np.eye(3), ARM), np.full(3, params.weight_posture))
         self._warm: WarmOSQP | None = None
+        self._forms: dict[tuple[Any, ...], DaqpForm] = {}  # DAQP's arrays per row layout, formed once
         self._ws_centre = delta.fk(self.q_nominal)  # the workspace box about the nominal point (F_D)
         self.reset(self.q_nominal)
 
@@ -170,10 +176,8 @@ class WholeBodyQP:
         a_E = ref.a_E + wp.ee_kp * (ref.p_E - p_E) + wp.ee_kd * (ref.v_E - v_E) + a_integral - drift
         ee = LeastSquaresTask(np.hstack([np.eye(3), -R @ hat(r), R @ mount.R_D @ J, np.zeros((3, 12))]), a_E,
                               np.full(3, wp.weight_ee))
-        base = LeastSquaresTask(embed(np.eye(6), BASE), qdd_star,
-                                np.r_[np.full(3, wp.weight_base_linear), np.full(3, wp.weight_base_angular)])
-        q_post = wp.posture_kp * (self.q_nominal - self.q_cmd) - wp.posture_kd * self.qd_cmd
-        posture = LeastSquaresTask(embed(np.eye(3), ARM), q_post, np.full(3, wp.weight_posture))
+        base = self._base_task.at(qdd_star)
+        posture = self._posture_task.at(wp.posture_kp * (self.q_nominal - self.q_cmd) - wp.posture_kd * self.qd_cmd)
         d0, D = self._delta_model(R, omega, q, qd)
         limits: list[Any] = [self._polygon, self._dynamics(R, omega, d0, D, f_virtual), self._servo_bounds(arm_locked)]
         if tilt_sector is not None:
@@ -189,10 +193,10 @@ class WholeBodyQP:
             return np.zeros(6), np.zeros((6, 9))
         g = R.T @ np.array([0.0, 0.0, self.gravity])
         x = np.concatenate([g, omega, np.zeros(3), q, qd, np.zeros(3)])
-        d0, Ds = (np.asarray(o) for o in self._coupling(x))
-        D = Ds.copy()
-        D[:, 0:3] = Ds[:, 0:3] @ R.T  # s = R_Bᵀ (a_B + g e_z)
-        return d0.ravel(), D
+        out = self._coupling(x)
+        D = np.ascontiguousarray(out[6:].reshape(9, 6).T)  # ∂δ/∂[s, ω̇, q̈], stored column-major
+        D[:, 0:3] = D[:, 0:3] @ R.T  # s = R_Bᵀ (a_B + g e_z)
+        return out[:6].copy(), D
 
     def _dynamics(self, R: np.ndarray, omega: np.ndarray, d0: np.ndarray, D: np.ndarray,
                   f_virtual: np.ndarray) -> BaseDynamicsEquality:
@@ -217,7 +221,17 @@ class WholeBodyQP:
     def solve(self, problem: QPProblem) -> np.ndarray:
         """z of ``problem``: DAQP directly, or the persistent OSQP workspace warm-started from the last z."""
         if self.solver == "daqp":
-            return solve_qp(problem, "daqp").x
+            layout = (0 if problem.G is None else problem.h.size, 0 if problem.A is None else problem.b.size,
+                      problem.lb is not None or problem.ub is not None)
+            form = self._forms.get(layout)
+            if form is None:
+                form = self._forms[layout] = DaqpForm(problem)
+            else:
+                form.load(problem)
+            x = form.solve()
+            if x is None:
+                raise NoSolutionFound(problem, None, "daqp: no solution within the feasibility tolerance", "daqp")
+            return x
         if self._warm is None:
             self._warm = WarmOSQP(problem)
         return self._warm.solve(problem).x
