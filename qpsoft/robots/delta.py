@@ -193,23 +193,24 @@ class Delta:
         return np.array(p), np.array(self._jac(p, q))
 
     def jacobian_dot(self, q: Any, qd: Any) -> np.ndarray:
-        """J̇ [m/rad/s] along q̇, from differentiating A J = −B: J̇ = −A⁻¹(Ȧ J + Ḃ)."""
+        """J̇ [m/rad/s] along q̇, from differentiating A J = −B: J̇ = −A⁻¹(Ȧ J + Ḃ), with per chain
+        Ȧ_i = 2 (ṗ − t_i q̇_i)ᵀ and Ḃ_ii = −2 ((ṗ − t_i q̇_i)·t_i + (p − c_i)·∂²c_i/∂q_i² q̇_i)."""
         q, qd = vec3(q, "q"), vec3(qd, "qd")
         p = self._fk(q)
         A, Bd = self._AB(p, q)
         Ai, _ = inv3(A, 2.0 * self.l_D)
         J = np.array([[-Ai[r][c] * Bd[c] for c in range(3)] for r in range(3)])
-        pd = J @ np.asarray(qd)
-        Adot = np.zeros((3, 3))
-        Bdot = np.zeros((3, 3))
+        pd = (J @ np.asarray(qd)).tolist()
+        dv, dvd, tan, curv = [], [], [], []  # per chain: p − c, ṗ − t q̇, t = ∂c/∂q, ∂²c/∂q²
         for i in range(3):
-            c = np.array(self._elbow(i, q[i]))
-            t = np.array(self._elbow_tangent(i, q[i]))
-            # ∂²c/∂q²
-            tt = np.array([-(c[0] - self._R * COS_GAMMA[i]), -(c[1] - self._R * SIN_GAMMA[i]), -c[2]])
-            dv, dvd = np.asarray(p) - c, pd - t * qd[i]
-            Adot[i] = 2.0 * dvd
-            Bdot[i, i] = -2.0 * (dvd @ t + dv @ tt * qd[i])
+            c, t = self._elbow(i, q[i]), self._elbow_tangent(i, q[i])
+            dv.append([p[0] - c[0], p[1] - c[1], p[2] - c[2]])
+            dvd.append([pd[0] - t[0] * qd[i], pd[1] - t[1] * qd[i], pd[2] - t[2] * qd[i]])
+            tan.append(t)
+            curv.append([-(c[0] - self._R * COS_GAMMA[i]), -(c[1] - self._R * SIN_GAMMA[i]), -c[2]])
+        DV, DVD, T, TT = np.array(dv), np.array(dvd), np.array(tan), np.array(curv)
+        Adot = 2.0 * DVD
+        Bdot = np.diag([-2.0 * (DVD[i] @ T[i] + DV[i] @ TT[i] * qd[i]) for i in range(3)])
         return -np.array(Ai) @ (Adot @ J + Bdot)
 
     def ee_acceleration(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:

@@ -177,9 +177,10 @@ def servo_reading_problem(meas: AerialMeasurement, q_min: float, q_max: float, m
     """Why the servo readings cannot be real (angle past the range [q_min, q_max] [rad] plus
     ``margin`` [rad], rate past ``rate_max`` [rad/s]), or ``None`` when they can."""
     q, qd = np.asarray(meas.q, float), np.asarray(meas.qd, float)
-    if q.min() < q_min - margin or q.max() > q_max + margin:
+    qs, qds = q.tolist(), qd.tolist()
+    if min(qs) < q_min - margin or max(qs) > q_max + margin:
         return f"servo angles {np.round(q, 3).tolist()} rad outside the range [{q_min:.3f}, {q_max:.3f}] rad"
-    if np.abs(qd).max() > rate_max:
+    if max(abs(x) for x in qds) > rate_max:
         return f"servo rates {np.round(qd, 2).tolist()} rad/s beyond {rate_max:g} rad/s"
     return None
 
@@ -211,7 +212,7 @@ def jump_problem(a: Frame, b: Frame, s: AerialGateSettings) -> str:
         return "jump_attitude"
     if _norm(B.gyro - A.gyro) > s.noise_gyro + al_max * dt:
         return "jump_rate"
-    if np.abs(b.meas.q - a.meas.q).max() > s.noise_servo + s.max_servo_rate * dt:
+    if max(abs(x) for x in (B.q - A.q).tolist()) > s.noise_servo + s.max_servo_rate * dt:
         return "jump_servo"
     return ""
 
