@@ -292,7 +292,10 @@ def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant,
     def fail(*args, **kwargs):
         raise NoSolutionFound(None, None, "infeasible", "daqp")
 
-    monkeypatch.setattr("qpsoft.control.aerial.controller.allocate_base_qp", fail)
+    # the direct DAQP form finds no solution, and neither does the QP layer it then hands over to
+    monkeypatch.setattr("qpsoft.control.aerial.daqp_direct.DaqpForm.solve", lambda self: None)
+    monkeypatch.setattr("qpsoft.control.aerial.daqp_direct.allocate_base_qp", fail)
+    monkeypatch.setattr("qpsoft.control.aerial.controller.allocate_base_qp", fail)  # the tilt-sector path
     cmd, st = c.step(m, ref)
     assert st.fallback is not None and "pseudoinverse" in st.fallback and not st.ok
     np.testing.assert_allclose(cmd.rotor_speed, c.omav.allocate_pinv(st.u_B).rotor_speed)
