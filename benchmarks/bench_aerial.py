@@ -102,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     baseline = (run_in_tree(__file__, args.baseline, ["--seed", str(args.seed), "--cycle-only"])
                 if args.baseline else None)
+    # right after the baseline's, so that both control-cycle figures see the machine at nearly one time
+    cycle = {scheme: control_cycle_ms(AerialPlant.from_yaml(), args.seed, scheme) for scheme in SCHEMES}
     rng = np.random.default_rng(args.seed)
     rows: list[tuple[str, float, str]] = []
 
@@ -149,7 +151,6 @@ def main(argv: list[str] | None = None) -> int:
     sim30 = time.perf_counter() - t0
     rows.append((f"30 s at {1 / plant.dt:.0f} Hz ({n} steps)", sim30, f"s wall (target ≤ {SIM30_TARGET_S:g})"))
     rows.append(("plant build (incl. C compile or cache load)", build_s, "s"))
-    cycle = {scheme: control_cycle_ms(AerialPlant.from_yaml(), args.seed, scheme) for scheme in SCHEMES}
     for scheme, c in cycle.items():
         rows.append((f"control cycle, {scheme}: median", c["median_ms"], f"ms ({c['steps']} steps)"))
         rows.append((f"control cycle, {scheme}: p99", c["p99_ms"], "ms"))
