@@ -161,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
         for scheme, c in baseline["control_cycle"].items():
             rows.append((f"baseline control cycle, {scheme}: median / p99", c["median_ms"], f"/ {c['p99_ms']:.3f} ms"))
             rows.append((f"baseline control cycle, {scheme}: headroom vs 5 ms (p99)", c["headroom_p99"], "x"))
+            new = cycle[scheme]
+            rows.append((f"speed-up over the baseline, {scheme}: median / p99", c["median_ms"] / new["median_ms"],
+                         f"/ {c['p99_ms'] / new['p99_ms']:.2f} x"))
     print(f"System A speed — {platform.processor() or platform.machine()}, Python {sys.version.split()[0]}")
     w = max(len(r[0]) for r in rows)
     for name, val, unit in rows:
