@@ -5,7 +5,8 @@ Measures, on the same machine in one run, the per-call median [µs] of:
 
 * delta FK, Jacobian, FK + Jacobian in one call (``Delta.fk_jacobian``), IK;
 * the coupling wrench δ of the complete and the simplified model (one packed call);
-* the pseudoinverse and QP (daqp) wrench allocation of the tilt-rotor base;
+* the pseudoinverse and QP (daqp) wrench allocation of the tilt-rotor base, the QP also in the
+  direct DAQP form the control cycle uses;
 * one step of the aerial plant (compiled step; the interpreted fallback for comparison);
 
 and the wall time of a 30 s open-loop hover at 400 Hz (12 000 steps, commands re-packed every step);
@@ -37,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from qpsoft.control.aerial import SCHEMES, AerialController, AerialReference, base_reference_for_ee
+from qpsoft.control.aerial.daqp_direct import DirectBaseAllocation
 from qpsoft.control.base_allocation import allocate_base_qp
 from qpsoft.experiments.aerial_sim import simulate
 from qpsoft.experiments.common import P_B0, ee_start_point
@@ -130,6 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(("allocation pinv", per_call_median_us(omav.allocate_pinv, ws, args.repeat), "µs/call"))
     qp_us = per_call_median_us(partial(allocate_base_qp, omav), ws, max(args.repeat // 10, 50))
     rows.append(("allocation QP (daqp)", qp_us, "µs/call"))
+    rows.append(("allocation QP (daqp, direct form of the control cycle)",
+                 per_call_median_us(DirectBaseAllocation(omav), ws, args.repeat), "µs/call"))
 
     t0 = time.perf_counter()
     plant = AerialPlant.from_yaml(noise=SensorNoise())

@@ -271,9 +271,10 @@ class Delta:
             ChainUnreachableError: (an :class:`UnreachableError`) naming the first chain that cannot reach.
         """
         pt = vec3(p, "p")
-        q = np.array([self._ik_chain(i, pt) for i in range(3)])
+        qt = (self._ik_chain(0, pt), self._ik_chain(1, pt), self._ik_chain(2, pt))
+        q = np.array(qt)
         if strict:
-            bad = self.margins(q).violated()
+            bad = self._margins(qt).violated()
             if bad:
                 chain, limit = bad[0]
                 raise ChainUnreachableError(chain, pt, f"violates the {limit} workspace limit")
@@ -284,17 +285,17 @@ class Delta:
         """Per chain: serial margin, out-of-plane swing and elbow angle [rad], from the unit distal
         direction d = (p − c_i)/l_D against the proximal tangent, the chain-plane normal and the
         proximal direction (plain floats: three 3-vector products per chain)."""
-        serial, swing, elbow = np.empty(3), np.empty(3), np.empty(3)
+        serial, swing, elbow = [], [], []
         for i in range(3):
             c = self._elbow(i, q[i])
             d0, d1, d2 = (p[0] - c[0]) / self.l_D, (p[1] - c[1]) / self.l_D, (p[2] - c[2]) / self.l_D
             cq, sq, cg, sg = math.cos(q[i]), math.sin(q[i]), COS_GAMMA[i], SIN_GAMMA[i]
             t = self._elbow_tangent(i, q[i])
             t0, t1, t2 = t[0] / self.l_P, t[1] / self.l_P, t[2] / self.l_P
-            serial[i] = math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2)))
-            swing[i] = math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg)))
-            elbow[i] = math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq)))
-        return serial, swing, elbow
+            serial.append(math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))))
+            swing.append(math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg))))
+            elbow.append(math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq))))
+        return np.array(serial), np.array(swing), np.array(elbow)
 
     def singularity(self, q: Any, tol: float = 1e-6) -> SingularityReport:
         """Conditioning of A and B at q and the flags of Sec. II-A.2 (tolerance on normalized measures)."""
@@ -312,7 +313,10 @@ class Delta:
 
     def margins(self, q: Any) -> WorkspaceMargins:
         """Signed margins of q to the servo range, buffer angle, swing and folding limits."""
-        q = vec3(q, "q")
+        return self._margins(vec3(q, "q"))
+
+    def _margins(self, q: tuple[float, float, float]) -> WorkspaceMargins:
+        """:meth:`margins` of a validated q."""
         qa = np.array(q)
         serial, swing, elbow = self._distal_angles(self._fk(q), q)
         return WorkspaceMargins(joint_lower=qa - self.q_min, joint_upper=self.q_max - qa,

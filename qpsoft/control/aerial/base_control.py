@@ -92,9 +92,9 @@ class BasePID:
     def __call__(self, e: np.ndarray, de: np.ndarray, st: AerialStepStatus) -> np.ndarray:
         """K_D ė + K_P e + K_I ∫e [m/s², rad/s²] after one period of integration of ``e``."""
         self.integral += e * self.dt
-        if np.any(np.abs(self.integral) > self.bound):
+        if (np.abs(self.integral) > self.bound).any():
             st.messages.append("PID integral at its anti-windup limit")
-        self.integral = np.clip(self.integral, -self.bound, self.bound)
+        self.integral = np.minimum(np.maximum(self.integral, -self.bound), self.bound)  # clip, without its dispatch
         return self.kd * de + self.kp * e + self.ki * self.integral
 
 

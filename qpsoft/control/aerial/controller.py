@@ -8,8 +8,9 @@ Per cycle (:meth:`AerialController.step`):
    (:class:`~.arm_modes.ServoCommander`);
 4. base: PID virtual acceleration (Eq. 11) on the pose error (Eq. 12–13), inverse dynamics of the
    base (Eq. 10) minus the coupling wrench δ of Eq. (9) (:mod:`.base_control`);
-5. allocation of the body wrench (``pinv`` or ``qp:<solver>``; a QP that finds no solution falls
-   back to the scaled pseudoinverse, reported in the status).
+5. allocation of the body wrench (``pinv`` or ``qp:<solver>``; ``qp:daqp`` without the tilt-rate
+   sector calls DAQP directly on arrays formed once, :mod:`.daqp_direct`; a QP that finds no
+   solution falls back to the scaled pseudoinverse, reported in the status).
 
 With ``scheme="whole_body"`` steps 3–5 are one QP over base accelerations, servo accelerations and
 unit forces (:mod:`.whole_body`); the arm mode ``fixed`` locks the arm in it.
@@ -48,8 +49,8 @@ from ...robots.delta import Delta, DeltaMount
 from ...robots.omav import Allocation, Omav
 from ..base_allocation import allocate_base_qp
 from .arm_modes import ServoCommander
-from .daqp_direct import DirectBaseAllocation
 from .base_control import BaseInertia, BasePID, CouplingWrench, pose_errors, virtual_acceleration
+from .daqp_direct import DirectBaseAllocation
 from .filters import AccelerationEstimator
 from .gate import AerialGate, AerialGateSettings, AerialVerdict, Frame, load_aerial_gate_settings
 from .params import ROBOT_FILE, AerialControlParams
@@ -288,7 +289,7 @@ class AerialController:
         if not isinstance(ref, AerialReference):
             raise InputError(f"expected an AerialReference, got {type(ref).__name__}")
         fv = np.zeros(3) if f_virtual is None else np.asarray(f_virtual, dtype=float)
-        if fv.shape != (3,) or not np.all(np.isfinite(fv)):
+        if fv.shape != (3,) or not np.isfinite(fv).all():
             raise InputError(f"f_virtual must be a finite (3,) force, got {fv}")
         return fv
 

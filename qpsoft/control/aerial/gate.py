@@ -133,7 +133,7 @@ def _well_formed(m: Any) -> bool:
         a = getattr(m, name)
         if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != shape:
             return False
-        parts.append(a.ravel())
+        parts.append(a if a.ndim == 1 else a.ravel())
     return bool(np.isfinite(np.concatenate(parts)).all())
 
 
