@@ -38,7 +38,6 @@ from pathlib import Path
 import numpy as np
 
 from qpsoft.control.aerial import SCHEMES, AerialController, AerialReference, base_reference_for_ee
-from qpsoft.control.aerial.daqp_direct import DirectBaseAllocation
 from qpsoft.control.base_allocation import allocate_base_qp
 from qpsoft.experiments.aerial_sim import simulate
 from qpsoft.experiments.common import P_B0, ee_start_point
@@ -132,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(("allocation pinv", per_call_median_us(omav.allocate_pinv, ws, args.repeat), "µs/call"))
     qp_us = per_call_median_us(partial(allocate_base_qp, omav), ws, max(args.repeat // 10, 50))
     rows.append(("allocation QP (daqp)", qp_us, "µs/call"))
+    from qpsoft.control.aerial.daqp_direct import DirectBaseAllocation  # here: a baseline tree may lack it
+
     rows.append(("allocation QP (daqp, direct form of the control cycle)",
                  per_call_median_us(DirectBaseAllocation(omav), ws, args.repeat), "µs/call"))
 
