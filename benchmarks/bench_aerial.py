@@ -18,7 +18,9 @@ accelerations, servo accelerations and unit forces). ``headroom`` is 5 ms over t
 ``headroom_p99`` 5 ms over the p99.
 
 ``--baseline TREE`` also times both schemes' control cycles with the ``qpsoft`` of another checkout (a
-``git worktree`` of the old commit) in a child process of the same run.
+``git worktree`` of the old commit) in a child process of the same run; ``--rounds N`` alternates N
+rounds of the two and keeps, per tree and scheme, the round with the lowest median (every round's
+median and p99 are in the JSON), for a machine shared with other jobs.
 
 Usage::
 
@@ -89,22 +91,46 @@ def control_cycle_ms(plant: AerialPlant, seed: int, scheme: str) -> dict[str, fl
             "headroom_p99": float(ctl.params.dt * 1e3 / np.percentile(t, 99))}
 
 
+def _least_disturbed(rounds: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, float]]:
+    """Per scheme, the figures of the round with the lowest median, with every round's median and p99."""
+    out = {}
+    for scheme in rounds[0]:
+        best = dict(min((r[scheme] for r in rounds), key=lambda c: c["median_ms"]))
+        best["rounds"] = [{"median_ms": r[scheme]["median_ms"], "p99_ms": r[scheme]["p99_ms"]} for r in rounds]
+        out[scheme] = best
+    return out
+
+
+def compared_cycles(tree: str | None, seed: int, rounds: int) -> tuple[dict | None, dict[str, dict[str, float]]]:
+    """(the baseline's record or None, this tree's control cycles): ``rounds`` alternating rounds, the
+    baseline's child process first in each, so both trees see the machine at nearly the same times."""
+    base_rounds, own_rounds = [], []
+    for _ in range(max(rounds, 1)):
+        if tree:
+            base_rounds.append(run_in_tree(__file__, tree, ["--seed", str(seed), "--cycle-only"]))
+        own_rounds.append({scheme: control_cycle_ms(AerialPlant.from_yaml(), seed, scheme) for scheme in SCHEMES})
+    baseline = None
+    if tree:
+        baseline = dict(base_rounds[0], control_cycle=_least_disturbed([r["control_cycle"] for r in base_rounds]))
+    return baseline, _least_disturbed(own_rounds)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=2000, help="timing rounds per entry")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     ap.add_argument("--baseline", help="a checkout of the old code whose control cycles to time in the same run")
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="alternating rounds of the baseline's and this tree's control cycles; each tree's figures "
+                         "are those of its round with the lowest median (the least disturbed on a shared machine)")
     ap.add_argument("--cycle-only", action="store_true", help=argparse.SUPPRESS)  # the baseline child
     args = ap.parse_args(argv)
     if args.cycle_only:
         cycle = {scheme: control_cycle_ms(AerialPlant.from_yaml(), args.seed, scheme) for scheme in SCHEMES}
         args.out.write_text(json.dumps({"control_cycle": cycle}, indent=2))
         return 0
-    baseline = (run_in_tree(__file__, args.baseline, ["--seed", str(args.seed), "--cycle-only"])
-                if args.baseline else None)
-    # right after the baseline's, so that both control-cycle figures see the machine at nearly one time
-    cycle = {scheme: control_cycle_ms(AerialPlant.from_yaml(), args.seed, scheme) for scheme in SCHEMES}
+    baseline, cycle = compared_cycles(args.baseline, args.seed, args.rounds)
     rng = np.random.default_rng(args.seed)
     rows: list[tuple[str, float, str]] = []
 
