@@ -193,23 +193,24 @@ class Delta:
         return np.array(p), np.array(self._jac(p, q))
 
     def jacobian_dot(self, q: Any, qd: Any) -> np.ndarray:
-        """J̇ [m/rad/s] along q̇, from differentiating A J = −B: J̇ = −A⁻¹(Ȧ J + Ḃ)."""
+        """J̇ [m/rad/s] along q̇, from differentiating A J = −B: J̇ = −A⁻¹(Ȧ J + Ḃ), with per chain
+        Ȧ_i = 2 (ṗ − t_i q̇_i)ᵀ and Ḃ_ii = −2 ((ṗ − t_i q̇_i)·t_i + (p − c_i)·∂²c_i/∂q_i² q̇_i)."""
         q, qd = vec3(q, "q"), vec3(qd, "qd")
         p = self._fk(q)
         A, Bd = self._AB(p, q)
         Ai, _ = inv3(A, 2.0 * self.l_D)
         J = np.array([[-Ai[r][c] * Bd[c] for c in range(3)] for r in range(3)])
-        pd = J @ np.asarray(qd)
-        Adot = np.zeros((3, 3))
-        Bdot = np.zeros((3, 3))
+        pd = (J @ np.asarray(qd)).tolist()
+        dv, dvd, tan, curv = [], [], [], []  # per chain: p − c, ṗ − t q̇, t = ∂c/∂q, ∂²c/∂q²
         for i in range(3):
-            c = np.array(self._elbow(i, q[i]))
-            t = np.array(self._elbow_tangent(i, q[i]))
-            # ∂²c/∂q²
-            tt = np.array([-(c[0] - self._R * COS_GAMMA[i]), -(c[1] - self._R * SIN_GAMMA[i]), -c[2]])
-            dv, dvd = np.asarray(p) - c, pd - t * qd[i]
-            Adot[i] = 2.0 * dvd
-            Bdot[i, i] = -2.0 * (dvd @ t + dv @ tt * qd[i])
+            c, t = self._elbow(i, q[i]), self._elbow_tangent(i, q[i])
+            dv.append([p[0] - c[0], p[1] - c[1], p[2] - c[2]])
+            dvd.append([pd[0] - t[0] * qd[i], pd[1] - t[1] * qd[i], pd[2] - t[2] * qd[i]])
+            tan.append(t)
+            curv.append([-(c[0] - self._R * COS_GAMMA[i]), -(c[1] - self._R * SIN_GAMMA[i]), -c[2]])
+        DV, DVD, T, TT = np.array(dv), np.array(dvd), np.array(tan), np.array(curv)
+        Adot = 2.0 * DVD
+        Bdot = np.diag([-2.0 * (DVD[i] @ T[i] + DV[i] @ TT[i] * qd[i]) for i in range(3)])
         return -np.array(Ai) @ (Adot @ J + Bdot)
 
     def ee_acceleration(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
@@ -270,9 +271,10 @@ class Delta:
             ChainUnreachableError: (an :class:`UnreachableError`) naming the first chain that cannot reach.
         """
         pt = vec3(p, "p")
-        q = np.array([self._ik_chain(i, pt) for i in range(3)])
+        qt = (self._ik_chain(0, pt), self._ik_chain(1, pt), self._ik_chain(2, pt))
+        q = np.array(qt)
         if strict:
-            bad = self.margins(q).violated()
+            bad = self._margins(qt).violated()
             if bad:
                 chain, limit = bad[0]
                 raise ChainUnreachableError(chain, pt, f"violates the {limit} workspace limit")
@@ -280,18 +282,20 @@ class Delta:
 
     # ------------------------------------------------------------------ singularities and workspace
     def _distal_angles(self, p, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per chain: serial margin, out-of-plane swing and elbow angle [rad]."""
-        serial, swing, elbow = np.empty(3), np.empty(3), np.empty(3)
+        """Per chain: serial margin, out-of-plane swing and elbow angle [rad], from the unit distal
+        direction d = (p − c_i)/l_D against the proximal tangent, the chain-plane normal and the
+        proximal direction (plain floats: three 3-vector products per chain)."""
+        serial, swing, elbow = [], [], []
         for i in range(3):
             c = self._elbow(i, q[i])
-            dv = np.array([p[0] - c[0], p[1] - c[1], p[2] - c[2]]) / self.l_D
-            u = np.array([math.cos(q[i]) * COS_GAMMA[i], math.cos(q[i]) * SIN_GAMMA[i], math.sin(q[i])])
-            t = np.array(self._elbow_tangent(i, q[i])) / self.l_P
-            a = np.array([-SIN_GAMMA[i], COS_GAMMA[i], 0.0])
-            serial[i] = math.asin(max(-1.0, min(1.0, float(dv @ t))))
-            swing[i] = math.asin(max(-1.0, min(1.0, float(dv @ a))))
-            elbow[i] = math.acos(max(-1.0, min(1.0, float(dv @ u))))
-        return serial, swing, elbow
+            d0, d1, d2 = (p[0] - c[0]) / self.l_D, (p[1] - c[1]) / self.l_D, (p[2] - c[2]) / self.l_D
+            cq, sq, cg, sg = math.cos(q[i]), math.sin(q[i]), COS_GAMMA[i], SIN_GAMMA[i]
+            t = self._elbow_tangent(i, q[i])
+            t0, t1, t2 = t[0] / self.l_P, t[1] / self.l_P, t[2] / self.l_P
+            serial.append(math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))))
+            swing.append(math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg))))
+            elbow.append(math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq))))
+        return np.array(serial), np.array(swing), np.array(elbow)
 
     def singularity(self, q: Any, tol: float = 1e-6) -> SingularityReport:
         """Conditioning of A and B at q and the flags of Sec. II-A.2 (tolerance on normalized measures)."""
@@ -309,7 +313,10 @@ class Delta:
 
     def margins(self, q: Any) -> WorkspaceMargins:
         """Signed margins of q to the servo range, buffer angle, swing and folding limits."""
-        q = vec3(q, "q")
+        return self._margins(vec3(q, "q"))
+
+    def _margins(self, q: tuple[float, float, float]) -> WorkspaceMargins:
+        """:meth:`margins` of a validated q."""
         qa = np.array(q)
         serial, swing, elbow = self._distal_angles(self._fk(q), q)
         return WorkspaceMargins(joint_lower=qa - self.q_min, joint_upper=self.q_max - qa,
