@@ -9,12 +9,13 @@ names, ranges and the paper's numbers the studies are read against.
 Two studies are built in (seed 000, Table II):
 
 * ``progress_mismatch`` — PBKS (Sec. IV-B) matches the PRA's progress to the arm's. How fast the
-  PRA moves (its valves' flow) against how fast the arm reconfigures (its valves' flow into the
-  airbags) decides how much overshoot the controller without PBKS (``no_pbks``) has over ``full``;
-  the paper: 211.51 mm against 8.06 mm.
-* ``unmodelled_twist`` — the arm twists although its model is torsion-free between the HPN's
-  joints; the payload's torque and where it hangs load that twist. The metric is the failure count
-  of ``torsion_free`` against ``full``; the paper: 16 of 30 against 0.
+  PRA moves (its valves' flow) against how fast the arm reconfigures (the flow path into its
+  airbags and its valves' slew) decides how much overshoot the controller without PBKS
+  (``no_pbks``) has over ``full``; the paper: 211.51 mm against 8.06 mm.
+* ``unmodelled_twist`` — the arm twists, which the torsion-free model cannot represent: the
+  printed cells twist a segment as it extends and as it bends, scattered airbag azimuths turn
+  its bending directions, and a payload loads it. The metric is the failure count of
+  ``torsion_free`` against ``full``; the paper: 16 of 30 against 0.
 """
 
 from __future__ import annotations
@@ -98,27 +99,59 @@ def _paper_effect(ablated: str, metric: str) -> float:
     return float(PAPER_TABLE2[ablated][metric] - PAPER_TABLE2["full"][metric])
 
 
-#: The built-in studies; plant keys are ``make_plant`` overrides of the default plant.
+DEG = math.pi / 180.0  # [rad] per degree
+LPSB = 1e-8  # [m³/(s·Pa)] per l/(s·bar) (ISO 6358 sonic conductance)
+
+#: The built-in studies; plant keys are ``make_plant`` overrides of the default plant. Each axis
+#: spans what the part it stands for can physically be, up to where the protocol breaks (a cell
+#: whose plant cannot settle at the initial pose in the protocol's 40 s is kept and reported as
+#: unsettled: it marks the edge of the plant's range).
 STUDIES: dict[str, Study] = {
     "progress_mismatch": Study(
         name="progress_mismatch", title="Progress mismatch: PRA speed against the arm's reconfiguration rate",
         axes=(
-            Axis("pra_valve_flow", "plant.pra_rate_limit", (2.0 * BAR, 6.0 * BAR, 20.0 * BAR), True, "bar/s",
+            # slew of the PRA's two proportional valves into their ~8 cm³ chambers: 2 bar/s is a slow
+            # regulator (a 4.5 bar swing in > 2 s), 200 bar/s a high-flow servo valve filling them in
+            # tens of ms (the plant's bound is 1000 bar/s); 20 bar/s is the packaged plant
+            Axis("pra_valve_flow", "plant.pra_rate_limit", (2.0 * BAR, 20.0 * BAR, 200.0 * BAR), True, "bar/s",
                  1.0 / BAR, 20.0 * BAR),
-            Axis("arm_fill_conductance", "plant.sonic_conductance", (1e-9, 4e-9, 1.6e-8), True, "l/(s·bar)",
-                 1e8, 4e-9),
+            # ISO 6358 C of each arm chamber's flow path (valve outlet + hose), the air that sets how fast
+            # the arm reconfigures: 1.6 is a large valve on a short 6 mm hose, 0.02 a ~0.35 mm orifice
+            # (effective area ~5 C mm²) such as a micro valve or a throttled hose; at 0.01 the arm no
+            # longer settles the initial pose in the protocol's 40 s (the plant's edge, kept as a level)
+            Axis("arm_fill_conductance", "plant.sonic_conductance",
+                 (0.01 * LPSB, 0.02 * LPSB, 0.05 * LPSB, 0.1 * LPSB, 0.4 * LPSB, 1.6 * LPSB), True, "l/(s·bar)",
+                 1.0 / LPSB, 0.4 * LPSB),
+            # slew of the arm's 16 proportional valves: 20 bar/s is the packaged plant, 1 bar/s a slow
+            # regulator that needs 3 s for the full 0-3 bar range
+            Axis("arm_valve_slew", "plant.arm_rate_limit", (1.0 * BAR, 5.0 * BAR, 20.0 * BAR), True, "bar/s",
+                 1.0 / BAR, 20.0 * BAR),
         ),
         # negligible: below the full framework's own Table II overshoot (8.06 mm)
         ablated="no_pbks", metric="overshoot_mm", paper_effect=_paper_effect("no_pbks", "overshoot_mm"),
         negligible=8.0, unit="mm"),
     "unmodelled_twist": Study(
-        name="unmodelled_twist", title="Unmodelled twist: bending-twist coupling, fabrication scatter and payload",
+        name="unmodelled_twist",
+        title="Unmodelled twist: extension and bending twist of the cells, fabrication scatter and payload",
         axes=(
-            Axis("bend_twist", "plant.bend_twist_coupling", (0.0, 0.05, 0.15), False, "rad/rad²", 1.0, 0.05),
-            Axis("fabrication_scatter", "plant.stiffness_scatter", (0.0, 0.03, 0.1), False, "-", 1.0, 0.03),
-            Axis("payload", "plant.payload_kg", (0.0, 0.25, 0.5), False, "kg", 1.0, 0.0),
+            # lean β of the printed cells, which twists a segment as it extends (θz = tan β ΔL / r): 0.5° is
+            # the packaged plant (~2° at full extension of segment 4), 8° a print whose cells visibly lean
+            # (~40° there); a deliberately helical honeycomb would lean further, which is a design, not a
+            # fabrication error (the plant's bound is 11°)
+            Axis("extension_twist", "plant.helix_angle", (0.5 * DEG, 2.5 * DEG, 5.0 * DEG, 8.0 * DEG), False, "deg",
+                 1.0 / DEG, 0.5 * DEG),
+            # twist under bending χ θ²: 0.05 rad/rad² is the packaged plant (1.8° at segment 1's 45° Table I
+            # bend), 0.3 gives 11° there, a cell geometry as strongly coupled as its lean allows
+            Axis("bend_twist", "plant.bend_twist_coupling", (0.0, 0.15, 0.3), False, "rad/rad²", 1.0, 0.05),
+            # σ of each airbag array's azimuth about 0/90/180/270°: 2° is the packaged plant (hand-inserted
+            # airbags in a printed frame), 6° a sloppy assembly; it turns the bending directions like a twist
+            Axis("fabrication_scatter", "plant.azimuth_scatter", (2.0 * DEG, 6.0 * DEG), False, "deg", 1.0 / DEG,
+                 2.0 * DEG),
+            # point mass at the flange: 0 and Fig. 8's 0.5 kg; its weight on the bent arm loads the twist
+            Axis("payload", "plant.payload_kg", (0.0, 0.5), False, "kg", 1.0, 0.0),
         ),
-        # negligible: 3 of 30 targets, a failure count Table II's 30 targets cannot tell from none
+        # negligible: no target of the cell fails more (one of 5 targets is 0.2); with 30 targets, 3 of
+        # 30 is a failure count Table II cannot tell from none
         ablated="torsion_free", metric="failures", paper_effect=_paper_effect("torsion_free", "failures") / 30.0,
         negligible=0.1, unit="of targets"),
 }
