@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ import pytest
 from qpsoft.errors import EquilibriumError, InputError
 from qpsoft.experiments import sweep as sweep_mod
 from qpsoft.experiments.cli_args import execute
+from qpsoft.experiments.executor import map_chained
 from qpsoft.experiments.sweep import (
     COMMAND,
     Cell,
@@ -29,6 +31,8 @@ from qpsoft.experiments.sweep import (
 from qpsoft.experiments.sweep_report import summary_markdown
 from qpsoft.experiments.sweep_studies import BAR, STUDIES, Axis, Study, latin_hypercube
 from qpsoft.experiments.trial_cache import TrialCache, canonical
+from qpsoft.sim.hpn_params import load_plant_params, with_overrides
+from qpsoft.sim.hpn_plant import PAYLOAD_BOUND
 
 SMALL = Study(
     name="small", title="Progress mismatch, 2 × 2",
@@ -146,11 +150,16 @@ def _fake_result(cfg: SweepConfig, effects: list[float]) -> SweepResult:
 def test_summary_locates_the_paper_and_where_the_mechanism_stops_mattering(small_study: SweepConfig) -> None:
     # cells: (pra 3, arm 3), (pra 3, arm 20), (pra 20, arm 3), (pra 20, arm 20) bar/s
     md = summary_markdown(_fake_result(small_study, [2.0, 5.0, 180.0, 30.0]))
-    assert "Cells within ±50% of it: (pra_valve_flow 20 bar/s, arm_fill_rate 3 bar/s)." in md
+    assert "Cells within ±50% of it (1 of 4): (pra_valve_flow 20 bar/s, arm_fill_rate 3 bar/s)." in md
+    assert "- Each of them has pra_valve_flow [bar/s] at 20 (of 3, 20)." in md
+    assert "- Each of them has arm_fill_rate [bar/s] at 3 (of 3, 20)." in md
     assert "2 of 4 settled cells" in md and "pra_valve_flow [bar/s] at 3: below it in every cell" in md
-    assert "arm_fill_rate [bar/s] at" not in md
+    assert "arm_fill_rate [bar/s] at 3: below" not in md and "arm_fill_rate [bar/s] at 20: below" not in md
+    assert "- Every cell where it matters has pra_valve_flow [bar/s] at 20 (of 3, 20)." in md
     md = summary_markdown(_fake_result(small_study, [2.0, 5.0, 40.0, 30.0]))
-    assert "the paper's number lies above every cell; the nearest is (pra_valve_flow 20 bar/s, arm_fill_rate 3" in md
+    assert ("The largest, 40 mm (20% of the paper's), is at (pra_valve_flow 20 bar/s, arm_fill_rate 3 bar/s)."
+            in md)
+    assert "the paper's number lies above every cell of the mapped region." in md
     md = summary_markdown(_fake_result(small_study, [2.0, float("nan"), 180.0, 30.0]))
     assert "1 of 3 settled cells" in md and "| 1 | 3 | 20 | unsettled | unsettled | unsettled |" in md
     assert "- cell 1 (pra_valve_flow 3 bar/s, arm_fill_rate 20 bar/s): no arm equilibrium" in md
@@ -168,7 +177,8 @@ def test_a_cell_without_arm_equilibrium_is_unsettled_not_an_error(small_study: S
 
 def test_designs_cover_the_axes_and_are_seeded() -> None:
     grid = sweep_cells(SweepConfig(study="progress_mismatch"))
-    assert len(grid) == 9 and len({c.settings for c in grid}) == 9
+    assert len(grid) == 3 * 6 * 2 and len({c.settings for c in grid}) == 36
+    assert len(sweep_cells(SweepConfig(study="unmodelled_twist"))) == 4 * 2 * 2 * 2
     axes = STUDIES["unmodelled_twist"].axes
     a, b = latin_hypercube(axes, 8, seed=3), latin_hypercube(axes, 8, seed=3)
     assert np.array_equal(a, b) and not np.array_equal(a, latin_hypercube(axes, 8, seed=4))
@@ -189,3 +199,49 @@ def test_bad_settings_are_named() -> None:
     with pytest.raises(InputError, match="unknown controller parameter"):
         Cell(0, (("control.no_such_gain", 1.0),)).control_params()
     assert Cell(0, (("control.pra_kp", 1.0e5),)).control_params().pra_kp == 1.0e5
+
+
+@pytest.mark.parametrize("name", sorted(STUDIES))
+def test_built_in_levels_are_physical_plant_values_around_the_packaged_plant(name: str) -> None:
+    """Every level passes the plant's own parameter checks, and each axis spans the packaged value."""
+    params = load_plant_params()
+    for axis in STUDIES[name].axes:
+        field = axis.key.partition(".")[2]
+        for v in axis.levels:
+            if field == "payload_kg":
+                assert PAYLOAD_BOUND.lo <= v <= PAYLOAD_BOUND.hi
+            else:
+                with_overrides(params, **{field: v})
+        assert min(axis.levels) <= axis.nominal <= max(axis.levels)
+        if field != "payload_kg":
+            section = [sec for sec in (params.arm, params.chambers, params.honeycomb, params.pra, params.valves)
+                       if hasattr(sec, field)][0]
+            assert getattr(section, field) == pytest.approx(axis.nominal)
+
+
+def settle_like(task: int) -> int:
+    """A first stage: an odd task 'does not settle' (no follow-ups)."""
+    return task * 10
+
+
+def trial_like(task: tuple[int, int]) -> float:
+    return float(np.random.default_rng(task).standard_normal())
+
+
+def _expand(i: int, r: int) -> list[tuple[int, int]]:
+    return [] if i % 2 else [(r, j) for j in range(3)]
+
+
+@pytest.mark.slow
+def test_chained_stages_equal_in_process_and_on_two_workers_and_resume_from_the_cache(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    want = ([0, 10, 20, 30, 40], [[trial_like((10 * i, j)) for j in range(3)] if i % 2 == 0 else [] for i in range(5)])
+    assert map_chained(settle_like, range(5), trial_like, _expand, workers=1, progress=False, per_task=3) == want
+    cache = TrialCache(tmp_path)
+    part = map_chained(settle_like, range(3), trial_like, _expand, workers=1, progress=False, cache=cache)
+    assert part == (want[0][:3], want[1][:3]) and len(cache) == 3 + 2 * 3
+    with pytest.MonkeyPatch.context() as mp:  # the workers import this module
+        mp.setenv("PYTHONPATH", os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")]))
+        out = map_chained(settle_like, range(5), trial_like, _expand, workers=2, progress=False, cache=cache,
+                          per_task=3)
+    assert out == want and len(cache) == 5 + 3 * 3

@@ -7,6 +7,12 @@ cluster (one process per worker, one thread each: the trials are CPU-bound Pytho
 :class:`~.trial_cache.TrialCache` each result is stored as it arrives under the hash of its full
 configuration, so an interrupted run continues where it stopped. The workers of a running cluster
 must import the same qpsoft source and model files as the caller, whose source the keys hash.
+
+:func:`map_chained` runs two dependent stages (each first result makes follow-up tasks, e.g. a
+sweep's cell settling, then that cell's trials) on one executor: one local cluster serves both
+stages (one start-up, one import of the package and its compiled functions per worker), and each
+first result's follow-ups are submitted as soon as it arrives, so no worker waits at a barrier
+between the stages.
 """
 
 from __future__ import annotations
@@ -123,6 +129,116 @@ def map_trials(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | No
     finally:
         bar.close()
     return out
+
+
+def _grow(bar: Any, n: int) -> None:
+    """Add ``n`` steps (may be negative) to a progress bar's total (a silent bar has none)."""
+    if n and getattr(bar, "total", None) is not None:
+        bar.total += n
+        bar.refresh()
+
+
+def map_chained(first: Callable[[Any], Any], tasks: Sequence[Any], then: Callable[[Any], Any],
+                expand: Callable[[int, Any], Sequence[Any]], workers: int | None = None, progress: bool = True,
+                desc: str = "trials", scheduler: str | None = None, cache: TrialCache | None = None,
+                per_task: int = 0) -> tuple[list[Any], list[list[Any]]]:
+    """``r = [first(t) for t in tasks]`` and, per ``i``, ``[then(u) for u in expand(i, r[i])]``, on one
+    executor (module text); both in task order, so bit-identical whatever ran them.
+
+    ``first`` and ``then`` must be module-level functions; ``expand`` runs in this process.
+    ``per_task`` is the expected number of follow-ups per first task (the progress bar's total until
+    the follow-ups are known). In process the first stage runs whole before the second.
+
+    Raises:
+        InputError: ``workers`` is not None or an integer >= 1; Dask is missing or unreachable.
+    """
+    n_workers = check_workers(workers)
+    firsts: list[Any] = [None] * len(tasks)
+    seconds: list[list[Any]] = [[] for _ in tasks]
+    bar = progress_bar(len(tasks) * (1 + per_task), progress, desc, "task")
+    lookup = cache.get if cache is not None else (lambda key: (False, None))
+    todo_first, done = [], []  # (index, cache key) to compute; indices found in the cache
+    for i, t in enumerate(tasks):
+        key = trial_key(first, t) if cache is not None else ""
+        found, firsts[i] = lookup(key)
+        if found:
+            done.append(i)
+        else:
+            todo_first.append((i, key))
+
+    def finish(key: str, result: Any) -> None:
+        if cache is not None:
+            cache.put(key, result)
+        bar.update(1)
+
+    def follow_ups(i: int) -> list[tuple[int, int, Any, str]]:
+        """Cell ``i``'s follow-ups not yet stored: (i, j, task, key); the stored ones are filled in."""
+        more = list(expand(i, firsts[i]))
+        seconds[i] = [None] * len(more)
+        _grow(bar, len(more) - per_task)
+        todo = []
+        for j, u in enumerate(more):
+            key = trial_key(then, u) if cache is not None else ""
+            found, result = lookup(key)
+            if found:
+                seconds[i][j] = result
+                bar.update(1)
+            else:
+                todo.append((i, j, u, key))
+        return todo
+
+    bar.update(len(done))
+    try:
+        if scheduler is None and n_workers <= 1:
+            for i, key in todo_first:
+                firsts[i] = first(tasks[i])
+                finish(key, firsts[i])
+            for i in range(len(tasks)):
+                for i_, j, u, key in follow_ups(i):
+                    seconds[i_][j] = then(u)
+                    finish(key, seconds[i_][j])
+        else:
+            pending = [u for i in done for u in follow_ups(i)]
+            if todo_first or pending:
+                size = min(n_workers, max(1, len(todo_first) * (1 + per_task) + len(pending)))
+                with dask_client(scheduler, size) as client:
+                    _run_chained(client, first, then, tasks, todo_first, pending, firsts, seconds, finish, follow_ups)
+    finally:
+        bar.close()
+    return firsts, seconds
+
+
+def _run_chained(client: Any, first: Callable[[Any], Any], then: Callable[[Any], Any], tasks: Sequence[Any],
+                 todo_first: list[tuple[int, str]], pending: list[tuple[int, int, Any, str]], firsts: list[Any],
+                 seconds: list[list[Any]], finish: Callable[[str, Any], None],
+                 follow_ups: Callable[[int], list[tuple[int, int, Any, str]]]) -> None:
+    """The Dask part of :func:`map_chained`: first tasks at a higher priority (so every first result,
+    and with it its follow-ups, arrives early), each first result's follow-ups submitted on arrival."""
+    from distributed import as_completed
+
+    where: dict[str, tuple[int, int, str]] = {}  # future key -> (i, j or -1 for a first task, cache key)
+    futures = []
+
+    def submit(fn: Callable[[Any], Any], task: Any, i: int, j: int, key: str, priority: int) -> Any:
+        fut = client.submit(TypedErrors(fn), task, pure=False, priority=priority)
+        where[fut.key] = (i, j, key)
+        futures.append(fut)
+        return fut
+
+    ac = as_completed([submit(first, tasks[i], i, -1, key, 1) for i, key in todo_first]
+                      + [submit(then, u, i, j, key, 0) for i, j, u, key in pending], with_results=True)
+    try:
+        for fut, result in ac:
+            i, j, key = where.pop(fut.key)
+            finish(key, result)
+            if j >= 0:
+                seconds[i][j] = result
+                continue
+            firsts[i] = result
+            for i_, j_, u, key_ in follow_ups(i):
+                ac.add(submit(then, u, i_, j_, key_, 0))
+    finally:
+        client.cancel(futures)
 
 
 def add_executor_arguments(p: argparse.ArgumentParser, cache_in_out: bool = False) -> None:

@@ -4,8 +4,9 @@ A sweep runs one study of :mod:`.sweep_studies` over its cells (a grid of the ax
 seeded Latin hypercube over their ranges). Each cell is a Table II-style trial set: the plant built
 with the cell's overrides is settled at the common initial pose with the full framework, then each
 of the study's two presets regulates to each target from that state (Sec. V-A; same targets, same
-noise seed per target in every cell: a paired comparison). Trials run on :func:`.executor.map_trials`
-— in process, on a local Dask cluster or a running one — and each is stored in the trial cache under
+noise seed per target in every cell: a paired comparison). Settling and trials run on one executor
+(:func:`.executor.map_chained`: in process, on a local Dask cluster or a running one; a cell's trials
+start as soon as it has settled) and each is stored in the trial cache under
 the hash of its full configuration, so an interrupted sweep continues where it stopped and the
 result is bit-identical whatever ran it.
 
@@ -33,7 +34,7 @@ from ..control.runner import run_closed_loop
 from ..errors import EquilibriumError, InputError
 from .cli_args import ExperimentCommand, build_config, given, positive_int, run_options
 from .common import INITIAL_POSE, InitialState, SoftArmProtocol, controller_arm, regulate
-from .executor import map_trials
+from .executor import map_chained, map_trials
 from .metrics import trial_metrics
 from .output import jsonable
 from .sweep_studies import Study, get_study, grid_design, latin_hypercube
@@ -229,18 +230,24 @@ def sweep_targets(protocol: Table2Config) -> list[np.ndarray]:
 
 def run_sweep(cfg: SweepConfig, workers: int | None = None, progress: bool = True, scheduler: str | None = None,
               cache: TrialCache | None = None) -> SweepResult:
-    """Settle every cell, then run every trial (``workers`` local processes, or the Dask cluster at
+    """Settle every cell and run its trials (``workers`` local processes, or the Dask cluster at
     ``scheduler``; results stored in ``cache`` as they arrive)."""
     protocol = cfg.protocol()
     cells = sweep_cells(cfg)
     # the targets once, in this process (every cell shares them), stored with the trials
     targets = map_trials(sweep_targets, [protocol], workers=1, progress=False, cache=cache)[0]
-    run = {"workers": workers, "progress": progress, "scheduler": scheduler, "cache": cache}
-    inits = map_trials(settle_cell, [SettleTask(protocol, c) for c in cells], desc="settling cells", **run)
-    tasks = [TrialTask(protocol, c, init, k, T, p) for c, init in zip(cells, inits) if isinstance(init, InitialState)
-             for k, T in enumerate(targets) for p in protocol.presets]
-    trials = map_trials(run_cell_trial, tasks, desc=f"sweep {cfg.study}", **run)
-    return SweepResult(cfg, cells, inits, trials)
+
+    def cell_trials(i: int, init: InitialState | Unsettled) -> list[TrialTask]:
+        """The trials of cell ``i`` once it has settled (none when it cannot hold the pose)."""
+        if not isinstance(init, InitialState):
+            return []
+        return [TrialTask(protocol, cells[i], init, k, T, p) for k, T in enumerate(targets) for p in protocol.presets]
+
+    # one executor for both stages: a cell's trials start as soon as it has settled
+    inits, per_cell = map_chained(settle_cell, [SettleTask(protocol, c) for c in cells], run_cell_trial, cell_trials,
+                                  workers=workers, progress=progress, desc=f"sweep {cfg.study}", scheduler=scheduler,
+                                  cache=cache, per_task=len(targets) * len(protocol.presets))
+    return SweepResult(cfg, cells, inits, [tr for trials in per_cell for tr in trials])
 
 
 # ----------------------------------------------------------------------------- completeness marker

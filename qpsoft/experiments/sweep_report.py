@@ -39,36 +39,67 @@ def _levels(result: SweepResult, j: int) -> tuple[np.ndarray, list[str]]:
     return idx, [f"{_display(axis, a)}–{_display(axis, b)}" for a, b in pairwise(edges)]
 
 
-def _heatmap(result: SweepResult, i: int, j: int, plt: Any) -> Any:
-    """Mean effect per (axis i, axis j) bin over the other axes, with the nominal plant marked."""
-    spec = result.config.spec()
+def _bin_stats(result: SweepResult, i: int, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str], list[str]]:
+    """Per (axis i, axis j) bin: the mean and the largest effect over the other axes' settled cells
+    (NaN: none settled), the number of unsettled cells, and the bins' labels."""
     eff = result.effects()
     (ri, li), (rj, lj) = _levels(result, i), _levels(result, j)
-    M = np.full((len(li), len(lj)), np.nan)
+    mean, top, lost = (np.full((len(li), len(lj)), np.nan) for _ in range(3))
     for a in range(len(li)):
         for b in range(len(lj)):
-            sel = (ri == a) & (rj == b) & np.isfinite(eff)  # unsettled cells have no effect
+            here = (ri == a) & (rj == b)
+            sel = here & np.isfinite(eff)  # unsettled cells have no effect
+            lost[a, b] = int((here & ~np.isfinite(eff)).sum())
             if sel.any():
-                M[a, b] = float(np.mean(eff[sel]))
-    fig, ax = plt.subplots(figsize=(6, 4.8))
-    im = ax.imshow(M, origin="lower", cmap="viridis", aspect="auto")
+                mean[a, b], top[a, b] = float(np.mean(eff[sel])), float(np.max(eff[sel]))
+    return mean, top, lost, li, lj
+
+
+def _heatmap(result: SweepResult, i: int, j: int, plt: Any) -> Any:
+    """Mean effect per (axis i, axis j) bin over the other axes (and the largest, when other axes
+    exist), the bins that reach the paper's band outlined, the packaged plant marked, the paper's
+    effect on the colour bar."""
+    spec = result.config.spec()
+    M, top, lost, li, lj = _bin_stats(result, i, j)
+    others = len(spec.axes) > 2
+    fig, ax = plt.subplots(figsize=(6.6, 5.6))
+    finite = M[np.isfinite(M)]
+    vmax = max(float(np.nanmax(top)) if np.isfinite(top).any() else 0.0, spec.negligible)
+    im = ax.imshow(M, origin="lower", cmap="viridis", aspect="auto", vmin=min(0.0, *finite) if finite.size else 0.0,
+                   vmax=vmax)
     for a in range(len(li)):
         for b in range(len(lj)):
             if np.isfinite(M[a, b]):
                 light = im.norm(M[a, b]) > 0.6  # dark text on the bright end of the colour map
-                ax.text(b, a, f"{M[a, b]:.3g}", ha="center", va="center", color="k" if light else "w", fontsize=9)
+                text = f"{M[a, b]:.3g}" + (f"\nmax {top[a, b]:.3g}" if others else "")
+                if lost[a, b]:
+                    text += f"\n{int(lost[a, b])} unsettled"
+                ax.text(b, a, text, ha="center", va="center", color="k" if light else "w", fontsize=7.5)
+                if abs(top[a, b] - spec.paper_effect) <= PAPER_BAND * abs(spec.paper_effect) \
+                        or top[a, b] >= spec.paper_effect:
+                    ax.add_patch(plt.Rectangle((b - 0.45, a - 0.45), 0.9, 0.9, fill=False, edgecolor="w",
+                                               linestyle="--", linewidth=1.5))
+            elif lost[a, b]:
+                ax.text(b, a, "unsettled", ha="center", va="center", color="0.4", fontsize=7.5)
     grid = result.config.design == "grid"
     ni, nj = (int(bin_index(spec.axes[k], np.array([spec.axes[k].nominal]), grid, result.config.bins)[0])
               for k in (i, j))
-    ax.add_patch(plt.Rectangle((nj - 0.5, ni - 0.5), 1.0, 1.0, fill=False, edgecolor="r", linewidth=2.5,
-                               label="packaged plant"))
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.6)
+    own = ax.add_patch(plt.Rectangle((nj - 0.5, ni - 0.5), 1.0, 1.0, fill=False, edgecolor="r", linewidth=2.5))
+    near = plt.Rectangle((0, 0), 1, 1, facecolor="0.55", edgecolor="w", linestyle="--", linewidth=1.5)
+    ax.legend([own, near], ["packaged plant", f"a cell within ±{PAPER_BAND:.0%} of the paper (or above)"],
+              loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=7, frameon=False)
     ax.set_xticks(range(len(lj)), lj, rotation=30)
     ax.set_yticks(range(len(li)), li)
     ax.set_xlabel(f"{spec.axes[j].name} [{spec.axes[j].unit}]")
     ax.set_ylabel(f"{spec.axes[i].name} [{spec.axes[i].unit}]")
-    fig.colorbar(im, ax=ax, label=f"{spec.metric}: {spec.ablated} − full [{spec.unit}] (paper {spec.paper_effect:.3g})")
-    ax.set_title(spec.title, fontsize=9)
+    shown = spec.paper_effect <= vmax
+    paper = f"paper {spec.paper_effect:.3g}" + (": red line" if shown else ", above the scale")
+    bar = fig.colorbar(im, ax=ax, label=f"{spec.metric}: {spec.ablated} − full [{spec.unit}] ({paper})")
+    if shown:
+        bar.ax.axhline(spec.paper_effect, color="r", linewidth=2)
+    over = "\nmean (max) over the other axes' cells per bin" if others else ""
+    ax.set_title(f"{spec.title}{over}", fontsize=8.5)
+    fig.tight_layout()
     return fig
 
 
@@ -85,16 +116,32 @@ def _paper_region(result: SweepResult, spec: Study) -> list[str]:
     if not np.isfinite(eff).any():
         return ["No cell settled at the initial pose, so no cell has an effect."]
     band = np.abs(eff - spec.paper_effect) <= PAPER_BAND * abs(spec.paper_effect)
+    top = int(np.nanargmax(eff))
     lines = [(f"The paper's effect is {spec.paper_effect:.3g} {spec.unit} ({spec.metric} of {spec.ablated} − full, "
-             f"Table II); ours ranges {np.nanmin(eff):.3g} … {np.nanmax(eff):.3g} {spec.unit} over the settled cells.")]
+             f"Table II); ours ranges {np.nanmin(eff):.3g} … {np.nanmax(eff):.3g} {spec.unit} over the settled cells. "
+             f"The largest, {eff[top]:.3g} {spec.unit} ({eff[top] / spec.paper_effect:.0%} of the paper's), is at "
+             f"{_where(result, top)}.")]
     if band.any():
-        lines.append(f"Cells within ±{PAPER_BAND:.0%} of it: " + ", ".join(_where(result, k) for k in np.flatnonzero(band)) + ".")
+        lines.append(f"Cells within ±{PAPER_BAND:.0%} of it ({int(band.sum())} of {int(np.isfinite(eff).sum())}): "
+                     + ", ".join(_where(result, k) for k in np.flatnonzero(band)) + ".")
+        lines += _common_ranges(result, band, "Each of them has")
     else:
         side = "above every cell" if spec.paper_effect > np.nanmax(eff) else "below every cell" \
             if spec.paper_effect < np.nanmin(eff) else "between cells but near none"
-        k = int(np.nanargmin(np.abs(eff - spec.paper_effect)))
-        lines.append(f"No cell is within ±{PAPER_BAND:.0%} of it: the paper's number lies {side}; the nearest is "
-                     f"{_where(result, k)} ({eff[k]:.3g} {spec.unit}).")
+        lines.append(f"No cell is within ±{PAPER_BAND:.0%} of it: the paper's number lies {side} of the mapped region.")
+    return lines
+
+
+def _common_ranges(result: SweepResult, sel: np.ndarray, intro: str) -> list[str]:
+    """Per axis, the levels (or bins) the selected cells take, where they do not take every one."""
+    spec = result.config.spec()
+    lines = []
+    for j, axis in enumerate(spec.axes):
+        idx, labels = _levels(result, j)
+        taken = sorted(set(idx[sel].tolist()))
+        if len(taken) < len(labels):
+            lines.append(f"- {intro} {axis.name} [{axis.unit}] at {', '.join(labels[b] for b in taken)} "
+                         f"(of {', '.join(labels)}).")
     return lines
 
 
@@ -109,6 +156,9 @@ def _stops_mattering(result: SweepResult, spec: Study) -> list[str]:
     small = eff < spec.negligible
     lines = [(f"The mechanism stops mattering where its effect is below {spec.negligible:.3g} {spec.unit}: "
              f"{int(small.sum())} of {int(settled.sum())} settled cells.")]
+    matters = settled & ~small
+    if matters.any():
+        lines += _common_ranges(result, matters, "Every cell where it matters has")
     for j, axis in enumerate(spec.axes):
         idx, labels = _levels(result, j)
         quiet = [labels[b] for b in range(len(labels))

@@ -124,7 +124,7 @@ STUDIES: dict[str, Study] = {
                  1.0 / LPSB, 0.4 * LPSB),
             # slew of the arm's 16 proportional valves: 20 bar/s is the packaged plant, 1 bar/s a slow
             # regulator that needs 3 s for the full 0-3 bar range
-            Axis("arm_valve_slew", "plant.arm_rate_limit", (1.0 * BAR, 5.0 * BAR, 20.0 * BAR), True, "bar/s",
+            Axis("arm_valve_slew", "plant.arm_rate_limit", (1.0 * BAR, 20.0 * BAR), True, "bar/s",
                  1.0 / BAR, 20.0 * BAR),
         ),
         # negligible: below the full framework's own Table II overshoot (8.06 mm)
@@ -136,13 +136,13 @@ STUDIES: dict[str, Study] = {
         axes=(
             # lean β of the printed cells, which twists a segment as it extends (θz = tan β ΔL / r): 0.5° is
             # the packaged plant (~2° at full extension of segment 4), 8° a print whose cells visibly lean
-            # (~40° there); a deliberately helical honeycomb would lean further, which is a design, not a
+            # (~37° there); a deliberately helical honeycomb would lean further, which is a design, not a
             # fabrication error (the plant's bound is 11°)
             Axis("extension_twist", "plant.helix_angle", (0.5 * DEG, 2.5 * DEG, 5.0 * DEG, 8.0 * DEG), False, "deg",
                  1.0 / DEG, 0.5 * DEG),
             # twist under bending χ θ²: 0.05 rad/rad² is the packaged plant (1.8° at segment 1's 45° Table I
             # bend), 0.3 gives 11° there, a cell geometry as strongly coupled as its lean allows
-            Axis("bend_twist", "plant.bend_twist_coupling", (0.0, 0.15, 0.3), False, "rad/rad²", 1.0, 0.05),
+            Axis("bend_twist", "plant.bend_twist_coupling", (0.05, 0.3), False, "rad/rad²", 1.0, 0.05),
             # σ of each airbag array's azimuth about 0/90/180/270°: 2° is the packaged plant (hand-inserted
             # airbags in a printed frame), 6° a sloppy assembly; it turns the bending directions like a twist
             Axis("fabrication_scatter", "plant.azimuth_scatter", (2.0 * DEG, 6.0 * DEG), False, "deg", 1.0 / DEG,
