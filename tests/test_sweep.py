@@ -109,7 +109,8 @@ def test_interrupted_sweep_is_marked_incomplete_and_resumes_on_dask_to_the_same_
     assert not (out / "sweep.md").exists()
     with pytest.raises(InputError, match="incomplete"):
         load_sweep(out)
-    assert len(TrialCache(cache_dir)) == 1 + 2
+    # the first two cells' settling; in process the targets are sampled after every cell has settled
+    assert len(TrialCache(cache_dir)) == 2
     monkeypatch.setattr(sweep_mod, "run_closed_loop", real)
     resumed = run_sweep(small_study, workers=2, progress=False, cache=TrialCache(cache_dir))
     assert _same(resumed, ref)
@@ -151,13 +152,14 @@ def test_summary_locates_the_paper_and_where_the_mechanism_stops_mattering(small
     # cells: (pra 3, arm 3), (pra 3, arm 20), (pra 20, arm 3), (pra 20, arm 20) bar/s
     md = summary_markdown(_fake_result(small_study, [2.0, 5.0, 180.0, 30.0]))
     assert "Cells within ±50% of it (1 of 4): (pra_valve_flow 20 bar/s, arm_fill_rate 3 bar/s)." in md
-    assert "- Each of them has pra_valve_flow [bar/s] at 20 (of 3, 20)." in md
-    assert "- Each of them has arm_fill_rate [bar/s] at 3 (of 3, 20)." in md
+    assert "- Each of them has pra_valve_flow [bar/s] at 20 (of the settled 3, 20)." in md
+    assert "- Each of them has arm_fill_rate [bar/s] at 3 (of the settled 3, 20)." in md
     assert "2 of 4 settled cells" in md and "pra_valve_flow [bar/s] at 3: below it in every cell" in md
     assert "arm_fill_rate [bar/s] at 3: below" not in md and "arm_fill_rate [bar/s] at 20: below" not in md
-    assert "- Every cell where it matters has pra_valve_flow [bar/s] at 20 (of 3, 20)." in md
+    assert "- Every cell where it matters has pra_valve_flow [bar/s] at 20 (of the settled 3, 20)." in md
     md = summary_markdown(_fake_result(small_study, [2.0, 5.0, 40.0, 30.0]))
-    assert ("The largest, 40 mm (20% of the paper's), is at (pra_valve_flow 20 bar/s, arm_fill_rate 3 bar/s)."
+    assert ("The largest, 40 mm (20% of the paper's), is at (pra_valve_flow 20 bar/s, arm_fill_rate 3 bar/s); "
+            "target by target there: 40 mm."
             in md)
     assert "the paper's number lies above every cell of the mapped region." in md
     md = summary_markdown(_fake_result(small_study, [2.0, float("nan"), 180.0, 30.0]))

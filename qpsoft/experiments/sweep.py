@@ -234,19 +234,22 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, progress: bool = Tru
     ``scheduler``; results stored in ``cache`` as they arrive)."""
     protocol = cfg.protocol()
     cells = sweep_cells(cfg)
-    # the targets once, in this process (every cell shares them), stored with the trials
-    targets = map_trials(sweep_targets, [protocol], workers=1, progress=False, cache=cache)[0]
+    targets: list[np.ndarray] = []
 
     def cell_trials(i: int, init: InitialState | Unsettled) -> list[TrialTask]:
         """The trials of cell ``i`` once it has settled (none when it cannot hold the pose)."""
         if not isinstance(init, InitialState):
             return []
+        if not targets:
+            # the targets once, in this process (every cell shares them), stored with the trials; sampled
+            # when the first cell has settled, so the workers settle cells meanwhile
+            targets.extend(map_trials(sweep_targets, [protocol], workers=1, progress=False, cache=cache)[0])
         return [TrialTask(protocol, cells[i], init, k, T, p) for k, T in enumerate(targets) for p in protocol.presets]
 
     # one executor for both stages: a cell's trials start as soon as it has settled
     inits, per_cell = map_chained(settle_cell, [SettleTask(protocol, c) for c in cells], run_cell_trial, cell_trials,
                                   workers=workers, progress=progress, desc=f"sweep {cfg.study}", scheduler=scheduler,
-                                  cache=cache, per_task=len(targets) * len(protocol.presets))
+                                  cache=cache, per_task=cfg.n_targets * len(protocol.presets))
     return SweepResult(cfg, cells, inits, [tr for trials in per_cell for tr in trials])
 
 

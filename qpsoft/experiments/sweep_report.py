@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .output import SOFT_ARM_MODELS, Plot, Report, Table, markdown_table
-from .sweep import SUMMARY_FILE, SWEEP_FILE, SweepResult
+from .sweep import METRIC_OF, SUMMARY_FILE, SWEEP_FILE, SweepResult
 from .sweep_studies import Axis, Study, bin_index
 
 #: A cell reproduces the paper when its effect is within this fraction of the paper's effect.
@@ -120,7 +120,7 @@ def _paper_region(result: SweepResult, spec: Study) -> list[str]:
     lines = [(f"The paper's effect is {spec.paper_effect:.3g} {spec.unit} ({spec.metric} of {spec.ablated} − full, "
              f"Table II); ours ranges {np.nanmin(eff):.3g} … {np.nanmax(eff):.3g} {spec.unit} over the settled cells. "
              f"The largest, {eff[top]:.3g} {spec.unit} ({eff[top] / spec.paper_effect:.0%} of the paper's), is at "
-             f"{_where(result, top)}.")]
+             f"{_where(result, top)}; target by target there: {_per_target(result, top)} {spec.unit}.")]
     if band.any():
         lines.append(f"Cells within ±{PAPER_BAND:.0%} of it ({int(band.sum())} of {int(np.isfinite(eff).sum())}): "
                      + ", ".join(_where(result, k) for k in np.flatnonzero(band)) + ".")
@@ -135,14 +135,26 @@ def _paper_region(result: SweepResult, spec: Study) -> list[str]:
 def _common_ranges(result: SweepResult, sel: np.ndarray, intro: str) -> list[str]:
     """Per axis, the levels (or bins) the selected cells take, where they do not take every one."""
     spec = result.config.spec()
+    settled = np.isfinite(result.effects())
     lines = []
     for j, axis in enumerate(spec.axes):
         idx, labels = _levels(result, j)
         taken = sorted(set(idx[sel].tolist()))
-        if len(taken) < len(labels):
+        have = sorted(set(idx[settled].tolist()))  # levels with any settled cell
+        if len(taken) < len(have):
             lines.append(f"- {intro} {axis.name} [{axis.unit}] at {', '.join(labels[b] for b in taken)} "
-                         f"(of {', '.join(labels)}).")
+                         f"(of the settled {', '.join(labels[b] for b in have)}).")
     return lines
+
+
+def _per_target(result: SweepResult, k: int) -> str:
+    """The effect of cell ``k`` target by target (the trial metric, ablated − full)."""
+    spec = result.config.spec()
+    key = METRIC_OF[spec.metric]
+    by = {p: {tr["target"]: float(tr["metrics"][key]) for tr in result.cell_trials(result.cells[k].index, p)}
+          for p in spec.presets}
+    diffs = [by[spec.ablated][t] - by["full"][t] for t in sorted(by["full"])]
+    return ", ".join(f"{d:.3g}" for d in diffs)
 
 
 def _where(result: SweepResult, k: int) -> str:
@@ -159,12 +171,26 @@ def _stops_mattering(result: SweepResult, spec: Study) -> list[str]:
     matters = settled & ~small
     if matters.any():
         lines += _common_ranges(result, matters, "Every cell where it matters has")
-    for j, axis in enumerate(spec.axes):
-        idx, labels = _levels(result, j)
-        quiet = [labels[b] for b in range(len(labels))
-                 if (settled & (idx == b)).any() and small[settled & (idx == b)].all()]
+    levels = [_levels(result, j) for j in range(len(spec.axes))]
+    quiet_level: list[set[int]] = []
+    for axis, (idx, labels) in zip(spec.axes, levels):
+        quiet = {b for b in range(len(labels)) if (settled & (idx == b)).any() and small[settled & (idx == b)].all()}
+        quiet_level.append(quiet)
         if quiet:
-            lines.append(f"- {axis.name} [{axis.unit}] at {', '.join(quiet)}: below it in every cell.")
+            lines.append(f"- {axis.name} [{axis.unit}] at {', '.join(labels[b] for b in sorted(quiet))}: "
+                         "below it in every cell.")
+    for i, j in combinations(range(len(spec.axes)), 2):
+        (ri, li), (rj, lj) = levels[i], levels[j]
+        pairs = [f"({li[a]}, {lj[b]})" for a in range(len(li)) for b in range(len(lj))
+                 if a not in quiet_level[i] and b not in quiet_level[j]
+                 and (sel := settled & (ri == a) & (rj == b)).any() and small[sel].all()]
+        if pairs:
+            lines.append(f"- ({spec.axes[i].name}, {spec.axes[j].name}) at {', '.join(pairs)}: below it in every cell.")
+    lines += ["", "Mean effect per level over the settled cells (the heat maps' margins):", ""]
+    for axis, (idx, labels) in zip(spec.axes, levels):
+        means = [f"{labels[b]}: {np.mean(eff[settled & (idx == b)]):.3g}" for b in range(len(labels))
+                 if (settled & (idx == b)).any()]
+        lines.append(f"- {axis.name} [{axis.unit}]: {'; '.join(means)} {spec.unit}")
     return lines
 
 
