@@ -216,8 +216,8 @@ def test_built_in_levels_are_physical_plant_values_around_the_packaged_plant(nam
                 with_overrides(params, **{field: v})
         assert min(axis.levels) <= axis.nominal <= max(axis.levels)
         if field != "payload_kg":
-            section = [sec for sec in (params.arm, params.chambers, params.honeycomb, params.pra, params.valves)
-                       if hasattr(sec, field)][0]
+            section = next(sec for sec in (params.arm, params.chambers, params.honeycomb, params.pra, params.valves)
+                           if hasattr(sec, field))
             assert getattr(section, field) == pytest.approx(axis.nominal)
 
 
