@@ -6,6 +6,7 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
     python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
     python experiments/tune_system_s.py --roll --roll-trials 2 --only pra_rate_ff arm_rate_ff --write
     python experiments/tune_system_s.py --algorithm paper --targets 4 --out results/tuning_paper --write
+    python experiments/tune_system_s.py --algorithm paper --only pinv_length_scale arm_ki --targets 4 --write
 """
 
 import json
@@ -15,7 +16,8 @@ import time
 from qpsoft.errors import InputError
 from qpsoft.experiments.cli_args import ArgumentParser, non_negative_int, positive_int, report_errors
 from qpsoft.experiments.output import check_out_dir
-from qpsoft.experiments.tuning import PAPER_PRESETS, ROLL_GRID, TUNING_SEED, tune, tune_roll, write_gains
+from qpsoft.experiments.tuning import (DEFAULT_GRID, PAPER_GRID, PAPER_PRESETS, ROLL_GRID, TUNING_SEED, tune,
+                                      tune_roll, write_gains)
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 
@@ -41,7 +43,8 @@ def main(argv: list[str]) -> int:
                          "of the tuning seed instead")
     ap.add_argument("--roll-trials", type=positive_int, default=1, help="noise seeds of the roll tuning (default 1)")
     ap.add_argument("--only", nargs="+", default=None,
-                    help="with --roll: search only these gains (the others stay as in the model file)")
+                    help="search only these gains of the grid (the others stay as in the model file); with "
+                         "--algorithm paper 'pinv_length_scale' is the metric of its pseudoinverses")
     args = ap.parse_args(argv)
 
     def run() -> int:
@@ -63,6 +66,11 @@ def main(argv: list[str]) -> int:
                             progress=not args.no_progress)
         else:
             grid = ({"pra_kp": (0.02, 0.05)} if args.quick else None)
+            if args.only and not args.quick:
+                full = PAPER_GRID if paper else DEFAULT_GRID
+                grid = {k: v for k, v in full.items() if k in args.only}
+                if set(args.only) - set(grid):
+                    raise InputError(f"--only: not in the {args.algorithm} grid: {sorted(set(args.only) - set(grid))}")
             res = tune(quick.get("targets", args.targets), presets, algorithms,
                        quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=grid,
                        workers=args.workers, progress=not args.no_progress, gains=args.algorithm)

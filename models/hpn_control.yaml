@@ -33,6 +33,11 @@ paper:
     step_size: {value: 0.1, source: assumed, reason: "the paper's alpha << 1, the same as estimation"}
     max_iters: {value: 400, source: assumed,
       reason: "the same budget as estimation; global IK restarts from q_n every cycle and reports its final residual"}
+  # The metric of the paper algorithm's pseudoinverses (estimation, Eq. 9 global IK, the PBKS steps and phase
+  # correction, Eq. 11): J+ = W J^T (J W J^T + lambda I)^-1 with W = s^2 on every d1, d2 and 1 on the angles,
+  # the minimum-norm step with d expressed in units of s. The paper does not state the units of q; at s = 1 m
+  # 1 m of elongation weighs like 1 rad of bending, so a 10 mm tip error costs 0.01 as elongation, ~0.1 as bending.
+  pinv_length_scale_m: {value: 1.0, source: assumed, reason: "the paper leaves the metric of q open; 1 m: the minimum-norm pseudoinverse in SI units"}
   # The paper algorithm's own PID gains (Eq. 11 arm, Eq. 13 PRA; unpublished), the same for all four presets as
   # in the paper, chosen by `python experiments/tune_system_s.py --algorithm paper --targets 6 --regulation-s 20`
   # on tuning seed 100 (16 candidates of PAPER_GRID, each scored on 6 targets x 4 presets). The best candidate

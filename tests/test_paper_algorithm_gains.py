@@ -63,7 +63,7 @@ def test_paper_gains_round_trip_and_leave_the_qpsoft_gains_untouched(tmp_path) -
     chosen = {"arm_kp": 0.1, "arm_ki": 0.05, "arm_kd": 0.05, "pra_kp": 0.05, "pra_ki": 0.005, "pra_kd": 0.0}
     tuning.write_gains(chosen, seed=123, path=f, how="--algorithm paper", algorithm="paper")
     p, base = load_control_params(f), load_control_params()
-    assert tuning.current_gains(p, "paper") == pytest.approx(chosen)
+    assert {k: tuning.current_gains(p, "paper")[k] for k in chosen} == pytest.approx(chosen)
     assert tuning.current_gains(p) == pytest.approx(tuning.current_gains(base))  # qpsoft's as before
     np.testing.assert_array_equal(p.arm_kd, base.arm_kd)
     np.testing.assert_array_equal(p.paper_gains.arm_kd, np.full(6, 0.05))

@@ -11,7 +11,7 @@ move made in pass k runs at the start of pass k + 1, before that pass's converge
 
 Packed input (:data:`N_IN`): q_init (21) | vec(T_target) (16) | step mask (21) | α | tol_pos [m] |
 tol_rot [rad] | damping | φ_d [rad] | side (sign of φ_d − φ_n) | φ_n [rad] | unwrap (0/1) |
-projection mask (20). Packed output (:data:`N_OUT`): q (21) | ξ (6) | iterations | status code
+projection mask (20) | metric W's diagonal (21; ones: the minimum-norm steps and correction). Packed output (:data:`N_OUT`): q (21) | ξ (6) | iterations | status code
 (:data:`STATUS`) | phase track [rad] | the corrected q_arm (20; meaningful when stopped).
 """
 
@@ -33,7 +33,8 @@ PROJECTION_ITERS = 8  # Newton corrections onto Φ(q) = φ_d
 CROSS_TOL = 1e-9  # [rad] |φ_d − Φ| below this counts as reached
 PROJECTION_TOL = 1e-10  # [rad] Newton correction stops below this phase residual
 N_STATE = NQ + 6 + 3  # q | ξ | iterations | status code | phase track
-N_PARAM = 16 + NQ + 8 + NQ_ARM
+N_PARAM = 16 + NQ + 8 + NQ_ARM + NQ
+W_AT = 24 + NQ + NQ_ARM  # where W's diagonal starts in the parameters
 N_IN = NQ + N_PARAM
 N_OUT = N_STATE + NQ_ARM
 
@@ -69,7 +70,7 @@ def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
     crossed = ca.logic_or(ca.logic_or(side == 0, ca.sign(phi_d - phi) != side), ca.fabs(phi_d - phi) < CROSS_TOL)
     stop = ca.logic_and(moved, crossed)
     ref_next = ca.if_else(ca.logic_and(moved, unwrap > 0), phi, ref)
-    e, converged, dq, stalled = small_step(T, J, T_target, mask, p[16 + NQ:20 + NQ], max_joint_step)
+    e, converged, dq, stalled = small_step(T, J, T_target, mask, p[16 + NQ:20 + NQ], max_joint_step, p[W_AT:])
     code = ca.if_else(stop, STOPPED, ca.if_else(converged, 1.0, ca.if_else(
         last, 3.0, ca.if_else(stalled, 2.0, RUNNING))))
     moves = code == RUNNING
@@ -80,20 +81,22 @@ def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
 
 
 def _projection(arm: HPNArm) -> ca.Function:
-    """One min-norm Newton correction onto Φ(q) = φ_d: (q_arm, track, done, p) → the same, advanced."""
+    """One min-norm Newton correction onto Φ(q) = φ_d in the metric W (Δq = W g r / gᵀ W g):
+    (q_arm, track, done, p) → the same, advanced."""
     q_arm = ca.SX.sym("q_arm", NQ_ARM)
     ref = ca.SX.sym("ref")
     done = ca.SX.sym("done")
     p = ca.SX.sym("p", N_PARAM)
-    phi_d, unwrap, gmask = p[20 + NQ], p[23 + NQ], p[24 + NQ:]
+    phi_d, unwrap, gmask, w_arm = p[20 + NQ], p[23 + NQ], p[24 + NQ:W_AT], p[W_AT + 1:]
     T_arm = arm._fk_arm(ca.vertcat(0, q_arm))
     raw = ca.atan2(T_arm[0, 3], T_arm[1, 3])  # Eq. (10)
     g = ca.jacobian(raw, q_arm).T * gmask  # ∂Φ/∂q_arm, torsion coordinates zeroed
     phi = _tracked(raw, ref, unwrap)
     r = phi_d - phi
-    gg = ca.dot(g, g)
+    gw = g * w_arm  # W = I: g exactly
+    gg = ca.dot(g, gw)
     stop = ca.logic_or(done > 0, ca.logic_or(ca.fabs(r) < PROJECTION_TOL, gg < 1e-12))
-    q_next = ca.if_else(stop, q_arm, q_arm + g * (r / gg))
+    q_next = ca.if_else(stop, q_arm, q_arm + gw * (r / gg))
     return ca.Function("pbks_project", [q_arm, ref, done, p],
                        [q_next, ca.if_else(stop, ref, phi), ca.if_else(stop, 1.0, 0.0)])
 
@@ -126,13 +129,14 @@ def realtime_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> Fas
 
 def pack_input(out: np.ndarray, q_init: np.ndarray, T_target: np.ndarray, mask: np.ndarray,
                settings: tuple[float, float, float, float], phi_d: float, side: float, phi_n: float,
-               unwrap: bool, gmask: np.ndarray) -> np.ndarray:
+               unwrap: bool, gmask: np.ndarray, weight: np.ndarray | None = None) -> np.ndarray:
     """Write the packed input into ``out`` (:data:`N_IN`,) and return it; ``settings`` is
-    (α, tol_pos [m], tol_rot [rad], damping)."""
+    (α, tol_pos [m], tol_rot [rad], damping); ``weight``: W's diagonal (21,) (``None``: ones)."""
     out[:NQ] = q_init
     out[NQ:NQ + 16] = T_target.ravel(order="F")
     out[NQ + 16:2 * NQ + 16] = mask
     out[2 * NQ + 16:2 * NQ + 20] = settings
     out[2 * NQ + 20:2 * NQ + 24] = (phi_d, side, phi_n, 1.0 if unwrap else 0.0)
-    out[2 * NQ + 24:] = gmask
+    out[2 * NQ + 24:NQ + W_AT] = gmask
+    out[NQ + W_AT:] = 1.0 if weight is None else weight
     return out

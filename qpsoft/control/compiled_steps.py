@@ -9,7 +9,8 @@ once an iteration has stopped, the remaining ones run the idle branch, which onl
 so a solve that converges in k iterations costs k model evaluations, as in the Python loop.
 
 Packed input (:data:`N_IN` values): q_init (21) | vec(T_target) (16, column-major) | free mask (21)
-| α | tol_pos [m] | tol_rot [rad] | damping λ². Packed output (:data:`N_OUT` values): q (21) | ξ (6) |
+| α | tol_pos [m] | tol_rot [rad] | damping λ² | metric W's diagonal (21; ones: the minimum-norm
+step). Packed output (:data:`N_OUT` values): q (21) | ξ (6) |
 iterations | status code (:data:`STATUS`).
 """
 
@@ -27,7 +28,7 @@ from ..robots.hpn import NQ, HPNArm
 STATUS = {1.0: "converged", 2.0: "stalled", 3.0: "max_iters"}
 RUNNING = 0.0
 N_STATE = NQ + 6 + 2  # q | ξ | iterations | status code
-N_PARAM = 16 + NQ + 4  # vec(T_target) | mask | α | tol_pos | tol_rot | damping
+N_PARAM = 16 + NQ + 4 + NQ  # vec(T_target) | mask | α | tol_pos | tol_rot | damping | W's diagonal
 N_IN = NQ + N_PARAM
 N_OUT = N_STATE
 STALL_STEP = 1e-12  # [rad or m] a step below this in every coordinate ends the iteration
@@ -36,17 +37,20 @@ _CACHE: "weakref.WeakKeyDictionary[HPNArm, dict[int, FastFunction]]" = weakref.W
 
 
 def small_step(T: ca.SX, J: ca.SX, T_target: ca.SX, mask: ca.SX, settings: ca.SX,
-               max_joint_step: float) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+               max_joint_step: float, weight: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     """One damped small step of Eq. (9) at the pose T with J_c: (ξ, converged, Δq, stalled).
 
-    ``settings`` = [α, tol_pos, tol_rot, damping]; Δq is capped at ``max_joint_step`` in every
-    coordinate, and a step below :data:`STALL_STEP` everywhere counts as stalled."""
+    ``settings`` = [α, tol_pos, tol_rot, damping]; ``weight``: the metric W's diagonal (21,), ones for
+    the minimum-norm step (:func:`~qpsoft.control.iterative.pinv_metric`). Δq is capped at
+    ``max_joint_step`` in every coordinate, and a step below :data:`STALL_STEP` everywhere counts as
+    stalled."""
     alpha, tol_pos, tol_rot, damping = settings[0], settings[1], settings[2], settings[3]
     e = lie.ca_pose_error(T, T_target)  # Eq. (5)–(6)
     converged = ca.logic_and(ca.norm_2(e[:3]) < tol_pos, ca.norm_2(e[3:]) < tol_rot)
     Jm = J * ca.repmat(mask.T, 6, 1)
-    JJt = ca.mtimes(Jm, Jm.T) + damping * ca.SX.eye(6)
-    dq = alpha * ca.mtimes(Jm.T, ca.solve(JJt, e))  # Δq = α Jᵀ (J Jᵀ + λ² I)⁻¹ ξ
+    JW = Jm * ca.repmat(weight.T, 6, 1)  # W = I: the entries of Jm exactly
+    JJt = ca.mtimes(JW, Jm.T) + damping * ca.SX.eye(6)
+    dq = alpha * ca.mtimes(JW.T, ca.solve(JJt, e))  # Δq = α W Jᵀ (J W Jᵀ + λ² I)⁻¹ ξ
     big = ca.mmax(ca.fabs(dq))
     dq = ca.if_else(big > max_joint_step, dq * (max_joint_step / big), dq)
     return e, converged, dq, ca.mmax(ca.fabs(dq)) < STALL_STEP
@@ -62,7 +66,7 @@ def _iteration(arm: HPNArm, max_joint_step: float) -> ca.Function:
     mask = p[16:16 + NQ]
     kin = ca.Function("kin", [arm._q_sym], [arm._T_sym, arm._J_sym])
     T, J = kin(q)
-    e, converged, dq, stalled = small_step(T, J, T_target, mask, p[16 + NQ:20 + NQ], max_joint_step)
+    e, converged, dq, stalled = small_step(T, J, T_target, mask, p[16 + NQ:20 + NQ], max_joint_step, p[20 + NQ:])
     code = ca.if_else(converged, 1.0, ca.if_else(last, 3.0, ca.if_else(stalled, 2.0, RUNNING)))
     moves = code == RUNNING
     q_next = ca.if_else(moves, q + dq, q)
@@ -101,11 +105,13 @@ def small_step_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> F
 
 
 def pack_input(out: np.ndarray, q_init: np.ndarray, T_target: np.ndarray, mask: np.ndarray, alpha: float,
-               tol_pos: float, tol_rot: float, damping: float) -> np.ndarray:
-    """Write the packed input into ``out`` (:data:`N_IN`,) and return it."""
+               tol_pos: float, tol_rot: float, damping: float, weight: np.ndarray | None = None) -> np.ndarray:
+    """Write the packed input into ``out`` (:data:`N_IN`,) and return it; ``weight``: W's diagonal
+    (21,) (``None``: ones, the minimum-norm step)."""
     out[:NQ] = q_init
     out[NQ:NQ + 16] = T_target.ravel(order="F")
     out[NQ + 16:2 * NQ + 16] = mask
-    out[2 * NQ + 16:] = (alpha, tol_pos, tol_rot, damping)
+    out[2 * NQ + 16:2 * NQ + 20] = (alpha, tol_pos, tol_rot, damping)
+    out[2 * NQ + 20:] = 1.0 if weight is None else weight
     return out
 

@@ -27,7 +27,7 @@ from ..errors import InputError
 from ..interface import N_ARM_CHAMBERS, N_PRA_CHAMBERS, check_pressures
 from ..robots.hpn import ConfigLimits, HPNArm
 from .allocation import ArmAllocator
-from .iterative import IterResult, JacobianSource, parse_method
+from .iterative import IterResult, JacobianSource, parse_method, pinv_metric
 from .params import ControlParams, IterativeSettings, load_control_params
 from .pbks import PBKS
 from .presets import JACOBIANS, PRESETS, Preset, SolverConfig, check_choice, get_preset
@@ -62,15 +62,16 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     jac = JacobianSource(arm, preset.jacobian)
     est, ik = preset.estimation, preset.global_ik
     est_base, ik_base = params.iteration_settings(preset.algorithm)
-    estimator = StateEstimator(arm, jac, _settings(est_base, est.step_size), est.warm_start)
+    w = pinv_metric(params.pinv_length_scale(preset.algorithm))  # every pseudoinverse's metric (None: W = I)
+    estimator = StateEstimator(arm, jac, _settings(est_base, est.step_size), est.warm_start, w)
     global_ik = None if ik is None else GlobalIK(
         arm, jac, _settings(ik_base, ik.step_size), ik.method, ik.limits, ik.warm_start,
-        params.rotation_weight, params.ik_regularization, ik.plan)
+        params.rotation_weight, params.ik_regularization, ik.plan, w if ik.method == "pinv" else None)
     s = preset.sync
     sync: Synchronizer
     if s.variant == "pbks":
         exact_nlp = parse_method(s.exact_solver)[1] if s.exact_solver else None
-        pbks = PBKS(arm, params.pbks, s.mode, s.unwrap_phase, preset.jacobian, exact_nlp)
+        pbks = PBKS(arm, params.pbks, s.mode, s.unwrap_phase, preset.jacobian, exact_nlp, w)
         sync = PBKSSynchronizer(arm, pbks)
     else:
         sync = PassThrough(arm) if s.variant == "pass_through" else IncrementalReference(arm)
@@ -85,7 +86,7 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
         BreakawayKick(p.pra_kick, p.pra_kick_min_error, p.pra_slip_threshold, round(p.pra_kick_window))
         if a.breakaway_kick and p.pra_kick > 0.0 else None)
     arm_step = ArmTaskStep(arm, params, jac, preset.arm.allocation, preset.arm.limit_step, preset.arm.rate_limit,
-                           preset.arm.rate_feedforward)
+                           preset.arm.rate_feedforward, w)
     return Stages(jac, estimator, global_ik, sync, arm_step, pra)
 
 

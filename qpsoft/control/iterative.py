@@ -47,11 +47,36 @@ class IterResult:
         return lie.error_norms(self.residual)
 
 
-def damped_pinv_step(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
-    """Jᵀ (J Jᵀ + λ² I)⁻¹ e: the pseudoinverse solution, regularised near rank loss."""
-    JJt = J @ J.T
+def damped_pinv_step(J: np.ndarray, e: np.ndarray, damping: float, weight: np.ndarray | None = None) -> np.ndarray:
+    """W Jᵀ (J W Jᵀ + λ² I)⁻¹ e: the (weighted) pseudoinverse solution, regularised near rank loss.
+
+    ``weight``: the diagonal of the metric W (n,) (``None``: W = I, the minimum-norm step). The
+    weighted step is the pseudoinverse step in the coordinates q̃ = W^(-1/2) q, mapped back
+    (:func:`pinv_metric`: the prismatic coordinates in units of a length scale)."""
+    JW = J if weight is None else J * weight  # W = I: J Jᵀ exactly as the minimum-norm step forms it
+    JJt = JW @ J.T
     JJt[np.diag_indices_from(JJt)] += damping
-    return J.T @ np.linalg.solve(JJt, e)
+    return JW.T @ np.linalg.solve(JJt, e)
+
+
+def pinv_metric(length_scale: float, n_q: int = NQ) -> np.ndarray | None:
+    """The diagonal of W for the pseudoinverse steps with the prismatic coordinates d1, d2 of every
+    segment in units of ``length_scale`` s [m]: with d = s d̃ (q = S q̃), the minimum-norm step in q̃
+    mapped back is S J̃⁺ ξ = S² Jᵀ (J S² Jᵀ)⁻¹ ξ, so W = S²: s² on d1, d2 (each unit of length costs
+    1/s² in ‖Δq‖²_W⁻¹), 1 on the angles (θ_rot, θx, θy, θz). ``None`` (W = I) at s = 1 m; s = 1e-3 is
+    d in mm, which makes elongation 10⁶ times dearer than at s = 1 m. ``n_q``: 21 (with θ_rot) or 20.
+
+    Raises:
+        InputError: a non-positive or non-finite scale, or another coordinate count.
+    """
+    if not (np.isfinite(length_scale) and length_scale > 0.0):
+        raise InputError(f"pinv length scale must be a positive length [m], got {length_scale}")
+    if n_q not in (NQ, NQ - 1):
+        raise InputError(f"pinv_metric: {NQ} or {NQ - 1} coordinates, got {n_q}")
+    if length_scale == 1.0:
+        return None
+    names = COORDINATE_NAMES[NQ - n_q:]
+    return np.array([length_scale**2 if name.endswith((" d1", " d2")) else 1.0 for name in names])
 
 
 def _converged(e: np.ndarray, s: IterativeSettings) -> bool:
@@ -83,11 +108,12 @@ class JacobianSource:
         return steps
 
     def pinv_solve(self, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,
-                   settings: IterativeSettings) -> IterResult:
-        """The whole ``pinv`` small-step solve in one compiled call (analytic J_c only)."""
+                   settings: IterativeSettings, weight: np.ndarray | None = None) -> IterResult:
+        """The whole ``pinv`` small-step solve in one compiled call (analytic J_c only); ``weight``:
+        the metric's diagonal (21,) (``None``: W = I)."""
         f = compiled_steps.small_step_function(self.arm, settings.max_iters, MAX_JOINT_STEP)
         compiled_steps.pack_input(self._packed, q_init, T_target, free * self.arm.active_mask, settings.step_size,
-                                  settings.tol_pos, settings.tol_rot, settings.damping)
+                                  settings.tol_pos, settings.tol_rot, settings.damping, weight)
         out = f(self._packed)
         status = compiled_steps.STATUS[float(out[-1])]
         return IterResult(out[:NQ].copy(), out[NQ:NQ + 6].copy(), int(out[NQ + 6]), status == "converged", status)
@@ -118,6 +144,7 @@ class StepProblem:
         limits: configuration limits held at every iterate of a bounded step.
         rotation_weight: [m/rad] orientation weight of the bounded step's pose task.
         regularization: weight of ½ ‖Δq‖² in the bounded step.
+        weight: (21,) diagonal of the ``pinv`` step's metric W (:func:`pinv_metric`; ``None``: W = I).
     """
 
     free: np.ndarray
@@ -125,12 +152,18 @@ class StepProblem:
     limits: ConfigLimits | None = None
     rotation_weight: float = 1.0
     regularization: float = 1e-6
+    weight: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.method.kind == "nlp":
             raise InputError("small-step solves take 'pinv' or 'qp:<solver>'; use PoseNLP for 'nlp:<solver>'")
         if self.method.kind == "qp" and self.limits is None:
             raise InputError("a bounded ('qp:') step needs configuration limits")
+        if self.weight is not None and self.method.kind != "pinv":
+            raise InputError("a pseudoinverse metric (weight) applies to the 'pinv' step only")
+        if self.weight is not None and (np.shape(self.weight) != np.shape(self.free) or np.any(self.weight <= 0)):
+            raise InputError(f"pinv weight must be positive with the mask's shape {np.shape(self.free)}, "
+                             f"got shape {np.shape(self.weight)}")
 
 
 def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, problem: StepProblem,
@@ -148,7 +181,8 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
     """
     fast = jac.kind == "analytic" and stop is None and np.size(q_init) == NQ
     if fast and problem.method.kind == "pinv":
-        return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, problem.free.astype(float), settings)
+        return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, problem.free.astype(float), settings,
+                              problem.weight)
     if fast and problem.method == Method("qp", "daqp"):
         return _solve_bounded_daqp(jac, q_init, T_target, problem, settings)
     return iterate_small_steps(jac, q_init, T_target, problem, settings, stop)
@@ -189,7 +223,7 @@ def iterate_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.nd
             break
         Jm = J * mask
         if not bounded:
-            dq = settings.step_size * damped_pinv_step(Jm, e, settings.damping)
+            dq = settings.step_size * damped_pinv_step(Jm, e, settings.damping, problem.weight)
         else:
             dq = bounded_step(Jm, settings.step_size * e, ConfigurationLimit(qp_limits, q, mask), problem)
             if dq is None:
@@ -220,9 +254,10 @@ def iterate_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.nd
 def small_step_solve(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndarray, free: np.ndarray,
                      settings: IterativeSettings, method: str = "pinv", limits: ConfigLimits | None = None,
                      rotation_weight: float = 1.0, regularization: float = 1e-6,
-                     stop: Callable[[np.ndarray, np.ndarray], bool] | None = None) -> IterResult:
+                     stop: Callable[[np.ndarray, np.ndarray], bool] | None = None,
+                     weight: np.ndarray | None = None) -> IterResult:
     """:func:`solve_small_steps` with the problem given field by field (``method`` as text)."""
-    problem = StepProblem(free, parse_method(method), limits, rotation_weight, regularization)
+    problem = StepProblem(free, parse_method(method), limits, rotation_weight, regularization, weight)
     return solve_small_steps(jac, q_init, T_target, problem, settings, stop)
 
 

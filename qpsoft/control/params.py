@@ -59,6 +59,7 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_kick_window": Bound(1.0, 50.0),  # cycles
     "pra_rate_band": Bound.positive(1.0),  # rad/s
     "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
+    "paper_pinv_length_scale": Bound(1e-4, 1.0),  # m: the prismatic coordinates' unit in J⁺ (1 m: minimum norm)
 }
 ARM_GAINS = ("arm_kp", "arm_ki", "arm_kd")
 PID_GAINS = ARM_GAINS + ("pra_kp", "pra_ki", "pra_kd")  # what :class:`GainSet` holds
@@ -152,6 +153,8 @@ class ControlParams:
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     paper_gains: GainSet | None = None  # the paper algorithm's PID gains (None: the ones above)
+    # [m] the paper algorithm's pseudoinverses weigh d1, d2 in units of this length (1 m: W = I)
+    paper_pinv_length_scale: float = 1.0
     source: str = ""
 
     def __post_init__(self) -> None:
@@ -187,6 +190,11 @@ class ControlParams:
         if algorithm == "paper":
             return self.paper_estimation or self.estimation, self.paper_ik or self.ik
         return self.estimation, self.ik
+
+    def pinv_length_scale(self, algorithm: str) -> float:
+        """[m] the unit of the prismatic coordinates in ``algorithm``'s pseudoinverse steps (the paper
+        leaves the metric of q open; ``"qpsoft"``: 1 m, its bounded steps have their own weights)."""
+        return self.paper_pinv_length_scale if algorithm == "paper" else 1.0
 
 
 def _iterative(r: ModelReader, key: str) -> IterativeSettings:
@@ -273,5 +281,6 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         paper_estimation=_paper_iterative(r, "estimation", estimation),
         paper_ik=_paper_iterative(r, "global_ik", ik),
         paper_gains=_gains(r, "paper."),
+        paper_pinv_length_scale=r.si("paper.pinv_length_scale_m", b["paper_pinv_length_scale"]),
         source=str(path),
     )

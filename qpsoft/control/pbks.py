@@ -66,10 +66,14 @@ class PBKSResult:
 
 
 class PBKS:
-    """Alg. 1 with state. Call :meth:`reset` when a new goal is set, then :meth:`step` every cycle."""
+    """Alg. 1 with state. Call :meth:`reset` when a new goal is set, then :meth:`step` every cycle.
+
+    ``weight``: the diagonal of the metric W (21,) of the real-time reading's pseudoinverse steps and
+    phase correction (:func:`~qpsoft.control.iterative.pinv_metric`; ``None``: W = I, minimum norm)."""
 
     def __init__(self, arm: HPNArm, settings: PBKSSettings, mode: str = "realtime", unwrap: bool = True,
-                 jacobian: str = "analytic", nlp_solver: str | None = None) -> None:
+                 jacobian: str = "analytic", nlp_solver: str | None = None,
+                 weight: np.ndarray | None = None) -> None:
         if mode not in ("realtime", "exact"):
             raise InputError(f"PBKS mode must be 'realtime' or 'exact', got {mode!r}")
         self.arm = arm
@@ -77,6 +81,7 @@ class PBKS:
         self.mode = mode
         self.unwrap = unwrap
         self.jac = JacobianSource(arm, jacobian)
+        self.weight = None if weight is None else np.asarray(weight, dtype=float)
         self.state: PBKSState | None = None
         self._phi_track: float | None = None
         self._free = arm.torsion_mask.copy()
@@ -141,8 +146,10 @@ class PBKS:
         return unwrap_to(raw, ref) if self.unwrap else raw
 
     def _project_phase(self, q_arm: np.ndarray, phi_d: float, ref: float, iters: int = 8) -> np.ndarray:
-        """Min-norm Newton correction onto Φ(q) = φ_d over the actuated coordinates."""
+        """Min-norm Newton correction onto Φ(q) = φ_d over the actuated coordinates (in the metric W:
+        Δq = W g r / gᵀ W g)."""
         q = q_arm.copy()
+        w = None if self.weight is None else self.weight[1:]
         for _ in range(iters):
             raw, g = self.arm.phase_gradient(q)
             phi = unwrap_to(raw, ref) if self.unwrap else raw
@@ -151,10 +158,11 @@ class PBKS:
                 break
             g = g.copy()
             g[TORSION_IDX_ARM] = 0.0
-            gg = float(g @ g)
+            gw = g if w is None else g * w
+            gg = float(g @ gw)
             if gg < 1e-12:
                 break
-            q = q + g * (r / gg)
+            q = q + gw * (r / gg)
             ref = phi
         return q
 
@@ -179,7 +187,7 @@ class PBKS:
             return side == 0 or np.sign(phi_d - phi) != side or abs(phi_d - phi) < 1e-9
 
         res = small_step_solve(self.jac, np.concatenate([[0.0], q_n]), T_goal, self._free, self._realtime_settings,
-                               stop=crossed)
+                               stop=crossed, weight=self.weight)
         if res.status != "stopped":
             return q_g.copy(), f"realtime:{res.status}"
         return self._project_phase(res.q[1:], phi_d, track["ref"]), "realtime:crossed"
@@ -193,7 +201,7 @@ class PBKS:
         self._packed[1:NQ] = q_n
         compiled_pbks.pack_input(self._packed, self._packed[:NQ], T_goal, self._step_mask,
                                  (s.step_size, s.tol_pos, s.tol_rot, s.damping), phi_d, side, phi_n, self.unwrap,
-                                 self._projection_mask)
+                                 self._projection_mask, self.weight)
         out = f(self._packed)
         status = compiled_pbks.STATUS[float(out[NQ + 7])]
         if status != "stopped":

@@ -63,7 +63,12 @@ PAPER_GAINS: dict[str, tuple[str, float]] = {
     "pra_kp": ("paper.pra.kp", 1e-6),  # [Pa/rad] -> [MPa/rad]
     "pra_ki": ("paper.pra.ki", 1e-6),
     "pra_kd": ("paper.pra.kd", 1e-6),
+    # [m] the unit of d1, d2 in every pseudoinverse of the paper algorithm (its metric; not a gain, but
+    # as open in the paper as the gains)
+    "pinv_length_scale": ("paper.pinv_length_scale_m", 1.0),
 }
+#: Paper-algorithm settings that live beside its gain section: name -> ControlParams field
+PAPER_SETTINGS = {"pinv_length_scale": "paper_pinv_length_scale"}
 PER_AXIS = ("arm_kp", "arm_ki", "arm_kd")  # one value in the search, the same on all six axes
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "pra_kp": (0.02, 0.05, 0.1, 0.2),
@@ -72,9 +77,11 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "arm_ki": (0.2, 0.35, 0.5),
     "arm_kp": (0.1, 0.2, 0.3),
 }
-#: The paper algorithm's search: the arm loop first (its steps are unbounded, so the integral gain
-#: sets how hard the pseudoinverse drives the valves into their limits), then the PRA loop.
+#: The paper algorithm's search: the metric of its pseudoinverses first (at 1 m they put every position
+#: error into elongation, which saturates P_z), then the arm loop (its steps are unbounded, so the integral
+#: gain sets how hard the pseudoinverse drives the valves into their limits), then the PRA loop.
 PAPER_GRID: dict[str, tuple[float, ...]] = {
+    "pinv_length_scale": (1.0, 1e-2, 1e-3),
     "arm_ki": (0.05, 0.1, 0.2, 0.35, 0.5),
     "arm_kp": (0.0, 0.1, 0.2, 0.4),
     "arm_kd": (0.0, 0.05, 0.1),
@@ -124,13 +131,17 @@ def apply_gains(base: ControlParams, candidate: dict[str, float], algorithm: str
     gain section, the qpsoft gains untouched); arm gains apply to all six axes."""
     table = gain_table(algorithm)
     changes: dict[str, Any] = {}
+    settings: dict[str, Any] = {}
     for name, value in candidate.items():
         if name not in table:
             raise InputError(f"unknown gain {name!r} of the {algorithm} algorithm; tunable: {sorted(table)}")
         si = value / table[name][1]
-        changes[name] = np.full(6, si) if name in PER_AXIS else si
+        if algorithm == "paper" and name in PAPER_SETTINGS:
+            settings[PAPER_SETTINGS[name]] = si
+        else:
+            changes[name] = np.full(6, si) if name in PER_AXIS else si
     if algorithm == "paper":
-        return replace(base, paper_gains=replace(base.gains("paper"), **changes))
+        return replace(base, paper_gains=replace(base.gains("paper"), **changes), **settings)
     return replace(base, **changes)
 
 
@@ -139,7 +150,8 @@ def current_gains(params: ControlParams, algorithm: str = "qpsoft") -> dict[str,
     source: Any = params.gains("paper") if algorithm == "paper" else params
     out = {}
     for name, (_, factor) in gain_table(algorithm).items():
-        v = np.atleast_1d(getattr(source, name))
+        held = PAPER_SETTINGS.get(name) if algorithm == "paper" else None
+        v = np.atleast_1d(getattr(params, held) if held else getattr(source, name))
         out[name] = float(f"{v[0] * factor:.6g}")  # the file's digits, not the unit conversion's rounding
     return out
 

@@ -32,16 +32,22 @@ class ArmTaskStep:
         rate_limit: scale a pseudoinverse ΔP to the valves' per-cycle slew (False: the paper's).
         rate_feedforward: feed a moving reference's increment forward (``params.arm_rate_ff``), beyond
             the paper.
+        weight: the Eq. (11) pseudoinverse's metric diagonal (21,) (:func:`~..iterative.pinv_metric`;
+            ``None``: W = I). Eq. (12) needs none: each column of J_a drives either the two lengths
+            d1, d2 of one segment (P_z) or one bending angle (P_x, P_y), so a W with one scale on all
+            lengths leaves its least-squares ΔP unchanged.
     """
 
     def __init__(self, arm: HPNArm, params: ControlParams, jac: JacobianSource, allocation: str,
-                 limit_step: bool, rate_limit: bool = True, rate_feedforward: bool = False) -> None:
+                 limit_step: bool, rate_limit: bool = True, rate_feedforward: bool = False,
+                 weight: np.ndarray | None = None) -> None:
         if parse_method(allocation)[0] == "nlp":  # also checks that the solver is installed
             raise InputError(f"allocation must be 'pinv' or 'qp:<solver>', got '{allocation}'")
         self.arm, self.jac = arm, jac
         self.params = params
         self.damping = params.estimation.damping
         self.limit_step = limit_step
+        self.weight, self.weight_arm = weight, (None if weight is None else weight[1:])
         self.allocator = ArmAllocator(arm, params.period, allocation, rotation_weight=params.rotation_weight,
                                       rate_limit=rate_limit)
         self.pid = IncrementalPID(params.arm_kp, params.arm_ki, params.arm_kd)
@@ -90,12 +96,12 @@ class ArmTaskStep:
                                                           self.params.arm_max_step_rot)
         J = self.jac(cyc.q_n)[1]
         if ref.through_rotor:
-            dq = damped_pinv_step(J, v, self.damping)  # through J_c incl. the θ_rot column
+            dq = damped_pinv_step(J, v, self.damping, self.weight)  # through J_c incl. the θ_rot column
             dq_arm, J_arm = dq[1:], J[:, 1:]
             d_rot = float(dq[0])
         else:
             J_arm = J[:, 1:]
-            dq_arm = damped_pinv_step(J_arm, v, self.damping)  # Eq. (11)
+            dq_arm = damped_pinv_step(J_arm, v, self.damping, self.weight_arm)  # Eq. (11)
             d_rot = 0.0
         alloc = self.allocator.allocate(self.P, dq_arm, J_arm)  # Eq. (12)
         self.P = alloc.P

@@ -23,10 +23,11 @@ class StateEstimator:
         jac: FK + Jacobian source shared by the stages.
         settings: iteration settings (α, thresholds [m, rad], iteration cap).
         warm_start: start from the previous estimate instead of q0 (beyond the paper).
+        weight: the pseudoinverse metric's diagonal (21,) (:func:`~..iterative.pinv_metric`; ``None``: W = I).
     """
 
     def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings,
-                 warm_start: bool) -> None:
+                 warm_start: bool, weight: np.ndarray | None = None) -> None:
         self.arm = arm
         self.jac = jac
         self.settings = settings
@@ -34,7 +35,7 @@ class StateEstimator:
         self.free = arm.active_mask.copy()
         self.free[0] = 0.0  # θ_rot is measured, not estimated
         self.q_est: np.ndarray | None = None  # (20,) last estimate
-        self.problem = StepProblem(self.free)  # the pinv small-step problem, built once
+        self.problem = StepProblem(self.free, weight=weight)  # the pinv small-step problem, built once
 
     def __repr__(self) -> str:
         return f"StateEstimator(warm_start={self.warm_start}, step_size={self.settings.step_size})"

@@ -70,17 +70,19 @@ class GlobalIK:
         rotation_weight: [m/rad] orientation weight of the bounded forms.
         regularization: step regularisation of the bounded forms.
         plan: plan the goal configuration once per new goal and seed every cycle's IK from it.
+        weight: the ``pinv`` step's metric diagonal (21,) (:func:`~..iterative.pinv_metric`; ``None``: W = I).
     """
 
     def __init__(self, arm: HPNArm, jac: JacobianSource, settings: IterativeSettings, method: str,
                  limits: str, warm_start: bool, rotation_weight: float, regularization: float,
-                 plan: bool = False) -> None:
+                 plan: bool = False, weight: np.ndarray | None = None) -> None:
         self.method = parse_method(method)  # parsed (and the solver checked) once, not per cycle
         self.kind, self.solver = self.method
         check_choice(limits, IK_LIMITS, "ik_limits")
         self.arm, self.jac, self.settings = arm, jac, settings
         self.limits_kind, self.warm_start = limits, warm_start
         self.rotation_weight, self.regularization = rotation_weight, regularization
+        self.weight = weight
         # the NLP is built on the constraint matrix; 'actuation' limits share it and change only h
         self.model_limits = arm.configuration_limits()
         self.limits = (arm.actuation_limits(arm.q0, np.zeros(12)) if limits == "actuation"
@@ -149,7 +151,7 @@ class GlobalIK:
                     free: np.ndarray) -> IterResult:
         """One small-step solve from ``q_init`` (bounded: the model limits' second opinion)."""
         if self.kind == "pinv":
-            return solve_small_steps(self.jac, q_init, T_goal, StepProblem(free), self.settings)
+            return solve_small_steps(self.jac, q_init, T_goal, StepProblem(free, weight=self.weight), self.settings)
         res = solve_small_steps(self.jac, q_init, T_goal, self._bounded(free, self.limits_at(q_n, P)), self.settings)
         if not res.converged and self.limits_kind == "actuation":
             # the estimate q_n is one of many configurations with the measured pose, so its pressure
