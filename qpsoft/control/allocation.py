@@ -93,7 +93,9 @@ class ArmAllocator:
         return pose_task(J_arm, J_arm @ (dq_arm * self.actuated), self.rotation_weight, input_map=self._input_map)
 
     def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask, fallback: bool) -> AllocationResult:
-        dP = self.J_a_pinv @ dq_arm  # Eq. (12)
+        # Eq. (12). No metric needed: each J_a column drives one segment's d1 and d2 together (P_z) or one
+        # bending angle (P_x, P_y), so the least-squares ΔP is the same with the lengths in any one unit
+        dP = self.J_a_pinv @ dq_arm
         big = float(np.max(np.abs(dP)))
         rate_scale = min(1.0, self.max_step / big) if (big > 0 and self.rate_limit) else 1.0
         # P_{k-1} of Eq. (12) is the applied input: each chamber clipped to its range as a valve does,
