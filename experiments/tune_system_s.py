@@ -7,6 +7,8 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
     python experiments/tune_system_s.py --roll --roll-trials 2 --only pra_rate_ff arm_rate_ff --write
     python experiments/tune_system_s.py --algorithm paper --targets 4 --out results/tuning_paper --write
     python experiments/tune_system_s.py --algorithm paper --only pinv_length_scale arm_ki --targets 4 --write
+    python experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 \
+        --only pra_kp pra_ki pra_kd pinv_length_scale --targets 4 --write
 """
 
 import json
@@ -20,6 +22,20 @@ from qpsoft.experiments.tuning import (DEFAULT_GRID, PAPER_GRID, PAPER_PRESETS, 
                                       tune_roll, write_gains)
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
+
+
+def _start(items: list[str] | None) -> dict[str, float]:
+    """``NAME=VALUE`` pairs of ``--start`` as a dict (InputError naming a malformed one)."""
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name:
+            raise InputError(f"--start: expected NAME=VALUE, got {item!r}")
+    return out
 
 
 def main(argv: list[str]) -> int:
@@ -43,8 +59,10 @@ def main(argv: list[str]) -> int:
                          "of the tuning seed instead")
     ap.add_argument("--roll-trials", type=positive_int, default=1, help="noise seeds of the roll tuning (default 1)")
     ap.add_argument("--only", nargs="+", default=None,
-                    help="search only these gains of the grid (the others stay as in the model file); with "
-                         "--algorithm paper 'pinv_length_scale' is the metric of its pseudoinverses")
+                    help="search only these gains of the grid, in this order (the others stay as in the model "
+                         "file); with --algorithm paper 'pinv_length_scale' is the metric of its pseudoinverses")
+    ap.add_argument("--start", nargs="+", default=None, metavar="NAME=VALUE",
+                    help="start the coordinate search here instead of the model file's values (file units)")
     args = ap.parse_args(argv)
 
     def run() -> int:
@@ -68,12 +86,13 @@ def main(argv: list[str]) -> int:
             grid = ({"pra_kp": (0.02, 0.05)} if args.quick else None)
             if args.only and not args.quick:
                 full = PAPER_GRID if paper else DEFAULT_GRID
-                grid = {k: v for k, v in full.items() if k in args.only}
+                grid = {k: full[k] for k in args.only if k in full}
                 if set(args.only) - set(grid):
                     raise InputError(f"--only: not in the {args.algorithm} grid: {sorted(set(args.only) - set(grid))}")
             res = tune(quick.get("targets", args.targets), presets, algorithms,
                        quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=grid,
-                       workers=args.workers, progress=not args.no_progress, gains=args.algorithm)
+                       workers=args.workers, progress=not args.no_progress, gains=args.algorithm,
+                       start=_start(args.start))
         doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
                "history": [{"candidate": c, "score": s} for c, s in res.history],
                "wall_s": round(time.perf_counter() - start, 1)}

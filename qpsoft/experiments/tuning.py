@@ -222,10 +222,11 @@ def coordinate_search(evaluate: Any, start: dict[str, float], grid: dict[str, Se
 def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Sequence[str] = ("qpsoft",),
          regulation_s: float = 20.0, plant: str = "default", seed: int = TUNING_SEED,
          grid: dict[str, Sequence[float]] | None = None, workers: int | None = None,
-         progress: bool = True, gains: str = "qpsoft") -> TuningResult:
+         progress: bool = True, gains: str = "qpsoft", start: dict[str, float] | None = None) -> TuningResult:
     """Run the tuning protocol (module docstring) and return the chosen gains of ``gains``
     (``"qpsoft"``: the qpsoft algorithm's, :data:`DEFAULT_GRID`; ``"paper"``: the paper
-    algorithm's own, :data:`PAPER_GRID`), scored on ``algorithms`` × ``presets``.
+    algorithm's own, :data:`PAPER_GRID`), scored on ``algorithms`` × ``presets``; the search walks
+    ``grid`` in its order from the model file's values, ``start`` (file units) overriding some.
 
     Raises:
         InputError: ``seed`` is an evaluation seed, or bad counts/durations.
@@ -250,8 +251,12 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
                   flush=True)
         return s
 
-    best, best_score, history = coordinate_search(evaluate, current_gains(load_control_params(), gains), grid)
-    settings = {"seed": seed, "n_targets": n_targets, "presets": list(presets), "algorithms": list(algorithms),
+    first = current_gains(load_control_params(), gains)
+    if set(start or {}) - set(first):
+        raise InputError(f"start: not tunable {gains} settings: {sorted(set(start or {}) - set(first))}")
+    first.update(start or {})
+    best, best_score, history = coordinate_search(evaluate, first, grid)
+    settings = {"seed": seed, "start": first, "n_targets": n_targets, "presets": list(presets), "algorithms": list(algorithms),
                 "gains": gains, "paper_jacobian": "analytic",  # the paper algorithm's J_c: same iterates as fd
                 "regulation_s": regulation_s, "plant": plant, "grid": {k: list(v) for k, v in grid.items()},
                 "initial_pose": list(INITIAL_POSE)}
