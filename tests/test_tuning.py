@@ -73,3 +73,11 @@ def test_gate_bounds_follow_the_true_motion_of_a_short_run(tmp_path):
     assert "tuning-seed-100" in f.read_text()
     with pytest.raises(InputError, match="evaluation seed"):
         gate_bounds.derive_gate_bounds(n_targets=1, seed=0)
+
+
+def test_the_paper_search_tunes_the_pseudoinverse_metric_and_checks_its_start():
+    assert "pinv_length_scale" in tuning.PAPER_GRID and "pinv_length_scale" not in tuning.DEFAULT_GRID
+    assert tuning.current_gains(load_control_params(), "paper")["pinv_length_scale"] == pytest.approx(
+        load_control_params().paper_pinv_length_scale)
+    with pytest.raises(InputError, match="not tunable"):
+        tuning.tune(1, ("full",), ("paper",), 5.0, gains="paper", start={"pra_rate_ff": 0.3})

@@ -237,6 +237,10 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
         raise InputError(f"seed {seed} is an evaluation seed {EVALUATION_SEEDS}; tuning must use another")
     if not (n_targets >= 1 and 5.0 <= regulation_s < math.inf):
         raise InputError(f"n_targets >= 1 and regulation_s >= 5 s required, got {n_targets}, {regulation_s}")
+    first = current_gains(load_control_params(), gains)
+    if set(start or {}) - set(first):
+        raise InputError(f"start: not tunable {gains} settings: {sorted(set(start or {}) - set(first))}")
+    first.update(start or {})
     cfg = Table2Config(seed=seed, n_targets=n_targets, plant=plant, regulation_s=regulation_s, return_s=0.0)
     targets = sample_targets(cfg).poses
     init = settle_initial_state(cfg)
@@ -251,10 +255,6 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
                   flush=True)
         return s
 
-    first = current_gains(load_control_params(), gains)
-    if set(start or {}) - set(first):
-        raise InputError(f"start: not tunable {gains} settings: {sorted(set(start or {}) - set(first))}")
-    first.update(start or {})
     best, best_score, history = coordinate_search(evaluate, first, grid)
     settings = {"seed": seed, "start": first, "n_targets": n_targets, "presets": list(presets), "algorithms": list(algorithms),
                 "gains": gains, "paper_jacobian": "analytic",  # the paper algorithm's J_c: same iterates as fd
