@@ -100,7 +100,9 @@ def main(argv: list[str]) -> int:
         what = "(Table II failures, normalised sum, Fig. 9 position [mm], Fig. 8 overshoot [mm])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
         print(f"chosen: {res.best}  score {what} {res.best_score}")
         if args.write and not args.quick:
-            how = "--roll" if args.roll else ("--algorithm paper" if paper else "")
+            how = " ".join(["--roll" if args.roll else ("--algorithm paper" if paper else "")]
+                           + (["--start", *args.start] if args.start else [])
+                           + (["--only", *args.only] if args.only else [])).strip()
             print(f"wrote {write_gains(res.best, args.seed, how=how, algorithm=args.algorithm)}")
         return 0
 
