@@ -37,22 +37,26 @@ paper:
   # correction, Eq. 11): J+ = W J^T (J W J^T + lambda I)^-1 with W = s^2 on every d1, d2 and 1 on the angles,
   # the minimum-norm step with d expressed in units of s. The paper does not state the units of q; at s = 1 m
   # 1 m of elongation weighs like 1 rad of bending, so a 10 mm tip error costs 0.01 as elongation, ~0.1 as bending.
-  pinv_length_scale_m: {value: 1.0, source: assumed, reason: "the paper leaves the metric of q open; 1 m: the minimum-norm pseudoinverse in SI units"}
-  # The paper algorithm's own PID gains (Eq. 11 arm, Eq. 13 PRA; unpublished), the same for all four presets as
-  # in the paper, chosen by `python experiments/tune_system_s.py --algorithm paper --targets 6 --regulation-s 20`
-  # on tuning seed 100 (16 candidates of PAPER_GRID, each scored on 6 targets x 4 presets). The best candidate
-  # still fails 23 of those 24 trials: the Eq. (11)-(12) pseudoinverse drives segments 1-2 to all chambers at
-  # p_max and 3-4 to p_min, where a segment has no bending authority and every further step is clipped whole;
-  # a smaller integral gain only slows the approach (steady state 216 mm at ki 0.35, 173-179 mm at 0.05).
+  pinv_length_scale_m: {value: 0.001, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 --only pra_kp pra_ki pra_kd arm_ki arm_kp pinv_length_scale on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+  # The paper algorithm's own PID gains (Eq. 11 arm, Eq. 13 PRA; unpublished) and the metric above, the same for all
+  # four presets as in the paper, chosen on tuning seed 100 (4 targets x 4 presets, 20 s each) in two coordinate
+  # searches of tune_system_s.py --algorithm paper. From the earlier gains at s = 1 m (--only pinv_length_scale arm_ki
+  # arm_kp arm_kd, 11 candidates): s = 1 m kept, 15/16 failures at s = 1 m and at 1 mm alike (steady 171 vs 61 mm),
+  # the tie going to the one earlier success at 1 m. From s = 1 mm (--start pinv_length_scale=0.001 --only pra_kp
+  # pra_ki pra_kd arm_ki arm_kp pinv_length_scale, 16 candidates): 13/16 failures, steady 21 mm (s = 10 mm: 13/16,
+  # 16 mm, later inside 5 mm/2 deg; s = 1 m with these gains: 16/16, 200 mm). At s = 1 m the pseudoinverses put
+  # position errors into elongation and every chamber of some segments runs to p_min or p_max (no bending authority,
+  # steps clipped whole); at 1 mm the pressures stay inside their range, and in the trial looked at (full, target 0)
+  # what remains is PRA stick-slip hunting of +-8 deg around theta_d (no stiction aid in the paper algorithm).
   # The qpsoft gains below (arm, pra) were tuned for the bounded steps of the qpsoft algorithm and are not used by it.
   arm:
-    kp: {value: [0, 0, 0, 0, 0, 0], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
-    ki: {value: [0.05, 0.05, 0.05, 0.05, 0.05, 0.05], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
-    kd: {value: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    kp: {value: [0, 0, 0, 0, 0, 0], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 --only pra_kp pra_ki pra_kd arm_ki arm_kp pinv_length_scale on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    ki: {value: [0.35, 0.35, 0.35, 0.35, 0.35, 0.35], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 --only pra_kp pra_ki pra_kd arm_ki arm_kp pinv_length_scale on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    kd: {value: [0.1, 0.1, 0.1, 0.1, 0.1, 0.1], source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 --only pra_kp pra_ki pra_kd arm_ki arm_kp pinv_length_scale on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
   pra:
-    kp: {value: 0.02, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
-    ki: {value: 0.01, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
-    kd: {value: 0.1, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    kp: {value: 0.05, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 --only pra_kp pra_ki pra_kd arm_ki arm_kp pinv_length_scale on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    ki: {value: 0.01, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 --only pra_kp pra_ki pra_kd arm_ki arm_kp pinv_length_scale on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
+    kd: {value: 0.1, source: assumed, reason: "chosen by experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 --only pra_kp pra_ki pra_kd arm_ki arm_kp pinv_length_scale on tuning seed 100 (coordinate search with every preset of the paper algorithm scored, its targets never evaluated); shared by all presets"}
 
 pbks:
   k_min: {value: 0.03, source: paper, reason: "Alg. 1 parameter"}
