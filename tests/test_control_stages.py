@@ -194,8 +194,9 @@ def test_paper_algorithm_regulates_on_the_nominal_plant(arm: HPNArm) -> None:
         plant.reset(*start)
         ctrl = SoftArmController(arm, p, preset=preset, algorithm="paper")
         ctrl.reset(start[0], start[1])
+        e0_mm = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T))[0]
         tr = run_closed_loop(ctrl, plant, T, 20.0)
-        assert tr.err_pos_mm[0] > 100.0
+        assert e0_mm > 100.0  # before the first cycle (with d in mm one cycle can take 100 mm off)
         assert np.all(tr.err_pos_mm[-10:] <= 0.05) and np.all(tr.err_rot_deg[-10:] <= 0.01), (
             preset, tr.err_pos_mm[-1], tr.err_rot_deg[-1])
 
