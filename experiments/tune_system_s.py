@@ -18,8 +18,16 @@ import time
 from qpsoft.errors import InputError
 from qpsoft.experiments.cli_args import ArgumentParser, non_negative_int, positive_int, report_errors
 from qpsoft.experiments.output import check_out_dir
-from qpsoft.experiments.tuning import (DEFAULT_GRID, PAPER_GRID, PAPER_PRESETS, ROLL_GRID, TUNING_SEED, tune,
-                                      tune_roll, write_gains)
+from qpsoft.experiments.tuning import (
+    DEFAULT_GRID,
+    PAPER_GRID,
+    PAPER_PRESETS,
+    ROLL_GRID,
+    TUNING_SEED,
+    tune,
+    tune_roll,
+    write_gains,
+)
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 
