@@ -63,7 +63,12 @@ PAPER_GAINS: dict[str, tuple[str, float]] = {
     "pra_kp": ("paper.pra.kp", 1e-6),  # [Pa/rad] -> [MPa/rad]
     "pra_ki": ("paper.pra.ki", 1e-6),
     "pra_kd": ("paper.pra.kd", 1e-6),
+    # [m] the unit of d1, d2 in every pseudoinverse of the paper algorithm (its metric; not a gain, but
+    # as open in the paper as the gains)
+    "pinv_length_scale": ("paper.pinv_length_scale_m", 1.0),
 }
+#: Paper-algorithm settings that live beside its gain section: name -> ControlParams field
+PAPER_SETTINGS = {"pinv_length_scale": "paper_pinv_length_scale"}
 PER_AXIS = ("arm_kp", "arm_ki", "arm_kd")  # one value in the search, the same on all six axes
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "pra_kp": (0.02, 0.05, 0.1, 0.2),
@@ -72,9 +77,11 @@ DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "arm_ki": (0.2, 0.35, 0.5),
     "arm_kp": (0.1, 0.2, 0.3),
 }
-#: The paper algorithm's search: the arm loop first (its steps are unbounded, so the integral gain
-#: sets how hard the pseudoinverse drives the valves into their limits), then the PRA loop.
+#: The paper algorithm's search: the metric of its pseudoinverses first (at 1 m they put every position
+#: error into elongation, which saturates P_z), then the arm loop (its steps are unbounded, so the integral
+#: gain sets how hard the pseudoinverse drives the valves into their limits), then the PRA loop.
 PAPER_GRID: dict[str, tuple[float, ...]] = {
+    "pinv_length_scale": (1.0, 1e-2, 1e-3),
     "arm_ki": (0.05, 0.1, 0.2, 0.35, 0.5),
     "arm_kp": (0.0, 0.1, 0.2, 0.4),
     "arm_kd": (0.0, 0.05, 0.1),
@@ -124,13 +131,17 @@ def apply_gains(base: ControlParams, candidate: dict[str, float], algorithm: str
     gain section, the qpsoft gains untouched); arm gains apply to all six axes."""
     table = gain_table(algorithm)
     changes: dict[str, Any] = {}
+    settings: dict[str, Any] = {}
     for name, value in candidate.items():
         if name not in table:
             raise InputError(f"unknown gain {name!r} of the {algorithm} algorithm; tunable: {sorted(table)}")
         si = value / table[name][1]
-        changes[name] = np.full(6, si) if name in PER_AXIS else si
+        if algorithm == "paper" and name in PAPER_SETTINGS:
+            settings[PAPER_SETTINGS[name]] = si
+        else:
+            changes[name] = np.full(6, si) if name in PER_AXIS else si
     if algorithm == "paper":
-        return replace(base, paper_gains=replace(base.gains("paper"), **changes))
+        return replace(base, paper_gains=replace(base.gains("paper"), **changes), **settings)
     return replace(base, **changes)
 
 
@@ -139,7 +150,8 @@ def current_gains(params: ControlParams, algorithm: str = "qpsoft") -> dict[str,
     source: Any = params.gains("paper") if algorithm == "paper" else params
     out = {}
     for name, (_, factor) in gain_table(algorithm).items():
-        v = np.atleast_1d(getattr(source, name))
+        held = PAPER_SETTINGS.get(name) if algorithm == "paper" else None
+        v = np.atleast_1d(getattr(params, held) if held else getattr(source, name))
         out[name] = float(f"{v[0] * factor:.6g}")  # the file's digits, not the unit conversion's rounding
     return out
 
@@ -210,10 +222,11 @@ def coordinate_search(evaluate: Any, start: dict[str, float], grid: dict[str, Se
 def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Sequence[str] = ("qpsoft",),
          regulation_s: float = 20.0, plant: str = "default", seed: int = TUNING_SEED,
          grid: dict[str, Sequence[float]] | None = None, workers: int | None = None,
-         progress: bool = True, gains: str = "qpsoft") -> TuningResult:
+         progress: bool = True, gains: str = "qpsoft", start: dict[str, float] | None = None) -> TuningResult:
     """Run the tuning protocol (module docstring) and return the chosen gains of ``gains``
     (``"qpsoft"``: the qpsoft algorithm's, :data:`DEFAULT_GRID`; ``"paper"``: the paper
-    algorithm's own, :data:`PAPER_GRID`), scored on ``algorithms`` × ``presets``.
+    algorithm's own, :data:`PAPER_GRID`), scored on ``algorithms`` × ``presets``; the search walks
+    ``grid`` in its order from the model file's values, ``start`` (file units) overriding some.
 
     Raises:
         InputError: ``seed`` is an evaluation seed, or bad counts/durations.
@@ -224,6 +237,10 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
         raise InputError(f"seed {seed} is an evaluation seed {EVALUATION_SEEDS}; tuning must use another")
     if not (n_targets >= 1 and 5.0 <= regulation_s < math.inf):
         raise InputError(f"n_targets >= 1 and regulation_s >= 5 s required, got {n_targets}, {regulation_s}")
+    first = current_gains(load_control_params(), gains)
+    if set(start or {}) - set(first):
+        raise InputError(f"start: not tunable {gains} settings: {sorted(set(start or {}) - set(first))}")
+    first.update(start or {})
     cfg = Table2Config(seed=seed, n_targets=n_targets, plant=plant, regulation_s=regulation_s, return_s=0.0)
     targets = sample_targets(cfg).poses
     init = settle_initial_state(cfg)
@@ -238,8 +255,8 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
                   flush=True)
         return s
 
-    best, best_score, history = coordinate_search(evaluate, current_gains(load_control_params(), gains), grid)
-    settings = {"seed": seed, "n_targets": n_targets, "presets": list(presets), "algorithms": list(algorithms),
+    best, best_score, history = coordinate_search(evaluate, first, grid)
+    settings = {"seed": seed, "start": first, "n_targets": n_targets, "presets": list(presets), "algorithms": list(algorithms),
                 "gains": gains, "paper_jacobian": "analytic",  # the paper algorithm's J_c: same iterates as fd
                 "regulation_s": regulation_s, "plant": plant, "grid": {k: list(v) for k, v in grid.items()},
                 "initial_pose": list(INITIAL_POSE)}
