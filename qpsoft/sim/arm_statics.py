@@ -32,12 +32,14 @@ _NO_CONSTRAINT = np.zeros(0)
 _NO_JACOBIAN = np.zeros((6, 0))
 _ZERO6 = np.zeros(6)
 _getrf, _getrs = get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
+_max = np.maximum.reduce  # ‖·‖∞ of |v| without the Python wrapper of ndarray.max
 
 
 # ----------------------------------------------------------------------------- loads
-def _close(k: np.ndarray, k_ref: np.ndarray) -> bool:
-    """Every stiffness within :data:`_CHORD_STIFFNESS_CHANGE` of the one a Newton matrix was built with."""
-    return k.shape == k_ref.shape and bool(np.all(np.abs(k - k_ref) <= _CHORD_STIFFNESS_CHANGE * k_ref))
+def _close(k: np.ndarray, k_ref: np.ndarray, k_tol: np.ndarray) -> bool:
+    """Every stiffness within :data:`_CHORD_STIFFNESS_CHANGE` of the one a Newton matrix was built with
+    (``k_tol`` = that fraction of ``k_ref``)."""
+    return k.shape == k_ref.shape and bool((np.abs(k - k_ref) <= k_tol).all())
 
 
 def follower_wrench_stiffness(J_world: np.ndarray, T_tool: np.ndarray, wrench_local: np.ndarray) -> np.ndarray:
@@ -111,11 +113,14 @@ class ArmStatics:
         self.data = self.model.createData()
         self.nq = self.model.nq
         self._zero_v = np.zeros(self.model.nv)
+        self._zero_q = np.zeros(self.nq)  # g(q) without gravity (read only)
+        self._q = np.empty(self.nq)  # the configuration buffer of the equilibrium iterations
         self._tool_inertia = self.model.inertias[self.tool].copy()
         self.payload = 0.0
         self._factor: tuple[np.ndarray, np.ndarray] | None = None  # LU of the last Newton matrix
         self._factor_kind: tuple[bool, bool] | None = None  # (locked, with Jacobian) it was built for
         self._factor_k = np.zeros(0)  # and the stiffness it was built with
+        self._factor_k_tol = np.zeros(0)  # … times _CHORD_STIFFNESS_CHANGE
         self.set_gravity(arm.gravity, arm.gravity_direction)
         self._index()
 
@@ -173,6 +178,8 @@ class ArmStatics:
             spread[rows[on], 4 * self.seg[on] + col] = self.base_len[on] if kind == _P else 1.0 / m
         self._spread = spread
         self._axial = self.kind == _P
+        self._scale_buf = np.ones(self.n_seg + 1)  # per-segment stiffness scales, then 1.0 for the axial rows
+        self._scale_index = np.where(self._axial, self.n_seg, self.seg)
         hpn, arm = self.hpn, self.arm
         self.rest_model = rest_model(self.unit, self.k_bend, self.k_axial, hpn.length, hpn.p_max,
                                      hpn.p_stiffness_ref, arm.stiffness_pressure_gain, arm.bending_saturation,
@@ -183,6 +190,7 @@ class ArmStatics:
         direction = np.asarray(direction, dtype=float)
         self.model.gravity = pin.Motion(magnitude * direction / np.linalg.norm(direction), np.zeros(3))
         self.has_gravity = magnitude > 0.0
+        self._update_load_key()
 
     def set_payload(self, mass_kg: float) -> None:
         """A point mass [kg] at ``payload_com`` along the tool axis."""
@@ -192,6 +200,12 @@ class ArmStatics:
         point = pin.Inertia(mass, np.array([0.0, 0.0, self.arm.payload_com]), np.zeros((3, 3)))
         self.model.inertias[self.tool] = self._tool_inertia + point
         self.payload = mass
+        self._update_load_key()
+
+    def _update_load_key(self) -> None:
+        """:attr:`load_key`: the payload and gravity as exact bits (float.hex keeps −0.0 apart), part of
+        what an equilibrium depends on; set where they change (:meth:`set_gravity`, :meth:`set_payload`)."""
+        self.load_key = (float(self.payload).hex(), self.has_gravity, self.model.gravity.linear.tobytes())
 
     # ------------------------------------------------------------------ rest shape
     def segment_rest_state(self, p_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -203,9 +217,11 @@ class ArmStatics:
         """Rest coordinates q_rest[1:] and diagonal stiffness K (n,) of per-segment rest states
         (n_seg, 4) and bending/torsion stiffness scales (n_seg,): each segment's bending and twist
         split evenly over its m sub-elements, its extension over the piece lengths."""
-        k = self.k_ref * scale[self.seg]
-        k[self._axial] = self.k_ref[self._axial]  # the pressure pre-tension stiffens bending and torsion only
-        return self.base_len + self._spread @ rest.ravel(), k
+        # the pressure pre-tension stiffens bending and torsion only: the axial rows take the factor 1.0
+        # (the last entry of the buffer), k_ref · 1.0 = k_ref exactly
+        buf = self._scale_buf
+        buf[:-1] = scale
+        return self.base_len + self._spread @ rest.ravel(), self.k_ref * buf[self._scale_index]
 
     def rest_and_stiffness(self, p_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Static rest coordinates q_rest[1:] and diagonal stiffness K (n,) at the chamber pressures
@@ -237,25 +253,19 @@ class ArmStatics:
         locked = T_lock is not None
         need_J = locked or wrench_local is not None
         x = (x_rest if x0 is None else x0).copy()
-        lam = np.zeros(6) if lam0 is None or not locked else lam0.copy()
+        lam = np.zeros(6) if lam0 is None or not locked else lam0.copy()  # stays zero unless locked
         w = np.zeros(6) if wrench_local is None else wrench_local
-        q = np.empty(self.nq)
+        q = self._q
         q[0] = theta
-        tol = self.arm.residual_tol
+        tol, max_it = self.arm.residual_tol, self.arm.newton_max_iterations
         kind = (locked, need_J)
-        reuse = self._factor is not None and self._factor_kind == kind and _close(k, self._factor_k)
-
-        def evaluate(x_: np.ndarray, lam_: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                                                 float, float]:
-            F, c, g, J = self._residual(q, x_, lam_, x_rest, k, w, need_J, T_lock)
-            res_f = float(np.abs(F).max())
-            res_c = float(np.abs(c).max()) if locked else 0.0
-            return F, c, g, J, res_f, res_c
-
-        F, c, g, J, res_f, res_c = evaluate(x, lam)
+        reuse = (self._factor is not None and self._factor_kind == kind
+                 and _close(k, self._factor_k, self._factor_k_tol))
+        evaluate, step = self._evaluate, self._step
+        F, c, g, J, res_f, res_c = evaluate(x, lam, x_rest, k, w, need_J, T_lock)
         it = 0
         while res_f > tol or res_c > _LOCK_TOL:
-            if it >= self.arm.newton_max_iterations:
+            if it >= max_it:
                 raise EquilibriumError(
                     f"arm equilibrium did not converge in {it} Newton steps: residual {res_f:.3e} "
                     f"(tolerance {tol:.1e}), constraint {res_c:.3e}"
@@ -263,49 +273,53 @@ class ArmStatics:
             merit = res_f + res_c
             trial = None
             if reuse:
-                dx, dlam = self._step(F, c, locked)
-                trial = evaluate(x + dx, lam + dlam)
+                dx, dlam = step(F, c, locked)
+                trial = evaluate(x + dx, lam + dlam if locked else lam, x_rest, k, w, need_J, T_lock)
                 if trial[4] + trial[5] > _CHORD_CONTRACTION * merit:
                     trial = None  # the reused matrix no longer contracts: rebuild it here
                     if need_J:  # the follower term reads the Jacobian and pose left in ``data`` at x
-                        self._residual(q, x, lam, x_rest, k, w, need_J, T_lock)
+                        evaluate(x, lam, x_rest, k, w, need_J, T_lock)
             if trial is None:
                 q[1:] = x
                 self._factorize(q, k, w + lam if need_J else None, J, kind)
                 reuse = True
-                dx, dlam = self._step(F, c, locked)
+                dx, dlam = step(F, c, locked)
                 alpha = 1.0
                 for _ in range(12):  # backtracking on the residual
-                    trial = evaluate(x + alpha * dx, lam + alpha * dlam)
+                    trial = evaluate(x + alpha * dx, lam + alpha * dlam if locked else lam, x_rest, k, w, need_J,
+                                     T_lock)
                     if trial[4] + trial[5] < merit or alpha < 1e-3:
                         break
                     alpha *= 0.5
                 dx, dlam = alpha * dx, alpha * dlam
-            x, lam = x + dx, lam + dlam
+            x = x + dx
+            if locked:
+                lam = lam + dlam
             F, c, g, J, res_f, res_c = trial
             it += 1
         tau = -float(g[0])
         if need_J:
             tau += float(J[:, 0] @ (w + lam))
-        return Equilibrium(x=x, residual=res_f, iterations=it, lam=lam, tau_load=tau)
+        return Equilibrium(x, res_f, it, lam, tau)
 
-    def _residual(self, q: np.ndarray, x: np.ndarray, lam: np.ndarray, x_rest: np.ndarray, k: np.ndarray,
-                  w: np.ndarray, need_J: bool, T_lock: np.ndarray | None
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(∇U (n,), pose constraint c (6,) or (0,), g(q) (nq,), J LOCAL (6, nq)) at q = [θ, x]."""
-        model, data = self.model, self.data
+    def _evaluate(self, x: np.ndarray, lam: np.ndarray, x_rest: np.ndarray, k: np.ndarray, w: np.ndarray,
+                  need_J: bool, T_lock: np.ndarray | None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
+        """(∇U (n,), pose constraint c (6,) or (0,), g(q) (nq,), J LOCAL (6, nq), ‖∇U‖∞, ‖c‖∞) at
+        q = [θ, x] (θ in ``self._q[0]``). ``g`` is Pinocchio's own buffer, valid until its next call."""
+        model, data, q = self.model, self.data, self._q
         q[1:] = x
-        g = pin.computeGeneralizedGravity(model, data, q) if self.has_gravity else np.zeros(self.nq)
+        g = pin.computeGeneralizedGravity(model, data, q) if self.has_gravity else self._zero_q
         F = k * (x - x_rest) + g[1:]
-        c = _NO_CONSTRAINT
-        J = _NO_JACOBIAN
-        if need_J:
-            pin.computeJointJacobians(model, data, q)  # also refreshes data.oMi
-            J = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.LOCAL)
-            F -= J[:, 1:].T @ (w + lam)
-            if T_lock is not None:
-                c = lie.pose_error_unchecked(T_lock, data.oMi[self.tool].homogeneous)
-        return F, c, g, J
+        if not need_J:
+            return F, _NO_CONSTRAINT, g, _NO_JACOBIAN, float(_max(np.abs(F))), 0.0
+        pin.computeJointJacobians(model, data, q)  # also refreshes data.oMi
+        J = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.LOCAL)
+        F -= J[:, 1:].T @ (w + lam)
+        if T_lock is None:
+            return F, _NO_CONSTRAINT, g, J, float(_max(np.abs(F))), 0.0
+        c = lie.pose_error_unchecked(T_lock, data.oMi[self.tool].homogeneous)
+        return F, c, g, J, float(_max(np.abs(F))), float(_max(np.abs(c)))
 
     def _factorize(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None, J: np.ndarray,
                    kind: tuple[bool, bool]) -> None:
@@ -325,12 +339,13 @@ class ArmStatics:
         if info != 0:
             raise EquilibriumError(f"singular Newton matrix of the arm equilibrium (LAPACK getrf info {info})")
         self._factor, self._factor_kind, self._factor_k = (lu, piv), kind, k.copy()
+        self._factor_k_tol = _CHORD_STIFFNESS_CHANGE * self._factor_k
 
     def _step(self, F: np.ndarray, c: np.ndarray, locked: bool) -> tuple[np.ndarray, np.ndarray]:
         """(Δx, Δλ) of the factorized Newton system with right-hand side −[F; c]."""
         lu, piv = self._factor
         rhs = -np.concatenate([F, c]) if locked else -F
-        step, _ = _getrs(lu, piv, rhs)
+        step, _ = _getrs(lu, piv, rhs, overwrite_b=1)  # rhs is a fresh array
         if locked:
             n = F.shape[0]
             return step[:n], step[n:]
@@ -378,7 +393,12 @@ class ArmStatics:
         the centroidal composite inertia (``ccrba``, the same number as the CRBA's M₀₀ for a fraction
         of its cost); the pass also places every joint, which gives the tool pose.
         """
-        pin.ccrba(self.model, self.data, self.full_q(theta, x), self._zero_v)
-        c = self.data.com[0]
-        inertia = float(self.data.Ig.inertia[2, 2] + self.data.Ig.mass * (c[0] * c[0] + c[1] * c[1]))
-        return inertia, self.data.oMi[self.tool].homogeneous.copy()
+        q = self._q
+        q[0] = theta
+        q[1:] = x
+        data = self.data
+        pin.ccrba(self.model, data, q, self._zero_v)
+        c = data.com[0]
+        Ig = data.Ig
+        inertia = float(Ig.inertia[2, 2] + Ig.mass * (c[0] * c[0] + c[1] * c[1]))
+        return inertia, data.oMi[self.tool].homogeneous

@@ -141,6 +141,11 @@ class RestModel:
     a_bend: float
     a_axial: float
     chi: float
+    per_segment: tuple[list[float], ...] = ()  # (inv_area, m_ref, f_ref, theta_gain, elong_gain, twist_gain)
+
+    def __post_init__(self) -> None:
+        fields = (self.inv_area, self.m_ref, self.f_ref, self.theta_gain, self.elong_gain, self.twist_gain)
+        object.__setattr__(self, "per_segment", tuple(np.asarray(v, dtype=float).tolist() for v in fields))
 
 
 def rest_model(unit: FabricatedUnit, k_bend: np.ndarray, k_axial: np.ndarray, length: np.ndarray, p_max: float,
@@ -171,20 +176,29 @@ def segment_rest(p: np.ndarray, model: RestModel) -> tuple[np.ndarray, np.ndarra
 
         k(p̄) = k_ref (1 + c (p̄ − p_ref)/p_ref),   θ_b = (M_ref/k_b) tanh(a |M|/M_ref)/a · M/|M|,
         ε = (F_ref/(k_a L)) tanh(a_e F/F_ref)/a_e,   θ_z = tan β · ε L / r + χ |θ_b|²
+
+    It runs at every motion-capture frame on four segments, so the products and quotients are taken
+    on Python floats (IEEE double, the same roundings as NumPy's element-wise operations) and only
+    the generalized forces, |M| and the two tanh are NumPy calls, as they were.
     """
-    loads = (model.loads @ p).reshape(-1, 3)
-    mx, my, force = loads[:, 0], loads[:, 1], loads[:, 2]
-    scale = 1.0 + model.pressure_gain * (force * model.inv_area - model.p_ref) / model.p_ref
-    mag = np.hypot(mx, my)
-    theta = model.theta_gain / scale * np.tanh(model.a_bend * mag / model.m_ref)
-    inv_mag = theta / np.where(mag > 0.0, mag, 1.0)  # θ_b along M/|M|
-    elong = model.elong_gain * np.tanh(model.a_axial * force / model.f_ref)
-    rest = np.empty((loads.shape[0], 4))
-    rest[:, 0] = mx * inv_mag
-    rest[:, 1] = my * inv_mag
-    rest[:, 2] = elong
-    rest[:, 3] = model.twist_gain * elong + model.chi * theta * theta
-    return rest, scale
+    loads = model.loads @ p
+    mag = np.hypot(loads[0::3], loads[1::3]).tolist()
+    ld = loads.tolist()
+    a_bend, a_axial, p_ref, gain, chi = model.a_bend, model.a_axial, model.p_ref, model.pressure_gain, model.chi
+    inv_area, m_ref, f_ref, theta_gain, elong_gain, twist_gain = model.per_segment
+    n = len(mag)
+    u = [a_bend * mag[s] / m_ref[s] for s in range(n)] + [a_axial * ld[3 * s + 2] / f_ref[s] for s in range(n)]
+    th = np.tanh(u).tolist()
+    rest, scale = [], []
+    for s in range(n):
+        mx, my, force = ld[3 * s], ld[3 * s + 1], ld[3 * s + 2]
+        k = 1.0 + gain * (force * inv_area[s] - p_ref) / p_ref
+        theta = theta_gain[s] / k * th[s]
+        inv_mag = theta / (mag[s] if mag[s] > 0.0 else 1.0)  # θ_b along M/|M|
+        elong = elong_gain[s] * th[n + s]
+        rest += (mx * inv_mag, my * inv_mag, elong, twist_gain[s] * elong + chi * theta * theta)
+        scale.append(k)
+    return np.array(rest).reshape(n, 4), np.array(scale)
 
 
 def play(y: np.ndarray, x: np.ndarray, width: np.ndarray) -> np.ndarray:

@@ -208,8 +208,8 @@ class HPNPlant:
         x = self.air.state
         self.valves.output = x[:N_VALVES].copy()
         self.chambers.p = x[N_VALVES:N_VALVES + N_ARM_CHAMBERS].copy()
-        theta, omega, p_r, p_l = x[N_VALVES + N_ARM_CHAMBERS:]
-        self.pra.set_state(float(theta), float(omega), float(p_r), float(p_l), friction, at_stop)
+        theta, omega, p_r, p_l = x[N_VALVES + N_ARM_CHAMBERS:].tolist()
+        self.pra.set_state(theta, omega, p_r, p_l, friction, at_stop)
 
     def measure(self) -> Measurement:
         """The newest motion-capture frame delivered by now."""
@@ -305,11 +305,9 @@ class HPNPlant:
 
     def _equilibrium_inputs(self, x_rest: np.ndarray, k: np.ndarray, theta: float) -> tuple:
         """Everything the arm equilibrium depends on, as exact bits (float.hex keeps −0.0 apart)."""
-        st = self.statics
         wrench = None if self.wrench_local is None else self.wrench_local.tobytes()
         lock = None if self.T_lock is None else self.T_lock.tobytes()
-        return (x_rest.tobytes(), k.tobytes(), float(theta).hex(), float(st.payload).hex(), st.has_gravity,
-                st.model.gravity.linear.tobytes(), wrench, lock)
+        return x_rest.tobytes(), k.tobytes(), float(theta).hex(), self.statics.load_key, wrench, lock
 
     def _capture(self, available_now: bool = False) -> None:
         # the pose of the last solved equilibrium (its θ is the PRA angle of this frame)

@@ -76,33 +76,78 @@ def dropout_measurement(t: float) -> Measurement:
 
 
 class MotionCapture:
-    """Samples frames from the true poses and serves the latest one delivered by the current time."""
+    """Samples frames from the true poses and serves the latest one delivered by the current time.
+
+    A frame's random numbers are drawn when it is captured (so the generator's stream is the same
+    whoever reads which frame), but its noisy pose is composed only when it is served: the controller
+    reads one frame in six at 10 Hz, and the others would be composed for nothing. The composition is
+    the one of :func:`noisy_pose` and :func:`rotor_heading`, operation for operation.
+    """
 
     def __init__(self, params: MocapParams, rng: np.random.Generator) -> None:
         self.params = params
         self.rng = rng
-        self._frames: deque[tuple[float, Measurement]] = deque()
-        self._latest: Measurement | None = None
+        self._frames: deque[tuple[float, _Frame]] = deque()
+        self._latest: _Frame | None = None
+        p = params
+        # per-axis σ of the position, end-effector and rotor noise (zero: none is drawn)
+        self._sigma = tuple(s / math.sqrt(3.0) if s > 0.0 else 0.0
+                            for s in (p.position_noise_rms, p.orientation_noise_rms, p.rotor_orientation_noise_rms))
+        self._n_draws = 3 * sum(s > 0.0 for s in self._sigma)
 
     def reset(self) -> None:
         self._frames.clear()
         self._latest = None
 
     def capture(self, t: float, T_world_ee: np.ndarray, theta_rot: float, available_now: bool = False) -> None:
-        """Record a frame captured at ``t`` [s] from the true pose and PRA angle."""
+        """Record a frame captured at ``t`` [s] from the true pose (4, 4), kept as given (not to be
+        modified afterwards) and the PRA angle [rad]."""
         p = self.params
         if p.dropout_probability > 0.0 and self.rng.random() < p.dropout_probability:
-            meas = dropout_measurement(t)
+            frame = _Frame(t, None, 0.0, None, self._sigma)
         else:
-            T_meas = noisy_pose(T_world_ee, self.rng, p.position_noise_rms, p.orientation_noise_rms)
-            noise = noisy_rotation(self.rng, p.rotor_orientation_noise_rms)
-            meas = Measurement(t=t, T_world_ee=T_meas, theta_rot=rotor_heading(theta_rot, noise), valid=True)
-        self._frames.append((t if available_now else t + p.latency, meas))
+            # one call for the three normal draws of noisy_pose and noisy_rotation, in their order
+            z = self.rng.standard_normal(self._n_draws) if self._n_draws else None
+            frame = _Frame(t, T_world_ee, theta_rot, z, self._sigma)
+        self._frames.append((t if available_now else t + p.latency, frame))
 
     def latest(self, now: float) -> Measurement:
         """The newest frame delivered by ``now`` [s]."""
-        while self._frames and self._frames[0][0] <= now + 1e-12:
-            self._latest = self._frames.popleft()[1]
+        frames = self._frames
+        while frames and frames[0][0] <= now + 1e-12:
+            self._latest = frames.popleft()[1]
         if self._latest is None:
             return dropout_measurement(now)
-        return self._latest
+        return self._latest.measurement()
+
+
+class _Frame:
+    """A captured frame: the true pose and angle and the frame's standard normal draws ``z``,
+    composed into a :class:`Measurement` on first read (``T`` None: a dropout)."""
+
+    __slots__ = ("t", "T", "theta", "z", "sigma", "_meas")
+
+    def __init__(self, t: float, T: np.ndarray | None, theta: float, z: np.ndarray | None,
+                 sigma: tuple[float, float, float]) -> None:
+        self.t, self.T, self.theta, self.z, self.sigma = t, T, theta, z, sigma
+        self._meas: Measurement | None = None
+
+    def measurement(self) -> Measurement:
+        if self._meas is None:
+            self._meas = dropout_measurement(self.t) if self.T is None else self._compose()
+        return self._meas
+
+    def _compose(self) -> Measurement:
+        """:func:`noisy_pose` and :func:`noisy_rotation` on the stored draws: ``rng.normal(0, σ, 3)``
+        is ``0.0 + σ z`` of the generator's standard normals, bit for bit."""
+        T, z, (s_pos, s_rot, s_rotor) = self.T, self.z, self.sigma
+        out = np.array(T, dtype=float)
+        i = 0
+        if s_pos > 0.0:
+            out[:3, 3] += 0.0 + s_pos * z[i:i + 3]
+            i += 3
+        if s_rot > 0.0:
+            out[:3, :3] = T[:3, :3] @ exp_so3_unchecked(0.0 + s_rot * z[i:i + 3])
+            i += 3
+        noise = exp_so3_unchecked(0.0 + s_rotor * z[i:i + 3]) if s_rotor > 0.0 else np.eye(3)
+        return Measurement(t=self.t, T_world_ee=out, theta_rot=rotor_heading(self.theta, noise), valid=True)
