@@ -21,8 +21,9 @@ import numpy as np
 from .. import lie
 from ..control.aerial import AerialController
 from ..control.controller import SoftArmController, SolverConfig
-from ..control.params import ControlParams
-from ..control.presets import ALGORITHMS, JACOBIANS, check_choice
+from ..control.params import ControlParams, load_control_params
+from ..control.presets import ALGORITHMS, JACOBIANS, check_choice, get_preset
+from ..control.stages import load_gate_settings
 from ..control.runner import run_closed_loop
 from ..errors import InputError, QpsoftError
 from ..params import ModelReader, model_path
@@ -128,15 +129,30 @@ class InitialState:
     error_deg: float
 
 
-_ARM: HPNArm | None = None
+_ARM: dict[bool, HPNArm] = {}
 
 
-def controller_arm() -> HPNArm:
-    """The controller's HPN model from the packaged file (built once per process)."""
-    global _ARM
-    if _ARM is None:
-        _ARM = HPNArm.from_yaml()
-    return _ARM
+def controller_arm(torsion: bool = True) -> HPNArm:
+    """The controller's HPN model from the packaged file, torsion-aware or (``torsion`` False) its
+    torsion-free variant (each built once per process)."""
+    arm = _ARM.get(torsion)
+    if arm is None:
+        arm = _ARM[torsion] = HPNArm.from_yaml() if torsion else controller_arm().torsion_free()
+    return arm
+
+
+_SETTINGS: dict[str, tuple[Any, Any]] = {}
+
+
+def _packaged_settings(name: str, loader: Callable[[], Any]) -> Any:
+    """``loader()`` of the packaged file ``name`` (frozen settings), read once per process and again
+    only when the file changes (size, modification time): every trial builds a controller."""
+    st = model_path(name).stat()
+    stamp = (st.st_size, st.st_mtime_ns)
+    hit = _SETTINGS.get(loader.__qualname__)
+    if hit is None or hit[0] != stamp:
+        hit = _SETTINGS[loader.__qualname__] = (stamp, loader())
+    return hit[1]
 
 
 def check_solvers(solvers: SolverConfig) -> None:
@@ -188,9 +204,13 @@ def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.
     if payload_kg:
         p.set_payload(payload_kg)
     p.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
-    ctrl = SoftArmController(controller_arm(), params=params, preset=preset,
-                             solvers=None if algorithm == "paper" else solvers, algorithm=algorithm,
-                             jacobian=paper_jacobian if algorithm == "paper" else None)
+    # the packaged settings and models, read and built once per process (the controller would read
+    # them again for every trial): the same objects, so the same controller
+    params = params if params is not None else _packaged_settings("hpn_control.yaml", load_control_params)
+    gate = _packaged_settings("hpn_control.yaml", load_gate_settings)
+    arm = controller_arm(torsion=get_preset(preset, algorithm).torsion)
+    ctrl = SoftArmController(arm, params=params, preset=preset, solvers=None if algorithm == "paper" else solvers,
+                             algorithm=algorithm, gate=gate, jacobian=paper_jacobian if algorithm == "paper" else None)
     ctrl.reset(init.arm_commands, init.pra_commands)
     return p, ctrl
 

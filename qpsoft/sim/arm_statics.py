@@ -10,6 +10,7 @@ Plant configuration ``q`` (Pinocchio, nq = 1 + n_seg (4m + 1)): ``q[0] = θ_rot`
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -31,6 +32,11 @@ _CHORD_STIFFNESS_CHANGE = 0.01  # … and while no stiffness has changed by more
 _NO_CONSTRAINT = np.zeros(0)
 _NO_JACOBIAN = np.zeros((6, 0))
 _ZERO6 = np.zeros(6)
+#: per process, the first ArmStatics built from each parameter set (pickled): later ones with the same
+#: parameters take its fabricated unit, chain and index arrays (read only) instead of rebuilding them
+_PROTOTYPES: dict[bytes, tuple[ArmStatics, pin.Model]] = {}
+#: what :meth:`ArmStatics._index` derives from the parameters alone (shared, never written)
+_INDEXED = ("kind", "seg", "base_len", "k_bend", "k_axial", "k_ref", "_spread", "_axial", "_scale_index", "rest_model")
 _getrf, _getrs = get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
 _max = np.maximum.reduce  # ‖·‖∞ of |v| without the Python wrapper of ndarray.max
 
@@ -106,10 +112,17 @@ class ArmStatics:
     def __init__(self, hpn: HPNParams, arm: ArmPlantParams, chambers: ChamberPlantParams,
                  honeycomb: HoneycombParams) -> None:
         self.hpn, self.arm, self.chambers, self.honeycomb = hpn, arm, chambers, honeycomb
-        self.unit: FabricatedUnit = fabricate(hpn.chamber_azimuth, chambers.airbag_size, chambers, honeycomb)
         self.n_seg = len(hpn.length)
         self.m = arm.sub_elements
-        self.model, self.tool, self.segment_ends = self._build()
+        key = pickle.dumps((hpn, arm, chambers, honeycomb))
+        proto = _PROTOTYPES.get(key)
+        if proto is None:
+            self.unit: FabricatedUnit = fabricate(hpn.chamber_azimuth, chambers.airbag_size, chambers, honeycomb)
+            self.model, self.tool, self.segment_ends = self._build()
+            pristine = self.model.copy()  # as built: no payload, default gravity
+        else:  # the same unit and chain as an earlier instance: its read-only parts, a model of our own
+            self.unit, self.tool, self.segment_ends = proto[0].unit, proto[0].tool, proto[0].segment_ends
+            self.model = proto[1].copy()
         self.data = self.model.createData()
         self.nq = self.model.nq
         self._zero_v = np.zeros(self.model.nv)
@@ -122,7 +135,13 @@ class ArmStatics:
         self._factor_k = np.zeros(0)  # and the stiffness it was built with
         self._factor_k_tol = np.zeros(0)  # … times _CHORD_STIFFNESS_CHANGE
         self.set_gravity(arm.gravity, arm.gravity_direction)
-        self._index()
+        if proto is None:
+            self._index()
+            _PROTOTYPES[key] = (self, pristine)
+        else:
+            for name in _INDEXED:
+                setattr(self, name, getattr(proto[0], name))
+            self._scale_buf = np.ones(self.n_seg + 1)
 
     # ------------------------------------------------------------------ construction
     def _build(self) -> tuple[pin.Model, int, list[int]]:

@@ -263,8 +263,34 @@ def load_plant_params(path: str | Path | None = None) -> HPNPlantParams:
 
     Each value is checked against :data:`PLANT_BOUNDS` after conversion, then the cross-field
     checks run; either failure is a :class:`ModelFileError` naming the file and the dotted key.
+    The result is kept per process and returned again (the same frozen object) while neither file
+    has changed (size and modification time): every trial of an experiment builds a plant.
     """
     path = Path(path) if path is not None else model_path("hpn_plant.yaml")
+    key = str(path.resolve())
+    hit = _LOADED.get(key)
+    if hit is not None and hit[0] is not None and _file_stamps(hit[1]) == hit[0]:
+        return hit[2]
+    params = _load_plant_params(path)
+    files = (path, Path(params.arm_file))
+    _LOADED[key] = (_file_stamps(files), files, params)
+    return params
+
+
+#: load_plant_params' results by resolved path: (file stamps, the two files, parameters)
+_LOADED: dict[str, tuple[tuple[tuple[int, int], ...], tuple[Path, Path], HPNPlantParams]] = {}
+
+
+def _file_stamps(files: tuple[Path, ...]) -> tuple[tuple[int, int], ...] | None:
+    """(size, mtime [ns]) of each file; None when one cannot be read (the cache is then bypassed)."""
+    try:
+        return tuple((st.st_size, st.st_mtime_ns) for st in (f.stat() for f in files))
+    except OSError:
+        return None
+
+
+def _load_plant_params(path: Path) -> HPNPlantParams:
+    """:func:`load_plant_params` from the files."""
     r = ModelReader(path)
     arm_path = path.parent / r.text("arm_file")
     hpn = load_hpn_params(arm_path)
