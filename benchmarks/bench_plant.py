@@ -48,14 +48,14 @@ def run(seconds: float, seed: int, kind: str, mode: str) -> dict[str, float]:
         plant.newton_log.clear()
     period = 0.1
     steps = round(seconds / period)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     for k in range(steps):
         plant.measure()
         plant.command(*command_stream(k * period))
         plant.advance(period)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     its = np.array(getattr(plant, "newton_log", []), dtype=float)  # the nominal plant solves nothing
-    return {"wall": wall, "rtf": seconds / wall, "solves": len(its),
+    return {"wall": wall, "rtf": seconds / wall, "cpu": cpu, "rtf_cpu": seconds / cpu, "solves": len(its),
             "it_mean": its.mean() if its.size else float("nan"), "it_max": its.max() if its.size else float("nan")}
 
 
@@ -69,6 +69,8 @@ def summary(results: dict[tuple[str, str], dict[str, float]], seconds: float) ->
     return {"sim_seconds": seconds,
             "real_time_factor": {key: r["rtf"] for key, r in rows.items()},
             "wall_s": {key: r["wall"] for key, r in rows.items()},
+            # simulated seconds per CPU second of this process: steadier on a machine other jobs load
+            "cpu_time_factor": {key: r["rtf_cpu"] for key, r in rows.items()},
             "newton_iterations_per_solve": {key: r["it_mean"] for key, r in rows.items()}}
 
 
@@ -79,8 +81,8 @@ def time_baseline(tree: str, seconds: float, seed: int, repeat: int) -> dict:
 
 
 def print_row(label: str, kind: str, mode: str, seconds: float, r: dict[str, float]) -> None:
-    print(f"{label:9s} {kind:8s} {mode:15s} {seconds:8.1f} {r['wall']:9.3f} {r['rtf']:7.1f} {r['solves']:7d} "
-          f"{r['it_mean']:16.2f} {r['it_max']:4.0f}")
+    print(f"{label:9s} {kind:8s} {mode:15s} {seconds:8.1f} {r['wall']:9.3f} {r['rtf']:7.1f} {r['rtf_cpu']:8.1f} "
+          f"{r['solves']:7d} {r['it_mean']:16.2f} {r['it_max']:4.0f}")
 
 
 def main() -> None:
@@ -95,8 +97,8 @@ def main() -> None:
     args = ap.parse_args()
     baseline = time_baseline(args.baseline, args.seconds, args.seed, args.repeat) if args.baseline else None
     rows = list(KEY_ROWS.values()) if args.key_rows_only else ROWS
-    print(f"{'code':9s} {'plant':8s} {'mode':15s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>7s} {'solves':>7s} "
-          f"{'Newton it/solve':>16s} {'max':>4s}")
+    print(f"{'code':9s} {'plant':8s} {'mode':15s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>7s} {'RTF cpu':>8s} "
+          f"{'solves':>7s} {'Newton it/solve':>16s} {'max':>4s}")
     results = {}
     for kind, mode in rows:
         results[kind, mode] = min((run(args.seconds, args.seed, kind, mode) for _ in range(args.repeat)),
@@ -106,13 +108,18 @@ def main() -> None:
     record["repeat"] = args.repeat
     if baseline is not None:
         for key, (kind, mode) in KEY_ROWS.items():
-            b = {"wall": baseline["wall_s"][key], "rtf": baseline["real_time_factor"][key], "solves": -1,
+            b = {"wall": baseline["wall_s"][key], "rtf": baseline["real_time_factor"][key],
+                 "rtf_cpu": baseline.get("cpu_time_factor", {}).get(key, float("nan")), "solves": -1,
                  "it_mean": baseline["newton_iterations_per_solve"][key], "it_max": float("nan")}
             print_row("baseline", kind, mode, args.seconds, b)
         record["baseline"] = baseline
         record["speedup"] = {key: record["real_time_factor"][key] / baseline["real_time_factor"][key]
                              for key in KEY_ROWS}
         print("speedup over the baseline: " + ", ".join(f"{k} {v:.2f}x" for k, v in record["speedup"].items()))
+        if "cpu_time_factor" in baseline:
+            record["cpu_speedup"] = {key: record["cpu_time_factor"][key] / baseline["cpu_time_factor"][key]
+                                     for key in KEY_ROWS}
+            print("CPU-time speedup: " + ", ".join(f"{k} {v:.2f}x" for k, v in record["cpu_speedup"].items()))
     if args.out is not None:
         args.out.write_text(json.dumps(record, indent=2) + "\n")
 

@@ -107,3 +107,26 @@ def test_cache_ignores_truncated_foreign_and_temporary_files(tmp_path: Path) -> 
     assert len(cache) == 1
     with pytest.raises(InputError, match="is an existing file"):
         TrialCache(path)
+
+
+def test_early_cluster_only_where_a_local_cluster_would_start(tmp_path: Path) -> None:
+    from contextlib import nullcontext
+
+    from qpsoft.experiments.executor import early_cluster
+
+    for workers, n, scheduler, cache in ((1, 6, None, None), (2, 1, None, None), (2, 6, "tcp://x:1", None),
+                                         (2, 6, None, TrialCache(tmp_path))):
+        assert isinstance(early_cluster(workers, n, scheduler, cache), nullcontext)
+    with pytest.raises(InputError, match="workers must be an integer"):
+        early_cluster(0, 6)
+
+
+def test_trials_on_an_early_cluster_equal_in_process_results(monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("distributed")
+    from qpsoft.experiments.executor import EarlyCluster
+
+    here = str(Path(__file__).parent)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([here, os.environ.get("PYTHONPATH", "")]))
+    direct = [noisy_sum(t) for t in TASKS]
+    with EarlyCluster(2, setup="gc:collect") as cluster:  # each worker runs gc.collect() on start
+        assert map_trials(noisy_sum, TASKS, workers=2, progress=False, cluster=cluster) == direct

@@ -218,3 +218,30 @@ def test_robot_seed_override_is_checked(params) -> None:
 
     with pytest.raises(InputError, match="robot_seed"):
         with_overrides(params, robot_seed=-1)
+
+
+def _segment_rest_numpy(p: np.ndarray, model) -> tuple[np.ndarray, np.ndarray]:
+    """The balance of honeycomb.segment_rest written on whole arrays (its earlier form)."""
+    loads = (model.loads @ p).reshape(-1, 3)
+    mx, my, force = loads[:, 0], loads[:, 1], loads[:, 2]
+    scale = 1.0 + model.pressure_gain * (force * model.inv_area - model.p_ref) / model.p_ref
+    mag = np.hypot(mx, my)
+    theta = model.theta_gain / scale * np.tanh(model.a_bend * mag / model.m_ref)
+    inv_mag = theta / np.where(mag > 0.0, mag, 1.0)
+    elong = model.elong_gain * np.tanh(model.a_axial * force / model.f_ref)
+    rest = np.column_stack([mx * inv_mag, my * inv_mag, elong, model.twist_gain * elong + model.chi * theta * theta])
+    return rest, scale
+
+
+def test_rest_state_on_floats_equals_the_array_form_bit_for_bit(params) -> None:
+    from qpsoft.sim.honeycomb import segment_rest
+
+    model = ArmStatics(params.hpn, params.arm, params.chambers, params.honeycomb).rest_model
+    rng = np.random.default_rng(3)
+    for i in range(2000):
+        p = rng.uniform(0.0, params.hpn.p_max, 16) * (rng.random(16) < 0.8)
+        if i % 10 == 0:
+            p = rng.choice([0.0, params.hpn.p_max], 16)
+        rest, scale = segment_rest(p, model)
+        ref_rest, ref_scale = _segment_rest_numpy(p, model)
+        assert rest.tobytes() == ref_rest.tobytes() and scale.tobytes() == ref_scale.tobytes()

@@ -85,3 +85,28 @@ def test_rotor_heading_is_the_heading_of_the_rotated_noise() -> None:
         theta = rng.uniform(-math.pi, math.pi)
         N = exp_so3(rng.normal(0.0, 0.3, 3))
         assert rotor_heading(theta, N) == pytest.approx(heading(rot_z(theta) @ N), abs=1e-12)
+
+
+@pytest.mark.parametrize("params", [MocapParams(60.0, 0.2e-3, 1.7e-3, 2.6e-3, 0.005, 0.0),
+                                    MocapParams(60.0, 0.2e-3, 1.7e-3, 2.6e-3, 0.0, 0.3),
+                                    MocapParams(60.0, 0.0, 1.7e-3, 0.0, 0.0, 0.1),
+                                    MocapParams(60.0, 0.0, 0.0, 0.0, 0.0, 0.0)])
+def test_frames_composed_when_served_equal_the_noisy_pose_of_the_same_draws(params: MocapParams) -> None:
+    from qpsoft.sim.mocap import noisy_pose, noisy_rotation, rotor_heading
+
+    cap, ref = MotionCapture(params, np.random.default_rng(5)), np.random.default_rng(5)
+    rng = np.random.default_rng(1)
+    for k in range(300):
+        T = transform(rot_z(rng.uniform(-3, 3)), rng.normal(size=3))
+        theta = float(rng.uniform(-2, 2))
+        cap.capture(k / 60, T, theta, available_now=True)
+        lost = params.dropout_probability > 0.0 and ref.random() < params.dropout_probability
+        if not lost:
+            T_ref = noisy_pose(T, ref, params.position_noise_rms, params.orientation_noise_rms)
+            theta_ref = rotor_heading(theta, noisy_rotation(ref, params.rotor_orientation_noise_rms))
+        if k % 3 == 0:  # frames that are never served still draw their numbers
+            m = cap.latest(k / 60)
+            assert m.valid is not lost
+            if not lost:
+                assert m.T_world_ee.tobytes() == T_ref.tobytes() and m.theta_rot == theta_ref
+    assert cap.rng.bit_generator.state == ref.bit_generator.state

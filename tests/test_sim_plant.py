@@ -328,3 +328,36 @@ def test_equilibrium_continuation_when_newton_fails_from_the_last_one() -> None:
     with pytest.raises(EquilibriumError, match="continuation"):
         p._equilibrium(p.pra.theta, x_rest, k)
     st.arm = full
+
+
+def test_plants_of_one_parameter_set_share_nothing_they_change() -> None:
+    """A plant built after others of the same parameters (reusing their unit and chain) behaves as
+    the first one did, whatever payload or gravity those were given."""
+    def run(p: HPNPlant) -> bytes:
+        p.command(np.full(16, 1.3 * BAR), [0.3 * MPA, 0.15 * MPA])
+        p.advance(0.5)
+        return p.truth().T_world_ee.tobytes() + p.measure().T_world_ee.tobytes()
+
+    first = run(make_plant(seed=2))
+    heavy = make_plant(seed=2, payload_kg=0.5)
+    heavy.statics.set_gravity(9.81, np.array([1.0, 0.0, 0.0]))
+    run(heavy)
+    assert run(make_plant(seed=2)) == first
+    assert make_plant(seed=2).statics.payload == 0.0
+
+
+def test_plant_parameters_are_read_again_when_the_file_changes(tmp_path) -> None:
+    import shutil
+
+    from qpsoft.params import models_dir
+
+    shutil.copytree(models_dir(), tmp_path / "models")  # the plant file names the arm file, it others
+    path = tmp_path / "models" / "hpn_plant.yaml"
+    a = load_plant_params(path)
+    assert load_plant_params(path) is a  # unchanged files: the parameters read before
+    text = path.read_text()
+    assert "residual_tol_Nm: {value: 1.0e-8" in text
+    # a new value and a new size: the file's stamp changes whatever the clock's resolution
+    path.write_text(text.replace("residual_tol_Nm: {value: 1.0e-8", "residual_tol_Nm: {value: 2.0e-08"))
+    b = load_plant_params(path)
+    assert b.arm.residual_tol == pytest.approx(2e-8) and a.arm.residual_tol == pytest.approx(1e-8)

@@ -215,6 +215,25 @@ def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.
     return p, ctrl
 
 
+def warm_up() -> None:
+    """Build, in this process, what every System S trial builds first: the controller's models
+    (torsion-aware and torsion-free), the packaged settings, a default plant and a controller of each
+    preset (their compiled functions loaded). A worker that runs this on start saves it from its first
+    trials; the results do not depend on it."""
+    from ..control.presets import PRESETS
+
+    T0 = lie.pose_from_user(INITIAL_POSE)
+    for preset in PRESETS:
+        ctrl = SoftArmController(controller_arm(get_preset(preset).torsion), preset=preset,
+                                 params=_packaged_settings("hpn_control.yaml", load_control_params),
+                                 gate=_packaged_settings("hpn_control.yaml", load_gate_settings))
+        ctrl.reset()
+        try:  # two cycles from the vented rest: every stage's first call (a failure here is no result)
+            run_closed_loop(ctrl, seeded_plant("default", 0), T0, 2 * ctrl.params.period)
+        except QpsoftError:
+            pass
+
+
 def regulate(ctrl: SoftArmController, plant: Any, T_goal: np.ndarray,
              duration_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
     """Regulate to ``T_goal`` for ``duration_s`` [s]: (t [s], position error [mm], orientation error

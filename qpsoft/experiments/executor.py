@@ -14,9 +14,10 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import threading
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
-from typing import Any
+from contextlib import contextmanager, nullcontext
+from typing import Any, Self
 
 import numpy as np
 
@@ -65,6 +66,68 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
         yield client
 
 
+class EarlyCluster:
+    """A local Dask cluster of ``workers`` single-threaded processes, started at construction in a
+    background thread so that it comes up while the caller prepares the tasks (target sampling, the
+    settle at the initial state); each worker runs ``setup`` (``"module:function"``, no arguments)
+    once it has started, e.g. to build what every trial needs before the first one arrives.
+
+    Use it as a context manager and hand it to :func:`map_trials`; it is shut down on exit.
+    """
+
+    def __init__(self, workers: int, setup: str | None = None) -> None:
+        self._cluster: Any = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._start, args=(workers, setup), daemon=True)
+        self._thread.start()
+
+    def _start(self, workers: int, setup: str | None) -> None:
+        try:
+            from distributed import LocalCluster
+        except ImportError:
+            self._error = InputError("parallel trials need dask.distributed: pip install 'dask[distributed]'")
+            return
+        preload = []
+        if setup is not None:  # preload text (it has spaces): a module whose dask_setup runs the function
+            module, function = setup.split(":")
+            preload = [f"def dask_setup(worker):\n    from {module} import {function}\n    {function}()\n"]
+        try:
+            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                         dashboard_address=None, silence_logs=logging.ERROR, preload=preload)
+        except Exception as exc:  # noqa: BLE001 - any failed start reaches the caller in cluster()
+            self._error = exc
+
+    def cluster(self) -> Any:
+        """The started cluster (waits for it); the error of a failed start is raised here."""
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._cluster
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._thread.join()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def early_cluster(workers: int | None, n_tasks: int, scheduler: str | None = None, cache: TrialCache | None = None,
+                  setup: str | None = None) -> EarlyCluster | nullcontext[None]:
+    """An :class:`EarlyCluster` for the ``n_tasks`` trials that :func:`map_trials` will run on a
+    local cluster, or an empty context (None) where it would not start one: a ``scheduler``, one
+    worker or task, or a ``cache`` (which trials remain is known only once the tasks are).
+
+    Raises:
+        InputError: ``workers`` is not None or an integer >= 1.
+    """
+    n_workers = check_workers(workers)
+    if scheduler is not None or cache is not None or n_workers <= 1 or n_tasks <= 1:
+        return nullcontext(None)
+    return EarlyCluster(min(n_workers, n_tasks), setup)
+
+
 def _run_dask(client: Any, fn: Callable[[Any], Any], tasks: Sequence[Any], todo: list[int],
               store: Callable[[int, Any], None]) -> None:
     from distributed import as_completed
@@ -84,9 +147,11 @@ def _run_dask(client: Any, fn: Callable[[Any], Any], tasks: Sequence[Any], todo:
 
 def map_trials(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | None = None,
                progress: bool = True, desc: str = "trials", scheduler: str | None = None,
-               cache: TrialCache | None = None) -> list[Any]:
+               cache: TrialCache | None = None, cluster: EarlyCluster | None = None) -> list[Any]:
     """``[fn(t) for t in tasks]``, in task order, with a progress bar; the drop-in for
     :func:`~.common.parallel_map` with a Dask ``scheduler`` address and a trial ``cache``.
+    ``cluster``: an :class:`EarlyCluster` (see :func:`early_cluster`) to run on instead of starting
+    a local cluster here.
 
     ``fn`` must be a module-level function (it is sent to the workers by reference). A
     :class:`QpsoftError` raised by a task reaches the caller with its own type; the results that
@@ -114,7 +179,12 @@ def map_trials(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | No
         bar.update(1)
 
     try:
-        if scheduler is None and (n_workers <= 1 or len(todo) <= 1):
+        if cluster is not None and scheduler is None and len(todo) > 1:
+            from distributed import Client
+
+            with Client(cluster.cluster()) as client:
+                _run_dask(client, fn, tasks, todo, store)
+        elif scheduler is None and (n_workers <= 1 or len(todo) <= 1):
             for i in todo:
                 store(i, fn(tasks[i]))
         elif todo:

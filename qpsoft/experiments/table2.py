@@ -39,7 +39,7 @@ from .common import (
     settle_at,
     start_from,
 )
-from .executor import add_executor_arguments, executor_options, map_trials
+from .executor import add_executor_arguments, early_cluster, executor_options, map_trials
 from .trial_cache import TrialCache
 from .metrics import mean_std, threshold_time, trial_metrics
 from .output import Plot, Report, Table
@@ -212,10 +212,15 @@ def run_table2(cfg: Table2Config, workers: int | None = None, progress: bool = T
     """Run the whole protocol; ``workers`` processes of a local Dask cluster (default: all cores,
     1 = in process) or a running cluster at ``scheduler``; trials found in ``cache`` are not re-run.
     The result does not depend on the executor or the worker count."""
-    targets = sample_targets(cfg)
-    init = settle_initial_state(cfg)
-    tasks = [(cfg, init, k, T, p) for k, T in enumerate(targets.poses) for p in cfg.presets]
-    trials = map_trials(run_trial, tasks, workers, progress, "Table II trials", scheduler=scheduler, cache=cache)
+    # a local cluster comes up (and its workers build the controllers' models) while this process
+    # samples the targets and settles the initial state
+    with early_cluster(workers, cfg.n_targets * len(cfg.presets), scheduler, cache,
+                       setup="qpsoft.experiments.common:warm_up") as cluster:
+        targets = sample_targets(cfg)
+        init = settle_initial_state(cfg)
+        tasks = [(cfg, init, k, T, p) for k, T in enumerate(targets.poses) for p in cfg.presets]
+        trials = map_trials(run_trial, tasks, workers, progress, "Table II trials", scheduler=scheduler, cache=cache,
+                            cluster=cluster)
     for tr in trials:
         tr["model_reachable"] = targets.model_reachable[tr["target"]]
     return Table2Result(cfg, init, trials, targets)

@@ -125,7 +125,7 @@ class _Frame:
     """A captured frame: the true pose and angle and the frame's standard normal draws ``z``,
     composed into a :class:`Measurement` on first read (``T`` None: a dropout)."""
 
-    __slots__ = ("t", "T", "theta", "z", "sigma", "_meas")
+    __slots__ = ("T", "_meas", "sigma", "t", "theta", "z")
 
     def __init__(self, t: float, T: np.ndarray | None, theta: float, z: np.ndarray | None,
                  sigma: tuple[float, float, float]) -> None:
