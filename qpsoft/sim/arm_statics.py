@@ -225,6 +225,7 @@ class ArmStatics:
         """:attr:`load_key`: the payload and gravity as exact bits (float.hex keeps −0.0 apart), part of
         what an equilibrium depends on; set where they change (:meth:`set_gravity`, :meth:`set_payload`)."""
         self.load_key = (float(self.payload).hex(), self.has_gravity, self.model.gravity.linear.tobytes())
+        self._g_end: list[tuple[tuple[str, bytes], np.ndarray]] = []  # g(q) at the ends of the last solves
 
     # ------------------------------------------------------------------ rest shape
     def segment_rest_state(self, p_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -281,7 +282,11 @@ class ArmStatics:
         reuse = (self._factor is not None and self._factor_kind == kind
                  and _close(k, self._factor_k, self._factor_k_tol))
         evaluate, step = self._evaluate, self._step
-        F, c, g, J, res_f, res_c = evaluate(x, lam, x_rest, k, w, need_J, T_lock)
+        # g(q) at the start is the one the last solve ended with when q is bitwise the same (the rotor
+        # held by stiction, the warm start that solve's solution): Pinocchio would return the same bits
+        start = (float(theta).hex(), x.tobytes())
+        g_known = next((g_ for key_, g_ in self._g_end if key_ == start), None)
+        F, c, g, J, res_f, res_c = evaluate(x, lam, x_rest, k, w, need_J, T_lock, g_known)
         it = 0
         while res_f > tol or res_c > _LOCK_TOL:
             if it >= max_it:
@@ -319,16 +324,21 @@ class ArmStatics:
         tau = -float(g[0])
         if need_J:
             tau += float(J[:, 0] @ (w + lam))
+        self._g_end = [((start[0], x.tobytes()), g.copy()), *self._g_end[:1]]  # the last two solves' ends
         return Equilibrium(x, res_f, it, lam, tau)
 
     def _evaluate(self, x: np.ndarray, lam: np.ndarray, x_rest: np.ndarray, k: np.ndarray, w: np.ndarray,
-                  need_J: bool, T_lock: np.ndarray | None
+                  need_J: bool, T_lock: np.ndarray | None, g_known: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
         """(∇U (n,), pose constraint c (6,) or (0,), g(q) (nq,), J LOCAL (6, nq), ‖∇U‖∞, ‖c‖∞) at
-        q = [θ, x] (θ in ``self._q[0]``). ``g`` is Pinocchio's own buffer, valid until its next call."""
+        q = [θ, x] (θ in ``self._q[0]``), with ``g_known`` for g(q) if given. ``g`` is Pinocchio's
+        own buffer, valid until its next call."""
         model, data, q = self.model, self.data, self._q
         q[1:] = x
-        g = pin.computeGeneralizedGravity(model, data, q) if self.has_gravity else self._zero_q
+        if g_known is not None:
+            g = g_known
+        else:
+            g = pin.computeGeneralizedGravity(model, data, q) if self.has_gravity else self._zero_q
         F = k * (x - x_rest) + g[1:]
         if not need_J:
             return F, _NO_CONSTRAINT, g, _NO_JACOBIAN, float(_max(np.abs(F))), 0.0
