@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from qpsoft.experiments.tuning import TUNING_SEED
+
 PRESETS = 4
 REGULATION_S, RETURN_S = 30.0, 20.0  # the protocol's (paper: 30 s, and 20 s back to the start)
 
@@ -50,7 +52,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--targets", type=int, default=4, help="targets (paper: 30)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=TUNING_SEED,
+                    help="base seed (default: the tuning seed, so that timing evaluates nothing)")
     ap.add_argument("--baseline", type=Path, help="a checkout of the old code to time in the same run")
     ap.add_argument("--out", type=Path, help="write the JSON record here")
     ap.add_argument("--repeat", type=int, default=1, help="runs of each tree, alternated; the fastest is kept")
