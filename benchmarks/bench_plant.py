@@ -9,8 +9,10 @@ payload and locked-end modes, and for the nominal plant. Target (issue 13): the 
 
 ``--out`` writes JSON with ``real_time_factor.free`` / ``.locked`` and their wall seconds;
 ``--baseline TREE`` also times the free and locked rows with the ``qpsoft`` of another checkout (a
-``git worktree`` of the old commit) in a child process of the same run, so both figures come from one
-machine at one time, and adds ``baseline`` and ``speedup`` to the JSON.
+``git worktree`` of the old commit) in a child process of the same run, alternating with this tree's
+rows round by round (``--repeat`` rounds, the fastest kept), so both figures come from one machine at
+one time, and adds ``baseline`` and ``speedup`` to the JSON. Each row also reports the CPU time of
+the process (``cpu_time_factor``: simulated seconds per CPU second), steadier under load.
 """
 
 from __future__ import annotations
@@ -95,14 +97,24 @@ def main() -> None:
                     help="time each row this many times and keep the fastest (a loaded machine)")
     ap.add_argument("--key-rows-only", action="store_true", help=argparse.SUPPRESS)  # the baseline child
     args = ap.parse_args()
-    baseline = time_baseline(args.baseline, args.seconds, args.seed, args.repeat) if args.baseline else None
     rows = list(KEY_ROWS.values()) if args.key_rows_only else ROWS
     print(f"{'code':9s} {'plant':8s} {'mode':15s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>7s} {'RTF cpu':>8s} "
           f"{'solves':>7s} {'Newton it/solve':>16s} {'max':>4s}")
-    results = {}
+    results: dict = {}
+    baseline = None
+    # with a baseline, its child and this tree's rows alternate round by round (the fastest of each
+    # kept), so that a change of the machine's load during the run hits both
+    rounds, inner = (args.repeat, 1) if args.baseline else (1, args.repeat)
+    for _ in range(rounds):
+        if args.baseline:
+            b = time_baseline(args.baseline, args.seconds, args.seed, 1)
+            if baseline is None or all(b["wall_s"][k] < baseline["wall_s"][k] for k in KEY_ROWS):
+                baseline = b
+        for kind, mode in rows:
+            r = min((run(args.seconds, args.seed, kind, mode) for _ in range(inner)), key=lambda r: r["wall"])
+            if (kind, mode) not in results or r["wall"] < results[kind, mode]["wall"]:
+                results[kind, mode] = r
     for kind, mode in rows:
-        results[kind, mode] = min((run(args.seconds, args.seed, kind, mode) for _ in range(args.repeat)),
-                                  key=lambda r: r["wall"])
         print_row("this", kind, mode, args.seconds, results[kind, mode])
     record = summary(results, args.seconds)
     record["repeat"] = args.repeat
