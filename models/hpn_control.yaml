@@ -27,12 +27,12 @@ paper:
   # threshold is met"). The thresholds are the ones above; only alpha and the iteration budget differ.
   estimation:
     step_size: {value: 0.1, source: assumed, reason: "the paper's alpha << 1 is unpublished; 0.1 reduces the residual by ~10 % per iteration"}
-    max_iters: {value: 400, source: assumed,
-      reason: "budget that converges: from q0 to the initial pose alpha = 0.1 needs 125 iterations to 1 um; 400 leaves 3x for bent targets, and a cycle that still ends above the threshold reports its residual"}
+    max_iters: {value: 1500, source: assumed,
+      reason: "budget that converges with the metric below (lengths in mm): from q0, alpha = 0.1 needs a median 310 and at most 392 iterations to 1 um over 40 random feasible configurations (118 at s = 1 m); at the earlier 400, 9 of 16 tuning-seed-100 trials (4 targets x 4 presets) had cycles ending up to 16.7 mm short, at 1500 none (worst 0.001 mm, failures unchanged, 2x the wall time); a cycle that still ends above the threshold reports its residual"}
   global_ik:
     step_size: {value: 0.1, source: assumed, reason: "the paper's alpha << 1, the same as estimation"}
-    max_iters: {value: 400, source: assumed,
-      reason: "the same budget as estimation; global IK restarts from q_n every cycle and reports its final residual"}
+    max_iters: {value: 1500, source: assumed,
+      reason: "the same budget as estimation (the same small step and metric); global IK restarts from q_n every cycle and reports its final residual"}
   # The metric of the paper algorithm's pseudoinverses (estimation, Eq. 9 global IK, the PBKS steps and phase
   # correction, Eq. 11): J+ = W J^T (J W J^T + lambda I)^-1 with W = s^2 on every d1, d2 and 1 on the angles,
   # the minimum-norm step with d expressed in units of s. The paper does not state the units of q; at s = 1 m
