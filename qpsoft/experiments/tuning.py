@@ -54,6 +54,8 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_rate_ff": ("pra.rate_feedforward_Nm", 1.0),  # [N·m]
     "arm_rate_ff": ("arm.rate_feedforward", 1.0),  # [-]
     "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
+    "pra_kick_once_per_goal": ("pra.breakaway_once_per_goal", 1.0),  # [0/1]
+    "pra_slip_arrival": ("pra.slip_release_arrival_deg", 180.0 / math.pi),  # [deg]
 }
 #: The paper algorithm's gains (Eq. 11 arm, Eq. 13 PRA): the paper publishes none of them.
 PAPER_GAINS: dict[str, tuple[str, float]] = {
@@ -92,8 +94,11 @@ PAPER_GRID: dict[str, tuple[float, ...]] = {
 PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
-#: (:func:`tune_roll`); the kick first, the feed-forwards then re-checked with it.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_kick": (0.0, 0.4, 0.45, 0.5),
+#: (:func:`tune_roll`); the kick first (only a move's first breakaway, or whenever stuck), the
+#: feed-forwards then re-checked with it.
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_slip_arrival": (0.0, 2.0, 5.0, 10.0),
+                                           "pra_kick": (0.0, 0.4, 0.45, 0.5),
+                                           "pra_kick_once_per_goal": (0.0, 1.0),
                                            "pra_rate_ff": (0.25, 0.3, 0.35),
                                            "arm_rate_ff": (0.25, 0.5, 0.75)}
 #: The kick also acts in regulation: a candidate is first scored by its Table II failures (5 mm / 2°)

@@ -124,25 +124,39 @@ class BreakawayKick:
     that crawls with a slow goal (3°/s: 0.3° a cycle) count as sliding, not stuck. Below
     ``min_error`` the hand-off and the error-direction feed-forward act, so a rotor at rest near its
     reference is never kicked.
+
+    With ``once_per_goal`` only the first breakaway of a move is kicked: the kick is armed by a new
+    goal (or a reset) and disarmed until the next one once the rotor has been seen sliding with
+    |e| ≥ ``min_error`` (noise on a rotor at rest near θ_d does not disarm it). A rotor at rest that
+    must start a large move gets the breakaway torque; one that sticks again while regulating near
+    its goal is left to the PID and the error-direction feed-forward (a kick there limit-cycles
+    around the reference).
     """
 
-    def __init__(self, torque: float, min_error: float, still: float, window: int = 3) -> None:
+    def __init__(self, torque: float, min_error: float, still: float, window: int = 3,
+                 once_per_goal: bool = False) -> None:
         self.torque, self.min_error, self.still, self.window = torque, min_error, still, max(1, int(window))
+        self.once_per_goal = once_per_goal
         self.history: list[float] = []  # the last ``window`` measured angles [rad]
+        self.armed = True  # a kick may still fire for this goal (``once_per_goal``)
 
     def __repr__(self) -> str:
         return (f"BreakawayKick(torque={self.torque} N m, min_error={np.degrees(self.min_error):.2f} deg, "
-                f"still={np.degrees(self.still):.2f} deg over {self.window} cycles)")
+                f"still={np.degrees(self.still):.2f} deg over {self.window} cycles, "
+                f"once_per_goal={self.once_per_goal})")
 
     def reset(self) -> None:
-        """Forget the previous angles."""
+        """Forget the previous angles; a new move may be kicked again."""
         self.history = []
+        self.armed = True
 
     def differential(self, e_rot: float, theta_n: float, pra: PRAParams) -> float | None:
         """The kick [Pa] for the error e_rot [rad] at the measured θ_n [rad], or None (no kick)."""
         moved = abs(theta_n - self.history[0]) if self.history else 0.0
         self.history = (self.history + [theta_n])[-self.window:]
-        if self.torque <= 0.0 or moved >= self.still or abs(e_rot) < self.min_error:
+        if self.once_per_goal and moved >= self.still and abs(e_rot) >= self.min_error:
+            self.armed = False  # slid during the move: its first breakaway is over until the next goal
+        if self.torque <= 0.0 or not self.armed or moved >= self.still or abs(e_rot) < self.min_error:
             return None
         return self.torque / pra.k_tau * float(np.sign(e_rot))
 
@@ -194,6 +208,12 @@ class PRAController:
         self.pra = pra
         self.pid = IncrementalPID(params.pra_kp, params.pra_ki, params.pra_kd)
         self.handoff, self.slip, self.friction, self.rate, self.kick = handoff, slip, friction, rate, kick
+        if kick is not None:
+            kick.once_per_goal = params.pra_kick_once_per_goal >= 0.5  # the setting (0/1) of the model file
+        # [rad] the slip release waits until the rotor first comes this close to the goal's PRA angle
+        # θ_g after a new goal (0: it always acts); see :meth:`step`
+        self.arrival = params.pra_slip_arrival
+        self.in_move = False  # a new goal's PRA move is under way (the rotor has not yet reached θ_g)
         self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14) [Pa]
         self.p_pra_cmd = self.p_pra.copy()  # what was sent (state + friction feed-forward) [Pa]
         self.moving_goal = False  # the goal moves with a time-indexed reference (follow_moving_goal)
@@ -207,14 +227,19 @@ class PRAController:
         self.p_pra = p_pra.copy()
         self.p_pra_cmd = self.p_pra.copy()
         self.pid.reset()
+        self.in_move = self.arrival > 0.0
         for aid in (self.handoff, self.slip, self.rate, self.kick):
             if aid is not None:
                 aid.reset()
 
     def new_goal(self) -> None:
-        """A new goal ends a hand-off in progress and the moving goal's rate feed-forward."""
+        """A new goal ends a hand-off in progress and the moving goal's rate feed-forward, and arms the
+        breakaway kick for the move's first breakaway."""
         if self.handoff is not None:
             self.handoff.reset()
+        if self.kick is not None:
+            self.kick.reset()
+        self.in_move = self.arrival > 0.0
         self.moving_goal = False
         if self.rate is not None:
             self.rate.reset()
@@ -224,6 +249,7 @@ class PRAController:
         motion's, not a small correction, so the hand-off is suspended until the next new goal, and
         the rate feed-forward acts."""
         self.moving_goal = True
+        self.in_move = False  # a moving goal is tracked, not reached: the slip release acts as before
         if self.handoff is not None:
             self.handoff.active = False
             self.handoff.suspended = True
@@ -236,7 +262,12 @@ class PRAController:
         goal keeps its rate while PBKS holds θ_d back."""
         theta_d = float(np.clip(theta_d, *self.pra.stroke))
         e_rot = theta_d - theta_n
-        if self.slip is not None:
+        if self.in_move and abs((theta_d if theta_g is None else theta_g) - theta_n) < self.arrival:
+            self.in_move = False  # the rotor has reached the goal's PRA angle: regulation from here on
+        if self.slip is not None and not self.in_move:
+            # During a large PRA move PBKS keeps θ_d a few degrees ahead of a rotor that has just
+            # broken free, so releasing the stiction torque there lets it stick again (the kinetic
+            # friction left unbalanced) while k_min advances the arm: the release waits for arrival.
             self.p_pra = self.slip.apply(self.p_pra, theta_n, e_rot, status)
         dP_rot = float(self.pid(e_rot))  # Eq. (13)
         pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.pra)  # Eq. (14)
