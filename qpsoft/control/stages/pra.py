@@ -269,6 +269,8 @@ class PRAController:
             # broken free, so releasing the stiction torque there lets it stick again (the kinetic
             # friction left unbalanced) while k_min advances the arm: the release waits for arrival.
             self.p_pra = self.slip.apply(self.p_pra, theta_n, e_rot, status)
+        elif self.slip is not None:
+            self.slip.theta_prev = theta_n  # its motion estimate stays current for the arrival
         dP_rot = float(self.pid(e_rot))  # Eq. (13)
         pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.pra)  # Eq. (14)
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
