@@ -90,7 +90,7 @@ pra:
   slip_release_lookahead_cycles: {value: 3.0, source: assumed,
     reason: "release only when the remaining error is under 3 cycles of the current motion: a breakaway about to overshoot, not a rotor winding up a held load (locked end) with its error still large"}
   slip_release_arrival_deg: {value: 0.0, source: assumed,
-    reason: "0: the slip release acts from the first cycle; > 0: after a new goal it waits until the rotor first comes this close to the goal's PRA angle, so it does not drop the torque of a rotor breaking free in the middle of a large move (where PBKS keeps theta_d just ahead and the rotor would stick again)"}
+    reason: "0: the slip release compares a breakaway with theta_d from the first cycle; > 0: after a new goal it compares it with the goal's PRA angle until the rotor first comes this close to it, so it does not drop the torque of a rotor breaking free in the middle of a large move (where PBKS keeps theta_d just ahead and the rotor would stick again) but still does on a breakaway about to pass the goal"}
   rate_feedforward_Nm: {value: 0.3, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   rate_band_deg_s: {value: 1.0, source: assumed,
     reason: "the rate feed-forward fades in as tanh(goal rate / band): a 3 deg/s roll gets it in full, a goal that stops loses it"}

@@ -153,7 +153,7 @@ class ControlParams:
     pra_kick_min_error: float = np.radians(2.0)  # [rad] no kick closer to θ_d than this
     pra_kick_window: float = 3.0  # [cycles] stuck: moved less than the slip threshold over this many
     pra_kick_once_per_goal: float = 0.0  # [0/1] 1: only the first breakaway after a new goal is kicked
-    pra_slip_arrival: float = 0.0  # [rad] slip release only once the rotor came this close to θ_g (0: always)
+    pra_slip_arrival: float = 0.0  # [rad] slip release against θ_g until the rotor first came this close (0: off)
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     paper_gains: GainSet | None = None  # the paper algorithm's PID gains (None: the ones above)

@@ -210,8 +210,8 @@ class PRAController:
         self.handoff, self.slip, self.friction, self.rate, self.kick = handoff, slip, friction, rate, kick
         if kick is not None:
             kick.once_per_goal = params.pra_kick_once_per_goal >= 0.5  # the setting (0/1) of the model file
-        # [rad] the slip release waits until the rotor first comes this close to the goal's PRA angle
-        # θ_g after a new goal (0: it always acts); see :meth:`step`
+        # [rad] after a new goal the slip release looks at the goal's PRA angle θ_g (not θ_d) until the
+        # rotor first comes this close to it (0: always θ_d); see :meth:`step`
         self.arrival = params.pra_slip_arrival
         self.in_move = False  # a new goal's PRA move is under way (the rotor has not yet reached θ_g)
         self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14) [Pa]
@@ -264,13 +264,13 @@ class PRAController:
         e_rot = theta_d - theta_n
         if self.in_move and abs((theta_d if theta_g is None else theta_g) - theta_n) < self.arrival:
             self.in_move = False  # the rotor has reached the goal's PRA angle: regulation from here on
-        if self.slip is not None and not self.in_move:
-            # During a large PRA move PBKS keeps θ_d a few degrees ahead of a rotor that has just
-            # broken free, so releasing the stiction torque there lets it stick again (the kinetic
-            # friction left unbalanced) while k_min advances the arm: the release waits for arrival.
-            self.p_pra = self.slip.apply(self.p_pra, theta_n, e_rot, status)
-        elif self.slip is not None:
-            self.slip.theta_prev = theta_n  # its motion estimate stays current for the arrival
+        if self.slip is not None:
+            # During a new goal's large PRA move PBKS keeps θ_d a few degrees ahead of a rotor that has
+            # just broken free: releasing the stiction torque for θ_d there lets the rotor stick again
+            # (kinetic friction unbalanced) while k_min advances the arm. Until it first arrives, the
+            # release looks at the move's end θ_g instead: it acts on a breakaway about to pass the goal.
+            e_slip = (theta_d if theta_g is None else theta_g) - theta_n if self.in_move else e_rot
+            self.p_pra = self.slip.apply(self.p_pra, theta_n, e_slip, status)
         dP_rot = float(self.pid(e_rot))  # Eq. (13)
         pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.pra)  # Eq. (14)
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
