@@ -89,17 +89,14 @@ pra:
     reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; if at that pace it reaches the reference within the look-ahead below, the torque built up against stiction is dropped so it does not overshoot"}
   slip_release_lookahead_cycles: {value: 3.0, source: assumed,
     reason: "release only when the remaining error is under 3 cycles of the current motion: a breakaway about to overshoot, not a rotor winding up a held load (locked end) with its error still large"}
-  slip_release_arrival_deg: {value: 0.0, source: assumed,
-    reason: "0: the slip release compares a breakaway with theta_d from the first cycle; > 0: after a new goal it compares it with the goal's PRA angle until the rotor first comes this close to it, so it does not drop the torque of a rotor breaking free in the middle of a large move (where PBKS keeps theta_d just ahead and the rotor would stick again) but still does on a breakaway about to pass the goal"}
+  slip_release_arrival_deg: {value: 2, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   rate_feedforward_Nm: {value: 0.3, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   rate_band_deg_s: {value: 1.0, source: assumed,
     reason: "the rate feed-forward fades in as tanh(goal rate / band): a 3 deg/s roll gets it in full, a goal that stops loses it"}
   rate_smoothing_cycles: {value: 10.0, source: assumed,
     reason: "low-pass of the goal's PRA rate over 1 s: the per-cycle IK goal jitters by the angle noise"}
-  breakaway_kick_Nm: {value: 0.0, source: assumed,
-    reason: "off: experiments/tune_system_s.py --roll --roll-trials 2 on tuning seed 100 scores Table II failures first (4 presets x 3 tuning targets); 0.4/0.45/0.5 N m gave 3/5/5 failures against 4 with it off from the same settled start, and the printed seed-100 Table II (3 targets) lost 1 no_pbks, 1 torsion_free and 1 incremental target at 0.45, so the kick that brings the Fig. 8 overshoot down (6 mm on seed 100 with a 1-cycle slip look-ahead) costs regulation; kept as an option"}
-  breakaway_once_per_goal: {value: 1.0, source: assumed,
-    reason: "1: the kick acts only on a move's first breakaway (armed by a new goal, disarmed once the rotor slides with |e| >= breakaway_min_error_deg), so a rotor that sticks again while regulating is left to the PID and the error-direction feed-forward; 0: whenever stuck"}
+  breakaway_kick_Nm: {value: 0, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  breakaway_once_per_goal: {value: 1, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   breakaway_min_error_deg: {value: 2.0, source: assumed,
     reason: "no kick closer to the reference than this (~13x the 0.15 deg angle noise): nearer, the hand-off and the error-direction feed-forward act, so a rotor at rest near its reference is never kicked"}
   breakaway_window_cycles: {value: 3.0, source: assumed,
