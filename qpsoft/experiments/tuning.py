@@ -96,13 +96,13 @@ PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
 #: (:func:`tune_roll`); the kick first (only a move's first breakaway, or whenever stuck), the
 #: feed-forwards then re-checked with it.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_slip_arrival": (0.0, 2.0, 5.0, 10.0),
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
                                            "pra_kick": (0.0, 0.4, 0.45, 0.5),
                                            "pra_kick_once_per_goal": (0.0, 1.0),
                                            "pra_rate_ff": (0.25, 0.3, 0.35),
                                            "arm_rate_ff": (0.25, 0.5, 0.75)}
-#: The kick also acts in regulation: a candidate is first scored by its Table II failures (5 mm / 2°)
-#: over these presets on the tuning seed's targets, so the tracking aids cannot buy Fig. 8/9 with them.
+#: The kick also acts in regulation: a candidate is first scored by its Table II failures (5 mm / 2°
+#: plus 2 mm / 1°) over these presets on the tuning seed's targets, so the tracking aids cannot buy Fig. 8/9 with them.
 ROLL_TABLE2_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
 TRACKING_TARGETS = {"fig9_pos_mm": 4.8, "fig9_tilt_deg": 1.0, "fig8_overshoot_mm": 8.0}
@@ -177,7 +177,8 @@ def run_tuning_trial(task: TuningTask) -> dict[str, Any]:
     else:
         t_in = task.regulation_s
     return {"preset": task.preset, "algorithm": task.algorithm, "target": task.target_index,
-            "fail": bool(m.fail_5mm_2deg), "t_inside_s": t_in, "steady_mm": float(m.steady_mm),
+            "fail": bool(m.fail_5mm_2deg), "fail_2mm_1deg": bool(m.fail_2mm_1deg), "t_inside_s": t_in,
+            "steady_mm": float(m.steady_mm),
             "steady_deg": float(m.steady_deg)}
 
 
@@ -328,7 +329,8 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
     def evaluate(candidate: dict[str, float]) -> tuple:
         table2 = [TuningTask(candidate, p, "qpsoft", k, T, init, plant, seed, regulation_s)
                   for p in ROLL_TABLE2_PRESETS for k, T in enumerate(targets)]
-        fails = sum(tr["fail"] for tr in parallel_map(run_tuning_trial, table2, workers, False))
+        # Table II failures at 5 mm / 2° and at 2 mm / 1° (the bar for ``full``), counted together
+        fails = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in parallel_map(run_tuning_trial, table2, workers, False))
         tasks = [(kind, candidate, plant, seed, i) for kind in ("fig9", "fig8") for i in range(n_trials)]
         runs = parallel_map(_tracking_trial, tasks, workers, False)
         pos = float(np.mean([r["mean_pos_mm"] for r in runs[:n_trials]]))
