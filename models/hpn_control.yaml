@@ -89,7 +89,7 @@ pra:
     reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; if at that pace it reaches the reference within the look-ahead below, the torque built up against stiction is dropped so it does not overshoot"}
   slip_release_lookahead_cycles: {value: 3.0, source: assumed,
     reason: "release only when the remaining error is under 3 cycles of the current motion: a breakaway about to overshoot, not a rotor winding up a held load (locked end) with its error still large"}
-  slip_release_arrival_deg: {value: 2, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  slip_release_arrival_deg: {value: 0, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   rate_feedforward_Nm: {value: 0.3, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   rate_band_deg_s: {value: 1.0, source: assumed,
     reason: "the rate feed-forward fades in as tanh(goal rate / band): a 3 deg/s roll gets it in full, a goal that stops loses it"}
