@@ -89,14 +89,14 @@ pra:
     reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; if at that pace it reaches the reference within the look-ahead below, the torque built up against stiction is dropped so it does not overshoot"}
   slip_release_lookahead_cycles: {value: 3.0, source: assumed,
     reason: "release only when the remaining error is under 3 cycles of the current motion: a breakaway about to overshoot, not a rotor winding up a held load (locked end) with its error still large"}
-  slip_release_arrival_deg: {value: 0, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  slip_release_arrival_deg: {value: 0, source: assumed, reason: "off, chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100, which scores Table II failures at 5 mm/2 deg plus 2 mm/1 deg first: 0 scored 5, 1-10 deg scored 6; at 2 deg the seed-100 Fig. 8 full overshoot falls from 38.1 to 5.1 mm (the slip release otherwise drops the torque at every breakaway of the move, since PBKS keeps theta_d only 1-5 deg ahead of the rotor, and the rotor sticks again) but full target 2 of the 3-target seed-100 Table II ends at 1.98 mm / 1.78 deg; kept as an option"}
   rate_feedforward_Nm: {value: 0.3, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
   rate_band_deg_s: {value: 1.0, source: assumed,
     reason: "the rate feed-forward fades in as tanh(goal rate / band): a 3 deg/s roll gets it in full, a goal that stops loses it"}
   rate_smoothing_cycles: {value: 10.0, source: assumed,
     reason: "low-pass of the goal's PRA rate over 1 s: the per-cycle IK goal jitters by the angle noise"}
-  breakaway_kick_Nm: {value: 0, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
-  breakaway_once_per_goal: {value: 1, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  breakaway_kick_Nm: {value: 0, source: assumed, reason: "off, chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (Table II failures at 5 mm/2 deg plus 2 mm/1 deg scored first): 0.4/0.45/0.5 N m scored 8/9/13 against 5 off; an earlier search (--roll-trials 2) had it cost 1 no_pbks, 1 torsion_free and 1 incremental seed-100 target at 0.45 N m; kept as an option"}
+  breakaway_once_per_goal: {value: 1, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --only pra_slip_arrival pra_kick pra_kick_once_per_goal on tuning seed 100 (coordinate search, its targets never evaluated); no effect while breakaway_kick_Nm is 0"}
   breakaway_min_error_deg: {value: 2.0, source: assumed,
     reason: "no kick closer to the reference than this (~13x the 0.15 deg angle noise): nearer, the hand-off and the error-direction feed-forward act, so a rotor at rest near its reference is never kicked"}
   breakaway_window_cycles: {value: 3.0, source: assumed,
