@@ -252,3 +252,14 @@ def test_a_small_paper_table2_records_its_algorithm(capsys, tmp_path):
     doc = json.loads((out / "table2.json").read_text())
     assert doc["config"]["algorithm"] == "paper" and doc["model_unreachable"] in (0, 1)
     assert doc["ours"]["incremental"]["n"] == 1
+
+
+def test_ctrl_c_is_one_line_and_status_130(capsys):
+    from qpsoft.experiments.cli_args import INTERRUPTED_STATUS, report_errors
+
+    def stopped() -> int:
+        raise KeyboardInterrupt
+
+    assert report_errors("qpsoft", stopped) == INTERRUPTED_STATUS == 130
+    err = capsys.readouterr().err
+    assert err.startswith("qpsoft: interrupted") and "Traceback" not in err and err.count("\n") == 1

@@ -169,13 +169,23 @@ def execute(cmd: ExperimentCommand, args: argparse.Namespace) -> int:
     return 0
 
 
+#: Exit status of a command stopped by Ctrl-C (128 + SIGINT, the shell's convention).
+INTERRUPTED_STATUS = 130
+
+
 def report_errors(prog: str, fn: Callable[[], int]) -> int:
-    """``fn()``, with a :class:`QpsoftError` printed as one line ``<prog>: error: …`` and status 2."""
+    """``fn()``, with a :class:`QpsoftError` printed as one line ``<prog>: error: …`` and status 2,
+    and Ctrl-C as one line ``<prog>: interrupted …`` and status 130 (what was written is kept: a
+    sweep's ``sweep.json`` says it is incomplete, and its trial cache lets the same command resume)."""
     try:
         return int(fn() or 0)
     except QpsoftError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; results written so far are kept (a sweep resumes when the same "
+              "command is run again)", file=sys.stderr)
+        return INTERRUPTED_STATUS
 
 
 def run_command(cmd: ExperimentCommand, argv: Sequence[str] | None = None) -> int:
