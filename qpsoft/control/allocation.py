@@ -7,13 +7,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import daqp
 import numpy as np
 
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
-from ..solvers import parse_method, solve_qp
-from .compiled_bounded import FEAS_TOL
+from ..solvers import QPProblem, parse_method, solve_qp
+from ..solvers.daqp_form import BIG, DaqpForm
 from .limits import PressurePolytope, RateLimit, build_qp
 from .tasks import LeastSquaresTask, Regularization, pose_task
 
@@ -73,7 +72,7 @@ class ArmAllocator:
         self.actuated = arm.torsion_mask[1:].copy()  # arm coordinates pressure can move
         # columns scaled to O(1): the QP's variable is ΔP / (rate·dt), Pa are large numbers
         self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
-        self._daqp_const: tuple | None = None  # the direct DAQP form's constant rows and buffers
+        self._form: tuple[DaqpForm, np.ndarray, np.ndarray] | None = None  # DAQP form, step bound, identity
         self._input_map = arm.J_a * self.column_scale  # J_a on the scaled step, formed once
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
@@ -126,38 +125,35 @@ class ArmAllocator:
         return AllocationResult(P + x * S, task.achieved_fraction(x), active_box or active_poly, self.method)
 
     def _daqp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
-        """:meth:`_qp` with DAQP called directly on the same rows (bounds, then the polytope), its
-        constant parts formed once: the same QP bit for bit, judged as the QP layer judges it."""
-        if self._daqp_const is None:
-            G = self.G * self.column_scale  # PressurePolytope rows on the scaled step
-            bound = self.max_step / self.column_scale  # RateLimit
-            n, m = bound.size, G.shape[0]
-            bu = np.empty(n + m)
-            bu[:n] = bound
-            bl = np.full(n + m, -1e30)
-            bl[:n] = -bound
-            self._daqp_const = (np.ascontiguousarray(G), bound, bu, bl, np.zeros(n + m, dtype=np.int32), np.eye(n))
-        G, bound, bu, bl, sense, eye = self._daqp_const
-        n = bound.size
+        """:meth:`_qp` with DAQP on a :class:`DaqpForm` whose constant rows (the rate-limit bounds, then
+        the polytope) are formed once: the same QP bit for bit, judged as the QP layer judges it."""
+        form, bound, eye = self._daqp_form()
         WM, wt = task.weighted_matrix(), task.weighted_target()
         H_task = WM.T @ WM
-        H = H_task + self.reg * max(float(H_task.diagonal().mean()), 1e-12) * eye  # + Regularization
-        c = -WM.T @ wt + 0.0
+        form.H[:] = H_task + self.reg * max(float(H_task.diagonal().mean()), 1e-12) * eye  # + Regularization
+        form.f[:] = -WM.T @ wt + 0.0
         h = np.maximum(self.h - self.G @ P, 0.0)
-        bu[n:] = np.minimum(h, 1e30)  # h ≥ 0: only +inf (absent rows) is replaced
-        x, _, flag, _ = daqp.solve(H, c, G, bu, bl, sense)
-        x = np.asarray(x, dtype=float)
-        if flag < 1 or not np.all(np.isfinite(x)):
+        form.set_h(np.minimum(h, BIG))  # h ≥ 0: only +inf (absent rows) is replaced
+        x = form.solve()
+        if x is None:
             return None
-        Gx, ax = G @ x, np.abs(x)
-        viol = max(0.0, float((Gx - h).max()), float((-bound - x).max()), float((x - bound).max()))
-        if viol > FEAS_TOL * max(1.0, float(ax.max())):
-            return None
+        Gx, ax = form.G @ x, np.abs(x)
         active_box = bool(np.any(ax > bound - 1e-7))
         active_poly = bool(np.any(Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
         # LeastSquaresTask.achieved_fraction on the matrices formed above
         achieved = min(float(np.linalg.norm(WM @ x)) / max(float(np.linalg.norm(wt)), 1e-30), 1.0)
         return AllocationResult(P + x * self.column_scale, achieved, active_box or active_poly, self.method)
+
+    def _daqp_form(self) -> tuple[DaqpForm, np.ndarray, np.ndarray]:
+        """The DAQP form of the scaled step (PressurePolytope rows, RateLimit bounds), its step bound and
+        the identity of its size, built on first use."""
+        if self._form is None:
+            G = self.G * self.column_scale
+            bound = self.max_step / self.column_scale
+            n = bound.size
+            template = QPProblem(np.eye(n), np.zeros(n), G=G, h=np.zeros(G.shape[0]), lb=-bound, ub=bound)
+            self._form = (DaqpForm(template), bound, np.eye(n))
+        return self._form
 
     def _regularization(self, task: LeastSquaresTask) -> Regularization:
         """ε relative to the task's mean curvature, so it means the same whatever the input scale."""

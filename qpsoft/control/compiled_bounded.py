@@ -31,10 +31,10 @@ import numpy as np
 from .. import lie
 from ..compiled import FastFunction
 from ..robots.hpn import NQ, ConfigLimits, HPNArm
+from ..solvers.qp import FEAS_TOL  # the QP layer's default (relative to max(1, max |Δq|))
 from .compiled_steps import STALL_STEP
 
 INF = 1e30  # DAQP's stand-in for an absent bound
-FEAS_TOL = 1e-6  # the QP layer's default feasibility tolerance (relative to max(1, max |Δq|))
 RUNNING, CONVERGED, STALLED, QP_FAILED = 0.0, 1.0, 2.0, 4.0
 STATUS = {CONVERGED: "converged", STALLED: "stalled", QP_FAILED: "qp_failed"}
 N_HEAD = NQ + 6 + NQ + 2  # q | ξ | x | flag | judge

@@ -33,6 +33,7 @@ def available_qp_solvers() -> list[str]:
     return sorted(qpsolvers.available_solvers)
 
 
+FEAS_TOL = 1e-6  # default constraint violation a solution may have, relative to max(1, ‖x‖∞)
 CONVEX_TOL = 1e-9  # asymmetry and negative eigenvalues of P allowed, relative to max |P_ij|
 
 
@@ -208,7 +209,7 @@ def _checked(problem: QPProblem, x: np.ndarray, solver: str, dt: float, feas_tol
 
 
 def solve_qp(problem: QPProblem, solver: str = "daqp", initvals: np.ndarray | None = None,
-             feas_tol: float = 1e-6, **options: Any) -> QPSolution:
+             feas_tol: float = FEAS_TOL, **options: Any) -> QPSolution:
     """Solve ``problem`` with the named solver.
 
     DAQP (active set) gets the problem as built. Every other solver gets it conditioned (fixed

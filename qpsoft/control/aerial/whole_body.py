@@ -34,7 +34,7 @@ from ...solvers import QPProblem, WarmOSQP, solve_qp
 from ..limits import ThrustPolygon, build_qp
 from ..tasks import LeastSquaresTask
 from .base_control import BaseInertia
-from .daqp_direct import DaqpForm
+from ...solvers.daqp_form import DaqpForm
 from .params import CONTROL_FILE, ROBOT_FILE
 from .reference import AerialReference, cross3
 from .wb_limits import (ARM, BASE, FORCES, N_Z, BaseDynamicsEquality, EmbeddedRows, FixedRowsTask,
