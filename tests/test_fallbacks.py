@@ -26,6 +26,7 @@ from qpsoft.interface import Measurement
 from qpsoft.robots.hpn import HPNArm
 from qpsoft.sim.hpn_plant import ArmStatics, load_plant_params, with_overrides
 from qpsoft.sim.workspace import sample_workspace
+from qpsoft.solvers import daqp_form as daqp_form_module
 from qpsoft.solvers.nlp import NLPSolver
 
 T_INITIAL = lie.pose_from_user([0.0, 450.0, 300.0, -90.0, 0.0, 0.0])
@@ -122,10 +123,11 @@ def failing_daqp_solve(H, c, *args, **kwargs):
 
 
 def force_allocation_qp_failure(monkeypatch) -> None:
-    """Make the allocation QP fail, on the generic QP layer and on the DAQP call the allocator makes
-    itself (only the allocation module's DAQP: the IK's QPs still solve)."""
+    """Make the allocation QP fail, on the generic QP layer and on the DAQP form the allocator solves
+    itself (only the buffered form's DAQP, which System S uses for allocation alone: the IK's QPs
+    still solve)."""
     monkeypatch.setattr(allocation_module, "solve_qp", failing_solve_qp)
-    monkeypatch.setattr(allocation_module, "daqp", SimpleNamespace(solve=failing_daqp_solve))
+    monkeypatch.setattr(daqp_form_module, "daqp", SimpleNamespace(solve=failing_daqp_solve))
 
 
 def test_allocation_qp_failure_falls_back_to_the_pinv_step(arm: HPNArm, monkeypatch) -> None:
