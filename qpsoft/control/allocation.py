@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import QPProblem, parse_method, solve_qp
-from ..solvers.daqp_form import BIG, DaqpForm
+from ..solvers.daqp_form import DaqpForm
 from .limits import PressurePolytope, RateLimit, build_qp
 from .tasks import LeastSquaresTask, Regularization, pose_task
 
@@ -133,7 +133,7 @@ class ArmAllocator:
         form.H[:] = H_task + self.reg * max(float(H_task.diagonal().mean()), 1e-12) * eye  # + Regularization
         form.f[:] = -WM.T @ wt + 0.0
         h = np.maximum(self.h - self.G @ P, 0.0)
-        form.set_h(np.minimum(h, BIG))  # h ≥ 0: only +inf (absent rows) is replaced
+        form.set_h(h)
         x = form.solve()
         if x is None:
             return None

@@ -12,6 +12,8 @@ The convexity test is left out: the caller forms P as a sum of Gram matrices plu
 
 from __future__ import annotations
 
+from typing import Any
+
 import daqp
 import numpy as np
 
@@ -69,8 +71,8 @@ class DaqpForm:
                             problem.ub if problem.ub is not None else np.full(self.n, np.inf))
 
     def set_h(self, h: np.ndarray) -> None:
-        """Right-hand side of G x ≤ h (finite)."""
-        self.h[:] = h
+        """Right-hand side of G x ≤ h (+∞ allowed: an absent row)."""
+        self.h[:] = np.clip(h, -BIG, BIG)
 
     def set_b(self, b: np.ndarray) -> None:
         """Right-hand side of A x = b."""
@@ -81,8 +83,8 @@ class DaqpForm:
         """lb ≤ x ≤ ub (±∞ allowed)."""
         self.lb[:], self.ub[:] = lb, ub
         nb = self._nb
-        self._bu[:nb] = np.where(np.isinf(ub), BIG, ub)
-        self._bl[:nb] = np.where(np.isinf(lb), -BIG, lb)
+        self._bu[:nb] = np.clip(ub, -BIG, BIG)
+        self._bl[:nb] = np.clip(lb, -BIG, BIG)
 
     def violation(self, x: np.ndarray) -> float:
         """Largest constraint violation at x (:meth:`QPProblem.violation` on the buffers, the rows'
@@ -97,11 +99,15 @@ class DaqpForm:
             v = max(v, float((self.lb - x).max()), float((x - self.ub).max()))
         return v
 
+    def solve_raw(self) -> tuple[np.ndarray, int, Any]:
+        """DAQP on the buffers as they are: (x, exit flag, DAQP's info), unjudged."""
+        x, _, flag, info = daqp.solve(self.H, self.f, self.rows, self._bu, self._bl, self.sense)
+        return np.asarray(x, dtype=float), int(flag), info
+
     def solve(self) -> np.ndarray | None:
         """x of the QP in the buffers, or None where :func:`~qpsoft.solvers.solve_qp` would raise
         NoSolutionFound (exit flag < 1, a non-finite x, or a violation beyond the tolerance)."""
-        x, _, flag, _ = daqp.solve(self.H, self.f, self.rows, self._bu, self._bl, self.sense)
-        x = np.asarray(x, dtype=float)
+        x, flag, _ = self.solve_raw()
         if flag < 1 or not np.isfinite(x).all():
             return None
         if self.violation(x) > FEAS_TOL * max(1.0, float(np.abs(x).max())):

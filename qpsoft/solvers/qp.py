@@ -265,38 +265,14 @@ def _check_call(problem: Any, feas_tol: Any) -> None:
 
 
 def _solve_daqp(problem: QPProblem, feas_tol: float) -> QPSolution:
-    """DAQP called directly: the small dense QPs of the control loop, without the generic wrapper.
+    """DAQP called directly on the problem packed by :class:`~.daqp_form.DaqpForm` (box bounds first,
+    DAQP's simple bounds, then G x ≤ h, then A x = b): the small dense QPs, without the generic wrapper."""
+    from .daqp_form import DaqpForm  # imports this module
 
-    Box bounds go first (DAQP's simple bounds), then G x ≤ h, then A x = b (sense 5).
-    """
-    import daqp
-
-    n = problem.n
-    blocks, up, lo, sense = [], [], [], []
-    if problem.lb is not None or problem.ub is not None:
-        up.append(problem.ub if problem.ub is not None else np.full(n, np.inf))
-        lo.append(problem.lb if problem.lb is not None else np.full(n, -np.inf))
-        sense.append(np.zeros(n, dtype=np.int32))
-    if problem.G is not None:
-        blocks.append(problem.G)
-        up.append(problem.h)
-        lo.append(np.full(problem.h.size, -np.inf))
-        sense.append(np.zeros(problem.h.size, dtype=np.int32))
-    if problem.A is not None:
-        blocks.append(problem.A)
-        up.append(problem.b)
-        lo.append(problem.b)
-        sense.append(np.full(problem.b.size, 5, dtype=np.int32))
-    A = np.ascontiguousarray(np.vstack(blocks)) if blocks else np.zeros((0, n))
-    bu = np.ascontiguousarray(np.concatenate(up)) if up else np.zeros(0)
-    bl = np.ascontiguousarray(np.concatenate(lo)) if lo else np.zeros(0)
-    sn = np.ascontiguousarray(np.concatenate(sense)) if sense else np.zeros(0, dtype=np.int32)
-    bu = np.where(np.isinf(bu), 1e30, bu)
-    bl = np.where(np.isinf(bl), -1e30, bl)
+    form = DaqpForm(problem)
     t0 = time.perf_counter()
-    x, fval, flag, info = daqp.solve(np.ascontiguousarray(problem.P), np.ascontiguousarray(problem.q), A, bu, bl, sn)
+    x, flag, info = form.solve_raw()
     dt = time.perf_counter() - t0
-    x = np.asarray(x, dtype=float)
     if flag < 1 or not np.all(np.isfinite(x)):
         raise NoSolutionFound(problem, None, f"daqp exit flag {flag}", "daqp")
     return _checked(problem, x, "daqp", dt, feas_tol, {"info": info})
