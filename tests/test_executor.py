@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import os
 import pickle
+import signal
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -130,3 +131,8 @@ def test_trials_on_an_early_cluster_equal_in_process_results(monkeypatch: pytest
     direct = [noisy_sum(t) for t in TASKS]
     with EarlyCluster(2, setup="gc:collect") as cluster:  # each worker runs gc.collect() on start
         assert map_trials(noisy_sum, TASKS, workers=2, progress=False, cluster=cluster) == direct
+        from distributed import Client
+
+        with Client(cluster.cluster()) as client:  # Ctrl-C is the caller's to handle, not the workers'
+            handlers = client.run(signal.getsignal, signal.SIGINT)
+        assert list(handlers.values()) == [signal.SIG_IGN, signal.SIG_IGN]

@@ -45,6 +45,21 @@ def check_workers(workers: int | None) -> int:
     return int(workers or os.cpu_count() or 1)
 
 
+def worker_preload(setup: str | None = None) -> list[str]:
+    """The preload text of a local cluster's worker processes.
+
+    Each worker ignores SIGINT: Ctrl-C in a terminal reaches the whole process group, and the
+    caller, which gets it too, shuts the cluster down (its workers with it) after writing what it
+    has; a worker that took the signal itself would only print its own traceback. With ``setup``
+    (``"module:function"``, no arguments) each worker also runs that function once at start.
+    """
+    text = "import signal\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+    if setup is not None:  # the text has spaces: a module whose dask_setup runs the function
+        module, function = setup.split(":")
+        text += f"def dask_setup(worker):\n    from {module} import {function}\n    {function}()\n"
+    return [text]
+
+
 @contextmanager
 def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
     """A Dask client: of the cluster at ``scheduler``, or of a local cluster of ``workers``
@@ -68,7 +83,7 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
             client.close()
         return
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+                      silence_logs=logging.ERROR, preload=worker_preload()) as cluster, Client(cluster) as client:
         yield client
 
 
@@ -93,10 +108,7 @@ class EarlyCluster:
         except ImportError:
             self._error = InputError("parallel trials need dask.distributed: pip install 'dask[distributed]'")
             return
-        preload = []
-        if setup is not None:  # preload text (it has spaces): a module whose dask_setup runs the function
-            module, function = setup.split(":")
-            preload = [f"def dask_setup(worker):\n    from {module} import {function}\n    {function}()\n"]
+        preload = worker_preload(setup)
         try:
             self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                          dashboard_address=None, silence_logs=logging.ERROR, preload=preload)
