@@ -361,3 +361,21 @@ def test_plant_parameters_are_read_again_when_the_file_changes(tmp_path) -> None
     path.write_text(text.replace("residual_tol_Nm: {value: 1.0e-8", "residual_tol_Nm: {value: 2.0e-08"))
     b = load_plant_params(path)
     assert b.arm.residual_tol == pytest.approx(2e-8) and a.arm.residual_tol == pytest.approx(1e-8)
+
+
+def test_gravity_along_the_pra_axis_does_not_depend_on_the_rotor_angle() -> None:
+    """With gravity along the PRA axis, g(q) is the same bits at every rotor angle, which lets a solve
+    start from the last one's g(q) after the rotor turned; off the axis the angle counts."""
+    import pinocchio as pin
+
+    p = make_plant(noise=False)
+    st = p.statics
+    rng = np.random.default_rng(100)
+    for _ in range(50):
+        x = p._eq.x + rng.normal(0.0, 0.05, st.nq - 1)
+        g = [pin.computeGeneralizedGravity(st.model, st.data, np.r_[theta, x]).copy()
+             for theta in rng.uniform(-3.0, 3.0, 2)]
+        assert g[0].tobytes() == g[1].tobytes()
+    assert st._gravity_on_axis
+    st.set_gravity(9.81, np.array([0.0, 1.0, -1.0]))
+    assert not st._gravity_on_axis

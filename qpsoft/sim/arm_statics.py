@@ -209,6 +209,12 @@ class ArmStatics:
         direction = np.asarray(direction, dtype=float)
         self.model.gravity = pin.Motion(magnitude * direction / np.linalg.norm(direction), np.zeros(3))
         self.has_gravity = magnitude > 0.0
+        # gravity along the PRA axis (world z, the first joint's, placed at the identity): turning the
+        # rotor leaves g(q) unchanged bit for bit, since Rz(θ)ᵀ maps (0, 0, g_z) onto itself exactly
+        # (its z row is [0, 0, 1]) and everything after the first joint sees the same spatial
+        # acceleration; g(q) is then keyed on the arm coordinates alone
+        g_lin = self.model.gravity.linear
+        self._gravity_on_axis = bool(g_lin[0] == 0.0 and g_lin[1] == 0.0)
         self._update_load_key()
 
     def set_payload(self, mass_kg: float) -> None:
@@ -282,9 +288,10 @@ class ArmStatics:
         reuse = (self._factor is not None and self._factor_kind == kind
                  and _close(k, self._factor_k, self._factor_k_tol))
         evaluate, step = self._evaluate, self._step
-        # g(q) at the start is the one the last solve ended with when q is bitwise the same (the rotor
-        # held by stiction, the warm start that solve's solution): Pinocchio would return the same bits
-        start = (float(theta).hex(), x.tobytes())
+        # g(q) at the start is the one the last solve ended with when q is bitwise the same (the warm
+        # start that solve's solution; θ counts only when gravity is off the PRA axis, see
+        # set_gravity): Pinocchio would return the same bits
+        start = ("" if self._gravity_on_axis else float(theta).hex(), x.tobytes())
         g_known = next((g_ for key_, g_ in self._g_end if key_ == start), None)
         F, c, g, J, res_f, res_c = evaluate(x, lam, x_rest, k, w, need_J, T_lock, g_known)
         it = 0
