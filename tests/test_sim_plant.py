@@ -379,3 +379,23 @@ def test_gravity_along_the_pra_axis_does_not_depend_on_the_rotor_angle() -> None
     assert st._gravity_on_axis
     st.set_gravity(9.81, np.array([0.0, 1.0, -1.0]))
     assert not st._gravity_on_axis
+
+
+def test_locked_torque_slope_is_the_derivative_of_the_locked_torque() -> None:
+    """The torsion-spring slope the rotor sees with the end locked is dτ/dθ of the locked equilibrium:
+    it matches central differences of re-solved equilibria (their own error is the solve tolerance
+    over the step, ~1e-4 relative)."""
+    p = make_plant(noise=False)
+    p.command(np.full(16, 1.5 * BAR), [0.3 * MPA, 0.15 * MPA])
+    p.lock_end()
+    p.advance(0.5)
+    st, eq, theta = p.statics, p._eq, p._theta0
+    _, x_rest, k = p._solved
+
+    def tau(d: float) -> float:
+        return st.solve(theta + d, x_rest, k, eq.x, p.wrench_local, p.T_lock, eq.lam).tau_load
+
+    h = 1e-5
+    central = (tau(h) - tau(-h)) / (2 * h)
+    assert p._k_load == pytest.approx(central, rel=2e-4)
+    assert p._k_load == st.locked_torque_slope(theta, eq, k, p.wrench_local, p.T_lock)

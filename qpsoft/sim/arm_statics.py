@@ -330,11 +330,46 @@ class ArmStatics:
             A[n:, :n] = Jx
         else:
             A = H
+        self._store_factor(A, k, kind)
+
+    def _store_factor(self, A: np.ndarray, k: np.ndarray, kind: tuple[bool, bool]) -> None:
+        """LU-factorize the Newton matrix ``A`` built with stiffness ``k`` and keep it for later steps."""
         lu, piv, info = _getrf(A)
         if info != 0:
             raise EquilibriumError(f"singular Newton matrix of the arm equilibrium (LAPACK getrf info {info})")
         self._factor, self._factor_kind, self._factor_k = (lu, piv), kind, k.copy()
         self._factor_k_tol = _CHORD_STIFFNESS_CHANGE * self._factor_k
+
+    def locked_torque_slope(self, theta: float, eq: Equilibrium, k: np.ndarray, wrench_local: np.ndarray | None,
+                            T_lock: np.ndarray) -> float:
+        """dτ/dθ [N·m/rad]: the slope of the locked arm's torque on the rotor at its equilibrium ``eq``
+        (the torsion spring the PRA works against between frames).
+
+        The implicit function theorem on the equations of :meth:`solve`, G(q, λ) = g(q) − J(q)ᵀ(w + λ)
+        (τ = −G₀): at the solution, [[H, −J_xᵀ], [J_x, 0]] [∂x/∂θ; ∂λ/∂θ] = −[∂G_x/∂θ; J_θ] with
+        H = K + ∂G_x/∂x, and dτ/dθ = −(∂G₀/∂θ + ∂G₀/∂x · ∂x/∂θ) + J_θᵀ ∂λ/∂θ. The KKT matrix factorized
+        here, at the solution, is kept as the Newton matrix of the following solves.
+        """
+        model, data, q = self.model, self.data, self._q
+        q[0] = theta
+        q[1:] = eq.x
+        load = eq.lam if wrench_local is None else wrench_local + eq.lam
+        pin.computeJointJacobians(model, data, q)
+        J = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.LOCAL)
+        Jw = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.WORLD)
+        dG = -follower_wrench_stiffness(Jw, data.oMi[self.tool].homogeneous, load)  # ∂G/∂q
+        if self.has_gravity:
+            dG += pin.computeGeneralizedGravityDerivatives(model, data, q)
+        n = self.nq - 1
+        A = np.zeros((n + 6, n + 6))
+        A[:n, :n] = dG[1:, 1:]
+        A[:n, :n].flat[::n + 1] += k
+        A[:n, n:] = -J[:, 1:].T
+        A[n:, :n] = J[:, 1:]
+        self._store_factor(A, k, (True, True))
+        lu, piv = self._factor
+        s, _ = _getrs(lu, piv, -np.concatenate([dG[1:, 0], J[:, 0]]), overwrite_b=1)
+        return float(-(dG[0, 0] + dG[0, 1:] @ s[:n]) + J[:, 0] @ s[n:])
 
     def _step(self, F: np.ndarray, c: np.ndarray, locked: bool) -> tuple[np.ndarray, np.ndarray]:
         """(Δx, Δλ) of the factorized Newton system with right-hand side −[F; c]."""

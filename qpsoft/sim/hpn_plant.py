@@ -65,7 +65,6 @@ __all__ = ["MAX_ADVANCE_S", "ArmPlantParams", "ArmStatics", "Equilibrium", "Equi
            "HPNPlantParams", "NominalHPNPlant", "follower_wrench_stiffness", "load_plant_params", "make_plant",
            "with_overrides"]
 
-_FD_THETA = 1e-4  # [rad] step for the locked-end torque slope
 _CONTINUATION_STEPS = (4, 16)  # sub-steps of the inputs when Newton fails from the last equilibrium
 PAYLOAD_BOUND = Bound(0.0, 5.0)  # [kg] the arm lifts 0.5 kg in Fig. 8; 5 kg would crush it
 
@@ -261,10 +260,10 @@ class HPNPlant:
         inertia, self._T_tool = st.inertia_and_pose(theta, eq.x)
         self._k_load = 0.0
         if self.T_lock is not None:
-            # the locked arm is a torsion spring on the rotor: linearize its torque between frames;
-            # a rod driven at one end and fixed at the other moves a third of its inertia
-            eq2 = st.solve(theta + _FD_THETA, x_rest, k, eq.x, self.wrench_local, self.T_lock, eq.lam)
-            self._k_load = (eq2.tau_load - eq.tau_load) / _FD_THETA
+            # the locked arm is a torsion spring on the rotor: linearize its torque between frames
+            # (its exact slope at the equilibrium); a rod driven at one end and fixed at the other
+            # moves a third of its inertia
+            self._k_load = st.locked_torque_slope(theta, eq, k, self.wrench_local, self.T_lock)
             inertia /= 3.0
         self._eq = eq
         self._solved = (theta, x_rest, k)
