@@ -38,13 +38,14 @@ _PROTOTYPES: dict[bytes, tuple[ArmStatics, pin.Model]] = {}
 _INDEXED = ("kind", "seg", "base_len", "k_bend", "k_axial", "k_ref", "_spread", "_axial", "_scale_index", "rest_model")
 _getrf, _getrs = get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
 _max = np.maximum.reduce  # ‖·‖∞ of |v| without the Python wrapper of ndarray.max
+_all = np.logical_and.reduce  # ndarray.all without its Python wrapper
 
 
 # ----------------------------------------------------------------------------- chord test
 def _close(k: np.ndarray, k_ref: np.ndarray, k_tol: np.ndarray) -> bool:
     """Every stiffness within :data:`_CHORD_STIFFNESS_CHANGE` of the one a Newton matrix was built with
     (``k_tol`` = that fraction of ``k_ref``)."""
-    return k.shape == k_ref.shape and bool((np.abs(k - k_ref) <= k_tol).all())
+    return k.shape == k_ref.shape and bool(_all(np.abs(k - k_ref) <= k_tol))
 
 
 # ----------------------------------------------------------------------------- equilibrium
@@ -264,7 +265,8 @@ class ArmStatics:
             trial = None
             if reuse:
                 dx, dlam = step(F, c, locked)
-                trial = evaluate(x + dx, lam + dlam if locked else lam, x_rest, k, w, need_J, T_lock)
+                x_new, lam_new = x + dx, lam + dlam if locked else lam
+                trial = evaluate(x_new, lam_new, x_rest, k, w, need_J, T_lock)
                 if trial[4] + trial[5] > _CHORD_CONTRACTION * merit:
                     trial = None  # the reused matrix no longer contracts: rebuild it here
                     if need_J:  # the follower term reads the Jacobian and pose left in ``data`` at x
@@ -276,15 +278,12 @@ class ArmStatics:
                 dx, dlam = step(F, c, locked)
                 alpha = 1.0
                 for _ in range(12):  # backtracking on the residual
-                    trial = evaluate(x + alpha * dx, lam + alpha * dlam if locked else lam, x_rest, k, w, need_J,
-                                     T_lock)
+                    x_new, lam_new = x + alpha * dx, lam + alpha * dlam if locked else lam
+                    trial = evaluate(x_new, lam_new, x_rest, k, w, need_J, T_lock)
                     if trial[4] + trial[5] < merit or alpha < 1e-3:
                         break
                     alpha *= 0.5
-                dx, dlam = alpha * dx, alpha * dlam
-            x = x + dx
-            if locked:
-                lam = lam + dlam
+            x, lam = x_new, lam_new  # the iterate the trial was evaluated at
             F, c, g, J, res_f, res_c = trial
             it += 1
         tau = -float(g[0])
