@@ -85,7 +85,8 @@ class ArmStatics:
             self.model = proto[1].copy()
         self.data = self.model.createData()
         self.nq = self.model.nq
-        self._zero_v = np.zeros(self.model.nv)
+        self._unit_rotor_rate = np.zeros(self.model.nv)  # q̇ = e₀: the PRA turning at 1 rad/s
+        self._unit_rotor_rate[0] = 1.0
         self._zero_q = np.zeros(self.nq)  # g(q) without gravity (read only)
         self._q = np.empty(self.nq)  # the configuration buffer of the equilibrium iterations
         self._tool_inertia = self.model.inertias[self.tool].copy()
@@ -418,16 +419,12 @@ class ArmStatics:
     def inertia_and_pose(self, theta: float, x: np.ndarray) -> tuple[float, np.ndarray]:
         """(M₀₀ [kg·m²], T_world_ee (4, 4)) at q = [θ, x] from one Pinocchio pass.
 
-        The PRA joint turns about world z through the origin, so M₀₀ = I_G,zz + m (c_x² + c_y²) from
-        the centroidal composite inertia (``ccrba``, the same number as the CRBA's M₀₀ for a fraction
-        of its cost); the pass also places every joint, which gives the tool pose.
+        M₀₀ = q̇ᵀ M q̇ at the unit rotor rate q̇ = e₀ (twice the kinetic energy, Σᵢ vᵢᵀ Iᵢ vᵢ over the
+        bodies): the CRBA's M₀₀ from a velocity pass, cheaper than a composite-inertia one; the pass
+        also places every joint, which gives the tool pose.
         """
         q = self._q
         q[0] = theta
         q[1:] = x
-        data = self.data
-        pin.ccrba(self.model, data, q, self._zero_v)
-        c = data.com[0]
-        Ig = data.Ig
-        inertia = float(Ig.inertia[2, 2] + Ig.mass * (c[0] * c[0] + c[1] * c[1]))
-        return inertia, data.oMi[self.tool].homogeneous
+        inertia = 2.0 * pin.computeKineticEnergy(self.model, self.data, q, self._unit_rotor_rate)
+        return inertia, self.data.oMi[self.tool].homogeneous
