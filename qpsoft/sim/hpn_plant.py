@@ -173,7 +173,7 @@ class HPNPlant:
         hpn = self.params.hpn
         p_arm = check_pressures(arm_pressures_Pa, N_ARM_CHAMBERS, hpn.p_min, hpn.p_max, "arm pressures")
         p_pra = check_pressures(pra_pressures_Pa, N_PRA_CHAMBERS, hpn.pra.p_min, hpn.pra.p_max, "PRA pressures")
-        self.valves.set_command(np.r_[p_arm, p_pra])
+        self.valves.set_command(np.concatenate((p_arm, p_pra)))
 
     def advance(self, duration_s: float) -> None:
         """Integrate ``duration_s`` [s] (≤ :data:`MAX_ADVANCE_S`): valves, chamber fill and PRA every
