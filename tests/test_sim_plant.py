@@ -361,3 +361,41 @@ def test_plant_parameters_are_read_again_when_the_file_changes(tmp_path) -> None
     path.write_text(text.replace("residual_tol_Nm: {value: 1.0e-8", "residual_tol_Nm: {value: 2.0e-08"))
     b = load_plant_params(path)
     assert b.arm.residual_tol == pytest.approx(2e-8) and a.arm.residual_tol == pytest.approx(1e-8)
+
+
+def test_gravity_along_the_pra_axis_does_not_depend_on_the_rotor_angle() -> None:
+    """With gravity along the PRA axis, g(q) is the same bits at every rotor angle, which lets a solve
+    start from the last one's g(q) after the rotor turned; off the axis the angle counts."""
+    import pinocchio as pin
+
+    p = make_plant(noise=False)
+    st = p.statics
+    rng = np.random.default_rng(100)
+    for _ in range(50):
+        x = p._eq.x + rng.normal(0.0, 0.05, st.nq - 1)
+        g = [pin.computeGeneralizedGravity(st.model, st.data, np.r_[theta, x]).copy()
+             for theta in rng.uniform(-3.0, 3.0, 2)]
+        assert g[0].tobytes() == g[1].tobytes()
+    assert st._gravity_on_axis
+    st.set_gravity(9.81, np.array([0.0, 1.0, -1.0]))
+    assert not st._gravity_on_axis
+
+
+def test_locked_torque_slope_is_the_derivative_of_the_locked_torque() -> None:
+    """The torsion-spring slope the rotor sees with the end locked is dτ/dθ of the locked equilibrium:
+    it matches central differences of re-solved equilibria (their own error is the solve tolerance
+    over the step, ~1e-4 relative)."""
+    p = make_plant(noise=False)
+    p.command(np.full(16, 1.5 * BAR), [0.3 * MPA, 0.15 * MPA])
+    p.lock_end()
+    p.advance(0.5)
+    st, eq, theta = p.statics, p._eq, p._theta0
+    _, x_rest, k = p._solved
+
+    def tau(d: float) -> float:
+        return st.solve(theta + d, x_rest, k, eq.x, p.wrench_local, p.T_lock, eq.lam).tau_load
+
+    h = 1e-5
+    central = (tau(h) - tau(-h)) / (2 * h)
+    assert p._k_load == pytest.approx(central, rel=2e-4)
+    assert p._k_load == st.locked_torque_slope(theta, eq, k, p.wrench_local, p.T_lock)

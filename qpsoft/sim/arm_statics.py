@@ -12,16 +12,15 @@ from __future__ import annotations
 
 import pickle
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import get_lapack_funcs
 
-from .. import lie
 from ..errors import EquilibriumError, InputError
 from ..robots.hpn import HPNParams
 from .chambers import ChamberPlantParams
+from .end_loads import follower_wrench_stiffness, lock_error
 from .honeycomb import FabricatedUnit, HoneycombParams, fabricate, rest_model, segment_rest
 from .hpn_params import ArmPlantParams
 
@@ -39,53 +38,14 @@ _PROTOTYPES: dict[bytes, tuple[ArmStatics, pin.Model]] = {}
 _INDEXED = ("kind", "seg", "base_len", "k_bend", "k_axial", "k_ref", "_spread", "_axial", "_scale_index", "rest_model")
 _getrf, _getrs = get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
 _max = np.maximum.reduce  # ‖·‖∞ of |v| without the Python wrapper of ndarray.max
+_all = np.logical_and.reduce  # ndarray.all without its Python wrapper
 
 
-# ----------------------------------------------------------------------------- loads
+# ----------------------------------------------------------------------------- chord test
 def _close(k: np.ndarray, k_ref: np.ndarray, k_tol: np.ndarray) -> bool:
     """Every stiffness within :data:`_CHORD_STIFFNESS_CHANGE` of the one a Newton matrix was built with
     (``k_tol`` = that fraction of ``k_ref``)."""
-    return k.shape == k_ref.shape and bool((np.abs(k - k_ref) <= k_tol).all())
-
-
-def follower_wrench_stiffness(J_world: np.ndarray, T_tool: np.ndarray, wrench_local: np.ndarray) -> np.ndarray:
-    """∂(J_localᵀ w)/∂q for a wrench w fixed in the end-effector frame, on a chain of 1-DoF joints.
-
-    With the spatial Jacobian columns ξ_i = (v_i, ω_i) and the wrench in world coordinates about
-    the origin λ = (f, m), the term is D_ij = −λᵀ [ξ_j, ξ_i] for j > i and 0 otherwise
-    ([·,·] the Lie bracket of twists): joint j > i moves the wrench but not joint i's axis.
-    Non-symmetric, as a follower load's stiffness is.
-
-    Args:
-        J_world: (6, n) spatial Jacobian (Pinocchio WORLD) of the end-effector joint.
-        T_tool: (4, 4) end-effector pose; wrench_local: (6,) [f; τ] in the end-effector frame.
-    """
-    R, p = T_tool[:3, :3], T_tool[:3, 3]
-    f = R @ wrench_local[:3]
-    m = R @ wrench_local[3:] + _cross(p, f)
-    V, W = J_world[:3], J_world[3:]
-    Wt = W.T
-    A = V.T @ _cross(f, Wt).T  # A_ij = v_i · (f × ω_j)
-    M = A - A.T + Wt @ _cross(m, Wt).T  # λᵀ [ξ_j, ξ_i]
-    return -np.where(_strict_upper(M.shape[0]), M, 0.0)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for a (3,) vector and (…, 3) rows, the same products and differences as ``np.cross``
-    without its axis handling (this runs in every Newton step of the follower-load Hessian)."""
-    out = np.empty(b.shape)
-    a0, a1, a2 = a[0], a[1], a[2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
-
-
-@lru_cache(maxsize=8)
-def _strict_upper(n: int) -> np.ndarray:
-    """Mask of the entries above the diagonal of an (n, n) matrix (``np.triu(·, 1)``)."""
-    return np.triu(np.ones((n, n), dtype=bool), 1)
+    return k.shape == k_ref.shape and bool(_all(np.abs(k - k_ref) <= k_tol))
 
 
 # ----------------------------------------------------------------------------- equilibrium
@@ -125,7 +85,8 @@ class ArmStatics:
             self.model = proto[1].copy()
         self.data = self.model.createData()
         self.nq = self.model.nq
-        self._zero_v = np.zeros(self.model.nv)
+        self._unit_rotor_rate = np.zeros(self.model.nv)  # q̇ = e₀: the PRA turning at 1 rad/s
+        self._unit_rotor_rate[0] = 1.0
         self._zero_q = np.zeros(self.nq)  # g(q) without gravity (read only)
         self._q = np.empty(self.nq)  # the configuration buffer of the equilibrium iterations
         self._tool_inertia = self.model.inertias[self.tool].copy()
@@ -209,6 +170,12 @@ class ArmStatics:
         direction = np.asarray(direction, dtype=float)
         self.model.gravity = pin.Motion(magnitude * direction / np.linalg.norm(direction), np.zeros(3))
         self.has_gravity = magnitude > 0.0
+        # gravity along the PRA axis (world z, the first joint's, placed at the identity): turning the
+        # rotor leaves g(q) unchanged bit for bit, since Rz(θ)ᵀ maps (0, 0, g_z) onto itself exactly
+        # (its z row is [0, 0, 1]) and everything after the first joint sees the same spatial
+        # acceleration; g(q) is then keyed on the arm coordinates alone
+        g_lin = self.model.gravity.linear
+        self._gravity_on_axis = bool(g_lin[0] == 0.0 and g_lin[1] == 0.0)
         self._update_load_key()
 
     def set_payload(self, mass_kg: float) -> None:
@@ -282,9 +249,10 @@ class ArmStatics:
         reuse = (self._factor is not None and self._factor_kind == kind
                  and _close(k, self._factor_k, self._factor_k_tol))
         evaluate, step = self._evaluate, self._step
-        # g(q) at the start is the one the last solve ended with when q is bitwise the same (the rotor
-        # held by stiction, the warm start that solve's solution): Pinocchio would return the same bits
-        start = (float(theta).hex(), x.tobytes())
+        # g(q) at the start is the one the last solve ended with when q is bitwise the same (the warm
+        # start that solve's solution; θ counts only when gravity is off the PRA axis, see
+        # set_gravity): Pinocchio would return the same bits
+        start = ("" if self._gravity_on_axis else float(theta).hex(), x.tobytes())
         g_known = next((g_ for key_, g_ in self._g_end if key_ == start), None)
         F, c, g, J, res_f, res_c = evaluate(x, lam, x_rest, k, w, need_J, T_lock, g_known)
         it = 0
@@ -298,7 +266,8 @@ class ArmStatics:
             trial = None
             if reuse:
                 dx, dlam = step(F, c, locked)
-                trial = evaluate(x + dx, lam + dlam if locked else lam, x_rest, k, w, need_J, T_lock)
+                x_new, lam_new = x + dx, lam + dlam if locked else lam
+                trial = evaluate(x_new, lam_new, x_rest, k, w, need_J, T_lock)
                 if trial[4] + trial[5] > _CHORD_CONTRACTION * merit:
                     trial = None  # the reused matrix no longer contracts: rebuild it here
                     if need_J:  # the follower term reads the Jacobian and pose left in ``data`` at x
@@ -310,15 +279,12 @@ class ArmStatics:
                 dx, dlam = step(F, c, locked)
                 alpha = 1.0
                 for _ in range(12):  # backtracking on the residual
-                    trial = evaluate(x + alpha * dx, lam + alpha * dlam if locked else lam, x_rest, k, w, need_J,
-                                     T_lock)
+                    x_new, lam_new = x + alpha * dx, lam + alpha * dlam if locked else lam
+                    trial = evaluate(x_new, lam_new, x_rest, k, w, need_J, T_lock)
                     if trial[4] + trial[5] < merit or alpha < 1e-3:
                         break
                     alpha *= 0.5
-                dx, dlam = alpha * dx, alpha * dlam
-            x = x + dx
-            if locked:
-                lam = lam + dlam
+            x, lam = x_new, lam_new  # the iterate the trial was evaluated at
             F, c, g, J, res_f, res_c = trial
             it += 1
         tau = -float(g[0])
@@ -347,7 +313,7 @@ class ArmStatics:
         F -= J[:, 1:].T @ (w + lam)
         if T_lock is None:
             return F, _NO_CONSTRAINT, g, J, float(_max(np.abs(F))), 0.0
-        c = lie.pose_error_unchecked(T_lock, data.oMi[self.tool].homogeneous)
+        c = lock_error(T_lock, data.oMi[self.tool].homogeneous)
         return F, c, g, J, float(_max(np.abs(F))), float(_max(np.abs(c)))
 
     def _factorize(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None, J: np.ndarray,
@@ -364,11 +330,46 @@ class ArmStatics:
             A[n:, :n] = Jx
         else:
             A = H
+        self._store_factor(A, k, kind)
+
+    def _store_factor(self, A: np.ndarray, k: np.ndarray, kind: tuple[bool, bool]) -> None:
+        """LU-factorize the Newton matrix ``A`` built with stiffness ``k`` and keep it for later steps."""
         lu, piv, info = _getrf(A)
         if info != 0:
             raise EquilibriumError(f"singular Newton matrix of the arm equilibrium (LAPACK getrf info {info})")
         self._factor, self._factor_kind, self._factor_k = (lu, piv), kind, k.copy()
         self._factor_k_tol = _CHORD_STIFFNESS_CHANGE * self._factor_k
+
+    def locked_torque_slope(self, theta: float, eq: Equilibrium, k: np.ndarray, wrench_local: np.ndarray | None,
+                            T_lock: np.ndarray) -> float:
+        """dτ/dθ [N·m/rad]: the slope of the locked arm's torque on the rotor at its equilibrium ``eq``
+        (the torsion spring the PRA works against between frames).
+
+        The implicit function theorem on the equations of :meth:`solve`, G(q, λ) = g(q) − J(q)ᵀ(w + λ)
+        (τ = −G₀): at the solution, [[H, −J_xᵀ], [J_x, 0]] [∂x/∂θ; ∂λ/∂θ] = −[∂G_x/∂θ; J_θ] with
+        H = K + ∂G_x/∂x, and dτ/dθ = −(∂G₀/∂θ + ∂G₀/∂x · ∂x/∂θ) + J_θᵀ ∂λ/∂θ. The KKT matrix factorized
+        here, at the solution, is kept as the Newton matrix of the following solves.
+        """
+        model, data, q = self.model, self.data, self._q
+        q[0] = theta
+        q[1:] = eq.x
+        load = eq.lam if wrench_local is None else wrench_local + eq.lam
+        pin.computeJointJacobians(model, data, q)
+        J = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.LOCAL)
+        Jw = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.WORLD)
+        dG = -follower_wrench_stiffness(Jw, data.oMi[self.tool].homogeneous, load)  # ∂G/∂q
+        if self.has_gravity:
+            dG += pin.computeGeneralizedGravityDerivatives(model, data, q)
+        n = self.nq - 1
+        A = np.zeros((n + 6, n + 6))
+        A[:n, :n] = dG[1:, 1:]
+        A[:n, :n].flat[::n + 1] += k
+        A[:n, n:] = -J[:, 1:].T
+        A[n:, :n] = J[:, 1:]
+        self._store_factor(A, k, (True, True))
+        lu, piv = self._factor
+        s, _ = _getrs(lu, piv, -np.concatenate([dG[1:, 0], J[:, 0]]), overwrite_b=1)
+        return float(-(dG[0, 0] + dG[0, 1:] @ s[:n]) + J[:, 0] @ s[n:])
 
     def _step(self, F: np.ndarray, c: np.ndarray, locked: bool) -> tuple[np.ndarray, np.ndarray]:
         """(Δx, Δλ) of the factorized Newton system with right-hand side −[F; c]."""
@@ -418,16 +419,12 @@ class ArmStatics:
     def inertia_and_pose(self, theta: float, x: np.ndarray) -> tuple[float, np.ndarray]:
         """(M₀₀ [kg·m²], T_world_ee (4, 4)) at q = [θ, x] from one Pinocchio pass.
 
-        The PRA joint turns about world z through the origin, so M₀₀ = I_G,zz + m (c_x² + c_y²) from
-        the centroidal composite inertia (``ccrba``, the same number as the CRBA's M₀₀ for a fraction
-        of its cost); the pass also places every joint, which gives the tool pose.
+        M₀₀ = q̇ᵀ M q̇ at the unit rotor rate q̇ = e₀ (twice the kinetic energy, Σᵢ vᵢᵀ Iᵢ vᵢ over the
+        bodies): the CRBA's M₀₀ from a velocity pass, cheaper than a composite-inertia one; the pass
+        also places every joint, which gives the tool pose.
         """
         q = self._q
         q[0] = theta
         q[1:] = x
-        data = self.data
-        pin.ccrba(self.model, data, q, self._zero_v)
-        c = data.com[0]
-        Ig = data.Ig
-        inertia = float(Ig.inertia[2, 2] + Ig.mass * (c[0] * c[0] + c[1] * c[1]))
-        return inertia, data.oMi[self.tool].homogeneous
+        inertia = 2.0 * pin.computeKineticEnergy(self.model, self.data, q, self._unit_rotor_rate)
+        return inertia, self.data.oMi[self.tool].homogeneous
