@@ -235,6 +235,10 @@ def pressure_arrays(command: Any, pra_pressures_Pa: Any = None) -> tuple[Any, An
 
 def check_pressures(p: Any, n: int, lo: float, hi: float, name: str) -> np.ndarray:
     """Validate a pressure vector [Pa]: shape (n,), finite, inside [lo, hi] (± 1 Pa, then clipped)."""
+    if type(p) is np.ndarray and p.dtype == np.float64 and p.shape == (n,):  # the common case: one min, one max
+        low, high = p.min(), p.max()  # NaN fails both tests below, ±inf one of them
+        if low >= lo - RANGE_TOL_PA and high <= hi + RANGE_TOL_PA:
+            return np.clip(p, lo, hi) if (low < lo or high > hi) else p.copy()
     arr = as_array(p, f"{name} [Pa]")
     if arr.shape != (n,):
         raise InputError(f"{name} must have shape ({n},) [Pa], got {arr.shape}")
