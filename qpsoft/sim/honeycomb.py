@@ -234,7 +234,12 @@ class RestMemory:
     def update(self, rest: np.ndarray, dt: float) -> np.ndarray:
         """Advance ``dt`` [s] with the static rest state ``rest``; returns the effective rest state."""
         self.y = play(self.y, rest, self.width)
-        if dt != self._gain_dt:  # the creep gain of the last step length, kept (frames are regular)
-            self._gain_dt, self._gain = dt, (1.0 if self.tau <= 0.0 else -math.expm1(-dt / self.tau))
-        self.c = self.c + self._gain * (self.ratio * self.y - self.c)
+        self.c = self.c + self.creep_gain(dt) * (self.ratio * self.y - self.c)
         return self.y + self.c
+
+    def creep_gain(self, dt: float) -> float:
+        """γ = 1 − e^(−dt/τ_c) of a step of ``dt`` [s] (1 without creep lag), kept for the last dt
+        (frames are regular)."""
+        if dt != self._gain_dt:
+            self._gain_dt, self._gain = dt, (1.0 if self.tau <= 0.0 else -math.expm1(-dt / self.tau))
+        return self._gain

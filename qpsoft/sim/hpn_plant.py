@@ -24,7 +24,8 @@ The **default** plant is the truth the controllers face, deliberately not their 
   and the arm's reaction reach the rotor.
 * **Valves and chambers** — 16 + 2 proportional valves (:mod:`.valves`); each arm chamber fills from
   its valve through the hose (:mod:`.chambers`), so the arm reconfigures at the rate the air allows;
-  integrated with the PRA at 600 Hz, one compiled function per frame (:mod:`.air_frame`).
+  integrated with the PRA at 600 Hz, one compiled function per frame (:mod:`.air_frame`); the rest
+  shape of each frame from the chamber pressures is one compiled function too (:mod:`.rest_frame`).
 * **Motion capture** — 60 Hz frames with noise, latency, dropouts (:mod:`.mocap`).
 
 The **nominal** plant (:class:`~.nominal_plant.NominalHPNPlant`) is exactly the controller's model,
@@ -59,6 +60,7 @@ from .hpn_params import ArmPlantParams, HPNPlantParams, load_plant_params, with_
 from .mocap import MotionCapture
 from .nominal_plant import MAX_ADVANCE_S, NominalHPNPlant, check_advance
 from .pra import PRA
+from .rest_frame import RestFrame
 from .valves import ValveBank
 
 __all__ = ["MAX_ADVANCE_S", "ArmPlantParams", "ArmStatics", "Equilibrium", "EquilibriumError", "HPNPlant",
@@ -91,6 +93,7 @@ class HPNPlant:
         v0, dv = chamber_volumes(self.statics.unit.area, hpn.length, params.chambers)
         self.chambers = ChamberFill(v0, dv, params.chambers, hpn.p_max, params.pra.p_atm, np.zeros(N_ARM_CHAMBERS))
         self.memory = RestMemory(params.honeycomb, hpn.length)
+        self.rest_frame = RestFrame(self.statics, self.memory)
         self.dt = 1.0 / v.integration_rate
         self.steps_per_frame = round(v.integration_rate / params.mocap.frame_rate)
         lo = np.r_[np.full(N_ARM_CHAMBERS, hpn.p_min), np.full(N_PRA_CHAMBERS, hpn.pra.p_min)]
@@ -242,8 +245,8 @@ class HPNPlant:
     def _solve_arm(self) -> None:
         st = self.statics
         t_now = self._k * self.dt
-        rest, scale = st.segment_rest_state(self.chambers.p)
-        x_rest, k = st.expand(self.memory.update(rest, t_now - self._t_rest), scale)
+        # segment_rest_state → memory.update → expand, compiled in one call (rest_frame)
+        x_rest, k = self.rest_frame(self.chambers.p, t_now - self._t_rest)
         self._t_rest = t_now
         theta = self.pra.theta
         inputs = self._equilibrium_inputs(x_rest, k, theta)
