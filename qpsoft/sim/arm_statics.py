@@ -20,6 +20,7 @@ from scipy.linalg import get_lapack_funcs
 from ..errors import EquilibriumError, InputError
 from ..robots.hpn import HPNParams
 from .chambers import ChamberPlantParams
+from .arm_gravity import ArmGravity
 from .end_loads import follower_wrench_stiffness, lock_error
 from .honeycomb import FabricatedUnit, HoneycombParams, fabricate, rest_model, segment_rest
 from .hpn_params import ArmPlantParams
@@ -87,8 +88,8 @@ class ArmStatics:
         self.nq = self.model.nq
         self._unit_rotor_rate = np.zeros(self.model.nv)  # q̇ = e₀: the PRA turning at 1 rad/s
         self._unit_rotor_rate[0] = 1.0
-        self._zero_q = np.zeros(self.nq)  # g(q) without gravity (read only)
-        self._q = np.empty(self.nq)  # the configuration buffer of the equilibrium iterations
+        self._gravity = ArmGravity(self.model)  # g(q) and the free-end residual, compiled
+        self._q = self._gravity.q  # the configuration buffer of the iterations: the function's input
         self._tool_inertia = self.model.inertias[self.tool].copy()
         self.payload = 0.0
         self._factor: tuple[np.ndarray, np.ndarray] | None = None  # LU of the last Newton matrix
@@ -176,6 +177,7 @@ class ArmStatics:
         # acceleration; g(q) is then keyed on the arm coordinates alone
         g_lin = self.model.gravity.linear
         self._gravity_on_axis = bool(g_lin[0] == 0.0 and g_lin[1] == 0.0)
+        self._gravity.set_model_parameters(self.model)
         self._update_load_key()
 
     def set_payload(self, mass_kg: float) -> None:
@@ -185,6 +187,7 @@ class ArmStatics:
             raise InputError(f"payload mass must be finite and >= 0 kg, got {mass_kg}")
         point = pin.Inertia(mass, np.array([0.0, 0.0, self.arm.payload_com]), np.zeros((3, 3)))
         self.model.inertias[self.tool] = self._tool_inertia + point
+        self._gravity.set_model_parameters(self.model)
         self.payload = mass
         self._update_load_key()
 
@@ -244,6 +247,8 @@ class ArmStatics:
         w = np.zeros(6) if wrench_local is None else wrench_local
         q = self._q
         q[0] = theta
+        self._gravity.x_rest[:] = x_rest  # the residual's inputs of this solve
+        self._gravity.k[:] = k
         tol, max_it = self.arm.residual_tol, self.arm.newton_max_iterations
         kind = (locked, need_J)
         reuse = (self._factor is not None and self._factor_kind == kind
@@ -297,17 +302,19 @@ class ArmStatics:
                   need_J: bool, T_lock: np.ndarray | None, g_known: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
         """(∇U (n,), pose constraint c (6,) or (0,), g(q) (nq,), J LOCAL (6, nq), ‖∇U‖∞, ‖c‖∞) at
-        q = [θ, x] (θ in ``self._q[0]``), with ``g_known`` for g(q) if given. ``g`` is Pinocchio's
-        own buffer, valid until its next call."""
+        q = [θ, x] (θ in ``self._q[0]``), with ``g_known`` for g(q) if given, else g(q) and the
+        free-end ∇U from one compiled call (:mod:`.arm_gravity`, ``x_rest`` and ``k`` written there
+        by :meth:`solve`)."""
         model, data, q = self.model, self.data, self._q
         q[1:] = x
         if g_known is not None:
             g = g_known
+            F = k * (x - x_rest) + g[1:]
+            res_f = float(_max(np.abs(F)))
         else:
-            g = pin.computeGeneralizedGravity(model, data, q) if self.has_gravity else self._zero_q
-        F = k * (x - x_rest) + g[1:]
+            g, F, res_f = self._gravity()
         if not need_J:
-            return F, _NO_CONSTRAINT, g, _NO_JACOBIAN, float(_max(np.abs(F))), 0.0
+            return F, _NO_CONSTRAINT, g, _NO_JACOBIAN, res_f, 0.0
         pin.computeJointJacobians(model, data, q)  # also refreshes data.oMi
         J = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.LOCAL)
         F -= J[:, 1:].T @ (w + lam)
