@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+from .. import lie
 from ..compiled import BACKEND_COMPILED, BACKEND_VM, compile_function
 from ..errors import InputError
 
@@ -48,15 +49,15 @@ def _joint_kinds(model: pin.Model) -> list[tuple[str, int]]:
     return kinds
 
 
-def _build(model: pin.Model) -> ca.Function:
-    """The SX function of the module text for the chain of ``model``."""
+def _build(model: pin.Model, tool: int) -> tuple[ca.Function, ca.Function]:
+    """The free-end and loaded-end SX functions of the module text for the chain of ``model``."""
     nq, nb = model.nq, model.njoints - 1
     n = nq - 1
-    u = ca.SX.sym("u", nq + 2 * n + 3 + 4 * nb)
+    u = ca.SX.sym("u", nq + 2 * n + 3 + 4 * nb + 6 + 12)
     q, x_rest, k = u[:nq], u[nq:nq + n], u[nq + n:nq + 2 * n]
     g0 = u[nq + 2 * n:nq + 2 * n + 3]
     mass = u[nq + 2 * n + 3:nq + 2 * n + 3 + nb]
-    lever = ca.reshape(u[nq + 2 * n + 3 + nb:], 3, nb)  # column b: body b's centre of mass (joint frame)
+    lever = ca.reshape(u[nq + 2 * n + 3 + nb:nq + 2 * n + 3 + 4 * nb], 3, nb)  # column b: body b's centre of mass (joint frame)
     R = [ca.SX.eye(3)]  # oMi of the universe
     p = [ca.SX.zeros(3)]
     V = ca.SX(0.0)
@@ -76,41 +77,91 @@ def _build(model: pin.Model) -> ca.Function:
         V = V - mass[j - 1] * ca.dot(g0, com)  # V = −Σ mᵢ g₀ᵀ cᵢ
     g = ca.gradient(V, q)
     F = k * (q[1:] - x_rest) + g[1:]  # ∇U of a free end
-    return ca.Function("arm_gravity", [u], [ca.vertcat(g, F, ca.mmax(ca.fabs(F)))])
+    free = ca.Function("arm_gravity", [u], [ca.vertcat(g, F, ca.mmax(ca.fabs(F)))])
+    base = nq + 2 * n + 3 + 4 * nb
+    load, R_lock, p_lock = u[base:base + 6], ca.reshape(u[base + 6:base + 15], 3, 3).T, u[base + 15:base + 18]
+    J = _local_jacobian(model, tool, R, p, q)
+    F_loaded = F - ca.mtimes(J[:, 1:].T, load)  # ∇U − J_xᵀ (w + λ)
+    c, cos_angle = _lock_error(R_lock, p_lock, R[tool], p[tool])
+    out = ca.vertcat(g, F_loaded, ca.vec(J), ca.vec(R[tool].T), p[tool], c, cos_angle,
+                     ca.mmax(ca.fabs(F_loaded)), ca.mmax(ca.fabs(c)))
+    return free, ca.Function("arm_gravity_loaded", [u], [out])
 
 
-#: per process, the compiled function of each chain structure (its joints and placements), shared
-_COMPILED: dict[bytes, tuple[ca.Function, bool]] = {}
+def _local_jacobian(model: pin.Model, tool: int, R: list, p: list, q: ca.SX) -> ca.SX:
+    """The tool joint's Jacobian in its own frame (Pinocchio LOCAL, (6, nq)): column j of a joint on
+    the tool's support, revolute [Rᵀ(a × (p_tool − o)); Rᵀ a], prismatic [Rᵀ a; 0] (a, o its world
+    axis and origin, R the tool's rotation)."""
+    J = ca.SX.zeros(6, model.nq)
+    Rt = R[tool].T
+    for j, (kind, axis) in enumerate(_joint_kinds(model), start=1):
+        if j not in model.supports[tool]:
+            continue
+        a = R[j][:, axis]
+        col = model.joints[j].idx_v
+        if kind == "R":
+            J[:3, col] = ca.mtimes(Rt, ca.cross(a, p[tool] - p[j]))
+            J[3:, col] = ca.mtimes(Rt, a)
+        else:
+            J[:3, col] = ca.mtimes(Rt, a)
+    return J
+
+
+def _lock_error(R_a: ca.SX, p_a: ca.SX, R_b: ca.SX, p_b: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(:func:`qpsoft.lie.pose_error_unchecked` (Eq. 5–6) of pose a → b away from a half turn, cos θ):
+    [R_aᵀ (p_b − p_a); Log(R_aᵀ R_b)] with the SO(3) Log's series below ``lie._SMALL``; the caller
+    takes the general code where cos θ < ``lie._NEAR_PI_COS``."""
+    Rr = ca.mtimes(R_a.T, R_b)  # Eq. (5)
+    cos_angle = 0.5 * ((Rr[0, 0] + Rr[1, 1]) + Rr[2, 2] - 1.0)
+    a = 0.5 * ca.vertcat(Rr[2, 1] - Rr[1, 2], Rr[0, 2] - Rr[2, 0], Rr[1, 0] - Rr[0, 1])  # sin θ · n
+    s2 = ca.dot(a, a)
+    small = s2 < lie._SMALL
+    s = ca.sqrt(ca.if_else(small, 1.0, s2))  # the unused branch kept finite
+    factor = ca.if_else(small, 1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0, ca.atan2(s, cos_angle) / s)  # Eq. (6)
+    return ca.vertcat(ca.mtimes(R_a.T, p_b - p_a), a * factor), cos_angle
+
+
+#: per process, the compiled functions of each chain structure (its joints, placements and tool), shared
+_COMPILED: dict[bytes, tuple[tuple[ca.Function, bool], tuple[ca.Function, bool]]] = {}
 
 
 class ArmGravity:
-    """g(q) and the free-end residual of one Pinocchio arm model through one compiled call.
+    """g(q) and the equilibrium residual of one Pinocchio arm model through one compiled call each:
+    :meth:`__call__` for a free end, :meth:`loaded` with an end-effector wrench (and lock).
 
     Args:
         model: the arm's Pinocchio model (single-axis joints); its masses, centres of mass and gravity
-            are read by :meth:`set_model_parameters`, to be called again after they change.
+            are read by :meth:`set_model_parameters`, to be called again after they change;
+        tool: the end-effector joint.
     """
 
-    def __init__(self, model: pin.Model) -> None:
+    def __init__(self, model: pin.Model, tool: int) -> None:
         key = repr([(model.joints[j].shortname(), model.parents[j], model.jointPlacements[j].homogeneous.tobytes())
-                    for j in range(1, model.njoints)]).encode()
+                    for j in range(1, model.njoints)] + [tool]).encode()
         if key not in _COMPILED:
-            _COMPILED[key] = compile_function(_build(model))
-        f, compiled = _COMPILED[key]
+            _COMPILED[key] = tuple(compile_function(f) for f in _build(model, tool))
+        (free, compiled), (loaded, _) = _COMPILED[key]
         self.backend = BACKEND_COMPILED if compiled else BACKEND_VM
         self.nq = nq = model.nq
         n, nb = nq - 1, model.njoints - 1
-        self._in = np.zeros(nq + 2 * n + 3 + 4 * nb)
+        self._in = np.zeros(nq + 2 * n + 3 + 4 * nb + 18)
         self._out = np.zeros(nq + n + 1)
-        self.q = self._in[:nq]  # views: writing them fills the function's input
+        self._out_loaded = np.zeros(nq + n + 6 * nq + 12 + 6 + 3)
+        self.q = self._in[:nq]  # views: writing them fills the functions' input
         self.x_rest = self._in[nq:nq + n]
         self.k = self._in[nq + n:nq + 2 * n]
-        self._params = self._in[nq + 2 * n:]
+        self._params = self._in[nq + 2 * n:nq + 2 * n + 3 + 4 * nb]
+        self.load = self._in[-18:-12]  # [f; τ] (6,) on the end effector, LOCAL: w + λ
+        self.lock = self._in[-12:]  # the locked pose: R (row-major) and p
+        self.lock[:9] = np.eye(3).ravel()
         self._nb = nb
-        buf, self._eval = f.buffer()
-        buf.set_arg(0, memoryview(self._in))
-        buf.set_res(0, memoryview(self._out))
-        self._buf, self._f = buf, f  # keep the buffer and its function alive
+        self._evals = []
+        for f, out in ((free, self._out), (loaded, self._out_loaded)):
+            buf, ev = f.buffer()
+            buf.set_arg(0, memoryview(self._in))
+            buf.set_res(0, memoryview(out))
+            self._evals.append((ev, buf, f))  # keeps each buffer and its function alive
+        self._eval, self._eval_loaded = self._evals[0][0], self._evals[1][0]
         self.set_model_parameters(model)
 
     def set_model_parameters(self, model: pin.Model) -> None:
@@ -121,10 +172,31 @@ class ArmGravity:
         prm[3:3 + nb] = [model.inertias[j].mass for j in range(1, nb + 1)]
         prm[3 + nb:] = np.concatenate([model.inertias[j].lever for j in range(1, nb + 1)])
 
+    def set_lock(self, T_lock: np.ndarray) -> None:
+        """The locked end-effector pose (4, 4) the constraint of :meth:`loaded` is taken against."""
+        self.lock[:9] = T_lock[:3, :3].ravel()
+        self.lock[9:] = T_lock[:3, 3]
+
     def __call__(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """(g (nq,), ∇U (nq − 1,), ‖∇U‖∞) at :attr:`q`, :attr:`x_rest`, :attr:`k` as written; fresh
-        arrays (views of one copy of the output buffer)."""
+        """(g (nq,), ∇U (nq − 1,), ‖∇U‖∞) of a free end at :attr:`q`, :attr:`x_rest`, :attr:`k` as
+        written; fresh arrays (views of one copy of the output buffer)."""
         self._eval()
         out = self._out.copy()
         nq = self.nq
         return out[:nq], out[nq:-1], float(out[-1])
+
+    def loaded(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float]:
+        """(g, ∇U − J_xᵀ (w + λ), J LOCAL (6, nq), T_tool (4, 4), lock error c (6,) (Eq. 5–6 against
+        :attr:`lock`), cos θ of its rotation, ‖∇U‖∞, ‖c‖∞) at :attr:`q` with :attr:`load`; fresh arrays.
+        Where cos θ < ``lie._NEAR_PI_COS`` the caller recomputes c by the general code."""
+        self._eval_loaded()
+        out = self._out_loaded.copy()
+        nq, n = self.nq, self.nq - 1
+        i = nq + n
+        J = out[i:i + 6 * nq].reshape(nq, 6).T
+        i += 6 * nq
+        T = np.eye(4)
+        T[:3, :3] = out[i:i + 9].reshape(3, 3)
+        T[:3, 3] = out[i + 9:i + 12]
+        i += 12
+        return out[:nq], out[nq:nq + n], J, T, out[i:i + 6], float(out[i + 6]), float(out[i + 7]), float(out[i + 8])

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import get_lapack_funcs
 
+from .. import lie
 from ..errors import EquilibriumError, InputError
 from ..robots.hpn import HPNParams
 from .chambers import ChamberPlantParams
@@ -37,6 +38,7 @@ _ZERO6 = np.zeros(6)
 _PROTOTYPES: dict[bytes, tuple[ArmStatics, pin.Model]] = {}
 #: what :meth:`ArmStatics._index` derives from the parameters alone (shared, never written)
 _INDEXED = ("kind", "seg", "base_len", "k_bend", "k_axial", "k_ref", "_spread", "_axial", "_scale_index", "rest_model")
+_LOG_NEAR_PI_COS = lie._NEAR_PI_COS  # below this cos θ the lock error takes lie's general code
 _getrf, _getrs = get_lapack_funcs(("getrf", "getrs"), (np.zeros((2, 2)),))
 _max = np.maximum.reduce  # ‖·‖∞ of |v| without the Python wrapper of ndarray.max
 _all = np.logical_and.reduce  # ndarray.all without its Python wrapper
@@ -88,7 +90,7 @@ class ArmStatics:
         self.nq = self.model.nq
         self._unit_rotor_rate = np.zeros(self.model.nv)  # q̇ = e₀: the PRA turning at 1 rad/s
         self._unit_rotor_rate[0] = 1.0
-        self._gravity = ArmGravity(self.model)  # g(q) and the free-end residual, compiled
+        self._gravity = ArmGravity(self.model, self.tool)  # g(q) and the free-end residual, compiled
         self._q = self._gravity.q  # the configuration buffer of the iterations: the function's input
         self._tool_inertia = self.model.inertias[self.tool].copy()
         self.payload = 0.0
@@ -249,6 +251,8 @@ class ArmStatics:
         q[0] = theta
         self._gravity.x_rest[:] = x_rest  # the residual's inputs of this solve
         self._gravity.k[:] = k
+        if locked:
+            self._gravity.set_lock(T_lock)
         tol, max_it = self.arm.residual_tol, self.arm.newton_max_iterations
         kind = (locked, need_J)
         reuse = (self._factor is not None and self._factor_kind == kind
@@ -275,8 +279,6 @@ class ArmStatics:
                 trial = evaluate(x_new, lam_new, x_rest, k, w, need_J, T_lock)
                 if trial[4] + trial[5] > _CHORD_CONTRACTION * merit:
                     trial = None  # the reused matrix no longer contracts: rebuild it here
-                    if need_J:  # the follower term reads the Jacobian and pose left in ``data`` at x
-                        evaluate(x, lam, x_rest, k, w, need_J, T_lock)
             if trial is None:
                 q[1:] = x
                 self._factorize(q, k, w + lam if need_J else None, J, kind)
@@ -302,26 +304,28 @@ class ArmStatics:
                   need_J: bool, T_lock: np.ndarray | None, g_known: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float]:
         """(∇U (n,), pose constraint c (6,) or (0,), g(q) (nq,), J LOCAL (6, nq), ‖∇U‖∞, ‖c‖∞) at
-        q = [θ, x] (θ in ``self._q[0]``), with ``g_known`` for g(q) if given, else g(q) and the
-        free-end ∇U from one compiled call (:mod:`.arm_gravity`, ``x_rest`` and ``k`` written there
-        by :meth:`solve`)."""
-        model, data, q = self.model, self.data, self._q
+        q = [θ, x] (θ in ``self._q[0]``), with ``g_known`` for g(q) of a free end if given, else from
+        one compiled call (:mod:`.arm_gravity`; ``x_rest``, ``k`` and the lock written there by
+        :meth:`solve`)."""
+        q = self._q
         q[1:] = x
+        if need_J:
+            ag = self._gravity
+            ag.load[:] = w + lam
+            g, F, J, T, c, cos_angle, res_f, res_c = ag.loaded()
+            if T_lock is None:
+                return F, _NO_CONSTRAINT, g, J, res_f, 0.0
+            if cos_angle < _LOG_NEAR_PI_COS:  # near a half turn: the general code of the SO(3) Log
+                c = lock_error(T_lock, T)
+                res_c = float(_max(np.abs(c)))
+            return F, c, g, J, res_f, res_c
         if g_known is not None:
             g = g_known
             F = k * (x - x_rest) + g[1:]
             res_f = float(_max(np.abs(F)))
         else:
             g, F, res_f = self._gravity()
-        if not need_J:
-            return F, _NO_CONSTRAINT, g, _NO_JACOBIAN, res_f, 0.0
-        pin.computeJointJacobians(model, data, q)  # also refreshes data.oMi
-        J = pin.getJointJacobian(model, data, self.tool, pin.ReferenceFrame.LOCAL)
-        F -= J[:, 1:].T @ (w + lam)
-        if T_lock is None:
-            return F, _NO_CONSTRAINT, g, J, float(_max(np.abs(F))), 0.0
-        c = lock_error(T_lock, data.oMi[self.tool].homogeneous)
-        return F, c, g, J, float(_max(np.abs(F))), float(_max(np.abs(c)))
+        return F, _NO_CONSTRAINT, g, _NO_JACOBIAN, res_f, 0.0
 
     def _factorize(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None, J: np.ndarray,
                    kind: tuple[bool, bool]) -> None:
@@ -391,12 +395,12 @@ class ArmStatics:
     def _hessian(self, q: np.ndarray, k: np.ndarray, follower: np.ndarray | None) -> np.ndarray:
         """∂(∇U)/∂x at q: K + ∂g/∂x, minus the stiffness of the follower wrench [f; τ] (LOCAL) if any.
 
-        With a follower wrench, ``self.data`` must hold ``computeJointJacobians`` at this q (the last
-        residual evaluation left it there): its Jacobian and tool pose are read before the gravity
-        derivatives overwrite them, instead of computing them a second time.
+        With a follower wrench, its Jacobian and tool pose are read before the gravity derivatives
+        overwrite ``self.data``.
         """
         D = None
         if follower is not None:
+            pin.computeJointJacobians(self.model, self.data, q)
             Jw = pin.getJointJacobian(self.model, self.data, self.tool, pin.ReferenceFrame.WORLD)
             D = follower_wrench_stiffness(Jw, self.data.oMi[self.tool].homogeneous, follower)[1:, 1:]
         H = np.diag(k)
