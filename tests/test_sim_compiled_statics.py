@@ -131,3 +131,22 @@ def test_rest_frame_equals_segment_rest_memory_and_expand(params) -> None:
         assert close(x_rest, x_ref) and close(k, k_ref)
         assert close(memory.y, twin.y) and close(memory.c, twin.c)
         twin.y, twin.c = memory.y.copy(), memory.c.copy()  # each step from the same memory
+
+
+@pytest.mark.parametrize("payload", [0.0, 0.5])
+def test_axis_inertia_and_pose_equal_the_crba_and_forward_kinematics(params, payload) -> None:
+    st = make_statics(params)
+    st.set_payload(payload)
+    rng = np.random.default_rng(6)
+    for _ in range(10):
+        q = random_q(st, rng)
+        M00, T = st.inertia_and_pose(q[0], q[1:])
+        assert abs(M00 - pin.crba(st.model, st.data, q)[0, 0]) <= RTOL * M00
+        assert close(T, st.tool_pose(q[0], q[1:]))
+
+
+def test_a_chain_without_the_rotor_first_is_refused_by_name() -> None:
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelPZ(), pin.SE3.Identity(), "slider")
+    with pytest.raises(InputError, match="slider"):
+        ArmGravity(model, 1)

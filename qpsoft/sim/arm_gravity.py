@@ -1,17 +1,21 @@
 """The arm's generalized gravity and equilibrium residual, compiled: g(q) = ∂V/∂q of the potential
-V(q) = −Σᵢ mᵢ g₀ᵀ cᵢ(q) (cᵢ the world position of body i's centre of mass) and the free-end residual
-∇U = K (x − x_rest) + g_x(q) of :meth:`.arm_statics.ArmStatics.solve` (DESIGN §5), with its ‖·‖∞.
+V(q) = −Σᵢ mᵢ g₀ᵀ cᵢ(q) (cᵢ the world position of body i's centre of mass) and the residual ∇U = K (x −
+x_rest) + g_x(q) − J_xᵀ (w + λ) of :meth:`.arm_statics.ArmStatics.solve` (DESIGN §5) with its ‖·‖∞,
+the tool's LOCAL Jacobian and pose and the locked end's pose error (Eq. 5–6); and the arm's inertia
+about the PRA axis M₀₀ with the tool pose.
 
-Pinocchio's ``computeGeneralizedGravity`` is the same g(q) (the RNEA at zero velocity and
-acceleration); here the chain's forward kinematics is written once as a CasADi SX expression from
-the Pinocchio model (its joints, placements, masses and centres of mass), differentiated in reverse
-mode, compiled (:func:`qpsoft.compiled.compile_function`: C once per code hash, the virtual machine
-without a compiler) and evaluated through preallocated buffers. The masses, centres of mass and the
-gravity vector are inputs, so a payload or a gravity change is a write of the parameter block, not a
-new function. Results equal Pinocchio's to rounding (tests/test_sim_arm_gravity.py).
+Pinocchio's ``computeGeneralizedGravity``, ``getJointJacobian`` (LOCAL) and the CRBA give the same
+quantities; here the chain's forward kinematics is written once as a CasADi SX expression from the
+Pinocchio model (its joints, placements, masses, centres of mass and inertias), g(q) by reverse-mode
+differentiation, compiled (:func:`qpsoft.compiled.compile_function`: C once per code hash, the
+virtual machine without a compiler) and evaluated through preallocated buffers. The body
+parameters and the gravity vector are inputs, so a payload or a gravity change is a write of the
+parameter block, not a new function. Results equal Pinocchio's and lie's to rounding
+(tests/test_sim_compiled_statics.py).
 
-Packed input: ``[q (nq), x_rest (nq − 1), K (nq − 1), g₀ (3), m (nb), c (nb, 3)]`` over the ``nb =
-njoints − 1`` bodies; output: ``[g (nq), ∇U (nq − 1), ‖∇U‖∞]``.
+Packed input (one buffer shared by the three functions): ``[q (nq), x_rest (nq − 1), K (nq − 1), g₀ (3),
+m (nb), c (3 nb), w + λ (6), R_lock (9, row-major), p_lock (3), I (9 nb)]`` over the ``nb = njoints −
+1`` bodies.
 """
 
 from __future__ import annotations
@@ -49,11 +53,16 @@ def _joint_kinds(model: pin.Model) -> list[tuple[str, int]]:
     return kinds
 
 
-def _build(model: pin.Model, tool: int) -> tuple[ca.Function, ca.Function]:
-    """The free-end and loaded-end SX functions of the module text for the chain of ``model``."""
+def _n_in(model: pin.Model) -> int:
+    """Length of the packed input (module text)."""
+    return 3 * model.nq - 2 + 3 + 4 * (model.njoints - 1) + 18 + 9 * (model.njoints - 1)
+
+
+def _build(model: pin.Model, tool: int) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """The free-end, loaded-end and axis-inertia SX functions of the module text for ``model``."""
     nq, nb = model.nq, model.njoints - 1
     n = nq - 1
-    u = ca.SX.sym("u", nq + 2 * n + 3 + 4 * nb + 6 + 12)
+    u = ca.SX.sym("u", _n_in(model))
     q, x_rest, k = u[:nq], u[nq:nq + n], u[nq + n:nq + 2 * n]
     g0 = u[nq + 2 * n:nq + 2 * n + 3]
     mass = u[nq + 2 * n + 3:nq + 2 * n + 3 + nb]
@@ -85,7 +94,22 @@ def _build(model: pin.Model, tool: int) -> tuple[ca.Function, ca.Function]:
     c, cos_angle = _lock_error(R_lock, p_lock, R[tool], p[tool])
     out = ca.vertcat(g, F_loaded, ca.vec(J), ca.vec(R[tool].T), p[tool], c, cos_angle,
                      ca.mmax(ca.fabs(F_loaded)), ca.mmax(ca.fabs(c)))
-    return free, ca.Function("arm_gravity_loaded", [u], [out])
+    inertia = ca.reshape(u[base + 18:], 9, nb)  # column b: body b's rotational inertia about its centre
+    M00 = _axis_inertia(R, p, mass, lever, inertia)
+    pose = ca.Function("arm_axis_inertia", [u], [ca.vertcat(M00, ca.vec(R[tool].T), p[tool])])
+    return free, ca.Function("arm_gravity_loaded", [u], [out]), pose
+
+
+def _axis_inertia(R: list, p: list, mass: ca.SX, lever: ca.SX, inertia: ca.SX) -> ca.SX:
+    """M₀₀ = q̇ᵀ M q̇ at q̇ = e₀ (the first joint, revolute, turning at 1 rad/s): Σᵢ mᵢ |ω × (cᵢ − o)|² +
+    ωᵀ Rᵢ Iᵢ Rᵢᵀ ω over the bodies, ω and o the first joint's world axis and origin."""
+    omega, origin = R[1][:, 2], p[1]  # checked to be an RZ joint by ArmGravity
+    total = ca.SX(0.0)
+    for b in range(1, len(R)):
+        v = ca.cross(omega, p[b] + ca.mtimes(R[b], lever[:, b - 1]) - origin)
+        w = ca.mtimes(R[b].T, omega)  # ω in the body frame
+        total = total + mass[b - 1] * ca.dot(v, v) + ca.dot(w, ca.mtimes(ca.reshape(inertia[:, b - 1], 3, 3), w))
+    return total
 
 
 def _local_jacobian(model: pin.Model, tool: int, R: list, p: list, q: ca.SX) -> ca.SX:
@@ -136,41 +160,50 @@ class ArmGravity:
     """
 
     def __init__(self, model: pin.Model, tool: int) -> None:
+        kinds = _joint_kinds(model)
+        if kinds[0] != ("R", 2) or model.parents[1] != 0:
+            raise InputError(f"arm gravity: the first joint ({model.names[1]}) must be the rotor, a revolute "
+                             f"joint about z on the universe; got {kinds[0]} on joint {model.parents[1]}")
         key = repr([(model.joints[j].shortname(), model.parents[j], model.jointPlacements[j].homogeneous.tobytes())
                     for j in range(1, model.njoints)] + [tool]).encode()
         if key not in _COMPILED:
             _COMPILED[key] = tuple(compile_function(f) for f in _build(model, tool))
-        (free, compiled), (loaded, _) = _COMPILED[key]
-        self.backend = BACKEND_COMPILED if compiled else BACKEND_VM
+        functions = _COMPILED[key]
+        self.backend = BACKEND_COMPILED if functions[0][1] else BACKEND_VM
         self.nq = nq = model.nq
         n, nb = nq - 1, model.njoints - 1
-        self._in = np.zeros(nq + 2 * n + 3 + 4 * nb + 18)
+        self._in = np.zeros(_n_in(model))
         self._out = np.zeros(nq + n + 1)
         self._out_loaded = np.zeros(nq + n + 6 * nq + 12 + 6 + 3)
+        self._out_pose = np.zeros(13)
+        base = nq + 2 * n + 3 + 4 * nb
         self.q = self._in[:nq]  # views: writing them fills the functions' input
         self.x_rest = self._in[nq:nq + n]
         self.k = self._in[nq + n:nq + 2 * n]
-        self._params = self._in[nq + 2 * n:nq + 2 * n + 3 + 4 * nb]
-        self.load = self._in[-18:-12]  # [f; τ] (6,) on the end effector, LOCAL: w + λ
-        self.lock = self._in[-12:]  # the locked pose: R (row-major) and p
+        self._params = self._in[nq + 2 * n:base]
+        self.load = self._in[base:base + 6]  # [f; τ] (6,) on the end effector, LOCAL: w + λ
+        self.lock = self._in[base + 6:base + 18]  # the locked pose: R (row-major) and p
+        self._inertia = self._in[base + 18:]
         self.lock[:9] = np.eye(3).ravel()
         self._nb = nb
         self._evals = []
-        for f, out in ((free, self._out), (loaded, self._out_loaded)):
+        for (f, _), out in zip(functions, (self._out, self._out_loaded, self._out_pose)):
             buf, ev = f.buffer()
             buf.set_arg(0, memoryview(self._in))
             buf.set_res(0, memoryview(out))
             self._evals.append((ev, buf, f))  # keeps each buffer and its function alive
-        self._eval, self._eval_loaded = self._evals[0][0], self._evals[1][0]
+        self._eval, self._eval_loaded, self._eval_pose = (e[0] for e in self._evals)
         self.set_model_parameters(model)
 
     def set_model_parameters(self, model: pin.Model) -> None:
-        """Take the gravity vector, body masses and centres of mass of ``model`` (the same chain)."""
+        """Take the gravity vector, body masses, centres of mass and rotational inertias of ``model``
+        (the same chain)."""
         nb = self._nb
         prm = self._params
         prm[:3] = model.gravity.linear
         prm[3:3 + nb] = [model.inertias[j].mass for j in range(1, nb + 1)]
         prm[3 + nb:] = np.concatenate([model.inertias[j].lever for j in range(1, nb + 1)])
+        self._inertia[:] = np.concatenate([model.inertias[j].inertia.ravel(order="F") for j in range(1, nb + 1)])
 
     def set_lock(self, T_lock: np.ndarray) -> None:
         """The locked end-effector pose (4, 4) the constraint of :meth:`loaded` is taken against."""
@@ -200,3 +233,13 @@ class ArmGravity:
         T[:3, 3] = out[i + 9:i + 12]
         i += 12
         return out[:nq], out[nq:nq + n], J, T, out[i:i + 6], float(out[i + 6]), float(out[i + 7]), float(out[i + 8])
+
+    def axis_inertia_and_pose(self) -> tuple[float, np.ndarray]:
+        """(M₀₀ [kg·m²], T_world_ee (4, 4)) at :attr:`q`: the arm's inertia about the PRA axis, as
+        Pinocchio's CRBA gives it, and the tool pose."""
+        self._eval_pose()
+        out = self._out_pose
+        T = np.eye(4)
+        T[:3, :3] = out[1:10].reshape(3, 3)
+        T[:3, 3] = out[10:13]
+        return float(out[0]), T

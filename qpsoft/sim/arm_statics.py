@@ -260,7 +260,7 @@ class ArmStatics:
         evaluate, step = self._evaluate, self._step
         # g(q) at the start is the one the last solve ended with when q is bitwise the same (the warm
         # start that solve's solution; θ counts only when gravity is off the PRA axis, see
-        # set_gravity): Pinocchio would return the same bits
+        # set_gravity): the compiled g(q) would return the same bits
         start = ("" if self._gravity_on_axis else float(theta).hex(), x.tobytes())
         g_known = next((g_ for key_, g_ in self._g_end if key_ == start), None)
         F, c, g, J, res_f, res_c = evaluate(x, lam, x_rest, k, w, need_J, T_lock, g_known)
@@ -428,14 +428,12 @@ class ArmStatics:
         return self.inertia_and_pose(theta, x)[0]
 
     def inertia_and_pose(self, theta: float, x: np.ndarray) -> tuple[float, np.ndarray]:
-        """(M₀₀ [kg·m²], T_world_ee (4, 4)) at q = [θ, x] from one Pinocchio pass.
+        """(M₀₀ [kg·m²], T_world_ee (4, 4)) at q = [θ, x] from one compiled call (:mod:`.arm_gravity`).
 
         M₀₀ = q̇ᵀ M q̇ at the unit rotor rate q̇ = e₀ (twice the kinetic energy, Σᵢ vᵢᵀ Iᵢ vᵢ over the
-        bodies): the CRBA's M₀₀ from a velocity pass, cheaper than a composite-inertia one; the pass
-        also places every joint, which gives the tool pose.
+        bodies): the CRBA's M₀₀ from the bodies' velocities, with the tool pose of the same pass.
         """
         q = self._q
         q[0] = theta
         q[1:] = x
-        inertia = 2.0 * pin.computeKineticEnergy(self.model, self.data, q, self._unit_rotor_rate)
-        return inertia, self.data.oMi[self.tool].homogeneous
+        return self._gravity.axis_inertia_and_pose()
