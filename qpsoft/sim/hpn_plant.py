@@ -15,10 +15,11 @@ The **default** plant is the truth the controllers face, deliberately not their 
       ∇U(q) = K(P) (q − q_rest(P)) + g(q) − Jᵀ f_ext = 0                       (DESIGN §5)
 
   by warm-started simplified Newton (H = K + ∂g/∂q from Pinocchio, its LU reused between frames
-  while it contracts; :mod:`.arm_statics`). With the end locked,
+  while it contracts; :mod:`.arm_statics`; g(q), the residual and the end's Jacobian and pose of
+  each iterate from one compiled function of the same chain, :mod:`.arm_gravity`). With the end locked,
   the end-effector pose is held by a constraint and the multiplier is the reaction wrench.
 * **PRA** — a dynamic rotor (:mod:`.pra`) with air compliance, stick-slip friction and end stops,
-  carrying the arm's inertia about the axis (from its current shape, Pinocchio CRBA; the arm rides
+  carrying the arm's inertia about the axis (from its current shape, the CRBA's M₀₀; the arm rides
   on the rotor as a rigid body between frames, its torsion is quasi-static). The slewing bearing
   takes the radial loads, so only the gravity torque about the axis (zero when it is vertical)
   and the arm's reaction reach the rotor.
