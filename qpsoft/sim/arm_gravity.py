@@ -66,7 +66,8 @@ def _build(model: pin.Model, tool: int) -> tuple[ca.Function, ca.Function, ca.Fu
     q, x_rest, k = u[:nq], u[nq:nq + n], u[nq + n:nq + 2 * n]
     g0 = u[nq + 2 * n:nq + 2 * n + 3]
     mass = u[nq + 2 * n + 3:nq + 2 * n + 3 + nb]
-    lever = ca.reshape(u[nq + 2 * n + 3 + nb:nq + 2 * n + 3 + 4 * nb], 3, nb)  # column b: body b's centre of mass (joint frame)
+    # column b: body b's centre of mass (its joint's frame)
+    lever = ca.reshape(u[nq + 2 * n + 3 + nb:nq + 2 * n + 3 + 4 * nb], 3, nb)
     R = [ca.SX.eye(3)]  # oMi of the universe
     p = [ca.SX.zeros(3)]
     V = ca.SX(0.0)
@@ -108,7 +109,8 @@ def _axis_inertia(R: list, p: list, mass: ca.SX, lever: ca.SX, inertia: ca.SX) -
     for b in range(1, len(R)):
         v = ca.cross(omega, p[b] + ca.mtimes(R[b], lever[:, b - 1]) - origin)
         w = ca.mtimes(R[b].T, omega)  # ω in the body frame
-        total = total + mass[b - 1] * ca.dot(v, v) + ca.dot(w, ca.mtimes(ca.reshape(inertia[:, b - 1], 3, 3), w))
+        I_b = ca.reshape(inertia[:, b - 1], 3, 3)
+        total = total + mass[b - 1] * ca.dot(v, v) + ca.dot(w, ca.mtimes(I_b, w))
     return total
 
 
@@ -164,8 +166,9 @@ class ArmGravity:
         if kinds[0] != ("R", 2) or model.parents[1] != 0:
             raise InputError(f"arm gravity: the first joint ({model.names[1]}) must be the rotor, a revolute "
                              f"joint about z on the universe; got {kinds[0]} on joint {model.parents[1]}")
-        key = repr([(model.joints[j].shortname(), model.parents[j], model.jointPlacements[j].homogeneous.tobytes())
-                    for j in range(1, model.njoints)] + [tool]).encode()
+        key = repr([(model.joints[j].shortname(), model.parents[j],
+                     model.jointPlacements[j].homogeneous.tobytes()) for j in range(1, model.njoints)] + [tool])
+        key = key.encode()
         if key not in _COMPILED:
             _COMPILED[key] = tuple(compile_function(f) for f in _build(model, tool))
         functions = _COMPILED[key]
@@ -203,7 +206,8 @@ class ArmGravity:
         prm[:3] = model.gravity.linear
         prm[3:3 + nb] = [model.inertias[j].mass for j in range(1, nb + 1)]
         prm[3 + nb:] = np.concatenate([model.inertias[j].lever for j in range(1, nb + 1)])
-        self._inertia[:] = np.concatenate([model.inertias[j].inertia.ravel(order="F") for j in range(1, nb + 1)])
+        inertias = [model.inertias[j].inertia.ravel(order="F") for j in range(1, nb + 1)]
+        self._inertia[:] = np.concatenate(inertias)
 
     def set_lock(self, T_lock: np.ndarray) -> None:
         """The locked end-effector pose (4, 4) the constraint of :meth:`loaded` is taken against."""
@@ -218,7 +222,8 @@ class ArmGravity:
         nq = self.nq
         return out[:nq], out[nq:-1], float(out[-1])
 
-    def loaded(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float]:
+    def loaded(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                              float, float, float]:
         """(g, ∇U − J_xᵀ (w + λ), J LOCAL (6, nq), T_tool (4, 4), lock error c (6,) (Eq. 5–6 against
         :attr:`lock`), cos θ of its rotation, ‖∇U‖∞, ‖c‖∞) at :attr:`q` with :attr:`load`; fresh arrays.
         Where cos θ < ``lie._NEAR_PI_COS`` the caller recomputes c by the general code."""
@@ -232,7 +237,8 @@ class ArmGravity:
         T[:3, :3] = out[i:i + 9].reshape(3, 3)
         T[:3, 3] = out[i + 9:i + 12]
         i += 12
-        return out[:nq], out[nq:nq + n], J, T, out[i:i + 6], float(out[i + 6]), float(out[i + 7]), float(out[i + 8])
+        c, cos_angle, res_f, res_c = out[i:i + 6], float(out[i + 6]), float(out[i + 7]), float(out[i + 8])
+        return out[:nq], out[nq:nq + n], J, T, c, cos_angle, res_f, res_c
 
     def axis_inertia_and_pose(self) -> tuple[float, np.ndarray]:
         """(M₀₀ [kg·m²], T_world_ee (4, 4)) at :attr:`q`: the arm's inertia about the PRA axis, as

@@ -20,8 +20,8 @@ from scipy.linalg import get_lapack_funcs
 from .. import lie
 from ..errors import EquilibriumError, InputError
 from ..robots.hpn import HPNParams
-from .chambers import ChamberPlantParams
 from .arm_gravity import ArmGravity
+from .chambers import ChamberPlantParams
 from .end_loads import follower_wrench_stiffness, lock_error
 from .honeycomb import FabricatedUnit, HoneycombParams, fabricate, rest_model, segment_rest
 from .hpn_params import ArmPlantParams

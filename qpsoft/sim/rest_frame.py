@@ -4,7 +4,7 @@ memory and the spread over the sub-elements in one CasADi function.
 At every frame the plant turns the chamber pressures into the equilibrium's inputs::
 
     (rest, scale) = segment_rest(p)                        (:func:`.honeycomb.segment_rest`)
-    y ← play(y, rest, w),  c ← c + γ (ρ y − c)            (:class:`.honeycomb.RestMemory`, γ = 1 − e^(−Δt/τ_c))
+    y ← play(y, rest, w),  c ← c + γ (ρ y − c),  γ = 1 − e^(−Δt/τ_c)      (:class:`.honeycomb.RestMemory`)
     q_rest = base_len + spread · (y + c),  K = k_ref · scale   (:meth:`.arm_statics.ArmStatics.expand`)
 
 :class:`RestFrame` evaluates the three as one SX function, compiled and called through
@@ -85,9 +85,9 @@ class RestFrame:
         parts = (statics.rest_model, memory.width, float(memory.ratio), statics.base_len, statics._spread,
                  statics.k_ref, statics._scale_index)
         # keyed on the bits of every constant (the arrays are not hashable): one compile per unit
-        key = b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in
-                       (statics.rest_model.loads, *statics.rest_model.per_segment, memory.width, statics.base_len,
-                        statics._spread, statics.k_ref, statics._scale_index))
+        arrays = (statics.rest_model.loads, *statics.rest_model.per_segment, memory.width, statics.base_len,
+                  statics._spread, statics.k_ref, statics._scale_index)
+        key = b"".join(np.ascontiguousarray(a, dtype=float).tobytes() for a in arrays)
         key += repr((memory.ratio, statics.rest_model.p_ref, statics.rest_model.pressure_gain,
                      statics.rest_model.a_bend, statics.rest_model.a_axial, statics.rest_model.chi)).encode()
         if key not in _COMPILED:
