@@ -150,3 +150,21 @@ def test_a_chain_without_the_rotor_first_is_refused_by_name() -> None:
     model.addJoint(0, pin.JointModelPZ(), pin.SE3.Identity(), "slider")
     with pytest.raises(InputError, match="slider"):
         ArmGravity(model, 1)
+
+
+def test_fabricated_units_share_one_compiled_rest_shape_with_their_own_constants() -> None:
+    from qpsoft.sim import make_plant
+
+    a, b = (make_plant("default", seed=1, robot_seed=unit) for unit in (3, 4))
+    assert a.rest_frame._f is b.rest_frame._f  # one compile for every unit of one structure
+    assert not np.array_equal(a.statics.rest_model.loads, b.statics.rest_model.loads)  # scattered units
+    rng = np.random.default_rng(7)
+    for plant in (a, b):
+        twin = copy.deepcopy(plant.memory)
+        for _ in range(5):
+            p = rng.uniform(0.0, 3e5, 16)
+            x_rest, k = plant.rest_frame(p, 1.0 / 60.0)
+            rest, scale = plant.statics.segment_rest_state(p)
+            x_ref, k_ref = plant.statics.expand(twin.update(rest, 1.0 / 60.0), scale)
+            assert close(x_rest, x_ref) and close(k, k_ref)
+            twin.y, twin.c = plant.memory.y.copy(), plant.memory.c.copy()
