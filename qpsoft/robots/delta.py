@@ -272,29 +272,30 @@ class Delta:
         """
         pt = vec3(p, "p")
         qt = (self._ik_chain(0, pt), self._ik_chain(1, pt), self._ik_chain(2, pt))
-        q = np.array(qt)
-        if strict:
+        if strict and not self._within_limits(qt):
             bad = self._margins(qt).violated()
             if bad:
                 chain, limit = bad[0]
                 raise ChainUnreachableError(chain, pt, f"violates the {limit} workspace limit")
-        return q
+        return np.array(qt)
 
     # ------------------------------------------------------------------ singularities and workspace
-    def _distal_angles(self, p, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per chain: serial margin, out-of-plane swing and elbow angle [rad], from the unit distal
+    def _chain_angles(self, p, q, i: int) -> tuple[float, float, float]:
+        """Chain i's serial margin, out-of-plane swing and elbow angle [rad], from the unit distal
         direction d = (p − c_i)/l_D against the proximal tangent, the chain-plane normal and the
-        proximal direction (plain floats: three 3-vector products per chain)."""
-        serial, swing, elbow = [], [], []
-        for i in range(3):
-            c = self._elbow(i, q[i])
-            d0, d1, d2 = (p[0] - c[0]) / self.l_D, (p[1] - c[1]) / self.l_D, (p[2] - c[2]) / self.l_D
-            cq, sq, cg, sg = math.cos(q[i]), math.sin(q[i]), COS_GAMMA[i], SIN_GAMMA[i]
-            t = self._elbow_tangent(i, q[i])
-            t0, t1, t2 = t[0] / self.l_P, t[1] / self.l_P, t[2] / self.l_P
-            serial.append(math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))))
-            swing.append(math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg))))
-            elbow.append(math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq))))
+        proximal direction (plain floats: three 3-vector products)."""
+        c = self._elbow(i, q[i])
+        d0, d1, d2 = (p[0] - c[0]) / self.l_D, (p[1] - c[1]) / self.l_D, (p[2] - c[2]) / self.l_D
+        cq, sq, cg, sg = math.cos(q[i]), math.sin(q[i]), COS_GAMMA[i], SIN_GAMMA[i]
+        t = self._elbow_tangent(i, q[i])
+        t0, t1, t2 = t[0] / self.l_P, t[1] / self.l_P, t[2] / self.l_P
+        return (math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))),
+                math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg))),
+                math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq))))
+
+    def _distal_angles(self, p, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per chain (rows of :meth:`_chain_angles`): serial margins, swings and elbow angles [rad]."""
+        serial, swing, elbow = zip(*(self._chain_angles(p, q, i) for i in range(3)))
         return np.array(serial), np.array(swing), np.array(elbow)
 
     def singularity(self, q: Any, tol: float = 1e-6) -> SingularityReport:
@@ -314,6 +315,20 @@ class Delta:
     def margins(self, q: Any) -> WorkspaceMargins:
         """Signed margins of q to the servo range, buffer angle, swing and folding limits."""
         return self._margins(vec3(q, "q"))
+
+    def _within_limits(self, q: tuple[float, float, float]) -> bool:
+        """Every margin of :meth:`_margins` ≥ 0, from the same floats without forming the margins
+        (False also where a margin is NaN: :meth:`_margins` then decides)."""
+        p = self._fk(q)
+        for i in range(3):
+            qi = q[i]
+            if not (qi - self.q_min >= 0.0 and self.q_max - qi >= 0.0):
+                return False
+            serial, swing, elbow = self._chain_angles(p, q, i)
+            if not (serial - self.buffer_angle >= 0.0 and self.swing_max - abs(swing) >= 0.0
+                    and self.elbow_angle_max - elbow >= 0.0):
+                return False
+        return True
 
     def _margins(self, q: tuple[float, float, float]) -> WorkspaceMargins:
         """:meth:`margins` of a validated q."""

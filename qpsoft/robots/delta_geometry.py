@@ -62,6 +62,10 @@ def sphere_intersection(c: tuple, r: float, ops: ScalarOps) -> tuple:
 
 def vec3(x: Any, name: str) -> tuple[float, float, float]:
     """Validate a 3-vector (shape (3,), finite) and return it as three floats."""
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (3,):  # the inner loops' case
+        a, b, c = x.tolist()
+        if math.isfinite(a) and math.isfinite(b) and math.isfinite(c):
+            return a, b, c
     arr = np.asarray(x, dtype=float)
     if arr.shape != (3,):
         raise InputError(f"{name} must have shape (3,), got {arr.shape}")

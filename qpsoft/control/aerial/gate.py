@@ -1,8 +1,9 @@
 """Measurement gating of System A: which state estimates the controller may use (seed 001, Sec. V-A:
 estimation, control and servo feedback at 200 Hz).
 
-The design is the System S gate's (:mod:`qpsoft.control.stages.gate`), whose pure checks it reuses
-(:func:`~qpsoft.control.stages.gate.rigid_transform_problem`, :func:`~qpsoft.control.stages.gate.time_problem`).
+The design is the System S gate's (:mod:`qpsoft.control.stages.gate`), whose stamp check it reuses
+(:func:`~qpsoft.control.stages.gate.time_problem`); its attitude check is that of
+:func:`~qpsoft.control.stages.gate.rigid_transform_problem` in plain floats (:func:`rotation_problem`).
 A frame is *rejected* for a named reason, else *accepted*. Checks, in order:
 
 1. every field a number of the right shape (``non_numeric``: text, booleans, ragged or missing
@@ -36,15 +37,15 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from ...errors import InputError
 from ...interface import AerialMeasurement
-from ...lie import pose_error_unchecked
 from ...params import ModelReader, model_path
-from ..stages.gate import rigid_transform_problem, time_problem
+from ..stages.gate import time_problem
 from .params import CONTROL_FILE
 
 #: (field, shape) of an :class:`~qpsoft.interface.AerialMeasurement` besides ``t``.
@@ -93,14 +94,20 @@ def load_aerial_gate_settings(path: str | os.PathLike[str] | None = None) -> Aer
 
 @dataclass(frozen=True)
 class Frame:
-    """A frame that passed checks 1–4: the estimate with float fields, and the base pose T (4×4 [m])."""
+    """A frame that passed checks 1–4: the estimate with float fields."""
 
     meas: AerialMeasurement
-    T: np.ndarray
 
     @property
     def t(self) -> float:
         return self.meas.t
+
+    @cached_property
+    def T(self) -> np.ndarray:
+        """The base pose [R p; 0 1] (4×4 [m])."""
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.meas.R, self.meas.p
+        return T
 
 
 def _time_stamp(x: Any) -> float:
@@ -125,16 +132,40 @@ def _real_array(x: Any, name: str) -> np.ndarray:
 
 def _well_formed(m: Any) -> bool:
     """Checks 1–2 in one test for the common frame: an :class:`AerialMeasurement` whose stamp is a
-    float and whose fields are float arrays of their shapes, every number finite."""
+    float and whose fields are float arrays of their shapes, every number finite. The finite test
+    is one sum of squares (NaN and ±∞ propagate into it); a sum that overflows on finite but huge
+    fields only sends the frame through the full checks, which judge it."""
     if type(m) is not AerialMeasurement or type(m.t) not in (float, np.float64) or not math.isfinite(m.t):
         return False
-    parts = []
+    total = 0.0
     for name, shape in FIELDS:
         a = getattr(m, name)
         if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != shape:
             return False
-        parts.append(a if a.ndim == 1 else a.ravel())
-    return bool(np.isfinite(np.concatenate(parts)).all())
+        total += float(a.dot(a)) if a.ndim == 1 else float(np.vdot(a, a))
+    return math.isfinite(total)
+
+
+def rotation_problem(R: np.ndarray, tol: float) -> str:
+    """Check 3 on a finite float (3, 3) ``R``: ``not_a_rotation`` (max |RᵀR − I| > ``tol``),
+    ``reflection`` (det R < 0) or "" — the verdict of
+    :func:`~qpsoft.control.stages.gate.rigid_transform_problem` on [R p; 0 1], in plain floats."""
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    dev = max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0), abs(c * c + f * f + i * i - 1.0),
+              abs(a * b + d * e + g * h), abs(a * c + d * f + g * i), abs(b * c + e * f + h * i))
+    if not dev <= tol:
+        return "not_a_rotation"
+    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0.0:  # the triple product
+        return "reflection"
+    return ""
+
+
+def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    """|Log(R_aᵀ R_b)| [rad] of two rotations: atan2(‖sin θ n‖, cos θ) of R = R_aᵀ R_b, the angle the
+    SO(3) logarithm returns (:func:`qpsoft.lie.log_so3`), for the jump gate's bound."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (Ra.T @ Rb).tolist()
+    x, y, z = r21 - r12, r02 - r20, r10 - r01
+    return math.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (r00 + r11 + r22 - 1.0))
 
 
 def parse_measurement(m: Any) -> tuple[str, str, AerialMeasurement | None]:
@@ -193,9 +224,9 @@ def order_problem(t: float, newest: float | None, horizon: float) -> str:
     return reason
 
 
-def _norm(x: np.ndarray) -> float:
-    """‖x‖ of a finite vector: √(x·x), what ``numpy.linalg.norm`` computes for it, without its dispatch."""
-    return math.sqrt(x.dot(x))
+def _norm3(x: float, y: float, z: float) -> float:
+    """‖(x, y, z)‖ = √(x² + y² + z²) [in the unit of its arguments]."""
+    return math.sqrt(x * x + y * y + z * z)
 
 
 def jump_problem(a: Frame, b: Frame, s: AerialGateSettings) -> str:
@@ -203,16 +234,19 @@ def jump_problem(a: Frame, b: Frame, s: AerialGateSettings) -> str:
     dt = min(b.t - a.t, s.jump_horizon)
     A, B = a.meas, b.meas
     a_max, al_max = s.max_base_acceleration, s.max_base_angular_acceleration
-    if _norm(B.p - A.p - A.v * dt) > s.noise_pos + 0.5 * a_max * dt * dt:
+    (pa0, pa1, pa2), (va0, va1, va2) = A.p.tolist(), A.v.tolist()
+    (pb0, pb1, pb2), (vb0, vb1, vb2) = B.p.tolist(), B.v.tolist()
+    if _norm3(pb0 - pa0 - va0 * dt, pb1 - pa1 - va1 * dt, pb2 - pa2 - va2 * dt) > s.noise_pos + 0.5 * a_max * dt * dt:
         return "jump_position"
-    if _norm(B.v - A.v) > s.noise_vel + a_max * dt:
+    if _norm3(vb0 - va0, vb1 - va1, vb2 - va2) > s.noise_vel + a_max * dt:
         return "jump_velocity"
-    turn = _norm(pose_error_unchecked(a.T, b.T)[3:])  # |Log(R_aᵀ R_b)| [rad]
-    if turn > s.noise_rot + _norm(A.gyro) * dt + 0.5 * al_max * dt * dt:
+    (wa0, wa1, wa2), (wb0, wb1, wb2) = A.gyro.tolist(), B.gyro.tolist()
+    turn = rotation_angle(A.R, B.R)  # |Log(R_aᵀ R_b)| [rad]
+    if turn > s.noise_rot + _norm3(wa0, wa1, wa2) * dt + 0.5 * al_max * dt * dt:
         return "jump_attitude"
-    if _norm(B.gyro - A.gyro) > s.noise_gyro + al_max * dt:
+    if _norm3(wb0 - wa0, wb1 - wa1, wb2 - wa2) > s.noise_gyro + al_max * dt:
         return "jump_rate"
-    if max(abs(x) for x in (B.q - A.q).tolist()) > s.noise_servo + s.max_servo_rate * dt:
+    if max(abs(y - x) for x, y in zip(A.q.tolist(), B.q.tolist())) > s.noise_servo + s.max_servo_rate * dt:
         return "jump_servo"
     return ""
 
@@ -261,16 +295,14 @@ class AerialGate:
         reason, detail, meas = parse_measurement(m)
         if meas is None:
             return reason, detail, None
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = meas.R, meas.p
-        reason = rigid_transform_problem(T, self.settings.rotation_tol)
+        reason = rotation_problem(meas.R, self.settings.rotation_tol)
         if reason:
             return reason, f"measured attitude is not a rotation ({reason})", None
         s = self.settings
         problem = servo_reading_problem(meas, *self.servo_range, s.servo_margin, s.max_servo_rate)
         if problem is not None:
             return ("servo_rate" if problem.startswith("servo rates") else "servo_outside_range"), problem, None
-        return "", "", Frame(meas, T)
+        return "", "", Frame(meas)
 
     def check(self, m: Any) -> AerialVerdict:
         """Decide on the measurement ``m`` (an :class:`~qpsoft.interface.AerialMeasurement`)."""
