@@ -242,7 +242,12 @@ class ArmDynamics:
             omega, domega: base body rate [rad/s] and its derivative [rad/s²] in F_B.
             q, qd, qdd: servo angles [rad], rates, accelerations.
         """
-        out = self._fast(pack_state(s, omega, domega, q, qd, qdd)).copy()
+        return self.wrench_packed(pack_state(s, omega, domega, q, qd, qdd))
+
+    def wrench_packed(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`wrench` of a state already packed by :func:`pack_state` (a finite float (18,)
+        array, not checked again: the control cycle's own estimates)."""
+        out = self._fast(x).copy()
         return out[:6], out[6:]
 
     def center_of_mass(self, q: Any) -> np.ndarray:

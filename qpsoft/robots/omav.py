@@ -183,11 +183,15 @@ class Omav:
         """Set-points for unit forces x (12,) [N] meant to realise the wrench w; an idle unit keeps
         ``tilt_prev`` [rad] (or 0)."""
         f = x.reshape(6, 2)
-        tilt, speed = self.actuators(f)
-        idle = np.hypot(f[:, 0], f[:, 1]) < 1e-6 * self.params.unit_thrust_max
-        tilt[idle] = 0.0 if tilt_prev is None else tilt_prev[idle]  # no thrust: the tilt is free, keep it
+        lat, vert = f[:, 0], f[:, 1]
+        thrust = np.hypot(lat, vert)  # [N] per unit; the tilts and speeds of :meth:`actuators`
+        tilt, speed = np.arctan2(lat, vert), np.sqrt(thrust / (2.0 * self.params.k_f))
+        idle = thrust < 1e-6 * self.params.unit_thrust_max
+        if idle.any():
+            tilt[idle] = 0.0 if tilt_prev is None else tilt_prev[idle]  # no thrust: the tilt is free, keep it
         real = self.A @ x
-        return Allocation(f, tilt, speed, real, float(np.linalg.norm(real - w)), status, method)
+        r = real - w
+        return Allocation(f, tilt, speed, real, math.sqrt(r.dot(r)), status, method)  # ‖r‖ as numpy.linalg.norm
 
     def _unit_limits_ok(self, x: np.ndarray, tol: float = 1e-9) -> bool:
         T = np.hypot(x[0::2], x[1::2])

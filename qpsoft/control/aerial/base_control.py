@@ -22,7 +22,7 @@ from functools import cached_property
 import numpy as np
 
 from ...errors import SingularConfigurationError, UnreachableError
-from ...lie import hat, vee
+from ...lie import hat
 from ...robots.aerial_dynamics import ArmDynamics
 from ...robots.delta import Delta, DeltaMount
 from .filters import MotionEstimate
@@ -39,11 +39,28 @@ def pose_errors(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
     matches the position error and Eq. (13) (Eq. 12 as printed has the opposite sign on the
     attitude row, which would make the K_P^B term destabilising).
     """
-    Rd = ref.R_B
-    e_R = 0.5 * vee(R.T @ Rd - Rd.T @ R)
-    e = np.concatenate([ref.p_B - p, e_R])
-    de = np.concatenate([ref.v_B - v, R.T @ Rd @ ref.omega_B - omega])
+    e, de, _ = pose_errors_and_relative_attitude(p, R, v, omega, ref)
     return e, de
+
+
+def pose_errors_and_relative_attitude(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                                      ref: AerialReference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`pose_errors` of a gated attitude ``R`` and a reference (both proper rotations), with
+    R_Bᵀ R_B^d (3×3), which Eq. (11) needs as well.
+
+    ``vee`` of the antisymmetric W = R_Bᵀ R_B^d − R_B^dᵀ R_B (|W_ij| ≤ 2 for rotations) is
+    ½ [W₃₂ − W₂₃, W₁₃ − W₃₁, W₂₁ − W₁₂], the bits of :func:`qpsoft.lie.vee` without its input checks.
+    """
+    Rd = ref.R_B
+    RtRd = R.T @ Rd
+    (_, w01, w02), (w10, _, w12), (w20, w21, _) = (RtRd - Rd.T @ R).tolist()
+    e_R = (0.5 * (0.5 * (w21 - w12)), 0.5 * (0.5 * (w02 - w20)), 0.5 * (0.5 * (w10 - w01)))
+    (pr0, pr1, pr2), (p0, p1, p2) = ref.p_B.tolist(), p.tolist()
+    (vr0, vr1, vr2), (v0, v1, v2) = ref.v_B.tolist(), v.tolist()
+    (o0, o1, o2), (w0, w1, w2) = (RtRd @ ref.omega_B).tolist(), omega.tolist()
+    e = np.array([pr0 - p0, pr1 - p1, pr2 - p2, *e_R])
+    de = np.array([vr0 - v0, vr1 - v1, vr2 - v2, o0 - w0, o1 - w1, o2 - w2])
+    return e, de, RtRd
 
 
 @dataclass(frozen=True)
@@ -68,11 +85,21 @@ class BaseInertia:
 
         With s = R_Bᵀ(a − g): f = m (s + ω̇×c + ω×(ω×c)), τ = I_o ω̇ + ω×I_o ω + m c×s.
         """
-        m, c, I = self.mass, self.com, self.inertia
-        s = R.T @ (a_world + np.array([0.0, 0.0, gravity]))
-        f = m * (s + cross3(domega, c) + cross3(omega, cross3(omega, c)))
-        tau = I @ domega + cross3(omega, I @ omega) + m * cross3(c, s)
-        return np.concatenate([f, tau])
+        m, I = self.mass, self.inertia
+        s = (R.T @ (a_world + np.array([0.0, 0.0, gravity]))).tolist()
+        c, w, dw = self.com.tolist(), np.asarray(omega, float).tolist(), np.asarray(domega, float).tolist()
+        wc = _cross(w, c)
+        sf = [si + ai + bi for si, ai, bi in zip(s, _cross(dw, c), _cross(w, wc))]
+        tq = [ai + bi + m * ci for ai, bi, ci in zip((I @ domega).tolist(), _cross(w, (I @ omega).tolist()),
+                                                    _cross(c, s))]
+        return np.array([m * sf[0], m * sf[1], m * sf[2], *tq])
+
+
+def _cross(a: list[float], b: list[float]) -> tuple[float, float, float]:
+    """a × b of two float 3-lists (the floats :func:`~.reference.cross3` forms)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 class BasePID:
@@ -82,6 +109,7 @@ class BasePID:
         self.kp, self.kd, self.ki, self.dt = params.kp, params.kd, params.ki, params.dt
         # anti-windup: |K_I ∫e| at most integral_limit per axis (no bound on an axis without K_I)
         self.bound = np.divide(params.integral_limit, self.ki, out=np.full(6, np.inf), where=self.ki > 0)
+        self._lower = -self.bound
         self.integral = np.zeros(6)
 
     def reset(self, need: np.ndarray | None = None) -> None:
@@ -94,15 +122,18 @@ class BasePID:
         self.integral += e * self.dt
         if (np.abs(self.integral) > self.bound).any():
             st.messages.append("PID integral at its anti-windup limit")
-        self.integral = np.minimum(np.maximum(self.integral, -self.bound), self.bound)  # clip, without its dispatch
+        self.integral = np.minimum(np.maximum(self.integral, self._lower), self.bound)  # clip, without its dispatch
         return self.kd * de + self.kp * e + self.ki * self.integral
 
 
-def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray) -> np.ndarray:
+def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray,
+                         RtRd: np.ndarray | None = None) -> np.ndarray:
     """q̈*_B of Eq. (11) [m/s², rad/s²]: the reference acceleration (world linear; angular moved into
-    F_B) plus the feedback ``pid``."""
-    ff = np.concatenate([ref.a_B, R.T @ ref.R_B @ ref.domega_B])
-    return ff + pid
+    F_B) plus the feedback ``pid``; ``RtRd``: R_Bᵀ R_B^d when the caller has it."""
+    M = R.T @ ref.R_B if RtRd is None else RtRd
+    (a0, a1, a2), (d0, d1, d2) = ref.a_B.tolist(), (M @ ref.domega_B).tolist()
+    p0, p1, p2, p3, p4, p5 = pid.tolist()
+    return np.array([a0 + p0, a1 + p1, a2 + p2, d0 + p3, d1 + p4, d2 + p5])
 
 
 class CouplingWrench:
@@ -135,4 +166,6 @@ class CouplingWrench:
                 st.compensation = "measured"
                 st.fallback = f"planned EE motion not realisable ({exc}); δ from measurements"
                 st.messages.append(st.fallback)
-        return self.arm.wrench(est.specific_force, est.omega, est.domega, est.q, est.qd, est.qdd)[0]
+        # the estimator's own finite (3,) arrays: packed without pack_state's checks
+        x = np.concatenate([est.specific_force, est.omega, est.domega, est.q, est.qd, est.qdd])
+        return self.arm.wrench_packed(x)[0]
