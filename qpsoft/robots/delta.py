@@ -133,8 +133,12 @@ class Delta:
 
     # ------------------------------------------------------------------ forward kinematics
     def _fk(self, q: tuple[float, float, float]) -> tuple[float, float, float]:
+        return self._fk_of(tuple(self._elbow(i, q[i]) for i in range(3)), q)
+
+    def _fk_of(self, elbows: tuple, q: tuple[float, float, float]) -> tuple[float, float, float]:
+        """The FK point [m] of the elbows c_i(q_i) (rows) of the servo angles q [rad]."""
         try:
-            return sphere_intersection(tuple(self._elbow(i, q[i]) for i in range(3)), self.l_D, FLOAT_OPS)
+            return sphere_intersection(elbows, self.l_D, FLOAT_OPS)
         except ZeroDivisionError:
             raise SingularConfigurationError(
                 f"delta FK: elbows are coincident or collinear at q = {list(q)}") from None
@@ -317,16 +321,25 @@ class Delta:
         return self._margins(vec3(q, "q"))
 
     def _within_limits(self, q: tuple[float, float, float]) -> bool:
-        """Every margin of :meth:`_margins` ≥ 0, from the same floats without forming the margins
+        """Every margin of :meth:`_margins` ≥ 0, from the floats of :meth:`_fk` and
+        :meth:`_chain_angles` (each cos q_i, sin q_i formed once) without forming the margins
         (False also where a margin is NaN: :meth:`_margins` then decides)."""
-        p = self._fk(q)
+        lP, lD, rad = self.l_P, self.l_D, self._R
+        trig = [(math.cos(qi), math.sin(qi)) for qi in q]
+        elbows = tuple(((rad + lP * cq) * COS_GAMMA[i], (rad + lP * cq) * SIN_GAMMA[i], lP * sq)
+                       for i, (cq, sq) in enumerate(trig))  # :meth:`_elbow`
+        p0, p1, p2 = self._fk_of(elbows, q)
         for i in range(3):
-            qi = q[i]
+            qi, (cq, sq), (c0, c1, c2) = q[i], trig[i], elbows[i]
             if not (qi - self.q_min >= 0.0 and self.q_max - qi >= 0.0):
                 return False
-            serial, swing, elbow = self._chain_angles(p, q, i)
-            if not (serial - self.buffer_angle >= 0.0 and self.swing_max - abs(swing) >= 0.0
-                    and self.elbow_angle_max - elbow >= 0.0):
+            cg, sg, st = COS_GAMMA[i], SIN_GAMMA[i], -lP * sq  # st: :meth:`_elbow_tangent`
+            d0, d1, d2 = (p0 - c0) / lD, (p1 - c1) / lD, (p2 - c2) / lD
+            t0, t1, t2 = st * cg / lP, st * sg / lP, lP * cq / lP
+            if not (math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))) - self.buffer_angle >= 0.0
+                    and self.swing_max - abs(math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg)))) >= 0.0
+                    and self.elbow_angle_max
+                    - math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq))) >= 0.0):
                 return False
         return True
 

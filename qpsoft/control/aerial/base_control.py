@@ -109,7 +109,8 @@ class BasePID:
         self.kp, self.kd, self.ki, self.dt = params.kp, params.kd, params.ki, params.dt
         # anti-windup: |K_I ∫e| at most integral_limit per axis (no bound on an axis without K_I)
         self.bound = np.divide(params.integral_limit, self.ki, out=np.full(6, np.inf), where=self.ki > 0)
-        self._lower = -self.bound
+        self._gains = list(zip(self.kd.tolist(), self.kp.tolist(), self.ki.tolist()))
+        self._bounds = self.bound.tolist()
         self.integral = np.zeros(6)
 
     def reset(self, need: np.ndarray | None = None) -> None:
@@ -119,11 +120,14 @@ class BasePID:
 
     def __call__(self, e: np.ndarray, de: np.ndarray, st: AerialStepStatus) -> np.ndarray:
         """K_D ė + K_P e + K_I ∫e [m/s², rad/s²] after one period of integration of ``e``."""
-        self.integral += e * self.dt
-        if (np.abs(self.integral) > self.bound).any():
+        dt, es = self.dt, np.asarray(e, float).tolist()
+        acc = [x + ei * dt for x, ei in zip(self.integral.tolist(), es)]
+        if any(abs(x) > b for x, b in zip(acc, self._bounds)):
             st.messages.append("PID integral at its anti-windup limit")
-        self.integral = np.minimum(np.maximum(self.integral, self._lower), self.bound)  # clip, without its dispatch
-        return self.kd * de + self.kp * e + self.ki * self.integral
+        acc = [min(max(x, -b), b) for x, b in zip(acc, self._bounds)]  # clipped to ±bound
+        self.integral = np.array(acc)
+        return np.array([kd * d + kp * ei + ki * x
+                         for (kd, kp, ki), d, ei, x in zip(self._gains, np.asarray(de, float).tolist(), es, acc)])
 
 
 def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray,

@@ -27,17 +27,23 @@ class LowPass:
         self.b = np.array([K * K * norm, 2.0 * K * K * norm, K * K * norm])
         self.a = np.array([2.0 * (K * K - 1.0) * norm, (1.0 - math.sqrt(2.0) * K + K * K) * norm])
         self.n = n
+        self._b, self._a = self.b.tolist(), self.a.tolist()
         self.reset(np.zeros(n))
 
     def reset(self, value: np.ndarray) -> None:
         """Start at steady state on ``value``."""
-        v = np.asarray(value, float).copy()
-        self._x1, self._x2, self._y1, self._y2 = v.copy(), v.copy(), v.copy(), v.copy()
+        v = np.asarray(value, float).tolist()
+        self._x1, self._x2, self._y1, self._y2 = v, v, v, v
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        b, a = self.b, self.a
-        y = b[0] * x + b[1] * self._x1 + b[2] * self._x2 - a[0] * self._y1 - a[1] * self._y2
-        self._x2, self._x1 = self._x1, np.asarray(x, float).copy()
+        return np.array(self.step_floats(np.asarray(x, float).tolist()))
+
+    def step_floats(self, x: list[float]) -> list[float]:
+        """One sample on plain floats (the state is kept as floats; the bits of the array recursion)."""
+        (b0, b1, b2), (a0, a1) = self._b, self._a
+        y = [b0 * xi + b1 * x1 + b2 * x2 - a0 * y1 - a1 * y2
+             for xi, x1, x2, y1, y2 in zip(x, self._x1, self._x2, self._y1, self._y2)]
+        self._x2, self._x1 = self._x1, list(x)
         self._y2, self._y1 = self._y1, y
         return y
 
@@ -81,6 +87,10 @@ class AccelerationEstimator:
             self.reset(meas)
         w0, qd0 = self._prev  # type: ignore[misc]
         h = periods * self.dt  # [s]
-        y = self._filter(np.concatenate([meas.accel, (meas.gyro - w0) / h, (meas.qd - qd0) / h]))
-        self._prev = (meas.gyro.copy(), meas.qd.copy())
-        return MotionEstimate(y[0:3], meas.gyro.copy(), y[3:6], meas.q.copy(), meas.qd.copy(), y[6:9])
+        gyro, qd = meas.gyro.copy(), meas.qd.copy()
+        x = meas.accel.tolist()
+        x += [(a - b) / h for a, b in zip(gyro.tolist(), w0.tolist())]
+        x += [(a - b) / h for a, b in zip(qd.tolist(), qd0.tolist())]
+        y = np.array(self._filter.step_floats(x))
+        self._prev = (gyro, qd)
+        return MotionEstimate(y[0:3], gyro.copy(), y[3:6], meas.q.copy(), qd.copy(), y[6:9])

@@ -133,8 +133,8 @@ def _real_array(x: Any, name: str) -> np.ndarray:
 def _well_formed(m: Any) -> bool:
     """Checks 1–2 in one test for the common frame: an :class:`AerialMeasurement` whose stamp is a
     float and whose fields are float arrays of their shapes, every number finite. The finite test
-    is one sum of squares (NaN and ±∞ propagate into it); a sum that overflows on finite but huge
-    fields only sends the frame through the full checks, which judge it."""
+    is one sum of every number (NaN and ±∞ propagate into it); a sum that overflows on finite but
+    huge fields only sends the frame through the full checks, which judge it."""
     if type(m) is not AerialMeasurement or type(m.t) not in (float, np.float64) or not math.isfinite(m.t):
         return False
     total = 0.0
@@ -142,7 +142,7 @@ def _well_formed(m: Any) -> bool:
         a = getattr(m, name)
         if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != shape:
             return False
-        total += float(a.dot(a)) if a.ndim == 1 else float(np.vdot(a, a))
+        total += sum(a.tolist()) if a.ndim == 1 else sum(sum(row) for row in a.tolist())
     return math.isfinite(total)
 
 
@@ -208,7 +208,7 @@ def servo_reading_problem(meas: AerialMeasurement, q_min: float, q_max: float, m
     """Why the servo readings cannot be real (angle past the range [q_min, q_max] [rad] plus
     ``margin`` [rad], rate past ``rate_max`` [rad/s]), or ``None`` when they can."""
     q, qd = np.asarray(meas.q, float), np.asarray(meas.qd, float)
-    qs, qds = q.tolist(), qd.tolist()
+    qs, qds = q.tolist(), qd.tolist()  # plain floats: the common, passing case without numpy
     if min(qs) < q_min - margin or max(qs) > q_max + margin:
         return f"servo angles {np.round(q, 3).tolist()} rad outside the range [{q_min:.3f}, {q_max:.3f}] rad"
     if max(abs(x) for x in qds) > rate_max:
