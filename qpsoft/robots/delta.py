@@ -199,11 +199,20 @@ class Delta:
     def jacobian_dot(self, q: Any, qd: Any) -> np.ndarray:
         """J̇ [m/rad/s] along q̇, from differentiating A J = −B: J̇ = −A⁻¹(Ȧ J + Ḃ), with per chain
         Ȧ_i = 2 (ṗ − t_i q̇_i)ᵀ and Ḃ_ii = −2 ((ṗ − t_i q̇_i)·t_i + (p − c_i)·∂²c_i/∂q_i² q̇_i)."""
+        return self.fk_jacobian_dot(q, qd)[2]
+
+    def fk_jacobian_dot(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p [m], J [m/rad], J̇ [m/rad/s]) in one call sharing the FK, A, B and A⁻¹: the values of
+        :meth:`fk_jacobian` and :meth:`jacobian_dot`."""
         q, qd = vec3(q, "q"), vec3(qd, "qd")
         p = self._fk(q)
         A, Bd = self._AB(p, q)
         Ai, _ = inv3(A, 2.0 * self.l_D)
         J = np.array([[-Ai[r][c] * Bd[c] for c in range(3)] for r in range(3)])
+        return np.array(p), J, self._jacobian_dot(p, q, qd, Ai, J)
+
+    def _jacobian_dot(self, p: tuple, q: tuple, qd: tuple, Ai: list[list[float]], J: np.ndarray) -> np.ndarray:
+        """:meth:`jacobian_dot` from the FK point, A⁻¹ and J of validated q, q̇."""
         pd = (J @ np.asarray(qd)).tolist()
         dv, dvd, tan, curv = [], [], [], []  # per chain: p − c, ṗ − t q̇, t = ∂c/∂q, ∂²c/∂q²
         for i in range(3):

@@ -128,7 +128,11 @@ class FixedRowsTask:
         return FixedRowsTask(self.weighted, self.gram, self.weights, target)
 
     def objective(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        return self.gram, -self.weighted.T @ (self.weights * self.target)
+        return self.gram, self.linear(self.target)
+
+    def linear(self, target: np.ndarray) -> np.ndarray:
+        """The objective's linear term −(W M)ᵀ W b for the target b = ``target``."""
+        return -self.weighted.T @ (self.weights * target)
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ from .base_control import BaseInertia
 from ...solvers.daqp_form import DaqpForm
 from .params import CONTROL_FILE, ROBOT_FILE
 from .reference import AerialReference, cross3
+from .wb_form import CycleTerms, WholeBodyForms
 from .wb_limits import (ARM, BASE, FORCES, N_Z, BaseDynamicsEquality, EmbeddedRows, FixedRowsTask,
                         ServoAccelerationBounds, WorkspaceBox, embed, tilt_sector_rows)
 
@@ -140,10 +141,17 @@ class WholeBodyQP:
         self._base_task = FixedRowsTask.of(embed(np.eye(6), BASE), np.r_[np.full(3, params.weight_base_linear),
                                                                          np.full(3, params.weight_base_angular)])
         self._posture_task = FixedRowsTask.of(embed(np.eye(3), ARM), np.full(3, params.weight_posture))
+        self._eye3, self._zeros3x12 = np.eye(3), np.zeros((3, 12))
         self._warm: WarmOSQP | None = None
         self._forms: dict[tuple[Any, ...], DaqpForm] = {}  # DAQP's arrays per row layout, formed once
+        self._direct = WholeBodyForms(self)  # the same, written term by term (the cycle's path)
         self._ws_centre = delta.fk(self.q_nominal)  # the workspace box about the nominal point (F_D)
         self.reset(self.q_nominal)
+
+    @property
+    def _ee_weights(self) -> np.ndarray:
+        """diag W_E of the EE task (3,), from the current parameters."""
+        return np.full(3, self.params.weight_ee)
 
     @classmethod
     def from_yaml(cls, control_path: str | os.PathLike[str] | None, robot_path: str | os.PathLike[str] | None,
@@ -165,27 +173,42 @@ class WholeBodyQP:
         """The QP of one cycle from the measured base state (p, R, v [F_W], ω [F_B]) and servo state
         (q, q̇), the base PID's integral term ``a_integral`` [m/s²] (F_W), with the affine δ model
         (δ₀, D) returned beside it."""
+        t = self._terms(p, R, v, omega, q, qd, ref, arm_locked, f_virtual, a_integral, tilt_sector, workspace)
+        ee = LeastSquaresTask(t.ee_rows, t.a_E, self._ee_weights)
+        tasks = [ee, self._base_task.at(qdd_star), self._posture_task.at(t.posture_target), self._reg]
+        limits: list[Any] = [self._polygon, t.dynamics, t.servo]
+        if t.sector is not None:
+            limits.append(t.sector)
+        if t.workspace is not None:
+            limits.append(t.workspace)
+        return build_qp(N_Z, tasks, limits), t.d0, t.D
+
+    def _terms(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray,
+               qd: np.ndarray, ref: AerialReference, arm_locked: bool, f_virtual: np.ndarray,
+               a_integral: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None,
+               workspace: bool) -> CycleTerms:
+        """What changes from cycle to cycle in the QP (:class:`CycleTerms`), for :meth:`problem`
+        and the direct DAQP form alike."""
         wp, mount = self.params, self.mount
-        p_D, J = self.delta.fk_jacobian(q)
+        p_D, J, J_dot = self.delta.fk_jacobian_dot(q, qd)
         r = mount.p_D + mount.R_D @ p_D  # EE point in F_B (Eq. 3)
         rdot = mount.R_D @ (J @ qd)
         p_E = p + R @ r
         v_E = v + R @ (cross3(omega, r) + rdot)
-        drift = R @ (cross3(omega, cross3(omega, r)) + 2.0 * cross3(omega, rdot)
-                     + mount.R_D @ (self.delta.jacobian_dot(q, qd) @ qd))
+        drift = R @ (cross3(omega, cross3(omega, r)) + 2.0 * cross3(omega, rdot) + mount.R_D @ (J_dot @ qd))
         a_E = ref.a_E + wp.ee_kp * (ref.p_E - p_E) + wp.ee_kd * (ref.v_E - v_E) + a_integral - drift
-        ee = LeastSquaresTask(np.hstack([np.eye(3), -R @ hat(r), R @ mount.R_D @ J, np.zeros((3, 12))]), a_E,
-                              np.full(3, wp.weight_ee))
-        base = self._base_task.at(qdd_star)
-        posture = self._posture_task.at(wp.posture_kp * (self.q_nominal - self.q_cmd) - wp.posture_kd * self.qd_cmd)
+        r0, r1, r2 = r.tolist()
+        r_hat = np.array([[0.0, -r2, r1], [r2, 0.0, -r0], [-r1, r0, 0.0]])  # lie.hat(r), r checked by the FK
+        ee_rows = np.hstack([self._eye3, -R @ r_hat, R @ mount.R_D @ J, self._zeros3x12])
+        posture = wp.posture_kp * (self.q_nominal - self.q_cmd) - wp.posture_kd * self.qd_cmd
         d0, D = self._delta_model(R, omega, q, qd)
-        limits: list[Any] = [self._polygon, self._dynamics(R, omega, d0, D, f_virtual), self._servo_bounds(arm_locked)]
-        if tilt_sector is not None:
-            limits.append(EmbeddedRows(*tilt_sector_rows(*tilt_sector)))
+        sector = EmbeddedRows(*tilt_sector_rows(*tilt_sector)) if tilt_sector is not None else None
+        box = None
         if workspace:
-            limits.append(WorkspaceBox(*self.delta.fk_jacobian(self.q_cmd), self.qd_cmd, self._ws_centre,
-                                       wp.workspace_half_width, wp.horizon))
-        return build_qp(N_Z, [ee, base, posture, self._reg], limits), d0, D
+            box = WorkspaceBox(*self.delta.fk_jacobian(self.q_cmd), self.qd_cmd, self._ws_centre,
+                               wp.workspace_half_width, wp.horizon)
+        return CycleTerms(ee_rows, a_E, posture, d0, D, self._dynamics(R, omega, d0, D, f_virtual),
+                          self._servo_bounds(arm_locked), sector, box)
 
     def _delta_model(self, R: np.ndarray, omega: np.ndarray, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """δ₀ (at s = R_Bᵀ g, no accelerations) and D = ∂δ/∂[a_B, ω̇_B, q̈_D] (6×9, a_B in F_W)."""
@@ -238,18 +261,29 @@ class WholeBodyQP:
 
     def step(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray, qd: np.ndarray,
              ref: AerialReference, qdd_star: np.ndarray, arm_locked: bool, f_virtual: np.ndarray,
-             a_integral: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None = None, tilt_prev: np.ndarray | None = None) -> WholeBodyResult:
+             a_integral: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None = None,
+             tilt_prev: np.ndarray | None = None) -> WholeBodyResult:
         """Solve one cycle and advance the servo reference by the QP's q̈ (held at the nominal angles
         when ``arm_locked``). A QP without a solution is solved again without the workspace rows
-        (said in the result's notes); NoSolutionFound if that fails too."""
+        (said in the result's notes); NoSolutionFound if that fails too.
+
+        With DAQP the cycle's terms are written into a :class:`DaqpForm` of its row layout formed
+        once (:mod:`.wb_form`): the numbers :meth:`problem` stacks, solved and judged as :meth:`solve` does."""
         notes: list[str] = []
-        prob, d0, D = self.problem(p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, a_integral,
-                                    tilt_sector)
-        try:
-            z = self.solve(prob)
-        except NoSolutionFound:
-            prob, d0, D = self.problem(p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, a_integral,
-                                       tilt_sector, workspace=False)
+        args = (p, R, v, omega, q, qd, ref, qdd_star, arm_locked, f_virtual, a_integral, tilt_sector)
+        z = None
+        if self.solver == "daqp":
+            t = self._terms(p, R, v, omega, q, qd, ref, arm_locked, f_virtual, a_integral, tilt_sector, True)
+            d0, D = t.d0, t.D
+            z = self._direct.solve(t, qdd_star, lambda: self.problem(*args)[0])
+        else:
+            prob, d0, D = self.problem(*args)
+            try:
+                z = self.solve(prob)
+            except NoSolutionFound:
+                z = None
+        if z is None:
+            prob, d0, D = self.problem(*args, workspace=False)
             z = solve_qp(prob, "daqp").x
             notes.append("whole-body QP infeasible with the workspace rows: solved without them")
         self._z = z
