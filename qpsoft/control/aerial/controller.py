@@ -288,7 +288,9 @@ class AerialController:
         """The virtual force [N] as a (3,) array, after checking the reference."""
         if not isinstance(ref, AerialReference):
             raise InputError(f"expected an AerialReference, got {type(ref).__name__}")
-        fv = np.zeros(3) if f_virtual is None else np.asarray(f_virtual, dtype=float)
+        if f_virtual is None:
+            return np.zeros(3)
+        fv = np.asarray(f_virtual, dtype=float)
         if fv.shape != (3,) or not np.isfinite(fv).all():
             raise InputError(f"f_virtual must be a finite (3,) force, got {fv}")
         return fv

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -34,9 +35,10 @@ class DirectBaseAllocation:
         Raises:
             InputError: a malformed wrench. NoSolutionFound: even the best effort failed.
         """
-        w = wrench if isinstance(wrench, np.ndarray) and wrench.shape == (6,) else check_wrench(wrench)
-        if not np.isfinite(w).all():
-            check_wrench(w)  # names what is wrong
+        w = wrench if type(wrench) is np.ndarray and wrench.dtype == np.float64 and wrench.shape == (6,) \
+            else check_wrench(wrench)
+        if not math.isfinite(sum(w.tolist())):  # NaN or ±∞ in it (or finite values whose sum overflows)
+            w = check_wrench(w)  # names what is wrong
         self._form.set_b(w)
         x = self._form.solve()
         if x is None:

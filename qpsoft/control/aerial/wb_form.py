@@ -20,7 +20,7 @@ import numpy as np
 
 from ...solvers import QPProblem
 from ...solvers.daqp_form import DaqpForm
-from .wb_limits import N_Z, BaseDynamicsEquality, EmbeddedRows, ServoAccelerationBounds, WorkspaceBox
+from .wb_limits import ARM, N_Z, BaseDynamicsEquality, EmbeddedRows, ServoAccelerationBounds, WorkspaceBox
 
 if TYPE_CHECKING:
     from .whole_body import WholeBodyQP
@@ -87,11 +87,11 @@ class WholeBodyForms:
         c = c + qp._posture_task.linear(t.posture_target)
         form.f[:] = c + self._c_reg
         row = form.m_G
-        if t.workspace is not None:
-            ws = t.workspace.constraint(N_Z)
-            row -= ws.h.size
-            form.G[row:] = ws.G
-            h[row:] = ws.h
+        if t.workspace is not None:  # its rows outside q̈_D are zero, as loaded
+            block, h_ws = t.workspace.rows()
+            row -= h_ws.size
+            form.G[row:, ARM] = block
+            h[row:] = h_ws
         if t.sector is not None:
             row -= t.sector.h.size
             form.G[row:row + t.sector.h.size] = t.sector.G

@@ -42,12 +42,16 @@ class ServoAccelerationBounds:
     dt: float
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        T = self.horizon
-        lo = np.maximum.reduce([(-self.speed_max - self.qd) / self.dt,
-                                2.0 * (self.q_min - self.q - self.qd * T) / T ** 2, np.full(3, -self.accel_max)])
-        hi = np.minimum.reduce([(self.speed_max - self.qd) / self.dt,
-                                2.0 * (self.q_max - self.q - self.qd * T) / T ** 2, np.full(3, self.accel_max)])
-        return np.minimum(lo, hi), hi
+        """(lower, upper) bounds on q̈_D [rad/s²], each the tightest of the three rows (plain floats,
+        the element-wise arithmetic of the array form)."""
+        T, dt, v, a = self.horizon, self.dt, self.speed_max, self.accel_max
+        T2 = T ** 2
+        lo, hi = [], []
+        for q, qd in zip(self.q.tolist(), self.qd.tolist()):
+            u = min((v - qd) / dt, 2.0 * (self.q_max - q - qd * T) / T2, a)
+            lo.append(min(max((-v - qd) / dt, 2.0 * (self.q_min - q - qd * T) / T2, -a), u))
+            hi.append(u)
+        return np.array(lo), np.array(hi)
 
     def constraint(self, n: int) -> Constraint:
         lo, hi = self.bounds()
@@ -70,12 +74,16 @@ class WorkspaceBox:
     horizon: float
 
     def constraint(self, n: int) -> Constraint:
+        block, h = self.rows()
+        return Constraint(embed(block, ARM), h)
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rows' q̈_D block (6, 3) and right-hand side (6,) [m]: ±½T² J q̈ ≤ ±(centre − drift) + half width."""
         T = self.horizon
         drift = self.p + self.jacobian @ self.qd * T
         JT = 0.5 * T ** 2 * self.jacobian
-        G = embed(np.vstack([JT, -JT]), ARM)
         h = np.concatenate([self.centre + self.half_width - drift, drift - (self.centre - self.half_width)])
-        return Constraint(G, h)
+        return np.vstack([JT, -JT]), h
 
 
 @dataclass(frozen=True)
