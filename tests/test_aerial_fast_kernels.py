@@ -2,8 +2,6 @@
 the strict IK's workspace test, the gate's attitude check and angle, the PID, the acceleration filter,
 the pose errors, Eq. (10), and the whole-body QP written term by term into its DAQP form."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -127,3 +125,21 @@ def test_whole_body_forms_hold_the_stacked_problem(ctl: AerialController, compen
     finally:
         wb.compensate = True
         wb.reset(ctl.q_nominal)
+
+
+def test_float_sphere_intersection_equals_the_generic_kernel() -> None:
+    from qpsoft.robots.delta_geometry import FLOAT_OPS, sphere_intersection, sphere_intersection_floats
+
+    delta, rng = Delta.from_yaml(), np.random.default_rng(16)
+    for _ in range(2000):
+        q = rng.uniform(delta.q_min, delta.q_max, 3).tolist()
+        elbows = tuple(delta._elbow(i, q[i]) for i in range(3))
+        try:
+            want = sphere_intersection(elbows, delta.l_D, FLOAT_OPS)
+        except (ValueError, ZeroDivisionError) as exc:
+            with pytest.raises(type(exc)):
+                sphere_intersection_floats(elbows, delta.l_D)
+            continue
+        assert sphere_intersection_floats(elbows, delta.l_D) == want
+    with pytest.raises(ZeroDivisionError):
+        sphere_intersection_floats(((0.0, 0.0, 0.0),) * 3, 1.0)

@@ -29,13 +29,13 @@ from . import delta_workspace as workspace
 from .delta_floating import DeltaMount
 from .delta_geometry import (
     COS_GAMMA,
-    FLOAT_OPS,
     GAMMA,
     MODEL_FILE,
     SIN_GAMMA,
     casadi_ops,
     inv3,
     sphere_intersection,
+    sphere_intersection_floats,
     vec3,
 )
 from .delta_workspace import SingularityReport, WorkspaceMargins
@@ -138,7 +138,7 @@ class Delta:
     def _fk_of(self, elbows: tuple, q: tuple[float, float, float]) -> tuple[float, float, float]:
         """The FK point [m] of the elbows c_i(q_i) (rows) of the servo angles q [rad]."""
         try:
-            return sphere_intersection(elbows, self.l_D, FLOAT_OPS)
+            return sphere_intersection_floats(elbows, self.l_D)
         except ZeroDivisionError:
             raise SingularConfigurationError(
                 f"delta FK: elbows are coincident or collinear at q = {list(q)}") from None

@@ -60,6 +60,27 @@ def sphere_intersection(c: tuple, r: float, ops: ScalarOps) -> tuple:
             c1[2] + x * ex[2] + y * ey[2] + z * ez[2])
 
 
+def sphere_intersection_floats(c: tuple, r: float) -> tuple[float, float, float]:
+    """:func:`sphere_intersection` on plain floats, written out (the same operations in the same
+    order, so the same bits; ZeroDivisionError or ValueError where the loop cannot close)."""
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = c
+    d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2  # c2 − c1
+    e0, e1, e2 = c0 - a0, c1 - a1, c2 - a2  # c3 − c1
+    d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    x0, x1, x2 = d0 / d, d1 / d, d2 / d
+    ii = x0 * e0 + x1 * e1 + x2 * e2
+    w0, w1, w2 = e0 - ii * x0, e1 - ii * x1, e2 - ii * x2
+    j = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    y0, y1, y2 = w0 / j, w1 / j, w2 / j
+    z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+    x = 0.5 * d
+    y = (ii * ii + j * j - 2.0 * ii * x) / (2.0 * j)
+    z = math.sqrt(r * r - x * x - y * y)
+    if z2 < 0.0:
+        z = -z
+    return a0 + x * x0 + y * y0 + z * z0, a1 + x * x1 + y * y1 + z * z1, a2 + x * x2 + y * y2 + z * z2
+
+
 def vec3(x: Any, name: str) -> tuple[float, float, float]:
     """Validate a 3-vector (shape (3,), finite) and return it as three floats."""
     if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (3,):  # the inner loops' case

@@ -48,6 +48,8 @@ from ...params import ModelReader, model_path
 from ..stages.gate import time_problem
 from .params import CONTROL_FILE
 
+_F64 = np.dtype(np.float64)  # the native float64 descriptor every float array the cycle forms carries
+
 #: (field, shape) of an :class:`~qpsoft.interface.AerialMeasurement` besides ``t``.
 FIELDS = (("p", (3,)), ("R", (3, 3)), ("v", (3,)), ("gyro", (3,)), ("accel", (3,)), ("q", (3,)), ("qd", (3,)))
 
@@ -137,12 +139,14 @@ def _well_formed(m: Any) -> bool:
     huge fields only sends the frame through the full checks, which judge it."""
     if type(m) is not AerialMeasurement or type(m.t) not in (float, np.float64) or not math.isfinite(m.t):
         return False
-    total = 0.0
-    for name, shape in FIELDS:
-        a = getattr(m, name)
-        if type(a) is not np.ndarray or a.dtype != np.float64 or a.shape != shape:
+    R = m.R
+    if type(R) is not np.ndarray or R.dtype is not _F64 or R.shape != (3, 3):
+        return False
+    total = sum(map(sum, R.tolist()))
+    for a in (m.p, m.v, m.gyro, m.accel, m.q, m.qd):
+        if type(a) is not np.ndarray or a.dtype is not _F64 or a.shape != (3,):
             return False
-        total += sum(a.tolist()) if a.ndim == 1 else sum(sum(row) for row in a.tolist())
+        total += sum(a.tolist())
     return math.isfinite(total)
 
 
