@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from qpsoft.control.aerial import AerialController, base_reference_for_ee
-from qpsoft.control.aerial.base_control import BasePID, pose_errors, virtual_acceleration
+from qpsoft.control.aerial.base_control import (BasePID, pose_errors, pose_errors_and_relative_attitude,
+                                                 virtual_acceleration)
 from qpsoft.control.aerial.filters import LowPass
 from qpsoft.control.aerial.gate import rotation_angle, rotation_problem
 from qpsoft.control.aerial.reference import AerialReference, cross3
@@ -79,6 +80,10 @@ def test_float_base_control_equals_the_array_expressions(ctl: AerialController) 
         p, v, w, dw, a = (rng.normal(size=3) for _ in range(5))
         ref = AerialReference(*(rng.normal(size=3) for _ in range(6)), Rd, rng.normal(size=3), rng.normal(size=3))
         e, de = pose_errors(p, R, v, w, ref)
+        e_fast, de_fast, RtRd = pose_errors_and_relative_attitude(p, R, v, w, ref)
+        np.testing.assert_array_equal(e_fast, e)
+        np.testing.assert_array_equal(de_fast, de)
+        np.testing.assert_array_equal(RtRd, R.T @ Rd)
         np.testing.assert_array_equal(e, np.concatenate([ref.p_B - p, 0.5 * vee(R.T @ Rd - Rd.T @ R)]))
         np.testing.assert_array_equal(de, np.concatenate([ref.v_B - v, R.T @ Rd @ ref.omega_B - w]))
         pid = rng.normal(size=6)

@@ -22,7 +22,7 @@ from functools import cached_property
 import numpy as np
 
 from ...errors import SingularConfigurationError, UnreachableError
-from ...lie import hat
+from ...lie import hat, vee
 from ...robots.aerial_dynamics import ArmDynamics
 from ...robots.delta import Delta, DeltaMount
 from .filters import MotionEstimate
@@ -39,7 +39,10 @@ def pose_errors(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
     matches the position error and Eq. (13) (Eq. 12 as printed has the opposite sign on the
     attitude row, which would make the K_P^B term destabilising).
     """
-    e, de, _ = pose_errors_and_relative_attitude(p, R, v, omega, ref)
+    Rd = ref.R_B
+    e_R = 0.5 * vee(R.T @ Rd - Rd.T @ R)  # vee checks W (the cycle's gated rotations skip it, below)
+    e = np.concatenate([ref.p_B - p, e_R])
+    de = np.concatenate([ref.v_B - v, R.T @ Rd @ ref.omega_B - omega])
     return e, de
 
 
