@@ -148,3 +148,21 @@ def test_float_sphere_intersection_equals_the_generic_kernel() -> None:
         assert sphere_intersection_floats(elbows, delta.l_D) == want
     with pytest.raises(ZeroDivisionError):
         sphere_intersection_floats(((0.0, 0.0, 0.0),) * 3, 1.0)
+
+
+def test_base_feedback_equals_pose_errors_pid_and_eq_11(ctl: AerialController) -> None:
+    from qpsoft.control.aerial.base_control import base_feedback
+
+    rng = np.random.default_rng(17)
+    fast, slow = BasePID(ctl.params), BasePID(ctl.params)
+    for _ in range(200):
+        R, Rd = exp_so3(rng.normal(0, 0.3, 3)), exp_so3(rng.normal(0, 0.3, 3))
+        p, v, w = (rng.normal(0, 0.2, 3) for _ in range(3))
+        ref = AerialReference(*(rng.normal(0, 0.2, 3) for _ in range(6)), Rd, rng.normal(size=3), rng.normal(size=3))
+        st_fast, st_slow = AerialStepStatus(t=0.0), AerialStepStatus(t=0.0)
+        pid, qdd_star = base_feedback(fast, p, R, v, w, ref, st_fast)
+        pid_ref = slow(*pose_errors(p, R, v, w, ref), st_slow)
+        np.testing.assert_array_equal(pid, pid_ref)
+        np.testing.assert_array_equal(qdd_star, virtual_acceleration(ref, R, pid_ref))
+        np.testing.assert_array_equal(fast.integral, slow.integral)
+        assert st_fast.messages == st_slow.messages

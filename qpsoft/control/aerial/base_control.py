@@ -49,7 +49,14 @@ def pose_errors(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
 def pose_errors_and_relative_attitude(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
                                       ref: AerialReference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`pose_errors` of a gated attitude ``R`` and a reference (both proper rotations), with
-    R_Bᵀ R_B^d (3×3), which Eq. (11) needs as well.
+    R_Bᵀ R_B^d (3×3), which Eq. (11) needs as well."""
+    e, de, RtRd = _pose_error_floats(p, R, v, omega, ref)
+    return np.array(e), np.array(de), RtRd
+
+
+def _pose_error_floats(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                       ref: AerialReference) -> tuple[list[float], list[float], np.ndarray]:
+    """(e_B, ė_B) of Eq. (12)–(13) as float lists, and R_Bᵀ R_B^d.
 
     ``vee`` of the antisymmetric W = R_Bᵀ R_B^d − R_B^dᵀ R_B (|W_ij| ≤ 2 for rotations) is
     ½ [W₃₂ − W₂₃, W₁₃ − W₃₁, W₂₁ − W₁₂], the bits of :func:`qpsoft.lie.vee` without its input checks.
@@ -57,13 +64,21 @@ def pose_errors_and_relative_attitude(p: np.ndarray, R: np.ndarray, v: np.ndarra
     Rd = ref.R_B
     RtRd = R.T @ Rd
     (_, w01, w02), (w10, _, w12), (w20, w21, _) = (RtRd - Rd.T @ R).tolist()
-    e_R = (0.5 * (0.5 * (w21 - w12)), 0.5 * (0.5 * (w02 - w20)), 0.5 * (0.5 * (w10 - w01)))
     (pr0, pr1, pr2), (p0, p1, p2) = ref.p_B.tolist(), p.tolist()
     (vr0, vr1, vr2), (v0, v1, v2) = ref.v_B.tolist(), v.tolist()
     (o0, o1, o2), (w0, w1, w2) = (RtRd @ ref.omega_B).tolist(), omega.tolist()
-    e = np.array([pr0 - p0, pr1 - p1, pr2 - p2, *e_R])
-    de = np.array([vr0 - v0, vr1 - v1, vr2 - v2, o0 - w0, o1 - w1, o2 - w2])
-    return e, de, RtRd
+    e = [pr0 - p0, pr1 - p1, pr2 - p2, 0.5 * (0.5 * (w21 - w12)), 0.5 * (0.5 * (w02 - w20)), 0.5 * (0.5 * (w10 - w01))]
+    return e, [vr0 - v0, vr1 - v1, vr2 - v2, o0 - w0, o1 - w1, o2 - w2], RtRd
+
+
+def base_feedback(pid: BasePID, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                  ref: AerialReference, st: AerialStepStatus) -> tuple[np.ndarray, np.ndarray]:
+    """(K_D ė + K_P e + K_I ∫e, q̈*_B) [m/s², rad/s²] of one cycle from the gated base state: the pose
+    errors (Eq. 12–13), one PID step and Eq. (11), on floats between them (the bits of
+    :func:`pose_errors`, :class:`BasePID` and :func:`virtual_acceleration`)."""
+    e, de, RtRd = _pose_error_floats(p, R, v, omega, ref)
+    fb = pid.step_floats(e, de, st)
+    return np.array(fb), np.array(_virtual_floats(ref, RtRd, fb))
 
 
 @dataclass(frozen=True)
@@ -123,24 +138,31 @@ class BasePID:
 
     def __call__(self, e: np.ndarray, de: np.ndarray, st: AerialStepStatus) -> np.ndarray:
         """K_D ė + K_P e + K_I ∫e [m/s², rad/s²] after one period of integration of ``e``."""
-        dt, es = self.dt, np.asarray(e, float).tolist()
-        acc = [x + ei * dt for x, ei in zip(self.integral.tolist(), es)]
+        return np.array(self.step_floats(np.asarray(e, float).tolist(), np.asarray(de, float).tolist(), st))
+
+    def step_floats(self, e: list[float], de: list[float], st: AerialStepStatus) -> list[float]:
+        """:meth:`__call__` on float lists (the element-wise arithmetic of its array form)."""
+        dt = self.dt
+        acc = [x + ei * dt for x, ei in zip(self.integral.tolist(), e)]
         if any(abs(x) > b for x, b in zip(acc, self._bounds)):
             st.messages.append("PID integral at its anti-windup limit")
         acc = [min(max(x, -b), b) for x, b in zip(acc, self._bounds)]  # clipped to ±bound
         self.integral = np.array(acc)
-        return np.array([kd * d + kp * ei + ki * x
-                         for (kd, kp, ki), d, ei, x in zip(self._gains, np.asarray(de, float).tolist(), es, acc)])
+        return [kd * d + kp * ei + ki * x for (kd, kp, ki), d, ei, x in zip(self._gains, de, e, acc)]
 
 
 def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray,
                          RtRd: np.ndarray | None = None) -> np.ndarray:
     """q̈*_B of Eq. (11) [m/s², rad/s²]: the reference acceleration (world linear; angular moved into
     F_B) plus the feedback ``pid``; ``RtRd``: R_Bᵀ R_B^d when the caller has it."""
-    M = R.T @ ref.R_B if RtRd is None else RtRd
-    (a0, a1, a2), (d0, d1, d2) = ref.a_B.tolist(), (M @ ref.domega_B).tolist()
-    p0, p1, p2, p3, p4, p5 = pid.tolist()
-    return np.array([a0 + p0, a1 + p1, a2 + p2, d0 + p3, d1 + p4, d2 + p5])
+    return np.array(_virtual_floats(ref, R.T @ ref.R_B if RtRd is None else RtRd, np.asarray(pid, float).tolist()))
+
+
+def _virtual_floats(ref: AerialReference, RtRd: np.ndarray, pid: list[float]) -> list[float]:
+    """:func:`virtual_acceleration` on floats, given R_Bᵀ R_B^d."""
+    (a0, a1, a2), (d0, d1, d2) = ref.a_B.tolist(), (RtRd @ ref.domega_B).tolist()
+    p0, p1, p2, p3, p4, p5 = pid
+    return [a0 + p0, a1 + p1, a2 + p2, d0 + p3, d1 + p4, d2 + p5]
 
 
 class CouplingWrench:

@@ -49,7 +49,7 @@ from ...robots.delta import Delta, DeltaMount
 from ...robots.omav import Allocation, Omav
 from ..base_allocation import allocate_base_qp
 from .arm_modes import ServoCommander
-from .base_control import BaseInertia, BasePID, CouplingWrench, pose_errors_and_relative_attitude, virtual_acceleration
+from .base_control import BaseInertia, BasePID, CouplingWrench, base_feedback
 from .daqp_direct import DirectBaseAllocation
 from .filters import AccelerationEstimator
 from .gate import AerialGate, AerialGateSettings, AerialVerdict, Frame, load_aerial_gate_settings
@@ -202,9 +202,7 @@ class AerialController:
             self._reinitialise(meas, st)
         est = self.estimator.update(meas, self._periods)
         self._periods = 1
-        e, de, RtRd = pose_errors_and_relative_attitude(meas.p, R, meas.v, meas.gyro, ref)  # Sec. III-B
-        pid = self.pid(e, de, st)
-        qdd_star = virtual_acceleration(ref, R, pid, RtRd)  # Eq. (11)
+        pid, qdd_star = base_feedback(self.pid, meas.p, R, meas.v, meas.gyro, ref, st)  # Sec. III-B, Eq. (11)
         st.qdd_star, st.pid = qdd_star, pid
         if self.whole_body is not None:
             return self._whole_body_step(meas, R, ref, qdd_star, fv, st)
