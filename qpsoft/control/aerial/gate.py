@@ -48,7 +48,7 @@ from ...params import ModelReader, model_path
 from ..stages.gate import time_problem
 from .params import CONTROL_FILE
 
-_F64 = np.dtype(np.float64)  # the native float64 descriptor every float array the cycle forms carries
+_F64 = np.dtype(np.float64)  # the native float64 descriptor (most float arrays carry this very object)
 
 #: (field, shape) of an :class:`~qpsoft.interface.AerialMeasurement` besides ``t``.
 FIELDS = (("p", (3,)), ("R", (3, 3)), ("v", (3,)), ("gyro", (3,)), ("accel", (3,)), ("q", (3,)), ("qd", (3,)))
@@ -140,11 +140,11 @@ def _well_formed(m: Any) -> bool:
     if type(m) is not AerialMeasurement or type(m.t) not in (float, np.float64) or not math.isfinite(m.t):
         return False
     R = m.R
-    if type(R) is not np.ndarray or R.dtype is not _F64 or R.shape != (3, 3):
+    if type(R) is not np.ndarray or (R.dtype is not _F64 and R.dtype != _F64) or R.shape != (3, 3):
         return False
     total = sum(map(sum, R.tolist()))
     for a in (m.p, m.v, m.gyro, m.accel, m.q, m.qd):
-        if type(a) is not np.ndarray or a.dtype is not _F64 or a.shape != (3,):
+        if type(a) is not np.ndarray or (a.dtype is not _F64 and a.dtype != _F64) or a.shape != (3,):
             return False
         total += sum(a.tolist())
     return math.isfinite(total)
