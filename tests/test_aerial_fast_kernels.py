@@ -6,13 +6,18 @@ import numpy as np
 import pytest
 
 from qpsoft.control.aerial import AerialController, base_reference_for_ee
-from qpsoft.control.aerial.base_control import (BasePID, pose_errors, pose_errors_and_relative_attitude,
-                                                 virtual_acceleration)
+from qpsoft.control.aerial.base_control import (
+    BasePID,
+    pose_errors,
+    pose_errors_and_relative_attitude,
+    virtual_acceleration,
+)
 from qpsoft.control.aerial.filters import LowPass
 from qpsoft.control.aerial.gate import rotation_angle, rotation_problem
 from qpsoft.control.aerial.reference import AerialReference, cross3
 from qpsoft.control.aerial.status import AerialStepStatus
 from qpsoft.control.stages.gate import rigid_transform_problem
+from qpsoft.errors import SingularConfigurationError, UnreachableError
 from qpsoft.experiments.common import P_B0, ee_start_point
 from qpsoft.lie import exp_so3, log_so3, vee
 from qpsoft.robots.delta import Delta
@@ -31,7 +36,7 @@ def test_strict_ik_workspace_test_equals_the_margins() -> None:
         q = tuple(rng.uniform(delta.q_min - 0.05, delta.q_max + 0.05, 3).tolist())
         try:
             inside = delta.margins(q).minimum() >= 0.0
-        except Exception as exc:  # the FK fails: the fast test raises the same
+        except (UnreachableError, SingularConfigurationError) as exc:  # the FK fails: the fast test raises the same
             with pytest.raises(type(exc)):
                 delta._within_limits(q)
             continue
@@ -118,7 +123,7 @@ def test_whole_body_forms_hold_the_stacked_problem(ctl: AerialController, compen
             wb.q_cmd, wb.qd_cmd = ctl.q_nominal + rng.normal(0, 0.05, 3), rng.normal(0, 0.2, 3)
             prob = wb.problem(*args, qdd_star, locked, fv, a_int, sector)[0]
             terms = wb._terms(*args, locked, fv, a_int, sector, True)
-            x = wb._direct.solve(terms, qdd_star, lambda: prob)
+            x = wb._direct.solve(terms, qdd_star, lambda prob=prob: prob)
             form = wb._direct._forms[(locked, sector is not None)][0]
             for got, want in zip(_buffers(form), _buffers(DaqpForm(prob))):
                 np.testing.assert_array_equal(got, want)

@@ -27,7 +27,7 @@ from ...robots.aerial_dynamics import ArmDynamics
 from ...robots.delta import Delta, DeltaMount
 from .filters import MotionEstimate
 from .params import AerialControlParams
-from .reference import AerialReference, cross3, relative_ee_motion
+from .reference import AerialReference, relative_ee_motion
 from .status import AerialStepStatus
 
 

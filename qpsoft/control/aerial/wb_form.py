@@ -13,8 +13,9 @@ z bit for bit (``tests/test_aerial_fast_paths.py`` checks the arrays).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 

@@ -25,7 +25,6 @@ import numpy as np
 
 from ...compiled import FastFunction
 from ...errors import InputError, NoSolutionFound
-from ...lie import hat
 from ...params import ModelReader, model_path
 from ...robots.aerial_dynamics import ArmDynamics
 from ...robots.delta import Delta, DeltaMount
