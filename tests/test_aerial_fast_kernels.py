@@ -171,3 +171,20 @@ def test_base_feedback_equals_pose_errors_pid_and_eq_11(ctl: AerialController) -
         np.testing.assert_array_equal(qdd_star, virtual_acceleration(ref, R, pid_ref))
         np.testing.assert_array_equal(fast.integral, slow.integral)
         assert st_fast.messages == st_slow.messages
+
+
+def test_servo_reference_integration_equals_the_clipped_arrays(ctl: AerialController) -> None:
+    wb, rng = ctl.whole_body, np.random.default_rng(18)
+    try:
+        for _ in range(300):
+            q, qd, qdd = ctl.q_nominal + rng.normal(0, 1.0, 3), rng.normal(0, 8.0, 3), rng.normal(0, 500.0, 3)
+            wb.q_cmd, wb.qd_cmd = q.copy(), qd.copy()
+            wb._integrate(qdd, False)
+            qd_new = np.clip(qd + qdd * wb.dt, -wb.speed_max, wb.speed_max)
+            q_new = q + 0.5 * (qd + qd_new) * wb.dt
+            clipped = np.clip(q_new, wb.delta.q_min, wb.delta.q_max)
+            qd_new[clipped != q_new] = 0.0
+            np.testing.assert_array_equal(wb.q_cmd, clipped)
+            np.testing.assert_array_equal(wb.qd_cmd, qd_new)
+    finally:
+        wb.reset(ctl.q_nominal)

@@ -297,8 +297,12 @@ class WholeBodyQP:
         if arm_locked:
             self.q_cmd, self.qd_cmd = self.q_nominal.copy(), np.zeros(3)
             return
-        qd_new = np.clip(self.qd_cmd + qdd * self.dt, -self.speed_max, self.speed_max)
-        q_new = self.q_cmd + 0.5 * (self.qd_cmd + qd_new) * self.dt
-        clipped = np.clip(q_new, self.delta.q_min, self.delta.q_max)
-        qd_new[clipped != q_new] = 0.0
-        self.q_cmd, self.qd_cmd = clipped, qd_new
+        dt, v, lo, hi = self.dt, self.speed_max, self.delta.q_min, self.delta.q_max
+        q_out, qd_out = [], []
+        for q, qd, a in zip(self.q_cmd.tolist(), self.qd_cmd.tolist(), qdd.tolist()):  # floats: numpy.clip's bits
+            qd_new = min(max(qd + a * dt, -v), v)
+            q_new = q + 0.5 * (qd + qd_new) * dt
+            clipped = min(max(q_new, lo), hi)
+            q_out.append(clipped)
+            qd_out.append(qd_new if clipped == q_new else 0.0)
+        self.q_cmd, self.qd_cmd = np.array(q_out), np.array(qd_out)
