@@ -140,7 +140,11 @@ class WholeBodyQP:
         self._base_task = FixedRowsTask.of(embed(np.eye(6), BASE), np.r_[np.full(3, params.weight_base_linear),
                                                                          np.full(3, params.weight_base_angular)])
         self._posture_task = FixedRowsTask.of(embed(np.eye(3), ARM), np.full(3, params.weight_posture))
-        self._eye3, self._zeros3x12 = np.eye(3), np.zeros((3, 12))
+        self._eye3, self._zeros3x12, self._zero3 = np.eye(3), np.zeros((3, 12)), np.zeros(3)
+        # Eq. (10) rows: −M_B's columns and A in the force columns, formed once
+        self._neg_M_lin, self._neg_M_ang = -base.M[:, 0:3], -base.M[:, 3:6]
+        self._E_forces = np.zeros((6, N_Z))
+        self._E_forces[:, FORCES] = omav.A
         self._warm: WarmOSQP | None = None
         self._forms: dict[tuple[Any, ...], DaqpForm] = {}  # DAQP's arrays per row layout, formed once
         self._direct = WholeBodyForms(self)  # the same, written term by term (the cycle's path)
@@ -222,13 +226,11 @@ class WholeBodyQP:
 
     def _dynamics(self, R: np.ndarray, omega: np.ndarray, d0: np.ndarray, D: np.ndarray,
                   f_virtual: np.ndarray) -> BaseDynamicsEquality:
-        M = self.base.M
-        h = self.base.inverse_dynamics(R, omega, np.zeros(3), np.zeros(3), self.gravity)
-        E = np.zeros((6, N_Z))
-        E[:, 0:3] = -M[:, 0:3] @ R.T + D[:, 0:3]
-        E[:, 3:6] = -M[:, 3:6] + D[:, 3:6]
+        h = self.base.inverse_dynamics(R, omega, self._zero3, self._zero3, self.gravity)
+        E = self._E_forces.copy()  # zeros with the allocation matrix in the force columns
+        E[:, 0:3] = self._neg_M_lin @ R.T + D[:, 0:3]
+        E[:, 3:6] = self._neg_M_ang + D[:, 3:6]
         E[:, ARM] = D[:, 6:9]
-        E[:, FORCES] = self.omav.A
         e = h - d0
         e[:3] -= R.T @ f_virtual
         return BaseDynamicsEquality(E, e)
