@@ -215,7 +215,7 @@ def servo_reading_problem(meas: AerialMeasurement, q_min: float, q_max: float, m
     qs, qds = q.tolist(), qd.tolist()  # plain floats: the common, passing case without numpy
     if min(qs) < q_min - margin or max(qs) > q_max + margin:
         return f"servo angles {np.round(q, 3).tolist()} rad outside the range [{q_min:.3f}, {q_max:.3f}] rad"
-    if max(abs(x) for x in qds) > rate_max:
+    if max(abs(qds[0]), abs(qds[1]), abs(qds[2])) > rate_max:
         return f"servo rates {np.round(qd, 2).tolist()} rad/s beyond {rate_max:g} rad/s"
     return None
 
@@ -250,7 +250,8 @@ def jump_problem(a: Frame, b: Frame, s: AerialGateSettings) -> str:
         return "jump_attitude"
     if _norm3(wb0 - wa0, wb1 - wa1, wb2 - wa2) > s.noise_gyro + al_max * dt:
         return "jump_rate"
-    if max(abs(y - x) for x, y in zip(A.q.tolist(), B.q.tolist())) > s.noise_servo + s.max_servo_rate * dt:
+    (qa0, qa1, qa2), (qb0, qb1, qb2) = A.q.tolist(), B.q.tolist()
+    if max(abs(qb0 - qa0), abs(qb1 - qa1), abs(qb2 - qa2)) > s.noise_servo + s.max_servo_rate * dt:
         return "jump_servo"
     return ""
 
