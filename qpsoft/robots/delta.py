@@ -29,13 +29,13 @@ from . import delta_workspace as workspace
 from .delta_floating import DeltaMount
 from .delta_geometry import (
     COS_GAMMA,
-    FLOAT_OPS,
     GAMMA,
     MODEL_FILE,
     SIN_GAMMA,
     casadi_ops,
     inv3,
     sphere_intersection,
+    sphere_intersection_floats,
     vec3,
 )
 from .delta_workspace import SingularityReport, WorkspaceMargins
@@ -133,8 +133,12 @@ class Delta:
 
     # ------------------------------------------------------------------ forward kinematics
     def _fk(self, q: tuple[float, float, float]) -> tuple[float, float, float]:
+        return self._fk_of(tuple(self._elbow(i, q[i]) for i in range(3)), q)
+
+    def _fk_of(self, elbows: tuple, q: tuple[float, float, float]) -> tuple[float, float, float]:
+        """The FK point [m] of the elbows c_i(q_i) (rows) of the servo angles q [rad]."""
         try:
-            return sphere_intersection(tuple(self._elbow(i, q[i]) for i in range(3)), self.l_D, FLOAT_OPS)
+            return sphere_intersection_floats(elbows, self.l_D)
         except ZeroDivisionError:
             raise SingularConfigurationError(
                 f"delta FK: elbows are coincident or collinear at q = {list(q)}") from None
@@ -195,11 +199,20 @@ class Delta:
     def jacobian_dot(self, q: Any, qd: Any) -> np.ndarray:
         """J̇ [m/rad/s] along q̇, from differentiating A J = −B: J̇ = −A⁻¹(Ȧ J + Ḃ), with per chain
         Ȧ_i = 2 (ṗ − t_i q̇_i)ᵀ and Ḃ_ii = −2 ((ṗ − t_i q̇_i)·t_i + (p − c_i)·∂²c_i/∂q_i² q̇_i)."""
+        return self.fk_jacobian_dot(q, qd)[2]
+
+    def fk_jacobian_dot(self, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p [m], J [m/rad], J̇ [m/rad/s]) in one call sharing the FK, A, B and A⁻¹: the values of
+        :meth:`fk_jacobian` and :meth:`jacobian_dot`."""
         q, qd = vec3(q, "q"), vec3(qd, "qd")
         p = self._fk(q)
         A, Bd = self._AB(p, q)
         Ai, _ = inv3(A, 2.0 * self.l_D)
         J = np.array([[-Ai[r][c] * Bd[c] for c in range(3)] for r in range(3)])
+        return np.array(p), J, self._jacobian_dot(p, q, qd, Ai, J)
+
+    def _jacobian_dot(self, p: tuple, q: tuple, qd: tuple, Ai: list[list[float]], J: np.ndarray) -> np.ndarray:
+        """:meth:`jacobian_dot` from the FK point, A⁻¹ and J of validated q, q̇."""
         pd = (J @ np.asarray(qd)).tolist()
         dv, dvd, tan, curv = [], [], [], []  # per chain: p − c, ṗ − t q̇, t = ∂c/∂q, ∂²c/∂q²
         for i in range(3):
@@ -272,29 +285,30 @@ class Delta:
         """
         pt = vec3(p, "p")
         qt = (self._ik_chain(0, pt), self._ik_chain(1, pt), self._ik_chain(2, pt))
-        q = np.array(qt)
-        if strict:
+        if strict and not self._within_limits(qt):
             bad = self._margins(qt).violated()
             if bad:
                 chain, limit = bad[0]
                 raise ChainUnreachableError(chain, pt, f"violates the {limit} workspace limit")
-        return q
+        return np.array(qt)
 
     # ------------------------------------------------------------------ singularities and workspace
-    def _distal_angles(self, p, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per chain: serial margin, out-of-plane swing and elbow angle [rad], from the unit distal
+    def _chain_angles(self, p, q, i: int) -> tuple[float, float, float]:
+        """Chain i's serial margin, out-of-plane swing and elbow angle [rad], from the unit distal
         direction d = (p − c_i)/l_D against the proximal tangent, the chain-plane normal and the
-        proximal direction (plain floats: three 3-vector products per chain)."""
-        serial, swing, elbow = [], [], []
-        for i in range(3):
-            c = self._elbow(i, q[i])
-            d0, d1, d2 = (p[0] - c[0]) / self.l_D, (p[1] - c[1]) / self.l_D, (p[2] - c[2]) / self.l_D
-            cq, sq, cg, sg = math.cos(q[i]), math.sin(q[i]), COS_GAMMA[i], SIN_GAMMA[i]
-            t = self._elbow_tangent(i, q[i])
-            t0, t1, t2 = t[0] / self.l_P, t[1] / self.l_P, t[2] / self.l_P
-            serial.append(math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))))
-            swing.append(math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg))))
-            elbow.append(math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq))))
+        proximal direction (plain floats: three 3-vector products)."""
+        c = self._elbow(i, q[i])
+        d0, d1, d2 = (p[0] - c[0]) / self.l_D, (p[1] - c[1]) / self.l_D, (p[2] - c[2]) / self.l_D
+        cq, sq, cg, sg = math.cos(q[i]), math.sin(q[i]), COS_GAMMA[i], SIN_GAMMA[i]
+        t = self._elbow_tangent(i, q[i])
+        t0, t1, t2 = t[0] / self.l_P, t[1] / self.l_P, t[2] / self.l_P
+        return (math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))),
+                math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg))),
+                math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq))))
+
+    def _distal_angles(self, p, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per chain (rows of :meth:`_chain_angles`): serial margins, swings and elbow angles [rad]."""
+        serial, swing, elbow = zip(*(self._chain_angles(p, q, i) for i in range(3)))
         return np.array(serial), np.array(swing), np.array(elbow)
 
     def singularity(self, q: Any, tol: float = 1e-6) -> SingularityReport:
@@ -314,6 +328,29 @@ class Delta:
     def margins(self, q: Any) -> WorkspaceMargins:
         """Signed margins of q to the servo range, buffer angle, swing and folding limits."""
         return self._margins(vec3(q, "q"))
+
+    def _within_limits(self, q: tuple[float, float, float]) -> bool:
+        """Every margin of :meth:`_margins` ≥ 0, from the floats of :meth:`_fk` and
+        :meth:`_chain_angles` (each cos q_i, sin q_i formed once) without forming the margins
+        (False also where a margin is NaN: :meth:`_margins` then decides)."""
+        lP, lD, rad = self.l_P, self.l_D, self._R
+        trig = [(math.cos(qi), math.sin(qi)) for qi in q]
+        elbows = tuple(((rad + lP * cq) * COS_GAMMA[i], (rad + lP * cq) * SIN_GAMMA[i], lP * sq)
+                       for i, (cq, sq) in enumerate(trig))  # :meth:`_elbow`
+        p0, p1, p2 = self._fk_of(elbows, q)
+        for i in range(3):
+            qi, (cq, sq), (c0, c1, c2) = q[i], trig[i], elbows[i]
+            if not (qi - self.q_min >= 0.0 and self.q_max - qi >= 0.0):
+                return False
+            cg, sg, st = COS_GAMMA[i], SIN_GAMMA[i], -lP * sq  # st: :meth:`_elbow_tangent`
+            d0, d1, d2 = (p0 - c0) / lD, (p1 - c1) / lD, (p2 - c2) / lD
+            t0, t1, t2 = st * cg / lP, st * sg / lP, lP * cq / lP
+            if not (math.asin(max(-1.0, min(1.0, d0 * t0 + d1 * t1 + d2 * t2))) - self.buffer_angle >= 0.0
+                    and self.swing_max - abs(math.asin(max(-1.0, min(1.0, -d0 * sg + d1 * cg)))) >= 0.0
+                    and self.elbow_angle_max
+                    - math.acos(max(-1.0, min(1.0, d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq))) >= 0.0):
+                return False
+        return True
 
     def _margins(self, q: tuple[float, float, float]) -> WorkspaceMargins:
         """:meth:`margins` of a validated q."""

@@ -27,7 +27,7 @@ from ...robots.aerial_dynamics import ArmDynamics
 from ...robots.delta import Delta, DeltaMount
 from .filters import MotionEstimate
 from .params import AerialControlParams
-from .reference import AerialReference, cross3, relative_ee_motion
+from .reference import AerialReference, relative_ee_motion
 from .status import AerialStepStatus
 
 
@@ -40,10 +40,45 @@ def pose_errors(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
     attitude row, which would make the K_P^B term destabilising).
     """
     Rd = ref.R_B
-    e_R = 0.5 * vee(R.T @ Rd - Rd.T @ R)
+    e_R = 0.5 * vee(R.T @ Rd - Rd.T @ R)  # vee checks W (the cycle's gated rotations skip it, below)
     e = np.concatenate([ref.p_B - p, e_R])
     de = np.concatenate([ref.v_B - v, R.T @ Rd @ ref.omega_B - omega])
     return e, de
+
+
+def pose_errors_and_relative_attitude(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                                      ref: AerialReference) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`pose_errors` of a gated attitude ``R`` and a reference (both proper rotations), with
+    R_Bᵀ R_B^d (3×3), which Eq. (11) needs as well."""
+    e, de, RtRd = _pose_error_floats(p, R, v, omega, ref)
+    return np.array(e), np.array(de), RtRd
+
+
+def _pose_error_floats(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                       ref: AerialReference) -> tuple[list[float], list[float], np.ndarray]:
+    """(e_B, ė_B) of Eq. (12)–(13) as float lists, and R_Bᵀ R_B^d.
+
+    ``vee`` of the antisymmetric W = R_Bᵀ R_B^d − R_B^dᵀ R_B (|W_ij| ≤ 2 for rotations) is
+    ½ [W₃₂ − W₂₃, W₁₃ − W₃₁, W₂₁ − W₁₂], the bits of :func:`qpsoft.lie.vee` without its input checks.
+    """
+    Rd = ref.R_B
+    RtRd = R.T @ Rd
+    (_, w01, w02), (w10, _, w12), (w20, w21, _) = (RtRd - Rd.T @ R).tolist()
+    (pr0, pr1, pr2), (p0, p1, p2) = ref.p_B.tolist(), p.tolist()
+    (vr0, vr1, vr2), (v0, v1, v2) = ref.v_B.tolist(), v.tolist()
+    (o0, o1, o2), (w0, w1, w2) = (RtRd @ ref.omega_B).tolist(), omega.tolist()
+    e = [pr0 - p0, pr1 - p1, pr2 - p2, 0.5 * (0.5 * (w21 - w12)), 0.5 * (0.5 * (w02 - w20)), 0.5 * (0.5 * (w10 - w01))]
+    return e, [vr0 - v0, vr1 - v1, vr2 - v2, o0 - w0, o1 - w1, o2 - w2], RtRd
+
+
+def base_feedback(pid: BasePID, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                  ref: AerialReference, st: AerialStepStatus) -> tuple[np.ndarray, np.ndarray]:
+    """(K_D ė + K_P e + K_I ∫e, q̈*_B) [m/s², rad/s²] of one cycle from the gated base state: the pose
+    errors (Eq. 12–13), one PID step and Eq. (11), on floats between them (the bits of
+    :func:`pose_errors`, :class:`BasePID` and :func:`virtual_acceleration`)."""
+    e, de, RtRd = _pose_error_floats(p, R, v, omega, ref)
+    fb = pid.step_floats(e, de, st)
+    return np.array(fb), np.array(_virtual_floats(ref, RtRd, fb))
 
 
 @dataclass(frozen=True)
@@ -68,11 +103,21 @@ class BaseInertia:
 
         With s = R_Bᵀ(a − g): f = m (s + ω̇×c + ω×(ω×c)), τ = I_o ω̇ + ω×I_o ω + m c×s.
         """
-        m, c, I = self.mass, self.com, self.inertia
-        s = R.T @ (a_world + np.array([0.0, 0.0, gravity]))
-        f = m * (s + cross3(domega, c) + cross3(omega, cross3(omega, c)))
-        tau = I @ domega + cross3(omega, I @ omega) + m * cross3(c, s)
-        return np.concatenate([f, tau])
+        m, I = self.mass, self.inertia
+        s = (R.T @ (a_world + np.array([0.0, 0.0, gravity]))).tolist()
+        c, w, dw = self.com.tolist(), np.asarray(omega, float).tolist(), np.asarray(domega, float).tolist()
+        wc = _cross(w, c)
+        sf = [si + ai + bi for si, ai, bi in zip(s, _cross(dw, c), _cross(w, wc))]
+        tq = [ai + bi + m * ci for ai, bi, ci in zip((I @ domega).tolist(), _cross(w, (I @ omega).tolist()),
+                                                    _cross(c, s))]
+        return np.array([m * sf[0], m * sf[1], m * sf[2], *tq])
+
+
+def _cross(a: list[float], b: list[float]) -> tuple[float, float, float]:
+    """a × b of two float 3-lists (the floats :func:`~.reference.cross3` forms)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 class BasePID:
@@ -82,6 +127,8 @@ class BasePID:
         self.kp, self.kd, self.ki, self.dt = params.kp, params.kd, params.ki, params.dt
         # anti-windup: |K_I ∫e| at most integral_limit per axis (no bound on an axis without K_I)
         self.bound = np.divide(params.integral_limit, self.ki, out=np.full(6, np.inf), where=self.ki > 0)
+        self._gains = list(zip(self.kd.tolist(), self.kp.tolist(), self.ki.tolist()))
+        self._bounds = self.bound.tolist()
         self.integral = np.zeros(6)
 
     def reset(self, need: np.ndarray | None = None) -> None:
@@ -91,18 +138,31 @@ class BasePID:
 
     def __call__(self, e: np.ndarray, de: np.ndarray, st: AerialStepStatus) -> np.ndarray:
         """K_D ė + K_P e + K_I ∫e [m/s², rad/s²] after one period of integration of ``e``."""
-        self.integral += e * self.dt
-        if (np.abs(self.integral) > self.bound).any():
+        return np.array(self.step_floats(np.asarray(e, float).tolist(), np.asarray(de, float).tolist(), st))
+
+    def step_floats(self, e: list[float], de: list[float], st: AerialStepStatus) -> list[float]:
+        """:meth:`__call__` on float lists (the element-wise arithmetic of its array form)."""
+        dt = self.dt
+        acc = [x + ei * dt for x, ei in zip(self.integral.tolist(), e)]
+        if any(abs(x) > b for x, b in zip(acc, self._bounds)):
             st.messages.append("PID integral at its anti-windup limit")
-        self.integral = np.minimum(np.maximum(self.integral, -self.bound), self.bound)  # clip, without its dispatch
-        return self.kd * de + self.kp * e + self.ki * self.integral
+        acc = [min(max(x, -b), b) for x, b in zip(acc, self._bounds)]  # clipped to ±bound
+        self.integral = np.array(acc)
+        return [kd * d + kp * ei + ki * x for (kd, kp, ki), d, ei, x in zip(self._gains, de, e, acc)]
 
 
-def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray) -> np.ndarray:
+def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray,
+                         RtRd: np.ndarray | None = None) -> np.ndarray:
     """q̈*_B of Eq. (11) [m/s², rad/s²]: the reference acceleration (world linear; angular moved into
-    F_B) plus the feedback ``pid``."""
-    ff = np.concatenate([ref.a_B, R.T @ ref.R_B @ ref.domega_B])
-    return ff + pid
+    F_B) plus the feedback ``pid``; ``RtRd``: R_Bᵀ R_B^d when the caller has it."""
+    return np.array(_virtual_floats(ref, R.T @ ref.R_B if RtRd is None else RtRd, np.asarray(pid, float).tolist()))
+
+
+def _virtual_floats(ref: AerialReference, RtRd: np.ndarray, pid: list[float]) -> list[float]:
+    """:func:`virtual_acceleration` on floats, given R_Bᵀ R_B^d."""
+    (a0, a1, a2), (d0, d1, d2) = ref.a_B.tolist(), (RtRd @ ref.domega_B).tolist()
+    p0, p1, p2, p3, p4, p5 = pid
+    return [a0 + p0, a1 + p1, a2 + p2, d0 + p3, d1 + p4, d2 + p5]
 
 
 class CouplingWrench:
@@ -135,4 +195,6 @@ class CouplingWrench:
                 st.compensation = "measured"
                 st.fallback = f"planned EE motion not realisable ({exc}); δ from measurements"
                 st.messages.append(st.fallback)
-        return self.arm.wrench(est.specific_force, est.omega, est.domega, est.q, est.qd, est.qdd)[0]
+        # the estimator's own finite (3,) arrays: packed without pack_state's checks
+        x = np.concatenate([est.specific_force, est.omega, est.domega, est.q, est.qd, est.qdd])
+        return self.arm.wrench_packed(x)[0]
