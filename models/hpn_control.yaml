@@ -66,6 +66,9 @@ pbks:
   max_iters: {value: 200, source: assumed, reason: "cap of the real-time phase projection per cycle"}
   rho_min_mm: {value: 30.0, source: assumed,
     reason: "below this arm-projection radius the phase is ill-defined; PBKS then releases the phase constraint"}
+  progress_margin: {value: 0, source: assumed, reason: "beyond Alg. 1 (qpsoft algorithm only): the arm's phase progress is held to at most the rotor's measured progress plus this share of the move (0: off)"}
+  stall_timeout_cycles: {value: 20, source: assumed,
+    reason: "a rotor whose progress has not grown by eps_theta for this many cycles (2 s) counts as blocked: the arm then advances with Alg. 1's k_min again, so the bound cannot deadlock"}
 
 arm:
   kp: {value: [0.2, 0.2, 0.2, 0.2, 0.2, 0.2], source: assumed, reason: "chosen by experiments/tune_system_s.py on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}

@@ -34,6 +34,8 @@ PBKS_BOUNDS: dict[str, Bound] = {
     "step_size": Bound.positive(1.0),
     "max_iters": Bound(1, 10000, integer=True),
     "rho_min": Bound(0.0, 0.5),  # m
+    "progress_margin": Bound(0.0, 1.0),  # -
+    "stall_timeout": Bound(1, 10000, integer=True),  # cycles
 }
 CONTROL_BOUNDS: dict[str, Bound] = {
     "period": Bound(1e-3, 10.0),  # s
@@ -91,12 +93,19 @@ class IterativeSettings:
 
 @dataclass(frozen=True)
 class PBKSSettings:
+    """Alg. 1's settings and the rotor-bounded arm progress beyond it
+    (:meth:`~qpsoft.control.pbks.PBKS.bound_phase`): the arm's phase progress at most the rotor's
+    measured progress plus ``progress_margin`` (0: off, Alg. 1 as published), released after
+    ``stall_timeout`` cycles without rotor progress."""
+
     k_min: float  # Alg. 1
     eps_phi: float  # [rad]
     eps_theta: float  # [rad]
     step_size: float  # α of the real-time phase projection
     max_iters: int
     rho_min: float  # [m]
+    progress_margin: float = 0.0  # [-] share of the move the arm may lead the rotor by (0: off)
+    stall_timeout: int = 20  # [cycles] rotor without progress this long: Alg. 1's k_min progress again
 
     def __post_init__(self) -> None:
         check_fields(self, PBKS_BOUNDS)
@@ -183,11 +192,15 @@ class ControlParams:
 
     def for_algorithm(self, algorithm: str) -> "ControlParams":
         """These settings with the PID gains of ``algorithm`` in the gain fields the stages read
-        (``"qpsoft"``: unchanged)."""
-        if algorithm != "paper" or self.paper_gains is None:
+        (``"qpsoft"``: unchanged; ``"paper"``: also PBKS without the rotor-bounded arm progress)."""
+        if algorithm != "paper":
             return self
+        # Alg. 1 as published: no rotor-bounded arm progress (an aid of the qpsoft algorithm)
+        pbks = replace(self.pbks, progress_margin=0.0) if self.pbks.progress_margin else self.pbks
+        if self.paper_gains is None:
+            return self if pbks is self.pbks else replace(self, pbks=pbks)
         g = self.paper_gains
-        return replace(self, **{name: getattr(g, name) for name in PID_GAINS})
+        return replace(self, pbks=pbks, **{name: getattr(g, name) for name in PID_GAINS})
 
     def iteration_settings(self, algorithm: str) -> tuple[IterativeSettings, IterativeSettings]:
         """(estimation, global IK) settings of ``algorithm`` (``"paper"``: the small-step ones)."""
@@ -241,6 +254,8 @@ def _pbks(r: ModelReader) -> PBKSSettings:
         step_size=r.si("pbks.step_size", b["step_size"]),
         max_iters=int(r.si("pbks.max_iters", b["max_iters"])),
         rho_min=r.si("pbks.rho_min_mm", b["rho_min"], _mm),
+        progress_margin=r.si("pbks.progress_margin", b["progress_margin"]),
+        stall_timeout=int(r.si("pbks.stall_timeout_cycles", b["stall_timeout"])),
     )
 
 

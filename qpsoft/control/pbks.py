@@ -44,12 +44,17 @@ def kappa(delta: float, d: float, eps: float, k_min: float) -> float:
 
 @dataclass
 class PBKSState:
-    """What PBKS carries from one control cycle to the next (index i − 1 of Alg. 1)."""
+    """What PBKS carries from one control cycle to the next (index i − 1 of Alg. 1), and, for the
+    rotor-bounded arm progress (:meth:`PBKS.bound_phase`), the move's start and the rotor's progress."""
 
     theta_n: float  # measured PRA angle at i − 1 [rad]
     phi_n: float  # measured (unwrapped) arm phase at i − 1 [rad]
     theta_d: float  # PRA reference at i − 1
     phi_d: float  # arm phase reference at i − 1
+    theta_0: float | None = None  # measured PRA angle when the goal was set [rad] (None: no bound)
+    phi_0: float = 0.0  # measured arm phase when the goal was set [rad]
+    rotor_best: float = 0.0  # the rotor's largest progress toward θ_g since then [rad]
+    stalled: int = 0  # cycles since that progress last grew by more than ε_θ
 
 
 @dataclass
@@ -109,7 +114,7 @@ class PBKS:
         """Start synchronising toward a new goal from the current measured state."""
         self._phi_track = None
         phi = self.measured_phase(q_n_arm)
-        self.state = PBKSState(theta_n, phi, theta_n, phi)
+        self.state = PBKSState(theta_n, phi, theta_n, phi, theta_n, phi)
 
     # ------------------------------------------------------------------ Alg. 1
     def step(self, q_g_arm: np.ndarray, theta_g: float, q_n_arm: np.ndarray, theta_n: float) -> PBKSResult:
@@ -130,6 +135,9 @@ class PBKS:
             k_arm = 1.0  # the phase of a near-vertical arm carries no sweep to synchronise
         theta_d = st.theta_d + k_arm * (theta_g - st.theta_d)  # step 4
         phi_d = st.phi_d + k_rot * (phi_g - st.phi_d) if phase_defined else phi_g
+        nxt = PBKSState(theta_n, phi_n, theta_d, phi_d, st.theta_0, st.phi_0, st.rotor_best, st.stalled)
+        if phase_defined and s.progress_margin > 0.0:
+            phi_d = nxt.phi_d = self.bound_phase(nxt, st.phi_d, theta_g, phi_g)
         if not phase_defined or abs(phi_g - phi_d) < s.eps_phi:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
             phi_d = phi_g if not phase_defined else phi_d
@@ -137,8 +145,40 @@ class PBKS:
             q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, ev_g.T_arm)
                            if self.mode == "realtime" else self._exact_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d))
             binding = True
-        self.state = PBKSState(theta_n, phi_n, theta_d, phi_d)
+        self.state = nxt
         return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
+
+    def bound_phase(self, st: PBKSState, phi_prev: float, theta_g: float, phi_g: float) -> float:
+        """Rotor-bounded arm progress (beyond Alg. 1, after its principle that each side advances with
+        the other's measured progress): φ_d of step 4 (``st.phi_d``) is held to at most the rotor's
+        measured progress toward θ_g plus ``progress_margin``,
+
+            (φ_d − φ_0) / (φ_g − φ_0) ≤ clip((θ_n − θ_0) / (θ_g − θ_0), 0, 1) + margin,
+
+        with θ_0, φ_0 measured when the goal was set; φ_d is never moved back behind ``phi_prev`` [rad]
+        (the last cycle's). Alg. 1's k_min alone lets φ_d advance 3 % of its remaining distance every
+        cycle a stick-slip rotor stays stuck, so the arm sweeps the tool ahead of the base and away
+        from the goal. Here k_min only prevents a deadlock: once the rotor's progress has not grown by
+        more than ε_θ for ``stall_timeout`` cycles (a blocked rotor), φ_d follows step 4 again. No
+        bound for a move without a PRA share (|θ_g − θ_0| < ε_θ). Updates ``st``'s stall count; returns
+        the bounded φ_d [rad]."""
+        s = self.s
+        span = theta_g - st.theta_0 if st.theta_0 is not None else 0.0
+        if abs(span) < s.eps_theta:
+            return st.phi_d
+        ahead = (st.theta_n - st.theta_0) * np.sign(span)  # the rotor's progress toward θ_g [rad]
+        if ahead > st.rotor_best + s.eps_theta:
+            st.rotor_best, st.stalled = ahead, 0
+        else:
+            st.stalled += 1
+        if st.stalled >= s.stall_timeout:
+            return st.phi_d  # a blocked rotor: Alg. 1's k_min progress, no deadlock
+        share = min(max(ahead / abs(span), 0.0) + s.progress_margin, 1.0)
+        allowed = st.phi_0 + share * (phi_g - st.phi_0)
+        side = np.sign(phi_g - st.phi_0)
+        if side * (st.phi_d - allowed) <= 0.0:
+            return st.phi_d
+        return allowed if side * (allowed - phi_prev) > 0.0 else phi_prev
 
     # ------------------------------------------------------------------ step 5 readings
     def _phase_of(self, q_arm: np.ndarray, ref: float) -> float:
