@@ -5,6 +5,7 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
     python experiments/tune_system_s.py --targets 6 --out results/tuning --write
     python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
     python experiments/tune_system_s.py --roll --roll-trials 2 --only pra_rate_ff arm_rate_ff --write
+    python experiments/tune_system_s.py --roll --roll-targets 30 --only pbks_progress_margin pra_handoff_arrival --write
     python experiments/tune_system_s.py --algorithm paper --targets 4 --out results/tuning_paper --write
     python experiments/tune_system_s.py --algorithm paper --only pinv_length_scale arm_ki --targets 4 --write
     python experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 \
@@ -63,9 +64,13 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--no-progress", action="store_true", help="no per-candidate lines")
     ap.add_argument("--write", action="store_true", help="write the chosen gains into models/hpn_control.yaml")
     ap.add_argument("--roll", action="store_true",
-                    help="choose the tracking aids (rate feed-forwards, breakaway kick) on Fig. 9 and Fig. 8 "
+                    help="choose the tracking aids (rotor-bounded PBKS progress, hand-off arrival, slip arrival, breakaway "
+                         "kick, rate feed-forwards) on Fig. 9 and Fig. 8 "
                          "of the tuning seed instead")
     ap.add_argument("--roll-trials", type=positive_int, default=1, help="noise seeds of the roll tuning (default 1)")
+    ap.add_argument("--roll-targets", type=positive_int, default=3,
+                    help="Table II targets whose failures (5 mm/2 deg plus 2 mm/1 deg, four presets) the roll tuning "
+                         "scores first (default 3; 30: the whole tuning-seed Table II)")
     ap.add_argument("--only", nargs="+", default=None,
                     help="search only these gains of the grid, in this order (the others stay as in the model "
                          "file); with --algorithm paper 'pinv_length_scale' is the metric of its pseudoinverses")
@@ -89,7 +94,7 @@ def main(argv: list[str]) -> int:
                 if set(args.only) - set(grid):
                     raise InputError(f"--only: not tracking gains: {sorted(set(args.only) - set(grid))}")
             res = tune_roll(seed=args.seed, n_trials=args.roll_trials, workers=args.workers, grid=grid,
-                            progress=not args.no_progress)
+                            progress=not args.no_progress, n_targets=args.roll_targets)
         else:
             grid = ({"pra_kp": (0.02, 0.05)} if args.quick else None)
             if args.only and not args.quick:
@@ -109,6 +114,7 @@ def main(argv: list[str]) -> int:
         print(f"chosen: {res.best}  score {what} {res.best_score}")
         if args.write and not args.quick:
             how = " ".join(["--roll" if args.roll else ("--algorithm paper" if paper else "")]
+                           + (["--roll-targets", str(args.roll_targets)] if args.roll and args.roll_targets != 3 else [])
                            + (["--start", *args.start] if args.start else [])
                            + (["--only", *args.only] if args.only else [])).strip()
             print(f"wrote {write_gains(res.best, args.seed, how=how, algorithm=args.algorithm)}")

@@ -88,6 +88,8 @@ pra:
     reason: "the feed-forward fades in as tanh(error / band): ~3x the angle noise, so noise alone cannot break the rotor free"}
   handoff_deg: {value: 4.0, source: assumed,
     reason: "beyond the paper: when global IK asks the PRA for less than this, the PRA holds and IK re-solves with theta_rot fixed, so the arm takes the remainder instead of the PRA stick-slipping (Sec. IV-A.1 names the problem)"}
+  handoff_arrival_deg: {value: 0, source: assumed,
+    reason: "beyond the paper: no hand-off until a new goal's rotor has first come this close to the goal's PRA angle, so a rotor that sticks a few degrees short during a large move finishes it instead of handing the remaining roll to the arm's torsion (0: off)"}
   slip_release_threshold_deg: {value: 0.5, source: assumed,
     reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; if at that pace it reaches the reference within the look-ahead below, the torque built up against stiction is dropped so it does not overshoot"}
   slip_release_lookahead_cycles: {value: 3.0, source: assumed,

@@ -61,6 +61,7 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_kick_window": Bound(1.0, 50.0),  # cycles
     "pra_kick_once_per_goal": Bound(0.0, 1.0),  # 0/1
     "pra_slip_arrival": Bound(0.0, math.pi / 2),  # rad
+    "pra_handoff_arrival": Bound(0.0, math.pi / 2),  # rad
     "pra_rate_band": Bound.positive(1.0),  # rad/s
     "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
     "paper_pinv_length_scale": Bound(1e-4, 1.0),  # m: the prismatic coordinates' unit in J⁺ (1 m: minimum norm)
@@ -163,6 +164,7 @@ class ControlParams:
     pra_kick_window: float = 3.0  # [cycles] stuck: moved less than the slip threshold over this many
     pra_kick_once_per_goal: float = 0.0  # [0/1] 1: only the first breakaway after a new goal is kicked
     pra_slip_arrival: float = 0.0  # [rad] slip release against θ_g until the rotor first came this close (0: off)
+    pra_handoff_arrival: float = 0.0  # [rad] no hand-off until a new goal's rotor first came this close to θ_g (0: off)
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     paper_gains: GainSet | None = None  # the paper algorithm's PID gains (None: the ones above)
@@ -299,6 +301,7 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_kick_window=r.si("pra.breakaway_window_cycles", b["pra_kick_window"]),
         pra_kick_once_per_goal=r.si("pra.breakaway_once_per_goal", b["pra_kick_once_per_goal"]),
         pra_slip_arrival=r.si("pra.slip_release_arrival_deg", b["pra_slip_arrival"], np.radians),
+        pra_handoff_arrival=r.si("pra.handoff_arrival_deg", b["pra_handoff_arrival"], np.radians),
         paper_estimation=_paper_iterative(r, "estimation", estimation),
         paper_ik=_paper_iterative(r, "global_ik", ik),
         paper_gains=_gains(r, "paper."),

@@ -56,7 +56,12 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
     "pra_kick_once_per_goal": ("pra.breakaway_once_per_goal", 1.0),  # [0/1]
     "pra_slip_arrival": ("pra.slip_release_arrival_deg", 180.0 / math.pi),  # [deg]
+    "pra_handoff_arrival": ("pra.handoff_arrival_deg", 180.0 / math.pi),  # [deg]
+    "pbks_progress_margin": ("pbks.progress_margin", 1.0),  # [-] (PBKSSettings.progress_margin)
+    "pbks_stall_timeout": ("pbks.stall_timeout_cycles", 1.0),  # [cycles] (PBKSSettings.stall_timeout)
 }
+#: Tunable settings of the nested PBKS settings: name -> PBKSSettings field (integer fields rounded)
+PBKS_SETTINGS = {"pbks_progress_margin": "progress_margin", "pbks_stall_timeout": "stall_timeout"}
 #: The paper algorithm's gains (Eq. 11 arm, Eq. 13 PRA): the paper publishes none of them.
 PAPER_GAINS: dict[str, tuple[str, float]] = {
     "arm_kp": ("paper.arm.kp", 1.0),
@@ -94,9 +99,12 @@ PAPER_GRID: dict[str, tuple[float, ...]] = {
 PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
-#: (:func:`tune_roll`); the kick first (only a move's first breakaway, or whenever stuck), the
-#: feed-forwards then re-checked with it.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
+#: (:func:`tune_roll`); the rotor-bounded arm progress of PBKS and the hand-off's wait for the move's
+#: arrival first (a large PRA move that stick-slips: the Fig. 8 overshoot), then the kick (only a
+#: move's first breakaway, or whenever stuck), the feed-forwards then re-checked with them.
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02, 0.05),
+                                           "pra_handoff_arrival": (0.0, 1.0, 2.0, 3.0),
+                                           "pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
                                            "pra_kick": (0.0, 0.4, 0.45, 0.5),
                                            "pra_kick_once_per_goal": (0.0, 1.0),
                                            "pra_rate_ff": (0.25, 0.3, 0.35),
@@ -137,16 +145,22 @@ def apply_gains(base: ControlParams, candidate: dict[str, float], algorithm: str
     table = gain_table(algorithm)
     changes: dict[str, Any] = {}
     settings: dict[str, Any] = {}
+    pbks: dict[str, Any] = {}
     for name, value in candidate.items():
         if name not in table:
             raise InputError(f"unknown gain {name!r} of the {algorithm} algorithm; tunable: {sorted(table)}")
         si = value / table[name][1]
-        if algorithm == "paper" and name in PAPER_SETTINGS:
+        if algorithm == "qpsoft" and name in PBKS_SETTINGS:
+            field = PBKS_SETTINGS[name]
+            pbks[field] = round(si) if field == "stall_timeout" else si
+        elif algorithm == "paper" and name in PAPER_SETTINGS:
             settings[PAPER_SETTINGS[name]] = si
         else:
             changes[name] = np.full(6, si) if name in PER_AXIS else si
     if algorithm == "paper":
         return replace(base, paper_gains=replace(base.gains("paper"), **changes), **settings)
+    if pbks:
+        changes["pbks"] = replace(base.pbks, **pbks)
     return replace(base, **changes)
 
 
@@ -156,7 +170,11 @@ def current_gains(params: ControlParams, algorithm: str = "qpsoft") -> dict[str,
     out = {}
     for name, (_, factor) in gain_table(algorithm).items():
         held = PAPER_SETTINGS.get(name) if algorithm == "paper" else None
-        v = np.atleast_1d(getattr(params, held) if held else getattr(source, name))
+        if algorithm == "qpsoft" and name in PBKS_SETTINGS:
+            source_v: Any = getattr(params.pbks, PBKS_SETTINGS[name])
+        else:
+            source_v = getattr(params, held) if held else getattr(source, name)
+        v = np.atleast_1d(source_v)
         out[name] = float(f"{v[0] * factor:.6g}")  # the file's digits, not the unit conversion's rounding
     return out
 

@@ -28,25 +28,40 @@ from .global_ik import IKSolve
 
 
 class PRAHandoff:
-    """Hold the PRA and let the arm take a goal increment below ``threshold`` [rad]."""
+    """Hold the PRA and let the arm take a goal increment below ``threshold`` [rad].
 
-    def __init__(self, threshold: float) -> None:
-        self.threshold = threshold
+    With ``arrival`` > 0 [rad] (beyond the paper, like the hand-off itself) a new goal's PRA move is
+    the PRA's to finish: no hand-off until the rotor has first come within ``arrival`` of the goal's
+    PRA angle θ_g (:meth:`observe`). Otherwise a stick-slip rotor that sticks a few degrees short of
+    θ_g during a large move hands that remainder of the roll to the arm, whose torsion takes it
+    slowly (an orientation error left at 30 s)."""
+
+    def __init__(self, threshold: float, arrival: float = 0.0) -> None:
+        self.threshold, self.arrival = threshold, arrival
         self.active = False  # the arm took over the last increment and keeps it while the held IK converges
         self.suspended = False  # the goal moves (time-indexed reference): no hand-off until a new goal
+        self.deferred = arrival > 0.0  # a new goal's PRA move has not yet arrived: no hand-off
 
     def __repr__(self) -> str:
-        return f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg)"
+        return f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg, arrival={np.degrees(self.arrival):.2f} deg)"
 
     def reset(self) -> None:
-        """No hand-off in progress (and none suspended)."""
+        """No hand-off in progress (and none suspended); a new move must first arrive (``arrival``)."""
         self.active = False
         self.suspended = False
+        self.deferred = self.arrival > 0.0
+
+    def observe(self, theta_g: float, theta_n: float) -> None:
+        """The goal's PRA angle θ_g and the measured θ_n [rad] of this cycle: the first arrival
+        within ``arrival`` ends the deferral until the next goal."""
+        if self.deferred and abs(theta_g - theta_n) < self.arrival:
+            self.deferred = False
 
     def solve(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
               status: StepStatus) -> IterResult:
-        """Global IK with the hand-off: the held solve while it converges, else the free one."""
-        if self.suspended:
+        """Global IK with the hand-off: the held solve while it converges, else the free one (only
+        the free one while suspended or deferred)."""
+        if self.suspended or self.deferred:
             return solve(q_n, T_goal)
         if self.active and not arm_saturated:
             held = solve(q_n, T_goal, hold_rot=True)
@@ -210,6 +225,9 @@ class PRAController:
         self.handoff, self.slip, self.friction, self.rate, self.kick = handoff, slip, friction, rate, kick
         if kick is not None:
             kick.once_per_goal = params.pra_kick_once_per_goal >= 0.5  # the setting (0/1) of the model file
+        if handoff is not None and params.pra_handoff_arrival > 0.0:
+            handoff.arrival = params.pra_handoff_arrival  # the setting of the model file
+            handoff.reset()
         # [rad] after a new goal the slip release looks at the goal's PRA angle θ_g (not θ_d) until the
         # rotor first comes this close to it (0: always θ_d); see :meth:`step`
         self.arrival = params.pra_slip_arrival
@@ -262,6 +280,8 @@ class PRAController:
         goal keeps its rate while PBKS holds θ_d back."""
         theta_d = float(np.clip(theta_d, *self.pra.stroke))
         e_rot = theta_d - theta_n
+        if self.handoff is not None:
+            self.handoff.observe(theta_d if theta_g is None else theta_g, theta_n)
         if self.in_move and abs((theta_d if theta_g is None else theta_g) - theta_n) < self.arrival:
             self.in_move = False  # the rotor has reached the goal's PRA angle: regulation from here on
         if self.slip is not None:

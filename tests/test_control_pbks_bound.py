@@ -1,0 +1,106 @@
+"""The rotor-bounded arm progress of PBKS (beyond Alg. 1 of seed 000, qpsoft algorithm only): the
+arm's phase reference φ_d advances at most the rotor's measured share of the move plus a margin;
+Alg. 1's k_min progress returns only after a stall timeout (no deadlock); off (margin 0) it is Alg. 1
+as published, and the ``paper`` algorithm never has it."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from qpsoft import lie
+from qpsoft.control.controller import SoftArmController
+from qpsoft.control.params import load_control_params
+from qpsoft.control.pbks import PBKS
+from qpsoft.errors import InputError
+from qpsoft.experiments.tuning import apply_gains, current_gains
+from qpsoft.robots.hpn import HPNArm
+
+THETA_G = np.radians(90.0)  # the goal's PRA angle [rad]; the move starts at θ = 0
+
+
+@pytest.fixture(scope="module")
+def arm() -> HPNArm:
+    return HPNArm.from_yaml()
+
+
+def bent(arm: HPNArm, alpha: float) -> np.ndarray:
+    """An arm configuration bent toward the phase α [rad] (every segment alike)."""
+    return arm.q_arm_from_inputs(np.tile([1.2e5 * np.cos(alpha), 1.2e5 * np.sin(alpha), 1.5e5], 4))
+
+
+def shares(arm: HPNArm, margin: float, rotor_deg: list[float], timeout: int = 20) -> list[float]:
+    """φ_d's share (φ_d − φ_0) / (φ_g − φ_0) of the arm's move after each cycle, the arm held at its
+    start and the rotor measured at ``rotor_deg`` [deg] each cycle (the move: θ 0 → 90°)."""
+    s = replace(load_control_params().pbks, progress_margin=margin, stall_timeout=timeout)
+    pbks = PBKS(arm, s)
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    pbks.reset(q_n, 0.0)
+    phi_0 = pbks.state.phi_n
+    phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
+    out = []
+    for th in rotor_deg:
+        r = pbks.step(q_g, THETA_G, q_n, np.radians(th))
+        out.append((r.phi_d - phi_0) / (phi_g - phi_0))
+    return out
+
+
+def test_off_it_is_alg1_with_k_min_progress(arm: HPNArm) -> None:
+    k_min = load_control_params().pbks.k_min
+    got = shares(arm, 0.0, [0.0] * 10)
+    # a stuck rotor: k_rot = k_min, φ_d covers 1 − (1 − k_min)^i of the way (Alg. 1 step 4)
+    np.testing.assert_allclose(got, [1.0 - (1.0 - k_min) ** (i + 1) for i in range(10)], atol=1e-12)
+
+
+def test_a_stuck_rotor_holds_the_arm_within_the_margin(arm: HPNArm) -> None:
+    got = shares(arm, 0.02, [0.0] * 10)
+    assert max(got) == pytest.approx(0.02, abs=1e-12)  # k_min alone would be at 26 % after 10 cycles
+    assert all(b >= a - 1e-12 for a, b in zip(got, got[1:]))  # never moved back
+
+
+def test_the_arm_follows_the_rotors_measured_progress(arm: HPNArm) -> None:
+    # the rotor breaks free to a third of its move and sticks there
+    got = shares(arm, 0.05, [0.0, 0.0, 30.0, 30.0, 30.0, 30.0, 30.0, 30.0])
+    assert got[1] <= 0.05 + 1e-12
+    assert max(got) == pytest.approx(1.0 / 3.0 + 0.05, abs=1e-9)  # its share plus the margin, no more
+    assert got[-1] > 0.3  # and the arm did follow it
+
+
+def test_a_blocked_rotor_releases_the_bound_after_the_timeout(arm: HPNArm) -> None:
+    k_min = load_control_params().pbks.k_min
+    got = shares(arm, 0.02, [0.0] * 12, timeout=5)
+    assert max(got[:4]) <= 0.02 + 1e-12  # held while the rotor may still break free
+    # then Alg. 1's k_min progress from where it was held: no deadlock
+    assert got[-1] > 0.02 + 5 * k_min * (1.0 - got[-1])
+    assert all(b > a for a, b in zip(got[5:], got[6:]))
+
+
+def test_a_move_without_a_pra_share_is_not_bounded(arm: HPNArm) -> None:
+    s = replace(load_control_params().pbks, progress_margin=0.02)
+    bounded, alg1 = PBKS(arm, s), PBKS(arm, replace(s, progress_margin=0.0))
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    for p in (bounded, alg1):
+        p.reset(q_n, 0.0)
+    for _ in range(5):  # θ_g = θ_0: nothing for the arm to wait for
+        assert bounded.step(q_g, 0.0, q_n, 0.0).phi_d == alg1.step(q_g, 0.0, q_n, 0.0).phi_d
+
+
+def test_the_setting_is_read_checked_and_tunable() -> None:
+    params = load_control_params()
+    assert params.pbks.stall_timeout >= 1
+    with pytest.raises(InputError, match="progress_margin"):
+        replace(params.pbks, progress_margin=1.5)
+    p = apply_gains(params, {"pbks_progress_margin": 0.03, "pbks_stall_timeout": 30.0})
+    assert (p.pbks.progress_margin, p.pbks.stall_timeout) == (0.03, 30)
+    assert current_gains(p)["pbks_progress_margin"] == pytest.approx(0.03)
+
+
+def test_the_paper_algorithm_has_no_bound(arm: HPNArm) -> None:
+    params = apply_gains(load_control_params(), {"pbks_progress_margin": 0.05})
+    assert params.for_algorithm("paper").pbks.progress_margin == 0.0
+    assert params.for_algorithm("qpsoft").pbks.progress_margin == 0.05
+    paper = SoftArmController(arm, params=params, algorithm="paper", jacobian="analytic")
+    assert paper.pbks is not None and paper.pbks.s.progress_margin == 0.0
+    assert SoftArmController(arm, params=params).pbks.s.progress_margin == 0.05
