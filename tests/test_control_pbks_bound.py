@@ -104,3 +104,45 @@ def test_the_paper_algorithm_has_no_bound(arm: HPNArm) -> None:
     paper = SoftArmController(arm, params=params, algorithm="paper", jacobian="analytic")
     assert paper.pbks is not None and paper.pbks.s.progress_margin == 0.0
     assert SoftArmController(arm, params=params).pbks.s.progress_margin == 0.05
+
+
+def test_a_moving_goal_is_tracked_without_the_bound(arm: HPNArm) -> None:
+    """A time-indexed reference (the Fig. 9 roll) moves the goal every cycle: the synchronizer sees
+    the goal pose change without a new goal and PBKS drops the bound until the next new goal."""
+    from types import SimpleNamespace
+
+    from qpsoft.control.stages import StepStatus
+    from qpsoft.control.stages.global_ik import Goal
+    from qpsoft.control.stages.sync import PBKSSynchronizer
+
+    s = replace(load_control_params().pbks, progress_margin=0.02)
+    sync = PBKSSynchronizer(arm, PBKS(arm, s))
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    goal = Goal(np.concatenate([[THETA_G], q_g]), THETA_G)
+
+    def cycle(fresh: bool, T_goal: np.ndarray) -> None:
+        cyc = SimpleNamespace(goal_fresh=fresh, q_est=q_n, theta_n=0.0, T_goal=T_goal, status=StepStatus(t=0.0))
+        sync.targets(cyc, goal)
+
+    T = np.eye(4)
+    cycle(True, T)
+    cycle(False, T)  # the same goal: regulation, bounded
+    assert not sync.pbks.moving_goal
+    moved = T.copy()
+    moved[0, 3] = 1e-3
+    cycle(False, moved)
+    assert sync.pbks.moving_goal
+    assert shares(arm, 0.0, [0.0] * 3) == pytest.approx(moving_shares(arm, 0.02, 3))
+    cycle(True, moved)  # a new goal: bounded again
+    assert not sync.pbks.moving_goal
+
+
+def moving_shares(arm: HPNArm, margin: float, n: int) -> list[float]:
+    """:func:`shares` with the rotor stuck and the goal following a moving reference."""
+    pbks = PBKS(arm, replace(load_control_params().pbks, progress_margin=margin))
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    pbks.reset(q_n, 0.0)
+    pbks.follow_moving_goal()
+    phi_0 = pbks.state.phi_n
+    phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
+    return [(pbks.step(q_g, THETA_G, q_n, 0.0).phi_d - phi_0) / (phi_g - phi_0) for _ in range(n)]

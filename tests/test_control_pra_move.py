@@ -1,6 +1,6 @@
 """The start of a large PRA move (seed 000 Fig. 8): the breakaway kick on a move's first breakaway
-only, and the slip release that waits for the rotor's arrival at the goal's PRA angle; neither is
-part of the ``paper`` algorithm."""
+only, the slip release and the hand-off that wait for the rotor's arrival at the goal's PRA angle;
+none is part of the ``paper`` algorithm."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ import pytest
 from qpsoft.control.controller import SoftArmController
 from qpsoft.control.params import load_control_params
 from qpsoft.control.stages import PRAController, SlipRelease, StepStatus
-from qpsoft.control.stages.pra import BreakawayKick
+from qpsoft.control.iterative import IterResult
+from qpsoft.control.stages.pra import BreakawayKick, PRAHandoff
 from qpsoft.experiments.common import controller_arm
 from qpsoft.experiments.tuning import ROLL_GRID, apply_gains, current_gains
 
@@ -99,3 +100,48 @@ def test_the_roll_grid_tunes_both_settings_in_file_units():
     p = apply_gains(load_control_params(), {"pra_slip_arrival": 5.0})
     assert p.pra_slip_arrival == pytest.approx(np.radians(5.0))
     assert current_gains(p)["pra_slip_arrival"] == pytest.approx(5.0)
+
+
+class FakeIK:
+    """Global IK that asks the PRA for ``theta_g`` [rad] (free) or holds it (``hold_rot``); records calls."""
+
+    def __init__(self, theta_g: float) -> None:
+        self.theta_g, self.calls = theta_g, []
+
+    def __call__(self, q_n: np.ndarray, T_goal: np.ndarray, hold_rot: bool = False) -> IterResult:
+        self.calls.append(hold_rot)
+        q = q_n.copy()
+        q[0] = q_n[0] if hold_rot else self.theta_g
+        return IterResult(q, np.zeros(6), 1, True, "converged")
+
+
+def handed_off(h: PRAHandoff, theta_n: float, theta_g: float) -> bool:
+    """One hand-off decision at the measured θ_n for a free-IK θ_g [rad]: did the arm take it?"""
+    q_n = np.zeros(21)
+    q_n[0] = theta_n
+    status = StepStatus(t=0.0)
+    h.solve(FakeIK(theta_g), q_n, np.eye(4), theta_n, False, status)
+    return "pra_handoff" in status.fallbacks
+
+
+def test_the_hand_off_waits_for_a_new_goals_rotor_to_arrive(arm):
+    two = np.radians(2.0)
+    h = PRAHandoff(np.radians(4.0), arrival=two)
+    short = np.radians(3.0)  # the rotor stuck 3 deg short of θ_g during a large move
+    assert not handed_off(h, 0.0, short)  # the move is the PRA's to finish
+    h.observe(short, 0.0)
+    assert h.deferred and not handed_off(h, 0.0, short)
+    h.observe(short, short - np.radians(1.0))  # it has come within 2 deg
+    assert not h.deferred and handed_off(h, short - np.radians(1.0), short)  # small increments: the arm's
+    h.reset()  # a new goal: wait again
+    assert h.deferred
+    off = PRAHandoff(np.radians(4.0))  # arrival 0: as before
+    assert not off.deferred and handed_off(off, 0.0, short)
+    # the controller sets it from the model file
+    params = replace(load_control_params(), pra_handoff_arrival=two)
+    ctrl = SoftArmController(arm, params=params)
+    assert ctrl.stages.pra.handoff.arrival == two and ctrl.stages.pra.handoff.deferred
+    pra = ctrl.stages.pra
+    pra.step(0.0, 0.0, StepStatus(t=0.0), np.radians(0.5))  # the PRA step reports the arrival
+    assert not pra.handoff.deferred
+    assert SoftArmController(arm, params=params, algorithm="paper", jacobian="analytic").stages.pra.handoff is None

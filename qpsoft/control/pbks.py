@@ -14,6 +14,11 @@ its goal (the nearest point of the phase level set ignores q_g), so two readings
 Invariants (tested): Φ(q_d) = φ_d whenever the constraint binds; q_d → q_g as φ_d → φ_g; with PBKS
 off, q_d = q_g and θ_d = θ_g.
 
+Rotor-bounded arm progress (beyond the paper, ``progress_margin`` > 0, qpsoft algorithm only): φ_d
+advances at most the rotor's measured share of its move plus a margin (:meth:`PBKS.bound_phase`), so
+a stick-slip rotor that sticks does not leave the arm sweeping on at k_min; k_min's progress returns
+after a stall timeout, so the bound cannot deadlock.
+
 Phase unwrapping (beyond the paper): Φ is tracked continuously across the −y branch cut of atan2,
 and the goal phase is taken on the branch nearest the current phase. ``unwrap=False`` keeps the
 paper's principal values so its limitation can be shown.
@@ -88,6 +93,7 @@ class PBKS:
         self.jac = JacobianSource(arm, jacobian)
         self.weight = None if weight is None else np.asarray(weight, dtype=float)
         self.state: PBKSState | None = None
+        self.moving_goal = False  # a time-indexed reference moves the goal: no rotor bound (see bound_phase)
         self._phi_track: float | None = None
         self._free = arm.torsion_mask.copy()
         self._free[0] = 0.0  # arm-frame solve: θ_rot held at 0
@@ -110,9 +116,15 @@ class PBKS:
         self._phi_track = raw if self._phi_track is None else unwrap_to(raw, self._phi_track)
         return self._phi_track
 
+    def follow_moving_goal(self) -> None:
+        """The goal moves with a time-indexed reference (a roll): it is tracked, not reached, so the
+        rotor-bounded arm progress (a new goal's move) is off until the next :meth:`reset`."""
+        self.moving_goal = True
+
     def reset(self, q_n_arm: np.ndarray, theta_n: float) -> None:
         """Start synchronising toward a new goal from the current measured state."""
         self._phi_track = None
+        self.moving_goal = False
         phi = self.measured_phase(q_n_arm)
         self.state = PBKSState(theta_n, phi, theta_n, phi, theta_n, phi)
 
@@ -136,7 +148,7 @@ class PBKS:
         theta_d = st.theta_d + k_arm * (theta_g - st.theta_d)  # step 4
         phi_d = st.phi_d + k_rot * (phi_g - st.phi_d) if phase_defined else phi_g
         nxt = PBKSState(theta_n, phi_n, theta_d, phi_d, st.theta_0, st.phi_0, st.rotor_best, st.stalled)
-        if phase_defined and s.progress_margin > 0.0:
+        if phase_defined and s.progress_margin > 0.0 and not self.moving_goal:
             phi_d = nxt.phi_d = self.bound_phase(nxt, st.phi_d, theta_g, phi_g)
         if not phase_defined or abs(phi_g - phi_d) < s.eps_phi:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"

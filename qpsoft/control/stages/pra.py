@@ -2,7 +2,8 @@
 and the three stiction aids beyond the paper, each an optional part:
 
 * :class:`PRAHandoff` — a PRA goal increment too small to overcome stiction is handed to the arm
-  (global IK re-solved with θ_rot held);
+  (global IK re-solved with θ_rot held); optionally only once a new goal's rotor has first arrived
+  near the goal's PRA angle, so the remainder of a large move stays the PRA's;
 * :class:`SlipRelease` — when the rotor breaks free toward θ_d and would pass it within a few
   cycles, the torque built up against stiction is dropped;
 * :class:`FrictionFeedForward` — the expected Coulomb friction added in the direction of the error
