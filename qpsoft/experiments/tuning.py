@@ -102,8 +102,8 @@ PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: (:func:`tune_roll`); the rotor-bounded arm progress of PBKS and the hand-off's wait for the move's
 #: arrival first (a large PRA move that stick-slips: the Fig. 8 overshoot), then the kick (only a
 #: move's first breakaway, or whenever stuck), the feed-forwards then re-checked with them.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02, 0.05),
-                                           "pra_handoff_arrival": (0.0, 1.0, 2.0, 3.0),
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02),
+                                           "pra_handoff_arrival": (0.0, 2.0, 3.0),
                                            "pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
                                            "pra_kick": (0.0, 0.4, 0.45, 0.5),
                                            "pra_kick_once_per_goal": (0.0, 1.0),
