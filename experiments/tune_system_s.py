@@ -110,7 +110,7 @@ def main(argv: list[str]) -> int:
                "history": [{"candidate": c, "score": s} for c, s in res.history],
                "wall_s": round(time.perf_counter() - start, 1)}
         (out / "tuning.json").write_text(json.dumps(doc, indent=2))
-        what = "(Table II failures, normalised sum, Fig. 9 position [mm], Fig. 8 overshoot [mm])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
+        what = "(Table II failures of full, of all presets, normalised sum, Fig. 9 position [mm], Fig. 8 overshoot [mm])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
         print(f"chosen: {res.best}  score {what} {res.best_score}")
         if args.write and not args.quick:
             how = " ".join(["--roll" if args.roll else ("--algorithm paper" if paper else "")]

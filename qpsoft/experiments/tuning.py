@@ -110,7 +110,8 @@ ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0
                                            "pra_rate_ff": (0.25, 0.3, 0.35),
                                            "arm_rate_ff": (0.25, 0.5, 0.75)}
 #: The kick also acts in regulation: a candidate is first scored by its Table II failures (5 mm / 2°
-#: plus 2 mm / 1°) over these presets on the tuning seed's targets, so the tracking aids cannot buy Fig. 8/9 with them.
+#: plus 2 mm / 1°), of ``full`` (the issue's bar) and then over these presets, on the tuning seed's targets, so the
+#: tracking aids cannot buy Fig. 8/9 with them.
 ROLL_TABLE2_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
 TRACKING_TARGETS = {"fig9_pos_mm": 4.8, "fig9_tilt_deg": 1.0, "fig8_overshoot_mm": 8.0}
@@ -329,8 +330,8 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
               progress: bool = True, n_targets: int = 3, regulation_s: float = 30.0) -> TuningResult:
     """Choose the tracking aids (:data:`ROLL_GRID`, one coordinate sweep from the model file's values)
     on the Fig. 9 roll and the Fig. 8 regulation of the tuning seed's plant and ``n_trials`` noise
-    seeds, scored by (Table II failures over :data:`ROLL_TABLE2_PRESETS` on ``n_targets`` tuning
-    targets, Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm], Fig. 8
+    seeds, scored by (Table II failures of ``full``, then over :data:`ROLL_TABLE2_PRESETS`, on
+    ``n_targets`` tuning targets, Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm], Fig. 8
     overshoot [mm]); the other gains stay as in the model file.
 
     Raises:
@@ -348,16 +349,18 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
         table2 = [TuningTask(candidate, p, "qpsoft", k, T, init, plant, seed, regulation_s)
                   for p in ROLL_TABLE2_PRESETS for k, T in enumerate(targets)]
         # Table II failures at 5 mm / 2° and at 2 mm / 1° (the issue's bar for ``full``), counted together
-        fails = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in parallel_map(run_tuning_trial, table2, workers, False))
+        trials = parallel_map(run_tuning_trial, table2, workers, False)
+        fails = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in trials)
+        full = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in trials if tr["preset"] == "full")  # the issue's bar
         tasks = [(kind, candidate, plant, seed, i) for kind in ("fig9", "fig8") for i in range(n_trials)]
         runs = parallel_map(_tracking_trial, tasks, workers, False)
         pos = float(np.mean([r["mean_pos_mm"] for r in runs[:n_trials]]))
         tilt = float(np.mean([r["mean_tilt_deg"] for r in runs[:n_trials]]))
         over = float(np.mean([r["overshoot_mm"] for r in runs[n_trials:]]))
         t = TRACKING_TARGETS
-        s = (fails, pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
+        s = (full, fails, pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
         if progress:
-            print(f"  {candidate} -> Table II failures {fails}, score {s[1]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} "
+            print(f"  {candidate} -> Table II failures full {full}, all presets {fails}, score {s[2]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} "
                   f"deg, Fig. 8 overshoot {over:.2f} mm", flush=True)
         return s
 
