@@ -57,7 +57,6 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_kick_once_per_goal": ("pra.breakaway_once_per_goal", 1.0),  # [0/1]
     "pra_slip_arrival": ("pra.slip_release_arrival_deg", 180.0 / math.pi),  # [deg]
     "pra_handoff_arrival": ("pra.handoff_arrival_deg", 180.0 / math.pi),  # [deg]
-    "pra_handoff": ("pra.handoff_deg", 180.0 / math.pi),  # [deg]
     "pbks_progress_margin": ("pbks.progress_margin", 1.0),  # [-] (PBKSSettings.progress_margin)
     "pbks_stall_timeout": ("pbks.stall_timeout_cycles", 1.0),  # [cycles] (PBKSSettings.stall_timeout)
 }
@@ -105,7 +104,6 @@ PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: move's first breakaway, or whenever stuck), the feed-forwards then re-checked with them.
 ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02),
                                            "pra_handoff_arrival": (0.0, 2.0, 3.0),
-                                           "pra_handoff": (4.0, 3.0, 2.0),
                                            "pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
                                            "pra_kick": (0.0, 0.4, 0.45, 0.5),
                                            "pra_kick_once_per_goal": (0.0, 1.0),
