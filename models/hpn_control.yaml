@@ -66,7 +66,7 @@ pbks:
   max_iters: {value: 200, source: assumed, reason: "cap of the real-time phase projection per cycle"}
   rho_min_mm: {value: 30.0, source: assumed,
     reason: "below this arm-projection radius the phase is ill-defined; PBKS then releases the phase constraint"}
-  progress_margin: {value: 0.01, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --roll-targets 30 --only pbks_progress_margin pra_handoff_arrival on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  progress_margin: {value: 0.01, source: assumed, reason: "beyond Alg. 1 (qpsoft algorithm only; 0: off): the arm's phase progress is held to at most the rotor's measured share of its move plus this share, so a stick-slip rotor that sticks does not leave the arm sweeping on at k_min; chosen by experiments/tune_system_s.py --roll --roll-targets 30 --only pbks_progress_margin pra_handoff_arrival on tuning seed 100 (coordinate search, its targets never evaluated; Table II failures of full at 5 mm/2 deg plus 2 mm/1 deg scored first): 0 / 0.01 / 0.02 scored 4 / 2 / 3 full failures, seed-100 Fig. 8 overshoot 38.2 / 0.0 / 1.4 mm, Fig. 9 unchanged (off while the goal moves); shared by all presets"}
   stall_timeout_cycles: {value: 20, source: assumed,
     reason: "a rotor whose progress has not grown by eps_theta for this many cycles (2 s) counts as blocked: the arm then advances with Alg. 1's k_min again, so the bound cannot deadlock"}
 
@@ -88,7 +88,7 @@ pra:
     reason: "the feed-forward fades in as tanh(error / band): ~3x the angle noise, so noise alone cannot break the rotor free"}
   handoff_deg: {value: 4.0, source: assumed,
     reason: "beyond the paper: when global IK asks the PRA for less than this, the PRA holds and IK re-solves with theta_rot fixed, so the arm takes the remainder instead of the PRA stick-slipping (Sec. IV-A.1 names the problem)"}
-  handoff_arrival_deg: {value: 2, source: assumed, reason: "chosen by experiments/tune_system_s.py --roll --roll-targets 30 --only pbks_progress_margin pra_handoff_arrival on tuning seed 100 (coordinate search, its targets never evaluated); shared by all presets"}
+  handoff_arrival_deg: {value: 2, source: assumed, reason: "beyond the paper (0: off): no hand-off until a new goal's rotor has first come this close to the goal's PRA angle, so a rotor that sticks a few degrees short during a large move finishes it instead of handing the remaining roll to the arm's torsion, which takes it too slowly (an orientation error left at 30 s); chosen by experiments/tune_system_s.py --roll --roll-targets 30 --only pbks_progress_margin pra_handoff_arrival on tuning seed 100 (coordinate search, its targets never evaluated): with the progress margin 0.01, 0 / 2 / 3 deg scored 2 / 0 / 0 full failures (61 of all presets at 2 and 3 deg, the tie to the first); shared by all presets"}
   slip_release_threshold_deg: {value: 0.5, source: assumed,
     reason: "beyond the paper: a cycle-to-cycle rotor motion above this (~3x the angle noise) toward the reference means it broke free; if at that pace it reaches the reference within the look-ahead below, the torque built up against stiction is dropped so it does not overshoot"}
   slip_release_lookahead_cycles: {value: 3.0, source: assumed,
