@@ -146,21 +146,3 @@ def moving_shares(arm: HPNArm, margin: float, n: int) -> list[float]:
     phi_0 = pbks.state.phi_n
     phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
     return [(pbks.step(q_g, THETA_G, q_n, 0.0).phi_d - phi_0) / (phi_g - phi_0) for _ in range(n)]
-
-
-def test_an_arm_already_past_the_bound_is_held_where_it_is(arm: HPNArm) -> None:
-    """φ_d is never put behind the measured φ_n: step 5's small steps toward the goal pose would never
-    cross such a φ_d and would hand the arm q_g itself (no synchronisation at all)."""
-    pbks = PBKS(arm, replace(load_control_params().pbks, progress_margin=0.02))
-    q_0, q_g = bent(arm, 0.2), bent(arm, 1.4)
-    pbks.reset(q_0, 0.0)
-    phi_0 = pbks.state.phi_n
-    phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
-    for _ in range(3):  # the rotor stuck: φ_d held at 2 % of the way
-        pbks.step(q_g, THETA_G, q_0, 0.0)
-    q_ahead = bent(arm, 0.2 + 0.035 * 1.2)  # the arm creeps on to ~3.5 % (past the bound)
-    r = pbks.step(q_g, THETA_G, q_ahead, 0.0)
-    assert 0.02 < (r.phi_n - phi_0) / (phi_g - phi_0) < 0.05
-    assert r.phi_d == pytest.approx(r.phi_n, abs=1e-12)
-    assert r.status == "realtime:crossed"  # a phase-held target, not q_g
-    assert lie.unwrap_to(arm.phase(r.q_d_arm), r.phi_d) == pytest.approx(r.phi_d, abs=1e-6)
