@@ -168,7 +168,7 @@ class PBKS:
             (φ_d − φ_0) / (φ_g − φ_0) ≤ clip((θ_n − θ_0) / (θ_g − θ_0), 0, 1) + margin,
 
         with θ_0, φ_0 measured when the goal was set; φ_d is never moved back behind ``phi_prev`` [rad]
-        (the last cycle's) nor behind the measured φ_n. Alg. 1's k_min alone lets φ_d advance 3 % of its remaining distance every
+        (the last cycle's). Alg. 1's k_min alone lets φ_d advance 3 % of its remaining distance every
         cycle a stick-slip rotor stays stuck, so the arm sweeps the tool ahead of the base and away
         from the goal. Here k_min only prevents a deadlock: once the rotor's progress has not grown by
         more than ε_θ for ``stall_timeout`` cycles (a blocked rotor), φ_d follows step 4 again. No
@@ -188,10 +188,6 @@ class PBKS:
         share = min(max(ahead / abs(span), 0.0) + s.progress_margin, 1.0)
         allowed = st.phi_0 + share * (phi_g - st.phi_0)
         side = np.sign(phi_g - st.phi_0)
-        if side * (st.phi_n - allowed) > 0.0:
-            # the arm is already past the bound: hold it where it is (φ_d = φ_n), not behind it, where
-            # step 5's small steps toward the goal pose never cross φ_d and would return q_g itself
-            allowed = st.phi_n
         if side * (st.phi_d - allowed) <= 0.0:
             return st.phi_d
         return allowed if side * (allowed - phi_prev) > 0.0 else phi_prev
