@@ -33,6 +33,12 @@ def params():
     return load_control_params()
 
 
+def alg1(params):
+    """The packaged PBKS settings without the rotor-bounded arm progress: Alg. 1 as published
+    (the bound has its own tests, test_control_pbks_bound.py)."""
+    return replace(params.pbks, progress_margin=0.0)
+
+
 # the nominal plant's PRA is a frictionless static spring: integral-dominated gains, and the
 # stiction/friction compensations of the packaged settings (chosen for the dynamic vane rotor of the
 # default plant) switched off, where the settings have them
@@ -86,7 +92,7 @@ def test_kappa_properties(params) -> None:
 # ----------------------------------------------------------------------------- step 5 invariants
 @pytest.mark.parametrize("mode", ["realtime", "exact", "exact_nlp"])
 def test_phase_constraint_holds_when_binding(arm: HPNArm, params, mode: str) -> None:
-    pbks = PBKS(arm, params.pbks, "exact" if mode.startswith("exact") else "realtime",
+    pbks = PBKS(arm, alg1(params), "exact" if mode.startswith("exact") else "realtime",
                 nlp_solver="ipopt" if mode == "exact_nlp" else None)
     rng = np.random.default_rng(11)
     k_min = params.pbks.k_min
@@ -113,7 +119,7 @@ def test_phase_constraint_holds_when_binding(arm: HPNArm, params, mode: str) -> 
 
 @pytest.mark.parametrize("mode", ["realtime", "exact"])
 def test_target_tends_to_goal_as_phase_reference_reaches_goal_phase(arm: HPNArm, params, mode: str) -> None:
-    pbks = PBKS(arm, params.pbks, mode)
+    pbks = PBKS(arm, alg1(params), mode)
     k_min = params.pbks.k_min
     q_n, q_g = random_pair(arm, np.random.default_rng(5))
     pbks.reset(q_n, 0.0)
@@ -182,8 +188,8 @@ def test_pbks_off_gives_global_ik_goal(arm: HPNArm) -> None:
 
 # ----------------------------------------------------------------------------- phase unwrapping
 def test_measured_phase_is_continuous_across_the_cut(arm: HPNArm, params) -> None:
-    unwrapped = PBKS(arm, params.pbks, unwrap=True)
-    principal = PBKS(arm, params.pbks, unwrap=False)
+    unwrapped = PBKS(arm, alg1(params), unwrap=True)
+    principal = PBKS(arm, alg1(params), unwrap=False)
     alphas = np.radians(np.linspace(20.0, -20.0, 21))  # the arm sweeps through −y
     phases = {k: [] for k in ("u", "p")}
     unwrapped.reset(arm.q_arm_from_inputs(bent_inputs(alphas[0])), 0.0)

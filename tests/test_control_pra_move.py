@@ -125,18 +125,18 @@ def handed_off(h: PRAHandoff, theta_n: float, theta_g: float) -> bool:
 
 
 def test_the_hand_off_waits_for_a_new_goals_rotor_to_arrive(arm):
-    two = np.radians(2.0)
+    two, deg = np.radians(2.0), np.radians(1.0)
     h = PRAHandoff(np.radians(4.0), arrival=two)
-    short = np.radians(3.0)  # the rotor stuck 3 deg short of θ_g during a large move
-    assert not handed_off(h, 0.0, short)  # the move is the PRA's to finish
-    h.observe(short, 0.0)
-    assert h.deferred and not handed_off(h, 0.0, short)
-    h.observe(short, short - np.radians(1.0))  # it has come within 2 deg
-    assert not h.deferred and handed_off(h, short - np.radians(1.0), short)  # small increments: the arm's
-    h.reset()  # a new goal: wait again
+    assert not handed_off(h, 0.0, 30 * deg)  # a new goal's large PRA move (30 deg) ...
+    h.observe(30 * deg, 27 * deg)
+    assert h.deferred and not handed_off(h, 27 * deg, 30 * deg)  # ... stuck 3 deg short: still the PRA's
+    h.observe(30 * deg, 29 * deg)  # it has come within 2 deg
+    assert not h.deferred and handed_off(h, 29 * deg, 30 * deg)  # small increments: the arm's
+    h.reset()  # a new goal: wait again ...
     assert h.deferred
+    assert handed_off(h, 0.0, 3 * deg) and not h.deferred  # ... unless its PRA move is small from the start
     off = PRAHandoff(np.radians(4.0))  # arrival 0: as before
-    assert not off.deferred and handed_off(off, 0.0, short)
+    assert not off.deferred and handed_off(off, 0.0, 3 * deg)
     # the controller sets it from the model file
     params = replace(load_control_params(), pra_handoff_arrival=two)
     ctrl = SoftArmController(arm, params=params)

@@ -4,7 +4,6 @@ of them."""
 
 from __future__ import annotations
 
-from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -85,8 +84,7 @@ def test_a_rotor_stuck_far_from_its_reference_is_kicked_with_the_breakaway_torqu
 
 
 def test_the_handoff_is_suspended_while_the_goal_moves_and_back_on_a_new_goal(arm):
-    # no wait for a new goal's arrival (pra_handoff_arrival, tested in test_control_pra_move.py)
-    params = replace(load_control_params(), pra_handoff_arrival=0.0)
+    params = load_control_params()
     handoff = PRAHandoff(np.radians(4.0))
     pra = PRAController(arm.params.pra, params, handoff, None, None)
     calls = []

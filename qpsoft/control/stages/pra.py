@@ -31,9 +31,10 @@ from .global_ik import IKSolve
 class PRAHandoff:
     """Hold the PRA and let the arm take a goal increment below ``threshold`` [rad].
 
-    With ``arrival`` > 0 [rad] (beyond the paper, like the hand-off itself) a new goal's PRA move is
-    the PRA's to finish: no hand-off until the rotor has first come within ``arrival`` of the goal's
-    PRA angle θ_g (:meth:`observe`). Otherwise a stick-slip rotor that sticks a few degrees short of
+    With ``arrival`` > 0 [rad] (beyond the paper, like the hand-off itself) a new goal's large PRA move
+    (first increment ≥ ``threshold``) is the PRA's to finish: no hand-off until the rotor has first
+    come within ``arrival`` of the goal's PRA angle θ_g (:meth:`observe`); a move small from the
+    start is handed off as before. Otherwise a stick-slip rotor that sticks a few degrees short of
     θ_g during a large move hands that remainder of the roll to the arm, whose torsion takes it
     slowly (an orientation error left at 30 s)."""
 
@@ -42,6 +43,7 @@ class PRAHandoff:
         self.active = False  # the arm took over the last increment and keeps it while the held IK converges
         self.suspended = False  # the goal moves (time-indexed reference): no hand-off until a new goal
         self.deferred = arrival > 0.0  # a new goal's PRA move has not yet arrived: no hand-off
+        self.first = True  # the first decision since the goal was set (the move's size is judged there)
 
     def __repr__(self) -> str:
         return f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg, arrival={np.degrees(self.arrival):.2f} deg)"
@@ -51,6 +53,7 @@ class PRAHandoff:
         self.active = False
         self.suspended = False
         self.deferred = self.arrival > 0.0
+        self.first = True
 
     def observe(self, theta_g: float, theta_n: float) -> None:
         """The goal's PRA angle θ_g and the measured θ_n [rad] of this cycle: the first arrival
@@ -62,15 +65,23 @@ class PRAHandoff:
               status: StepStatus) -> IterResult:
         """Global IK with the hand-off: the held solve while it converges, else the free one (only
         the free one while suspended or deferred)."""
-        if self.suspended or self.deferred:
+        if self.suspended:
             return solve(q_n, T_goal)
+        free = None
+        if self.deferred:
+            free = solve(q_n, T_goal)
+            if not (self.first and abs(free.q[0] - theta_n) < self.threshold):
+                self.first = False
+                return free
+            self.deferred = False  # the new goal's PRA move is small from the start: hand-off as before
+        self.first = False
         if self.active and not arm_saturated:
             held = solve(q_n, T_goal, hold_rot=True)
             if held.converged:
                 status.fallbacks.append("pra_handoff")
                 return held
         self.active = False
-        ik = solve(q_n, T_goal)
+        ik = solve(q_n, T_goal) if free is None else free
         if 0.0 < abs(ik.q[0] - theta_n) < self.threshold and not arm_saturated:
             # a PRA increment this small would stick-slip: hold the PRA, the arm takes the rest
             # (unless the arm's pressures already saturate: then only the PRA can help)
