@@ -56,7 +56,12 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
     "pra_kick_once_per_goal": ("pra.breakaway_once_per_goal", 1.0),  # [0/1]
     "pra_slip_arrival": ("pra.slip_release_arrival_deg", 180.0 / math.pi),  # [deg]
+    "pra_handoff_arrival": ("pra.handoff_arrival_deg", 180.0 / math.pi),  # [deg]
+    "pbks_progress_margin": ("pbks.progress_margin", 1.0),  # [-] (PBKSSettings.progress_margin)
+    "pbks_stall_timeout": ("pbks.stall_timeout_cycles", 1.0),  # [cycles] (PBKSSettings.stall_timeout)
 }
+#: Tunable settings of the nested PBKS settings: name -> PBKSSettings field (integer fields rounded)
+PBKS_SETTINGS = {"pbks_progress_margin": "progress_margin", "pbks_stall_timeout": "stall_timeout"}
 #: The paper algorithm's gains (Eq. 11 arm, Eq. 13 PRA): the paper publishes none of them.
 PAPER_GAINS: dict[str, tuple[str, float]] = {
     "arm_kp": ("paper.arm.kp", 1.0),
@@ -94,15 +99,19 @@ PAPER_GRID: dict[str, tuple[float, ...]] = {
 PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
-#: (:func:`tune_roll`); the kick first (only a move's first breakaway, or whenever stuck), the
-#: feed-forwards then re-checked with it.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
+#: (:func:`tune_roll`); the rotor-bounded arm progress of PBKS and the hand-off's wait for the move's
+#: arrival first (a large PRA move that stick-slips: the Fig. 8 overshoot), then the kick (only a
+#: move's first breakaway, or whenever stuck), the feed-forwards then re-checked with them.
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02),
+                                           "pra_handoff_arrival": (0.0, 2.0, 3.0),
+                                           "pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
                                            "pra_kick": (0.0, 0.4, 0.45, 0.5),
                                            "pra_kick_once_per_goal": (0.0, 1.0),
                                            "pra_rate_ff": (0.25, 0.3, 0.35),
                                            "arm_rate_ff": (0.25, 0.5, 0.75)}
 #: The kick also acts in regulation: a candidate is first scored by its Table II failures (5 mm / 2°
-#: plus 2 mm / 1°) over these presets on the tuning seed's targets, so the tracking aids cannot buy Fig. 8/9 with them.
+#: plus 2 mm / 1°), of ``full`` (the issue's bar) and then over these presets, on the tuning seed's targets, so the
+#: tracking aids cannot buy Fig. 8/9 with them.
 ROLL_TABLE2_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
 TRACKING_TARGETS = {"fig9_pos_mm": 4.8, "fig9_tilt_deg": 1.0, "fig8_overshoot_mm": 8.0}
@@ -137,16 +146,22 @@ def apply_gains(base: ControlParams, candidate: dict[str, float], algorithm: str
     table = gain_table(algorithm)
     changes: dict[str, Any] = {}
     settings: dict[str, Any] = {}
+    pbks: dict[str, Any] = {}
     for name, value in candidate.items():
         if name not in table:
             raise InputError(f"unknown gain {name!r} of the {algorithm} algorithm; tunable: {sorted(table)}")
         si = value / table[name][1]
-        if algorithm == "paper" and name in PAPER_SETTINGS:
+        if algorithm == "qpsoft" and name in PBKS_SETTINGS:
+            field = PBKS_SETTINGS[name]
+            pbks[field] = round(si) if field == "stall_timeout" else si
+        elif algorithm == "paper" and name in PAPER_SETTINGS:
             settings[PAPER_SETTINGS[name]] = si
         else:
             changes[name] = np.full(6, si) if name in PER_AXIS else si
     if algorithm == "paper":
         return replace(base, paper_gains=replace(base.gains("paper"), **changes), **settings)
+    if pbks:
+        changes["pbks"] = replace(base.pbks, **pbks)
     return replace(base, **changes)
 
 
@@ -156,7 +171,11 @@ def current_gains(params: ControlParams, algorithm: str = "qpsoft") -> dict[str,
     out = {}
     for name, (_, factor) in gain_table(algorithm).items():
         held = PAPER_SETTINGS.get(name) if algorithm == "paper" else None
-        v = np.atleast_1d(getattr(params, held) if held else getattr(source, name))
+        if algorithm == "qpsoft" and name in PBKS_SETTINGS:
+            source_v: Any = getattr(params.pbks, PBKS_SETTINGS[name])
+        else:
+            source_v = getattr(params, held) if held else getattr(source, name)
+        v = np.atleast_1d(source_v)
         out[name] = float(f"{v[0] * factor:.6g}")  # the file's digits, not the unit conversion's rounding
     return out
 
@@ -311,8 +330,8 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
               progress: bool = True, n_targets: int = 3, regulation_s: float = 30.0) -> TuningResult:
     """Choose the tracking aids (:data:`ROLL_GRID`, one coordinate sweep from the model file's values)
     on the Fig. 9 roll and the Fig. 8 regulation of the tuning seed's plant and ``n_trials`` noise
-    seeds, scored by (Table II failures over :data:`ROLL_TABLE2_PRESETS` on ``n_targets`` tuning
-    targets, Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm], Fig. 8
+    seeds, scored by (Table II failures of ``full``, then over :data:`ROLL_TABLE2_PRESETS`, on
+    ``n_targets`` tuning targets, Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm], Fig. 8
     overshoot [mm]); the other gains stay as in the model file.
 
     Raises:
@@ -330,16 +349,18 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
         table2 = [TuningTask(candidate, p, "qpsoft", k, T, init, plant, seed, regulation_s)
                   for p in ROLL_TABLE2_PRESETS for k, T in enumerate(targets)]
         # Table II failures at 5 mm / 2° and at 2 mm / 1° (the issue's bar for ``full``), counted together
-        fails = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in parallel_map(run_tuning_trial, table2, workers, False))
+        trials = parallel_map(run_tuning_trial, table2, workers, False)
+        fails = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in trials)
+        full = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in trials if tr["preset"] == "full")  # the issue's bar
         tasks = [(kind, candidate, plant, seed, i) for kind in ("fig9", "fig8") for i in range(n_trials)]
         runs = parallel_map(_tracking_trial, tasks, workers, False)
         pos = float(np.mean([r["mean_pos_mm"] for r in runs[:n_trials]]))
         tilt = float(np.mean([r["mean_tilt_deg"] for r in runs[:n_trials]]))
         over = float(np.mean([r["overshoot_mm"] for r in runs[n_trials:]]))
         t = TRACKING_TARGETS
-        s = (fails, pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
+        s = (full, fails, pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
         if progress:
-            print(f"  {candidate} -> Table II failures {fails}, score {s[1]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} "
+            print(f"  {candidate} -> Table II failures full {full}, all presets {fails}, score {s[2]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} "
                   f"deg, Fig. 8 overshoot {over:.2f} mm", flush=True)
         return s
 
