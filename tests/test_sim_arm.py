@@ -255,19 +255,3 @@ def test_equilibrium_converges_below_tolerance_anywhere(params, p, theta, payloa
     eq, T, _ = solve(st, p, theta=theta)
     assert eq.residual <= params.arm.residual_tol
     assert np.all(np.isfinite(T)) and np.linalg.norm(T[:3, 3]) < 0.8
-
-
-def test_lock_error_is_the_pose_error_bit_for_bit() -> None:
-    """The locked-end constraint of the Newton iterations is Eq. (5)–(6)'s pose error to the last bit,
-    on both branches of the Log (series near the identity, arctangent) and near π."""
-    from qpsoft import lie
-    from qpsoft.sim.end_loads import lock_error
-
-    rng = np.random.default_rng(100)
-    for scale in (1e-11, 1e-6, 1e-3, 0.3, 3.0):
-        for _ in range(200):
-            A, B = np.eye(4), np.eye(4)
-            A[:3, :3], A[:3, 3] = lie.exp_so3_unchecked(rng.normal(0.0, 1.0, 3)), rng.normal(0.0, 0.3, 3)
-            B[:3, :3] = A[:3, :3] @ lie.exp_so3_unchecked(rng.normal(0.0, scale, 3))
-            B[:3, 3] = A[:3, 3] + rng.normal(0.0, scale, 3)
-            assert lock_error(A, B).tobytes() == lie.pose_error_unchecked(A, B).tobytes()

@@ -22,7 +22,7 @@ from ..errors import EquilibriumError, InputError
 from ..robots.hpn import HPNParams
 from .arm_gravity import ArmGravity
 from .chambers import ChamberPlantParams
-from .end_loads import follower_wrench_stiffness, lock_error
+from .end_loads import follower_wrench_stiffness
 from .honeycomb import FabricatedUnit, HoneycombParams, fabricate, rest_model, segment_rest
 from .hpn_params import ArmPlantParams
 
@@ -316,7 +316,7 @@ class ArmStatics:
             if T_lock is None:
                 return F, _NO_CONSTRAINT, g, J, res_f, 0.0
             if cos_angle < _LOG_NEAR_PI_COS:  # near a half turn: the general code of the SO(3) Log
-                c = lock_error(T_lock, T)
+                c = lie.pose_error_unchecked(T_lock, T)
                 res_c = float(_max(np.abs(c)))
             return F, c, g, J, res_f, res_c
         if g_known is not None:
