@@ -40,10 +40,9 @@ def pose_errors(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
     attitude row, which would make the K_P^B term destabilising).
     """
     Rd = ref.R_B
-    e_R = 0.5 * vee(R.T @ Rd - Rd.T @ R)  # vee checks W (the cycle's gated rotations skip it, below)
-    e = np.concatenate([ref.p_B - p, e_R])
-    de = np.concatenate([ref.v_B - v, R.T @ Rd @ ref.omega_B - omega])
-    return e, de
+    vee(R.T @ Rd - Rd.T @ R)  # checks W (the cycle's gated rotations skip it: base_feedback)
+    e, de, _ = _pose_error_floats(p, R, v, omega, ref)
+    return np.array(e), np.array(de)
 
 
 def pose_errors_and_relative_attitude(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
