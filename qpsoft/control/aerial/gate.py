@@ -3,7 +3,8 @@ estimation, control and servo feedback at 200 Hz).
 
 The design is the System S gate's (:mod:`qpsoft.control.stages.gate`), whose stamp check it reuses
 (:func:`~qpsoft.control.stages.gate.time_problem`); its attitude check is that of
-:func:`~qpsoft.control.stages.gate.rigid_transform_problem` in plain floats (:func:`rotation_problem`).
+:func:`~qpsoft.control.stages.gate.rigid_transform_problem` in plain floats
+(:func:`~qpsoft.control.stages.gate.rotation_problem`).
 A frame is *rejected* for a named reason, else *accepted*. Checks, in order:
 
 1. every field a number of the right shape (``non_numeric``: text, booleans, ragged or missing
@@ -45,7 +46,7 @@ import numpy as np
 from ...errors import InputError
 from ...interface import AerialMeasurement
 from ...params import ModelReader, model_path
-from ..stages.gate import time_problem
+from ..stages.gate import rotation_problem, time_problem
 from .params import CONTROL_FILE
 
 _F64 = np.dtype(np.float64)  # the native float64 descriptor (most float arrays carry this very object)
@@ -148,20 +149,6 @@ def _well_formed(m: Any) -> bool:
             return False
         total += sum(a.tolist())
     return math.isfinite(total)
-
-
-def rotation_problem(R: np.ndarray, tol: float) -> str:
-    """Check 3 on a finite float (3, 3) ``R``: ``not_a_rotation`` (max |RᵀR − I| > ``tol``),
-    ``reflection`` (det R < 0) or "" — the verdict of
-    :func:`~qpsoft.control.stages.gate.rigid_transform_problem` on [R p; 0 1], in plain floats."""
-    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
-    dev = max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0), abs(c * c + f * f + i * i - 1.0),
-              abs(a * b + d * e + g * h), abs(a * c + d * f + g * i), abs(b * c + e * f + h * i))
-    if not dev <= tol:
-        return "not_a_rotation"
-    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0.0:  # the triple product
-        return "reflection"
-    return ""
 
 
 def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:

@@ -37,7 +37,6 @@ from ... import lie
 from ...params import ModelReader, model_path
 
 LOST = "lost"
-_EYE3 = np.eye(3)
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
@@ -136,21 +135,25 @@ def arm_frame_rotation(theta: float) -> np.ndarray:
     return A
 
 
+def rotation_problem(R: np.ndarray, tol: float) -> str:
+    """Why a finite float (3, 3) ``R`` is not a rotation within ``tol``: ``not_a_rotation``
+    (max |RᵀR − I| > ``tol``), ``reflection`` (det R < 0, the triple product, whose sign is that of
+    the LU determinant for any R within tol ≤ 0.1 of orthonormal) or "", in plain floats."""
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    dev = max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0), abs(c * c + f * f + i * i - 1.0),
+              abs(a * b + d * e + g * h), abs(a * c + d * f + g * i), abs(b * c + e * f + h * i))
+    if not dev <= tol:
+        return "not_a_rotation"
+    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) < 0.0:  # the triple product
+        return "reflection"
+    return ""
+
+
 def rigid_transform_problem(T: np.ndarray, tol: float) -> str:
     """Why a finite 4×4 ``T`` is not a rigid transform within ``tol`` ("" when it is)."""
     if np.abs(T[3] - _LAST_ROW).max() > tol:
         return "bad_last_row"
-    R = T[:3, :3]
-    if np.abs(R.T @ R - _EYE3).max() > tol:
-        return "not_a_rotation"
-    # det R as the triple product: its sign is that of the LU determinant for any R within tol
-    # (≤ 0.1) of orthonormal, where |det R| is near 1
-    r0, r1, r2 = R[0], R[1], R[2]
-    det = (r0[0] * (r1[1] * r2[2] - r1[2] * r2[1]) - r0[1] * (r1[0] * r2[2] - r1[2] * r2[0])
-           + r0[2] * (r1[0] * r2[1] - r1[1] * r2[0]))
-    if det < 0.0:
-        return "reflection"
-    return ""
+    return rotation_problem(T[:3, :3], tol)
 
 
 def jump_problem(a: Frame, b: Frame, s: GateSettings) -> str:
