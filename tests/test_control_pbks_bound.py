@@ -107,8 +107,8 @@ def test_the_paper_algorithm_has_no_bound(arm: HPNArm) -> None:
 
 
 def test_a_moving_goal_is_tracked_without_the_bound(arm: HPNArm) -> None:
-    """A time-indexed reference (the Fig. 9 roll) moves the goal every cycle: the synchronizer sees
-    the goal pose change without a new goal and PBKS drops the bound until the next new goal."""
+    """A time-indexed reference (the Fig. 9 roll) moves the goal every cycle: the controller's
+    move_goal tells the synchronizer, and PBKS drops the bound until the next new goal."""
     from types import SimpleNamespace
 
     from qpsoft.control.stages import StepStatus
@@ -130,11 +130,19 @@ def test_a_moving_goal_is_tracked_without_the_bound(arm: HPNArm) -> None:
     assert not sync.pbks.moving_goal
     moved = T.copy()
     moved[0, 3] = 1e-3
+    sync.follow_moving_goal()  # what SoftArmController.move_goal does
     cycle(False, moved)
     assert sync.pbks.moving_goal
     assert shares(arm, 0.0, [0.0] * 3) == pytest.approx(moving_shares(arm, 0.02, 3))
     cycle(True, moved)  # a new goal: bounded again
     assert not sync.pbks.moving_goal
+
+    from qpsoft.control import SoftArmController
+
+    ctrl = SoftArmController(arm, replace(load_control_params(), pbks=s), preset="full")
+    ctrl.set_goal(np.eye(4))
+    ctrl.move_goal(moved)
+    assert ctrl.stages.sync.pbks.moving_goal  # move_goal reaches PBKS
 
 
 def moving_shares(arm: HPNArm, margin: float, n: int) -> list[float]:

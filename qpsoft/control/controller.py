@@ -78,7 +78,7 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     a, p = preset.pra, params
     pra = PRAController(
         arm.params.pra, params,
-        PRAHandoff(p.pra_handoff) if a.handoff else None,
+        PRAHandoff(p.pra_handoff, p.pra_handoff_arrival) if a.handoff else None,
         SlipRelease(p.pra_slip_threshold, p.pra_slip_lookahead) if a.slip_release else None,
         FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None,
         RateFeedForward(p.pra_rate_ff, p.pra_rate_band, p.pra_rate_smoothing, p.period)
@@ -225,6 +225,7 @@ class SoftArmController:
         self.T_goal = lie.as_transform(T_goal, "T_goal").copy()
         self.stages.pra.follow_moving_goal()
         self.stages.arm.follow_moving_goal()
+        self.stages.sync.follow_moving_goal()
 
     # ------------------------------------------------------------------ stages callable alone
     def _hold(self, status: StepStatus) -> Command:

@@ -237,9 +237,6 @@ class PRAController:
         self.handoff, self.slip, self.friction, self.rate, self.kick = handoff, slip, friction, rate, kick
         if kick is not None:
             kick.once_per_goal = params.pra_kick_once_per_goal >= 0.5  # the setting (0/1) of the model file
-        if handoff is not None and params.pra_handoff_arrival > 0.0:
-            handoff.arrival = params.pra_handoff_arrival  # the setting of the model file
-            handoff.reset()
         # [rad] after a new goal the slip release looks at the goal's PRA angle θ_g (not θ_d) until the
         # rotor first comes this close to it (0: always θ_d); see :meth:`step`
         self.arrival = params.pra_slip_arrival

@@ -28,6 +28,8 @@ class Synchronizer(Protocol):
 
     def new_goal(self) -> None: ...
 
+    def follow_moving_goal(self) -> None: ...
+
     def reference(self, cyc: Cycle, goal: Goal | None) -> ArmReference: ...
 
     def rotor_reference(self, cyc: Cycle, d_rot: float) -> float: ...
@@ -45,6 +47,10 @@ class PassThrough:
 
     def new_goal(self) -> None:
         """Nothing to restart."""
+
+    def follow_moving_goal(self) -> None:
+        """The goal moves with a time-indexed reference (:meth:`SoftArmController.move_goal`): nothing
+        to change."""
 
     def targets(self, cyc: Cycle, goal: Goal) -> tuple[np.ndarray, float]:
         """(q_d^arm (20,), θ_d [rad])."""
@@ -72,7 +78,11 @@ class PBKSSynchronizer(PassThrough):
     def __init__(self, arm: HPNArm, pbks: PBKS) -> None:
         super().__init__(arm)
         self.pbks = pbks
-        self.T_goal: np.ndarray | None = None  # the goal pose PBKS was reset for [m]
+
+    def follow_moving_goal(self) -> None:
+        """The goal moves (:meth:`SoftArmController.move_goal`): no rotor-bounded progress until the
+        next goal (:meth:`~qpsoft.control.pbks.PBKS.follow_moving_goal`)."""
+        self.pbks.follow_moving_goal()
 
     def __repr__(self) -> str:
         return f"PBKSSynchronizer(mode={self.pbks.mode!r}, unwrap={self.pbks.unwrap})"
@@ -80,10 +90,6 @@ class PBKSSynchronizer(PassThrough):
     def targets(self, cyc: Cycle, goal: Goal) -> tuple[np.ndarray, float]:
         if cyc.goal_fresh:
             self.pbks.reset(cyc.q_est, cyc.theta_n)
-            self.T_goal = cyc.T_goal.copy()
-        elif self.T_goal is not None and not np.array_equal(cyc.T_goal, self.T_goal):
-            # the goal moved without a new goal being set: a time-indexed reference (move_goal)
-            self.pbks.follow_moving_goal()
         sync = self.pbks.step(goal.q[1:], goal.theta, cyc.q_est, cyc.theta_n)
         status = cyc.status
         status.pbks_status, status.k_arm, status.k_rot = sync.status, sync.k_arm, sync.k_rot
