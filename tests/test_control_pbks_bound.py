@@ -154,3 +154,52 @@ def moving_shares(arm: HPNArm, margin: float, n: int) -> list[float]:
     phi_0 = pbks.state.phi_n
     phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
     return [(pbks.step(q_g, THETA_G, q_n, 0.0).phi_d - phi_0) / (phi_g - phi_0) for _ in range(n)]
+
+
+def test_a_blocked_rotor_is_judged_across_goals(arm: HPNArm) -> None:
+    """A new goal every few cycles (Fig. 10's discretised roll) does not restart the stall evidence
+    while the rotor stays where it was: the bound is lifted after the timeout all the same."""
+    s = replace(load_control_params().pbks, progress_margin=0.02, stall_timeout=5)
+    pbks = PBKS(arm, s)
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    got = []
+    for k in range(12):
+        if k % 3 == 0:
+            pbks.reset(q_n, 0.0)  # a new goal, the rotor still at 0
+        phi_0 = pbks.state.phi_0
+        phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
+        got.append((pbks.step(q_g, THETA_G, q_n, 0.0).phi_d - phi_0) / (phi_g - phi_0))
+    assert max(got[:4]) <= 0.02 + 1e-12  # held while the rotor may still break free
+    assert got[-1] > 0.05  # then lifted, though no goal lasted the timeout
+
+
+def test_a_rotor_that_moves_restarts_the_stall_evidence(arm: HPNArm) -> None:
+    s = replace(load_control_params().pbks, progress_margin=0.02, stall_timeout=5)
+    pbks = PBKS(arm, s)
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    pbks.reset(q_n, 0.0)
+    for _ in range(4):
+        pbks.step(q_g, THETA_G, q_n, 0.0)
+    assert not pbks.rotor_blocked(np.radians(10.0))  # it moved: still again from here
+    assert pbks.watch.still == 0 and pbks.watch.theta == pytest.approx(np.radians(10.0))
+
+
+def test_an_arm_held_for_the_rotor_does_not_hold_the_rotors_reference_back(arm: HPNArm) -> None:
+    """The symmetric half of the bound: θ_d's share of its move is at least the arm's measured share
+    plus the margin (step 4 alone advances θ_d only with the arm's per-cycle progress, so an arm
+    waiting at its bound would leave the rotor's reference crawling too)."""
+    margin = 0.05
+    s = replace(load_control_params().pbks, progress_margin=margin)
+    bounded, alg1 = PBKS(arm, s), PBKS(arm, replace(s, progress_margin=0.0))
+    q_0, q_mid, q_g = bent(arm, 0.2), bent(arm, 0.8), bent(arm, 1.4)
+    for p in (bounded, alg1):
+        p.reset(q_0, 0.0)
+    phi_0 = bounded.state.phi_0
+    phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
+    arm_share = (lie.unwrap_to(arm.phase(q_mid), phi_0) - phi_0) / (phi_g - phi_0)
+    rotor = np.radians(30.0)  # the rotor has made a third of its move; the arm has made arm_share
+    b = bounded.step(q_g, THETA_G, q_mid, rotor)
+    a = alg1.step(q_g, THETA_G, q_mid, rotor)
+    assert b.theta_d / THETA_G == pytest.approx(max(a.theta_d / THETA_G, min(arm_share + margin, 1.0)), abs=1e-12)
+    assert b.theta_d > a.theta_d  # here the floor binds
+    assert b.theta_d <= THETA_G  # never beyond the goal

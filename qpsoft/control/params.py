@@ -95,7 +95,7 @@ class IterativeSettings:
 @dataclass(frozen=True)
 class PBKSSettings:
     """Alg. 1's settings and the rotor-bounded arm progress beyond it
-    (:meth:`~qpsoft.control.pbks.PBKS.bound_phase`): the arm's phase progress at most the rotor's
+    (:meth:`~qpsoft.control.pbks.PBKS.bound_progress`): the arm's phase progress at most the rotor's
     measured progress plus ``progress_margin`` (0: off, Alg. 1 as published), released after
     ``stall_timeout`` cycles without rotor progress."""
 

@@ -15,9 +15,11 @@ Invariants (tested): Φ(q_d) = φ_d whenever the constraint binds; q_d → q_g a
 off, q_d = q_g and θ_d = θ_g.
 
 Rotor-bounded arm progress (beyond the paper, ``progress_margin`` > 0, qpsoft algorithm only): φ_d
-advances at most the rotor's measured share of its move plus a margin (:meth:`PBKS.bound_phase`), so
-a stick-slip rotor that sticks does not leave the arm sweeping on at k_min; k_min's progress returns
-after a stall timeout, so the bound cannot deadlock.
+advances at most the rotor's measured share of its move plus a margin, and θ_d at least the arm's
+measured share plus the margin (:meth:`PBKS.bound_progress`), so a stick-slip rotor that sticks does
+not leave the arm sweeping on at k_min, and an arm held for the rotor does not in turn hold the
+rotor's reference back; k_min's progress returns once the rotor has not moved for a stall timeout
+(counted across goals), so the bound cannot deadlock.
 
 Phase unwrapping (beyond the paper): Φ is tracked continuously across the −y branch cut of atan2,
 and the goal phase is taken on the branch nearest the current phase. ``unwrap=False`` keeps the
@@ -50,7 +52,7 @@ def kappa(delta: float, d: float, eps: float, k_min: float) -> float:
 @dataclass
 class PBKSState:
     """What PBKS carries from one control cycle to the next (index i − 1 of Alg. 1), and, for the
-    rotor-bounded arm progress (:meth:`PBKS.bound_phase`), the move's start and the rotor's progress."""
+    rotor-bounded arm progress (:meth:`PBKS.bound_progress`), the move's start."""
 
     theta_n: float  # measured PRA angle at i − 1 [rad]
     phi_n: float  # measured (unwrapped) arm phase at i − 1 [rad]
@@ -58,8 +60,14 @@ class PBKSState:
     phi_d: float  # arm phase reference at i − 1
     theta_0: float | None = None  # measured PRA angle when the goal was set [rad] (None: no bound)
     phi_0: float = 0.0  # measured arm phase when the goal was set [rad]
-    rotor_best: float = 0.0  # the rotor's largest progress toward θ_g since then [rad]
-    stalled: int = 0  # cycles since that progress last grew by more than ε_θ
+
+@dataclass
+class RotorWatch:
+    """Whether the rotor moves, judged across goals (:meth:`PBKS.bound_progress`): a new goal does
+    not restart the evidence while the rotor stays where it was."""
+
+    theta: float  # measured PRA angle when the rotor last moved by more than ε_θ [rad]
+    still: int = 0  # cycles since then
 
 
 @dataclass
@@ -93,7 +101,8 @@ class PBKS:
         self.jac = JacobianSource(arm, jacobian)
         self.weight = None if weight is None else np.asarray(weight, dtype=float)
         self.state: PBKSState | None = None
-        self.moving_goal = False  # a time-indexed reference moves the goal: no rotor bound (see bound_phase)
+        self.moving_goal = False  # a time-indexed reference moves the goal: no rotor bound (see bound_progress)
+        self.watch: RotorWatch | None = None  # the rotor's motion, kept across goals
         self._phi_track: float | None = None
         self._free = arm.torsion_mask.copy()
         self._free[0] = 0.0  # arm-frame solve: θ_rot held at 0
@@ -127,6 +136,8 @@ class PBKS:
         self.moving_goal = False
         phi = self.measured_phase(q_n_arm)
         self.state = PBKSState(theta_n, phi, theta_n, phi, theta_n, phi)
+        if self.watch is None:  # the rotor's stillness is not restarted by a new goal (rotor_blocked)
+            self.watch = RotorWatch(theta_n)
 
     # ------------------------------------------------------------------ Alg. 1
     def step(self, q_g_arm: np.ndarray, theta_g: float, q_n_arm: np.ndarray, theta_n: float) -> PBKSResult:
@@ -147,9 +158,10 @@ class PBKS:
             k_arm = 1.0  # the phase of a near-vertical arm carries no sweep to synchronise
         theta_d = st.theta_d + k_arm * (theta_g - st.theta_d)  # step 4
         phi_d = st.phi_d + k_rot * (phi_g - st.phi_d) if phase_defined else phi_g
-        nxt = PBKSState(theta_n, phi_n, theta_d, phi_d, st.theta_0, st.phi_0, st.rotor_best, st.stalled)
+        nxt = PBKSState(theta_n, phi_n, theta_d, phi_d, st.theta_0, st.phi_0)
         if phase_defined and s.progress_margin > 0.0 and not self.moving_goal:
-            phi_d = nxt.phi_d = self.bound_phase(nxt, st.phi_d, theta_g, phi_g)
+            theta_d, phi_d = self.bound_progress(nxt, st.phi_d, theta_g, phi_g)
+            nxt.theta_d, nxt.phi_d = theta_d, phi_d
         if not phase_defined or abs(phi_g - phi_d) < s.eps_phi:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
             phi_d = phi_g if not phase_defined else phi_d
@@ -160,37 +172,49 @@ class PBKS:
         self.state = nxt
         return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
 
-    def bound_phase(self, st: PBKSState, phi_prev: float, theta_g: float, phi_g: float) -> float:
-        """Rotor-bounded arm progress (beyond Alg. 1, after its principle that each side advances with
-        the other's measured progress): φ_d of step 4 (``st.phi_d``) is held to at most the rotor's
-        measured progress toward θ_g plus ``progress_margin``,
+    def rotor_blocked(self, theta_n: float) -> bool:
+        """Whether the rotor has not moved by more than ε_θ for ``stall_timeout`` cycles, judged from
+        its measured angle θ_n [rad] of every cycle across goals (a blocked rotor stays blocked
+        whatever the goal sequence: Fig. 10's discretised roll sets a new goal every second)."""
+        w = self.watch
+        if w is None or abs(theta_n - w.theta) > self.s.eps_theta:
+            self.watch = RotorWatch(theta_n)
+            return False
+        w.still += 1
+        return w.still >= self.s.stall_timeout
 
-            (φ_d − φ_0) / (φ_g − φ_0) ≤ clip((θ_n − θ_0) / (θ_g − θ_0), 0, 1) + margin,
+    def bound_progress(self, st: PBKSState, phi_prev: float, theta_g: float, phi_g: float) -> tuple[float, float]:
+        """Rotor-bounded progress (beyond Alg. 1, after its principle that each side advances with the
+        other's measured progress), applied to step 4's θ_d and φ_d (``st.theta_d``, ``st.phi_d``):
+        with the measured shares s_θ = clip((θ_n − θ_0) / (θ_g − θ_0), 0, 1) and s_φ likewise for
+        the arm phase (θ_0, φ_0 measured when the goal was set) and the margin m,
 
-        with θ_0, φ_0 measured when the goal was set; φ_d is never moved back behind ``phi_prev`` [rad]
-        (the last cycle's). Alg. 1's k_min alone lets φ_d advance 3 % of its remaining distance every
-        cycle a stick-slip rotor stays stuck, so the arm sweeps the tool ahead of the base and away
-        from the goal. Here k_min only prevents a deadlock: once the rotor's progress has not grown by
-        more than ε_θ for ``stall_timeout`` cycles (a blocked rotor), φ_d follows step 4 again. No
-        bound for a move without a PRA share (|θ_g − θ_0| < ε_θ). Updates ``st``'s stall count; returns
-        the bounded φ_d [rad]."""
+            (φ_d − φ_0) / (φ_g − φ_0) ≤ s_θ + m,      (θ_d − θ_0) / (θ_g − θ_0) ≥ min(s_φ + m, 1).
+
+        The ceiling keeps the arm from sweeping the tool ahead of a stuck rotor (Alg. 1's k_min alone
+        moves φ_d 3 % of its remaining way every cycle the rotor sticks); the floor keeps an arm held
+        for the rotor from holding the rotor's reference back in turn (step 4 advances θ_d only with
+        the arm's progress, so both would crawl at the margin's pace). φ_d is never moved back behind
+        ``phi_prev`` [rad] (the last cycle's). Once the rotor has not moved for ``stall_timeout``
+        cycles (:meth:`rotor_blocked`) the ceiling is lifted: Alg. 1's k_min progress, no deadlock.
+        No bound for a move without a PRA share (|θ_g − θ_0| < ε_θ). Returns (θ_d, φ_d) [rad]."""
         s = self.s
+        blocked = self.rotor_blocked(st.theta_n)
         span = theta_g - st.theta_0 if st.theta_0 is not None else 0.0
         if abs(span) < s.eps_theta:
-            return st.phi_d
-        ahead = (st.theta_n - st.theta_0) * np.sign(span)  # the rotor's progress toward θ_g [rad]
-        if ahead > st.rotor_best + s.eps_theta:
-            st.rotor_best, st.stalled = ahead, 0
-        else:
-            st.stalled += 1
-        if st.stalled >= s.stall_timeout:
-            return st.phi_d  # a blocked rotor: Alg. 1's k_min progress, no deadlock
-        share = min(max(ahead / abs(span), 0.0) + s.progress_margin, 1.0)
-        allowed = st.phi_0 + share * (phi_g - st.phi_0)
-        side = np.sign(phi_g - st.phi_0)
+            return st.theta_d, st.phi_d
+        arc = phi_g - st.phi_0
+        arm_share = float(np.clip((st.phi_n - st.phi_0) / arc, 0.0, 1.0)) if abs(arc) >= s.eps_phi else 1.0
+        floor = st.theta_0 + min(arm_share + s.progress_margin, 1.0) * span
+        theta_d = floor if (floor - st.theta_d) * np.sign(span) > 0.0 else st.theta_d
+        if blocked:
+            return theta_d, st.phi_d  # a blocked rotor: Alg. 1's k_min progress, no deadlock
+        share = min(max((st.theta_n - st.theta_0) / span, 0.0) + s.progress_margin, 1.0)
+        allowed = st.phi_0 + share * arc
+        side = np.sign(arc)
         if side * (st.phi_d - allowed) <= 0.0:
-            return st.phi_d
-        return allowed if side * (allowed - phi_prev) > 0.0 else phi_prev
+            return theta_d, st.phi_d
+        return theta_d, (allowed if side * (allowed - phi_prev) > 0.0 else phi_prev)
 
     # ------------------------------------------------------------------ step 5 readings
     def _phase_of(self, q_arm: np.ndarray, ref: float) -> float:
