@@ -3,8 +3,11 @@
 Protocol (Sec. V-B.2): the arm is brought to a bent posture whose tool axis makes the deflection
 angle β with the world z-axis; the end effector is then fixed to the ground (plant ``lock_end``)
 and the roll torque it exerts on the fixture about the tool axis is read from the constraint's
-reaction wrench. From t = 0 the controller follows discretised references of a 60° roll command at
-6°/s (6° goal steps every second), holds the last one, and the torque is read at t = 15 s.
+reaction wrench. From t = 0 the controller follows the discretised references of a 60° roll command
+at 6°/s and holds the last one; the torque is read at t = 15 s. The command is a time-indexed
+reference, as Fig. 9's roll is: by default its references are the roll at every control cycle, a goal
+that moves (:meth:`~qpsoft.control.controller.SoftArmController.move_goal`), so PBKS and the PID
+states carry on through one motion; ``step_deg`` > 0 sets a new goal every ``step_deg`` instead.
 
 * (a) β ∈ {0, 45, 90, 135}°: the full framework, and a PRA-only baseline: arm chambers vented
   after locking, PRA differential ramped over the same 10 s to its saturation (0.45 MPa → 7.5 N·m).
@@ -94,7 +97,7 @@ class BlockedConfig(SoftArmProtocol):
     extension_b: float = 0.5  # comparison (b): slightly more distal
     roll_deg: float = 60.0
     rate_deg_s: float = 6.0
-    step_deg: float = 6.0
+    step_deg: float = 0.0  # the roll reference's goal steps [deg] (0: the goal moves every cycle)
     slip_release: bool = True  # False: the controller's PRA slip release off (a sensitivity run)
     t_read_s: float = 15.0  # when the torque is read [s after the lock]
     n_trials: int = 5
@@ -321,6 +324,8 @@ def _arguments(p: Any) -> None:
     p.add_argument("--betas", type=float_list, default=None, help="deflection angles [deg] of panel (a) (default 0,45,90,135)")
     p.add_argument("--trials", type=positive_int, default=None, help="trials per preset in panel (b) (default 5)")
     p.add_argument("--parts", type=word_list, default=("a", "b"), help="panels to run: a, b or a,b")
+    p.add_argument("--step", type=float, default=None,
+                   help="roll goal step [deg] (default 0: the goal moves every cycle; 6: a new goal every second)")
     p.add_argument("--no-slip-release", action="store_true",
                    help="sensitivity run with the controller's PRA slip release off")
 
@@ -329,7 +334,7 @@ def _configure(args: Any) -> BlockedConfig:
     if not set(args.parts) <= {"a", "b"} or not args.parts:
         raise InputError(f"--parts takes a, b or a,b, got {','.join(args.parts)}")
     return build_config(BlockedConfig, args, slip_release=not args.no_slip_release,
-                        **given(args, betas_deg="betas", n_trials="trials"))
+                        **given(args, betas_deg="betas", n_trials="trials", step_deg="step"))
 
 
 COMMAND = ExperimentCommand(
