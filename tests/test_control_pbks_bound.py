@@ -184,22 +184,20 @@ def test_a_rotor_that_moves_restarts_the_stall_evidence(arm: HPNArm) -> None:
     assert pbks.watch.still == 0 and pbks.watch.theta == pytest.approx(np.radians(10.0))
 
 
-def test_an_arm_held_for_the_rotor_does_not_hold_the_rotors_reference_back(arm: HPNArm) -> None:
-    """The symmetric half of the bound: θ_d's share of its move is at least the arm's measured share
-    plus the margin (step 4 alone advances θ_d only with the arm's per-cycle progress, so an arm
-    waiting at its bound would leave the rotor's reference crawling too)."""
+def test_the_rotors_reference_keeps_the_margin_ahead_of_the_rotor(arm: HPNArm) -> None:
+    """The other half of the bound: θ_d's share of its move is at least the rotor's measured share
+    plus the margin (step 4 alone advances θ_d only with the arm's progress, which mirrors the
+    rotor's while the arm is held to it, so both references would crawl)."""
     margin = 0.05
     s = replace(load_control_params().pbks, progress_margin=margin)
     bounded, alg1 = PBKS(arm, s), PBKS(arm, replace(s, progress_margin=0.0))
-    q_0, q_mid, q_g = bent(arm, 0.2), bent(arm, 0.8), bent(arm, 1.4)
+    q_0, q_g = bent(arm, 0.2), bent(arm, 1.4)
     for p in (bounded, alg1):
         p.reset(q_0, 0.0)
-    phi_0 = bounded.state.phi_0
-    phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
-    arm_share = (lie.unwrap_to(arm.phase(q_mid), phi_0) - phi_0) / (phi_g - phi_0)
-    rotor = np.radians(30.0)  # the rotor has made a third of its move; the arm has made arm_share
-    b = bounded.step(q_g, THETA_G, q_mid, rotor)
-    a = alg1.step(q_g, THETA_G, q_mid, rotor)
-    assert b.theta_d / THETA_G == pytest.approx(max(a.theta_d / THETA_G, min(arm_share + margin, 1.0)), abs=1e-12)
-    assert b.theta_d > a.theta_d  # here the floor binds
-    assert b.theta_d <= THETA_G  # never beyond the goal
+    rotor = np.radians(30.0)  # the rotor has made a third of its move, the arm none of its own
+    b = bounded.step(q_g, THETA_G, q_0, rotor)
+    a = alg1.step(q_g, THETA_G, q_0, rotor)
+    assert b.theta_d / THETA_G == pytest.approx(1.0 / 3.0 + margin, abs=1e-12)
+    assert a.theta_d < b.theta_d  # step 4 alone: k_arm = k_min
+    done = bounded.step(q_g, THETA_G, q_0, THETA_G)
+    assert done.theta_d == pytest.approx(THETA_G, abs=1e-12)  # never beyond the goal

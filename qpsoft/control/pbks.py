@@ -15,11 +15,11 @@ Invariants (tested): Φ(q_d) = φ_d whenever the constraint binds; q_d → q_g a
 off, q_d = q_g and θ_d = θ_g.
 
 Rotor-bounded arm progress (beyond the paper, ``progress_margin`` > 0, qpsoft algorithm only): φ_d
-advances at most the rotor's measured share of its move plus a margin, and θ_d at least the arm's
-measured share plus the margin (:meth:`PBKS.bound_progress`), so a stick-slip rotor that sticks does
-not leave the arm sweeping on at k_min, and an arm held for the rotor does not in turn hold the
-rotor's reference back; k_min's progress returns once the rotor has not moved for a stall timeout
-(counted across goals), so the bound cannot deadlock.
+advances at most the rotor's measured share of its move plus a margin, and θ_d at least as far
+(:meth:`PBKS.bound_progress`), so a stick-slip rotor that sticks does not leave the arm sweeping on
+at k_min, and an arm held for the rotor does not in turn hold the rotor's reference back; k_min's
+progress returns once the rotor has not moved for a stall timeout (counted across goals), so the
+bound cannot deadlock.
 
 Phase unwrapping (beyond the paper): Φ is tracked continuously across the −y branch cut of atan2,
 and the goal phase is taken on the branch nearest the current phase. ``unwrap=False`` keeps the
@@ -186,30 +186,32 @@ class PBKS:
     def bound_progress(self, st: PBKSState, phi_prev: float, theta_g: float, phi_g: float) -> tuple[float, float]:
         """Rotor-bounded progress (beyond Alg. 1, after its principle that each side advances with the
         other's measured progress), applied to step 4's θ_d and φ_d (``st.theta_d``, ``st.phi_d``):
-        with the measured shares s_θ = clip((θ_n − θ_0) / (θ_g − θ_0), 0, 1) and s_φ likewise for
-        the arm phase (θ_0, φ_0 measured when the goal was set) and the margin m,
+        with the rotor's measured share s_θ = clip((θ_n − θ_0) / (θ_g − θ_0), 0, 1) of the move
+        (θ_0, φ_0 measured when the goal was set) and the margin m, both references are paced by the
+        rotor's measured progress,
 
-            (φ_d − φ_0) / (φ_g − φ_0) ≤ s_θ + m,      (θ_d − θ_0) / (θ_g − θ_0) ≥ min(s_φ + m, 1).
+            (φ_d − φ_0) / (φ_g − φ_0) ≤ min(s_θ + m, 1) ≤ (θ_d − θ_0) / (θ_g − θ_0).
 
         The ceiling keeps the arm from sweeping the tool ahead of a stuck rotor (Alg. 1's k_min alone
-        moves φ_d 3 % of its remaining way every cycle the rotor sticks); the floor keeps an arm held
-        for the rotor from holding the rotor's reference back in turn (step 4 advances θ_d only with
-        the arm's progress, so both would crawl at the margin's pace). φ_d is never moved back behind
-        ``phi_prev`` [rad] (the last cycle's). Once the rotor has not moved for ``stall_timeout``
-        cycles (:meth:`rotor_blocked`) the ceiling is lifted: Alg. 1's k_min progress, no deadlock.
-        No bound for a move without a PRA share (|θ_g − θ_0| < ε_θ). Returns (θ_d, φ_d) [rad]."""
+        moves φ_d 3 % of its remaining way every cycle the rotor sticks). The floor keeps the rotor's
+        reference at least the margin ahead of the rotor: with the arm held to the rotor, step 4
+        advances θ_d only by the arm's progress, which then mirrors the rotor's own, so θ_d would
+        trail the rotor by less and less and both would crawl (a slow rotor without stiction). φ_d
+        is never moved back behind ``phi_prev`` [rad] (the last cycle's). Once the rotor has not
+        moved for ``stall_timeout`` cycles (:meth:`rotor_blocked`), neither applies: Alg. 1's k_min
+        progress, no deadlock. No bound for a move without a PRA share (|θ_g − θ_0| < ε_θ).
+        Returns (θ_d, φ_d) [rad]."""
         s = self.s
         blocked = self.rotor_blocked(st.theta_n)
         span = theta_g - st.theta_0 if st.theta_0 is not None else 0.0
         if abs(span) < s.eps_theta:
             return st.theta_d, st.phi_d
-        arc = phi_g - st.phi_0
-        arm_share = float(np.clip((st.phi_n - st.phi_0) / arc, 0.0, 1.0)) if abs(arc) >= s.eps_phi else 1.0
-        floor = st.theta_0 + min(arm_share + s.progress_margin, 1.0) * span
-        theta_d = floor if (floor - st.theta_d) * np.sign(span) > 0.0 else st.theta_d
         if blocked:
-            return theta_d, st.phi_d  # a blocked rotor: Alg. 1's k_min progress, no deadlock
+            return st.theta_d, st.phi_d  # a blocked rotor: Alg. 1's k_min progress, no deadlock
         share = min(max((st.theta_n - st.theta_0) / span, 0.0) + s.progress_margin, 1.0)
+        floor = st.theta_0 + share * span
+        theta_d = floor if (floor - st.theta_d) * np.sign(span) > 0.0 else st.theta_d
+        arc = phi_g - st.phi_0
         allowed = st.phi_0 + share * arc
         side = np.sign(arc)
         if side * (st.phi_d - allowed) <= 0.0:
