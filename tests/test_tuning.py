@@ -81,3 +81,12 @@ def test_the_paper_search_tunes_the_pseudoinverse_metric_and_checks_its_start():
         load_control_params().paper_pinv_length_scale)
     with pytest.raises(InputError, match="not tunable"):
         tuning.tune(1, ("full",), ("paper",), 5.0, gains="paper", start={"pra_rate_ff": 0.3})
+
+
+def test_the_roll_tuning_scores_fig8_for_every_preset_pbks_synchronises():
+    from qpsoft.control.presets import get_preset
+
+    assert tuning.ROLL_FIG8_PRESETS[0] == "full"  # the first is the one reported as the Fig. 8 overshoot
+    assert "torsion_free" in tuning.ROLL_FIG8_PRESETS
+    assert all(get_preset(p).sync.variant == "pbks" for p in tuning.ROLL_FIG8_PRESETS)
+    assert set(tuning.ROLL_GRID["pbks_progress_margin"]) >= {0.0, 0.01}

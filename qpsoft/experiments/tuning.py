@@ -102,7 +102,7 @@ PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: (:func:`tune_roll`); the rotor-bounded arm progress of PBKS and the hand-off's wait for the move's
 #: arrival first (a large PRA move that stick-slips: the Fig. 8 overshoot), then the kick (only a
 #: move's first breakaway, or whenever stuck), the feed-forwards then re-checked with them.
-ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02),
+ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02, 0.05),
                                            "pra_handoff_arrival": (0.0, 2.0, 3.0),
                                            "pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
                                            "pra_kick": (0.0, 0.4, 0.45, 0.5),
@@ -115,6 +115,9 @@ ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0
 ROLL_TABLE2_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
 TRACKING_TARGETS = {"fig9_pos_mm": 4.8, "fig9_tilt_deg": 1.0, "fig8_overshoot_mm": 8.0}
+#: Fig. 8 overshoot is scored for each preset PBKS synchronises (the torsion-free ablation too), so
+#: the rotor-bounded progress cannot buy ``full``'s overshoot with the ablation's.
+ROLL_FIG8_PRESETS = ("full", "torsion_free")
 
 
 @dataclass(frozen=True)
@@ -305,22 +308,23 @@ def run_roll_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[
     return {"mean_pos_mm": float(np.mean(tr.e_pos_mm)), "mean_tilt_deg": float(np.mean(tr.e_tilt_deg))}
 
 
-def run_fig8_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[str, Any]:
-    """The Fig. 8 regulation (200 mm and 60° of roll from the initial pose) of the full framework for
-    10 s on the plant and noise of the tuning seed: its position overshoot [mm]."""
+def run_fig8_tuning_trial(task: tuple[Any, ...]) -> dict[str, Any]:
+    """The Fig. 8 regulation (200 mm and 60° of roll from the initial pose) of a preset (the task's
+    fifth item, default the full framework) for 10 s on the plant and noise of the tuning seed: its
+    position overshoot [mm]."""
     from .. import lie
     from .fig8 import fig8_target
     from .metrics import overshoot
 
-    candidate, plant, seed, trial = task
+    candidate, plant, seed, trial, preset = (*task, "full")[:5]
     init = settle_at(lie.pose_from_user(INITIAL_POSE), [seed, 999_999, 0], 40.0, plant)
-    p, ctrl = start_from(init, plant, [seed, 8, trial], 0.0, "full",
+    p, ctrl = start_from(init, plant, [seed, 8, trial], 0.0, preset,
                          params=apply_gains(load_control_params(), candidate))
     ep = regulate(ctrl, p, fig8_target(), 10.0)[1]
     return {"overshoot_mm": overshoot(ep)}
 
 
-def _tracking_trial(task: tuple[str, dict[str, float], str, int, int]) -> dict[str, Any]:
+def _tracking_trial(task: tuple[Any, ...]) -> dict[str, Any]:
     run = run_roll_tuning_trial if task[0] == "fig9" else run_fig8_tuning_trial
     return run(task[1:])
 
@@ -331,8 +335,9 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
     """Choose the tracking aids (:data:`ROLL_GRID`, one coordinate sweep from the model file's values)
     on the Fig. 9 roll and the Fig. 8 regulation of the tuning seed's plant and ``n_trials`` noise
     seeds, scored by (Table II failures of ``full``, then over :data:`ROLL_TABLE2_PRESETS`, on
-    ``n_targets`` tuning targets, Σ measure / target over :data:`TRACKING_TARGETS`, Fig. 9 mean position [mm], Fig. 8
-    overshoot [mm]); the other gains stay as in the model file.
+    ``n_targets`` tuning targets, Σ measure / target over :data:`TRACKING_TARGETS` (Fig. 8 for each of
+    :data:`ROLL_FIG8_PRESETS`), Fig. 9 mean position [mm], ``full``'s Fig. 8 overshoot [mm]); the other
+    gains stay as in the model file.
 
     Raises:
         InputError: ``seed`` is an evaluation seed.
@@ -352,22 +357,26 @@ def tune_roll(plant: str = "default", seed: int = TUNING_SEED, n_trials: int = 1
         trials = parallel_map(run_tuning_trial, table2, workers, False)
         fails = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in trials)
         full = sum(tr["fail"] + tr["fail_2mm_1deg"] for tr in trials if tr["preset"] == "full")  # the issue's bar
-        tasks = [(kind, candidate, plant, seed, i) for kind in ("fig9", "fig8") for i in range(n_trials)]
+        tasks = ([("fig9", candidate, plant, seed, i) for i in range(n_trials)]
+                 + [("fig8", candidate, plant, seed, i, p) for p in ROLL_FIG8_PRESETS for i in range(n_trials)])
         runs = parallel_map(_tracking_trial, tasks, workers, False)
         pos = float(np.mean([r["mean_pos_mm"] for r in runs[:n_trials]]))
         tilt = float(np.mean([r["mean_tilt_deg"] for r in runs[:n_trials]]))
-        over = float(np.mean([r["overshoot_mm"] for r in runs[n_trials:]]))
+        overs = [float(np.mean([r["overshoot_mm"] for r in runs[n_trials * (j + 1):n_trials * (j + 2)]]))
+                 for j in range(len(ROLL_FIG8_PRESETS))]  # per preset of ROLL_FIG8_PRESETS, full first
         t = TRACKING_TARGETS
-        s = (full, fails, pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + over / t["fig8_overshoot_mm"], pos, over)
+        over = overs[0]
+        s = (full, fails, pos / t["fig9_pos_mm"] + tilt / t["fig9_tilt_deg"] + sum(overs) / t["fig8_overshoot_mm"],
+             pos, over)
         if progress:
             print(f"  {candidate} -> Table II failures full {full}, all presets {fails}, score {s[2]:.3f}: Fig. 9 {pos:.2f} mm / {tilt:.2f} "
-                  f"deg, Fig. 8 overshoot {over:.2f} mm", flush=True)
+                  f"deg, Fig. 8 overshoot {' / '.join(f'{o:.2f}' for o in overs)} mm {ROLL_FIG8_PRESETS}", flush=True)
         return s
 
     start = {k: current_gains(load_control_params())[k] for k in grid}
     best, best_score, history = coordinate_search(evaluate, start, grid)
     settings = {"seed": seed, "tasks": ["fig9 roll -90 -> +90 deg at 3 deg/s, goal moving every cycle",
-                                        "fig8 full framework, 10 s"],
+                                        f"fig8 {', '.join(ROLL_FIG8_PRESETS)}, 10 s"],
                 "targets": TRACKING_TARGETS, "plant": plant, "n_trials": n_trials,
                 "table2": {"presets": list(ROLL_TABLE2_PRESETS), "n_targets": n_targets, "regulation_s": regulation_s},
                 "grid": {k: list(v) for k, v in grid.items()}}
