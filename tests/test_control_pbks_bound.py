@@ -201,3 +201,22 @@ def test_the_rotors_reference_keeps_the_margin_ahead_of_the_rotor(arm: HPNArm) -
     assert a.theta_d < b.theta_d  # step 4 alone: k_arm = k_min
     done = bounded.step(q_g, THETA_G, q_0, THETA_G)
     assert done.theta_d == pytest.approx(THETA_G, abs=1e-12)  # never beyond the goal
+
+
+def test_an_arm_already_past_the_bound_is_held_not_sent_back(arm: HPNArm) -> None:
+    """The bound pauses the arm's phase progress, it does not reverse it (Alg. 1's κ rules out
+    reverse updates too): an arm measured beyond the rotor's share (a model that misreads its own
+    twist as bending, the torsion-free ablation) gets φ_d at its measured phase, not behind it."""
+    s = replace(load_control_params().pbks, progress_margin=0.02)
+    pbks = PBKS(arm, s)
+    q_0, q_past, q_g = bent(arm, 0.2), bent(arm, 0.25), bent(arm, 1.4)
+    pbks.reset(q_0, 0.0)
+    phi_0 = pbks.state.phi_0
+    phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
+    first = pbks.step(q_g, THETA_G, q_0, 0.0)
+    assert (first.phi_d - phi_0) / (phi_g - phi_0) == pytest.approx(0.02, abs=1e-12)  # held at the margin
+    # the rotor still stuck; the arm measured past the bound (4 % of its move), step 4 further on
+    r = pbks.step(q_g, THETA_G, q_past, 0.0)
+    phi_past = lie.unwrap_to(arm.phase(q_past), phi_0)
+    assert 0.02 < (phi_past - phi_0) / (phi_g - phi_0) < (r.phi_d - phi_0) / (phi_g - phi_0) + 1e-9
+    assert r.phi_d == pytest.approx(phi_past, abs=1e-9)

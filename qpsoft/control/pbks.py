@@ -212,8 +212,10 @@ class PBKS:
         floor = st.theta_0 + share * span
         theta_d = floor if (floor - st.theta_d) * np.sign(span) > 0.0 else st.theta_d
         arc = phi_g - st.phi_0
-        allowed = st.phi_0 + share * arc
         side = np.sign(arc)
+        allowed = st.phi_0 + share * arc
+        if side * (st.phi_n - allowed) > 0.0:
+            allowed = st.phi_n  # an arm already past the bound is held where it is, not sent back
         if side * (st.phi_d - allowed) <= 0.0:
             return theta_d, st.phi_d
         return theta_d, (allowed if side * (allowed - phi_prev) > 0.0 else phi_prev)
