@@ -4,10 +4,11 @@ Protocol (Sec. V-B.2): the arm is brought to a bent posture whose tool axis make
 angle β with the world z-axis; the end effector is then fixed to the ground (plant ``lock_end``)
 and the roll torque it exerts on the fixture about the tool axis is read from the constraint's
 reaction wrench. From t = 0 the controller follows the discretised references of a 60° roll command
-at 6°/s and holds the last one; the torque is read at t = 15 s. The command is a time-indexed
-reference, as Fig. 9's roll is: by default its references are the roll at every control cycle, a goal
-that moves (:meth:`~qpsoft.control.controller.SoftArmController.move_goal`), so PBKS and the PID
-states carry on through one motion; ``step_deg`` > 0 sets a new goal every ``step_deg`` instead.
+at 6°/s and holds the last one; the torque is read at t = 15 s. By default the references are 6°
+goal steps every second, each a new goal; ``step_deg = 0`` (``--step 0``) follows the command as the
+time-indexed reference it also reads as, the goal moving every control cycle
+(:meth:`~qpsoft.control.controller.SoftArmController.move_goal`, as Fig. 9's roll), so PBKS and the
+PID states carry on through one motion.
 
 * (a) β ∈ {0, 45, 90, 135}°: the full framework, and a PRA-only baseline: arm chambers vented
   after locking, PRA differential ramped over the same 10 s to its saturation (0.45 MPa → 7.5 N·m).
@@ -97,7 +98,7 @@ class BlockedConfig(SoftArmProtocol):
     extension_b: float = 0.5  # comparison (b): slightly more distal
     roll_deg: float = 60.0
     rate_deg_s: float = 6.0
-    step_deg: float = 0.0  # the roll reference's goal steps [deg] (0: the goal moves every cycle)
+    step_deg: float = 6.0  # the roll reference's goal steps [deg] (0: the goal moves every cycle)
     slip_release: bool = True  # False: the controller's PRA slip release off (a sensitivity run)
     t_read_s: float = 15.0  # when the torque is read [s after the lock]
     n_trials: int = 5
@@ -325,7 +326,7 @@ def _arguments(p: Any) -> None:
     p.add_argument("--trials", type=positive_int, default=None, help="trials per preset in panel (b) (default 5)")
     p.add_argument("--parts", type=word_list, default=("a", "b"), help="panels to run: a, b or a,b")
     p.add_argument("--step", type=float, default=None,
-                   help="roll goal step [deg] (default 0: the goal moves every cycle; 6: a new goal every second)")
+                   help="roll goal step [deg] (default 6: a new goal every second; 0: the goal moves every cycle)")
     p.add_argument("--no-slip-release", action="store_true",
                    help="sensitivity run with the controller's PRA slip release off")
 
