@@ -95,9 +95,9 @@ class IterativeSettings:
 @dataclass(frozen=True)
 class PBKSSettings:
     """Alg. 1's settings and the rotor-bounded arm progress beyond it
-    (:meth:`~qpsoft.control.pbks.PBKS.bound_progress`): the arm's phase progress at most the rotor's
-    measured progress plus ``progress_margin`` (0: off, Alg. 1 as published), released after
-    ``stall_timeout`` cycles without rotor progress."""
+    (:meth:`~qpsoft.control.pbks.PBKS.bound_progress`): the arm's phase progress at most, the PRA
+    reference's at least, the rotor's measured progress plus ``progress_margin`` (0: off, Alg. 1 as
+    published), lifted once the rotor has not moved for ``stall_timeout`` cycles (across goals)."""
 
     k_min: float  # Alg. 1
     eps_phi: float  # [rad]
@@ -106,7 +106,7 @@ class PBKSSettings:
     max_iters: int
     rho_min: float  # [m]
     progress_margin: float = 0.0  # [-] share of the move the arm may lead the rotor by (0: off)
-    stall_timeout: int = 20  # [cycles] rotor without progress this long: Alg. 1's k_min progress again
+    stall_timeout: int = 20  # [cycles] rotor still this long (across goals): Alg. 1's k_min progress again
 
     def __post_init__(self) -> None:
         check_fields(self, PBKS_BOUNDS)

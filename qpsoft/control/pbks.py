@@ -61,6 +61,7 @@ class PBKSState:
     theta_0: float | None = None  # measured PRA angle when the goal was set [rad] (None: no bound)
     phi_0: float = 0.0  # measured arm phase when the goal was set [rad]
 
+
 @dataclass
 class RotorWatch:
     """Whether the rotor moves, judged across goals (:meth:`PBKS.bound_progress`): a new goal does
