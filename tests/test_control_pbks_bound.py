@@ -154,3 +154,69 @@ def moving_shares(arm: HPNArm, margin: float, n: int) -> list[float]:
     phi_0 = pbks.state.phi_n
     phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
     return [(pbks.step(q_g, THETA_G, q_n, 0.0).phi_d - phi_0) / (phi_g - phi_0) for _ in range(n)]
+
+
+def test_a_blocked_rotor_is_judged_across_goals(arm: HPNArm) -> None:
+    """A new goal every few cycles (Fig. 10's discretised roll) does not restart the stall evidence
+    while the rotor stays where it was: the bound is lifted after the timeout all the same."""
+    s = replace(load_control_params().pbks, progress_margin=0.02, stall_timeout=5)
+    pbks = PBKS(arm, s)
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    got = []
+    for k in range(12):
+        if k % 3 == 0:
+            pbks.reset(q_n, 0.0)  # a new goal, the rotor still at 0
+        phi_0 = pbks.state.phi_0
+        phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
+        got.append((pbks.step(q_g, THETA_G, q_n, 0.0).phi_d - phi_0) / (phi_g - phi_0))
+    assert max(got[:4]) <= 0.02 + 1e-12  # held while the rotor may still break free
+    assert got[-1] > 0.05  # then lifted, though no goal lasted the timeout
+
+
+def test_a_rotor_that_moves_restarts_the_stall_evidence(arm: HPNArm) -> None:
+    s = replace(load_control_params().pbks, progress_margin=0.02, stall_timeout=5)
+    pbks = PBKS(arm, s)
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    pbks.reset(q_n, 0.0)
+    for _ in range(4):
+        pbks.step(q_g, THETA_G, q_n, 0.0)
+    assert not pbks.rotor_blocked(np.radians(10.0))  # it moved: still again from here
+    assert pbks.watch.still == 0 and pbks.watch.theta == pytest.approx(np.radians(10.0))
+
+
+def test_the_rotors_reference_keeps_the_margin_ahead_of_the_rotor(arm: HPNArm) -> None:
+    """The other half of the bound: θ_d's share of its move is at least the rotor's measured share
+    plus the margin (step 4 alone advances θ_d only with the arm's progress, which mirrors the
+    rotor's while the arm is held to it, so both references would crawl)."""
+    margin = 0.05
+    s = replace(load_control_params().pbks, progress_margin=margin)
+    bounded, alg1 = PBKS(arm, s), PBKS(arm, replace(s, progress_margin=0.0))
+    q_0, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    for p in (bounded, alg1):
+        p.reset(q_0, 0.0)
+    rotor = np.radians(30.0)  # the rotor has made a third of its move, the arm none of its own
+    b = bounded.step(q_g, THETA_G, q_0, rotor)
+    a = alg1.step(q_g, THETA_G, q_0, rotor)
+    assert b.theta_d / THETA_G == pytest.approx(1.0 / 3.0 + margin, abs=1e-12)
+    assert a.theta_d < b.theta_d  # step 4 alone: k_arm = k_min
+    done = bounded.step(q_g, THETA_G, q_0, THETA_G)
+    assert done.theta_d == pytest.approx(THETA_G, abs=1e-12)  # never beyond the goal
+
+
+def test_an_arm_already_past_the_bound_is_held_not_sent_back(arm: HPNArm) -> None:
+    """The bound pauses the arm's phase progress, it does not reverse it (Alg. 1's κ rules out
+    reverse updates too): an arm measured beyond the rotor's share (a model that misreads its own
+    twist as bending, the torsion-free ablation) gets φ_d at its measured phase, not behind it."""
+    s = replace(load_control_params().pbks, progress_margin=0.02)
+    pbks = PBKS(arm, s)
+    q_0, q_past, q_g = bent(arm, 0.2), bent(arm, 0.25), bent(arm, 1.4)
+    pbks.reset(q_0, 0.0)
+    phi_0 = pbks.state.phi_0
+    phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
+    first = pbks.step(q_g, THETA_G, q_0, 0.0)
+    assert (first.phi_d - phi_0) / (phi_g - phi_0) == pytest.approx(0.02, abs=1e-12)  # held at the margin
+    # the rotor still stuck; the arm measured past the bound (4 % of its move), step 4 further on
+    r = pbks.step(q_g, THETA_G, q_past, 0.0)
+    phi_past = lie.unwrap_to(arm.phase(q_past), phi_0)
+    assert 0.02 < (phi_past - phi_0) / (phi_g - phi_0) < (r.phi_d - phi_0) / (phi_g - phi_0) + 1e-9
+    assert r.phi_d == pytest.approx(phi_past, abs=1e-9)
