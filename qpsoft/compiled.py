@@ -103,6 +103,10 @@ class FastFunction:
         self.n_out = f.numel_out(0)
         self.function, compiled = compile_function(f) if compile else (f, False)
         self.backend = BACKEND_COMPILED if compiled else BACKEND_VM
+        self._bind()
+
+    def _bind(self) -> None:
+        """Fresh input and output buffers bound to the function."""
         self._in = np.zeros(self.n_in)
         self._out = np.zeros(self.n_out)
         buf, self._eval = self.function.buffer()
@@ -113,5 +117,28 @@ class FastFunction:
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """Evaluate at x (n_in,); returns a view of the output buffer (copy it to keep it)."""
         self._in[:] = x
+        self._eval()
+        return self._out
+
+    def own_buffers(self) -> "FastFunction":
+        """The same compiled function with buffers of its own: a caller that writes its input in place
+        (:attr:`input`, then :meth:`evaluate`) gets a copy that no other caller shares."""
+        twin = object.__new__(FastFunction)
+        twin.n_in, twin.n_out, twin.function, twin.backend = self.n_in, self.n_out, self.function, self.backend
+        twin._bind()
+        return twin
+
+    @property
+    def input(self) -> np.ndarray:
+        """The input buffer (n_in,): written in place, it is what :meth:`evaluate` reads."""
+        return self._in
+
+    @property
+    def output(self) -> np.ndarray:
+        """The output buffer (n_out,) that every evaluation overwrites."""
+        return self._out
+
+    def evaluate(self) -> np.ndarray:
+        """Evaluate at the input buffer as it is (no copy); returns the output buffer."""
         self._eval()
         return self._out

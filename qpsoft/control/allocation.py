@@ -5,6 +5,7 @@ Both keep every command inside its range and say when they had to cut a step.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +13,7 @@ import numpy as np
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import QPProblem, parse_method, solve_qp
-from ..solvers.daqp_form import DaqpForm
+from ..solvers.daqp_form import BIG, DaqpForm
 from .limits import PressurePolytope, RateLimit, build_qp
 from .tasks import LeastSquaresTask, Regularization, pose_task
 
@@ -130,18 +131,20 @@ class ArmAllocator:
         form, bound, eye = self._daqp_form()
         WM, wt = task.weighted_matrix(), task.weighted_target()
         H_task = WM.T @ WM
-        form.H[:] = H_task + self.reg * max(float(H_task.diagonal().mean()), 1e-12) * eye  # + Regularization
+        # + Regularization: ε times the mean of H's diagonal (its trace over n, the same sum and bits)
+        form.H[:] = H_task + self.reg * max(float(H_task.trace()) / H_task.shape[0], 1e-12) * eye
         form.f[:] = -WM.T @ wt + 0.0
         h = np.maximum(self.h - self.G @ P, 0.0)
-        form.set_h(h)
+        np.minimum(h, BIG, out=form.h)  # DaqpForm.set_h: h ≥ 0 here, so only the upper clip acts
         x = form.solve()
         if x is None:
             return None
-        Gx, ax = form.G @ x, np.abs(x)
-        active_box = bool(np.any(ax > bound - 1e-7))
-        active_poly = bool(np.any(Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
-        # LeastSquaresTask.achieved_fraction on the matrices formed above
-        achieved = min(float(np.linalg.norm(WM @ x)) / max(float(np.linalg.norm(wt)), 1e-30), 1.0)
+        Gx = form.G @ x
+        active_box = bool((np.abs(x) > bound - 1e-7).any())
+        active_poly = bool((Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))).any())
+        # LeastSquaresTask.achieved_fraction on the matrices formed above (norms as sqrt(x·x), same bits)
+        Wx = WM @ x
+        achieved = min(math.sqrt(Wx.dot(Wx)) / max(math.sqrt(wt.dot(wt)), 1e-30), 1.0)
         return AllocationResult(P + x * self.column_scale, achieved, active_box or active_poly, self.method)
 
     def _daqp_form(self) -> tuple[DaqpForm, np.ndarray, np.ndarray]:

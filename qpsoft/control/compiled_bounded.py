@@ -128,13 +128,26 @@ class CompiledOutcome:
 
 class CompiledBoundedSteps:
     """The bounded small-step loop on one arm and row count: one compiled call and one DAQP call
-    per iteration, every buffer allocated once."""
+    per iteration, every buffer allocated once. The packed input is the compiled function's own
+    input buffer (a copy of the cached function with buffers of its own), written in place through
+    views made once, and DAQP reads H, c and the bounds as views of its output buffer."""
 
     def __init__(self, arm: HPNArm, m: int, max_joint_step: float) -> None:
-        self.f = bounded_function(arm, m, max_joint_step)
-        self.L = layout(m)
+        self.f = bounded_function(arm, m, max_joint_step).own_buffers()
+        self.L = L = layout(m)
         self.m = m
-        self.z = np.zeros(self.L["n_in"])
+        self.z = z = self.f.input
+        out = self.f.output
+        self._q, self._e, self._x = z[L["in_q"]], z[L["in_e"]], z[L["in_x"]]
+        self._flag, self._judge = L["in_flag"], L["in_judge"]
+        fixed = z[L["in_fixed"]]
+        self._target, self._mask = fixed[:16], fixed[16:16 + NQ]
+        self._scalars = fixed[16 + NQ:21 + NQ]
+        self._lb, self._ub = fixed[21 + NQ:21 + 2 * NQ], fixed[21 + 2 * NQ:]
+        self._h = z[L["in_h"]]
+        self._out_q, self._out_e = out[L["out_q"]], out[L["out_e"]]
+        self._H, self._c = out[L["out_H"]].reshape(NQ, NQ), out[L["out_c"]]
+        self._bu, self._bl = out[L["out_bu"]], out[L["out_bl"]]
         self.sense = np.zeros(NQ + m, dtype=np.int32)
         self.G = np.zeros((m, NQ))  # unit polytope rows of the current limits
         self._norms = np.ones(m)
@@ -146,46 +159,47 @@ class CompiledBoundedSteps:
         W_rot [m/rad], μ and the limits, their polytope rows scaled to unit norm
         (:func:`~qpsoft.control.limits.normalized_rows`; the scaled matrix is kept while the limits
         bring the same G)."""
-        z, L = self.z, self.L
-        fixed = z[L["in_fixed"]]
-        fixed[:16] = T_target.ravel(order="F")
-        fixed[16:16 + NQ] = free
-        fixed[16 + NQ:21 + NQ] = (*settings, rotation_weight, regularization)
-        fixed[21 + NQ:21 + 2 * NQ] = np.clip(limits.lb, -INF, INF)
-        fixed[21 + 2 * NQ:] = np.clip(limits.ub, -INF, INF)
+        self._target[:] = T_target.ravel(order="F")
+        self._mask[:] = free
+        self._scalars[:] = (*settings, rotation_weight, regularization)
+        np.clip(limits.lb, -INF, INF, out=self._lb)
+        np.clip(limits.ub, -INF, INF, out=self._ub)
         if limits.G is not self._G_source:
             norms = np.linalg.norm(limits.G, axis=1) if self.m else np.ones(0)
             norms[norms == 0] = 1.0
             self.G = np.ascontiguousarray(limits.G / norms[:, None]) if self.m else np.zeros((0, NQ))
             self._norms, self._G_source = norms, limits.G
-            z[L["in_G"]] = self.G.ravel(order="F")
-        z[L["in_h"]] = np.minimum(limits.h / self._norms if self.m else limits.h, INF)
+            self.z[self.L["in_G"]] = self.G.ravel(order="F")
+        if self.m:
+            np.minimum(limits.h / self._norms, INF, out=self._h)
+        else:
+            self._h[:] = np.minimum(limits.h, INF)
 
     def solve(self, q_init: np.ndarray, max_iters: int) -> CompiledOutcome:
         """Iterate from ``q_init`` (21,) for at most ``max_iters`` steps."""
-        z, L = self.z, self.L
-        z[L["in_q"]] = q_init
-        z[L["in_judge"]] = 0.0
-        out = self.f(z)
-        H, c = out[L["out_H"]].reshape(NQ, NQ), out[L["out_c"]]
-        bu, bl = out[L["out_bu"]], out[L["out_bl"]]
+        z, evaluate, solve = self.z, self.f.evaluate, daqp.solve
+        q, e, x, i_flag, i_judge = self._q, self._e, self._x, self._flag, self._judge
+        out_q, out_e, H, c, bu, bl, G, sense = (self._out_q, self._out_e, self._H, self._c, self._bu, self._bl,
+                                                self.G, self.sense)
+        q[:] = q_init
+        z[i_judge] = 0.0
+        out = evaluate()
         k = 0
         while True:
-            if out[0] == CONVERGED:
-                return self._outcome(out, k, "converged")
+            code = out[0]
+            if code == CONVERGED:
+                return self._outcome(k, "converged")
             if k == max_iters:
-                return self._outcome(out, k, "max_iters")
-            z[L["in_q"]] = out[L["out_q"]]
-            z[L["in_e"]] = out[L["out_e"]]
-            x, _, flag, _ = daqp.solve(H, c, self.G, bu, bl, self.sense)
-            z[L["in_x"]] = x
-            z[L["in_flag"]] = flag
-            z[L["in_judge"]] = 1.0
-            out = self.f(z)
-            if out[0] != RUNNING and out[0] != CONVERGED:
-                return self._outcome(out, k + 1, STATUS[float(out[0])])
+                return self._outcome(k, "max_iters")
+            q[:] = out_q
+            e[:] = out_e
+            x[:], _, z[i_flag], _ = solve(H, c, G, bu, bl, sense)
+            z[i_judge] = 1.0
+            out = evaluate()
+            code = out[0]
+            if code != RUNNING and code != CONVERGED:
+                return self._outcome(k + 1, STATUS[float(code)])
             k += 1
 
-    def _outcome(self, out: np.ndarray, iterations: int, status: str) -> CompiledOutcome:
-        L = self.L
-        return CompiledOutcome(out[L["out_q"]].copy(), out[L["out_e"]].copy(), iterations, status)
+    def _outcome(self, iterations: int, status: str) -> CompiledOutcome:
+        return CompiledOutcome(self._out_q.copy(), self._out_e.copy(), iterations, status)

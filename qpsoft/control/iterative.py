@@ -18,6 +18,7 @@ from typing import Callable
 
 import casadi as ca
 import numpy as np
+from numpy.linalg import _umath_linalg  # LAPACK gesv without np.linalg.solve's per-call set-up
 
 from .. import lie
 from ..errors import InputError, NoSolutionFound
@@ -55,8 +56,19 @@ def damped_pinv_step(J: np.ndarray, e: np.ndarray, damping: float, weight: np.nd
     (:func:`pinv_metric`: the prismatic coordinates in units of a length scale)."""
     JW = J if weight is None else J * weight  # W = I: J Jᵀ exactly as the minimum-norm step forms it
     JJt = JW @ J.T
-    JJt[np.diag_indices_from(JJt)] += damping
-    return JW.T @ np.linalg.solve(JJt, e)
+    JJt.flat[::JJt.shape[0] + 1] += damping  # the diagonal, element by element
+    return JW.T @ solve_spd(JJt, e)
+
+
+def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b for a small float (n, n) A and (n,) b: LAPACK's gesv, the routine and the bits of
+    ``np.linalg.solve``, called without its per-call error-state set-up (a damped J Jᵀ is positive
+    definite, so the solve succeeds). A singular A (a non-finite x) goes through ``np.linalg.solve``,
+    which raises ``LinAlgError``."""
+    x = _umath_linalg.solve1(A, b, signature="dd->d")
+    if not np.isfinite(x).all():
+        return np.linalg.solve(A, b)
+    return x
 
 
 def pinv_metric(length_scale: float, n_q: int = NQ) -> np.ndarray | None:

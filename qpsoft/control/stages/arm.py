@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ... import lie
@@ -15,9 +17,18 @@ from .cycle import ArmReference, Cycle
 
 def limit_task_step(v: np.ndarray, max_pos: float, max_rot: float) -> tuple[np.ndarray, bool]:
     """v (6,) scaled so ‖v_pos‖ ≤ max_pos [m] and ‖v_rot‖ ≤ max_rot [rad]; True when it was scaled."""
-    np_, nr = float(np.linalg.norm(v[:3])), float(np.linalg.norm(v[3:]))
+    p, r = v[:3], v[3:]
+    np_, nr = math.sqrt(p.dot(p)), math.sqrt(r.dot(r))  # np.linalg.norm's sqrt(x·x), same bits
     s = min(1.0, max_pos / np_ if np_ > 0 else 1.0, max_rot / nr if nr > 0 else 1.0)
     return v * s, s < 1.0
+
+
+def reference_pose(T_n_arm: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """T_d = T_n Exp(e) (4×4 [m]): the pose the task error e (6,) of Eq. (5)–(6) points at from T_n^arm."""
+    R, p = T_n_arm[:3, :3], T_n_arm[:3, 3]
+    T_d = np.eye(4)
+    T_d[:3, :3], T_d[:3, 3] = R @ lie.exp_so3_unchecked(e[3:]), p + R @ e[:3]
+    return T_d
 
 
 class ArmTaskStep:
@@ -55,7 +66,7 @@ class ArmTaskStep:
         self.saturated = False  # the last allocation had to cut its step
         self.rate_ff = params.arm_rate_ff if rate_feedforward else 0.0  # [-] (0: off)
         self.moving_goal = False  # the goal moves with a time-indexed reference (move_goal)
-        self.T_d_prev: np.ndarray | None = None  # last cycle's arm reference T_d^arm
+        self.T_d_prev: tuple[np.ndarray, np.ndarray] | None = None  # last cycle's (T_n^arm, e): its T_d^arm
 
     def __repr__(self) -> str:
         return f"ArmTaskStep(allocation={self.allocator.method!r}, limit_step={self.limit_step})"
@@ -78,14 +89,12 @@ class ArmTaskStep:
     def _feedforward(self, cyc: Cycle, e: np.ndarray) -> np.ndarray:
         """ξ_ff (6,): ``rate_ff`` times the arm reference's motion since the last cycle, in the frame of
         e (T_d = T_n Exp(e), Eq. 5–6), so a reference that moves at a steady rate is followed without
-        the PI loop's ramp lag; zero unless the goal moves."""
-        R, p = cyc.T_n_arm[:3, :3], cyc.T_n_arm[:3, 3]
-        T_d = np.eye(4)
-        T_d[:3, :3], T_d[:3, 3] = R @ lie.exp_so3_unchecked(e[3:]), p + R @ e[:3]
-        prev, self.T_d_prev = self.T_d_prev, T_d
+        the PI loop's ramp lag; zero unless the goal moves. The last cycle's reference is kept as
+        (T_n^arm, e) and its pose T_d formed only when a moving goal needs it."""
+        prev, self.T_d_prev = self.T_d_prev, (cyc.T_n_arm.copy(), e.copy())
         if not (self.moving_goal and self.rate_ff > 0.0 and prev is not None):
             return np.zeros(6)
-        return self.rate_ff * (e - lie.pose_error_unchecked(cyc.T_n_arm, prev))
+        return self.rate_ff * (e - lie.pose_error_unchecked(cyc.T_n_arm, reference_pose(*prev)))
 
     def step(self, cyc: Cycle, ref: ArmReference) -> float:
         """Update P from the reference; returns the θ_rot share of the step [rad] (0 unless through_rotor)."""
