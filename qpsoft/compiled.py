@@ -120,7 +120,7 @@ class FastFunction:
         self._eval()
         return self._out
 
-    def own_buffers(self) -> "FastFunction":
+    def own_buffers(self) -> FastFunction:
         """The same compiled function with buffers of its own: a caller that writes its input in place
         (:attr:`input`, then :meth:`evaluate`) gets a copy that no other caller shares."""
         twin = object.__new__(FastFunction)

@@ -13,6 +13,7 @@ One routine, :func:`solve_small_steps`, iterates ``q ← q + α J⁺ ξ`` with �
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -45,7 +46,19 @@ class IterResult:
 
     @property
     def error_mm_deg(self) -> tuple[float, float]:
-        return lie.error_norms(self.residual)
+        """The final residual's (position [mm], orientation [deg]) norms (:func:`residual_norms`)."""
+        return residual_norms(self.residual)
+
+
+def residual_norms(e: np.ndarray) -> tuple[float, float]:
+    """``lie.error_norms`` of a solve's float (6,) residual ξ: (‖ξ_pos‖ [mm], ‖ξ_rot‖ [deg]), the norms
+    taken as sqrt(x·x) like ``np.linalg.norm`` (the same bits) without its checks; a residual whose
+    norms are not finite goes through ``lie.error_norms``, which says what is wrong."""
+    p, r = e[:3], e[3:]
+    mm, deg = math.sqrt(p.dot(p)) * 1e3, math.degrees(math.sqrt(r.dot(r)))
+    if not (math.isfinite(mm) and math.isfinite(deg)):
+        return lie.error_norms(e)
+    return mm, deg
 
 
 def damped_pinv_step(J: np.ndarray, e: np.ndarray, damping: float, weight: np.ndarray | None = None) -> np.ndarray:

@@ -63,7 +63,7 @@ class StateEstimator:
         self.q_est = est.q[1:].copy()
         status.estimation_iters, status.estimation_converged = est.iterations, est.converged
         # the solve's final ξ is the residual of q_est against the measured arm-frame pose
-        status.estimation_residual_mm, status.estimation_residual_deg = lie.error_norms(est.residual)
+        status.estimation_residual_mm, status.estimation_residual_deg = est.error_mm_deg
         if not est.converged:
             status.fallbacks.append("estimation_best_effort")
         q_n = np.concatenate([[theta_n], self.q_est])

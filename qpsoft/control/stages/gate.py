@@ -113,7 +113,7 @@ def parse_frame(m: Any, tol: float) -> tuple[str, Frame | None]:
         return LOST, None
     if T.shape != (4, 4):
         return "wrong_shape", None
-    if not (np.all(np.isfinite(T)) and math.isfinite(theta)):
+    if not (np.isfinite(T).all() and math.isfinite(theta)):
         return LOST, None
     try:
         t = _number(t)
@@ -160,9 +160,11 @@ def jump_problem(a: Frame, b: Frame, s: GateSettings) -> str:
     """Why ``b`` cannot follow ``a`` physically ("" when it can): the motion in the elapsed time
     (capped at the horizon) plus the noise allowance bounds each change."""
     dt = min(b.t - a.t, s.jump_horizon)
-    if np.linalg.norm(b.T_arm[:3, 3] - a.T_arm[:3, 3]) > s.noise_pos + s.max_ee_speed * dt:
+    d = b.T_arm[:3, 3] - a.T_arm[:3, 3]
+    if math.sqrt(d.dot(d)) > s.noise_pos + s.max_ee_speed * dt:  # ‖d‖ as np.linalg.norm forms it
         return "jump_position"
-    rot = np.linalg.norm(lie.pose_error_unchecked(a.T_arm, b.T_arm)[3:])
+    w = lie.pose_error_unchecked(a.T_arm, b.T_arm)[3:]
+    rot = math.sqrt(w.dot(w))
     if rot > s.noise_rot + s.max_angular_rate * dt:
         return "jump_orientation"
     if abs(b.theta_rot - a.theta_rot) > s.noise_rot + s.max_pra_rate * dt:

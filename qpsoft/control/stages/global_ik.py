@@ -13,12 +13,12 @@ with actuation limits a bounded solve that does not converge gets the model limi
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-from ... import lie
 from ...robots.hpn import ConfigLimits, HPNArm
 from ..iterative import IterResult, JacobianSource, PoseNLP, StepProblem, parse_method, solve_small_steps
 from ..params import IterativeSettings
@@ -53,7 +53,7 @@ class Goal:
 
 def ik_score(res: IterResult) -> float:
     """Weighted residual for comparing IK results: mm + deg."""
-    mm, deg = lie.error_norms(res.residual)
+    mm, deg = res.error_mm_deg
     return mm + deg
 
 
@@ -119,12 +119,13 @@ class GlobalIK:
             return self.arm.actuation_limits(q_n, P)
         return self.model_limits
 
-    def _seeds(self, q_n: np.ndarray, free: np.ndarray) -> list[np.ndarray]:
+    def _seeds(self, q_n: np.ndarray, free: np.ndarray) -> Iterator[np.ndarray]:
         """Where this cycle's IK may start, in order: q_n (the paper's) or, warm-started, the free
         coordinates of the previous q_g; then, with a plan, the plan's free coordinates. The others
-        (torsion, a held θ_rot) always come from q_n."""
-        first = q_n if (not self.warm_start or self.q_g_prev is None) else np.where(free > 0, self.q_g_prev, q_n)
-        return [first] + ([np.where(free > 0, self.plan.q, q_n)] if self.plan is not None else [])
+        (torsion, a held θ_rot) always come from q_n. Each seed is formed when it is asked for."""
+        yield q_n if (not self.warm_start or self.q_g_prev is None) else np.where(free > 0, self.q_g_prev, q_n)
+        if self.plan is not None:
+            yield np.where(free > 0, self.plan.q, q_n)
 
     def solve(self, q_n: np.ndarray, T_goal: np.ndarray, P: np.ndarray, hold_rot: bool = False) -> IterResult:
         """q_g from q_n (21,) toward ``T_goal`` (4×4 world [m]); ``hold_rot`` keeps θ_rot at q_n[0].
@@ -189,7 +190,8 @@ class GlobalIK:
         status.ik_residual_mm, status.ik_residual_deg = ik.error_mm_deg
         self.q_g_prev = ik.q.copy() if ik.converged else None
         status.ik_binding = ik.binding or binding
-        theta_g = float(np.clip(ik.q[0], *self.arm.params.pra.stroke))
+        lo, hi = self.arm.params.pra.stroke
+        theta_g = min(max(float(ik.q[0]), lo), hi)  # np.clip of one float, the same value
         status.theta_d_clipped = theta_g != ik.q[0]
         return Goal(ik.q, theta_g)
 
