@@ -162,8 +162,9 @@ class CompiledBoundedSteps:
         self._target[:] = T_target.ravel(order="F")
         self._mask[:] = free
         self._scalars[:] = (*settings, rotation_weight, regularization)
-        np.clip(limits.lb, -INF, INF, out=self._lb)
-        np.clip(limits.ub, -INF, INF, out=self._ub)
+        for bound, buf in ((limits.lb, self._lb), (limits.ub, self._ub)):  # clipped to ±INF as np.clip does
+            np.maximum(bound, -INF, out=buf)
+            np.minimum(buf, INF, out=buf)
         if limits.G is not self._G_source:
             norms = np.linalg.norm(limits.G, axis=1) if self.m else np.ones(0)
             norms[norms == 0] = 1.0

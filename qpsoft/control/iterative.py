@@ -22,6 +22,7 @@ import numpy as np
 from numpy.linalg import _umath_linalg  # LAPACK gesv without np.linalg.solve's per-call set-up
 
 from .. import lie
+from ..compiled import FastFunction
 from ..errors import InputError, NoSolutionFound
 from ..robots.hpn import COORDINATE_NAMES, NQ, ConfigLimits, HPNArm
 from ..solvers import Method, NLPSolver, parse_method, solve_qp
@@ -118,6 +119,7 @@ class JacobianSource:
         self.kind = kind
         self._packed = np.zeros(compiled_steps.N_IN)  # the compiled solve's input, reused every call
         self._bounded: dict[int, compiled_bounded.CompiledBoundedSteps] = {}
+        self._pinv: dict[int, FastFunction] = {}  # the compiled pinv solve per iteration cap
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.kind == "analytic":
@@ -136,7 +138,10 @@ class JacobianSource:
                    settings: IterativeSettings, weight: np.ndarray | None = None) -> IterResult:
         """The whole ``pinv`` small-step solve in one compiled call (analytic J_c only); ``weight``:
         the metric's diagonal (21,) (``None``: W = I)."""
-        f = compiled_steps.small_step_function(self.arm, settings.max_iters, MAX_JOINT_STEP)
+        f = self._pinv.get(settings.max_iters)
+        if f is None:
+            f = self._pinv[settings.max_iters] = compiled_steps.small_step_function(self.arm, settings.max_iters,
+                                                                                   MAX_JOINT_STEP)
         compiled_steps.pack_input(self._packed, q_init, T_target, free * self.arm.active_mask, settings.step_size,
                                   settings.tol_pos, settings.tol_rot, settings.damping, weight)
         out = f(self._packed)
