@@ -15,7 +15,7 @@ from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import QPProblem, parse_method, solve_qp
 from ..solvers.daqp_form import BIG, DaqpForm
 from .limits import PressurePolytope, RateLimit, build_qp
-from .tasks import LeastSquaresTask, Regularization, pose_task
+from .tasks import LeastSquaresTask, Regularization, task_weights
 
 STEP_MISS_TOL = 0.05  # a pseudoinverse step landing this far (relative, weighted) off v counts as cut
 
@@ -75,6 +75,7 @@ class ArmAllocator:
         self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
         self._form: tuple[DaqpForm, np.ndarray, np.ndarray] | None = None  # DAQP form, step bound, identity
         self._input_map = arm.J_a * self.column_scale  # J_a on the scaled step, formed once
+        self._weights = task_weights(rotation_weight)
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
         """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
@@ -90,7 +91,8 @@ class ArmAllocator:
 
     def _actuated_task(self, J_arm: np.ndarray, dq_arm: np.ndarray) -> LeastSquaresTask:
         """The task step the actuated part of Δq makes, J_c,arm Δq_act, as a task in the scaled ΔP."""
-        return pose_task(J_arm, J_arm @ (dq_arm * self.actuated), self.rotation_weight, input_map=self._input_map)
+        # pose_task with its weights W = diag(1, 1, 1, w, w, w) formed once
+        return LeastSquaresTask(J_arm, J_arm @ (dq_arm * self.actuated), self._weights, self._input_map)
 
     def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask, fallback: bool) -> AllocationResult:
         # Eq. (12). No metric needed: each J_a column drives one segment's d1 and d2 together (P_z) or one

@@ -209,7 +209,8 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
         jac: FK + Jacobian source (world frame; pass θ_rot = 0 and free[0] = 0 for arm-frame solves).
         stop: optional predicate ``stop(q_prev, q)`` ending the iteration early (PBKS phase crossing).
     """
-    fast = jac.kind == "analytic" and stop is None and np.size(q_init) == NQ
+    size = q_init.size if isinstance(q_init, np.ndarray) else np.size(q_init)
+    fast = jac.kind == "analytic" and stop is None and size == NQ
     if fast and problem.method.kind == "pinv":
         return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, problem.free.astype(float), settings,
                               problem.weight)
