@@ -183,7 +183,7 @@ def allocate_pra(p_r: float, p_l: float, dP_rot: float, pra: PRAParams) -> PRACo
     half_span = min(mean - pra.p_min, pra.p_max - mean)
     diff = (p_r - p_l) + dP_rot
     clipped = abs(diff) > 2.0 * half_span
-    diff = min(max(float(diff), -2.0 * half_span), 2.0 * half_span)  # np.clip of one float, the same value
+    diff = float(min(max(float(diff), -2.0 * half_span), 2.0 * half_span))  # np.clip of one float, the same value
     return PRACommand(mean + 0.5 * diff, mean - 0.5 * diff, clipped)
 
 

@@ -191,7 +191,7 @@ class GlobalIK:
         self.q_g_prev = ik.q.copy() if ik.converged else None
         status.ik_binding = ik.binding or binding
         lo, hi = self.arm.params.pra.stroke
-        theta_g = min(max(float(ik.q[0]), lo), hi)  # np.clip of one float, the same value
+        theta_g = float(min(max(float(ik.q[0]), lo), hi))  # np.clip of one float, the same value
         status.theta_d_clipped = theta_g != ik.q[0]
         return Goal(ik.q, theta_g)
 
