@@ -19,7 +19,11 @@ from typing import Callable
 
 import casadi as ca
 import numpy as np
-from numpy.linalg import _umath_linalg  # LAPACK gesv without np.linalg.solve's per-call set-up
+
+try:  # LAPACK gesv without np.linalg.solve's per-call set-up (a private module of numpy: optional)
+    from numpy.linalg import _umath_linalg
+except ImportError:  # pragma: no cover - another numpy layout: the public solve, the same routine
+    _umath_linalg = None
 
 from .. import lie
 from ..compiled import FastFunction
@@ -79,6 +83,8 @@ def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     ``np.linalg.solve``, called without its per-call error-state set-up (a damped J Jᵀ is positive
     definite, so the solve succeeds). A singular A (a non-finite x) goes through ``np.linalg.solve``,
     which raises ``LinAlgError``."""
+    if _umath_linalg is None:
+        return np.linalg.solve(A, b)
     x = _umath_linalg.solve1(A, b, signature="dd->d")
     if not np.isfinite(x).all():
         return np.linalg.solve(A, b)
