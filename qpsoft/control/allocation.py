@@ -5,6 +5,7 @@ Both keep every command inside its range and say when they had to cut a step.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,9 +13,9 @@ import numpy as np
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import QPProblem, parse_method, solve_qp
-from ..solvers.daqp_form import DaqpForm
+from ..solvers.daqp_form import BIG, DaqpForm
 from .limits import PressurePolytope, RateLimit, build_qp
-from .tasks import LeastSquaresTask, Regularization, pose_task
+from .tasks import LeastSquaresTask, Regularization, task_weights
 
 STEP_MISS_TOL = 0.05  # a pseudoinverse step landing this far (relative, weighted) off v counts as cut
 
@@ -74,6 +75,7 @@ class ArmAllocator:
         self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
         self._form: tuple[DaqpForm, np.ndarray, np.ndarray] | None = None  # DAQP form, step bound, identity
         self._input_map = arm.J_a * self.column_scale  # J_a on the scaled step, formed once
+        self._weights = task_weights(rotation_weight)
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
         """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
@@ -89,7 +91,8 @@ class ArmAllocator:
 
     def _actuated_task(self, J_arm: np.ndarray, dq_arm: np.ndarray) -> LeastSquaresTask:
         """The task step the actuated part of Δq makes, J_c,arm Δq_act, as a task in the scaled ΔP."""
-        return pose_task(J_arm, J_arm @ (dq_arm * self.actuated), self.rotation_weight, input_map=self._input_map)
+        # pose_task with its weights W = diag(1, 1, 1, w, w, w) formed once
+        return LeastSquaresTask(J_arm, J_arm @ (dq_arm * self.actuated), self._weights, self._input_map)
 
     def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask, fallback: bool) -> AllocationResult:
         # Eq. (12). No metric needed: each J_a column drives one segment's d1 and d2 together (P_z) or one
@@ -130,18 +133,20 @@ class ArmAllocator:
         form, bound, eye = self._daqp_form()
         WM, wt = task.weighted_matrix(), task.weighted_target()
         H_task = WM.T @ WM
-        form.H[:] = H_task + self.reg * max(float(H_task.diagonal().mean()), 1e-12) * eye  # + Regularization
+        # + Regularization: ε times the mean of H's diagonal (its trace over n, the same sum and bits)
+        form.H[:] = H_task + self.reg * max(float(H_task.trace()) / H_task.shape[0], 1e-12) * eye
         form.f[:] = -WM.T @ wt + 0.0
         h = np.maximum(self.h - self.G @ P, 0.0)
-        form.set_h(h)
+        np.minimum(h, BIG, out=form.h)  # DaqpForm.set_h: h ≥ 0 here, so only the upper clip acts
         x = form.solve()
         if x is None:
             return None
-        Gx, ax = form.G @ x, np.abs(x)
-        active_box = bool(np.any(ax > bound - 1e-7))
-        active_poly = bool(np.any(Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))))
-        # LeastSquaresTask.achieved_fraction on the matrices formed above
-        achieved = min(float(np.linalg.norm(WM @ x)) / max(float(np.linalg.norm(wt)), 1e-30), 1.0)
+        Gx = form.G @ x
+        active_box = bool((np.abs(x) > bound - 1e-7).any())
+        active_poly = bool((Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))).any())
+        # LeastSquaresTask.achieved_fraction on the matrices formed above (norms as sqrt(x·x), same bits)
+        Wx = WM @ x
+        achieved = min(math.sqrt(Wx.dot(Wx)) / max(math.sqrt(wt.dot(wt)), 1e-30), 1.0)
         return AllocationResult(P + x * self.column_scale, achieved, active_box or active_poly, self.method)
 
     def _daqp_form(self) -> tuple[DaqpForm, np.ndarray, np.ndarray]:
@@ -178,7 +183,7 @@ def allocate_pra(p_r: float, p_l: float, dP_rot: float, pra: PRAParams) -> PRACo
     half_span = min(mean - pra.p_min, pra.p_max - mean)
     diff = (p_r - p_l) + dP_rot
     clipped = abs(diff) > 2.0 * half_span
-    diff = float(np.clip(diff, -2.0 * half_span, 2.0 * half_span))
+    diff = float(min(max(float(diff), -2.0 * half_span), 2.0 * half_span))  # np.clip of one float, the same value
     return PRACommand(mean + 0.5 * diff, mean - 0.5 * diff, clipped)
 
 

@@ -13,13 +13,20 @@ One routine, :func:`solve_small_steps`, iterates ``q ← q + α J⁺ ξ`` with �
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
 import casadi as ca
 import numpy as np
 
+try:  # LAPACK gesv without np.linalg.solve's per-call set-up (a private module of numpy: optional)
+    from numpy.linalg import _umath_linalg
+except ImportError:  # pragma: no cover - another numpy layout: the public solve, the same routine
+    _umath_linalg = None
+
 from .. import lie
+from ..compiled import FastFunction
 from ..errors import InputError, NoSolutionFound
 from ..robots.hpn import COORDINATE_NAMES, NQ, ConfigLimits, HPNArm
 from ..solvers import Method, NLPSolver, parse_method, solve_qp
@@ -44,7 +51,19 @@ class IterResult:
 
     @property
     def error_mm_deg(self) -> tuple[float, float]:
-        return lie.error_norms(self.residual)
+        """The final residual's (position [mm], orientation [deg]) norms (:func:`residual_norms`)."""
+        return residual_norms(self.residual)
+
+
+def residual_norms(e: np.ndarray) -> tuple[float, float]:
+    """``lie.error_norms`` of a solve's float (6,) residual ξ: (‖ξ_pos‖ [mm], ‖ξ_rot‖ [deg]), the norms
+    taken as sqrt(x·x) like ``np.linalg.norm`` (the same bits) without its checks; a residual whose
+    norms are not finite goes through ``lie.error_norms``, which says what is wrong."""
+    p, r = e[:3], e[3:]
+    mm, deg = math.sqrt(p.dot(p)) * 1e3, math.degrees(math.sqrt(r.dot(r)))
+    if not (math.isfinite(mm) and math.isfinite(deg)):
+        return lie.error_norms(e)
+    return mm, deg
 
 
 def damped_pinv_step(J: np.ndarray, e: np.ndarray, damping: float, weight: np.ndarray | None = None) -> np.ndarray:
@@ -55,8 +74,21 @@ def damped_pinv_step(J: np.ndarray, e: np.ndarray, damping: float, weight: np.nd
     (:func:`pinv_metric`: the prismatic coordinates in units of a length scale)."""
     JW = J if weight is None else J * weight  # W = I: J Jᵀ exactly as the minimum-norm step forms it
     JJt = JW @ J.T
-    JJt[np.diag_indices_from(JJt)] += damping
-    return JW.T @ np.linalg.solve(JJt, e)
+    JJt.flat[::JJt.shape[0] + 1] += damping  # the diagonal, element by element
+    return JW.T @ solve_spd(JJt, e)
+
+
+def solve_spd(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b for a small float (n, n) A and (n,) b: LAPACK's gesv, the routine and the bits of
+    ``np.linalg.solve``, called without its per-call error-state set-up (a damped J Jᵀ is positive
+    definite, so the solve succeeds). A singular A (a non-finite x) goes through ``np.linalg.solve``,
+    which raises ``LinAlgError``."""
+    if _umath_linalg is None:
+        return np.linalg.solve(A, b)
+    x = _umath_linalg.solve1(A, b, signature="dd->d")
+    if not np.isfinite(x).all():
+        return np.linalg.solve(A, b)
+    return x
 
 
 def pinv_metric(length_scale: float, n_q: int = NQ) -> np.ndarray | None:
@@ -93,6 +125,7 @@ class JacobianSource:
         self.kind = kind
         self._packed = np.zeros(compiled_steps.N_IN)  # the compiled solve's input, reused every call
         self._bounded: dict[int, compiled_bounded.CompiledBoundedSteps] = {}
+        self._pinv: dict[int, FastFunction] = {}  # the compiled pinv solve per iteration cap
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.kind == "analytic":
@@ -111,7 +144,10 @@ class JacobianSource:
                    settings: IterativeSettings, weight: np.ndarray | None = None) -> IterResult:
         """The whole ``pinv`` small-step solve in one compiled call (analytic J_c only); ``weight``:
         the metric's diagonal (21,) (``None``: W = I)."""
-        f = compiled_steps.small_step_function(self.arm, settings.max_iters, MAX_JOINT_STEP)
+        f = self._pinv.get(settings.max_iters)
+        if f is None:
+            f = self._pinv[settings.max_iters] = compiled_steps.small_step_function(self.arm, settings.max_iters,
+                                                                                   MAX_JOINT_STEP)
         compiled_steps.pack_input(self._packed, q_init, T_target, free * self.arm.active_mask, settings.step_size,
                                   settings.tol_pos, settings.tol_rot, settings.damping, weight)
         out = f(self._packed)
@@ -179,7 +215,8 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
         jac: FK + Jacobian source (world frame; pass θ_rot = 0 and free[0] = 0 for arm-frame solves).
         stop: optional predicate ``stop(q_prev, q)`` ending the iteration early (PBKS phase crossing).
     """
-    fast = jac.kind == "analytic" and stop is None and np.size(q_init) == NQ
+    size = q_init.size if isinstance(q_init, np.ndarray) else np.size(q_init)
+    fast = jac.kind == "analytic" and stop is None and size == NQ
     if fast and problem.method.kind == "pinv":
         return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, problem.free.astype(float), settings,
                               problem.weight)
