@@ -6,6 +6,7 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
     python experiments/tune_system_s.py --roll --roll-trials 2 --out results/tuning_roll --write
     python experiments/tune_system_s.py --roll --roll-trials 2 --only pra_rate_ff arm_rate_ff --write
     python experiments/tune_system_s.py --roll --roll-targets 30 --only pbks_progress_margin pra_handoff_arrival --write
+    python experiments/tune_system_s.py --goal-lead --roll-trials 3 --out results/tuning_goal_lead --write
     python experiments/tune_system_s.py --algorithm paper --targets 4 --out results/tuning_paper --write
     python experiments/tune_system_s.py --algorithm paper --only pinv_length_scale arm_ki --targets 4 --write
     python experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 \
@@ -19,6 +20,7 @@ import time
 from qpsoft.errors import InputError
 from qpsoft.experiments.cli_args import ArgumentParser, non_negative_int, positive_int, report_errors
 from qpsoft.experiments.output import check_out_dir
+from qpsoft.experiments.tuning_moving_goal import tune_goal_lead
 from qpsoft.experiments.tuning import (
     DEFAULT_GRID,
     PAPER_GRID,
@@ -28,6 +30,7 @@ from qpsoft.experiments.tuning import (
     tune,
     tune_roll,
     write_gains,
+    write_model_values,
 )
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
@@ -45,6 +48,28 @@ def _start(items: list[str] | None) -> dict[str, float]:
         if not sep or not name:
             raise InputError(f"--start: expected NAME=VALUE, got {item!r}")
     return out
+
+
+def _goal_lead(args, out, start: float) -> int:
+    """``--goal-lead``: tune_goal_lead on the tuning seed; with ``--write`` the chosen λ goes into the model file."""
+    res = tune_goal_lead(seed=args.seed, n_trials=args.roll_trials, workers=args.workers,
+                         progress=not args.no_progress, **({"grid": (0.0, 0.5)} if args.quick else {}))
+    doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
+           "history": [{"candidate": c, "score": s} for c, s in res.history],
+           "wall_s": round(time.perf_counter() - start, 1)}
+    (out / "tuning.json").write_text(json.dumps(doc, indent=2))
+    print(f"chosen: {res.best}  score (plateau, own) {res.best_score}")
+    if args.write and not args.quick:
+        lam = res.best["pra_goal_lead"]
+        rows = "; ".join(f"{c['pra_goal_lead']:g}: {max(s[2]):.2f} mm / {max(s[3]):.2f} deg" for c, s in res.history)
+        reason = (f"beyond the paper (0: off; qpsoft algorithm only, with the rate feed-forward): while a time-indexed goal "
+                  f"moves, the rotor is sent toward theta_d + lead (theta_g - theta_d), taking a share of PBKS's lag behind "
+                  f"the goal's PRA angle so that the lag and the off-path intermediate arm reference decay; no effect on "
+                  f"a fixed goal. Chosen by experiments/tune_system_s.py --goal-lead --roll-trials {args.roll_trials} on "
+                  f"tuning seed {args.seed} (worst of {args.roll_trials} noise seeds of the Fig. 9 roll and of the grid "
+                  f"neighbours, its targets never evaluated); worst seed's mean position / non-roll error per lead: {rows}")
+        print(f"wrote {write_model_values({'pra.moving_goal_lead': lam}, reason)}")
+    return 0
 
 
 def main(argv: list[str]) -> int:
@@ -67,6 +92,9 @@ def main(argv: list[str]) -> int:
                     help="choose the tracking aids (rotor-bounded PBKS progress, hand-off arrival, slip arrival, breakaway "
                          "kick, rate feed-forwards) on Fig. 9 and Fig. 8 "
                          "of the tuning seed instead")
+    ap.add_argument("--goal-lead", action="store_true",
+                    help="choose the PRA's moving-goal lead (pra.moving_goal_lead) on the Fig. 9 roll of the tuning "
+                         "seed instead (qpsoft.experiments.tuning_moving_goal)")
     ap.add_argument("--roll-trials", type=positive_int, default=1, help="noise seeds of the roll tuning (default 1)")
     ap.add_argument("--roll-targets", type=positive_int, default=3,
                     help="Table II targets whose failures (5 mm/2 deg plus 2 mm/1 deg, four presets) the roll tuning "
@@ -83,8 +111,10 @@ def main(argv: list[str]) -> int:
         quick = QUICK if args.quick else {}
         start = time.perf_counter()
         paper = args.algorithm == "paper"
-        if paper and args.roll:
-            raise InputError("--roll tunes the qpsoft tracking aids; the paper algorithm has none")
+        if paper and (args.roll or args.goal_lead):
+            raise InputError("--roll and --goal-lead tune qpsoft tracking aids; the paper algorithm has none")
+        if args.goal_lead:
+            return _goal_lead(args, out, start)
         presets = args.presets or (list(PAPER_PRESETS) if paper else ["full"])
         algorithms = args.algorithms or [args.algorithm]
         if args.roll:

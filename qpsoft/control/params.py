@@ -64,6 +64,7 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_handoff_arrival": Bound(0.0, math.pi / 2),  # rad
     "pra_rate_band": Bound.positive(1.0),  # rad/s
     "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
+    "pra_goal_lead": Bound(0.0, 1.0),  # -
     "paper_pinv_length_scale": Bound(1e-4, 1.0),  # m: the prismatic coordinates' unit in J⁺ (1 m: minimum norm)
 }
 ARM_GAINS = ("arm_kp", "arm_ki", "arm_kd")
@@ -159,6 +160,7 @@ class ControlParams:
     pra_rate_ff: float = 0.0  # [N·m] kinetic friction fed forward along a moving goal (0: off)
     pra_rate_band: float = np.radians(1.0)  # [rad/s] goal rate over which it fades in (tanh)
     pra_rate_smoothing: float = 10.0  # [cycles] low-pass of the goal rate
+    pra_goal_lead: float = 0.0  # [-] share of θ_g − θ_d the rotor leads by while the goal moves (0: off)
     pra_kick: float = 0.0  # [N·m] breakaway torque sent to a rotor stuck far from θ_d (0: off)
     pra_kick_min_error: float = np.radians(2.0)  # [rad] no kick closer to θ_d than this
     pra_kick_window: float = 3.0  # [cycles] stuck: moved less than the slip threshold over this many
@@ -296,6 +298,7 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_rate_ff=r.si("pra.rate_feedforward_Nm", b["pra_rate_ff"]),
         pra_rate_band=r.si("pra.rate_band_deg_s", b["pra_rate_band"], np.radians),
         pra_rate_smoothing=r.si("pra.rate_smoothing_cycles", b["pra_rate_smoothing"]),
+        pra_goal_lead=r.si("pra.moving_goal_lead", b["pra_goal_lead"]),
         pra_kick=r.si("pra.breakaway_kick_Nm", b["pra_kick"]),
         pra_kick_min_error=r.si("pra.breakaway_min_error_deg", b["pra_kick_min_error"], np.radians),
         pra_kick_window=r.si("pra.breakaway_window_cycles", b["pra_kick_window"]),

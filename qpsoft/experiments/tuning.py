@@ -53,6 +53,7 @@ GAINS: dict[str, tuple[str, float]] = {
     "arm_ki": ("arm.ki", 1.0),
     "pra_rate_ff": ("pra.rate_feedforward_Nm", 1.0),  # [N·m]
     "arm_rate_ff": ("arm.rate_feedforward", 1.0),  # [-]
+    "pra_goal_lead": ("pra.moving_goal_lead", 1.0),  # [-] (chosen by tuning_moving_goal.tune_goal_lead)
     "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
     "pra_kick_once_per_goal": ("pra.breakaway_once_per_goal", 1.0),  # [0/1]
     "pra_slip_arrival": ("pra.slip_release_arrival_deg", 180.0 / math.pi),  # [deg]

@@ -12,7 +12,9 @@ and the three stiction aids beyond the paper, each an optional part:
   (breakaway) friction torque in the error's direction at once, instead of the PID winding up to it;
 * :class:`RateFeedForward` — while the reference θ_d moves (a time-indexed roll), the kinetic
   friction torque in the direction of its motion, so a rotor that is sliding with the reference is
-  kept sliding instead of stopping and sticking again (on the command only, not integrated).
+  kept sliding instead of stopping and sticking again (on the command only, not integrated); with
+  it, the moving-goal lead (``params.pra_goal_lead``, see :meth:`PRAController.step`): the rotor
+  takes a share of PBKS's lag behind the moving goal's PRA angle θ_g.
 """
 
 from __future__ import annotations
@@ -244,10 +246,13 @@ class PRAController:
         self.p_pra = np.array([pra.bias, pra.bias])  # incremental PID state of Eq. (14) [Pa]
         self.p_pra_cmd = self.p_pra.copy()  # what was sent (state + friction feed-forward) [Pa]
         self.moving_goal = False  # the goal moves with a time-indexed reference (follow_moving_goal)
+        # [-] share λ of θ_g − θ_d the rotor leads by while the goal moves; a moving-goal aid like the rate
+        # feed-forward, so only with it (the paper algorithm has neither)
+        self.lead = params.pra_goal_lead if rate is not None else 0.0
 
     def __repr__(self) -> str:
         return (f"PRAController(handoff={self.handoff}, slip={self.slip}, friction={self.friction}, "
-                f"rate={self.rate}, kick={self.kick})")
+                f"rate={self.rate}, kick={self.kick}, lead={self.lead})")
 
     def reset(self, p_pra: np.ndarray) -> None:
         """Start from the applied PRA pressures [p_r, p_l] [Pa]."""
@@ -286,7 +291,18 @@ class PRAController:
 
         ``theta_g`` [rad], the goal's PRA angle this cycle (default θ_d), is what the rate
         feed-forward differentiates (only while the goal moves, :meth:`follow_moving_goal`): a moving
-        goal keeps its rate while PBKS holds θ_d back."""
+        goal keeps its rate while PBKS holds θ_d back.
+
+        While the goal moves, the moving-goal lead λ (``lead`` > 0) sends the rotor toward
+        θ_d + λ (θ_g − θ_d) instead. Alg. 1 step 4 moves θ_d by κ_arm (θ_g − θ_d) and the arm phase by
+        κ_rot (φ_g − φ_d), each κ the other side's measured progress over its remaining distance: for a
+        goal moving at a steady rate any lag is an equilibrium (κ = rate / lag), so the lag built up
+        while the rotor breaks free at the start (~6° at 3°/s) is kept for the whole roll, and the
+        intermediate arm reference q_d sits off the roll path (mm of position error). A rotor a share
+        of that lag ahead raises κ_rot, the arm phase catches up, κ_arm follows and the lag decays.
+        With a fixed goal (regulation, Table II) it never acts."""
+        if self.lead > 0.0 and self.moving_goal and theta_g is not None:
+            theta_d = theta_d + self.lead * (theta_g - theta_d)
         theta_d = float(np.clip(theta_d, *self.pra.stroke))
         e_rot = theta_d - theta_n
         if self.handoff is not None:
