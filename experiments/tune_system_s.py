@@ -64,7 +64,8 @@ def _goal_lead(args, out, start: float) -> int:
         rows = "; ".join(f"{c['pra_goal_lead']:g}: {max(s[2]):.2f} mm / {max(s[3]):.2f} deg" for c, s in res.history)
         reason = (f"beyond the paper (0: off; qpsoft algorithm only, with the rate feed-forward): while a time-indexed goal "
                   f"moves, the rotor is sent toward theta_d + lead (theta_g - theta_d), taking a share of PBKS's lag behind "
-                  f"the goal's PRA angle so that the lag and the off-path intermediate arm reference decay; no effect on "
+                  f"the goal's PRA angle so that the lag and the off-path intermediate arm reference decay; it fades "
+                  f"with the goal's motion like the rate feed-forward, no effect on "
                   f"a fixed goal. Chosen by experiments/tune_system_s.py --goal-lead --roll-trials {args.roll_trials} on "
                   f"tuning seed {args.seed} (worst of {args.roll_trials} noise seeds of the Fig. 9 roll and of the grid "
                   f"neighbours, its targets never evaluated); worst seed's mean position / non-roll error per lead: {rows}")

@@ -36,11 +36,18 @@ def _pra(arm, lead: float, rate: bool = True) -> PRAController:
 def test_a_moving_goal_sends_the_rotor_a_share_of_the_lag_ahead(arm):
     pra = _pra(arm, 0.5)
     pra.follow_moving_goal()
-    theta_d, theta_g = np.radians(10.0), np.radians(16.0)
-    sent = pra.step(theta_d, np.radians(9.0), StepStatus(t=0.0), theta_g)
-    assert sent == pytest.approx(np.radians(13.0))  # θ_d + 0.5 (θ_g − θ_d)
-    pra.new_goal()  # a new (fixed) goal ends the lead
-    assert pra.step(theta_d, np.radians(9.0), StepStatus(t=0.0), theta_g) == pytest.approx(theta_d)
+    lag = np.radians(6.0)
+    theta_g = 0.0
+    for _ in range(40):  # a goal whose PRA angle moves at 3 deg/s, PBKS's θ_d 6 deg behind it
+        theta_g += np.radians(3.0) * PERIOD
+        sent = pra.step(theta_g - lag, theta_g - lag, StepStatus(t=0.0), theta_g)
+    moving = np.tanh(3.0)  # the rate feed-forward's tanh(rate / band), band 1 deg/s
+    assert sent == pytest.approx(theta_g - lag + 0.5 * moving * lag, rel=1e-3)  # θ_d + λ (θ_g − θ_d)
+    for _ in range(60):  # the goal stops: the lead fades out with its motion
+        sent = pra.step(theta_g - lag, theta_g - lag, StepStatus(t=0.0), theta_g)
+    assert sent == pytest.approx(theta_g - lag, abs=np.radians(0.01))
+    pra.new_goal()  # a new (fixed) goal: PBKS's θ_d
+    assert pra.step(theta_g - lag, theta_g, StepStatus(t=0.0), theta_g) == theta_g - lag
 
 
 def test_a_fixed_goal_is_regulated_exactly_as_without_the_lead(arm):

@@ -157,3 +157,42 @@ def test_fig9_default_reference_moves_every_cycle():
     assert cfg.step_deg == 0.0
     with pytest.raises(InputError):
         fig9_roll.RollConfig(step_deg=-1.0)
+
+
+def test_a_continuous_roll_moves_the_goal_every_cycle_and_holds_it_as_a_fixed_goal():
+    """The hold after a continuous roll is a fixed goal (set_goal), so the controller regulates it as one
+    (hand-off back, moving-goal aids off) instead of tracking a goal that no longer moves."""
+    calls: list[tuple[str, float]] = []
+    T_base = lie.pose_from_user(INITIAL_POSE)
+
+    class Ctrl:
+        params = SimpleNamespace(period=PERIOD)
+
+        def set_goal(self, T):
+            calls.append(("set", roll.roll_and_tilt(T_base, T)[0]))
+
+        def move_goal(self, T):
+            calls.append(("move", roll.roll_and_tilt(T_base, T)[0]))
+
+        def step(self, m):
+            return SimpleNamespace(status=SimpleNamespace(flags=lambda: ""))
+
+    class Plant:
+        t = 0.0
+
+        def measure(self):
+            return None
+
+        def command(self, cmd):
+            pass
+
+        def advance(self, h, **_):
+            self.t += h
+
+        def truth(self):
+            return SimpleNamespace(t=self.t, T_world_ee=T_base, theta_rot=0.0)
+
+    tr = roll.track_roll(Ctrl(), Plant(), T_base, 0.0, 3.0, 6.0, step_deg=0.0, hold_s=0.3)
+    assert [c[0] for c in calls] == ["set"] + ["move"] * 4 + ["set"]  # 5 moving cycles, then the hold
+    assert [round(c[1], 6) for c in calls] == [0.6, 1.2, 1.8, 2.4, 3.0, 3.0]
+    assert tr.t.size == 8 and np.all(tr.phi_ref_deg[5:] == 3.0)

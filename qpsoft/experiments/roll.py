@@ -3,9 +3,9 @@ Fig. 9 (:mod:`.fig9_roll`), Fig. 10 (:mod:`.fig10_blocked_torque`) and the Fig. 
 
 The roll reference is time-indexed (:func:`track_roll`): either continuous, the goal
 ``T_base · Rz(φ(t))`` moving on every control cycle (``step_deg = 0``; the controller's
-:meth:`~qpsoft.control.controller.SoftArmController.move_goal`, so PBKS and the PID states carry on),
-or discretised, intermediate goals that advance by ``step_deg`` every ``step_deg / rate`` seconds,
-each a new goal. Small steps matter: ``pose_error``'s Log takes the short way round, so a goal more
+:meth:`~qpsoft.control.controller.SoftArmController.move_goal`, so PBKS and the PID states carry on;
+the hold after it is a fixed goal), or discretised, intermediate goals that advance by ``step_deg``
+every ``step_deg / rate`` seconds, each a new goal. Small steps matter: ``pose_error``'s Log takes the short way round, so a goal more
 than 180° away would be approached in the wrong direction.
 
 :func:`check_roll_fits` solves the model's bounded IK for every intermediate goal and asks
@@ -146,7 +146,10 @@ def _run_moving_goal(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, ph
                      rate_deg_s: float, n_hold: int, log: Callable[[float, np.ndarray], Callable[[int, float], None]],
                      flags: list[str]) -> None:
     """The continuous reference: cycle k's goal is ``T_base · Rz(φ_from + rate · (k + 1) · T)`` (capped
-    at the end of the span), then ``n_hold`` cycles at the last goal; ``log(φ, T_goal)`` per cycle."""
+    at the end of the span), then ``n_hold`` cycles at the last goal, set once more as a fixed goal
+    (:meth:`~qpsoft.control.controller.SoftArmController.set_goal`): a reference that has stopped is
+    regulated as a fixed goal (PRA hand-off back, the moving-goal aids off), not tracked as a moving one,
+    where a rotor that slid past the stopping goal hunts in stick-slip; ``log(φ, T_goal)`` per cycle."""
     period = ctrl.params.period
     n_move = max(1, round(abs(span) / rate_deg_s / period))
 
@@ -159,7 +162,10 @@ def _run_moving_goal(ctrl: SoftArmController, plant: Any, T_base: np.ndarray, ph
         def step(self, m: Any) -> Any:
             self.phi = phi_from_deg + span * min(self.k + 1, n_move) / n_move
             self.T_goal = rolled(T_base, self.phi)
-            (ctrl.set_goal if self.k == 0 else ctrl.move_goal)(self.T_goal)
+            if self.k == 0 or self.k == n_move:
+                ctrl.set_goal(self.T_goal)  # the start, and the hold: a fixed goal, regulated as one
+            elif self.k < n_move:
+                ctrl.move_goal(self.T_goal)
             self.k += 1
             return ctrl.step(m)
 

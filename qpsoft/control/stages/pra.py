@@ -300,9 +300,14 @@ class PRAController:
         while the rotor breaks free at the start (~6° at 3°/s) is kept for the whole roll, and the
         intermediate arm reference q_d sits off the roll path (mm of position error). A rotor a share
         of that lag ahead raises κ_rot, the arm phase catches up, κ_arm follows and the lag decays.
-        With a fixed goal (regulation, Table II) it never acts."""
-        if self.lead > 0.0 and self.moving_goal and theta_g is not None:
-            theta_d = theta_d + self.lead * (theta_g - theta_d)
+        The lead fades with the goal's motion as the rate feed-forward does (λ |tanh(ω̂_g / ω_band)|): a
+        goal that stops (the hold after a roll) is regulated with PBKS's θ_d, and with a fixed goal
+        (regulation, Table II) it never acts."""
+        moving = 0.0  # tanh(ω̂_g / ω_band): how surely the goal's PRA angle moves (0 with a fixed goal)
+        if self.rate is not None and self.moving_goal:
+            moving = self.rate.direction(theta_d if theta_g is None else theta_g)
+        if self.lead > 0.0 and theta_g is not None:
+            theta_d = theta_d + self.lead * abs(moving) * (theta_g - theta_d)
         theta_d = float(np.clip(theta_d, *self.pra.stroke))
         e_rot = theta_d - theta_n
         if self.handoff is not None:
@@ -320,10 +325,9 @@ class PRAController:
         pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.pra)  # Eq. (14)
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
         clipped = pra_cmd.clipped
-        ff, moving = 0.0, 0.0
+        ff = 0.0
         if self.rate is not None and self.moving_goal:
             # friction in the direction the rotor is expected to move: the moving goal's ...
-            moving = self.rate.direction(theta_d if theta_g is None else theta_g)
             ff += self.rate.differential(moving, self.pra)
         if self.friction is not None:
             # ... or, as the goal stops, the error's (breaks stiction for small e)
