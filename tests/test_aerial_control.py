@@ -293,7 +293,7 @@ def test_failed_allocation_qp_falls_back_to_pinv_and_says_so(plant: AerialPlant,
         raise NoSolutionFound(None, None, "infeasible", "daqp")
 
     # the direct DAQP form finds no solution, and neither does the QP layer it then hands over to
-    monkeypatch.setattr("qpsoft.control.aerial.daqp_direct.DaqpForm.solve", lambda self: None)
+    monkeypatch.setattr("qpsoft.control.aerial.daqp_direct.CycleDaqpForm.solve", lambda self: None)
     monkeypatch.setattr("qpsoft.control.aerial.daqp_direct.allocate_base_qp", fail)
     monkeypatch.setattr("qpsoft.control.aerial.controller.allocate_base_qp", fail)  # the tilt-sector path
     cmd, st = c.step(m, ref)

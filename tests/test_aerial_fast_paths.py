@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from qpsoft.control.aerial import AerialController, base_reference_for_ee
-from qpsoft.control.aerial.daqp_direct import DaqpForm, DirectBaseAllocation
+from qpsoft.control.aerial.daqp_direct import CycleDaqpForm, DaqpForm, DirectBaseAllocation
 from qpsoft.control.aerial.filters import AccelerationEstimator, LowPass
 from qpsoft.control.aerial.gate import parse_measurement
 from qpsoft.control.aerial.wb_limits import ARM, FixedRowsTask, embed
@@ -22,6 +22,7 @@ from qpsoft.lie import exp_so3
 from qpsoft.robots.aerial_dynamics import pack_state
 from qpsoft.robots.omav import Omav
 from qpsoft.solvers import solve_qp
+from qpsoft.solvers.qp import FEAS_TOL
 
 
 @pytest.fixture(scope="module")
@@ -47,6 +48,48 @@ def test_direct_daqp_form_returns_the_qp_layer_solution(omav: Omav) -> None:
             assert x is None
             continue
         np.testing.assert_array_equal(x, ref)
+
+
+def _daqp_form_verdict(form: DaqpForm, x: np.ndarray) -> bool:
+    """DaqpForm.solve's judgement of an answer x (finite, violation within the tolerance)."""
+    return bool(np.isfinite(x).all()) and not form.violation(x) > FEAS_TOL * max(1.0, float(np.abs(x).max()))
+
+
+def test_cycle_form_judges_answers_as_the_daqp_form(omav: Omav) -> None:
+    rng = np.random.default_rng(13)
+    ctl = AerialController.from_yaml(scheme="whole_body", compensation="measured")
+    z = np.zeros(3)
+    ref = base_reference_for_ee(ctl.mount, ctl.params.nominal_point, ee_start_point(ctl, P_B0, np.eye(3)), z, z,
+                                np.eye(3), z, z)
+    wb_prob = ctl.whole_body.problem(P_B0, np.eye(3), z, z, ctl.q_nominal, z, ref, np.zeros(6), False, None, z)[0]
+    base_prob = exact_problem(omav, np.r_[0.0, 0.0, 53.0, 0.0, 0.0, 0.0], base_limits(omav, None, None))
+    verdicts = set()
+    for prob in (base_prob, wb_prob):  # equality and inequality rows; and variable bounds
+        form = CycleDaqpForm(prob)
+        x0 = form.solve()
+        assert x0 is not None and x0.tobytes() == DaqpForm(prob).solve().tobytes()
+        for k in range(400):
+            scale = 10.0 ** rng.uniform(-9, -3) if k % 2 else 0.0
+            x = x0 + scale * rng.normal(size=x0.size)  # about the tolerance, both sides of it
+            if k % 50 == 7:
+                x[rng.integers(x.size)] = (np.nan, np.inf, -np.inf, 1e308)[k // 50 % 4]
+            with np.errstate(over="ignore", invalid="ignore"):  # the 1e308 entry overflows the products
+                verdict = form.accepts(x)
+                assert verdict == _daqp_form_verdict(form, x)
+            verdicts.add(verdict)
+    assert verdicts == {True, False}
+
+
+def test_dot_has_the_bits_of_matmul_on_the_cycle_shapes() -> None:
+    """The cycle forms its small products with numpy.dot, the BLAS call of ``@`` without the ufunc
+    dispatch: the same numbers on each operand layout it uses (views, transposes, column slices)."""
+    rng = np.random.default_rng(14)
+    for _ in range(300):
+        R, M, W = rng.normal(size=(3, 3)), rng.normal(size=(6, 9)) * 1e3, rng.normal(size=(3, 24))
+        v, x = rng.normal(size=3), rng.normal(size=24)
+        for a, b in ((R.T, R), (R, M[:3, :3]), (R.T, v), (R, v), (v, v), (M[:, 0:3], R.T), (-R, R.T),
+                     (M.T, M[:, 0]), (W.T, W), (-W.T, v), (M[:, 0:3], v), (rng.normal(size=(30, 24)), x)):
+            assert np.dot(a, b).tobytes() == (a @ b).tobytes()
 
 
 def test_direct_base_allocation_equals_allocate_base_qp(omav: Omav) -> None:

@@ -213,7 +213,7 @@ class Delta:
 
     def _jacobian_dot(self, p: tuple, q: tuple, qd: tuple, Ai: list[list[float]], J: np.ndarray) -> np.ndarray:
         """:meth:`jacobian_dot` from the FK point, A⁻¹ and J of validated q, q̇."""
-        pd = (J @ np.asarray(qd)).tolist()
+        pd = np.dot(J, np.asarray(qd)).tolist()  # np.dot: `@`'s BLAS call, the same bits
         dv, dvd, tan, curv = [], [], [], []  # per chain: p − c, ṗ − t q̇, t = ∂c/∂q, ∂²c/∂q²
         for i in range(3):
             c, t = self._elbow(i, q[i]), self._elbow_tangent(i, q[i])
@@ -223,8 +223,8 @@ class Delta:
             curv.append([-(c[0] - self._R * COS_GAMMA[i]), -(c[1] - self._R * SIN_GAMMA[i]), -c[2]])
         DV, DVD, T, TT = np.array(dv), np.array(dvd), np.array(tan), np.array(curv)
         Adot = 2.0 * DVD
-        Bdot = np.diag([-2.0 * (DVD[i] @ T[i] + DV[i] @ TT[i] * qd[i]) for i in range(3)])
-        return -np.array(Ai) @ (Adot @ J + Bdot)
+        Bdot = np.diag([-2.0 * (np.dot(DVD[i], T[i]) + np.dot(DV[i], TT[i]) * qd[i]) for i in range(3)])
+        return np.dot(-np.array(Ai), np.dot(Adot, J) + Bdot)
 
     def ee_acceleration(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
         """p̈ = J q̈ + J̇ q̇ [m/s²] in F_D."""

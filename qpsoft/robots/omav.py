@@ -189,7 +189,7 @@ class Omav:
         idle = thrust < 1e-6 * self.params.unit_thrust_max
         if idle.any():
             tilt[idle] = 0.0 if tilt_prev is None else tilt_prev[idle]  # no thrust: the tilt is free, keep it
-        real = self.A @ x
+        real = np.dot(self.A, x)  # `@`'s BLAS call without the ufunc dispatch
         r = real - w
         return Allocation(f, tilt, speed, real, math.sqrt(r.dot(r)), status, method)  # ‖r‖ as numpy.linalg.norm
 

@@ -63,7 +63,7 @@ def servo_velocity_commands(delta: Delta, mount: DeltaMount, R_B: Any, v_B: Any,
     """
     J_E = mount.ee_jacobian(delta, R_B, q)  # Eq. (4): [J_PB | J_RB | J_D]
     v, w = np.asarray(v_B, float), np.asarray(omega_B, float)
-    v_EB = np.asarray(v_E_d, float) - J_E[:, 0:3] @ v - J_E[:, 3:6] @ w  # Eq. (8)
+    v_EB = np.asarray(v_E_d, float) - np.dot(J_E[:, 0:3], v) - np.dot(J_E[:, 3:6], w)  # Eq. (8)
     q_err = np.asarray(q_star, float) - np.asarray(q, float)
     return np.linalg.solve(J_E[:, 6:9], v_EB) + np.asarray(kp, float) * q_err  # Eq. (7)
 
@@ -94,7 +94,7 @@ class ServoCommander:
         """(servo position reference [rad], velocity command [rad/s] or None outside velocity mode)."""
         if self.mode == "fixed":
             return self.q_nominal.copy(), None
-        target = self.mount.R_D.T @ (R.T @ (ref.p_E - meas.p) - self.mount.p_D)  # Eq. (3) solved for D_p_E
+        target = np.dot(self.mount.R_D.T, np.dot(R.T, ref.p_E - meas.p) - self.mount.p_D)  # Eq. (3) solved for D_p_E
         q_star, used, ok = project_to_workspace(self.delta, target, self.params.nominal_point,
                                                 self.params.projection_iterations)  # Eq. (6)
         if not ok:

@@ -61,11 +61,11 @@ def _pose_error_floats(p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.nd
     ½ [W₃₂ − W₂₃, W₁₃ − W₃₁, W₂₁ − W₁₂], the bits of :func:`qpsoft.lie.vee` without its input checks.
     """
     Rd = ref.R_B
-    RtRd = R.T @ Rd
-    (_, w01, w02), (w10, _, w12), (w20, w21, _) = (RtRd - Rd.T @ R).tolist()
+    RtRd = np.dot(R.T, Rd)  # np.dot: the BLAS call of `@` without the ufunc dispatch (the same bits)
+    (_, w01, w02), (w10, _, w12), (w20, w21, _) = (RtRd - np.dot(Rd.T, R)).tolist()
     (pr0, pr1, pr2), (p0, p1, p2) = ref.p_B.tolist(), p.tolist()
     (vr0, vr1, vr2), (v0, v1, v2) = ref.v_B.tolist(), v.tolist()
-    (o0, o1, o2), (w0, w1, w2) = (RtRd @ ref.omega_B).tolist(), omega.tolist()
+    (o0, o1, o2), (w0, w1, w2) = np.dot(RtRd, ref.omega_B).tolist(), omega.tolist()
     e = [pr0 - p0, pr1 - p1, pr2 - p2, 0.5 * (0.5 * (w21 - w12)), 0.5 * (0.5 * (w02 - w20)), 0.5 * (0.5 * (w10 - w01))]
     return e, [vr0 - v0, vr1 - v1, vr2 - v2, o0 - w0, o1 - w1, o2 - w2], RtRd
 
@@ -103,11 +103,11 @@ class BaseInertia:
         With s = R_Bᵀ(a − g): f = m (s + ω̇×c + ω×(ω×c)), τ = I_o ω̇ + ω×I_o ω + m c×s.
         """
         m, I = self.mass, self.inertia
-        s = (R.T @ (a_world + np.array([0.0, 0.0, gravity]))).tolist()
+        s = np.dot(R.T, a_world + np.array([0.0, 0.0, gravity])).tolist()
         c, w, dw = self.com.tolist(), np.asarray(omega, float).tolist(), np.asarray(domega, float).tolist()
         wc = _cross(w, c)
         sf = [si + ai + bi for si, ai, bi in zip(s, _cross(dw, c), _cross(w, wc))]
-        tq = [ai + bi + m * ci for ai, bi, ci in zip((I @ domega).tolist(), _cross(w, (I @ omega).tolist()),
+        tq = [ai + bi + m * ci for ai, bi, ci in zip(np.dot(I, domega).tolist(), _cross(w, np.dot(I, omega).tolist()),
                                                     _cross(c, s))]
         return np.array([m * sf[0], m * sf[1], m * sf[2], *tq])
 
@@ -159,7 +159,7 @@ def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray,
 
 def _virtual_floats(ref: AerialReference, RtRd: np.ndarray, pid: list[float]) -> list[float]:
     """:func:`virtual_acceleration` on floats, given R_Bᵀ R_B^d."""
-    (a0, a1, a2), (d0, d1, d2) = ref.a_B.tolist(), (RtRd @ ref.domega_B).tolist()
+    (a0, a1, a2), (d0, d1, d2) = ref.a_B.tolist(), np.dot(RtRd, ref.domega_B).tolist()
     p0, p1, p2, p3, p4, p5 = pid
     return [a0 + p0, a1 + p1, a2 + p2, d0 + p3, d1 + p4, d2 + p5]
 
@@ -173,7 +173,7 @@ class CouplingWrench:
     def static(self, R: np.ndarray, q: np.ndarray) -> np.ndarray:
         """The arm's weight alone at servo angles ``q`` [rad] and base attitude ``R``."""
         z = np.zeros(3)
-        s = R.T @ np.array([0.0, 0.0, self.gravity])
+        s = np.dot(R.T, np.array([0.0, 0.0, self.gravity]))
         return self.arm.wrench(s, z, z, q, z, z)[0]
 
     def __call__(self, est: MotionEstimate, R: np.ndarray, ref: AerialReference, qdd_star: np.ndarray,
@@ -188,7 +188,7 @@ class CouplingWrench:
             try:
                 p, v, a = relative_ee_motion(self.mount, ref)
                 q, qd, qdd = self.delta.joint_motion(p, v, a)
-                s = R.T @ (qdd_star[:3] + np.array([0.0, 0.0, self.gravity]))
+                s = np.dot(R.T, qdd_star[:3] + np.array([0.0, 0.0, self.gravity]))
                 return self.arm.wrench(s, est.omega, qdd_star[3:], q, qd, qdd)[0]
             except (UnreachableError, SingularConfigurationError) as exc:
                 st.compensation = "measured"

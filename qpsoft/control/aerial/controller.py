@@ -210,7 +210,8 @@ class AerialController:
         delta_w = self.coupling(est, R, ref, qdd_star, st)
         # Eq. (10): u_B = M_B q̈*_B + c_B − δ, plus the virtual force moved into F_B
         u_B = self.base.inverse_dynamics(R, meas.gyro, qdd_star[:3], qdd_star[3:], self.gravity) - delta_w
-        u_B[:3] -= R.T @ fv
+        if fv is not None:  # none given: nothing to subtract (skipped, not a zero product)
+            u_B[:3] -= np.dot(R.T, fv)
         alloc = self._allocate(u_B, st)
         cmd = AerialCommand(q_ref, alloc.rotor_speed.copy(), alloc.tilt.copy())
         st.qdd_star, st.pid, st.delta, st.u_B, st.q_ref, st.qd_ref = qdd_star, pid, delta_w, u_B, q_ref, qd_ref
@@ -259,7 +260,7 @@ class AerialController:
         st.messages.append("safe state left: estimator and servo references re-initialised")
 
     def _whole_body_step(self, meas: AerialMeasurement, R: np.ndarray, ref: AerialReference, qdd_star: np.ndarray,
-                         fv: np.ndarray, st: AerialStepStatus) -> tuple[AerialCommand, AerialStepStatus]:
+                         fv: np.ndarray | None, st: AerialStepStatus) -> tuple[AerialCommand, AerialStepStatus]:
         """Arm, base and allocation as one QP (:class:`~.whole_body.WholeBodyQP`)."""
         wb = cast(WholeBodyQP, self.whole_body)
         sector = None
@@ -282,12 +283,12 @@ class AerialController:
         self._last = cmd
         return cmd, st
 
-    def _check_inputs(self, ref: AerialReference, f_virtual: Any | None) -> np.ndarray:
-        """The virtual force [N] as a (3,) array, after checking the reference."""
+    def _check_inputs(self, ref: AerialReference, f_virtual: Any | None) -> np.ndarray | None:
+        """The virtual force [N] as a (3,) array (None when none is given), after checking the reference."""
         if not isinstance(ref, AerialReference):
             raise InputError(f"expected an AerialReference, got {type(ref).__name__}")
         if f_virtual is None:
-            return np.zeros(3)
+            return None
         fv = np.asarray(f_virtual, dtype=float)
         if fv.shape != (3,) or not np.isfinite(fv).all():
             raise InputError(f"f_virtual must be a finite (3,) force, got {fv}")

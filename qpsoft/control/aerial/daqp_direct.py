@@ -1,23 +1,63 @@
-"""The System A cycle's base allocation with DAQP on arrays formed once (:class:`~qpsoft.solvers.daqp_form.DaqpForm`)."""
+"""The System A cycle's base allocation with DAQP on arrays formed once
+(:class:`~qpsoft.solvers.daqp_form.DaqpForm`), and the form both System A QPs use, whose answer check
+runs on plain floats (:class:`CycleDaqpForm`)."""
 
 from __future__ import annotations
 
 import math
 from typing import Any
 
+import daqp
 import numpy as np
 
 from ...robots.omav import Allocation, Omav, check_wrench
 from ...solvers.daqp_form import DaqpForm
+from ...solvers.qp import FEAS_TOL
 from ..base_allocation import allocate_base_qp, base_limits, exact_problem
 
-__all__ = ["DaqpForm", "DirectBaseAllocation"]
+__all__ = ["CycleDaqpForm", "DaqpForm", "DirectBaseAllocation"]
+
+
+class CycleDaqpForm(DaqpForm):
+    """A :class:`DaqpForm` whose :meth:`solve` judges DAQP's answer as :meth:`DaqpForm.solve` does
+    (exit flag ≥ 1, x finite, largest violation ≤ ``FEAS_TOL`` · max(1, ‖x‖∞)) on the floats of the
+    one product [G; A] x − [h; b] it forms, without the per-part array reductions. Maxima and
+    absolute values are exact, so the verdict is the same; a non-finite residual (which the float
+    maxima would order differently from numpy's) goes through :meth:`DaqpForm.violation`."""
+
+    def solve(self) -> np.ndarray | None:
+        """x of the QP in the buffers, or None where :meth:`DaqpForm.solve` returns None."""
+        x, _, flag, _ = daqp.solve(self.H, self.f, self.rows, self._bu, self._bl, self.sense)
+        if flag < 1:
+            return None
+        x = np.asarray(x, dtype=float)
+        return x if self.accepts(x) else None
+
+    def accepts(self, x: np.ndarray) -> bool:
+        """x (n,) is finite and violates no constraint by more than ``FEAS_TOL`` · max(1, ‖x‖∞)."""
+        xs = x.tolist()
+        if not math.isfinite(sum(xs)):  # a NaN or ±∞ (or finite entries whose sum overflows): the array test
+            bound = FEAS_TOL * max(1.0, float(np.abs(x).max()))
+            return bool(np.isfinite(x).all()) and not self.violation(x) > bound
+        r = (np.dot(self.rows, x) - self._bu[self._nb:]).tolist()  # [G x − h; A x − b]: DaqpForm.violation's product
+        if not math.isfinite(sum(r)):
+            v = self.violation(x)
+        else:
+            m_G, v = self.m_G, 0.0
+            if m_G:
+                v = max(v, max(r[:m_G]))
+            if self.m_A:
+                v = max(v, max(map(abs, r[m_G:])))
+            if self.has_box:
+                v = max(v, max([lo - xi for lo, xi in zip(self.lb.tolist(), xs)]),
+                        max([xi - hi for xi, hi in zip(xs, self.ub.tolist())]))
+        return not v > FEAS_TOL * max(1.0, max(map(abs, xs)))
 
 
 class DirectBaseAllocation:
     """The decoupled scheme's bounded allocation (:func:`~qpsoft.control.base_allocation.allocate_base_qp`
     without the tilt-rate sector) with its exact problem, min ½ε‖f‖² s.t. A f = w and the thrust
-    polygons, in a :class:`DaqpForm` formed once: a cycle writes only w. Where that problem has no
+    polygons, in a :class:`CycleDaqpForm` formed once: a cycle writes only w. Where that problem has no
     solution the call goes through :func:`~qpsoft.control.base_allocation.allocate_base_qp`, which
     finds the same and solves the best effort.
 
@@ -27,7 +67,7 @@ class DirectBaseAllocation:
 
     def __init__(self, omav: Omav, method: str = "qp:daqp") -> None:
         self.omav, self.method = omav, method
-        self._form = DaqpForm(exact_problem(omav, np.zeros(6), base_limits(omav, None, None)))
+        self._form = CycleDaqpForm(exact_problem(omav, np.zeros(6), base_limits(omav, None, None)))
 
     def __call__(self, wrench: Any) -> Allocation:
         """Unit forces and actuator set-points for the body wrench [N, N m] (F_B).

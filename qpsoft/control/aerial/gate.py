@@ -154,7 +154,7 @@ def _well_formed(m: Any) -> bool:
 def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     """|Log(R_aᵀ R_b)| [rad] of two rotations: atan2(‖sin θ n‖, cos θ) of R = R_aᵀ R_b, the angle the
     SO(3) logarithm returns (:func:`qpsoft.lie.log_so3`), for the jump gate's bound."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (Ra.T @ Rb).tolist()
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.dot(Ra.T, Rb).tolist()
     x, y, z = r21 - r12, r02 - r20, r10 - r01
     return math.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (r00 + r11 + r22 - 1.0))
 

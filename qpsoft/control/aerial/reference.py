@@ -67,12 +67,12 @@ def relative_ee_motion(mount: DeltaMount, ref: AerialReference) -> tuple[np.ndar
     ḋ = R_Bᵀ Δv − ω × d,  d̈ = R_Bᵀ Δa − 2 ω × R_Bᵀ Δv − ω̇ × d + ω × (ω × d).
     """
     R, w, dw = ref.R_B, ref.omega_B, ref.domega_B
-    d = R.T @ (ref.p_E - ref.p_B)
-    dv = R.T @ (ref.v_E - ref.v_B)
+    d = np.dot(R.T, ref.p_E - ref.p_B)
+    dv = np.dot(R.T, ref.v_E - ref.v_B)
     d_dot = dv - cross3(w, d)
-    d_ddot = R.T @ (ref.a_E - ref.a_B) - 2.0 * cross3(w, dv) - cross3(dw, d) + cross3(w, cross3(w, d))
+    d_ddot = np.dot(R.T, ref.a_E - ref.a_B) - 2.0 * cross3(w, dv) - cross3(dw, d) + cross3(w, cross3(w, d))
     RD = mount.R_D.T
-    return RD @ (d - mount.p_D), RD @ d_dot, RD @ d_ddot
+    return np.dot(RD, d - mount.p_D), np.dot(RD, d_dot), np.dot(RD, d_ddot)
 
 
 def base_reference_for_ee(mount: DeltaMount, nominal_point: Any, p_E: Any, v_E: Any, a_E: Any, R_B: Any,

@@ -5,7 +5,7 @@ cycle's tasks and limits with :func:`~qpsoft.control.limits.build_qp`, in the or
 posture, regularisation] for the objective and [thrust polygons, (arm lock), (tilt sectors),
 workspace box] for the rows G z ≤ h, A z = b the base dynamics (Eq. 10), the servo box as bounds.
 :class:`WholeBodyForms` writes the same numbers, formed by the same expressions in the same order,
-straight into the :class:`~qpsoft.solvers.daqp_form.DaqpForm` of the layout: the constant rows (thrust
+straight into the :class:`~.daqp_direct.CycleDaqpForm` of the layout: the constant rows (thrust
 polygons, arm lock, the zero blocks) stay as the first cycle of the layout loaded them, so a cycle
 writes only what changes. DAQP therefore sees the arrays of the stacked problem and returns the same
 z bit for bit (``tests/test_aerial_fast_paths.py`` checks the arrays).
@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ...solvers import QPProblem
-from ...solvers.daqp_form import DaqpForm
+from .daqp_direct import CycleDaqpForm
 from .wb_limits import ARM, N_Z, BaseDynamicsEquality, EmbeddedRows, ServoAccelerationBounds, WorkspaceBox
 
 if TYPE_CHECKING:
@@ -51,8 +51,8 @@ class CycleTerms:
 
 
 class WholeBodyForms:
-    """One :class:`DaqpForm` per row layout (arm locked or not, tilt sector or not; workspace rows
-    always: the QP without them is the rare fallback, stacked and solved in full).
+    """One :class:`~.daqp_direct.CycleDaqpForm` per row layout (arm locked or not, tilt sector or
+    not; workspace rows always: the QP without them is the rare fallback, stacked and solved in full).
 
     Args:
         qp: the whole-body QP whose fixed tasks and thrust polygons the forms hold.
@@ -60,7 +60,7 @@ class WholeBodyForms:
 
     def __init__(self, qp: WholeBodyQP) -> None:
         self._qp = qp
-        self._forms: dict[tuple[bool, bool], tuple[DaqpForm, np.ndarray]] = {}
+        self._forms: dict[tuple[bool, bool], tuple[CycleDaqpForm, np.ndarray]] = {}
         self._c_reg = qp._reg.linear(qp._reg.target)  # the regularisation's target is fixed
 
     def solve(self, t: CycleTerms, qdd_star: np.ndarray, template: Callable[[], QPProblem]) -> np.ndarray | None:
@@ -69,22 +69,22 @@ class WholeBodyForms:
         key = (isinstance(t.servo, EmbeddedRows), t.sector is not None)
         entry = self._forms.get(key)
         if entry is None:
-            form = DaqpForm(template())
+            form = CycleDaqpForm(template())
             self._forms[key] = (form, form.h.copy())
         else:
             form = entry[0]
             self._load(form, entry[1], t, qdd_star)
         return form.solve()
 
-    def _load(self, form: DaqpForm, h: np.ndarray, t: CycleTerms, qdd_star: np.ndarray) -> None:
+    def _load(self, form: CycleDaqpForm, h: np.ndarray, t: CycleTerms, qdd_star: np.ndarray) -> None:
         """Write the cycle's terms into ``form`` (``h``: its right-hand side buffer, constant rows set)."""
         qp = self._qp
         w_E = qp._ee_weights
         WM = w_E[:, None] * t.ee_rows  # LeastSquaresTask.weighted_matrix
-        np.add(WM.T @ WM, qp._base_task.gram, out=form.H)  # build_qp's sum, task by task
+        np.add(np.dot(WM.T, WM), qp._base_task.gram, out=form.H)  # build_qp's sum, task by task
         form.H += qp._posture_task.gram
         form.H += qp._reg.gram
-        c = -WM.T @ (w_E * t.a_E) + qp._base_task.linear(qdd_star)
+        c = np.dot(-WM.T, w_E * t.a_E) + qp._base_task.linear(qdd_star)
         c = c + qp._posture_task.linear(t.posture_target)
         form.f[:] = c + self._c_reg
         row = form.m_G

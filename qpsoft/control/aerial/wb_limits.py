@@ -80,7 +80,7 @@ class WorkspaceBox:
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
         """The rows' q̈_D block (6, 3) and right-hand side (6,) [m]: ±½T² J q̈ ≤ ±(centre − drift) + half width."""
         T = self.horizon
-        drift = self.p + self.jacobian @ self.qd * T
+        drift = self.p + np.dot(self.jacobian, self.qd) * T
         JT = 0.5 * T ** 2 * self.jacobian
         h = np.concatenate([self.centre + self.half_width - drift, drift - (self.centre - self.half_width)])
         return np.vstack([JT, -JT]), h
@@ -140,7 +140,7 @@ class FixedRowsTask:
 
     def linear(self, target: np.ndarray) -> np.ndarray:
         """The objective's linear term −(W M)ᵀ W b for the target b = ``target``."""
-        return -self.weighted.T @ (self.weights * target)
+        return np.dot(-self.weighted.T, self.weights * target)
 
 
 @dataclass(frozen=True)

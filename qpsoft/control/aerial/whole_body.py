@@ -171,11 +171,11 @@ class WholeBodyQP:
     # ------------------------------------------------------------------ one cycle
     def problem(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray,
                 qd: np.ndarray, ref: AerialReference, qdd_star: np.ndarray, arm_locked: bool,
-                f_virtual: np.ndarray, a_integral: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None = None,
-                workspace: bool = True) -> tuple[QPProblem, np.ndarray, np.ndarray]:
+                f_virtual: np.ndarray | None, a_integral: np.ndarray,
+                tilt_sector: tuple[np.ndarray, float] | None = None, workspace: bool = True) -> tuple[QPProblem, np.ndarray, np.ndarray]:
         """The QP of one cycle from the measured base state (p, R, v [F_W], ω [F_B]) and servo state
-        (q, q̇), the base PID's integral term ``a_integral`` [m/s²] (F_W), with the affine δ model
-        (δ₀, D) returned beside it."""
+        (q, q̇), the base PID's integral term ``a_integral`` [m/s²] (F_W) and the virtual force
+        ``f_virtual`` [N] (F_W; None for none), with the affine δ model (δ₀, D) returned beside it."""
         t = self._terms(p, R, v, omega, q, qd, ref, arm_locked, f_virtual, a_integral, tilt_sector, workspace)
         ee = LeastSquaresTask(t.ee_rows, t.a_E, self._ee_weights)
         tasks = [ee, self._base_task.at(qdd_star), self._posture_task.at(t.posture_target), self._reg]
@@ -187,22 +187,23 @@ class WholeBodyQP:
         return build_qp(N_Z, tasks, limits), t.d0, t.D
 
     def _terms(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray,
-               qd: np.ndarray, ref: AerialReference, arm_locked: bool, f_virtual: np.ndarray,
+               qd: np.ndarray, ref: AerialReference, arm_locked: bool, f_virtual: np.ndarray | None,
                a_integral: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None,
                workspace: bool) -> CycleTerms:
         """What changes from cycle to cycle in the QP (:class:`CycleTerms`), for :meth:`problem`
         and the direct DAQP form alike."""
         wp, mount = self.params, self.mount
         p_D, J, J_dot = self.delta.fk_jacobian_dot(q, qd)
-        r = mount.p_D + mount.R_D @ p_D  # EE point in F_B (Eq. 3)
-        rdot = mount.R_D @ (J @ qd)
-        p_E = p + R @ r
-        v_E = v + R @ (cross3(omega, r) + rdot)
-        drift = R @ (cross3(omega, cross3(omega, r)) + 2.0 * cross3(omega, rdot) + mount.R_D @ (J_dot @ qd))
+        dot = np.dot  # the BLAS calls of `@` without the ufunc dispatch (the same bits)
+        r = mount.p_D + dot(mount.R_D, p_D)  # EE point in F_B (Eq. 3)
+        rdot = dot(mount.R_D, dot(J, qd))
+        p_E = p + dot(R, r)
+        v_E = v + dot(R, cross3(omega, r) + rdot)
+        drift = dot(R, cross3(omega, cross3(omega, r)) + 2.0 * cross3(omega, rdot) + dot(mount.R_D, dot(J_dot, qd)))
         a_E = ref.a_E + wp.ee_kp * (ref.p_E - p_E) + wp.ee_kd * (ref.v_E - v_E) + a_integral - drift
         r0, r1, r2 = r.tolist()
         r_hat = np.array([[0.0, -r2, r1], [r2, 0.0, -r0], [-r1, r0, 0.0]])  # lie.hat(r), r checked by the FK
-        ee_rows = np.hstack([self._eye3, -R @ r_hat, R @ mount.R_D @ J, self._zeros3x12])
+        ee_rows = np.hstack([self._eye3, dot(-R, r_hat), dot(dot(R, mount.R_D), J), self._zeros3x12])
         posture = wp.posture_kp * (self.q_nominal - self.q_cmd) - wp.posture_kd * self.qd_cmd
         d0, D = self._delta_model(R, omega, q, qd)
         sector = EmbeddedRows(*tilt_sector_rows(*tilt_sector)) if tilt_sector is not None else None
@@ -217,22 +218,23 @@ class WholeBodyQP:
         """δ₀ (at s = R_Bᵀ g, no accelerations) and D = ∂δ/∂[a_B, ω̇_B, q̈_D] (6×9, a_B in F_W)."""
         if not self.compensate:
             return np.zeros(6), np.zeros((6, 9))
-        g = R.T @ np.array([0.0, 0.0, self.gravity])
+        g = np.dot(R.T, np.array([0.0, 0.0, self.gravity]))
         x = np.concatenate([g, omega, np.zeros(3), q, qd, np.zeros(3)])
         out = self._coupling(x)
         D = np.ascontiguousarray(out[6:].reshape(9, 6).T)  # ∂δ/∂[s, ω̇, q̈], stored column-major
-        D[:, 0:3] = D[:, 0:3] @ R.T  # s = R_Bᵀ (a_B + g e_z)
+        D[:, 0:3] = np.dot(D[:, 0:3], R.T)  # s = R_Bᵀ (a_B + g e_z)
         return out[:6].copy(), D
 
     def _dynamics(self, R: np.ndarray, omega: np.ndarray, d0: np.ndarray, D: np.ndarray,
-                  f_virtual: np.ndarray) -> BaseDynamicsEquality:
+                  f_virtual: np.ndarray | None) -> BaseDynamicsEquality:
         h = self.base.inverse_dynamics(R, omega, self._zero3, self._zero3, self.gravity)
         E = self._E_forces.copy()  # zeros with the allocation matrix in the force columns
-        E[:, 0:3] = self._neg_M_lin @ R.T + D[:, 0:3]
+        E[:, 0:3] = np.dot(self._neg_M_lin, R.T) + D[:, 0:3]
         E[:, 3:6] = self._neg_M_ang + D[:, 3:6]
         E[:, ARM] = D[:, 6:9]
         e = h - d0
-        e[:3] -= R.T @ f_virtual
+        if f_virtual is not None:  # None: no virtual force (nothing to subtract)
+            e[:3] -= np.dot(R.T, f_virtual)
         return BaseDynamicsEquality(E, e)
 
     def _servo_bounds(self, arm_locked: bool) -> ServoAccelerationBounds | EmbeddedRows:
@@ -261,7 +263,7 @@ class WholeBodyQP:
         return self._warm.solve(problem).x
 
     def step(self, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, q: np.ndarray, qd: np.ndarray,
-             ref: AerialReference, qdd_star: np.ndarray, arm_locked: bool, f_virtual: np.ndarray,
+             ref: AerialReference, qdd_star: np.ndarray, arm_locked: bool, f_virtual: np.ndarray | None,
              a_integral: np.ndarray, tilt_sector: tuple[np.ndarray, float] | None = None,
              tilt_prev: np.ndarray | None = None) -> WholeBodyResult:
         """Solve one cycle and advance the servo reference by the QP's q̈ (held at the nominal angles
@@ -290,9 +292,9 @@ class WholeBodyQP:
         self._z = z
         f, qdd = z[FORCES], z[ARM]
         self._integrate(qdd, arm_locked)
-        wrench = self.omav.A @ f
+        wrench = np.dot(self.omav.A, f)
         alloc = self.omav.allocation_from_forces(f, wrench, "exact", f"whole_body:{self.solver}", tilt_prev)
-        return WholeBodyResult(z[BASE], qdd, f, wrench, d0 + D @ z[0:9], alloc, notes)
+        return WholeBodyResult(z[BASE], qdd, f, wrench, d0 + np.dot(D, z[0:9]), alloc, notes)
 
     def _integrate(self, qdd: np.ndarray, arm_locked: bool) -> None:
         """q̇_ref += q̈ dt, q_ref += q̇_ref dt, inside the servo speed and range."""
