@@ -102,7 +102,7 @@ def test_float_base_control_equals_the_array_expressions(ctl: AerialController) 
 
 
 def _buffers(form: DaqpForm) -> list[np.ndarray]:
-    out = [form.H, form.f, form.rows, form.h, form.b]
+    out = [form.H, form.f, form.rows, form.h, form.b, form._bu, form._bl, form.sense]  # DAQP's packed arrays too
     return out + ([form.lb, form.ub] if form.has_box else [])
 
 

@@ -11,7 +11,7 @@ import daqp
 import numpy as np
 
 from ...robots.omav import Allocation, Omav, check_wrench
-from ...solvers.daqp_form import DaqpForm
+from ...solvers.daqp_form import BIG, DaqpForm
 from ...solvers.qp import FEAS_TOL
 from ..base_allocation import allocate_base_qp, base_limits, exact_problem
 
@@ -19,11 +19,33 @@ __all__ = ["CycleDaqpForm", "DaqpForm", "DirectBaseAllocation"]
 
 
 class CycleDaqpForm(DaqpForm):
-    """A :class:`DaqpForm` whose :meth:`solve` judges DAQP's answer as :meth:`DaqpForm.solve` does
-    (exit flag ≥ 1, x finite, largest violation ≤ ``FEAS_TOL`` · max(1, ‖x‖∞)) on the floats of the
-    one product [G; A] x − [h; b] it forms, without the per-part array reductions. Maxima and
+    """A :class:`DaqpForm` whose right-hand sides are clipped in place and whose :meth:`solve` judges
+    DAQP's answer as :meth:`DaqpForm.solve` does (exit flag ≥ 1, x finite, largest violation ≤
+    ``FEAS_TOL`` · max(1, ‖x‖∞)) on the floats of the one product [G; A] x − [h; b] it forms,
+    without the per-part array reductions. Maxima and
     absolute values are exact, so the verdict is the same; a non-finite residual (which the float
     maxima would order differently from numpy's) goes through :meth:`DaqpForm.violation`."""
+
+    def set_h(self, h: np.ndarray) -> None:
+        """Right-hand side of G x ≤ h (+∞ allowed: an absent row), clipped to ±``BIG`` in place
+        (``numpy.clip``'s element-wise max then min, without its wrapper)."""
+        np.minimum(np.maximum(h, -BIG, out=self.h), BIG, out=self.h)
+
+    def set_bounds(self, lb: np.ndarray, ub: np.ndarray) -> None:
+        """lb ≤ x ≤ ub (±∞ allowed), clipped to ±``BIG`` in place as :meth:`set_h` does."""
+        self.lb[:], self.ub[:] = lb, ub
+        nb = self._nb
+        upper, lower = self._bu[:nb], self._bl[:nb]
+        np.minimum(np.maximum(ub, -BIG, out=upper), BIG, out=upper)
+        np.minimum(np.maximum(lb, -BIG, out=lower), BIG, out=lower)
+
+    def set_bounds_of(self, part: slice, lb: np.ndarray, ub: np.ndarray) -> None:
+        """lb ≤ x[part] ≤ ub (±∞ allowed), every other bound as it is: :meth:`set_bounds` of the
+        bounds with only that part changed."""
+        self.lb[part], self.ub[part] = lb, ub
+        upper, lower = self._bu[:self._nb][part], self._bl[:self._nb][part]
+        np.minimum(np.maximum(ub, -BIG, out=upper), BIG, out=upper)
+        np.minimum(np.maximum(lb, -BIG, out=lower), BIG, out=lower)
 
     def solve(self) -> np.ndarray | None:
         """x of the QP in the buffers, or None where :meth:`DaqpForm.solve` returns None."""

@@ -21,7 +21,7 @@ import numpy as np
 
 from ...solvers import QPProblem
 from .daqp_direct import CycleDaqpForm
-from .wb_limits import ARM, N_Z, BaseDynamicsEquality, EmbeddedRows, ServoAccelerationBounds, WorkspaceBox
+from .wb_limits import ARM, BaseDynamicsEquality, EmbeddedRows, ServoAccelerationBounds, WorkspaceBox
 
 if TYPE_CHECKING:
     from .whole_body import WholeBodyQP
@@ -100,6 +100,6 @@ class WholeBodyForms:
         form.set_h(h)
         form.A[:] = t.dynamics.E
         form.set_b(t.dynamics.e)
-        if isinstance(t.servo, ServoAccelerationBounds):
-            box = t.servo.constraint(N_Z)
-            form.set_bounds(box.lb, box.ub)
+        if isinstance(t.servo, ServoAccelerationBounds):  # its bounds outside q̈_D are ±∞, as loaded
+            lo, hi = t.servo.bounds()
+            form.set_bounds_of(ARM, lo, hi)

@@ -83,7 +83,7 @@ class WorkspaceBox:
         drift = self.p + np.dot(self.jacobian, self.qd) * T
         JT = 0.5 * T ** 2 * self.jacobian
         h = np.concatenate([self.centre + self.half_width - drift, drift - (self.centre - self.half_width)])
-        return np.vstack([JT, -JT]), h
+        return np.concatenate((JT, -JT)), h  # numpy.vstack of the two (6, 3) blocks
 
 
 @dataclass(frozen=True)

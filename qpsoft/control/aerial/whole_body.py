@@ -140,7 +140,8 @@ class WholeBodyQP:
         self._base_task = FixedRowsTask.of(embed(np.eye(6), BASE), np.r_[np.full(3, params.weight_base_linear),
                                                                          np.full(3, params.weight_base_angular)])
         self._posture_task = FixedRowsTask.of(embed(np.eye(3), ARM), np.full(3, params.weight_posture))
-        self._eye3, self._zeros3x12, self._zero3 = np.eye(3), np.zeros((3, 12)), np.zeros(3)
+        self._zero3 = np.zeros(3)
+        self._ee_rows0 = np.hstack([np.eye(3), np.zeros((3, N_Z - 3))])  # the EE task's constant blocks
         # Eq. (10) rows: −M_B's columns and A in the force columns, formed once
         self._neg_M_lin, self._neg_M_ang = -base.M[:, 0:3], -base.M[:, 3:6]
         self._E_forces = np.zeros((6, N_Z))
@@ -203,7 +204,8 @@ class WholeBodyQP:
         a_E = ref.a_E + wp.ee_kp * (ref.p_E - p_E) + wp.ee_kd * (ref.v_E - v_E) + a_integral - drift
         r0, r1, r2 = r.tolist()
         r_hat = np.array([[0.0, -r2, r1], [r2, 0.0, -r0], [-r1, r0, 0.0]])  # lie.hat(r), r checked by the FK
-        ee_rows = np.hstack([self._eye3, dot(-R, r_hat), dot(dot(R, mount.R_D), J), self._zeros3x12])
+        ee_rows = self._ee_rows0.copy()  # [I, −R [r]×, R R_D J, 0]: the blocks written into a copy of [I, 0, 0, 0]
+        ee_rows[:, 3:6], ee_rows[:, 6:9] = dot(-R, r_hat), dot(dot(R, mount.R_D), J)
         posture = wp.posture_kp * (self.q_nominal - self.q_cmd) - wp.posture_kd * self.qd_cmd
         d0, D = self._delta_model(R, omega, q, qd)
         sector = EmbeddedRows(*tilt_sector_rows(*tilt_sector)) if tilt_sector is not None else None
