@@ -89,6 +89,11 @@ class BaseInertia:
     inertia: np.ndarray
 
     @cached_property
+    def _com(self) -> list[float]:
+        """The CoM [m] as floats (formed once)."""
+        return self.com.tolist()
+
+    @cached_property
     def M(self) -> np.ndarray:
         """M_B of Eq. (9) in body coordinates for [a_B (in F_B); ω̇]: 6×6, symmetric positive definite
         (formed once; read only)."""
@@ -103,8 +108,9 @@ class BaseInertia:
         With s = R_Bᵀ(a − g): f = m (s + ω̇×c + ω×(ω×c)), τ = I_o ω̇ + ω×I_o ω + m c×s.
         """
         m, I = self.mass, self.inertia
-        s = np.dot(R.T, a_world + np.array([0.0, 0.0, gravity])).tolist()
-        c, w, dw = self.com.tolist(), np.asarray(omega, float).tolist(), np.asarray(domega, float).tolist()
+        a0, a1, a2 = np.asarray(a_world, float).tolist()
+        s = np.dot(R.T, [a0 + 0.0, a1 + 0.0, a2 + gravity]).tolist()  # a + g e_z on floats (the same sums)
+        c, w, dw = self._com, np.asarray(omega, float).tolist(), np.asarray(domega, float).tolist()
         wc = _cross(w, c)
         sf = [si + ai + bi for si, ai, bi in zip(s, _cross(dw, c), _cross(w, wc))]
         tq = [ai + bi + m * ci for ai, bi, ci in zip(np.dot(I, domega).tolist(), _cross(w, np.dot(I, omega).tolist()),

@@ -32,10 +32,10 @@ from ...robots.omav import Allocation, Omav
 from ...solvers import QPProblem, WarmOSQP, solve_qp
 from ..limits import ThrustPolygon, build_qp
 from ..tasks import LeastSquaresTask
-from .base_control import BaseInertia
+from .base_control import BaseInertia, _cross
 from ...solvers.daqp_form import DaqpForm
 from .params import CONTROL_FILE, ROBOT_FILE
-from .reference import AerialReference, cross3
+from .reference import AerialReference
 from .wb_form import CycleTerms, WholeBodyForms
 from .wb_limits import (ARM, BASE, FORCES, N_Z, BaseDynamicsEquality, EmbeddedRows, FixedRowsTask,
                         ServoAccelerationBounds, WorkspaceBox, embed, tilt_sector_rows)
@@ -196,17 +196,23 @@ class WholeBodyQP:
         wp, mount = self.params, self.mount
         p_D, J, J_dot = self.delta.fk_jacobian_dot(q, qd)
         dot = np.dot  # the BLAS calls of `@` without the ufunc dispatch (the same bits)
-        r = mount.p_D + dot(mount.R_D, p_D)  # EE point in F_B (Eq. 3)
-        rdot = dot(mount.R_D, dot(J, qd))
-        p_E = p + dot(R, r)
-        v_E = v + dot(R, cross3(omega, r) + rdot)
-        drift = dot(R, cross3(omega, cross3(omega, r)) + 2.0 * cross3(omega, rdot) + dot(mount.R_D, dot(J_dot, qd)))
-        a_E = ref.a_E + wp.ee_kp * (ref.p_E - p_E) + wp.ee_kd * (ref.v_E - v_E) + a_integral - drift
-        r0, r1, r2 = r.tolist()
+        # the element-wise sums and products on floats, in numpy's order (the same bits)
+        r = [a + b for a, b in zip(mount.p_D.tolist(), dot(mount.R_D, p_D).tolist())]  # EE point in F_B (Eq. 3)
+        rdot, w = dot(mount.R_D, dot(J, qd)).tolist(), omega.tolist()
+        p_E = [a + b for a, b in zip(p.tolist(), dot(R, r).tolist())]
+        v_E = [a + b for a, b in zip(v.tolist(), dot(R, [c + d for c, d in zip(_cross(w, r), rdot)]).tolist())]
+        drift = dot(R, [x + 2.0 * y + z for x, y, z in zip(_cross(w, _cross(w, r)), _cross(w, rdot),
+                                                            dot(mount.R_D, dot(J_dot, qd)).tolist())]).tolist()
+        a_E = np.array([ae + kp * (pr - pe) + kd * (vr - ve) + ai - dr for ae, kp, pr, pe, kd, vr, ve, ai, dr in zip(
+            ref.a_E.tolist(), wp.ee_kp.tolist(), ref.p_E.tolist(), p_E, wp.ee_kd.tolist(), ref.v_E.tolist(), v_E,
+            np.asarray(a_integral, float).tolist(), drift)])
+        r0, r1, r2 = r
         r_hat = np.array([[0.0, -r2, r1], [r2, 0.0, -r0], [-r1, r0, 0.0]])  # lie.hat(r), r checked by the FK
         ee_rows = self._ee_rows0.copy()  # [I, −R [r]×, R R_D J, 0]: the blocks written into a copy of [I, 0, 0, 0]
         ee_rows[:, 3:6], ee_rows[:, 6:9] = dot(-R, r_hat), dot(dot(R, mount.R_D), J)
-        posture = wp.posture_kp * (self.q_nominal - self.q_cmd) - wp.posture_kd * self.qd_cmd
+        kp, kd = wp.posture_kp, wp.posture_kd
+        posture = np.array([kp * (qn - qc) - kd * v for qn, qc, v in zip(self.q_nominal.tolist(), self.q_cmd.tolist(),
+                                                                          self.qd_cmd.tolist())])
         d0, D = self._delta_model(R, omega, q, qd)
         sector = EmbeddedRows(*tilt_sector_rows(*tilt_sector)) if tilt_sector is not None else None
         box = None
@@ -220,8 +226,8 @@ class WholeBodyQP:
         """δ₀ (at s = R_Bᵀ g, no accelerations) and D = ∂δ/∂[a_B, ω̇_B, q̈_D] (6×9, a_B in F_W)."""
         if not self.compensate:
             return np.zeros(6), np.zeros((6, 9))
-        g = np.dot(R.T, np.array([0.0, 0.0, self.gravity]))
-        x = np.concatenate([g, omega, np.zeros(3), q, qd, np.zeros(3)])
+        g = np.dot(R.T, [0.0, 0.0, self.gravity])
+        x = np.concatenate([g, omega, self._zero3, q, qd, self._zero3])
         out = self._coupling(x)
         D = np.ascontiguousarray(out[6:].reshape(9, 6).T)  # ∂δ/∂[s, ω̇, q̈], stored column-major
         D[:, 0:3] = np.dot(D[:, 0:3], R.T)  # s = R_Bᵀ (a_B + g e_z)
