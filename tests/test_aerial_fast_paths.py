@@ -77,6 +77,11 @@ def test_cycle_form_judges_answers_as_the_daqp_form(omav: Omav) -> None:
                 verdict = form.accepts(x)
                 assert verdict == _daqp_form_verdict(form, x)
             verdicts.add(verdict)
+        for row in (0, form.m_G, form.m_G + form.m_A - 1):  # a NaN residual in each part of the rows
+            saved, form._bu[form._nb + row] = form._bu[form._nb + row], np.nan
+            for x in (x0, x0 + 1e-3):
+                assert form.accepts(x) == _daqp_form_verdict(form, x)
+            form._bu[form._nb + row] = saved
     assert verdicts == {True, False}
 
 

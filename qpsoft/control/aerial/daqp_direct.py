@@ -12,7 +12,7 @@ import numpy as np
 
 from ...robots.omav import Allocation, Omav, check_wrench
 from ...solvers.daqp_form import BIG, DaqpForm
-from ...solvers.qp import FEAS_TOL
+from ...solvers.qp import FEAS_TOL, QPProblem
 from ..base_allocation import allocate_base_qp, base_limits, exact_problem
 
 __all__ = ["CycleDaqpForm", "DaqpForm", "DirectBaseAllocation"]
@@ -21,10 +21,16 @@ __all__ = ["CycleDaqpForm", "DaqpForm", "DirectBaseAllocation"]
 class CycleDaqpForm(DaqpForm):
     """A :class:`DaqpForm` whose right-hand sides are clipped in place and whose :meth:`solve` judges
     DAQP's answer as :meth:`DaqpForm.solve` does (exit flag ≥ 1, x finite, largest violation ≤
-    ``FEAS_TOL`` · max(1, ‖x‖∞)) on the floats of the one product [G; A] x − [h; b] it forms,
-    without the per-part array reductions. Maxima and
-    absolute values are exact, so the verdict is the same; a non-finite residual (which the float
-    maxima would order differently from numpy's) goes through :meth:`DaqpForm.violation`."""
+    ``FEAS_TOL`` · max(1, ‖x‖∞)) with fewer array operations: the residuals [G x − h; |A x − b|] in
+    one buffer and one maximum over it. Maxima and absolute values are exact, so the verdict is the
+    same; a NaN residual (which one maximum would weigh differently from the per-part maxima) goes
+    through :meth:`DaqpForm.violation`."""
+
+    def __init__(self, template: QPProblem) -> None:
+        super().__init__(template)
+        self._residual = np.empty(self.m_G + self.m_A)
+        self._residual_eq = self._residual[self.m_G:]
+        self._rhs = self._bu[self._nb:]
 
     def set_h(self, h: np.ndarray) -> None:
         """Right-hand side of G x ≤ h (+∞ allowed: an absent row), clipped to ±``BIG`` in place
@@ -57,23 +63,20 @@ class CycleDaqpForm(DaqpForm):
 
     def accepts(self, x: np.ndarray) -> bool:
         """x (n,) is finite and violates no constraint by more than ``FEAS_TOL`` · max(1, ‖x‖∞)."""
-        xs = x.tolist()
-        if not math.isfinite(sum(xs)):  # a NaN or ±∞ (or finite entries whose sum overflows): the array test
-            bound = FEAS_TOL * max(1.0, float(np.abs(x).max()))
+        bound = FEAS_TOL * max(1.0, float(np.abs(x).max()))
+        if not math.isfinite(float(x.sum())):  # a NaN or ±∞ (or finite entries whose sum overflows): the array test
             return bool(np.isfinite(x).all()) and not self.violation(x) > bound
-        r = (np.dot(self.rows, x) - self._bu[self._nb:]).tolist()  # [G x − h; A x − b]: DaqpForm.violation's product
-        if not math.isfinite(sum(r)):
-            v = self.violation(x)
-        else:
-            m_G, v = self.m_G, 0.0
-            if m_G:
-                v = max(v, max(r[:m_G]))
-            if self.m_A:
-                v = max(v, max(map(abs, r[m_G:])))
-            if self.has_box:
-                v = max(v, max([lo - xi for lo, xi in zip(self.lb.tolist(), xs)]),
-                        max([xi - hi for xi, hi in zip(xs, self.ub.tolist())]))
-        return not v > FEAS_TOL * max(1.0, max(map(abs, xs)))
+        v = 0.0
+        if self._residual.size:
+            r = self._residual
+            np.dot(self.rows, x, out=r)  # DaqpForm.violation's product [G; A] x
+            r -= self._rhs
+            np.abs(self._residual_eq, out=self._residual_eq)
+            worst = float(r.max())
+            v = self.violation(x) if math.isnan(worst) else max(v, worst)
+        if self.has_box:
+            v = max(v, float((self.lb - x).max()), float((x - self.ub).max()))
+        return not v > bound
 
 
 class DirectBaseAllocation:
