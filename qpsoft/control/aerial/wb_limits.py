@@ -8,6 +8,7 @@ tilt unit [N].
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -140,7 +141,12 @@ class FixedRowsTask:
 
     def linear(self, target: np.ndarray) -> np.ndarray:
         """The objective's linear term −(W M)ᵀ W b for the target b = ``target``."""
-        return np.dot(-self.weighted.T, self.weights * target)
+        return np.dot(self._neg_weighted_T, self.weights * target)
+
+    @cached_property
+    def _neg_weighted_T(self) -> np.ndarray:
+        """−(W M)ᵀ, formed once (the layout ``-weighted.T`` has, so the same BLAS product)."""
+        return -self.weighted.T
 
 
 @dataclass(frozen=True)
