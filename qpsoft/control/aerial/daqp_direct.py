@@ -1,23 +1,88 @@
-"""The System A cycle's base allocation with DAQP on arrays formed once (:class:`~qpsoft.solvers.daqp_form.DaqpForm`)."""
+"""The System A cycle's base allocation with DAQP on arrays formed once
+(:class:`~qpsoft.solvers.daqp_form.DaqpForm`), and the form both System A QPs use, whose answer check
+runs on plain floats (:class:`CycleDaqpForm`)."""
 
 from __future__ import annotations
 
 import math
 from typing import Any
 
+import daqp
 import numpy as np
 
 from ...robots.omav import Allocation, Omav, check_wrench
-from ...solvers.daqp_form import DaqpForm
+from ...solvers.daqp_form import BIG, DaqpForm
+from ...solvers.qp import FEAS_TOL, QPProblem
 from ..base_allocation import allocate_base_qp, base_limits, exact_problem
 
-__all__ = ["DaqpForm", "DirectBaseAllocation"]
+__all__ = ["CycleDaqpForm", "DaqpForm", "DirectBaseAllocation"]
+
+
+class CycleDaqpForm(DaqpForm):
+    """A :class:`DaqpForm` whose right-hand sides are clipped in place and whose :meth:`solve` judges
+    DAQP's answer as :meth:`DaqpForm.solve` does (exit flag ≥ 1, x finite, largest violation ≤
+    ``FEAS_TOL`` · max(1, ‖x‖∞)) with fewer array operations: the residuals [G x − h; |A x − b|] in
+    one buffer and one maximum over it. Maxima and absolute values are exact, so the verdict is the
+    same; a NaN residual (which one maximum would weigh differently from the per-part maxima) goes
+    through :meth:`DaqpForm.violation`."""
+
+    def __init__(self, template: QPProblem) -> None:
+        super().__init__(template)
+        self._residual = np.empty(self.m_G + self.m_A)
+        self._residual_eq = self._residual[self.m_G:]
+        self._rhs = self._bu[self._nb:]
+
+    def set_h(self, h: np.ndarray) -> None:
+        """Right-hand side of G x ≤ h (+∞ allowed: an absent row), clipped to ±``BIG`` in place
+        (``numpy.clip``'s element-wise max then min, without its wrapper)."""
+        np.minimum(np.maximum(h, -BIG, out=self.h), BIG, out=self.h)
+
+    def set_bounds(self, lb: np.ndarray, ub: np.ndarray) -> None:
+        """lb ≤ x ≤ ub (±∞ allowed), clipped to ±``BIG`` in place as :meth:`set_h` does."""
+        self.lb[:], self.ub[:] = lb, ub
+        nb = self._nb
+        upper, lower = self._bu[:nb], self._bl[:nb]
+        np.minimum(np.maximum(ub, -BIG, out=upper), BIG, out=upper)
+        np.minimum(np.maximum(lb, -BIG, out=lower), BIG, out=lower)
+
+    def set_bounds_of(self, part: slice, lb: np.ndarray, ub: np.ndarray) -> None:
+        """lb ≤ x[part] ≤ ub (±∞ allowed), every other bound as it is: :meth:`set_bounds` of the
+        bounds with only that part changed."""
+        self.lb[part], self.ub[part] = lb, ub
+        upper, lower = self._bu[:self._nb][part], self._bl[:self._nb][part]
+        np.minimum(np.maximum(ub, -BIG, out=upper), BIG, out=upper)
+        np.minimum(np.maximum(lb, -BIG, out=lower), BIG, out=lower)
+
+    def solve(self) -> np.ndarray | None:
+        """x of the QP in the buffers, or None where :meth:`DaqpForm.solve` returns None."""
+        x, _, flag, _ = daqp.solve(self.H, self.f, self.rows, self._bu, self._bl, self.sense)
+        if flag < 1:
+            return None
+        x = np.asarray(x, dtype=float)
+        return x if self.accepts(x) else None
+
+    def accepts(self, x: np.ndarray) -> bool:
+        """x (n,) is finite and violates no constraint by more than ``FEAS_TOL`` · max(1, ‖x‖∞)."""
+        bound = FEAS_TOL * max(1.0, float(np.abs(x).max()))
+        if not math.isfinite(float(x.sum())):  # a NaN or ±∞ (or finite entries whose sum overflows): the array test
+            return bool(np.isfinite(x).all()) and not self.violation(x) > bound
+        v = 0.0
+        if self._residual.size:
+            r = self._residual
+            np.dot(self.rows, x, out=r)  # DaqpForm.violation's product [G; A] x
+            r -= self._rhs
+            np.abs(self._residual_eq, out=self._residual_eq)
+            worst = float(r.max())
+            v = self.violation(x) if math.isnan(worst) else max(v, worst)
+        if self.has_box:
+            v = max(v, float((self.lb - x).max()), float((x - self.ub).max()))
+        return not v > bound
 
 
 class DirectBaseAllocation:
     """The decoupled scheme's bounded allocation (:func:`~qpsoft.control.base_allocation.allocate_base_qp`
     without the tilt-rate sector) with its exact problem, min ½ε‖f‖² s.t. A f = w and the thrust
-    polygons, in a :class:`DaqpForm` formed once: a cycle writes only w. Where that problem has no
+    polygons, in a :class:`CycleDaqpForm` formed once: a cycle writes only w. Where that problem has no
     solution the call goes through :func:`~qpsoft.control.base_allocation.allocate_base_qp`, which
     finds the same and solves the best effort.
 
@@ -27,7 +92,7 @@ class DirectBaseAllocation:
 
     def __init__(self, omav: Omav, method: str = "qp:daqp") -> None:
         self.omav, self.method = omav, method
-        self._form = DaqpForm(exact_problem(omav, np.zeros(6), base_limits(omav, None, None)))
+        self._form = CycleDaqpForm(exact_problem(omav, np.zeros(6), base_limits(omav, None, None)))
 
     def __call__(self, wrench: Any) -> Allocation:
         """Unit forces and actuator set-points for the body wrench [N, N m] (F_B).

@@ -8,6 +8,7 @@ tilt unit [N].
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -80,10 +81,10 @@ class WorkspaceBox:
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
         """The rows' q̈_D block (6, 3) and right-hand side (6,) [m]: ±½T² J q̈ ≤ ±(centre − drift) + half width."""
         T = self.horizon
-        drift = self.p + self.jacobian @ self.qd * T
+        drift = self.p + np.dot(self.jacobian, self.qd) * T
         JT = 0.5 * T ** 2 * self.jacobian
         h = np.concatenate([self.centre + self.half_width - drift, drift - (self.centre - self.half_width)])
-        return np.vstack([JT, -JT]), h
+        return np.concatenate((JT, -JT)), h  # numpy.vstack of the two (6, 3) blocks
 
 
 @dataclass(frozen=True)
@@ -140,7 +141,12 @@ class FixedRowsTask:
 
     def linear(self, target: np.ndarray) -> np.ndarray:
         """The objective's linear term −(W M)ᵀ W b for the target b = ``target``."""
-        return -self.weighted.T @ (self.weights * target)
+        return np.dot(self._neg_weighted_T, self.weights * target)
+
+    @cached_property
+    def _neg_weighted_T(self) -> np.ndarray:
+        """−(W M)ᵀ, formed once (the layout ``-weighted.T`` has, so the same BLAS product)."""
+        return -self.weighted.T
 
 
 @dataclass(frozen=True)
