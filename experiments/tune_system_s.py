@@ -90,7 +90,7 @@ def main(argv: list[str]) -> int:
         if args.roll:
             grid = {"pra_kick": (0.0, 0.4)} if args.quick else None
             if args.only and not args.quick:
-                grid = {k: v for k, v in ROLL_GRID.items() if k in args.only}
+                grid = {k: ROLL_GRID[k] for k in args.only if k in ROLL_GRID}  # in the order given
                 if set(args.only) - set(grid):
                     raise InputError(f"--only: not tracking gains: {sorted(set(args.only) - set(grid))}")
             res = tune_roll(seed=args.seed, n_trials=args.roll_trials, workers=args.workers, grid=grid,

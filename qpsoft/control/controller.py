@@ -78,7 +78,8 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     a, p = preset.pra, params
     pra = PRAController(
         arm.params.pra, params,
-        PRAHandoff(p.pra_handoff, p.pra_handoff_arrival) if a.handoff else None,
+        PRAHandoff(p.pra_handoff, p.pra_handoff_arrival, p.pra_handoff_rate, p.pra_handoff_window, p.period)
+        if a.handoff else None,
         SlipRelease(p.pra_slip_threshold, p.pra_slip_lookahead) if a.slip_release else None,
         FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None,
         RateFeedForward(p.pra_rate_ff, p.pra_rate_band, p.pra_rate_smoothing, p.period)

@@ -62,6 +62,8 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_kick_once_per_goal": Bound(0.0, 1.0),  # 0/1
     "pra_slip_arrival": Bound(0.0, math.pi / 2),  # rad
     "pra_handoff_arrival": Bound(0.0, math.pi / 2),  # rad
+    "pra_handoff_rate": Bound(0.0, math.pi / 2),  # rad/s
+    "pra_handoff_window": Bound.positive(60.0),  # s
     "pra_rate_band": Bound.positive(1.0),  # rad/s
     "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
     "paper_pinv_length_scale": Bound(1e-4, 1.0),  # m: the prismatic coordinates' unit in J⁺ (1 m: minimum norm)
@@ -165,6 +167,8 @@ class ControlParams:
     pra_kick_once_per_goal: float = 0.0  # [0/1] 1: only the first breakaway after a new goal is kicked
     pra_slip_arrival: float = 0.0  # [rad] slip release against θ_g until the rotor first came this close (0: off)
     pra_handoff_arrival: float = 0.0  # [rad] no hand-off until a new goal's rotor first came this close to θ_g (0: off)
+    pra_handoff_rate: float = 0.0  # [rad/s] least roll the arm must close per second of a hand-off, else the PRA takes it back (0: off)
+    pra_handoff_window: float = 2.0  # [s] over which that progress is measured
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     paper_gains: GainSet | None = None  # the paper algorithm's PID gains (None: the ones above)
@@ -302,6 +306,8 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_kick_once_per_goal=r.si("pra.breakaway_once_per_goal", b["pra_kick_once_per_goal"]),
         pra_slip_arrival=r.si("pra.slip_release_arrival_deg", b["pra_slip_arrival"], np.radians),
         pra_handoff_arrival=r.si("pra.handoff_arrival_deg", b["pra_handoff_arrival"], np.radians),
+        pra_handoff_rate=r.si("pra.handoff_rate_deg_s", b["pra_handoff_rate"], np.radians),
+        pra_handoff_window=r.si("pra.handoff_window_s", b["pra_handoff_window"]),
         paper_estimation=_paper_iterative(r, "estimation", estimation),
         paper_ik=_paper_iterative(r, "global_ik", ik),
         paper_gains=_gains(r, "paper."),

@@ -57,6 +57,7 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_kick_once_per_goal": ("pra.breakaway_once_per_goal", 1.0),  # [0/1]
     "pra_slip_arrival": ("pra.slip_release_arrival_deg", 180.0 / math.pi),  # [deg]
     "pra_handoff_arrival": ("pra.handoff_arrival_deg", 180.0 / math.pi),  # [deg]
+    "pra_handoff_rate": ("pra.handoff_rate_deg_s", 180.0 / math.pi),  # [deg/s]
     "pbks_progress_margin": ("pbks.progress_margin", 1.0),  # [-] (PBKSSettings.progress_margin)
     "pbks_stall_timeout": ("pbks.stall_timeout_cycles", 1.0),  # [cycles] (PBKSSettings.stall_timeout)
 }
@@ -100,10 +101,12 @@ PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: The moving-goal feed-forwards and the breakaway kick act where no Table II trial looks (a goal that
 #: moves, a rotor stuck at the start of a large PRA move), so they are scored on Fig. 9 and Fig. 8
 #: (:func:`tune_roll`); the rotor-bounded arm progress of PBKS and the hand-off's wait for the move's
-#: arrival first (a large PRA move that stick-slips: the Fig. 8 overshoot), then the kick (only a
+#: arrival first (a large PRA move that stick-slips: the Fig. 8 overshoot), the hand-off's progress
+#: watch (a remainder the arm's torsion closes too slowly goes back to the PRA), then the kick (only a
 #: move's first breakaway, or whenever stuck), the feed-forwards then re-checked with them.
 ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02, 0.05),
                                            "pra_handoff_arrival": (0.0, 2.0, 3.0),
+                                           "pra_handoff_rate": (0.0, 0.01, 0.05, 0.1),
                                            "pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
                                            "pra_kick": (0.0, 0.4, 0.45, 0.5),
                                            "pra_kick_once_per_goal": (0.0, 1.0),

@@ -36,17 +36,32 @@ class PRAHandoff:
     come within ``arrival`` of the goal's PRA angle θ_g (:meth:`observe`); a move small from the
     start is handed off as before. Otherwise a stick-slip rotor that sticks a few degrees short of
     θ_g during a large move hands that remainder of the roll to the arm, whose torsion takes it
-    slowly (an orientation error left at 30 s)."""
+    slowly (an orientation error left at 30 s).
 
-    def __init__(self, threshold: float, arrival: float = 0.0) -> None:
-        self.threshold, self.arrival = threshold, arrival
+    With ``rate`` > 0 [rad/s] the hand-off watches what it hands over: every ``window`` [s] of a
+    hand-off the free IK's PRA increment |θ_g^free − θ_n| (the roll remainder the PRA would take) is
+    measured again, and if the arm has closed less than ``rate`` · ``window`` of it while more than that
+    is left, the remainder goes back to the PRA (the free IK), with no new hand-off until the rotor has
+    taken half of it (:meth:`observe`). Where the arm's torsion is stiff a held IK that converges in the
+    model can leave the plant closing the roll at a few hundredths of a degree per second.
+    """
+
+    def __init__(self, threshold: float, arrival: float = 0.0, rate: float = 0.0, window: float = 2.0,
+                 period: float = 0.1) -> None:
+        self.threshold, self.arrival, self.rate = threshold, arrival, rate
+        self.window_cycles = max(1, round(window / period))  # [cycles] the progress window
+        self.least = rate * self.window_cycles * period  # [rad] the least progress over a window
         self.active = False  # the arm took over the last increment and keeps it while the held IK converges
         self.suspended = False  # the goal moves (time-indexed reference): no hand-off until a new goal
         self.deferred = arrival > 0.0  # a new goal's PRA move has not yet arrived: no hand-off
         self.first = True  # the first decision since the goal was set (the move's size is judged there)
+        self.watched = 0.0  # [rad] the roll remainder at the start of this progress window
+        self.watch_k = 0  # [cycles] into this progress window
+        self.returned = 0.0  # [rad] a remainder handed back to the PRA: no hand-off until it took half (0: none)
 
     def __repr__(self) -> str:
-        return f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg, arrival={np.degrees(self.arrival):.2f} deg)"
+        return (f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg, arrival={np.degrees(self.arrival):.2f} deg, "
+                f"rate={np.degrees(self.rate):.3g} deg/s over {self.window_cycles} cycles)")
 
     def reset(self) -> None:
         """No hand-off in progress (and none suspended); a new move must first arrive (``arrival``)."""
@@ -54,18 +69,42 @@ class PRAHandoff:
         self.suspended = False
         self.deferred = self.arrival > 0.0
         self.first = True
+        self.returned = 0.0
 
     def observe(self, theta_g: float, theta_n: float) -> None:
         """The goal's PRA angle θ_g and the measured θ_n [rad] of this cycle: the first arrival
-        within ``arrival`` ends the deferral until the next goal."""
+        within ``arrival`` ends the deferral until the next goal, and a rotor that has taken half of
+        a remainder handed back may hand off again."""
         if self.deferred and abs(theta_g - theta_n) < self.arrival:
             self.deferred = False
+        if self.returned > 0.0 and abs(theta_g - theta_n) < 0.5 * self.returned:
+            self.returned = 0.0
+
+    def _start_watch(self, remainder: float) -> None:
+        """A hand-off of ``remainder`` [rad] begins: its first progress window."""
+        self.watched, self.watch_k = remainder, 0
+
+    def _stalled(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float) -> IterResult | None:
+        """At the end of a progress window, the free IK if the arm closed less than ``rate`` · window
+        of the roll remainder while more than that is left (hand it back), else None."""
+        if self.rate <= 0.0:
+            return None
+        self.watch_k += 1
+        if self.watch_k < self.window_cycles:
+            return None
+        free = solve(q_n, T_goal)
+        left = abs(free.q[0] - theta_n)
+        if left > self.least and self.watched - left < self.least:
+            return free
+        self._start_watch(left)
+        return None
 
     def solve(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
               status: StepStatus) -> IterResult:
-        """Global IK with the hand-off: the held solve while it converges, else the free one (only
-        the free one while suspended or deferred)."""
-        if self.suspended:
+        """Global IK with the hand-off: the held solve while it converges (and, with ``rate``, while
+        the arm closes the roll remainder), else the free one (only the free one while suspended,
+        deferred or handed back)."""
+        if self.suspended or self.returned > 0.0:
             return solve(q_n, T_goal)
         free = None
         if self.deferred:
@@ -76,6 +115,12 @@ class PRAHandoff:
             self.deferred = False  # the new goal's PRA move is small from the start: hand-off as before
         self.first = False
         if self.active and not arm_saturated:
+            back = self._stalled(solve, q_n, T_goal, theta_n)
+            if back is not None:
+                # the arm's torsion does not close the roll at a useful rate: the PRA takes it
+                self.active, self.returned = False, abs(back.q[0] - theta_n)
+                status.fallbacks.append("pra_handoff_returned")
+                return back
             held = solve(q_n, T_goal, hold_rot=True)
             if held.converged:
                 status.fallbacks.append("pra_handoff")
@@ -88,6 +133,8 @@ class PRAHandoff:
             held = solve(q_n, T_goal, hold_rot=True)
             if held.converged or lie.error_norms(held.residual) <= lie.error_norms(ik.residual):
                 self.active = held.converged
+                if self.active:
+                    self._start_watch(abs(ik.q[0] - theta_n))
                 status.fallbacks.append("pra_handoff")
                 return held
         return ik
