@@ -12,6 +12,7 @@ from qpsoft.control.controller import SoftArmController
 from qpsoft.control.iterative import IterResult
 from qpsoft.control.params import load_control_params
 from qpsoft.control.stages import PRAHandoff, StepStatus
+from qpsoft.control.stages.cycle import ArmReference, Cycle
 from qpsoft.experiments.tuning import ROLL_GRID, apply_gains, current_gains
 from qpsoft.experiments.common import controller_arm
 
@@ -76,3 +77,35 @@ def test_the_progress_watch_is_off_at_rate_0_and_set_from_the_model_file():
     ctrl = SoftArmController(controller_arm(), params=replace(p, pra_handoff_window=3.0))
     assert ctrl.stages.pra.handoff.rate == p.pra_handoff_rate
     assert ctrl.stages.pra.handoff.window_cycles == round(3.0 / p.period)
+
+
+def test_a_held_hand_off_asks_the_arm_to_bend_the_roll():
+    h = PRAHandoff(4 * DEG, bending=True)
+    ik = RemainderIK(3 * DEG)
+    assert decide(h, ik, 0.0) == ["pra_handoff"] and h.holding and h.arm_bends
+    h.reset()  # a new goal ...
+    ik.theta_g = 10 * DEG  # ... with a large PRA increment: the free IK, the PRA's
+    assert decide(h, ik, 0.0) == [] and not h.holding and not h.arm_bends
+    off = PRAHandoff(4 * DEG)  # bending 0: as before
+    assert decide(off, RemainderIK(3 * DEG), 0.0) == ["pra_handoff"] and off.holding and not off.arm_bends
+    p = apply_gains(load_control_params(), {"pra_handoff_bending": 1.0})
+    assert SoftArmController(controller_arm(), params=p).stages.pra.handoff.bending
+
+
+def test_the_arm_step_bends_a_roll_error_through_its_actuated_coordinates():
+    ctrl = SoftArmController(controller_arm(), params=load_control_params())
+    arm = ctrl.stages.arm
+    model = controller_arm()
+    q_n = model.q0.copy()
+    q_n[[2, 7, 13, 17]] = [0.5, 0.5, 0.5, -0.3]  # a bent posture (θx, θx, θy, θx of segments 1-4 [rad])
+    T_arm = model.fk_arm(q_n[1:])
+    e = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.02])  # 1.1 deg of roll about the tool axis
+    J_arm = arm.jac(q_n)[1][:, 1:]
+    achieved = []
+    for actuated_only in (False, True):
+        arm.reset(np.zeros(12))
+        cyc = Cycle(StepStatus(t=0.0), model.fk(q_n), True, model.fk(q_n), 0.0, T_arm, q_n[1:].copy(), q_n)
+        arm.step(cyc, ArmReference(e), actuated_only)
+        achieved.append(float((J_arm @ (model.J_a @ arm.P))[5]))
+    # the torsion-aware step leaves the roll to the unactuated torsion; the actuated step bends it
+    assert achieved[1] > 0.0 and achieved[1] > 2.0 * abs(achieved[0])

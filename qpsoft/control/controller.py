@@ -78,8 +78,8 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     a, p = preset.pra, params
     pra = PRAController(
         arm.params.pra, params,
-        PRAHandoff(p.pra_handoff, p.pra_handoff_arrival, p.pra_handoff_rate, p.pra_handoff_window, p.period)
-        if a.handoff else None,
+        PRAHandoff(p.pra_handoff, p.pra_handoff_arrival, p.pra_handoff_rate, p.pra_handoff_window, p.period,
+                   p.pra_handoff_bending >= 0.5) if a.handoff else None,
         SlipRelease(p.pra_slip_threshold, p.pra_slip_lookahead) if a.slip_release else None,
         FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None,
         RateFeedForward(p.pra_rate_ff, p.pra_rate_band, p.pra_rate_smoothing, p.period)
@@ -298,7 +298,8 @@ class SoftArmController:
         ref = st.sync.reference(cyc, goal)
         self._goal_fresh = False
         tic = _lap(timings, "sync", tic)
-        theta_d = st.sync.rotor_reference(cyc, st.arm.step(cyc, ref))
+        held = st.pra.handoff is not None and st.pra.handoff.arm_bends  # the PRA held: the arm bends the roll
+        theta_d = st.sync.rotor_reference(cyc, st.arm.step(cyc, ref, held))
         tic = _lap(timings, "arm", tic)
         theta_d = st.pra.step(theta_d, cyc.theta_n, status, None if goal is None else goal.theta)
         _lap(timings, "pra", tic)

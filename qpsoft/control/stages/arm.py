@@ -87,8 +87,12 @@ class ArmTaskStep:
             return np.zeros(6)
         return self.rate_ff * (e - lie.pose_error_unchecked(cyc.T_n_arm, prev))
 
-    def step(self, cyc: Cycle, ref: ArmReference) -> float:
-        """Update P from the reference; returns the θ_rot share of the step [rad] (0 unless through_rotor)."""
+    def step(self, cyc: Cycle, ref: ArmReference, actuated_only: bool = False) -> float:
+        """Update P from the reference; returns the θ_rot share of the step [rad] (0 unless through_rotor).
+
+        ``actuated_only``: Eq. (11) through the actuated columns only (the torsion columns zeroed, as
+        global IK's J̃_c of Eq. 9), for a PRA hand-off: its held IK planned the roll through bending,
+        which the torsion-aware J_c⁺ would instead give the unactuated torsion (no pressure, Eq. 12)."""
         status = cyc.status
         v = self.pid(ref.e) + (self._feedforward(cyc, ref.e) if not ref.through_rotor else 0.0)
         if self.limit_step:
@@ -100,7 +104,7 @@ class ArmTaskStep:
             dq_arm, J_arm = dq[1:], J[:, 1:]
             d_rot = float(dq[0])
         else:
-            J_arm = J[:, 1:]
+            J_arm = J[:, 1:] * self.allocator.actuated if actuated_only else J[:, 1:]
             dq_arm = damped_pinv_step(J_arm, v, self.damping, self.weight_arm)  # Eq. (11)
             d_rot = 0.0
         alloc = self.allocator.allocate(self.P, dq_arm, J_arm)  # Eq. (12)

@@ -47,8 +47,9 @@ class PRAHandoff:
     """
 
     def __init__(self, threshold: float, arrival: float = 0.0, rate: float = 0.0, window: float = 2.0,
-                 period: float = 0.1) -> None:
-        self.threshold, self.arrival, self.rate = threshold, arrival, rate
+                 period: float = 0.1, bending: bool = False) -> None:
+        self.threshold, self.arrival, self.rate, self.bending = threshold, arrival, rate, bending
+        self.holding = False  # this cycle's global IK is the held one (the PRA keeps θ_n)
         self.window_cycles = max(1, round(window / period))  # [cycles] the progress window
         self.least = rate * self.window_cycles * period  # [rad] the least progress over a window
         self.active = False  # the arm took over the last increment and keeps it while the held IK converges
@@ -61,7 +62,13 @@ class PRAHandoff:
 
     def __repr__(self) -> str:
         return (f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg, arrival={np.degrees(self.arrival):.2f} deg, "
-                f"rate={np.degrees(self.rate):.3g} deg/s over {self.window_cycles} cycles)")
+                f"rate={np.degrees(self.rate):.3g} deg/s over {self.window_cycles} cycles, bending={self.bending})")
+
+    @property
+    def arm_bends(self) -> bool:
+        """The arm step should take this cycle's roll through its actuated (bending) coordinates: the PRA
+        is held and the held IK (J̃_c, Eq. 9: no torsion) planned the roll that way (``bending``)."""
+        return self.bending and self.holding
 
     def reset(self) -> None:
         """No hand-off in progress (and none suspended); a new move must first arrive (``arrival``)."""
@@ -70,6 +77,7 @@ class PRAHandoff:
         self.deferred = self.arrival > 0.0
         self.first = True
         self.returned = 0.0
+        self.holding = False
 
     def observe(self, theta_g: float, theta_n: float) -> None:
         """The goal's PRA angle θ_g and the measured θ_n [rad] of this cycle: the first arrival
@@ -103,7 +111,15 @@ class PRAHandoff:
               status: StepStatus) -> IterResult:
         """Global IK with the hand-off: the held solve while it converges (and, with ``rate``, while
         the arm closes the roll remainder), else the free one (only the free one while suspended,
-        deferred or handed back)."""
+        deferred or handed back); :attr:`holding` says which."""
+        n = len(status.fallbacks)
+        ik = self._decide(solve, q_n, T_goal, theta_n, arm_saturated, status)
+        self.holding = "pra_handoff" in status.fallbacks[n:]
+        return ik
+
+    def _decide(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
+                status: StepStatus) -> IterResult:
+        """:meth:`solve`'s decision."""
         if self.suspended or self.returned > 0.0:
             return solve(q_n, T_goal)
         free = None
