@@ -109,3 +109,34 @@ def test_the_arm_step_bends_a_roll_error_through_its_actuated_coordinates():
         achieved.append(float((J_arm @ (model.J_a @ arm.P))[5]))
     # the torsion-aware step leaves the roll to the unactuated torsion; the actuated step bends it
     assert achieved[1] > 0.0 and achieved[1] > 2.0 * abs(achieved[0])
+
+
+def test_a_hand_off_suspended_for_a_moving_goal_resumes_once_it_holds_still():
+    h = PRAHandoff(4 * DEG, window=1.0, period=0.1, resume=True)
+    ik = RemainderIK(2 * DEG)  # the rotor stuck 2 deg from the goal's PRA angle
+    T = np.eye(4)
+    for k in range(5):  # the goal moves every cycle: the PRA follows it
+        h.active, h.suspended = False, True  # PRAController.follow_moving_goal, every cycle
+        T = T.copy()
+        T[0, 3] = 0.001 * k
+        assert decide_at(h, ik, 0.0, T) == []
+    for _ in range(9):  # it holds still: not yet a window
+        h.active, h.suspended = False, True
+        assert decide_at(h, ik, 0.0, T) == []
+    h.active, h.suspended = False, True
+    assert decide_at(h, ik, 0.0, T) == ["pra_handoff"]  # a window still: regulated as a fixed goal
+    off = PRAHandoff(4 * DEG, window=1.0, period=0.1)  # resume 0: suspended until a new goal
+    for _ in range(30):
+        off.active, off.suspended = False, True
+        assert decide_at(off, ik, 0.0, T) == []
+    p = apply_gains(load_control_params(), {"pra_handoff_resume": 1.0})
+    assert SoftArmController(controller_arm(), params=p).stages.pra.handoff.resume
+
+
+def decide_at(h: PRAHandoff, ik: RemainderIK, theta_n: float, T_goal: np.ndarray) -> list[str]:
+    """:func:`decide` toward the goal pose ``T_goal`` (4×4)."""
+    q_n = np.zeros(21)
+    q_n[0] = theta_n
+    status = StepStatus(t=0.0)
+    h.solve(ik, q_n, T_goal, theta_n, False, status)
+    return status.fallbacks

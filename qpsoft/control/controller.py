@@ -79,7 +79,7 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
     pra = PRAController(
         arm.params.pra, params,
         PRAHandoff(p.pra_handoff, p.pra_handoff_arrival, p.pra_handoff_rate, p.pra_handoff_window, p.period,
-                   p.pra_handoff_bending >= 0.5) if a.handoff else None,
+                   p.pra_handoff_bending >= 0.5, p.pra_handoff_resume >= 0.5) if a.handoff else None,
         SlipRelease(p.pra_slip_threshold, p.pra_slip_lookahead) if a.slip_release else None,
         FrictionFeedForward(p.pra_friction_ff, p.pra_friction_band) if a.friction_feedforward else None,
         RateFeedForward(p.pra_rate_ff, p.pra_rate_band, p.pra_rate_smoothing, p.period)

@@ -65,6 +65,7 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_handoff_rate": Bound(0.0, math.pi / 2),  # rad/s
     "pra_handoff_window": Bound.positive(60.0),  # s
     "pra_handoff_bending": Bound(0.0, 1.0),  # 0/1
+    "pra_handoff_resume": Bound(0.0, 1.0),  # 0/1
     "pra_rate_band": Bound.positive(1.0),  # rad/s
     "pra_rate_smoothing": Bound(1.0, 100.0),  # cycles
     "paper_pinv_length_scale": Bound(1e-4, 1.0),  # m: the prismatic coordinates' unit in J⁺ (1 m: minimum norm)
@@ -171,6 +172,7 @@ class ControlParams:
     pra_handoff_rate: float = 0.0  # [rad/s] least roll the arm must close per second of a hand-off, else the PRA takes it back (0: off)
     pra_handoff_window: float = 2.0  # [s] over which that progress is measured
     pra_handoff_bending: float = 0.0  # [0/1] 1: while handed off, the arm step bends the roll (torsion columns of Eq. 11 zeroed)
+    pra_handoff_resume: float = 0.0  # [0/1] 1: the hand-off resumes once a time-indexed goal has held still for a window
     paper_estimation: IterativeSettings | None = None  # the paper algorithm's (None: ``estimation``)
     paper_ik: IterativeSettings | None = None  # the paper algorithm's (None: ``ik``)
     paper_gains: GainSet | None = None  # the paper algorithm's PID gains (None: the ones above)
@@ -311,6 +313,7 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_handoff_rate=r.si("pra.handoff_rate_deg_s", b["pra_handoff_rate"], np.radians),
         pra_handoff_window=r.si("pra.handoff_window_s", b["pra_handoff_window"]),
         pra_handoff_bending=r.si("pra.handoff_bending", b["pra_handoff_bending"]),
+        pra_handoff_resume=r.si("pra.handoff_resume_after_motion", b["pra_handoff_resume"]),
         paper_estimation=_paper_iterative(r, "estimation", estimation),
         paper_ik=_paper_iterative(r, "global_ik", ik),
         paper_gains=_gains(r, "paper."),

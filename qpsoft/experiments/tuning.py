@@ -59,6 +59,7 @@ GAINS: dict[str, tuple[str, float]] = {
     "pra_handoff_arrival": ("pra.handoff_arrival_deg", 180.0 / math.pi),  # [deg]
     "pra_handoff_rate": ("pra.handoff_rate_deg_s", 180.0 / math.pi),  # [deg/s]
     "pra_handoff_bending": ("pra.handoff_bending", 1.0),  # [0/1]
+    "pra_handoff_resume": ("pra.handoff_resume_after_motion", 1.0),  # [0/1]
     "pbks_progress_margin": ("pbks.progress_margin", 1.0),  # [-] (PBKSSettings.progress_margin)
     "pbks_stall_timeout": ("pbks.stall_timeout_cycles", 1.0),  # [cycles] (PBKSSettings.stall_timeout)
 }

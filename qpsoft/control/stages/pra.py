@@ -47,8 +47,11 @@ class PRAHandoff:
     """
 
     def __init__(self, threshold: float, arrival: float = 0.0, rate: float = 0.0, window: float = 2.0,
-                 period: float = 0.1, bending: bool = False) -> None:
+                 period: float = 0.1, bending: bool = False, resume: bool = False) -> None:
         self.threshold, self.arrival, self.rate, self.bending = threshold, arrival, rate, bending
+        self.resume = resume  # a suspended hand-off resumes once the moving goal has stopped for a window
+        self.T_prev: np.ndarray | None = None  # last cycle's goal pose (``resume``)
+        self.still_k = 0  # [cycles] the goal pose has not changed (``resume``)
         self.holding = False  # this cycle's global IK is the held one (the PRA keeps θ_n)
         self.window_cycles = max(1, round(window / period))  # [cycles] the progress window
         self.least = rate * self.window_cycles * period  # [rad] the least progress over a window
@@ -62,7 +65,8 @@ class PRAHandoff:
 
     def __repr__(self) -> str:
         return (f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg, arrival={np.degrees(self.arrival):.2f} deg, "
-                f"rate={np.degrees(self.rate):.3g} deg/s over {self.window_cycles} cycles, bending={self.bending})")
+                f"rate={np.degrees(self.rate):.3g} deg/s over {self.window_cycles} cycles, bending={self.bending}, "
+                f"resume={self.resume})")
 
     @property
     def arm_bends(self) -> bool:
@@ -78,6 +82,7 @@ class PRAHandoff:
         self.first = True
         self.returned = 0.0
         self.holding = False
+        self.T_prev, self.still_k = None, 0
 
     def observe(self, theta_g: float, theta_n: float) -> None:
         """The goal's PRA angle θ_g and the measured θ_n [rad] of this cycle: the first arrival
@@ -87,6 +92,17 @@ class PRAHandoff:
             self.deferred = False
         if self.returned > 0.0 and abs(theta_g - theta_n) < 0.5 * self.returned:
             self.returned = 0.0
+
+    def _goal_stopped(self, T_goal: np.ndarray) -> bool:
+        """With ``resume``: a time-indexed goal (suspended hand-off) has held the same pose for a window,
+        so it is regulated as a fixed goal; the PRA's stick-slip there would otherwise leave a rotor
+        stuck a few degrees from θ_d, the tool off by that angle times its radius."""
+        if not self.resume:
+            return False
+        same = self.T_prev is not None and np.array_equal(T_goal, self.T_prev)
+        self.still_k = self.still_k + 1 if same else 0
+        self.T_prev = np.array(T_goal, dtype=float)
+        return self.still_k >= self.window_cycles
 
     def _start_watch(self, remainder: float) -> None:
         """A hand-off of ``remainder`` [rad] begins: its first progress window."""
@@ -120,7 +136,7 @@ class PRAHandoff:
     def _decide(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
                 status: StepStatus) -> IterResult:
         """:meth:`solve`'s decision."""
-        if self.suspended or self.returned > 0.0:
+        if (self.suspended and not self._goal_stopped(T_goal)) or self.returned > 0.0:
             return solve(q_n, T_goal)
         free = None
         if self.deferred:
