@@ -109,6 +109,8 @@ PAPER_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0.02, 0.05),
                                            "pra_handoff_arrival": (0.0, 2.0, 3.0),
                                            "pra_handoff_rate": (0.0, 0.01, 0.05, 0.1),
+                                           "pra_handoff_bending": (0.0, 1.0),
+                                           "pra_handoff_resume": (0.0, 1.0),
                                            "pra_slip_arrival": (0.0, 1.0, 2.0, 5.0, 10.0),
                                            "pra_kick": (0.0, 0.4, 0.45, 0.5),
                                            "pra_kick_once_per_goal": (0.0, 1.0),

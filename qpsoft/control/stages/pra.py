@@ -3,7 +3,9 @@ and the three stiction aids beyond the paper, each an optional part:
 
 * :class:`PRAHandoff` — a PRA goal increment too small to overcome stiction is handed to the arm
   (global IK re-solved with θ_rot held); optionally only once a new goal's rotor has first arrived
-  near the goal's PRA angle, so the remainder of a large move stays the PRA's;
+  near the goal's PRA angle, so the remainder of a large move stays the PRA's; optionally with the
+  arm bending the handed-off roll, resumed once a time-indexed goal holds still, or handed back to
+  the PRA when the arm does not close it;
 * :class:`SlipRelease` — when the rotor breaks free toward θ_d and would pass it within a few
   cycles, the torque built up against stiction is dropped;
 * :class:`FrictionFeedForward` — the expected Coulomb friction added in the direction of the error
@@ -35,15 +37,24 @@ class PRAHandoff:
     (first increment ≥ ``threshold``) is the PRA's to finish: no hand-off until the rotor has first
     come within ``arrival`` of the goal's PRA angle θ_g (:meth:`observe`); a move small from the
     start is handed off as before. Otherwise a stick-slip rotor that sticks a few degrees short of
-    θ_g during a large move hands that remainder of the roll to the arm, whose torsion takes it
-    slowly (an orientation error left at 30 s).
+    θ_g during a large move hands that remainder of the roll to the arm, which takes it slowly (an
+    orientation error left at 30 s).
+
+    The held IK (J̃_c of Eq. 9, no torsion) plans the handed-off roll through the arm's bending; with
+    ``bending`` the arm step follows it that way (:attr:`arm_bends`, the Eq. 11 step through the
+    actuated columns), where the torsion-aware J_c⁺ gives most of the roll error to the torsion
+    coordinates, which no pressure moves (Eq. 12): the roll then closes at a few hundredths of a
+    degree per second.
+
+    With ``resume`` a hand-off suspended for a time-indexed goal resumes once the goal pose has held
+    still for ``window`` [s] (the reference's hold), so a rotor that stick-slips to rest off its
+    reference at the end of the motion is held and the arm takes the rest.
 
     With ``rate`` > 0 [rad/s] the hand-off watches what it hands over: every ``window`` [s] of a
     hand-off the free IK's PRA increment |θ_g^free − θ_n| (the roll remainder the PRA would take) is
     measured again, and if the arm has closed less than ``rate`` · ``window`` of it while more than that
     is left, the remainder goes back to the PRA (the free IK), with no new hand-off until the rotor has
-    taken half of it (:meth:`observe`). Where the arm's torsion is stiff a held IK that converges in the
-    model can leave the plant closing the roll at a few hundredths of a degree per second.
+    taken half of it (:meth:`observe`).
     """
 
     def __init__(self, threshold: float, arrival: float = 0.0, rate: float = 0.0, window: float = 2.0,
@@ -149,7 +160,7 @@ class PRAHandoff:
         if self.active and not arm_saturated:
             back = self._stalled(solve, q_n, T_goal, theta_n)
             if back is not None:
-                # the arm's torsion does not close the roll at a useful rate: the PRA takes it
+                # the arm does not close the roll at a useful rate: the PRA takes it
                 self.active, self.returned = False, abs(back.q[0] - theta_n)
                 status.fallbacks.append("pra_handoff_returned")
                 return back
