@@ -220,3 +220,15 @@ def test_an_arm_already_past_the_bound_is_held_not_sent_back(arm: HPNArm) -> Non
     phi_past = lie.unwrap_to(arm.phase(q_past), phi_0)
     assert 0.02 < (phi_past - phi_0) / (phi_g - phi_0) < (r.phi_d - phi_0) / (phi_g - phi_0) + 1e-9
     assert r.phi_d == pytest.approx(phi_past, abs=1e-9)
+
+
+def test_the_bound_ships_on_with_the_hand_off_that_bends_the_roll(arm: HPNArm) -> None:
+    # the roll tuning chose the margin with the hand-off's bending (a handed-off roll the arm closes)
+    # and its resumption after a time-indexed motion; the paper algorithm has neither
+    params = load_control_params()
+    assert params.pbks.progress_margin > 0.0
+    assert params.pra_handoff_bending == 1.0 and params.pra_handoff_resume == 1.0
+    handoff = SoftArmController(arm, params=params).stages.pra.handoff
+    assert handoff is not None and handoff.bending and handoff.resume
+    paper = SoftArmController(arm, params=params, algorithm="paper", jacobian="analytic")
+    assert paper.stages.pra.handoff is None and paper.pbks.s.progress_margin == 0.0
