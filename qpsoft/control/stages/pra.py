@@ -3,7 +3,9 @@ and the three stiction aids beyond the paper, each an optional part:
 
 * :class:`PRAHandoff` — a PRA goal increment too small to overcome stiction is handed to the arm
   (global IK re-solved with θ_rot held); optionally only once a new goal's rotor has first arrived
-  near the goal's PRA angle, so the remainder of a large move stays the PRA's;
+  near the goal's PRA angle, so the remainder of a large move stays the PRA's; optionally with the
+  arm bending the handed-off roll, resumed once a time-indexed goal holds still, or handed back to
+  the PRA when the arm does not close it;
 * :class:`SlipRelease` — when the rotor breaks free toward θ_d and would pass it within a few
   cycles, the torque built up against stiction is dropped;
 * :class:`FrictionFeedForward` — the expected Coulomb friction added in the direction of the error
@@ -37,18 +39,53 @@ class PRAHandoff:
     (first increment ≥ ``threshold``) is the PRA's to finish: no hand-off until the rotor has first
     come within ``arrival`` of the goal's PRA angle θ_g (:meth:`observe`); a move small from the
     start is handed off as before. Otherwise a stick-slip rotor that sticks a few degrees short of
-    θ_g during a large move hands that remainder of the roll to the arm, whose torsion takes it
-    slowly (an orientation error left at 30 s)."""
+    θ_g during a large move hands that remainder of the roll to the arm, which takes it slowly (an
+    orientation error left at 30 s).
 
-    def __init__(self, threshold: float, arrival: float = 0.0) -> None:
-        self.threshold, self.arrival = threshold, arrival
+    The held IK (J̃_c of Eq. 9, no torsion) plans the handed-off roll through the arm's bending; with
+    ``bending`` the arm step follows it that way (:attr:`arm_bends`, the Eq. 11 step through the
+    actuated columns), where the torsion-aware J_c⁺ gives most of the roll error to the torsion
+    coordinates, which no pressure moves (Eq. 12): the roll then closes at a few hundredths of a
+    degree per second.
+
+    With ``resume`` a hand-off suspended for a time-indexed goal resumes once the goal pose has held
+    still for ``window`` [s] (the reference's hold), so a rotor that stick-slips to rest off its
+    reference at the end of the motion is held and the arm takes the rest.
+
+    With ``rate`` > 0 [rad/s] the hand-off watches what it hands over: every ``window`` [s] of a
+    hand-off the free IK's PRA increment |θ_g^free − θ_n| (the roll remainder the PRA would take) is
+    measured again, and if the arm has closed less than ``rate`` · ``window`` of it while more than that
+    is left, the remainder goes back to the PRA (the free IK), with no new hand-off until the rotor has
+    taken half of it (:meth:`observe`).
+    """
+
+    def __init__(self, threshold: float, arrival: float = 0.0, rate: float = 0.0, window: float = 2.0,
+                 period: float = 0.1, bending: bool = False, resume: bool = False) -> None:
+        self.threshold, self.arrival, self.rate, self.bending = threshold, arrival, rate, bending
+        self.resume = resume  # a suspended hand-off resumes once the moving goal has stopped for a window
+        self.T_prev: np.ndarray | None = None  # last cycle's goal pose (``resume``)
+        self.still_k = 0  # [cycles] the goal pose has not changed (``resume``)
+        self.holding = False  # this cycle's global IK is the held one (the PRA keeps θ_n)
+        self.window_cycles = max(1, round(window / period))  # [cycles] the progress window
+        self.least = rate * self.window_cycles * period  # [rad] the least progress over a window
         self.active = False  # the arm took over the last increment and keeps it while the held IK converges
         self.suspended = False  # the goal moves (time-indexed reference): no hand-off until a new goal
         self.deferred = arrival > 0.0  # a new goal's PRA move has not yet arrived: no hand-off
         self.first = True  # the first decision since the goal was set (the move's size is judged there)
+        self.watched = 0.0  # [rad] the roll remainder at the start of this progress window
+        self.watch_k = 0  # [cycles] into this progress window
+        self.returned = 0.0  # [rad] a remainder handed back to the PRA: no hand-off until it took half (0: none)
 
     def __repr__(self) -> str:
-        return f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg, arrival={np.degrees(self.arrival):.2f} deg)"
+        return (f"PRAHandoff(threshold={np.degrees(self.threshold):.2f} deg, arrival={np.degrees(self.arrival):.2f} deg, "
+                f"rate={np.degrees(self.rate):.3g} deg/s over {self.window_cycles} cycles, bending={self.bending}, "
+                f"resume={self.resume})")
+
+    @property
+    def arm_bends(self) -> bool:
+        """The arm step should take this cycle's roll through its actuated (bending) coordinates: the PRA
+        is held and the held IK (J̃_c, Eq. 9: no torsion) planned the roll that way (``bending``)."""
+        return self.bending and self.holding
 
     def reset(self) -> None:
         """No hand-off in progress (and none suspended); a new move must first arrive (``arrival``)."""
@@ -56,18 +93,63 @@ class PRAHandoff:
         self.suspended = False
         self.deferred = self.arrival > 0.0
         self.first = True
+        self.returned = 0.0
+        self.holding = False
+        self.T_prev, self.still_k = None, 0
 
     def observe(self, theta_g: float, theta_n: float) -> None:
         """The goal's PRA angle θ_g and the measured θ_n [rad] of this cycle: the first arrival
-        within ``arrival`` ends the deferral until the next goal."""
+        within ``arrival`` ends the deferral until the next goal, and a rotor that has taken half of
+        a remainder handed back may hand off again."""
         if self.deferred and abs(theta_g - theta_n) < self.arrival:
             self.deferred = False
+        if self.returned > 0.0 and abs(theta_g - theta_n) < 0.5 * self.returned:
+            self.returned = 0.0
+
+    def _goal_stopped(self, T_goal: np.ndarray) -> bool:
+        """With ``resume``: a time-indexed goal (suspended hand-off) has held the same pose for a window,
+        so it is regulated as a fixed goal; the PRA's stick-slip there would otherwise leave a rotor
+        stuck a few degrees from θ_d, the tool off by that angle times its radius."""
+        if not self.resume:
+            return False
+        same = self.T_prev is not None and np.array_equal(T_goal, self.T_prev)
+        self.still_k = self.still_k + 1 if same else 0
+        self.T_prev = np.array(T_goal, dtype=float)
+        return self.still_k >= self.window_cycles
+
+    def _start_watch(self, remainder: float) -> None:
+        """A hand-off of ``remainder`` [rad] begins: its first progress window."""
+        self.watched, self.watch_k = remainder, 0
+
+    def _stalled(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float) -> IterResult | None:
+        """At the end of a progress window, the free IK if the arm closed less than ``rate`` · window
+        of the roll remainder while more than that is left (hand it back), else None."""
+        if self.rate <= 0.0:
+            return None
+        self.watch_k += 1
+        if self.watch_k < self.window_cycles:
+            return None
+        free = solve(q_n, T_goal)
+        left = abs(free.q[0] - theta_n)
+        if left > self.least and self.watched - left < self.least:
+            return free
+        self._start_watch(left)
+        return None
 
     def solve(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
               status: StepStatus) -> IterResult:
-        """Global IK with the hand-off: the held solve while it converges, else the free one (only
-        the free one while suspended or deferred)."""
-        if self.suspended:
+        """Global IK with the hand-off: the held solve while it converges (and, with ``rate``, while
+        the arm closes the roll remainder), else the free one (only the free one while suspended,
+        deferred or handed back); :attr:`holding` says which."""
+        n = len(status.fallbacks)
+        ik = self._decide(solve, q_n, T_goal, theta_n, arm_saturated, status)
+        self.holding = "pra_handoff" in status.fallbacks[n:]
+        return ik
+
+    def _decide(self, solve: IKSolve, q_n: np.ndarray, T_goal: np.ndarray, theta_n: float, arm_saturated: bool,
+                status: StepStatus) -> IterResult:
+        """:meth:`solve`'s decision."""
+        if (self.suspended and not self._goal_stopped(T_goal)) or self.returned > 0.0:
             return solve(q_n, T_goal)
         free = None
         if self.deferred:
@@ -78,6 +160,12 @@ class PRAHandoff:
             self.deferred = False  # the new goal's PRA move is small from the start: hand-off as before
         self.first = False
         if self.active and not arm_saturated:
+            back = self._stalled(solve, q_n, T_goal, theta_n)
+            if back is not None:
+                # the arm does not close the roll at a useful rate: the PRA takes it
+                self.active, self.returned = False, abs(back.q[0] - theta_n)
+                status.fallbacks.append("pra_handoff_returned")
+                return back
             held = solve(q_n, T_goal, hold_rot=True)
             if held.converged:
                 status.fallbacks.append("pra_handoff")
@@ -90,6 +178,8 @@ class PRAHandoff:
             held = solve(q_n, T_goal, hold_rot=True)
             if held.converged or lie.error_norms(held.residual) <= lie.error_norms(ik.residual):
                 self.active = held.converged
+                if self.active:
+                    self._start_watch(abs(ik.q[0] - theta_n))
                 status.fallbacks.append("pra_handoff")
                 return held
         return ik
