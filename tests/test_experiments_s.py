@@ -155,9 +155,6 @@ def test_blocked_torque_of_the_full_framework_rises_with_the_roll_command(start)
     assert late > early > 0.0 and late > 2.0
 
 
-@pytest.mark.xfail(strict=True, reason="known regression, measured: with the torsion-aware allocation on the new plant "
-                   "the tip drifts 24.9 mm while the door's spring torque is held (< 5 mm with the bending "
-                   "allocation on the old plant); the PRA alone carries the roll load")
 def test_door_handle_turns_in_place_against_its_spring():
     cfg = tasks.TaskConfig(door=tasks.DoorTask(turn_deg=18.0, pull_mm=10.0), rate_deg_s=6.0, hold_s=8.0, settle_s=40.0)
     d = tasks.run_door(cfg)
