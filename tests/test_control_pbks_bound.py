@@ -184,6 +184,39 @@ def test_a_rotor_that_moves_restarts_the_stall_evidence(arm: HPNArm) -> None:
     assert pbks.watch.still == 0 and pbks.watch.theta == pytest.approx(np.radians(10.0))
 
 
+def creeping_shares(arm: HPNArm, creep_deg: float | None, n: int = 12) -> tuple[list[float], list[float]]:
+    """φ_d's share of the arm's move and the rotor's measured share after each cycle (margin 0.02,
+    timeout 5 cycles, the arm held at its start): the rotor creeps ``creep_deg`` [deg] a cycle
+    whatever its reference, or (``None``) reaches the reference its PID followed (the last θ_d)."""
+    s = replace(load_control_params().pbks, progress_margin=0.02, stall_timeout=5)
+    pbks = PBKS(arm, s)
+    q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
+    pbks.reset(q_n, 0.0)
+    phi_0 = pbks.state.phi_0
+    phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
+    theta, arm_share, rotor_share = 0.0, [], []
+    for _ in range(n):
+        theta = theta + np.radians(creep_deg) if creep_deg is not None else pbks.state.theta_d
+        arm_share.append((pbks.step(q_g, THETA_G, q_n, theta).phi_d - phi_0) / (phi_g - phi_0))
+        rotor_share.append(theta / THETA_G)
+    return arm_share, rotor_share
+
+
+def test_a_creeping_rotor_that_cannot_follow_releases_the_bound(arm: HPNArm) -> None:
+    """A rotor held by an external constraint (Fig. 10's locked end) that still creeps (0.2° a
+    cycle: more than ε_θ every few cycles, so it is never still for the timeout) while its tracking
+    error θ_d − θ_n has not shrunk over the timeout: the bound is lifted all the same."""
+    got, rotor = creeping_shares(arm, 0.2)
+    assert all(a <= r + 0.02 + 1e-12 for a, r in zip(got[:5], rotor[:5]))  # held while it may follow
+    assert got[-1] > rotor[-1] + 0.05  # then Alg. 1's k_min progress
+
+
+def test_a_rotor_that_follows_its_reference_keeps_the_bound(arm: HPNArm) -> None:
+    got, rotor = creeping_shares(arm, None)
+    assert all(a <= r + 0.02 + 1e-12 for a, r in zip(got, rotor))
+    assert rotor[-1] > 0.2  # it did move with its reference
+
+
 def test_the_rotors_reference_keeps_the_margin_ahead_of_the_rotor(arm: HPNArm) -> None:
     """The other half of the bound: θ_d's share of its move is at least the rotor's measured share
     plus the margin (step 4 alone advances θ_d only with the arm's progress, which mirrors the

@@ -102,7 +102,8 @@ class PBKSSettings:
     """Alg. 1's settings and the rotor-bounded arm progress beyond it
     (:meth:`~qpsoft.control.pbks.PBKS.bound_progress`): the arm's phase progress at most, the PRA
     reference's at least, the rotor's measured progress plus ``progress_margin`` (0: off, Alg. 1 as
-    published), lifted once the rotor has not moved for ``stall_timeout`` cycles (across goals)."""
+    published), lifted once the rotor has not moved for ``stall_timeout`` cycles (across goals) or its
+    tracking error |θ_d − θ_n| has not shrunk over them."""
 
     k_min: float  # Alg. 1
     eps_phi: float  # [rad]

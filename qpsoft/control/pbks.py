@@ -18,8 +18,9 @@ Rotor-bounded arm progress (beyond the paper, ``progress_margin`` > 0, qpsoft al
 advances at most the rotor's measured share of its move plus a margin, and θ_d at least as far
 (:meth:`PBKS.bound_progress`), so a stick-slip rotor that sticks does not leave the arm sweeping on
 at k_min, and an arm held for the rotor does not in turn hold the rotor's reference back; k_min's
-progress returns once the rotor has not moved for a stall timeout (counted across goals), so the
-bound cannot deadlock.
+progress returns once the rotor has not moved for a stall timeout (counted across goals), or its
+tracking error θ_d − θ_n has not shrunk over it (a rotor held by an external constraint that still
+creeps, Fig. 10's locked end), so the bound cannot deadlock.
 
 Phase unwrapping (beyond the paper): Φ is tracked continuously across the −y branch cut of atan2,
 and the goal phase is taken on the branch nearest the current phase. ``unwrap=False`` keeps the
@@ -28,7 +29,7 @@ paper's principal values so its limitation can be shown.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -69,6 +70,7 @@ class RotorWatch:
 
     theta: float  # measured PRA angle when the rotor last moved by more than ε_θ [rad]
     still: int = 0  # cycles since then
+    lag: list[float] = field(default_factory=list)  # the rotor's tracking error θ_d − θ_n of the last cycles [rad]
 
 
 @dataclass
@@ -161,7 +163,7 @@ class PBKS:
         phi_d = st.phi_d + k_rot * (phi_g - st.phi_d) if phase_defined else phi_g
         nxt = PBKSState(theta_n, phi_n, theta_d, phi_d, st.theta_0, st.phi_0)
         if phase_defined and s.progress_margin > 0.0 and not self.moving_goal:
-            theta_d, phi_d = self.bound_progress(nxt, st.phi_d, theta_g, phi_g)
+            theta_d, phi_d = self.bound_progress(nxt, st.phi_d, theta_g, phi_g, st.theta_d)
             nxt.theta_d, nxt.phi_d = theta_d, phi_d
         if not phase_defined or abs(phi_g - phi_d) < s.eps_phi:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
@@ -173,18 +175,31 @@ class PBKS:
         self.state = nxt
         return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
 
-    def rotor_blocked(self, theta_n: float) -> bool:
-        """Whether the rotor has not moved by more than ε_θ for ``stall_timeout`` cycles, judged from
-        its measured angle θ_n [rad] of every cycle across goals (a blocked rotor stays blocked
-        whatever the goal sequence: Fig. 10's discretised roll sets a new goal every second)."""
+    def rotor_blocked(self, theta_n: float, theta_ref: float | None = None) -> bool:
+        """Whether the rotor cannot follow, judged from its measured angle θ_n [rad] of every cycle
+        across goals (a blocked rotor stays blocked whatever the goal sequence: Fig. 10's discretised
+        roll sets a new goal every second). Either it has not moved by more than ε_θ for
+        ``stall_timeout`` cycles (it sticks), or, with ``theta_ref`` [rad] the reference its PID
+        followed this cycle (the last cycle's θ_d), its tracking error e = |θ_d − θ_n| is above ε_θ
+        and has not shrunk by more than ε_θ over those cycles (it creeps but cannot follow: held by
+        an external constraint such as a locked end, yet still moving by more than ε_θ per window)."""
         w = self.watch
-        if w is None or abs(theta_n - w.theta) > self.s.eps_theta:
-            self.watch = RotorWatch(theta_n)
-            return False
+        n = self.s.stall_timeout
+        if w is None:
+            w = self.watch = RotorWatch(theta_n)
+        if theta_ref is not None:
+            w.lag.append(abs(theta_ref - theta_n))
+            del w.lag[:-(n + 1)]
+        lagging = (len(w.lag) > n and w.lag[-1] > self.s.eps_theta
+                   and w.lag[-1] >= w.lag[0] - self.s.eps_theta)
+        if abs(theta_n - w.theta) > self.s.eps_theta:
+            w.theta, w.still = theta_n, 0
+            return lagging
         w.still += 1
-        return w.still >= self.s.stall_timeout
+        return w.still >= n or lagging
 
-    def bound_progress(self, st: PBKSState, phi_prev: float, theta_g: float, phi_g: float) -> tuple[float, float]:
+    def bound_progress(self, st: PBKSState, phi_prev: float, theta_g: float, phi_g: float,
+                       theta_ref: float | None = None) -> tuple[float, float]:
         """Rotor-bounded progress (beyond Alg. 1, after its principle that each side advances with the
         other's measured progress), applied to step 4's θ_d and φ_d (``st.theta_d``, ``st.phi_d``):
         with the rotor's measured share s_θ = clip((θ_n − θ_0) / (θ_g − θ_0), 0, 1) of the move
@@ -200,10 +215,11 @@ class PBKS:
         trail the rotor by less and less and both would crawl (a slow rotor without stiction). φ_d
         is never moved back behind ``phi_prev`` [rad] (the last cycle's). Once the rotor has not
         moved for ``stall_timeout`` cycles (:meth:`rotor_blocked`), neither applies: Alg. 1's k_min
-        progress, no deadlock. No bound for a move without a PRA share (|θ_g − θ_0| < ε_θ).
-        Returns (θ_d, φ_d) [rad]."""
+        progress, no deadlock; the same once its tracking error to ``theta_ref`` [rad] (the θ_d its
+        PID followed) has not shrunk over those cycles. No bound for a move without a PRA share
+        (|θ_g − θ_0| < ε_θ). Returns (θ_d, φ_d) [rad]."""
         s = self.s
-        blocked = self.rotor_blocked(st.theta_n)
+        blocked = self.rotor_blocked(st.theta_n, theta_ref)
         span = theta_g - st.theta_0 if st.theta_0 is not None else 0.0
         if abs(span) < s.eps_theta:
             return st.theta_d, st.phi_d
