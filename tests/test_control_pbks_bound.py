@@ -205,7 +205,7 @@ def creeping_shares(arm: HPNArm, creep_deg: float | None, n: int = 12) -> tuple[
 def test_a_creeping_rotor_that_cannot_follow_releases_the_bound(arm: HPNArm) -> None:
     """A rotor held by an external constraint (Fig. 10's locked end) that still creeps (0.2° a
     cycle: more than ε_θ every few cycles, so it is never still for the timeout) while its tracking
-    error θ_d − θ_n has not shrunk over the timeout: the bound is lifted all the same."""
+    error θ_d − θ_n grew over the timeout by more than it moved: the bound is lifted all the same."""
     got, rotor = creeping_shares(arm, 0.2)
     assert all(a <= r + 0.02 + 1e-12 for a, r in zip(got[:5], rotor[:5]))  # held while it may follow
     assert got[-1] > rotor[-1] + 0.05  # then Alg. 1's k_min progress
@@ -257,8 +257,8 @@ def test_an_arm_already_past_the_bound_is_held_not_sent_back(arm: HPNArm) -> Non
 
 def test_the_hand_off_ships_bending_the_roll_and_the_bound_off(arm: HPNArm) -> None:
     # the hand-off's bending (a handed-off roll the arm closes) and its resumption after a
-    # time-indexed motion ship on; the bound ships off (its cost to Fig. 10's blocked torque, see
-    # the model file); the paper algorithm has neither
+    # time-indexed motion ship on; the bound ships off (the margin the roll tuning chooses costs
+    # Fig. 8's overshoot bar, see the model file); the paper algorithm has neither
     params = load_control_params()
     assert params.pbks.progress_margin == 0.0
     assert params.pra_handoff_bending == 1.0 and params.pra_handoff_resume == 1.0

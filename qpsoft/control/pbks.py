@@ -19,8 +19,8 @@ advances at most the rotor's measured share of its move plus a margin, and θ_d 
 (:meth:`PBKS.bound_progress`), so a stick-slip rotor that sticks does not leave the arm sweeping on
 at k_min, and an arm held for the rotor does not in turn hold the rotor's reference back; k_min's
 progress returns once the rotor has not moved for a stall timeout (counted across goals), or its
-tracking error θ_d − θ_n has not shrunk over it (a rotor held by an external constraint that still
-creeps, Fig. 10's locked end), so the bound cannot deadlock.
+tracking error θ_d − θ_n grew over it by more than the rotor moved (a rotor held by an external
+constraint that still creeps, Fig. 10's locked end), so the bound cannot deadlock.
 
 Phase unwrapping (beyond the paper): Φ is tracked continuously across the −y branch cut of atan2,
 and the goal phase is taken on the branch nearest the current phase. ``unwrap=False`` keeps the
@@ -70,7 +70,8 @@ class RotorWatch:
 
     theta: float  # measured PRA angle when the rotor last moved by more than ε_θ [rad]
     still: int = 0  # cycles since then
-    lag: list[float] = field(default_factory=list)  # the rotor's tracking error θ_d − θ_n of the last cycles [rad]
+    lag: list[tuple[float, float]] = field(default_factory=list)  # (θ_d, θ_n) of the last cycles [rad]
+    behind: bool = False  # its tracking error grew over a window (more than it moved), not caught up since
 
 
 @dataclass
@@ -163,7 +164,8 @@ class PBKS:
         phi_d = st.phi_d + k_rot * (phi_g - st.phi_d) if phase_defined else phi_g
         nxt = PBKSState(theta_n, phi_n, theta_d, phi_d, st.theta_0, st.phi_0)
         if phase_defined and s.progress_margin > 0.0 and not self.moving_goal:
-            theta_d, phi_d = self.bound_progress(nxt, st.phi_d, theta_g, phi_g, st.theta_d)
+            fresh = st.theta_d == st.theta_0  # a new goal's first cycle: the reference restarted at θ_n
+            theta_d, phi_d = self.bound_progress(nxt, st.phi_d, theta_g, phi_g, None if fresh else st.theta_d)
             nxt.theta_d, nxt.phi_d = theta_d, phi_d
         if not phase_defined or abs(phi_g - phi_d) < s.eps_phi:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
@@ -179,19 +181,28 @@ class PBKS:
         """Whether the rotor cannot follow, judged from its measured angle θ_n [rad] of every cycle
         across goals (a blocked rotor stays blocked whatever the goal sequence: Fig. 10's discretised
         roll sets a new goal every second). Either it has not moved by more than ε_θ for
-        ``stall_timeout`` cycles (it sticks), or, with ``theta_ref`` [rad] the reference its PID
-        followed this cycle (the last cycle's θ_d), its tracking error e = |θ_d − θ_n| is above ε_θ
-        and has not shrunk by more than ε_θ over those cycles (it creeps but cannot follow: held by
-        an external constraint such as a locked end, yet still moving by more than ε_θ per window)."""
+        ``stall_timeout`` cycles (it sticks), or it falls behind: with ``theta_ref`` [rad] the
+        reference its PID followed this cycle (the last cycle's θ_d; ``None`` on a new goal's first
+        cycle, whose reference restarted at θ_n), its tracking error e = |θ_d − θ_n| grew by more
+        than ε_θ over those cycles and is more than the rotor moved over them (at its measured rate
+        it would not close e within another such window: held by an external constraint such as a
+        locked end, though still creeping by more than ε_θ per window). A rotor that falls behind
+        counts as blocked until it comes within ε_θ of its reference. A rotor that follows a moving
+        reference with a steady lag, or lags while it accelerates, moves far more than e."""
         w = self.watch
         n = self.s.stall_timeout
         if w is None:
             w = self.watch = RotorWatch(theta_n)
         if theta_ref is not None:
-            w.lag.append(abs(theta_ref - theta_n))
+            w.lag.append((theta_ref, theta_n))
             del w.lag[:-(n + 1)]
-        lagging = (len(w.lag) > n and w.lag[-1] > self.s.eps_theta
-                   and w.lag[-1] >= w.lag[0] - self.s.eps_theta)
+            e = abs(theta_ref - theta_n)
+            if e <= self.s.eps_theta:
+                w.behind = False  # it caught up with its reference: it can follow
+            elif (len(w.lag) > n and e - abs(w.lag[0][0] - w.lag[0][1]) > self.s.eps_theta
+                  and abs(theta_n - w.lag[0][1]) < e):
+                w.behind = True  # its error grew over the window, more than it moved: it falls behind
+        lagging = w.behind
         if abs(theta_n - w.theta) > self.s.eps_theta:
             w.theta, w.still = theta_n, 0
             return lagging
@@ -215,8 +226,8 @@ class PBKS:
         trail the rotor by less and less and both would crawl (a slow rotor without stiction). φ_d
         is never moved back behind ``phi_prev`` [rad] (the last cycle's). Once the rotor has not
         moved for ``stall_timeout`` cycles (:meth:`rotor_blocked`), neither applies: Alg. 1's k_min
-        progress, no deadlock; the same once its tracking error to ``theta_ref`` [rad] (the θ_d its
-        PID followed) has not shrunk over those cycles. No bound for a move without a PRA share
+        progress, no deadlock; the same once it falls behind ``theta_ref`` [rad] (the θ_d its PID
+        followed; :meth:`rotor_blocked`). No bound for a move without a PRA share
         (|θ_g − θ_0| < ε_θ). Returns (θ_d, φ_d) [rad]."""
         s = self.s
         blocked = self.rotor_blocked(st.theta_n, theta_ref)
