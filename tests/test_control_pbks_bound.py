@@ -184,10 +184,12 @@ def test_a_rotor_that_moves_restarts_the_stall_evidence(arm: HPNArm) -> None:
     assert pbks.watch.still == 0 and pbks.watch.theta == pytest.approx(np.radians(10.0))
 
 
-def creeping_shares(arm: HPNArm, creep_deg: float | None, n: int = 12) -> tuple[list[float], list[float]]:
+def creeping_shares(arm: HPNArm, creep_deg: float | None, n: int = 12,
+                    lag_deg: float = 0.0) -> tuple[list[float], list[float]]:
     """φ_d's share of the arm's move and the rotor's measured share after each cycle (margin 0.02,
     timeout 5 cycles, the arm held at its start): the rotor creeps ``creep_deg`` [deg] a cycle
-    whatever its reference, or (``None``) reaches the reference its PID followed (the last θ_d)."""
+    whatever its reference, or (``None``) comes within ``lag_deg`` [deg] of the reference its PID
+    followed (the last θ_d)."""
     s = replace(load_control_params().pbks, progress_margin=0.02, stall_timeout=5)
     pbks = PBKS(arm, s)
     q_n, q_g = bent(arm, 0.2), bent(arm, 1.4)
@@ -196,7 +198,7 @@ def creeping_shares(arm: HPNArm, creep_deg: float | None, n: int = 12) -> tuple[
     phi_g = lie.unwrap_to(arm.phase(q_g), phi_0)
     theta, arm_share, rotor_share = 0.0, [], []
     for _ in range(n):
-        theta = theta + np.radians(creep_deg) if creep_deg is not None else pbks.state.theta_d
+        theta = theta + np.radians(creep_deg) if creep_deg is not None else pbks.state.theta_d - np.radians(lag_deg)
         arm_share.append((pbks.step(q_g, THETA_G, q_n, theta).phi_d - phi_0) / (phi_g - phi_0))
         rotor_share.append(theta / THETA_G)
     return arm_share, rotor_share
@@ -211,9 +213,11 @@ def test_a_creeping_rotor_that_cannot_follow_releases_the_bound(arm: HPNArm) -> 
     assert got[-1] > rotor[-1] + 0.05  # then Alg. 1's k_min progress
 
 
-def test_a_rotor_that_follows_its_reference_keeps_the_bound(arm: HPNArm) -> None:
-    got, rotor = creeping_shares(arm, None)
-    assert all(a <= r + 0.02 + 1e-12 for a, r in zip(got, rotor))
+@pytest.mark.parametrize("lag_deg", [0.0, 1.0])
+def test_a_rotor_that_follows_its_reference_keeps_the_bound(arm: HPNArm, lag_deg: float) -> None:
+    """Also with a steady lag above ε_θ (its error does not shrink, but it moves far more than it)."""
+    got, rotor = creeping_shares(arm, None, lag_deg=lag_deg)
+    assert all(a <= max(r, 0.0) + 0.02 + 1e-12 for a, r in zip(got, rotor))  # the share is clipped at 0
     assert rotor[-1] > 0.2  # it did move with its reference
 
 
