@@ -259,12 +259,11 @@ def test_an_arm_already_past_the_bound_is_held_not_sent_back(arm: HPNArm) -> Non
     assert r.phi_d == pytest.approx(phi_past, abs=1e-9)
 
 
-def test_the_hand_off_ships_bending_the_roll_and_the_bound_off(arm: HPNArm) -> None:
-    # the hand-off's bending (a handed-off roll the arm closes) and its resumption after a
-    # time-indexed motion ship on; the bound ships off (the margin the roll tuning chooses costs
-    # Fig. 8's overshoot bar, see the model file); the paper algorithm has neither
+def test_the_bound_ships_on_with_the_hand_off_that_bends_the_roll(arm: HPNArm) -> None:
+    # the roll tuning chose the margin (0.02) with the hand-off's bending (a handed-off roll the arm
+    # closes) and its resumption after a time-indexed motion; the paper algorithm has neither
     params = load_control_params()
-    assert params.pbks.progress_margin == 0.0
+    assert params.pbks.progress_margin > 0.0
     assert params.pra_handoff_bending == 1.0 and params.pra_handoff_resume == 1.0
     handoff = SoftArmController(arm, params=params).stages.pra.handoff
     assert handoff is not None and handoff.bending and handoff.resume
