@@ -20,7 +20,6 @@ import time
 from qpsoft.errors import InputError
 from qpsoft.experiments.cli_args import ArgumentParser, non_negative_int, positive_int, report_errors
 from qpsoft.experiments.output import check_out_dir
-from qpsoft.experiments.tuning_moving_goal import tune_goal_lead
 from qpsoft.experiments.tuning import (
     DEFAULT_GRID,
     PAPER_GRID,
@@ -32,6 +31,7 @@ from qpsoft.experiments.tuning import (
     write_gains,
     write_model_values,
 )
+from qpsoft.experiments.tuning_moving_goal import tune_goal_lead
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 

@@ -13,8 +13,8 @@ from qpsoft.control.iterative import IterResult
 from qpsoft.control.params import load_control_params
 from qpsoft.control.stages import PRAHandoff, StepStatus
 from qpsoft.control.stages.cycle import ArmReference, Cycle
-from qpsoft.experiments.tuning import ROLL_GRID, apply_gains, current_gains
 from qpsoft.experiments.common import controller_arm
+from qpsoft.experiments.tuning import ROLL_GRID, apply_gains, current_gains
 
 DEG = np.radians(1.0)
 

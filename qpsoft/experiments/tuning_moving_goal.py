@@ -15,7 +15,7 @@ grid neighbours too: a value is chosen only where the grid around it also tracks
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
