@@ -114,6 +114,29 @@ def test_default_plant_settles_through_valve_dynamics() -> None:
     assert tr.equilibrium_residual <= plant.params.arm.residual_tol
 
 
+def test_reset_with_the_tpu_memory_continues_where_the_robot_was() -> None:
+    """A trial reset to a settled robot starts at its pose: the play offset and creep it carried
+    stay (without them the reset is the long-hold rest shape, a different pose)."""
+    plant = make_plant(noise=False)
+    rng = np.random.default_rng(5)
+    for _ in range(4):  # a history: the play states lag the static rest state
+        plant.command(rng.uniform(0, 3 * BAR, 16), BIAS)
+        plant.advance(0.5)
+    plant.command(np.full(16, 1.0 * BAR), BIAS)
+    plant.advance(2.0)
+    tr, memory = plant.truth(), plant.rest_memory()
+    again = make_plant(noise=False)
+    again.reset(tr.arm_pressures_Pa, tr.pra_pressures_Pa, tr.theta_rot, rest_memory=memory)
+    gap = np.linalg.norm(again.truth().T_world_ee[:3, 3] - tr.T_world_ee[:3, 3])
+    assert gap < 1e-6
+    again.reset(tr.arm_pressures_Pa, tr.pra_pressures_Pa, tr.theta_rot)
+    assert np.linalg.norm(again.truth().T_world_ee[:3, 3] - tr.T_world_ee[:3, 3]) > 1e-4
+    with pytest.raises(InputError, match="play state"):
+        again.reset(rest_memory=(np.zeros(3), memory[1]))
+    with pytest.raises(InputError, match="no TPU memory"):
+        make_plant("nominal").reset(rest_memory=memory)
+
+
 def test_equilibrium_residual_below_tolerance_at_every_frame() -> None:
     plant = make_plant(noise=False)
     rng = np.random.default_rng(2)

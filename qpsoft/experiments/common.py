@@ -127,6 +127,21 @@ class InitialState:
     pra_commands: np.ndarray
     error_mm: float
     error_deg: float
+    rest_play: np.ndarray | None = None  # (n_seg, 4) the TPU memory the settle left (None: none)
+    rest_creep: np.ndarray | None = None  # (n_seg, 4)
+
+    @classmethod
+    def of(cls, plant: Any, error_mm: float, error_deg: float) -> InitialState:
+        """The state ``plant`` is in now: pressures, commands, PRA angle and its TPU memory."""
+        tr, memory = plant.truth(), plant.rest_memory()
+        play, creep = (None, None) if memory is None else memory
+        return cls(tr.arm_pressures_Pa.copy(), tr.pra_pressures_Pa.copy(), float(tr.theta_rot),
+                   tr.arm_commands_Pa.copy(), tr.pra_commands_Pa.copy(), error_mm, error_deg, play, creep)
+
+    def reset(self, plant: Any) -> None:
+        """Reset ``plant`` to this state, its TPU memory included (the same robot, where it settled)."""
+        memory = None if self.rest_play is None else (self.rest_play, self.rest_creep)
+        plant.reset(self.arm_pressures, self.pra_pressures, self.theta_rot, rest_memory=memory)
 
 
 _ARM: dict[bool, HPNArm] = {}
@@ -190,8 +205,7 @@ def settle_at(T_goal: np.ndarray, seed: Any, settle_s: float = 40.0, plant: str 
     mm, deg = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T_goal))
     if mm > tol_mm or deg > tol_deg:
         raise InputError(f"could not settle at {lie.pose_to_user(T_goal).round(1)} ({mm:.1f} mm, {deg:.2f} deg)")
-    return InitialState(tr.arm_pressures_Pa.copy(), tr.pra_pressures_Pa.copy(), float(tr.theta_rot),
-                        tr.arm_commands_Pa.copy(), tr.pra_commands_Pa.copy(), mm, deg)
+    return InitialState.of(p, mm, deg)
 
 
 def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.0, preset: str = "full",
@@ -203,7 +217,7 @@ def start_from(init: InitialState, plant: str, seed: Any, payload_kg: float = 0.
     p = seeded_plant(plant, seed)
     if payload_kg:
         p.set_payload(payload_kg)
-    p.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
+    init.reset(p)
     # the packaged settings and models, read and built once per process (the controller would read
     # them again for every trial): the same objects, so the same controller
     params = params if params is not None else _packaged_settings("hpn_control.yaml", load_control_params)

@@ -61,7 +61,7 @@ def peak_rates(task: RateTask) -> dict[str, float]:
     """Largest true end-effector speed [m/s], angular rate and PRA rate [deg/s] between cycles."""
     plant = seeded_plant(task.plant, [task.seed, task.target_index])
     init = task.initial
-    plant.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
+    init.reset(plant)
     # the paper algorithm with the analytic J_c: the same iterates as its finite differences, faster
     ctrl = SoftArmController(controller_arm(), preset=task.preset, algorithm=task.algorithm,
                              jacobian="analytic" if task.algorithm == "paper" else None)

@@ -164,8 +164,7 @@ def settle_cell(task: SettleTask, tol_mm: float = 5.0, tol_deg: float = 2.0) -> 
     mm, deg = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T0))
     if mm > tol_mm or deg > tol_deg:
         return Unsettled(f"the initial pose missed by {mm:.1f} mm, {deg:.2f} deg after {cfg.settle_s:g} s")
-    return InitialState(tr.arm_pressures_Pa.copy(), tr.pra_pressures_Pa.copy(), float(tr.theta_rot),
-                        tr.arm_commands_Pa.copy(), tr.pra_commands_Pa.copy(), mm, deg)
+    return InitialState.of(p, mm, deg)
 
 
 def run_cell_trial(task: TrialTask) -> dict[str, Any]:
@@ -173,7 +172,7 @@ def run_cell_trial(task: TrialTask) -> dict[str, Any]:
     the data determine (no wall times), so it is bit-identical whatever ran it."""
     cfg, init = task.protocol, task.init
     plant = cell_plant(task.cell, cfg.plant, [cfg.seed, task.target])
-    plant.reset(init.arm_pressures, init.pra_pressures, init.theta_rot)
+    init.reset(plant)
     ctrl = SoftArmController(controller_arm(), params=task.cell.control_params(), preset=task.preset,
                              solvers=cfg.solvers)
     ctrl.reset(init.arm_commands, init.pra_commands)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from .chambers import ChamberPlantParams, airbag_area
 
 N_CHAMBERS_PER_SEG = 4
@@ -230,6 +231,20 @@ class RestMemory:
         """Settled at ``rest`` after a long hold: no play offset, full creep."""
         self.y = rest.copy()
         self.c = self.ratio * rest
+
+    def restore(self, play_state: np.ndarray, creep_state: np.ndarray) -> None:
+        """Continue from a recorded memory (``y``, ``c`` of :meth:`update`, each (n_seg, 4)): the
+        state a run left, so a trial reset to a settled robot starts where that robot was.
+
+        Raises:
+            InputError: a shape other than (n_seg, 4) or a non-finite entry.
+        """
+        y, c = np.asarray(play_state, dtype=float), np.asarray(creep_state, dtype=float)
+        for name, a in (("play state", y), ("creep state", c)):
+            if a.shape != self.width.shape or not np.isfinite(a).all():
+                raise InputError(f"TPU memory {name}: expected finite values of shape {self.width.shape}, "
+                                 f"got shape {a.shape}")
+        self.y, self.c = y.copy(), c.copy()
 
     def update(self, rest: np.ndarray, dt: float) -> np.ndarray:
         """Advance ``dt`` [s] with the static rest state ``rest``; returns the effective rest state."""

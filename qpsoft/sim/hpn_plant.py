@@ -111,10 +111,16 @@ class HPNPlant:
         self.reset()
 
     # ------------------------------------------------------------------ setup
-    def reset(self, arm_pressures_Pa: Any = None, pra_pressures_Pa: Any = None, theta_rot: float = 0.0) -> None:
+    def reset(self, arm_pressures_Pa: Any = None, pra_pressures_Pa: Any = None, theta_rot: float = 0.0,
+              rest_memory: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Start at rest at t = 0 with settled pressures (default: arm vented, PRA at the bias).
 
-        Releases a locked end and removes an external wrench; the payload stays.
+        ``rest_memory``: the TPU memory (play and creep states, :meth:`rest_memory`) a run left, to
+        continue from; default: settled after a long hold at these pressures (no play offset, full
+        creep). Releases a locked end and removes an external wrench; the payload stays.
+
+        Raises:
+            InputError: pressures outside their ranges, an angle outside the stroke, a malformed memory.
         """
         hpn = self.params.hpn
         p_arm = np.zeros(N_ARM_CHAMBERS) if arm_pressures_Pa is None else arm_pressures_Pa
@@ -127,7 +133,10 @@ class HPNPlant:
             raise InputError(f"theta_rot = {theta_rot} rad outside the stroke [{lo:.4f}, {hi:.4f}] rad")
         self.valves.reset(np.r_[p_arm, p_pra])
         self.chambers.reset(p_arm)
-        self.memory.reset(self.statics.segment_rest_state(p_arm)[0])
+        if rest_memory is None:
+            self.memory.reset(self.statics.segment_rest_state(p_arm)[0])
+        else:
+            self.memory.restore(*rest_memory)
         self.pra.reset(theta, p_pra[0], p_pra[1])
         self.t = 0.0
         self._k = 0
@@ -217,6 +226,11 @@ class HPNPlant:
     def measure(self) -> Measurement:
         """The newest motion-capture frame delivered by now."""
         return self.mocap.latest(self.t)
+
+    def rest_memory(self) -> tuple[np.ndarray, np.ndarray]:
+        """The TPU memory now: play and creep states of the segment rest states, (n_seg, 4) each
+        (copies; :meth:`reset` continues from them)."""
+        return self.memory.y.copy(), self.memory.c.copy()
 
     def truth(self) -> PlantTruth:
         """Ground truth at the current time (metrics and tests)."""

@@ -39,9 +39,16 @@ class NominalHPNPlant:
         self.arm = arm if arm is not None else HPNArm.from_yaml(params.arm_file or None)
         self.reset()
 
-    def reset(self, arm_pressures_Pa: Any = None, pra_pressures_Pa: Any = None, theta_rot: float = 0.0) -> None:
+    def reset(self, arm_pressures_Pa: Any = None, pra_pressures_Pa: Any = None, theta_rot: float = 0.0,
+              rest_memory: None = None) -> None:
         """Start at t = 0 under these pressures [Pa] (default: arm vented, PRA at the bias), the PRA at
-        ``theta_rot`` [rad], which becomes the spring's angle at this pressure difference."""
+        ``theta_rot`` [rad], which becomes the spring's angle at this pressure difference.
+
+        Raises:
+            InputError: a ``rest_memory`` (this model has no TPU memory), an angle outside the stroke.
+        """
+        if rest_memory is not None:
+            raise InputError("the nominal plant has no TPU memory to continue from (rest_memory must be None)")
         hpn = self.params.hpn
         p_arm = np.zeros(N_ARM_CHAMBERS) if arm_pressures_Pa is None else arm_pressures_Pa
         p_pra = np.full(N_PRA_CHAMBERS, hpn.pra.bias) if pra_pressures_Pa is None else pra_pressures_Pa
@@ -54,6 +61,10 @@ class NominalHPNPlant:
         p_pra = check_pressures(p_pra, N_PRA_CHAMBERS, hpn.pra.p_min, hpn.pra.p_max, "PRA pressures")
         self._dp_ref = float(p_pra[0] - p_pra[1])
         self.command(p_arm, p_pra)
+
+    def rest_memory(self) -> None:
+        """No TPU memory in the controller's model (:meth:`HPNPlant.rest_memory`)."""
+        return None
 
     def command(self, arm_pressures_Pa: Any, pra_pressures_Pa: Any = None) -> None:
         """As :meth:`HPNPlant.command`; the arm and the PRA take their new shape at once."""
