@@ -64,7 +64,6 @@ class NominalHPNPlant:
 
     def rest_memory(self) -> None:
         """No TPU memory in the controller's model (:meth:`HPNPlant.rest_memory`)."""
-        return None
 
     def command(self, arm_pressures_Pa: Any, pra_pressures_Pa: Any = None) -> None:
         """As :meth:`HPNPlant.command`; the arm and the PRA take their new shape at once."""
