@@ -260,7 +260,7 @@ def test_an_arm_already_past_the_bound_is_held_not_sent_back(arm: HPNArm) -> Non
 
 
 def test_the_bound_ships_on_with_the_hand_off_that_bends_the_roll(arm: HPNArm) -> None:
-    # the roll tuning chose the margin (0.02) with the hand-off's bending (a handed-off roll the arm
+    # the roll tuning chose the margin (0.01) with the hand-off's bending (a handed-off roll the arm
     # closes) and its resumption after a time-indexed motion; the paper algorithm has neither
     params = load_control_params()
     assert params.pbks.progress_margin > 0.0
