@@ -7,6 +7,7 @@ with ``--write``, record them in models/hpn_control.yaml. See qpsoft.experiments
     python experiments/tune_system_s.py --roll --roll-trials 2 --only pra_rate_ff arm_rate_ff --write
     python experiments/tune_system_s.py --roll --roll-targets 30 --only pbks_progress_margin pra_handoff_arrival --write
     python experiments/tune_system_s.py --goal-lead --roll-trials 3 --out results/tuning_goal_lead --write
+    python experiments/tune_system_s.py --settled --out results/tuning_settled --write
     python experiments/tune_system_s.py --algorithm paper --targets 4 --out results/tuning_paper --write
     python experiments/tune_system_s.py --algorithm paper --only pinv_length_scale arm_ki --targets 4 --write
     python experiments/tune_system_s.py --algorithm paper --start pinv_length_scale=0.001 \
@@ -32,6 +33,7 @@ from qpsoft.experiments.tuning import (
     write_model_values,
 )
 from qpsoft.experiments.tuning_moving_goal import tune_goal_lead
+from qpsoft.experiments.tuning_settled import tune_settled
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 
@@ -73,6 +75,34 @@ def _goal_lead(args, out, start: float) -> int:
     return 0
 
 
+def _settled(args, out, start: float) -> int:
+    """``--settled``: tune_settled on the tuning seed; with ``--write`` the chosen arm gains and dead-band go
+    into the model file."""
+    quick = {"n_targets": 1, "regulation_s": 11.0, "grid": {"arm_deadband": (0.0, 0.5)}} if args.quick else {}
+    res = tune_settled(seed=args.seed, workers=args.workers, progress=not args.no_progress,
+                       **{"n_targets": args.settled_targets, **quick})
+    doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
+           "history": [{"candidate": c, "score": s} for c, s in res.history],
+           "wall_s": round(time.perf_counter() - start, 1)}
+    (out / "tuning.json").write_text(json.dumps(doc, indent=2))
+    print(f"chosen: {res.best}  score (misses Fig. 9/8 bar, failures, hunt share, steady mm) {res.best_score}")
+    if args.write and not args.quick:
+        rows = "; ".join(f"{', '.join(f'{k} {v:g}' for k, v in c.items())}: {s[1]} failures (full {s[4]['full_failures']}), "
+                         f"hunt {s[2]:.4f} (full {s[4]['full_hunt']:.4f}), steady {s[3]:.2f} mm, Fig. 9 "
+                         f"{s[4]['fig9_mm_deg'][0]:.2f} mm / {s[4]['fig9_mm_deg'][1]:.2f} deg, Fig. 8 "
+                         f"{s[4]['fig8_overshoot_mm']:.2f} mm" for c, s in res.history)
+        reason = (f"chosen by experiments/tune_system_s.py --settled on tuning seed {args.seed} (coordinate search over "
+                  f"arm_kp, arm_ki and the dead-band from the file values, {args.settled_targets} Table II targets x full, "
+                  f"no_pbks, torsion_free, 30 s, its targets never evaluated; score: the Fig. 9/8 bars met, failures at "
+                  f"5 mm/2 deg plus 2 mm/1 deg, share of the last 10 s outside 2 mm/1 deg, mean steady error); shared by "
+                  f"all presets. Record: {rows}")
+        b = res.best
+        values = {"arm.kp": [b["arm_kp"]] * 6, "arm.ki": [b["arm_ki"]] * 6,
+                  "arm.deadband_mm": b["arm_deadband_pos"], "arm.deadband_deg": b["arm_deadband_rot"]}
+        print(f"wrote {write_model_values(values, reason)}")
+    return 0
+
+
 def main(argv: list[str]) -> int:
     ap = ArgumentParser(prog="tune_system_s", description="Tune the System S gains on the tuning seed.")
     ap.add_argument("--targets", type=positive_int, default=6, help="tuning targets (default 6)")
@@ -96,6 +126,11 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--goal-lead", action="store_true",
                     help="choose the PRA's moving-goal lead (pra.moving_goal_lead) on the Fig. 9 roll of the tuning "
                          "seed instead (qpsoft.experiments.tuning_moving_goal)")
+    ap.add_argument("--settled", action="store_true",
+                    help="choose the arm loop's gains and dead-band (arm.kp, arm.ki, arm.deadband_*) for the settled "
+                         "phase of the tuning seed's Table II instead (qpsoft.experiments.tuning_settled)")
+    ap.add_argument("--settled-targets", type=positive_int, default=30,
+                    help="Table II targets of the settled-phase tuning (default 30)")
     ap.add_argument("--roll-trials", type=positive_int, default=1, help="noise seeds of the roll tuning (default 1)")
     ap.add_argument("--roll-targets", type=positive_int, default=3,
                     help="Table II targets whose failures (5 mm/2 deg plus 2 mm/1 deg, four presets) the roll tuning "
@@ -114,8 +149,12 @@ def main(argv: list[str]) -> int:
         paper = args.algorithm == "paper"
         if paper and (args.roll or args.goal_lead):
             raise InputError("--roll and --goal-lead tune qpsoft tracking aids; the paper algorithm has none")
+        if paper and args.settled:
+            raise InputError("--settled tunes the qpsoft arm loop; the paper algorithm's gains are tuned without it")
         if args.goal_lead:
             return _goal_lead(args, out, start)
+        if args.settled:
+            return _settled(args, out, start)
         presets = args.presets or (list(PAPER_PRESETS) if paper else ["full"])
         algorithms = args.algorithms or [args.algorithm]
         if args.roll:

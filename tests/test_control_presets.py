@@ -107,6 +107,7 @@ def test_paper_algorithm_puts_every_stage_in_its_paper_form() -> None:
     assert not ik.plan and not ik.warm_start and GlobalIKSpec().plan
     assert not ArmSpec.paper().rate_limit and not ArmSpec.paper().limit_step and ArmSpec().rate_limit
     assert not ArmSpec.paper().rate_feedforward and ArmSpec().rate_feedforward
+    assert not ArmSpec.paper().deadband and ArmSpec().deadband
 
 
 def test_the_paper_algorithm_runs_its_own_small_step_budget(arm: HPNArm) -> None:

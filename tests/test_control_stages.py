@@ -17,6 +17,7 @@ from qpsoft.control.presets import PRASpec
 from qpsoft.control.runner import run_closed_loop
 from qpsoft.control.stages import (FrictionFeedForward, Goal, IncrementalReference, PassThrough, PRAController,
                                    PRAHandoff, SlipRelease, StepStatus, limit_task_step)
+from qpsoft.control.stages.arm import deadband
 from qpsoft.robots.hpn import HPNArm
 from qpsoft.sim.hpn_plant import make_plant
 
@@ -91,6 +92,27 @@ def test_task_step_limit_scales_the_whole_step() -> None:
     np.testing.assert_allclose(out[[0, 1, 5]], 0.5 * v[[0, 1, 5]])
     same, limited = limit_task_step(v, 1.0, 1.0)
     assert not limited and np.array_equal(same, v)
+
+
+def test_deadband_shrinks_each_part_along_itself_and_is_zero_inside() -> None:
+    e = np.array([0.003, 0.004, 0.0, 0.0, 0.0, 0.002])  # 5 mm, 0.002 rad
+    out = deadband(e, 0.001, 0.0005)
+    np.testing.assert_allclose(np.linalg.norm(out[:3]), 0.004)  # 5 mm less the 1 mm band
+    np.testing.assert_allclose(out[:3] / np.linalg.norm(out[:3]), e[:3] / 0.005)
+    np.testing.assert_allclose(out[3:], [0.0, 0.0, 0.0015])
+    assert not np.any(deadband(np.array([0.0009, 0, 0, 0.0004, 0, 0]), 0.001, 0.0005))  # both inside
+    assert not np.any(deadband(np.zeros(6), 0.001, 0.0005))
+    np.testing.assert_array_equal(deadband(e, 0.0, 0.0), e)
+    for x in (0.999e-3, 1.001e-3):  # continuous at the band's edge: no step for the PID
+        assert np.linalg.norm(deadband(np.array([x, 0, 0, 0, 0, 0]), 1e-3, 0.0)) < 2e-6
+
+
+def test_deadband_is_a_qpsoft_option_the_paper_algorithm_lacks(arm: HPNArm, params: ControlParams) -> None:
+    p = replace(params, arm_deadband_pos=0.001, arm_deadband_rot=np.radians(0.1))
+    assert SoftArmController(arm, p).stages.arm.band == (0.001, np.radians(0.1))
+    assert SoftArmController(arm, p, algorithm="paper").stages.arm.band == (0.0, 0.0)
+    off = replace(get_preset("full"), arm=replace(get_preset("full").arm, deadband=False))
+    assert SoftArmController(arm, p, preset=off).stages.arm.band == (0.0, 0.0)
 
 
 # ----------------------------------------------------------------------------- stiction aids

@@ -87,7 +87,7 @@ def build_stages(preset: Preset, arm: HPNArm, params: ControlParams) -> Stages:
         BreakawayKick(p.pra_kick, p.pra_kick_min_error, p.pra_slip_threshold, round(p.pra_kick_window))
         if a.breakaway_kick and p.pra_kick > 0.0 else None)
     arm_step = ArmTaskStep(arm, params, jac, preset.arm.allocation, preset.arm.limit_step, preset.arm.rate_limit,
-                           preset.arm.rate_feedforward, w)
+                           preset.arm.rate_feedforward, w, preset.arm.deadband)
     return Stages(jac, estimator, global_ik, sync, arm_step, pra)
 
 

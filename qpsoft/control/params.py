@@ -56,6 +56,8 @@ CONTROL_BOUNDS: dict[str, Bound] = {
     "pra_slip_lookahead": Bound.positive(100.0),  # cycles
     "pra_rate_ff": Bound(0.0, 10.0),  # N·m
     "arm_rate_ff": Bound(0.0, 2.0),  # -
+    "arm_deadband_pos": Bound(0.0, 0.05),  # m
+    "arm_deadband_rot": Bound(0.0, math.radians(5.0)),  # rad
     "pra_kick": Bound(0.0, 10.0),  # N·m
     "pra_kick_min_error": Bound(0.0, math.pi / 2),  # rad
     "pra_kick_window": Bound(1.0, 50.0),  # cycles
@@ -162,6 +164,8 @@ class ControlParams:
     pra_slip_threshold: float  # [rad] per-cycle motion that counts as breaking free (0: off)
     pra_slip_lookahead: float  # [cycles] release only if the reference is this few cycles away
     arm_rate_ff: float = 0.0  # [-] gain of a moving arm reference's increment fed forward (0: off)
+    arm_deadband_pos: float = 0.0  # [m] position error the arm PID does not act on (0: off)
+    arm_deadband_rot: float = 0.0  # [rad] orientation error the arm PID does not act on (0: off)
     pra_rate_ff: float = 0.0  # [N·m] kinetic friction fed forward along a moving goal (0: off)
     pra_rate_band: float = np.radians(1.0)  # [rad/s] goal rate over which it fades in (tanh)
     pra_rate_smoothing: float = 10.0  # [cycles] low-pass of the goal rate
@@ -304,6 +308,8 @@ def load_control_params(path: str | Path | None = None) -> ControlParams:
         pra_slip_threshold=r.si("pra.slip_release_threshold_deg", b["pra_slip_threshold"], np.radians),
         pra_slip_lookahead=r.si("pra.slip_release_lookahead_cycles", b["pra_slip_lookahead"]),
         arm_rate_ff=r.si("arm.rate_feedforward", b["arm_rate_ff"]),
+        arm_deadband_pos=r.si("arm.deadband_mm", b["arm_deadband_pos"], _mm),
+        arm_deadband_rot=r.si("arm.deadband_deg", b["arm_deadband_rot"], np.radians),
         pra_rate_ff=r.si("pra.rate_feedforward_Nm", b["pra_rate_ff"]),
         pra_rate_band=r.si("pra.rate_band_deg_s", b["pra_rate_band"], np.radians),
         pra_rate_smoothing=r.si("pra.rate_smoothing_cycles", b["pra_rate_smoothing"]),

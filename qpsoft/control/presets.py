@@ -150,12 +150,15 @@ class ArmSpec:
             valves clip the pressures and slew as they can).
         rate_feedforward: while the goal moves (a time-indexed reference), add the arm reference's
             per-cycle motion to the task step (``arm.rate_feedforward`` of the settings), beyond the paper.
+        deadband: the Eq. (11) PID acts on the task error less its dead-band (``arm.deadband_*`` of
+            the settings), beyond the paper.
     """
 
     allocation: str = "qp:daqp"
     limit_step: bool = True
     rate_limit: bool = True
     rate_feedforward: bool = True
+    deadband: bool = True
 
     def __post_init__(self) -> None:
         check_method(self.allocation, ("pinv", "qp"), "allocation")
@@ -163,7 +166,7 @@ class ArmSpec:
     @classmethod
     def paper(cls) -> "ArmSpec":
         """Eq. (11)–(12) as published: pseudoinverse allocation, no task step cap, no rate scaling."""
-        return cls(allocation="pinv", limit_step=False, rate_limit=False, rate_feedforward=False)
+        return cls(allocation="pinv", limit_step=False, rate_limit=False, rate_feedforward=False, deadband=False)
 
 
 @dataclass(frozen=True)

@@ -188,9 +188,10 @@ def seeded_plant(kind: str, seed: Any) -> Any:
 
 def settle_at(T_goal: np.ndarray, seed: Any, settle_s: float = 40.0, plant: str = "default",
               solvers: SolverConfig | None = None, payload_kg: float = 0.0, tol_mm: float = 5.0,
-              tol_deg: float = 2.0) -> InitialState:
+              tol_deg: float = 2.0, params: ControlParams | None = None) -> InitialState:
     """Regulate the plant from the vented rest to ``T_goal`` with the full framework (with the payload
-    [kg] attached) for ``settle_s`` [s] and return the state every trial is reset to.
+    [kg] attached; ``params``: its settings, default the packaged ones) for ``settle_s`` [s] and
+    return the state every trial is reset to.
 
     Raises:
         InputError: the pose was not reached within ``tol_mm`` / ``tol_deg``.
@@ -198,7 +199,7 @@ def settle_at(T_goal: np.ndarray, seed: Any, settle_s: float = 40.0, plant: str 
     p = seeded_plant(plant, seed)
     if payload_kg:
         p.set_payload(payload_kg)
-    ctrl = SoftArmController(controller_arm(), preset="full", solvers=solvers)
+    ctrl = SoftArmController(controller_arm(), preset="full", solvers=solvers, params=params)
     ctrl.reset()
     run_closed_loop(ctrl, p, T_goal, settle_s)
     tr = p.truth()

@@ -20,9 +20,8 @@ PID gains (:data:`PAPER_GAINS`, the ``paper.arm`` / ``paper.pra`` section of the
 the paper leaves open, the same for its four presets, searched over :data:`PAPER_GRID` with every
 preset scored.
 
-The tracking aids (the moving goal's rate feed-forwards, the breakaway kick) act where no Table II
-trial looks: :func:`tune_roll` chooses them on the Fig. 9 roll and the Fig. 8 regulation with the
-tuning seed's plant (fabrication scatter) and noise.
+The tracking aids act where no Table II trial looks: :func:`tune_roll` chooses them on the Fig. 9 roll
+and Fig. 8 of the tuning seed; :mod:`.tuning_settled` re-chooses the arm loop for the settled phase.
 """
 
 from __future__ import annotations
@@ -43,7 +42,6 @@ from .metrics import trial_metrics
 
 TUNING_SEED = 100  # never an evaluation seed: Table II is evaluated on seeds 0 and 1
 EVALUATION_SEEDS = (0, 1)
-
 # ControlParams field -> (YAML section.key, SI -> file unit factor, candidate values in file units)
 GAINS: dict[str, tuple[str, float]] = {
     "pra_kp": ("pra.kp", 1e-6),  # [Pa/rad] -> [MPa/rad]
@@ -53,6 +51,8 @@ GAINS: dict[str, tuple[str, float]] = {
     "arm_ki": ("arm.ki", 1.0),
     "pra_rate_ff": ("pra.rate_feedforward_Nm", 1.0),  # [N·m]
     "arm_rate_ff": ("arm.rate_feedforward", 1.0),  # [-]
+    "arm_deadband_pos": ("arm.deadband_mm", 1e3),  # [m] -> [mm] (chosen by tuning_settled.tune_settled)
+    "arm_deadband_rot": ("arm.deadband_deg", 180.0 / math.pi),  # [rad] -> [deg]
     "pra_goal_lead": ("pra.moving_goal_lead", 1.0),  # [-] (chosen by tuning_moving_goal.tune_goal_lead)
     "pra_kick": ("pra.breakaway_kick_Nm", 1.0),  # [N·m]
     "pra_kick_once_per_goal": ("pra.breakaway_once_per_goal", 1.0),  # [0/1]
@@ -117,9 +117,8 @@ ROLL_GRID: dict[str, tuple[float, ...]] = {"pbks_progress_margin": (0.0, 0.01, 0
                                            "pra_kick_once_per_goal": (0.0, 1.0),
                                            "pra_rate_ff": (0.25, 0.3, 0.35),
                                            "arm_rate_ff": (0.25, 0.5, 0.75)}
-#: The kick also acts in regulation: a candidate is first scored by its Table II failures (5 mm / 2°
-#: plus 2 mm / 1°), of ``full`` (the issue's bar) and then over these presets, on the tuning seed's targets, so the
-#: tracking aids cannot buy Fig. 8/9 with them.
+#: The aids also act in regulation: a candidate is first scored by its Table II failures (5 mm / 2° plus 2 mm / 1°)
+#: of ``full``, then over these presets, on the tuning seed's targets, so they cannot buy Fig. 8/9 with them.
 ROLL_TABLE2_PRESETS = ("full", "no_pbks", "torsion_free", "incremental")
 #: What each tracking measure is divided by in the score: the paper's Fig. 9 means, the Fig. 8 bound.
 TRACKING_TARGETS = {"fig9_pos_mm": 4.8, "fig9_tilt_deg": 1.0, "fig8_overshoot_mm": 8.0}
@@ -299,35 +298,35 @@ def tune(n_targets: int = 6, presets: Sequence[str] = ("full",), algorithms: Seq
     return TuningResult(best, best_score, history, settings)
 
 
-def run_roll_tuning_trial(task: tuple[dict[str, float], str, int, int]) -> dict[str, Any]:
-    """The Fig. 9 roll (−90° → +90° at 3°/s, goal moving every cycle) on the plant and noise of the
-    tuning seed, with the candidate's gains: mean position [mm] and non-roll [deg] errors in motion."""
+def run_roll_tuning_trial(task: tuple[Any, ...]) -> dict[str, Any]:
+    """The Fig. 9 roll (−90° → +90° at 3°/s, goal moving) on the tuning seed's plant and noise with the candidate's
+    gains (a fifth item True: its settle too): mean position [mm] and non-roll [deg] errors in motion."""
     from .. import lie
     from .fig9_roll import RollConfig
     from .roll import rolled, track_roll
 
-    candidate, plant, seed, trial = task
-    cfg = RollConfig(seed=seed, plant=plant)
+    candidate, plant, seed, trial, *own = task
+    cfg, params = RollConfig(seed=seed, plant=plant), apply_gains(load_control_params(), candidate)
     T_base = lie.pose_from_user(INITIAL_POSE)
-    init = settle_at(rolled(T_base, cfg.phi_from_deg), [seed, 999_998], cfg.settle_s, plant)
-    p, ctrl = start_from(init, plant, [seed, 9, trial], 0.0, "full",
-                         params=apply_gains(load_control_params(), candidate))
+    init = settle_at(rolled(T_base, cfg.phi_from_deg), [seed, 999_998], cfg.settle_s, plant,
+                     params=params if own and own[0] else None)
+    p, ctrl = start_from(init, plant, [seed, 9, trial], 0.0, "full", params=params)
     tr = track_roll(ctrl, p, T_base, cfg.phi_from_deg, cfg.phi_to_deg, cfg.rate_deg_s, 0.0, 0.0)
     return {"mean_pos_mm": float(np.mean(tr.e_pos_mm)), "mean_tilt_deg": float(np.mean(tr.e_tilt_deg))}
 
 
 def run_fig8_tuning_trial(task: tuple[Any, ...]) -> dict[str, Any]:
     """The Fig. 8 regulation (200 mm and 60° of roll from the initial pose) of a preset (the task's
-    fifth item, default the full framework) for 10 s on the plant and noise of the tuning seed: its
-    position overshoot [mm]."""
+    fifth item, default full) for 10 s on the tuning seed's plant and noise: its position overshoot
+    [mm]. A sixth item True: the settle runs the candidate's gains too."""
     from .. import lie
     from .fig8 import fig8_target
     from .metrics import overshoot
 
-    candidate, plant, seed, trial, preset = (*task, "full")[:5]
-    init = settle_at(lie.pose_from_user(INITIAL_POSE), [seed, 999_999, 0], 40.0, plant)
-    p, ctrl = start_from(init, plant, [seed, 8, trial], 0.0, preset,
-                         params=apply_gains(load_control_params(), candidate))
+    candidate, plant, seed, trial, preset, own = (*task, *("full", False)[len(task) - 4:])
+    params = apply_gains(load_control_params(), candidate)
+    init = settle_at(lie.pose_from_user(INITIAL_POSE), [seed, 999_999, 0], 40.0, plant, params=params if own else None)
+    p, ctrl = start_from(init, plant, [seed, 8, trial], 0.0, preset, params=params)
     ep = regulate(ctrl, p, fig8_target(), 10.0)[1]
     return {"overshoot_mm": overshoot(ep)}
 

@@ -23,6 +23,17 @@ def limit_task_step(v: np.ndarray, max_pos: float, max_rot: float) -> tuple[np.n
     return v * s, s < 1.0
 
 
+def deadband(e: np.ndarray, band_pos: float, band_rot: float) -> np.ndarray:
+    """The task error e (6,) less a dead-band: each part shrunk along itself by its band (position
+    [m], rotation [rad]), zero inside it. The shrink is continuous, so the PID sees no step at the
+    band's edge; inside the band the incremental PID's output decays to zero (the arm holds)."""
+    p, r = e[:3], e[3:]
+    np_, nr = math.sqrt(p.dot(p)), math.sqrt(r.dot(r))
+    sp = max(0.0, 1.0 - band_pos / np_) if np_ > 0 else 0.0
+    sr = max(0.0, 1.0 - band_rot / nr) if nr > 0 else 0.0
+    return np.concatenate([p * sp, r * sr])
+
+
 def reference_pose(T_n_arm: np.ndarray, e: np.ndarray) -> np.ndarray:
     """T_d = T_n Exp(e) (4×4 [m]): the pose the task error e (6,) of Eq. (5)–(6) points at from T_n^arm."""
     R, p = T_n_arm[:3, :3], T_n_arm[:3, 3]
@@ -47,11 +58,14 @@ class ArmTaskStep:
             ``None``: W = I). Eq. (12) needs none: each column of J_a drives either the two lengths
             d1, d2 of one segment (P_z) or one bending angle (P_x, P_y), so a W with one scale on all
             lengths leaves its least-squares ΔP unchanged.
+        deadband: the PID acts on the task error less ``params.arm_deadband_*`` (:func:`deadband`),
+            beyond the paper: an error inside the sensor noise and the TPU's hysteresis play is not
+            chased (a correction there releases the play in a jump of a few mm and the loop hunts).
     """
 
     def __init__(self, arm: HPNArm, params: ControlParams, jac: JacobianSource, allocation: str,
                  limit_step: bool, rate_limit: bool = True, rate_feedforward: bool = False,
-                 weight: np.ndarray | None = None) -> None:
+                 weight: np.ndarray | None = None, deadband: bool = False) -> None:
         if parse_method(allocation)[0] == "nlp":  # also checks that the solver is installed
             raise InputError(f"allocation must be 'pinv' or 'qp:<solver>', got '{allocation}'")
         self.arm, self.jac = arm, jac
@@ -65,6 +79,7 @@ class ArmTaskStep:
         self.P = np.zeros(12)  # equivalent inputs applied [Pa]
         self.saturated = False  # the last allocation had to cut its step
         self.rate_ff = params.arm_rate_ff if rate_feedforward else 0.0  # [-] (0: off)
+        self.band = (params.arm_deadband_pos, params.arm_deadband_rot) if deadband else (0.0, 0.0)  # [m], [rad]
         self.moving_goal = False  # the goal moves with a time-indexed reference (move_goal)
         self.T_d_prev: tuple[np.ndarray, np.ndarray] | None = None  # last cycle's (T_n^arm, e): its T_d^arm
 
@@ -103,7 +118,8 @@ class ArmTaskStep:
         global IK's J̃_c of Eq. 9), for a PRA hand-off: its held IK planned the roll through bending,
         which the torsion-aware J_c⁺ would instead give the unactuated torsion (no pressure, Eq. 12)."""
         status = cyc.status
-        v = self.pid(ref.e) + (self._feedforward(cyc, ref.e) if not ref.through_rotor else 0.0)
+        e_pid = deadband(ref.e, *self.band) if self.band[0] > 0.0 or self.band[1] > 0.0 else ref.e
+        v = self.pid(e_pid) + (self._feedforward(cyc, ref.e) if not ref.through_rotor else 0.0)
         if self.limit_step:
             v, status.task_step_limited = limit_task_step(v, self.params.arm_max_step_pos,
                                                           self.params.arm_max_step_rot)
