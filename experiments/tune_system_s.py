@@ -33,7 +33,7 @@ from qpsoft.experiments.tuning import (
     write_model_values,
 )
 from qpsoft.experiments.tuning_moving_goal import tune_goal_lead
-from qpsoft.experiments.tuning_settled import tune_settled
+from qpsoft.experiments.tuning_settled import SETTLED_GRID, tune_settled
 
 QUICK = {"targets": 1, "regulation_s": 5.0, "grid": {"pra_kp": (0.02, 0.05)}}
 
@@ -78,9 +78,13 @@ def _goal_lead(args, out, start: float) -> int:
 def _settled(args, out, start: float) -> int:
     """``--settled``: tune_settled on the tuning seed; with ``--write`` the chosen arm gains and dead-band go
     into the model file."""
-    quick = {"n_targets": 1, "regulation_s": 11.0, "grid": {"arm_deadband": (0.0, 0.5)}} if args.quick else {}
+    over = {"n_targets": 1, "regulation_s": 11.0, "grid": {"arm_deadband": (0.0, 0.5)}} if args.quick else {}
+    if args.only and not args.quick:
+        if set(args.only) - set(SETTLED_GRID):
+            raise InputError(f"--only: not settled-phase gains: {sorted(set(args.only) - set(SETTLED_GRID))}")
+        over = {"grid": {k: SETTLED_GRID[k] for k in args.only}}  # in the order given
     res = tune_settled(seed=args.seed, workers=args.workers, progress=not args.no_progress,
-                       **{"n_targets": args.settled_targets, **quick})
+                       **{"n_targets": args.settled_targets, **over})
     doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
            "history": [{"candidate": c, "score": s} for c, s in res.history],
            "wall_s": round(time.perf_counter() - start, 1)}
@@ -91,14 +95,16 @@ def _settled(args, out, start: float) -> int:
                          f"hunt {s[2]:.4f} (full {s[4]['full_hunt']:.4f}), steady {s[3]:.2f} mm, Fig. 9 "
                          f"{s[4]['fig9_mm_deg'][0]:.2f} mm / {s[4]['fig9_mm_deg'][1]:.2f} deg, Fig. 8 "
                          f"{s[4]['fig8_overshoot_mm']:.2f} mm" for c, s in res.history)
-        reason = (f"chosen by experiments/tune_system_s.py --settled on tuning seed {args.seed} (coordinate search over "
-                  f"arm_kp, arm_ki and the dead-band from the file values, {args.settled_targets} Table II targets x full, "
+        only = " --only " + " ".join(args.only) if args.only else ""
+        reason = (f"chosen by experiments/tune_system_s.py --settled{only} on tuning seed {args.seed} (coordinate search over "
+                  f"{', '.join(res.settings['grid'])} from the file values, {args.settled_targets} Table II targets x full, "
                   f"no_pbks, torsion_free, 30 s, its targets never evaluated; score: the Fig. 9/8 bars met, failures at "
                   f"5 mm/2 deg plus 2 mm/1 deg, share of the last 10 s outside 2 mm/1 deg, mean steady error); shared by "
                   f"all presets. Record: {rows}")
         b = res.best
-        values = {"arm.kp": [b["arm_kp"]] * 6, "arm.ki": [b["arm_ki"]] * 6,
-                  "arm.deadband_mm": b["arm_deadband_pos"], "arm.deadband_deg": b["arm_deadband_rot"]}
+        keys = {"arm_kp": "arm.kp", "arm_ki": "arm.ki", "arm_deadband_pos": "arm.deadband_mm",
+                "arm_deadband_rot": "arm.deadband_deg"}
+        values = {keys[k]: ([v] * 6 if k in ("arm_kp", "arm_ki") else v) for k, v in b.items()}
         print(f"wrote {write_model_values(values, reason)}")
     return 0
 

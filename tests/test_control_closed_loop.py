@@ -35,6 +35,9 @@ N_QP, N_PINV, N_NLP = 20, 10, 3
 # default plant) switched off, where the settings have them
 NOMINAL_PRA = {"pra_kp": 0.05e6, "pra_ki": 0.12e6, "pra_kd": 0.0, "pra_friction_ff": 0.0, "pra_handoff": 0.0,
                "pra_slip_threshold": 0.0}
+# the arm's dead-band exists for the default plant's mocap noise and TPU play, which the nominal plant
+# has neither of; the 0.05 mm bar lies far inside it (test_the_deadband_settles_inside_its_band_and_holds)
+NOMINAL_ARM = {"arm_deadband_pos": 0.0, "arm_deadband_rot": 0.0}
 
 CONFIGS = {
     "pinv": SolverConfig(ik="pinv", allocation="pinv"),
@@ -45,7 +48,7 @@ CONFIGS = {
 
 def nominal_params() -> ControlParams:
     names = {f.name for f in fields(ControlParams)}
-    return replace(load_control_params(), **{k: v for k, v in NOMINAL_PRA.items() if k in names})
+    return replace(load_control_params(), **{k: v for k, v in {**NOMINAL_PRA, **NOMINAL_ARM}.items() if k in names})
 
 
 @pytest.fixture(scope="module")
@@ -98,6 +101,25 @@ def test_full_settles_at_initial_pose_from_vented_state(nominal_start: dict) -> 
     assert tr.t.size == int(DURATION_S / 0.1)
     assert converged(tr), summary(tr)
     assert tr.err_pos_mm[0] > 100.0  # it really had to move
+
+
+def test_the_deadband_settles_inside_its_band_and_holds(arm: HPNArm, nominal_start: dict,
+                                                      targets: list[np.ndarray]) -> None:
+    """With the packaged dead-band the loop stops where the error enters the band: inside it, with
+    the arm's pressures still (the PRA and the global IK keep their own loops)."""
+    p = replace(nominal_params(), arm_deadband_pos=load_control_params().arm_deadband_pos,
+                arm_deadband_rot=load_control_params().arm_deadband_rot)
+    assert p.arm_deadband_pos > 0.0
+    plant = make_plant("nominal")
+    plant.reset(nominal_start["arm"], nominal_start["pra"], nominal_start["theta"])
+    ctrl = SoftArmController(arm, p, preset="full")
+    ctrl.reset(nominal_start["arm"], nominal_start["pra"])
+    tr = run_closed_loop(ctrl, plant, targets[0], DURATION_S)
+    band_mm, band_deg = p.arm_deadband_pos * 1e3, np.degrees(p.arm_deadband_rot)
+    assert tr.err_pos_mm[0] > 10 * band_mm  # a real move, not a start inside the band
+    last = slice(-10, None)
+    assert np.all(tr.err_pos_mm[last] <= band_mm + TOL_MM) and np.all(tr.err_rot_deg[last] <= band_deg + TOL_DEG), summary(tr)
+    assert np.max(np.ptp(tr.arm_pressures[last], axis=0)) < 1.0  # [Pa]: the arm holds
 
 
 def test_sampled_targets_are_spread_out(targets: list[np.ndarray]) -> None:

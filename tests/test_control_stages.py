@@ -115,6 +115,26 @@ def test_deadband_is_a_qpsoft_option_the_paper_algorithm_lacks(arm: HPNArm, para
     assert SoftArmController(arm, p, preset=off).stages.arm.band == (0.0, 0.0)
 
 
+def test_deadband_holds_the_arm_toward_a_fixed_goal_and_not_toward_a_moving_one(arm: HPNArm,
+                                                                                params: ControlParams) -> None:
+    from qpsoft.control.stages.cycle import ArmReference
+
+    p = replace(params, arm_deadband_pos=0.001, arm_deadband_rot=np.radians(0.13))
+    cyc, q = a_cycle(arm)
+    e = np.array([0.0006, 0.0, 0.0, 0.0, 0.0, 0.0])  # 0.6 mm: inside the 1 mm band
+    P0 = arm.pressures_to_inputs(np.full(16, 1.0e5))
+    moved = {}
+    for moving in (False, True):
+        step = SoftArmController(arm, p).stages.arm
+        step.reset(P0.copy())
+        if moving:
+            step.follow_moving_goal()
+        step.step(cyc, ArmReference(e))
+        moved[moving] = float(np.max(np.abs(step.P - P0)))
+    assert moved[False] == 0.0  # the fixed goal's error is inside the band: no pressure change
+    assert moved[True] > 0.0  # tracked in full while the goal moves
+
+
 # ----------------------------------------------------------------------------- stiction aids
 @pytest.mark.parametrize("handoff,slip,friction", list(itertools.product([False, True], repeat=3)))
 def test_each_stiction_aid_toggles_independently(arm: HPNArm, handoff: bool, slip: bool, friction: bool) -> None:

@@ -37,7 +37,7 @@ import numpy as np
 from .. import lie
 from ..control.params import load_control_params
 from ..control.planning import plan_target
-from ..control.runner import run_closed_loop
+from ..control.runner import run_cycles
 from ..errors import EquilibriumError, InputError
 from .cli_args import ExperimentCommand, build_config, float_list, given, positive_int, run_options, word_list
 from .common import (
@@ -115,15 +115,20 @@ class BlockedConfig(SoftArmProtocol):
 
 def establish_and_lock(plant: Any, ctrl: Any, T_goal: np.ndarray, settle_s: float, tol_mm: float = 2.0,
                        tol_deg: float = 1.0, hold_s: float = 1.0) -> tuple[float, float]:
-    """Regulate to ``T_goal`` until the error stays below the tolerances for ``hold_s`` (at most
-    ``settle_s`` [s]), then lock the end. Returns the true (mm, deg) error at the lock."""
+    """Regulate to ``T_goal`` (one goal: PBKS synchronises the move once) until the true error stays
+    below the tolerances for ``hold_s`` (at most ``settle_s`` [s]), then lock the end. Returns the
+    true (mm, deg) error at the lock."""
     period = ctrl.params.period
     inside = 0
-    for _ in range(round(settle_s / period)):
-        tr = run_closed_loop(ctrl, plant, T_goal, period)
-        inside = inside + 1 if (tr.err_pos_mm[-1] < tol_mm and tr.err_rot_deg[-1] < tol_deg) else 0
-        if inside * period >= hold_s:
-            break
+
+    def settled(_: Any) -> bool:
+        nonlocal inside
+        mm, deg = lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))
+        inside = inside + 1 if (mm < tol_mm and deg < tol_deg) else 0
+        return inside * period >= hold_s
+
+    ctrl.set_goal(T_goal)
+    run_cycles(plant, ctrl, round(settle_s / period), period, on_cycle=settled)
     plant.lock_end()
     return lie.error_norms(lie.pose_error_unchecked(plant.truth().T_world_ee, T_goal))
 

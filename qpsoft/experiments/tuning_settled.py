@@ -58,7 +58,7 @@ DEADBAND_DEG_PER_MM = 0.13
 SETTLED_GRID: dict[str, tuple[float, ...]] = {
     "arm_kp": (0.05, 0.1, 0.2, 0.3),
     "arm_ki": (0.2, 0.25, 0.35, 0.5),
-    "arm_deadband": (0.0, 0.25, 0.5, 1.0),  # [mm] position band (orientation: DEADBAND_DEG_PER_MM of it)
+    "arm_deadband": (0.0, 0.25, 0.5, 1.0, 1.5),  # [mm] position band (orientation: DEADBAND_DEG_PER_MM of it)
 }
 SETTLED_PRESETS = ("full", "no_pbks", "torsion_free")
 HUNT_WINDOW_S = 10.0  # [s] the settled phase whose cycles outside 2 mm / 1° are counted

@@ -58,9 +58,11 @@ class ArmTaskStep:
             ``None``: W = I). Eq. (12) needs none: each column of J_a drives either the two lengths
             d1, d2 of one segment (P_z) or one bending angle (P_x, P_y), so a W with one scale on all
             lengths leaves its least-squares ΔP unchanged.
-        deadband: the PID acts on the task error less ``params.arm_deadband_*`` (:func:`deadband`),
-            beyond the paper: an error inside the sensor noise and the TPU's hysteresis play is not
-            chased (a correction there releases the play in a jump of a few mm and the loop hunts).
+        deadband: toward a fixed goal the PID acts on the task error less ``params.arm_deadband_*``
+            (:func:`deadband`), beyond the paper: an error inside the sensor noise and the TPU's
+            hysteresis play is not chased (a correction there can release the play in a jump of a
+            few mm, and the loop hunts). A goal that moves (``follow_moving_goal``) is tracked
+            without it: it never settles, and a band would only add lag.
     """
 
     def __init__(self, arm: HPNArm, params: ControlParams, jac: JacobianSource, allocation: str,
@@ -118,7 +120,8 @@ class ArmTaskStep:
         global IK's J̃_c of Eq. 9), for a PRA hand-off: its held IK planned the roll through bending,
         which the torsion-aware J_c⁺ would instead give the unactuated torsion (no pressure, Eq. 12)."""
         status = cyc.status
-        e_pid = deadband(ref.e, *self.band) if self.band[0] > 0.0 or self.band[1] > 0.0 else ref.e
+        banded = (self.band[0] > 0.0 or self.band[1] > 0.0) and not self.moving_goal  # a moving goal never settles
+        e_pid = deadband(ref.e, *self.band) if banded else ref.e
         v = self.pid(e_pid) + (self._feedforward(cyc, ref.e) if not ref.through_rotor else 0.0)
         if self.limit_step:
             v, status.task_step_limited = limit_task_step(v, self.params.arm_max_step_pos,
