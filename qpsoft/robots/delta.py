@@ -38,6 +38,7 @@ from .delta_geometry import (
     sphere_intersection_floats,
     vec3,
 )
+from .delta_ik_compiled import CHAINS_OK, LIMITS_OK
 from .delta_workspace import SingularityReport, WorkspaceMargins
 
 __all__ = ["GAMMA", "MODEL_FILE", "ChainUnreachableError", "Delta", "DeltaMount", "SingularityReport",
@@ -78,6 +79,16 @@ class Delta:
         self.buffer_angle, self.swing_max = float(buffer_angle), float(swing_max)
         self.elbow_angle_max = float(elbow_angle_max)
         self._R = self.r_B - self.r_T
+
+    @property
+    def _ik_kernel(self) -> Any:
+        """The compiled IK with its workspace test for this geometry (a
+        :class:`~qpsoft.compiled.FastFunction` of :mod:`.delta_ik_compiled`, built once per process
+        and geometry; CasADi is imported at the first call)."""
+        from .delta_ik_compiled import ik_kernel
+
+        return ik_kernel((self._R, self.l_P, self.l_D, self.q_min, self.q_max, self.buffer_angle, self.swing_max,
+                          self.elbow_angle_max))
 
     def __repr__(self) -> str:
         return (f"Delta(r_B={self.r_B}, r_T={self.r_T}, l_P={self.l_P}, l_D={self.l_D}, "
@@ -284,6 +295,11 @@ class Delta:
             ChainUnreachableError: (an :class:`UnreachableError`) naming the first chain that cannot reach.
         """
         pt = vec3(p, "p")
+        kernel = self._ik_kernel
+        out = kernel(pt).tolist()  # the compiled roots and tests (delta_ik_compiled)
+        if out[LIMITS_OK] if strict else out[CHAINS_OK]:  # the float kernel's angles, picked per chain
+            return np.array((out[1] if out[2] else out[0], out[4] if out[5] else out[3],
+                             out[7] if out[8] else out[6]))
         qt = (self._ik_chain(0, pt), self._ik_chain(1, pt), self._ik_chain(2, pt))
         if strict and not self._within_limits(qt):
             bad = self._margins(qt).violated()
