@@ -39,7 +39,7 @@ import math
 import os
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -47,7 +47,11 @@ from ...errors import InputError
 from ...interface import AerialMeasurement
 from ...params import ModelReader, model_path
 from ..stages.gate import rotation_problem, time_problem
+from .gate_kernel import gate_kernel
 from .params import CONTROL_FILE
+
+if TYPE_CHECKING:
+    from ...compiled import FastFunction
 
 _F64 = np.dtype(np.float64)  # the native float64 descriptor (most float arrays carry this very object)
 
@@ -269,6 +273,7 @@ class AerialGate:
     def __init__(self, settings: AerialGateSettings, servo_range: tuple[float, float]) -> None:
         self.settings = settings
         self.servo_range = (float(servo_range[0]), float(servo_range[1]))
+        self._kernel: FastFunction | None = None  # the compiled common case, built at its first use
         self.reset()
 
     def __repr__(self) -> str:
@@ -298,6 +303,12 @@ class AerialGate:
 
     def check(self, m: Any) -> AerialVerdict:
         """Decide on the measurement ``m`` (an :class:`~qpsoft.interface.AerialMeasurement`)."""
+        if self.last is not None and not self.safe_state:
+            frame = self._accept_fast(m, self.last)
+            if frame is not None:  # what the checks below decide for it, in one compiled test
+                self.newest = frame.t
+                self.last, self.rejects = frame, 0
+                return AerialVerdict("", "", frame)
         reason, detail, frame = self.screen(m)
         if frame is None:
             self._note_time(m)
@@ -315,6 +326,30 @@ class AerialGate:
                                             f"{self.last.t:.6f} s")
         self.last, self.rejects = frame, 0
         return AerialVerdict("", "", frame)
+
+    def _accept_fast(self, m: Any, last: Frame) -> Frame | None:
+        """``m`` as an accepted frame where :mod:`.gate_kernel`'s test passes (a float-stamped
+        :class:`AerialMeasurement` of float64 fields of their shapes, later than the newest stamp by
+        at most the horizon, inside every bound of checks 2–4 and 6 with its margin), else None: the
+        float checks then decide."""
+        if type(m) is not AerialMeasurement or type(m.t) is not float or self.newest is None:
+            return None
+        t, newest, horizon = m.t, self.newest, self.settings.jump_horizon
+        if not (t > newest and t - newest <= horizon):  # check 5 (order_problem is "")
+            return None
+        fields = (m.R, m.p, m.v, m.gyro, m.q, m.accel, m.qd)
+        for a in fields:
+            if type(a) is not np.ndarray or (a.dtype is not _F64 and a.dtype != _F64):
+                return None
+        if m.R.shape != (3, 3) or any(a.shape != (3,) for a in fields[1:]):
+            return None
+        kernel = self._kernel
+        if kernel is None:
+            kernel = self._kernel = gate_kernel(self.settings, *self.servo_range)
+        A = last.meas
+        np.concatenate((m.R.reshape(9), *fields[1:], A.R.reshape(9), A.p, A.v, A.gyro, A.q), out=kernel.input[:48])
+        kernel.input[48] = min(t - last.t, horizon)  # jump_problem's Δt
+        return Frame(m) if kernel.evaluate()[0] == 1.0 else None
 
     def _reject(self, reason: str, detail: str) -> AerialVerdict:
         """Count a reject; the safe state starts at the limit, and a reject breaks its chain."""
