@@ -10,6 +10,7 @@ from typing import Any
 import daqp
 import numpy as np
 
+from ...errors import InputError
 from ...robots.omav import Allocation, Omav, check_wrench
 from ...solvers.daqp_form import BIG, DaqpForm
 from ...solvers.qp import FEAS_TOL, QPProblem
@@ -93,6 +94,27 @@ class DirectBaseAllocation:
     def __init__(self, omav: Omav, method: str = "qp:daqp") -> None:
         self.omav, self.method = omav, method
         self._form = CycleDaqpForm(exact_problem(omav, np.zeros(6), base_limits(omav, None, None)))
+        self._check: Any = None  # the compiled acceptance test, built at the first solve
+
+    def _solve(self, w: np.ndarray) -> np.ndarray | None:
+        """:meth:`CycleDaqpForm.solve` of the buffers with A f = w: DAQP, then its answer judged by
+        the compiled test of :func:`acceptance_function` where that is sure, else by
+        :meth:`CycleDaqpForm.accepts` (the same x, or None, as the form's own solve)."""
+        form = self._form
+        x, _, flag, _ = daqp.solve(form.H, form.f, form.rows, form._bu, form._bl, form.sense)
+        if flag < 1:
+            return None
+        x = np.asarray(x, dtype=float)
+        check = self._check
+        if check is None:
+            from ...compiled import FastFunction
+
+            check = self._check = FastFunction(acceptance_function(form))
+        buf = check.input
+        buf[:form.n], buf[form.n:] = x, w
+        if check.evaluate()[0] == 1.0:
+            return x
+        return x if form.accepts(x) else None
 
     def __call__(self, wrench: Any) -> Allocation:
         """Unit forces and actuator set-points for the body wrench [N, N m] (F_B).
@@ -105,7 +127,34 @@ class DirectBaseAllocation:
         if not math.isfinite(sum(w.tolist())):  # NaN or ±∞ in it (or finite values whose sum overflows)
             w = check_wrench(w)  # names what is wrong
         self._form.set_b(w)
-        x = self._form.solve()
+        x = self._solve(w)
         if x is None:
             return allocate_base_qp(self.omav, w, method=self.method)
         return self.omav.allocation_from_forces(x, w, "exact", self.method, None)
+
+
+def acceptance_function(form: CycleDaqpForm) -> Any:
+    """SX function [x (n); b (m_A)] ↦ 1 where x is surely acceptable for the form's constant rows
+    (G, h and A as loaded; b the equality's right-hand side): every x_i finite and the largest
+    violation max(G x − h, |A x − b|) at most *half* of ``FEAS_TOL`` · max(1, ‖x‖∞), so that the few
+    ulps by which this evaluation may differ from :meth:`CycleDaqpForm.accepts`'s products cannot
+    change the verdict; 0 where the form's own test must decide. Forms with variable bounds are
+    not supported (the System A base allocation has none).
+
+    Raises:
+        InputError: the form has variable bounds.
+    """
+    import casadi as ca
+
+    if form.has_box:
+        raise InputError("the compiled acceptance test covers forms without variable bounds")
+    n, m_G = form.n, form.m_G
+    u = ca.SX.sym("u", n + form.m_A)
+    x, b = u[:n], u[n:]
+    G, h, A = ca.DM(form.G), ca.DM(form.h), ca.DM(form.A)
+    worst = ca.mmax(ca.vertcat(ca.mtimes(G, x) - h, ca.fabs(ca.mtimes(A, x) - b))) if m_G + form.m_A else 0.0
+    size = ca.fmax(1.0, ca.mmax(ca.fabs(x)))
+    ok = worst <= 0.5 * FEAS_TOL * size
+    for i in range(n):
+        ok = ca.logic_and(ok, ca.fabs(x[i]) <= 1.7976931348623157e308)
+    return ca.Function("base_allocation_accepts", [u], [ca.densify(ok)])
