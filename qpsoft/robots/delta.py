@@ -38,6 +38,7 @@ from .delta_geometry import (
     sphere_intersection_floats,
     vec3,
 )
+from . import delta_fk_compiled as fkc
 from .delta_ik_compiled import CHAINS_OK, LIMITS_OK
 from .delta_workspace import SingularityReport, WorkspaceMargins
 
@@ -202,8 +203,12 @@ class Delta:
         return np.array(self._jac(self._fk(q), q))
 
     def fk_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
-        """(p, J) in one call, sharing the FK."""
+        """(p, J) in one call, sharing the FK (compiled, :mod:`.delta_fk_compiled`; the float kernel
+        where the loop cannot close or A is singular, which raises)."""
         q = vec3(q, "q")
+        out = fkc.fk_eval(self._fk_kernel, q)
+        if out[fkc.OK]:
+            return out[fkc.P].copy(), out[fkc.J].reshape(3, 3).copy()  # off the kernel's buffer
         p = self._fk(q)
         return np.array(p), np.array(self._jac(p, q))
 
@@ -216,18 +221,34 @@ class Delta:
         """(p [m], J [m/rad], J̇ [m/rad/s]) in one call sharing the FK, A, B and A⁻¹: the values of
         :meth:`fk_jacobian` and :meth:`jacobian_dot`."""
         q, qd = vec3(q, "q"), vec3(qd, "qd")
-        p = self._fk(q)
-        A, Bd = self._AB(p, q)
-        Ai, _ = inv3(A, 2.0 * self.l_D)
-        J = np.array([[-Ai[r][c] * Bd[c] for c in range(3)] for r in range(3)])
-        return np.array(p), J, self._jacobian_dot(p, q, qd, Ai, J)
+        out = fkc.fk_eval(self._fk_kernel, q).tolist()
+        if out[fkc.OK]:  # the float kernel's numbers, compiled (:mod:`.delta_fk_compiled`)
+            p, J, a, c, t = out[fkc.P], np.array(out[fkc.J]).reshape(3, 3), out[fkc.AI], out[fkc.ELBOWS], \
+                out[fkc.TANGENTS]
+            Ai, elbows, tangents = [a[0:3], a[3:6], a[6:9]], [c[0:3], c[3:6], c[6:9]], [t[0:3], t[3:6], t[6:9]]
+        else:  # the float kernel, which raises where the loop cannot close or A is singular
+            p = self._fk(q)
+            A, Bd = self._AB(p, q)
+            Ai, _ = inv3(A, 2.0 * self.l_D)
+            J = np.array([[-Ai[r][c] * Bd[c] for c in range(3)] for r in range(3)])
+            elbows = [self._elbow(i, q[i]) for i in range(3)]
+            tangents = [self._elbow_tangent(i, q[i]) for i in range(3)]
+        return np.array(p), J, self._jacobian_dot(p, qd, Ai, J, elbows, tangents)
 
-    def _jacobian_dot(self, p: tuple, q: tuple, qd: tuple, Ai: list[list[float]], J: np.ndarray) -> np.ndarray:
-        """:meth:`jacobian_dot` from the FK point, A⁻¹ and J of validated q, q̇."""
+    @property
+    def _fk_kernel(self) -> Any:
+        """The compiled FK, A⁻¹ and J of this geometry (a :class:`~qpsoft.compiled.FastFunction` of
+        :mod:`.delta_fk_compiled`, built once per process and geometry)."""
+        return fkc.fk_kernel(self._R, self.l_P, self.l_D)
+
+    def _jacobian_dot(self, p: Any, qd: tuple, Ai: list[list[float]], J: np.ndarray, elbows: list,
+                      tangents: list) -> np.ndarray:
+        """:meth:`jacobian_dot` from the FK point, A⁻¹ and J of validated q, q̇ and the elbows c_i and
+        tangents t_i at q."""
         pd = np.dot(J, np.asarray(qd)).tolist()  # np.dot: `@`'s BLAS call, the same bits
         dv, dvd, tan, curv = [], [], [], []  # per chain: p − c, ṗ − t q̇, t = ∂c/∂q, ∂²c/∂q²
         for i in range(3):
-            c, t = self._elbow(i, q[i]), self._elbow_tangent(i, q[i])
+            c, t = elbows[i], tangents[i]
             dv.append([p[0] - c[0], p[1] - c[1], p[2] - c[2]])
             dvd.append([pd[0] - t[0] * qd[i], pd[1] - t[1] * qd[i], pd[2] - t[2] * qd[i]])
             tan.append(t)

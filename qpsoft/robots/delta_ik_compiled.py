@@ -24,6 +24,7 @@ import math
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
+from .delta_fk_compiled import fk_point
 from .delta_geometry import COS_GAMMA, SIN_GAMMA
 
 if TYPE_CHECKING:
@@ -61,30 +62,6 @@ def _chain_roots(i: int, p: Any, g: Geometry) -> tuple[Any, Any, Any, Any]:
     return r1, r2, out2, ok
 
 
-def _sphere_point(c: list[tuple], r: float) -> tuple[tuple[Any, Any, Any], Any]:
-    """(:func:`~.delta_geometry.sphere_intersection_floats` on SX, the loop closes: no zero divisor
-    and a non-negative square-root argument, where the float kernel would raise)."""
-    import casadi as ca
-
-    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = c
-    d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
-    e0, e1, e2 = c0 - a0, c1 - a1, c2 - a2
-    d = ca.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-    x0, x1, x2 = d0 / d, d1 / d, d2 / d
-    ii = x0 * e0 + x1 * e1 + x2 * e2
-    w0, w1, w2 = e0 - ii * x0, e1 - ii * x1, e2 - ii * x2
-    j = ca.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-    y0, y1, y2 = w0 / j, w1 / j, w2 / j
-    z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
-    x = 0.5 * d
-    y = (ii * ii + j * j - 2.0 * ii * x) / (2.0 * j)
-    arg = r * r - x * x - y * y
-    z = ca.sqrt(arg)
-    z = ca.if_else(z2 < 0.0, -z, z)
-    closes = ca.logic_and(ca.logic_and(d != 0.0, j != 0.0), arg >= 0.0)
-    return (a0 + x * x0 + y * y0 + z * z0, a1 + x * x1 + y * y1 + z * z1, a2 + x * x2 + y * y2 + z * z2), closes
-
-
 def _clamp(v: Any) -> Any:
     """max(−1, min(1, v)) as the float kernel writes it."""
     import casadi as ca
@@ -100,7 +77,7 @@ def _within_limits(q: list[Any], g: Geometry) -> Any:
     trig = [(ca.cos(qi), ca.sin(qi)) for qi in q]
     elbows = [((rad + lP * cq) * COS_GAMMA[i], (rad + lP * cq) * SIN_GAMMA[i], lP * sq)
               for i, (cq, sq) in enumerate(trig)]
-    (p0, p1, p2), ok = _sphere_point(elbows, lD)
+    (p0, p1, p2), ok = fk_point(elbows, lD)
     for i in range(3):
         qi, (cq, sq), (c0, c1, c2) = q[i], trig[i], elbows[i]
         cg, sg, st = COS_GAMMA[i], SIN_GAMMA[i], -lP * sq

@@ -1,5 +1,6 @@
-"""The compiled delta IK (qpsoft.robots.delta_ik_compiled) against the float kernel it replaces:
-the same angles bit for bit wherever it answers, and the float kernel's verdicts and errors elsewhere."""
+"""The compiled delta IK (qpsoft.robots.delta_ik_compiled) and FK + Jacobian
+(qpsoft.robots.delta_fk_compiled) against the float kernel they replace: the same numbers bit for
+bit wherever they answer, and the float kernel's verdicts and errors elsewhere."""
 
 from __future__ import annotations
 
@@ -8,8 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from qpsoft.errors import ChainUnreachableError, InputError, UnreachableError
+from qpsoft.errors import ChainUnreachableError, InputError, SingularConfigurationError, UnreachableError
+from qpsoft.robots import delta_fk_compiled as fkc
 from qpsoft.robots.delta import Delta
+from qpsoft.robots.delta_geometry import inv3
 from qpsoft.robots.delta_ik_compiled import CHAINS_OK, LIMITS_OK, N_OUT, build_ik_function
 
 
@@ -98,3 +101,67 @@ def test_virtual_machine_gives_the_same_bits(delta: Delta) -> None:
     vm = build_ik_function(g)
     for p in _points(delta, 50, 5):
         assert np.asarray(vm(p)).ravel().tobytes() == delta._ik_kernel(p).tobytes()
+
+
+# ---------------------------------------------------------------------- FK + Jacobian (delta_fk_compiled)
+def _float_fk_jacobian_dot(delta: Delta, q: tuple, qd: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The float kernel alone: FK, A, B, A⁻¹, J and J̇."""
+    p = delta._fk(q)
+    A, B = delta._AB(p, q)
+    Ai, _ = inv3(A, 2.0 * delta.l_D)
+    J = np.array([[-Ai[r][c] * B[c] for c in range(3)] for r in range(3)])
+    elbows = [delta._elbow(i, q[i]) for i in range(3)]
+    tangents = [delta._elbow_tangent(i, q[i]) for i in range(3)]
+    return np.array(p), J, delta._jacobian_dot(p, qd, Ai, J, elbows, tangents)
+
+
+def test_compiled_fk_jacobian_equals_the_float_kernel_bit_for_bit(delta: Delta) -> None:
+    rng = np.random.default_rng(8)
+    qs = np.r_[[delta.ik(p) for p in delta.sample_workspace(300, rng)], rng.uniform(-2.0, 3.0, size=(600, 3))]
+    answered = refused = 0
+    for q in qs:
+        qt, qd = tuple(q.tolist()), tuple(rng.normal(size=3).tolist())
+        try:
+            ref = _float_fk_jacobian_dot(delta, qt, qd)
+        except (SingularConfigurationError, UnreachableError) as exc:
+            with pytest.raises(type(exc)):
+                delta.fk_jacobian_dot(q, qd)
+            with pytest.raises(type(exc)):
+                delta.fk_jacobian(q)
+            refused += 1
+            continue
+        got = delta.fk_jacobian_dot(q, qd)
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(ref, got))
+        p, J = delta.fk_jacobian(q)
+        assert p.tobytes() == ref[0].tobytes() and J.tobytes() == ref[1].tobytes()
+        answered += 1
+    assert answered >= 300 and refused >= 10
+
+
+def test_fk_jacobian_results_do_not_share_the_kernels_buffer(delta: Delta) -> None:
+    q1, q2 = delta.ik([0.0, 0.0, 0.24]), delta.ik([0.03, -0.02, 0.22])
+    p1, J1 = delta.fk_jacobian(q1)
+    before = (p1.copy(), J1.copy())
+    delta.fk_jacobian(q2)
+    delta.fk_jacobian_dot(q2, np.ones(3))
+    assert np.array_equal(p1, before[0]) and np.array_equal(J1, before[1])
+
+
+def test_loop_that_cannot_close_sets_no_flag(delta: Delta) -> None:
+    """Elbows too far apart for the distal links: the flag is unset and the float kernel raises."""
+    q = (3.0, 0.0, 0.0)
+    out = fkc.fk_eval(delta._fk_kernel, q).tolist()
+    assert len(out) == fkc.N_OUT and out[fkc.OK] == 0.0
+    with pytest.raises(UnreachableError, match="cannot close"):
+        delta.fk_jacobian(np.array(q))
+    with pytest.raises(UnreachableError, match="cannot close"):
+        delta.fk_jacobian_dot(np.array(q), np.zeros(3))
+
+
+def test_fk_virtual_machine_gives_the_same_bits(delta: Delta) -> None:
+    vm = fkc.build_fk_function(delta._R, delta.l_P, delta.l_D)
+    kernel = delta._fk_kernel
+    for p in _points(delta, 30, 9)[:30]:
+        q = tuple(delta.ik(p).tolist())
+        out = fkc.fk_eval(kernel, q).copy()
+        assert np.asarray(vm(kernel.input)).ravel().tobytes() == out.tobytes()
