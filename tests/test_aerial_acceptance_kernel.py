@@ -28,18 +28,20 @@ def _wrenches(n: int, seed: int) -> list[np.ndarray]:
     return w + [np.r_[rng.normal(0, 400, 3), rng.normal(0, 40, 3)] for _ in range(n // 4)]
 
 
-def test_allocation_solve_equals_the_forms_solve(omav: Omav) -> None:
+def test_compiled_check_gives_the_plain_forms_answers(omav: Omav) -> None:
     alloc = DirectBaseAllocation(omav)
     form = alloc._form
     quick = 0
+    plain = CycleDaqpForm(exact_problem(omav, np.zeros(6), base_limits(omav, None, None)))
     for w in _wrenches(400, 0):
         form.set_b(w)
-        ref = form.solve()
-        x = alloc._solve(w)
+        plain.set_b(w)
+        ref = plain.solve()
+        x = form.solve()
         assert (x is None) == (ref is None)
         if x is not None:
             assert x.tobytes() == ref.tobytes()
-            quick += alloc._check.output[0] == 1.0
+            quick += form._check.output[0] == 1.0
     assert quick >= 350  # the ordinary answers pass the compiled test
 
 
@@ -58,7 +60,6 @@ def test_compiled_test_never_accepts_what_the_form_refuses(omav: Omav) -> None:
     bad = np.r_[x[:-1], math.nan]
     assert float(f(np.r_[bad, w])) == 0.0 and not form.accepts(bad)
     far = x.copy()
-    form.set_b(w)
     far[0] += 10 * FEAS_TOL * max(1.0, float(np.abs(x).max()))
     assert float(f(np.r_[far, w])) == 0.0
 

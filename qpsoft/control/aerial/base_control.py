@@ -201,5 +201,9 @@ class CouplingWrench:
                 st.fallback = f"planned EE motion not realisable ({exc}); δ from measurements"
                 st.messages.append(st.fallback)
         # the estimator's own finite (3,) arrays: packed without pack_state's checks
-        x = np.concatenate([est.specific_force, est.omega, est.domega, est.q, est.qd, est.qdd])
+        return self.measured(np.concatenate([est.specific_force, est.omega, est.domega, est.q, est.qd, est.qdd]))
+
+    def measured(self, x: np.ndarray) -> np.ndarray:
+        """δ of the ``measured`` mode from the estimator's packed motion x (18,)
+        (:meth:`~.filters.AccelerationEstimator.update_packed`, finite: not checked again)."""
         return self.arm.wrench_packed(x)[0]

@@ -200,14 +200,16 @@ class AerialController:
             self._reset_state(meas, preload=True)
         elif verdict.recovered:
             self._reinitialise(meas, st)
-        est = self.estimator.update(meas, self._periods)
+        packed = self.whole_body is not None or self.params.compensation == "measured"
+        # the filtered motion: packed for δ of the measured mode (the whole body only advances the filters)
+        est = self.estimator.update_packed(meas, self._periods) if packed else self.estimator.update(meas, self._periods)
         self._periods = 1
         pid, qdd_star = base_feedback(self.pid, meas.p, R, meas.v, meas.gyro, ref, st)  # Sec. III-B, Eq. (11)
         st.qdd_star, st.pid = qdd_star, pid
         if self.whole_body is not None:
             return self._whole_body_step(meas, R, ref, qdd_star, fv, st)
         q_ref, qd_ref = self.servo.command(meas, R, ref, st)  # Sec. III-A
-        delta_w = self.coupling(est, R, ref, qdd_star, st)
+        delta_w = self.coupling.measured(est) if packed else self.coupling(est, R, ref, qdd_star, st)
         # Eq. (10): u_B = M_B q̈*_B + c_B − δ, plus the virtual force moved into F_B
         u_B = self.base.inverse_dynamics(R, meas.gyro, qdd_star[:3], qdd_star[3:], self.gravity) - delta_w
         if fv is not None:  # none given: nothing to subtract (skipped, not a zero product)

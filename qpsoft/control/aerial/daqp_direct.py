@@ -23,7 +23,8 @@ class CycleDaqpForm(DaqpForm):
     """A :class:`DaqpForm` whose right-hand sides are clipped in place and whose :meth:`solve` judges
     DAQP's answer as :meth:`DaqpForm.solve` does (exit flag ≥ 1, x finite, largest violation ≤
     ``FEAS_TOL`` · max(1, ‖x‖∞)) with fewer array operations: the residuals [G x − h; |A x − b|] in
-    one buffer and one maximum over it. Maxima and absolute values are exact, so the verdict is the
+    one buffer and one maximum over it (for a form with constant rows, first by one compiled test,
+    :meth:`use_compiled_check`). Maxima and absolute values are exact, so the verdict is the
     same; a NaN residual (which one maximum would weigh differently from the per-part maxima) goes
     through :meth:`DaqpForm.violation`."""
 
@@ -32,6 +33,7 @@ class CycleDaqpForm(DaqpForm):
         self._residual = np.empty(self.m_G + self.m_A)
         self._residual_eq = self._residual[self.m_G:]
         self._rhs = self._bu[self._nb:]
+        self._check: Any = None  # the compiled acceptance test (use_compiled_check)
 
     def set_h(self, h: np.ndarray) -> None:
         """Right-hand side of G x ≤ h (+∞ allowed: an absent row), clipped to ±``BIG`` in place
@@ -54,12 +56,28 @@ class CycleDaqpForm(DaqpForm):
         np.minimum(np.maximum(ub, -BIG, out=upper), BIG, out=upper)
         np.minimum(np.maximum(lb, -BIG, out=lower), BIG, out=lower)
 
+    def use_compiled_check(self) -> None:
+        """Judge answers first by the compiled test of :func:`acceptance_function` (for a form whose
+        G, h and A stay as loaded; built at the first solve): where it is sure the answer is
+        accepted, else :meth:`accepts` decides (the same verdicts)."""
+        self._check: Any = False
+
     def solve(self) -> np.ndarray | None:
         """x of the QP in the buffers, or None where :meth:`DaqpForm.solve` returns None."""
         x, _, flag, _ = daqp.solve(self.H, self.f, self.rows, self._bu, self._bl, self.sense)
         if flag < 1:
             return None
         x = np.asarray(x, dtype=float)
+        check = self._check
+        if check is not None:
+            if check is False:
+                from ...compiled import FastFunction
+
+                check = self._check = FastFunction(acceptance_function(self))
+            buf = check.input
+            buf[:self.n], buf[self.n:] = x, self.b
+            if check.evaluate()[0] == 1.0:
+                return x
         return x if self.accepts(x) else None
 
     def accepts(self, x: np.ndarray) -> bool:
@@ -94,27 +112,7 @@ class DirectBaseAllocation:
     def __init__(self, omav: Omav, method: str = "qp:daqp") -> None:
         self.omav, self.method = omav, method
         self._form = CycleDaqpForm(exact_problem(omav, np.zeros(6), base_limits(omav, None, None)))
-        self._check: Any = None  # the compiled acceptance test, built at the first solve
-
-    def _solve(self, w: np.ndarray) -> np.ndarray | None:
-        """:meth:`CycleDaqpForm.solve` of the buffers with A f = w: DAQP, then its answer judged by
-        the compiled test of :func:`acceptance_function` where that is sure, else by
-        :meth:`CycleDaqpForm.accepts` (the same x, or None, as the form's own solve)."""
-        form = self._form
-        x, _, flag, _ = daqp.solve(form.H, form.f, form.rows, form._bu, form._bl, form.sense)
-        if flag < 1:
-            return None
-        x = np.asarray(x, dtype=float)
-        check = self._check
-        if check is None:
-            from ...compiled import FastFunction
-
-            check = self._check = FastFunction(acceptance_function(form))
-        buf = check.input
-        buf[:form.n], buf[form.n:] = x, w
-        if check.evaluate()[0] == 1.0:
-            return x
-        return x if form.accepts(x) else None
+        self._form.use_compiled_check()
 
     def __call__(self, wrench: Any) -> Allocation:
         """Unit forces and actuator set-points for the body wrench [N, N m] (F_B).
@@ -127,14 +125,14 @@ class DirectBaseAllocation:
         if not math.isfinite(sum(w.tolist())):  # NaN or ±∞ in it (or finite values whose sum overflows)
             w = check_wrench(w)  # names what is wrong
         self._form.set_b(w)
-        x = self._solve(w)
+        x = self._form.solve()
         if x is None:
             return allocate_base_qp(self.omav, w, method=self.method)
         return self.omav.allocation_from_forces(x, w, "exact", self.method, None)
 
 
 def acceptance_function(form: CycleDaqpForm) -> Any:
-    """SX function [x (n); b (m_A)] ↦ 1 where x is surely acceptable for the form's constant rows
+    """SX function [x (n); b (m_A)] ↦ 1 where x is surely acceptable for the form's rows as loaded
     (G, h and A as loaded; b the equality's right-hand side): every x_i finite and the largest
     violation max(G x − h, |A x − b|) at most *half* of ``FEAS_TOL`` · max(1, ‖x‖∞), so that the few
     ulps by which this evaluation may differ from :meth:`CycleDaqpForm.accepts`'s products cannot

@@ -74,23 +74,29 @@ class AccelerationEstimator:
         self.dt = 1.0 / rate_hz
         # one filter over [s (3); ω̇ (3); q̈ (3)]: per channel the same recursion as three filters
         self._filter = LowPass(cutoff_hz, rate_hz, 9)
-        self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        self._prev: tuple[list[float], list[float]] | None = None  # last gyro and servo rates
 
     def reset(self, meas: AerialMeasurement) -> None:
         self._filter.reset(np.concatenate([meas.accel, np.zeros(6)]))
-        self._prev = (meas.gyro.copy(), meas.qd.copy())
+        self._prev = (meas.gyro.tolist(), meas.qd.tolist())
 
     def update(self, meas: AerialMeasurement, periods: int = 1) -> MotionEstimate:
         """The filtered motion after ``meas``, ``periods`` control periods after the last update
         (more than one when the frames between were rejected: the backward differences span them)."""
+        x = self.update_packed(meas, periods)
+        return MotionEstimate(x[0:3], x[3:6], x[6:9], x[9:12], x[12:15], x[15:18])
+
+    def update_packed(self, meas: AerialMeasurement, periods: int = 1) -> np.ndarray:
+        """:meth:`update`'s motion packed as the coupling wrench takes it, [s, ω, ω̇, q, q̇, q̈] (18,)
+        (:func:`~qpsoft.robots.aerial_dynamics.pack_state`'s layout), in one array from floats."""
         if self._prev is None:
             self.reset(meas)
         w0, qd0 = self._prev  # type: ignore[misc]
         h = periods * self.dt  # [s]
-        gyro, qd = meas.gyro.copy(), meas.qd.copy()
+        gyro, qd = meas.gyro.tolist(), meas.qd.tolist()
         x = meas.accel.tolist()
-        x += [(a - b) / h for a, b in zip(gyro.tolist(), w0.tolist())]
-        x += [(a - b) / h for a, b in zip(qd.tolist(), qd0.tolist())]
-        y = np.array(self._filter.step_floats(x))
+        x += [(a - b) / h for a, b in zip(gyro, w0)]
+        x += [(a - b) / h for a, b in zip(qd, qd0)]
+        y = self._filter.step_floats(x)
         self._prev = (gyro, qd)
-        return MotionEstimate(y[0:3], gyro.copy(), y[3:6], meas.q.copy(), qd.copy(), y[6:9])
+        return np.array(y[0:3] + gyro + y[3:6] + meas.q.tolist() + qd + y[6:9])
