@@ -337,17 +337,21 @@ class AerialGate:
         t, newest, horizon = m.t, self.newest, self.settings.jump_horizon
         if not (t > newest and t - newest <= horizon):  # check 5 (order_problem is "")
             return None
-        fields = (m.R, m.p, m.v, m.gyro, m.q, m.accel, m.qd)
-        for a in fields:
-            if type(a) is not np.ndarray or (a.dtype is not _F64 and a.dtype != _F64):
-                return None
-        if m.R.shape != (3, 3) or any(a.shape != (3,) for a in fields[1:]):
+        R, p, v, w, q, a, qd = m.R, m.p, m.v, m.gyro, m.q, m.accel, m.qd
+        nd = np.ndarray  # float64 arrays carrying numpy's own descriptor (the others: the float checks)
+        if not (type(R) is nd and type(p) is nd and type(v) is nd and type(w) is nd and type(q) is nd
+                and type(a) is nd and type(qd) is nd):
+            return None
+        if not (R.dtype is _F64 and p.dtype is _F64 and v.dtype is _F64 and w.dtype is _F64 and q.dtype is _F64
+                and a.dtype is _F64 and qd.dtype is _F64):
+            return None
+        if not (R.shape == (3, 3) and p.shape == v.shape == w.shape == q.shape == a.shape == qd.shape == (3,)):
             return None
         kernel = self._kernel
         if kernel is None:
             kernel = self._kernel = gate_kernel(self.settings, *self.servo_range)
         A = last.meas
-        np.concatenate((m.R.reshape(9), *fields[1:], A.R.reshape(9), A.p, A.v, A.gyro, A.q), out=kernel.input[:48])
+        np.concatenate((R.reshape(9), p, v, w, q, a, qd, A.R.reshape(9), A.p, A.v, A.gyro, A.q), out=kernel.input[:48])
         kernel.input[48] = min(t - last.t, horizon)  # jump_problem's Δt
         return Frame(m) if kernel.evaluate()[0] == 1.0 else None
 
