@@ -111,11 +111,11 @@ class BaseInertia:
         a0, a1, a2 = np.asarray(a_world, float).tolist()
         s = np.dot(R.T, [a0 + 0.0, a1 + 0.0, a2 + gravity]).tolist()  # a + g e_z on floats (the same sums)
         c, w, dw = self._com, np.asarray(omega, float).tolist(), np.asarray(domega, float).tolist()
-        wc = _cross(w, c)
-        sf = [si + ai + bi for si, ai, bi in zip(s, _cross(dw, c), _cross(w, wc))]
-        tq = [ai + bi + m * ci for ai, bi, ci in zip(np.dot(I, domega).tolist(), _cross(w, np.dot(I, omega).tolist()),
-                                                    _cross(c, s))]
-        return np.array([m * sf[0], m * sf[1], m * sf[2], *tq])
+        (s0, s1, s2), (p0, p1, p2), (q0, q1, q2) = s, _cross(dw, c), _cross(w, _cross(w, c))
+        (i0, i1, i2), (j0, j1, j2), (k0, k1, k2) = (np.dot(I, domega).tolist(), _cross(w, np.dot(I, omega).tolist()),
+                                                    _cross(c, s))
+        return np.array([m * (s0 + p0 + q0), m * (s1 + p1 + q1), m * (s2 + p2 + q2),
+                         i0 + j0 + m * k0, i1 + j1 + m * k1, i2 + j2 + m * k2])
 
 
 def _cross(a: list[float], b: list[float]) -> tuple[float, float, float]:
@@ -147,13 +147,19 @@ class BasePID:
 
     def step_floats(self, e: list[float], de: list[float], st: AerialStepStatus) -> list[float]:
         """:meth:`__call__` on float lists (the element-wise arithmetic of its array form)."""
-        dt = self.dt
-        acc = [x + ei * dt for x, ei in zip(self.integral.tolist(), e)]
-        if any(abs(x) > b for x, b in zip(acc, self._bounds)):
+        dt, integral, bounds, gains = self.dt, self.integral.tolist(), self._bounds, self._gains
+        acc, out, wound = [], [], False
+        for i in range(len(bounds)):  # an index loop: no comprehension, zip or generator object per cycle
+            x, b = integral[i] + e[i] * dt, bounds[i]
+            wound = wound or abs(x) > b
+            x = min(max(x, -b), b)  # clipped to ±bound
+            acc.append(x)
+            kd, kp, ki = gains[i]
+            out.append(kd * de[i] + kp * e[i] + ki * x)
+        if wound:
             st.messages.append("PID integral at its anti-windup limit")
-        acc = [min(max(x, -b), b) for x, b in zip(acc, self._bounds)]  # clipped to ±bound
         self.integral = np.array(acc)
-        return [kd * d + kp * ei + ki * x for (kd, kp, ki), d, ei, x in zip(self._gains, de, e, acc)]
+        return out
 
 
 def virtual_acceleration(ref: AerialReference, R: np.ndarray, pid: np.ndarray,

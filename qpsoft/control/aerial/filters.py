@@ -41,10 +41,12 @@ class LowPass:
     def step_floats(self, x: list[float]) -> list[float]:
         """One sample on plain floats (the state is kept as floats; the bits of the array recursion)."""
         (b0, b1, b2), (a0, a1) = self._b, self._a
-        y = [b0 * xi + b1 * x1 + b2 * x2 - a0 * y1 - a1 * y2
-             for xi, x1, x2, y1, y2 in zip(x, self._x1, self._x2, self._y1, self._y2)]
-        self._x2, self._x1 = self._x1, list(x)
-        self._y2, self._y1 = self._y1, y
+        x1, x2, y1, y2 = self._x1, self._x2, self._y1, self._y2
+        y = []
+        for i in range(self.n):  # an index loop: no comprehension or zip object per sample
+            y.append(b0 * x[i] + b1 * x1[i] + b2 * x2[i] - a0 * y1[i] - a1 * y2[i])
+        self._x2, self._x1 = x1, list(x)
+        self._y2, self._y1 = y1, y
         return y
 
     def phase_delay(self, f_hz: float, rate_hz: float) -> float:
@@ -94,9 +96,9 @@ class AccelerationEstimator:
         w0, qd0 = self._prev  # type: ignore[misc]
         h = periods * self.dt  # [s]
         gyro, qd = meas.gyro.tolist(), meas.qd.tolist()
+        (g0, g1, g2), (u0, u1, u2), (r0, r1, r2), (v0, v1, v2) = gyro, w0, qd, qd0
         x = meas.accel.tolist()
-        x += [(a - b) / h for a, b in zip(gyro, w0)]
-        x += [(a - b) / h for a, b in zip(qd, qd0)]
+        x += [(g0 - u0) / h, (g1 - u1) / h, (g2 - u2) / h, (r0 - v0) / h, (r1 - v1) / h, (r2 - v2) / h]
         y = self._filter.step_floats(x)
         self._prev = (gyro, qd)
         return np.array(y[0:3] + gyro + y[3:6] + meas.q.tolist() + qd + y[6:9])
