@@ -40,6 +40,14 @@ from .wb_form import CycleTerms, WholeBodyForms
 from .wb_limits import (ARM, BASE, FORCES, N_Z, BaseDynamicsEquality, EmbeddedRows, FixedRowsTask,
                         ServoAccelerationBounds, WorkspaceBox, embed, tilt_sector_rows)
 
+
+def _add3(a: list[float], b: list[float]) -> list[float]:
+    """a + b of two float 3-lists (numpy's element-wise sum)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return [a0 + b0, a1 + b1, a2 + b2]
+
+
 ACC_INDEX = [0, 1, 2, 6, 7, 8, 15, 16, 17]  # s, ω̇, q̈ in the arm model's [s, ω, ω̇, q, q̇, q̈]
 
 
@@ -196,23 +204,27 @@ class WholeBodyQP:
         wp, mount = self.params, self.mount
         p_D, J, J_dot = self.delta.fk_jacobian_dot(q, qd)
         dot = np.dot  # the BLAS calls of `@` without the ufunc dispatch (the same bits)
-        # the element-wise sums and products on floats, in numpy's order (the same bits)
-        r = [a + b for a, b in zip(mount.p_D.tolist(), dot(mount.R_D, p_D).tolist())]  # EE point in F_B (Eq. 3)
+        # the element-wise sums and products on floats, in numpy's order (the same bits), unpacked: no
+        # comprehension or zip objects per cycle
+        r = _add3(mount.p_D.tolist(), dot(mount.R_D, p_D).tolist())  # EE point in F_B (Eq. 3)
         rdot, w = dot(mount.R_D, dot(J, qd)).tolist(), omega.tolist()
-        p_E = [a + b for a, b in zip(p.tolist(), dot(R, r).tolist())]
-        v_E = [a + b for a, b in zip(v.tolist(), dot(R, [c + d for c, d in zip(_cross(w, r), rdot)]).tolist())]
-        drift = dot(R, [x + 2.0 * y + z for x, y, z in zip(_cross(w, _cross(w, r)), _cross(w, rdot),
-                                                            dot(mount.R_D, dot(J_dot, qd)).tolist())]).tolist()
-        a_E = np.array([ae + kp * (pr - pe) + kd * (vr - ve) + ai - dr for ae, kp, pr, pe, kd, vr, ve, ai, dr in zip(
-            ref.a_E.tolist(), wp.ee_kp.tolist(), ref.p_E.tolist(), p_E, wp.ee_kd.tolist(), ref.v_E.tolist(), v_E,
-            np.asarray(a_integral, float).tolist(), drift)])
+        p_E = _add3(p.tolist(), dot(R, r).tolist())
+        v_E = _add3(v.tolist(), dot(R, _add3(_cross(w, r), rdot)).tolist())
+        (x0, x1, x2), (y0, y1, y2), (z0, z1, z2) = (_cross(w, _cross(w, r)), _cross(w, rdot),
+                                                    dot(mount.R_D, dot(J_dot, qd)).tolist())
+        drift = dot(R, [x0 + 2.0 * y0 + z0, x1 + 2.0 * y1 + z1, x2 + 2.0 * y2 + z2]).tolist()
+        ae, kp, pr, kd, vr, ai = (ref.a_E.tolist(), wp.ee_kp.tolist(), ref.p_E.tolist(), wp.ee_kd.tolist(),
+                                  ref.v_E.tolist(), np.asarray(a_integral, float).tolist())
+        a_E = np.array([ae[0] + kp[0] * (pr[0] - p_E[0]) + kd[0] * (vr[0] - v_E[0]) + ai[0] - drift[0],
+                        ae[1] + kp[1] * (pr[1] - p_E[1]) + kd[1] * (vr[1] - v_E[1]) + ai[1] - drift[1],
+                        ae[2] + kp[2] * (pr[2] - p_E[2]) + kd[2] * (vr[2] - v_E[2]) + ai[2] - drift[2]])
         r0, r1, r2 = r
         r_hat = np.array([[0.0, -r2, r1], [r2, 0.0, -r0], [-r1, r0, 0.0]])  # lie.hat(r), r checked by the FK
         ee_rows = self._ee_rows0.copy()  # [I, −R [r]×, R R_D J, 0]: the blocks written into a copy of [I, 0, 0, 0]
         ee_rows[:, 3:6], ee_rows[:, 6:9] = dot(-R, r_hat), dot(dot(R, mount.R_D), J)
-        kp, kd = wp.posture_kp, wp.posture_kd
-        posture = np.array([kp * (qn - qc) - kd * v for qn, qc, v in zip(self.q_nominal.tolist(), self.q_cmd.tolist(),
-                                                                          self.qd_cmd.tolist())])
+        kp_n, kd_n = wp.posture_kp, wp.posture_kd
+        (n0, n1, n2), (c0, c1, c2), (u0, u1, u2) = self.q_nominal.tolist(), self.q_cmd.tolist(), self.qd_cmd.tolist()
+        posture = np.array([kp_n * (n0 - c0) - kd_n * u0, kp_n * (n1 - c1) - kd_n * u1, kp_n * (n2 - c2) - kd_n * u2])
         d0, D = self._delta_model(R, omega, q, qd)
         sector = EmbeddedRows(*tilt_sector_rows(*tilt_sector)) if tilt_sector is not None else None
         box = None
