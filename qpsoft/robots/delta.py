@@ -255,7 +255,9 @@ class Delta:
             curv.append([-(c[0] - self._R * COS_GAMMA[i]), -(c[1] - self._R * SIN_GAMMA[i]), -c[2]])
         DV, DVD, T, TT = np.array(dv), np.array(dvd), np.array(tan), np.array(curv)
         Adot = 2.0 * DVD
-        Bdot = np.diag([-2.0 * (np.dot(DVD[i], T[i]) + np.dot(DV[i], TT[i]) * qd[i]) for i in range(3)])
+        Bdot = np.diag([-2.0 * (np.dot(DVD[0], T[0]) + np.dot(DV[0], TT[0]) * qd[0]),
+                        -2.0 * (np.dot(DVD[1], T[1]) + np.dot(DV[1], TT[1]) * qd[1]),
+                        -2.0 * (np.dot(DVD[2], T[2]) + np.dot(DV[2], TT[2]) * qd[2])])
         return np.dot(-np.array(Ai), np.dot(Adot, J) + Bdot)
 
     def ee_acceleration(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
