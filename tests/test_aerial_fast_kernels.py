@@ -12,14 +12,16 @@ from qpsoft.control.aerial.base_control import (
     pose_errors_and_relative_attitude,
     virtual_acceleration,
 )
-from qpsoft.control.aerial.filters import LowPass
+from qpsoft.control.aerial.filters import AccelerationEstimator, LowPass
 from qpsoft.control.aerial.gate import rotation_angle, rotation_problem
 from qpsoft.control.aerial.reference import AerialReference, cross3
 from qpsoft.control.aerial.status import AerialStepStatus
 from qpsoft.control.stages.gate import rigid_transform_problem
 from qpsoft.errors import SingularConfigurationError, UnreachableError
 from qpsoft.experiments.common import P_B0, ee_start_point
+from qpsoft.interface import AerialMeasurement
 from qpsoft.lie import exp_so3, log_so3, vee
+from qpsoft.robots.aerial_dynamics import pack_state
 from qpsoft.robots.delta import Delta
 from qpsoft.solvers.daqp_form import DaqpForm
 
@@ -188,3 +190,18 @@ def test_servo_reference_integration_equals_the_clipped_arrays(ctl: AerialContro
             np.testing.assert_array_equal(wb.qd_cmd, qd_new)
     finally:
         wb.reset(ctl.q_nominal)
+
+
+def test_packed_estimate_is_the_motion_estimate_packed() -> None:
+    """update_packed's (18,) array is the MotionEstimate of update packed as pack_state packs it, from
+    two estimators fed the same frames (rejected frames in between included: periods > 1)."""
+    rng = np.random.default_rng(15)
+    a, b = AccelerationEstimator(20.0, 200.0), AccelerationEstimator(20.0, 200.0)
+    for k in range(200):
+        m = AerialMeasurement(t=0.005 * k, p=rng.normal(size=3), R=np.eye(3), v=rng.normal(size=3),
+                              gyro=rng.normal(size=3), accel=rng.normal(size=3), q=rng.normal(size=3),
+                              qd=rng.normal(size=3))
+        periods = 1 + (k % 7 == 3)
+        est, x = a.update(m, periods), b.update_packed(m, periods)
+        ref = pack_state(est.specific_force, est.omega, est.domega, est.q, est.qd, est.qdd)
+        assert x.tobytes() == ref.tobytes()
