@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import ChainUnreachableError, InputError, ModelFileError, SingularConfigurationError, UnreachableError
 from ..params import ModelReader, model_path
+from . import delta_fk_compiled as fkc
 from . import delta_workspace as workspace
 from .delta_floating import DeltaMount
 from .delta_geometry import (
@@ -38,7 +39,6 @@ from .delta_geometry import (
     sphere_intersection_floats,
     vec3,
 )
-from . import delta_fk_compiled as fkc
 from .delta_ik_compiled import CHAINS_OK, LIMITS_OK
 from .delta_workspace import SingularityReport, WorkspaceMargins
 
@@ -234,6 +234,11 @@ class Delta:
             elbows = [self._elbow(i, q[i]) for i in range(3)]
             tangents = [self._elbow_tangent(i, q[i]) for i in range(3)]
         return np.array(p), J, self._jacobian_dot(p, qd, Ai, J, elbows, tangents)
+
+    def prepare_compiled(self) -> None:
+        """Build (or load from the cache) the compiled IK and FK + Jacobian of this geometry now, so
+        that no later call pays for it (a control loop's first cycles)."""
+        _ = self._ik_kernel, self._fk_kernel
 
     @property
     def _fk_kernel(self) -> Any:

@@ -104,6 +104,7 @@ class AerialController:
         self._tilt_prev = np.zeros(6)
         self.whole_body = whole_body
         self.gate = AerialGate(gate if gate is not None else load_aerial_gate_settings(), (delta.q_min, delta.q_max))
+        self.gate.prepare_compiled()  # compiled kernels are built with the controller, not in its cycles
         self._safe: AerialCommand | None = None  # the hover command while the safe state lasts
         self._periods = 1  # control periods since the last accepted frame
         # the bounded allocation without the tilt sector, its DAQP arrays formed once

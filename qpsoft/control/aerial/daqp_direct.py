@@ -58,9 +58,11 @@ class CycleDaqpForm(DaqpForm):
 
     def use_compiled_check(self) -> None:
         """Judge answers first by the compiled test of :func:`acceptance_function` (for a form whose
-        G, h and A stay as loaded; built at the first solve): where it is sure the answer is
-        accepted, else :meth:`accepts` decides (the same verdicts)."""
-        self._check: Any = False
+        G, h and A stay as loaded; built here): where it is sure the answer is accepted, else
+        :meth:`accepts` decides (the same verdicts)."""
+        from ...compiled import FastFunction
+
+        self._check = FastFunction(acceptance_function(self))
 
     def solve(self) -> np.ndarray | None:
         """x of the QP in the buffers, or None where :meth:`DaqpForm.solve` returns None."""
@@ -70,10 +72,6 @@ class CycleDaqpForm(DaqpForm):
         x = np.asarray(x, dtype=float)
         check = self._check
         if check is not None:
-            if check is False:
-                from ...compiled import FastFunction
-
-                check = self._check = FastFunction(acceptance_function(self))
             buf = check.input
             buf[:self.n], buf[self.n:] = x, self.b
             if check.evaluate()[0] == 1.0:

@@ -273,11 +273,17 @@ class AerialGate:
     def __init__(self, settings: AerialGateSettings, servo_range: tuple[float, float]) -> None:
         self.settings = settings
         self.servo_range = (float(servo_range[0]), float(servo_range[1]))
-        self._kernel: FastFunction | None = None  # the compiled common case, built at its first use
+        self._kernel: FastFunction | None = None  # the compiled common case (prepare_compiled, or its first use)
         self.reset()
 
     def __repr__(self) -> str:
         return f"AerialGate(rejects={self.rejects}, safe_state={self.safe_state})"
+
+    def prepare_compiled(self) -> None:
+        """Build (or load from the cache) the compiled test of the common case now, so that no cycle
+        pays for it."""
+        if self._kernel is None:
+            self._kernel = gate_kernel(self.settings, *self.servo_range)
 
     def reset(self) -> None:
         """Forget every frame (a fresh trial: the plant clock may restart)."""

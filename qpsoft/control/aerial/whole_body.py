@@ -137,6 +137,7 @@ class WholeBodyQP:
         if solver not in ("daqp", "osqp"):
             raise InputError(f"whole-body QP solver must be daqp or osqp, got '{method}'")
         self.params, self.delta, self.mount, self.omav, self.arm, self.base = params, delta, mount, omav, arm, base
+        delta.prepare_compiled()  # the compiled FK + Jacobian, built here rather than in a cycle
         self.q_nominal, self.dt, self.speed_max, self.solver = np.asarray(q_nominal, float), float(dt), float(speed_max), solver
         self.compensate, self.gravity = bool(compensate), float(gravity)
         self._coupling = FastFunction(coupling_affine_function(arm), compile=compiled)
