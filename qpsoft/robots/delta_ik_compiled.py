@@ -7,6 +7,10 @@ them is elbow-out, whether the chosen angles lie in the servo range, and the buf
 folding tests of :meth:`~qpsoft.robots.delta.Delta._within_limits` at the chosen angles. Every
 operation is the float kernel's, in its order, as CasADi SX compiled to C (IEEE order kept, libm's
 sqrt, atan2, sin, cos, asin, acos; ``remainder`` is exact in both), so the roots carry the same bits.
+The buffer, swing and folding angles may differ from the float kernel's by a few ulps (CasADi folds
+products of constants, (c₁ x) c₂ → (c₁ c₂) x), so the compiled test asks each of those margins to be
+at least ``MARGIN`` (1e-9 rad, far beyond that): an angle it passes, the float kernel passes too, and
+one closer to its limit goes to the float kernel.
 
 The caller picks each chain's root from the two returned (a Python conditional, so the angle itself
 never passes through an ``if_else`` sum); wherever a flag is not set (a chain out of reach, only the
@@ -15,7 +19,7 @@ cannot close) the caller runs the float kernel, which decides and raises the sam
 
 Output layout (``OUT``): per chain i, [root 1, root 2, root 2 is elbow-out] at 3 i … 3 i + 2; then
 ``CHAINS_OK`` (every chain has an elbow-out root in the servo range) and ``LIMITS_OK`` (also every
-workspace margin ≥ 0).
+workspace margin ≥ 0, the angle margins ≥ ``MARGIN``).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ if TYPE_CHECKING:
 
 CHAINS_OK, LIMITS_OK = 9, 10
 N_OUT = 11
+MARGIN = 1e-9  # [rad] the angle margins the compiled workspace test asks for (module docstring)
 
 #: (r_B − r_T, l_P, l_D, q_min, q_max, buffer angle, swing max, elbow angle max) [m, rad]
 Geometry = tuple[float, float, float, float, float, float, float, float]
@@ -83,10 +88,10 @@ def _within_limits(q: list[Any], g: Geometry) -> Any:
         cg, sg, st = COS_GAMMA[i], SIN_GAMMA[i], -lP * sq
         d0, d1, d2 = (p0 - c0) / lD, (p1 - c1) / lD, (p2 - c2) / lD
         t0, t1, t2 = st * cg / lP, st * sg / lP, lP * cq / lP
-        tests = (qi - q_min >= 0.0, q_max - qi >= 0.0,
-                 ca.asin(_clamp(d0 * t0 + d1 * t1 + d2 * t2)) - buffer >= 0.0,
-                 swing - ca.fabs(ca.asin(_clamp(-d0 * sg + d1 * cg))) >= 0.0,
-                 fold - ca.acos(_clamp(d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq)) >= 0.0)
+        tests = (qi - q_min >= 0.0, q_max - qi >= 0.0,  # the roots' bits: exact
+                 ca.asin(_clamp(d0 * t0 + d1 * t1 + d2 * t2)) - buffer >= MARGIN,
+                 swing - ca.fabs(ca.asin(_clamp(-d0 * sg + d1 * cg))) >= MARGIN,
+                 fold - ca.acos(_clamp(d0 * (cq * cg) + d1 * (cq * sg) + d2 * sq)) >= MARGIN)
         for test in tests:
             ok = ca.logic_and(ok, test)
     return ok
