@@ -31,6 +31,10 @@ state*. It leaves it after ``recover_frames`` consecutive frames that pass check
 than (by at most the horizon) and within the jump bound of the one before; the last of them is
 accepted and becomes the new reference. An isolated outlier is therefore never accepted, and a real
 motion faster than the bounds costs a bounded hold.
+
+The common frame (one after an accepted frame, outside the safe state) is decided by one compiled
+test of checks 2–4 and 6 (:mod:`.gate_kernel`) that only accepts, each bound met with a margin; every
+other frame goes through the float checks below, so every verdict is theirs.
 """
 
 from __future__ import annotations
