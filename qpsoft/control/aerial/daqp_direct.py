@@ -10,6 +10,7 @@ from typing import Any
 import daqp
 import numpy as np
 
+from ...errors import InputError
 from ...robots.omav import Allocation, Omav, check_wrench
 from ...solvers.daqp_form import BIG, DaqpForm
 from ...solvers.qp import FEAS_TOL, QPProblem
@@ -22,7 +23,8 @@ class CycleDaqpForm(DaqpForm):
     """A :class:`DaqpForm` whose right-hand sides are clipped in place and whose :meth:`solve` judges
     DAQP's answer as :meth:`DaqpForm.solve` does (exit flag ≥ 1, x finite, largest violation ≤
     ``FEAS_TOL`` · max(1, ‖x‖∞)) with fewer array operations: the residuals [G x − h; |A x − b|] in
-    one buffer and one maximum over it. Maxima and absolute values are exact, so the verdict is the
+    one buffer and one maximum over it (for a form with constant rows, first by one compiled test,
+    :meth:`use_compiled_check`). Maxima and absolute values are exact, so the verdict is the
     same; a NaN residual (which one maximum would weigh differently from the per-part maxima) goes
     through :meth:`DaqpForm.violation`."""
 
@@ -31,6 +33,7 @@ class CycleDaqpForm(DaqpForm):
         self._residual = np.empty(self.m_G + self.m_A)
         self._residual_eq = self._residual[self.m_G:]
         self._rhs = self._bu[self._nb:]
+        self._check: Any = None  # the compiled acceptance test (use_compiled_check)
 
     def set_h(self, h: np.ndarray) -> None:
         """Right-hand side of G x ≤ h (+∞ allowed: an absent row), clipped to ±``BIG`` in place
@@ -53,12 +56,26 @@ class CycleDaqpForm(DaqpForm):
         np.minimum(np.maximum(ub, -BIG, out=upper), BIG, out=upper)
         np.minimum(np.maximum(lb, -BIG, out=lower), BIG, out=lower)
 
+    def use_compiled_check(self) -> None:
+        """Judge answers first by the compiled test of :func:`acceptance_function` (for a form whose
+        G, h and A stay as loaded; built here): where it is sure the answer is accepted, else
+        :meth:`accepts` decides (the same verdicts)."""
+        from ...compiled import FastFunction
+
+        self._check = FastFunction(acceptance_function(self))
+
     def solve(self) -> np.ndarray | None:
         """x of the QP in the buffers, or None where :meth:`DaqpForm.solve` returns None."""
         x, _, flag, _ = daqp.solve(self.H, self.f, self.rows, self._bu, self._bl, self.sense)
         if flag < 1:
             return None
         x = np.asarray(x, dtype=float)
+        check = self._check
+        if check is not None:
+            buf = check.input
+            buf[:self.n], buf[self.n:] = x, self.b
+            if check.evaluate()[0] == 1.0:
+                return x
         return x if self.accepts(x) else None
 
     def accepts(self, x: np.ndarray) -> bool:
@@ -93,6 +110,7 @@ class DirectBaseAllocation:
     def __init__(self, omav: Omav, method: str = "qp:daqp") -> None:
         self.omav, self.method = omav, method
         self._form = CycleDaqpForm(exact_problem(omav, np.zeros(6), base_limits(omav, None, None)))
+        self._form.use_compiled_check()
 
     def __call__(self, wrench: Any) -> Allocation:
         """Unit forces and actuator set-points for the body wrench [N, N m] (F_B).
@@ -109,3 +127,30 @@ class DirectBaseAllocation:
         if x is None:
             return allocate_base_qp(self.omav, w, method=self.method)
         return self.omav.allocation_from_forces(x, w, "exact", self.method, None)
+
+
+def acceptance_function(form: CycleDaqpForm) -> Any:
+    """SX function [x (n); b (m_A)] ↦ 1 where x is surely acceptable for the form's rows as loaded
+    (G, h and A as loaded; b the equality's right-hand side): every x_i finite and the largest
+    violation max(G x − h, |A x − b|) at most *half* of ``FEAS_TOL`` · max(1, ‖x‖∞), so that the few
+    ulps by which this evaluation may differ from :meth:`CycleDaqpForm.accepts`'s products cannot
+    change the verdict; 0 where the form's own test must decide. Forms with variable bounds are
+    not supported (the System A base allocation has none).
+
+    Raises:
+        InputError: the form has variable bounds.
+    """
+    import casadi as ca
+
+    if form.has_box:
+        raise InputError("the compiled acceptance test covers forms without variable bounds")
+    n, m_G = form.n, form.m_G
+    u = ca.SX.sym("u", n + form.m_A)
+    x, b = u[:n], u[n:]
+    G, h, A = ca.DM(form.G), ca.DM(form.h), ca.DM(form.A)
+    worst = ca.mmax(ca.vertcat(ca.mtimes(G, x) - h, ca.fabs(ca.mtimes(A, x) - b))) if m_G + form.m_A else 0.0
+    size = ca.fmax(1.0, ca.mmax(ca.fabs(x)))
+    ok = worst <= 0.5 * FEAS_TOL * size
+    for i in range(n):
+        ok = ca.logic_and(ok, ca.fabs(x[i]) <= 1.7976931348623157e308)
+    return ca.Function("base_allocation_accepts", [u], [ca.densify(ok)])
