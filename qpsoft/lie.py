@@ -1,9 +1,8 @@
 """SO(3) and SE(3) for qpsoft: hat/vee, exp, Log, the pose error of Eq. (5)–(6), user 6-vectors, quaternions.
 
-Two twins of each map: the plain functions take and return numpy arrays; the ``ca_`` functions take
-CasADi ``SX``/``MX`` expressions and are what the symbolic robot models are built from. Both are
-exact and finite at the identity and near π, with finite derivatives at the identity (no
-``acos`` of the trace).
+Two twins of each map: the plain functions take and return numpy arrays; the ``ca_`` functions take CasADi
+``SX``/``MX`` expressions and are what the symbolic robot models are built from. Both are exact and finite
+at the identity and near π, with finite derivatives at the identity (no ``acos`` of the trace).
 """
 
 from __future__ import annotations
@@ -36,11 +35,11 @@ def as_array(x: Any, name: str) -> np.ndarray:
 
 def as_scalar(x: Any, name: str) -> float:
     """Validate a finite real number (a bool is not one); InputError naming ``name`` otherwise."""
+    if type(x) is float and x - x == 0.0:  # a finite Python float passes as it is (no array round trip)
+        return x
     arr = as_array(x, name)
-    if isinstance(x, (bool, np.bool_)) or arr.shape not in ((), (1,)):
-        raise InputError(f"{name} must be a single number, got {x!r}")
-    if not np.isfinite(arr).all():
-        raise InputError(f"{name} must be finite, got {x!r}")
+    if isinstance(x, (bool, np.bool_)) or arr.shape not in ((), (1,)) or not np.isfinite(arr).all():
+        raise InputError(f"{name} must be a single finite number, got {x!r}")
     return float(arr.reshape(()))
 
 
@@ -284,7 +283,7 @@ def pose_to_user(T: Any) -> np.ndarray:
 def wrap_angle(a: float) -> float:
     """Wrap a finite angle [rad] to (−π, π]."""
     a = as_scalar(a, "a")
-    return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
+    return np.pi - (np.pi - a) % (2.0 * np.pi)  # float % is numpy's floor-mod (fmod, then the divisor's sign)
 
 
 def unwrap_to(angle: float, reference: float) -> float:

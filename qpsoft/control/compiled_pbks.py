@@ -39,6 +39,8 @@ N_IN = NQ + N_PARAM
 N_OUT = N_STATE + NQ_ARM
 
 _CACHE: "weakref.WeakKeyDictionary[HPNArm, dict[int, FastFunction]]" = weakref.WeakKeyDictionary()
+_PHASES: "weakref.WeakKeyDictionary[HPNArm, FastFunction]" = weakref.WeakKeyDictionary()
+PH_N, PH_G, PH_T = slice(0, 3), slice(3, 6), slice(6, 22)  # the phases function's output parts
 
 
 def _wrap(a: ca.SX) -> ca.SX:
@@ -124,6 +126,27 @@ def realtime_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> Fas
     f = per_arm.get(max_iters)
     if f is None:
         f = per_arm[max_iters] = FastFunction(build_realtime_function(arm, max_iters, max_joint_step))
+    return f
+
+
+def build_phases_function(arm: HPNArm) -> ca.Function:
+    """Alg. 1 step 1's evaluations of one cycle as one SX function: (q_n^arm | q_g^arm) (40,) →
+    Φ(q_n), x_n, y_n | Φ(q_g), x_g, y_g | vec(T_arm(q_g)) (22,), with (x, y) the arm-frame tip
+    position and Φ = atan2(x, y) (Eq. 10): the expressions of the arm's packed kinematics, so the
+    values are those of :meth:`~qpsoft.robots.hpn.HPNArm.evaluate`."""
+    z = ca.SX.sym("z", 2 * NQ_ARM)
+    parts = []
+    for q_arm in (z[:NQ_ARM], z[NQ_ARM:]):
+        T_arm = arm._fk_arm(ca.vertcat(0.0, q_arm))
+        parts.append(ca.vertcat(ca.atan2(T_arm[0, 3], T_arm[1, 3]), T_arm[0, 3], T_arm[1, 3]))
+    return ca.Function(f"{arm._fk.name()}_pbks_phases", [z], [ca.densify(ca.vertcat(*parts, ca.vec(T_arm)))])
+
+
+def phases_function(arm: HPNArm) -> FastFunction:
+    """:func:`build_phases_function` compiled, built once per arm and cached."""
+    f = _PHASES.get(arm)
+    if f is None:
+        f = _PHASES[arm] = FastFunction(build_phases_function(arm))
     return f
 
 

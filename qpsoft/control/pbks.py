@@ -29,6 +29,7 @@ paper's principal values so its limitation can be shown.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -118,6 +119,8 @@ class PBKS:
         self._projection_mask = np.ones(NQ_ARM)
         self._projection_mask[TORSION_IDX_ARM] = 0.0  # the phase correction leaves torsion alone
         self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle
+        self._phase_f = compiled_pbks.phases_function(arm)  # step 1's evaluations, one compiled call
+        self._phase_in = np.zeros(2 * NQ_ARM)
 
     # ------------------------------------------------------------------ phases
     def measured_phase(self, q_arm: np.ndarray, raw: float | None = None) -> float:
@@ -150,11 +153,10 @@ class PBKS:
         st = self.state
         assert st is not None
         s = self.s
-        ev_n, ev_g = self.arm.evaluate(self.arm.full_q(q_n_arm)), self.arm.evaluate(self.arm.full_q(q_g_arm))
-        phi_n = self.measured_phase(q_n_arm, ev_n.phase)  # step 1
-        phi_g = unwrap_to(ev_g.phase, phi_n) if self.unwrap else ev_g.phase
-        rho_n = float(np.hypot(ev_n.T_arm[0, 3], ev_n.T_arm[1, 3]))
-        rho_g = float(np.hypot(ev_g.T_arm[0, 3], ev_g.T_arm[1, 3]))
+        (raw_n, x_n, y_n), (raw_g, x_g, y_g), T_g = self._phases(q_n_arm, q_g_arm)
+        phi_n = self.measured_phase(q_n_arm, raw_n)  # step 1
+        phi_g = unwrap_to(raw_g, phi_n) if self.unwrap else raw_g
+        rho_n, rho_g = float(np.hypot(x_n, y_n)), float(np.hypot(x_g, y_g))
         k_arm = kappa(phi_n - st.phi_n, phi_g - st.phi_n, s.eps_phi, s.k_min)  # step 3
         k_rot = kappa(theta_n - st.theta_n, theta_g - st.theta_n, s.eps_theta, s.k_min)
         phase_defined = min(rho_n, rho_g) >= s.rho_min
@@ -171,11 +173,26 @@ class PBKS:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
             phi_d = phi_g if not phase_defined else phi_d
         else:
-            q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, ev_g.T_arm)
+            q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, T_g)
                            if self.mode == "realtime" else self._exact_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d))
             binding = True
         self.state = nxt
         return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
+
+    def _phases(self, q_n_arm: np.ndarray, q_g_arm: np.ndarray
+                ) -> tuple[tuple[float, float, float], tuple[float, float, float], np.ndarray]:
+        """(Φ, x, y) of q_n^arm and of q_g^arm (20,) (principal Φ [rad], arm-frame tip [m]) and
+        T_arm(q_g) (4×4 [m]) from one compiled call (:func:`~.compiled_pbks.phases_function`)."""
+        for name, q in (("q_n_arm", q_n_arm), ("q_g_arm", q_g_arm)):
+            if np.shape(q) != (NQ_ARM,):
+                raise InputError(f"{name} must have shape ({NQ_ARM},), got {np.shape(q)}")
+        buf = self._phase_in
+        buf[:NQ_ARM], buf[NQ_ARM:] = q_n_arm, q_g_arm
+        if not math.isfinite(buf @ buf):  # NaN, inf, or a coordinate too large for a pose
+            raise InputError(f"q_n_arm / q_g_arm contain NaN or inf: {q_n_arm}, {q_g_arm}")
+        out = self._phase_f(buf).tolist()
+        return (tuple(out[0:3]), tuple(out[3:6]),  # type: ignore[return-value]
+                np.array(out[compiled_pbks.PH_T]).reshape(4, 4, order="F"))
 
     def rotor_blocked(self, theta_n: float, theta_ref: float | None = None) -> bool:
         """Whether the rotor cannot follow, judged from its measured angle θ_n [rad] of every cycle

@@ -139,6 +139,7 @@ class HPNArm:
         self._fk_fast = FastFunction(ca.Function(f"{tag}_fk_fast", [q], [ca.densify(ca.vec(T))]))
         self.backend = self._all.backend
         self._batch: dict[int, ca.Function] = {}
+        self._pressures: FastFunction | None = None  # inputs_to_pressures compiled (built on first use)
         self.torsion_mask = np.ones(NQ)
         self.torsion_mask[TORSION_IDX] = 0.0
         self.active_mask = np.ones(NQ) if torsion else self.torsion_mask.copy()
@@ -277,6 +278,15 @@ class HPNArm:
     def inputs_to_pressures(self, P: Any, tol: float = 1.0, strict: bool = True) -> np.ndarray:
         """Equivalent inputs P (12,) → chamber pressures (16,) [Pa] in this arm's chamber range;
         ``tol`` [Pa] and ``strict`` as in :func:`.hpn_actuation.inputs_to_pressures`."""
+        if type(P) is np.ndarray and P.shape == (3 * N_SEG,) and P.dtype == np.float64:
+            f = self._pressures
+            if f is None:  # compiled on first use: the same values in one call instead of a dozen numpy ones
+                f = self._pressures = FastFunction(actuation.build_pressures_function(self.params.p_min,
+                                                                                      self.params.p_max))
+            f.input[:-1], f.input[-1] = P, tol
+            out = f.evaluate()
+            if out[-1] > 0.0 and not (strict and out[-2] > 0.0):  # finite, and inside the polytope or not strict
+                return out[:4 * N_SEG].copy()
         return actuation.inputs_to_pressures(P, self.params.p_min, self.params.p_max, tol, strict)
 
     def check_inputs(self, P: Any) -> np.ndarray:

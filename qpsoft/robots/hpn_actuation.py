@@ -11,10 +11,10 @@ bounded IK (:class:`ConfigLimits`). :class:`~qpsoft.robots.hpn.HPNArm` exposes a
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field
 from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from ..errors import InputError
@@ -114,6 +114,27 @@ def inputs_to_pressures(P: Any, p_min: float, p_max: float, tol: float = 1.0,
     lam = 0.5 * (lam_lo + lam_hi)
     out = np.clip(base + sgn * lam[:, None], lo, hi).ravel()
     return out
+
+
+def build_pressures_function(p_min: float, p_max: float) -> ca.Function:
+    """:func:`inputs_to_pressures` as one SX function of (P (12,) [Pa] | tol [Pa]): the chamber
+    pressures (16,) [Pa] | 1 where a segment lies outside the polytope by more than tol | 1 where P is
+    finite. The same operations on the same values (the null mode's sign ±1 as a sum or a
+    difference, the clip as fmax then fmin), so the pressures are those of the numpy form bit for bit."""
+    z = ca.SX.sym("z", 3 * N_SEG + 1)
+    P, tol = z[:3 * N_SEG], z[3 * N_SEG]
+    out, bad = [], []
+    for i in range(N_SEG):
+        px, py, pz = P[3 * i], P[3 * i + 1], P[3 * i + 2]
+        base = (pz - py / 2, pz + px / 2, pz + py / 2, pz - px / 2)  # azimuths 0, 90, 180, 270°
+        lam_lo = ca.fmax(ca.fmax(p_min - base[0], base[1] - p_max), ca.fmax(p_min - base[2], base[3] - p_max))
+        lam_hi = ca.fmin(ca.fmin(p_max - base[0], base[1] - p_min), ca.fmin(p_max - base[2], base[3] - p_min))
+        bad.append(lam_lo > lam_hi + tol)
+        lam = 0.5 * (lam_lo + lam_hi)
+        out += [ca.fmin(ca.fmax(b + lam if k % 2 == 0 else b - lam, p_min), p_max) for k, b in enumerate(base)]
+    finite = ca.logic_and(P == P, ca.fabs(P) < np.inf)
+    flags = ca.vertcat(ca.mmax(ca.vertcat(*bad)), ca.mmin(ca.if_else(finite, 1.0, 0.0)))
+    return ca.Function("hpn_inputs_to_pressures", [z], [ca.densify(ca.vertcat(*out, flags))])
 
 
 def input_polytope(p_min: float, p_max: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
