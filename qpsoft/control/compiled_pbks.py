@@ -12,7 +12,8 @@ move made in pass k runs at the start of pass k + 1, before that pass's converge
 Packed input (:data:`N_IN`): q_init (21) | vec(T_target) (16) | step mask (21) | α | tol_pos [m] |
 tol_rot [rad] | damping | φ_d [rad] | side (sign of φ_d − φ_n) | φ_n [rad] | unwrap (0/1) |
 projection mask (20) | metric W's diagonal (21; ones: the minimum-norm steps and correction). Packed output (:data:`N_OUT`): q (21) | ξ (6) | iterations | status code
-(:data:`STATUS`) | phase track [rad] | the corrected q_arm (20; meaningful when stopped).
+(:data:`STATUS`) | phase track [rad] | the corrected q_arm (20; meaningful when stopped) | vec(T_arm)
+(16) of the corrected q_arm [m].
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ N_STATE = NQ + 6 + 3  # q | ξ | iterations | status code | phase track
 N_PARAM = 16 + NQ + 8 + NQ_ARM + NQ
 W_AT = 24 + NQ + NQ_ARM  # where W's diagonal starts in the parameters
 N_IN = NQ + N_PARAM
-N_OUT = N_STATE + NQ_ARM
+N_OUT = N_STATE + NQ_ARM + 16
+OUT_Q, OUT_T = slice(N_STATE, N_STATE + NQ_ARM), slice(N_STATE + NQ_ARM, N_OUT)
 
 _CACHE: "weakref.WeakKeyDictionary[HPNArm, dict[int, FastFunction]]" = weakref.WeakKeyDictionary()
 _PHASES: "weakref.WeakKeyDictionary[HPNArm, FastFunction]" = weakref.WeakKeyDictionary()
@@ -117,7 +119,8 @@ def build_realtime_function(arm: HPNArm, max_iters: int, max_joint_step: float) 
     q_arm, ref, done = x[1:NQ], x[NQ + 8], ca.if_else(x[NQ + 7] == STOPPED, 0.0, 1.0)
     for _ in range(PROJECTION_ITERS):
         q_arm, ref, done = project(q_arm, ref, done, p)
-    return ca.Function(f"{arm._fk.name()}_pbks{max_iters}", [z], [ca.vertcat(x, q_arm)])
+    T_arm = arm._fk_arm(ca.vertcat(0.0, q_arm))  # the corrected target's pose, for Eq. (11)'s e_k
+    return ca.Function(f"{arm._fk.name()}_pbks{max_iters}", [z], [ca.vertcat(x, q_arm, ca.vec(T_arm))])
 
 
 def realtime_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> FastFunction:

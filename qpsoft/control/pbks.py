@@ -86,6 +86,7 @@ class PBKSResult:
     k_rot: float
     binding: bool  # the phase constraint was imposed on q_d
     status: str
+    T_d_arm: np.ndarray | None = None  # T_arm(q_d) (4×4 [m]) when evaluated on the way (None: not)
 
 
 class PBKS:
@@ -121,6 +122,7 @@ class PBKS:
         self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle
         self._phase_f = compiled_pbks.phases_function(arm)  # step 1's evaluations, one compiled call
         self._phase_in = np.zeros(2 * NQ_ARM)
+        self._T_d: np.ndarray | None = None  # T_arm of the last step-5 target, when its solve formed it
 
     # ------------------------------------------------------------------ phases
     def measured_phase(self, q_arm: np.ndarray, raw: float | None = None) -> float:
@@ -172,12 +174,14 @@ class PBKS:
         if not phase_defined or abs(phi_g - phi_d) < s.eps_phi:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
             phi_d = phi_g if not phase_defined else phi_d
+            T_d: np.ndarray | None = T_g
         else:
+            self._T_d = None
             q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, T_g)
                            if self.mode == "realtime" else self._exact_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d))
-            binding = True
+            binding, T_d = True, self._T_d
         self.state = nxt
-        return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
+        return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status, T_d)
 
     def _phases(self, q_n_arm: np.ndarray, q_g_arm: np.ndarray
                 ) -> tuple[tuple[float, float, float], tuple[float, float, float], np.ndarray]:
@@ -330,8 +334,10 @@ class PBKS:
         out = f(self._packed)
         status = compiled_pbks.STATUS[float(out[NQ + 7])]
         if status != "stopped":
+            self._T_d = T_goal
             return q_g.copy(), f"realtime:{status}"
-        return out[compiled_pbks.N_STATE:].copy(), "realtime:crossed"
+        self._T_d = out[compiled_pbks.OUT_T].reshape(4, 4, order="F").copy()
+        return out[compiled_pbks.OUT_Q].copy(), "realtime:crossed"
 
     def _exact_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
                       phi_d: float) -> tuple[np.ndarray, str]:

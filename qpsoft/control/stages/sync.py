@@ -11,6 +11,7 @@ Each returns the :class:`~.cycle.ArmReference` of Eq. (11) before the arm step a
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -61,7 +62,11 @@ class PassThrough:
         if goal is None:
             raise InputError(f"{self!r} needs the global IK goal q_g; the preset has no global IK")
         q_d_arm, self.theta_d = self.targets(cyc, goal)
-        return ArmReference(lie.pose_error_unchecked(cyc.T_n_arm, self.arm.fk_arm(q_d_arm)))
+        return ArmReference(lie.pose_error_unchecked(cyc.T_n_arm, self.target_pose(q_d_arm)))
+
+    def target_pose(self, q_d_arm: np.ndarray) -> np.ndarray:
+        """T_d^arm = fk(q_d^arm) (4×4 [m]) of q_d^arm (20,)."""
+        return self.arm.fk_arm(q_d_arm)
 
     def rotor_reference(self, cyc: Cycle, d_rot: float) -> float:
         """θ_d [rad] of this cycle (the arm step's θ_rot share is not used)."""
@@ -78,6 +83,7 @@ class PBKSSynchronizer(PassThrough):
     def __init__(self, arm: HPNArm, pbks: PBKS) -> None:
         super().__init__(arm)
         self.pbks = pbks
+        self._T_d: np.ndarray | None = None  # T_d^arm of this cycle's PBKS target, when it formed one
 
     def follow_moving_goal(self) -> None:
         """The goal moves (:meth:`SoftArmController.move_goal`): no rotor-bounded progress until the
@@ -93,7 +99,16 @@ class PBKSSynchronizer(PassThrough):
         sync = self.pbks.step(goal.q[1:], goal.theta, cyc.q_est, cyc.theta_n)
         status = cyc.status
         status.pbks_status, status.k_arm, status.k_rot = sync.status, sync.k_arm, sync.k_rot
+        self._T_d = sync.T_d_arm
         return sync.q_d_arm, sync.theta_d
+
+    def target_pose(self, q_d_arm: np.ndarray) -> np.ndarray:
+        """T_d^arm of q_d^arm (20,): the pose PBKS formed on the way (its compiled target, or q_g's
+        phase evaluation), else fk(q_d^arm) (4×4 [m]); a non-finite q_d^arm still meets fk's check."""
+        T = self._T_d
+        if T is None or not math.isfinite(q_d_arm @ q_d_arm):
+            return self.arm.fk_arm(q_d_arm)
+        return T
 
 
 class IncrementalReference:
