@@ -14,6 +14,7 @@ from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import QPProblem, parse_method, solve_qp
 from ..solvers.daqp_form import BIG, DaqpForm
+from ..solvers.qp import FEAS_TOL
 from .limits import PressurePolytope, RateLimit, build_qp
 from .tasks import LeastSquaresTask, Regularization, task_weights
 
@@ -138,11 +139,16 @@ class ArmAllocator:
         form.f[:] = -WM.T @ wt + 0.0
         h = np.maximum(self.h - self.G @ P, 0.0)
         np.minimum(h, BIG, out=form.h)  # DaqpForm.set_h: h ≥ 0 here, so only the upper clip acts
-        x = form.solve()
-        if x is None:
+        x, flag, _ = form.solve_raw()
+        # DaqpForm.solve's judgement (exit flag, finite, violation ≤ FEAS_TOL · max(1, ‖x‖∞)) on the
+        # products the activity tests need anyway: G x once (the form's rows are G), |x| once
+        if flag < 1 or not np.isfinite(x).all():
             return None
-        Gx = form.G @ x
-        active_box = bool((np.abs(x) > bound - 1e-7).any())
+        Gx, ax = form.G @ x, np.abs(x)
+        viol = max(0.0, float((Gx - form.h).max()), float((form.lb - x).max()), float((x - form.ub).max()))
+        if viol > FEAS_TOL * max(1.0, float(ax.max())):
+            return None
+        active_box = bool((ax > bound - 1e-7).any())
         active_poly = bool((Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))).any())
         # LeastSquaresTask.achieved_fraction on the matrices formed above (norms as sqrt(x·x), same bits)
         Wx = WM @ x
