@@ -41,7 +41,7 @@ N_OUT = N_STATE + NQ_ARM + 16
 OUT_Q, OUT_T = slice(N_STATE, N_STATE + NQ_ARM), slice(N_STATE + NQ_ARM, N_OUT)
 
 _CACHE: "weakref.WeakKeyDictionary[HPNArm, dict[int, FastFunction]]" = weakref.WeakKeyDictionary()
-_PHASES: "weakref.WeakKeyDictionary[HPNArm, FastFunction]" = weakref.WeakKeyDictionary()
+_PHASES: weakref.WeakKeyDictionary[HPNArm, FastFunction] = weakref.WeakKeyDictionary()
 PH_N, PH_G, PH_T = slice(0, 3), slice(3, 6), slice(6, 22)  # the phases function's output parts
 
 

@@ -132,7 +132,7 @@ def build_pressures_function(p_min: float, p_max: float) -> ca.Function:
         bad.append(lam_lo > lam_hi + tol)
         lam = 0.5 * (lam_lo + lam_hi)
         out += [ca.fmin(ca.fmax(b + lam if k % 2 == 0 else b - lam, p_min), p_max) for k, b in enumerate(base)]
-    finite = ca.logic_and(P == P, ca.fabs(P) < np.inf)
+    finite = ca.fabs(P) < np.inf  # false for NaN as for ±inf
     flags = ca.vertcat(ca.mmax(ca.vertcat(*bad)), ca.mmin(ca.if_else(finite, 1.0, 0.0)))
     return ca.Function("hpn_inputs_to_pressures", [z], [ca.densify(ca.vertcat(*out, flags))])
 
