@@ -135,21 +135,22 @@ class ArmAllocator:
         WM, wt = task.weighted_matrix(), task.weighted_target()
         H_task = WM.T @ WM
         # + Regularization: ε times the mean of H's diagonal (its trace over n, the same sum and bits)
-        form.H[:] = H_task + self.reg * max(float(H_task.trace()) / H_task.shape[0], 1e-12) * eye
-        form.f[:] = -WM.T @ wt + 0.0
+        np.add(H_task, self.reg * max(float(H_task.trace()) / H_task.shape[0], 1e-12) * eye, out=form.H)
+        np.add(-WM.T @ wt, 0.0, out=form.f)
         h = np.maximum(self.h - self.G @ P, 0.0)
         np.minimum(h, BIG, out=form.h)  # DaqpForm.set_h: h ≥ 0 here, so only the upper clip acts
         x, flag, _ = form.solve_raw()
         # DaqpForm.solve's judgement (exit flag, finite, violation ≤ FEAS_TOL · max(1, ‖x‖∞)) on the
-        # products the activity tests need anyway: G x once (the form's rows are G), |x| once
+        # products the activity tests need anyway: G x once (the form's rows are G), |x| once; with the
+        # bounds ∓b, max(−b − x, x − b) is |x| − b exactly
         if flag < 1 or not np.isfinite(x).all():
             return None
         Gx, ax = form.G @ x, np.abs(x)
-        viol = max(0.0, float((Gx - form.h).max()), float((form.lb - x).max()), float((x - form.ub).max()))
+        viol = max(0.0, float((Gx - form.h).max()), float((ax - bound).max()))
         if viol > FEAS_TOL * max(1.0, float(ax.max())):
             return None
         active_box = bool((ax > bound - 1e-7).any())
-        active_poly = bool((Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))).any())
+        active_poly = bool((Gx >= h - 1e-6 * np.maximum(1.0, h)).any())  # h ≥ 0: |h| is h
         # LeastSquaresTask.achieved_fraction on the matrices formed above (norms as sqrt(x·x), same bits)
         Wx = WM @ x
         achieved = min(math.sqrt(Wx.dot(Wx)) / max(math.sqrt(wt.dot(wt)), 1e-30), 1.0)

@@ -166,3 +166,14 @@ def pack_input(out: np.ndarray, q_init: np.ndarray, T_target: np.ndarray, mask: 
     out[2 * NQ + 24:NQ + W_AT] = gmask
     out[NQ + W_AT:] = 1.0 if weight is None else weight
     return out
+
+
+def pack_cycle(out: np.ndarray, q_n_arm: np.ndarray, T_target: np.ndarray, phi_d: float, side: float,
+               phi_n: float, unwrap: bool) -> np.ndarray:
+    """Write the parts of the packed input that change from cycle to cycle into ``out`` (filled
+    once by :func:`pack_input`, with θ_rot = 0): q_init's arm coordinates q_n^arm (20,), vec(T_target)
+    and (φ_d, side, φ_n, unwrap); returns ``out``."""
+    out[1:NQ] = q_n_arm
+    out[NQ:NQ + 16] = T_target.ravel(order="F")
+    out[2 * NQ + 20:2 * NQ + 24] = (phi_d, side, phi_n, 1.0 if unwrap else 0.0)
+    return out

@@ -218,8 +218,8 @@ def solve_small_steps(jac: JacobianSource, q_init: np.ndarray, T_target: np.ndar
     size = q_init.size if isinstance(q_init, np.ndarray) else np.size(q_init)
     fast = jac.kind == "analytic" and stop is None and size == NQ
     if fast and problem.method.kind == "pinv":
-        return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, problem.free.astype(float), settings,
-                              problem.weight)
+        return jac.pinv_solve(np.asarray(q_init, dtype=float), T_target, np.asarray(problem.free, dtype=float),
+                              settings, problem.weight)
     if fast and problem.method == Method("qp", "daqp"):
         return _solve_bounded_daqp(jac, q_init, T_target, problem, settings)
     return iterate_small_steps(jac, q_init, T_target, problem, settings, stop)

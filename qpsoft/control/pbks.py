@@ -44,6 +44,11 @@ from .iterative import MAX_JOINT_STEP, IterativeSettings, JacobianSource, small_
 from .params import PBKSSettings
 
 
+def _sign(x: float) -> float:
+    """np.sign of one float (±1, 0 for ±0, NaN for NaN), without its array machinery."""
+    return 1.0 if x > 0.0 else -1.0 if x < 0.0 else (0.0 if x == 0.0 else x)
+
+
 def kappa(delta: float, d: float, eps: float, k_min: float) -> float:
     """Alg. 1 step 3: κ(δ, d; ε) = 1 if |d| < ε else clip(δ/d, k_min, 1)."""
     if abs(d) < eps:
@@ -119,7 +124,11 @@ class PBKS:
         self._step_mask = self._free * arm.active_mask  # the small steps' Jacobian columns
         self._projection_mask = np.ones(NQ_ARM)
         self._projection_mask[TORSION_IDX_ARM] = 0.0  # the phase correction leaves torsion alone
-        self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle
+        self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle:
+        rs = self._realtime_settings  # its constant parts written once, the rest by pack_cycle
+        compiled_pbks.pack_input(self._packed, np.zeros(NQ), np.eye(4), self._step_mask,
+                                 (rs.step_size, rs.tol_pos, rs.tol_rot, rs.damping), 0.0, 0.0, 0.0, unwrap,
+                                 self._projection_mask, self.weight)
         self._phase_f = compiled_pbks.phases_function(arm)  # step 1's evaluations, one compiled call
         self._phase_in = np.zeros(2 * NQ_ARM)
         self._T_d: np.ndarray | None = None  # T_arm of the last step-5 target, when its solve formed it
@@ -259,9 +268,9 @@ class PBKS:
             return st.theta_d, st.phi_d  # a blocked rotor: Alg. 1's k_min progress, no deadlock
         share = min(max((st.theta_n - st.theta_0) / span, 0.0) + s.progress_margin, 1.0)
         floor = st.theta_0 + share * span
-        theta_d = floor if (floor - st.theta_d) * np.sign(span) > 0.0 else st.theta_d
+        theta_d = floor if (floor - st.theta_d) * _sign(span) > 0.0 else st.theta_d
         arc = phi_g - st.phi_0
-        side = np.sign(arc)
+        side = _sign(arc)
         allowed = st.phi_0 + share * arc
         if side * (st.phi_n - allowed) > 0.0:
             allowed = st.phi_n  # an arm already past the bound is held where it is, not sent back
@@ -299,9 +308,9 @@ class PBKS:
                          phi_d: float, T_goal: np.ndarray | None = None) -> tuple[np.ndarray, str]:
         """Step 5, real-time reading; ``T_goal``: the arm-frame pose of q_g when already evaluated."""
         T_goal = self.arm.fk_arm(q_g) if T_goal is None else T_goal
-        side = np.sign(phi_d - phi_n)
+        side = _sign(phi_d - phi_n)
         if self.jac.kind == "analytic":
-            return self._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, float(side))
+            return self._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, side)
         return self._realtime_loop(q_n, q_g, T_goal, phi_n, phi_d, side)
 
     def _realtime_loop(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
@@ -324,14 +333,8 @@ class PBKS:
     def _realtime_compiled(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
                            phi_d: float, side: float) -> tuple[np.ndarray, str]:
         """:meth:`_realtime_target` in one compiled call (:mod:`~qpsoft.control.compiled_pbks`)."""
-        s = self._realtime_settings
-        f = compiled_pbks.realtime_function(self.arm, s.max_iters, MAX_JOINT_STEP)
-        self._packed[0] = 0.0
-        self._packed[1:NQ] = q_n
-        compiled_pbks.pack_input(self._packed, self._packed[:NQ], T_goal, self._step_mask,
-                                 (s.step_size, s.tol_pos, s.tol_rot, s.damping), phi_d, side, phi_n, self.unwrap,
-                                 self._projection_mask, self.weight)
-        out = f(self._packed)
+        f = compiled_pbks.realtime_function(self.arm, self._realtime_settings.max_iters, MAX_JOINT_STEP)
+        out = f(compiled_pbks.pack_cycle(self._packed, q_n, T_goal, phi_d, side, phi_n, self.unwrap))
         status = compiled_pbks.STATUS[float(out[NQ + 7])]
         if status != "stopped":
             self._T_d = T_goal

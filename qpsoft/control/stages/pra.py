@@ -398,7 +398,8 @@ class PRAController:
             moving = self.rate.direction(theta_d if theta_g is None else theta_g)
         if self.lead > 0.0 and theta_g is not None:
             theta_d = theta_d + self.lead * abs(moving) * (theta_g - theta_d)
-        theta_d = float(np.clip(theta_d, *self.pra.stroke))
+        lo, hi = self.pra.stroke
+        theta_d = float(min(max(float(theta_d), lo), hi))  # np.clip of one float, the same value
         e_rot = theta_d - theta_n
         if self.handoff is not None:
             self.handoff.observe(theta_d if theta_g is None else theta_g, theta_n)
