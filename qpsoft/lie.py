@@ -201,13 +201,9 @@ def inverse(T: Any) -> np.ndarray:
 
 
 def pose_error(T_from: Any, T_to: Any) -> np.ndarray:
-    """The decoupled local pose error of Eq. (5)–(6): ``[p; Log(R)]`` with [R p] = T_from⁻¹ T_to.
-
-    Expressed in the ``T_from`` end-effector frame; p in metres, Log(R) in radians.
-    """
-    A = as_transform(T_from, "T_from")
-    B = as_transform(T_to, "T_to")
-    return pose_error_unchecked(A, B)
+    """The decoupled local pose error of Eq. (5)–(6): ``[p; Log(R)]`` with [R p] = T_from⁻¹ T_to, in the
+    ``T_from`` end-effector frame; p in metres, Log(R) in radians."""
+    return pose_error_unchecked(as_transform(T_from, "T_from"), as_transform(T_to, "T_to"))
 
 
 def pose_error_unchecked(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -216,6 +212,11 @@ def pose_error_unchecked(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     R = Ra.T @ B[:3, :3]  # Eq. (5)
     p = Ra.T @ (B[:3, 3] - A[:3, 3])
     return np.concatenate([p, _log_so3_unchecked(R)])  # Eq. (6)
+
+
+def rotation_error_unchecked(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """The rotation part of :func:`pose_error_unchecked` alone, Log(R_Aᵀ R_B) (3,) [rad], the same bits."""
+    return _log_so3_unchecked(A[:3, :3].T @ B[:3, :3])
 
 
 def error_norms(e: Any) -> tuple[float, float]:

@@ -129,8 +129,7 @@ class PBKS:
         compiled_pbks.pack_input(self._packed, np.zeros(NQ), np.eye(4), self._step_mask,
                                  (rs.step_size, rs.tol_pos, rs.tol_rot, rs.damping), 0.0, 0.0, 0.0, unwrap,
                                  self._projection_mask, self.weight)
-        self._phase_f = compiled_pbks.phases_function(arm)  # step 1's evaluations, one compiled call
-        self._phase_in = np.zeros(2 * NQ_ARM)
+        self._phase_f = compiled_pbks.phases_function(arm).own_buffers()  # step 1's evaluations, one call
         self._T_d: np.ndarray | None = None  # T_arm of the last step-5 target, when its solve formed it
 
     # ------------------------------------------------------------------ phases
@@ -199,13 +198,14 @@ class PBKS:
         for name, q in (("q_n_arm", q_n_arm), ("q_g_arm", q_g_arm)):
             if np.shape(q) != (NQ_ARM,):
                 raise InputError(f"{name} must have shape ({NQ_ARM},), got {np.shape(q)}")
-        buf = self._phase_in
+        f = self._phase_f
+        buf = f.input
         buf[:NQ_ARM], buf[NQ_ARM:] = q_n_arm, q_g_arm
         if not math.isfinite(buf @ buf):  # NaN, inf, or a coordinate too large for a pose
             raise InputError(f"q_n_arm / q_g_arm contain NaN or inf: {q_n_arm}, {q_g_arm}")
-        out = self._phase_f(buf).tolist()
-        return (tuple(out[0:3]), tuple(out[3:6]),  # type: ignore[return-value]
-                np.array(out[compiled_pbks.PH_T]).reshape(4, 4, order="F"))
+        out = f.evaluate()
+        raw_n, x_n, y_n, raw_g, x_g, y_g = out[:6].tolist()
+        return (raw_n, x_n, y_n), (raw_g, x_g, y_g), out[compiled_pbks.PH_T].reshape(4, 4, order="F").copy()
 
     def rotor_blocked(self, theta_n: float, theta_ref: float | None = None) -> bool:
         """Whether the rotor cannot follow, judged from its measured angle θ_n [rad] of every cycle

@@ -37,7 +37,6 @@ from ... import lie
 from ...params import ModelReader, model_path
 
 LOST = "lost"
-_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -139,7 +138,12 @@ def rotation_problem(R: np.ndarray, tol: float) -> str:
     """Why a finite float (3, 3) ``R`` is not a rotation within ``tol``: ``not_a_rotation``
     (max |RᵀR − I| > ``tol``), ``reflection`` (det R < 0, the triple product, whose sign is that of
     the LU determinant for any R within tol ≤ 0.1 of orthonormal) or "", in plain floats."""
-    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    return _rows_rotation_problem(R.tolist(), tol)
+
+
+def _rows_rotation_problem(rows: list[list[float]], tol: float) -> str:
+    """:func:`rotation_problem` on the rows of R (their first three entries) as plain floats."""
+    (a, b, c), (d, e, f), (g, h, i) = (r[:3] for r in rows[:3])
     dev = max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0), abs(c * c + f * f + i * i - 1.0),
               abs(a * b + d * e + g * h), abs(a * c + d * f + g * i), abs(b * c + e * f + h * i))
     if not dev <= tol:
@@ -151,9 +155,11 @@ def rotation_problem(R: np.ndarray, tol: float) -> str:
 
 def rigid_transform_problem(T: np.ndarray, tol: float) -> str:
     """Why a finite 4×4 ``T`` is not a rigid transform within ``tol`` ("" when it is)."""
-    if np.abs(T[3] - _LAST_ROW).max() > tol:
+    rows = T.tolist()
+    x, y, z, w = rows[3]
+    if max(abs(x), abs(y), abs(z), abs(w - 1.0)) > tol:  # |T[3] − [0, 0, 0, 1]|, its max
         return "bad_last_row"
-    return rotation_problem(T[:3, :3], tol)
+    return _rows_rotation_problem(rows, tol)
 
 
 def jump_problem(a: Frame, b: Frame, s: GateSettings) -> str:
@@ -163,7 +169,7 @@ def jump_problem(a: Frame, b: Frame, s: GateSettings) -> str:
     d = b.T_arm[:3, 3] - a.T_arm[:3, 3]
     if math.sqrt(d.dot(d)) > s.noise_pos + s.max_ee_speed * dt:  # ‖d‖ as np.linalg.norm forms it
         return "jump_position"
-    w = lie.pose_error_unchecked(a.T_arm, b.T_arm)[3:]
+    w = lie.rotation_error_unchecked(a.T_arm, b.T_arm)
     rot = math.sqrt(w.dot(w))
     if rot > s.noise_rot + s.max_angular_rate * dt:
         return "jump_orientation"
