@@ -1,6 +1,6 @@
 """The compiled shortcuts of the System S cycle (PBKS step 1, the step-5 target's pose, chamber
-pressures from equivalent inputs, the arm allocation QP's judgement) give the values and flags of
-the numpy paths they replace, bit for bit, and fail where those fail."""
+pressures from equivalent inputs, the arm allocation QP's judgement) and the gate's plain-float
+tests give the values and flags of the numpy paths they replace, bit for bit, and fail where those fail."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from qpsoft import lie
-from qpsoft.control import compiled_pbks
+from qpsoft.control import compiled_allocation, compiled_pbks
 from qpsoft.control.allocation import ArmAllocator
 from qpsoft.control.params import load_control_params
 from qpsoft.control.pbks import PBKS
@@ -16,6 +16,7 @@ from qpsoft.errors import InputError
 from qpsoft.robots import hpn_actuation as actuation
 from qpsoft.robots.hpn import HPNArm
 from qpsoft.solvers.daqp_form import BIG
+from qpsoft.solvers.qp import FEAS_TOL
 
 
 @pytest.fixture(scope="module")
@@ -183,3 +184,71 @@ def test_allocation_qp_on_a_non_finite_task_fails_to_the_pinv_fallback(arm: HPNA
     task = alloc._actuated_task(J, np.full(20, 1e-3))
     assert alloc._daqp(P, task) is None
     assert _judged_reference(alloc, P, task) is None
+
+
+def _numpy_judgement(x: np.ndarray, G: np.ndarray, h: np.ndarray, bound: np.ndarray, P: np.ndarray,
+                     S: np.ndarray) -> tuple[bool, bool, np.ndarray]:
+    """DaqpForm.solve's judgement and the allocation's activity tests, as numpy forms them."""
+    if not np.isfinite(x).all():
+        return False, False, P
+    Gx, hc = G @ x, np.minimum(h, BIG)
+    viol = max(0.0, float((Gx - hc).max()), float((-bound - x).max()), float((x - bound).max()))
+    ok = not viol > FEAS_TOL * max(1.0, float(np.abs(x).max()))
+    active = bool((np.abs(x) > bound - 1e-7).any()) or bool((Gx >= h - 1e-6 * np.maximum(1.0, np.abs(h))).any())
+    return ok, active, P + x * S
+
+
+def test_allocation_judge_is_the_numpy_judgement_with_its_failures() -> None:
+    n, m = 12, 48
+    rng = np.random.default_rng(17)
+    G = rng.normal(size=(m, n))
+    bound, S = np.ones(n), np.full(n, 2500.0)
+    judge = compiled_allocation.judge_function(n, m, bound, S)
+    L = compiled_allocation.layout(n, m)
+    seen = {"ok": 0, "failed": 0, "active": 0}
+    for k in range(400):
+        x = rng.uniform(-1.0, 1.0, n) * (0.5, 1.0, 1.0 + 1e-9, 1.5)[k % 4]
+        if k % 17 == 0:
+            x[k % n] = (np.nan, np.inf, -np.inf)[k % 3]
+        h = np.abs(rng.normal(0.0, 3.0, m)) * (k % 5 > 0)  # mostly violated
+        if k % 3:  # feasible rows, one of them active when k is even
+            Gx = G @ np.nan_to_num(x)
+            h = np.abs(Gx) + rng.uniform(0.0, 1.0, m)
+            if k % 2 == 0:  # a row active at x
+                j = int(np.argmax(Gx))
+                h[j] = max(Gx[j], 0.0)
+        if k % 4 == 2:
+            x[1] = 1.0 + 1e-9  # at the bound, inside the tolerance
+        P = rng.normal(0.0, 1e5, n)
+        judge.input[L["x"]], judge.input[L["h"]], judge.input[L["P"]] = x, h, P
+        judge.input[L["Gx"]] = G @ x
+        out = judge.evaluate()
+        ok, active, P_new = _numpy_judgement(x, G, h, bound, P, S)
+        assert (out[0] == 1.0) == ok, k
+        if ok:
+            assert (out[1] == 1.0) == active and np.array_equal(out[2:], P_new), k
+        seen["ok" if ok else "failed"] += 1
+        seen["active"] += ok and active
+    assert min(seen.values()) > 20, seen
+
+
+def test_rotation_part_and_rigid_test_keep_their_bits(arm: HPNArm) -> None:
+    rng = np.random.default_rng(18)
+    for k in range(300):
+        A = arm.fk(arm.q0 + rng.normal(0.0, 0.3, 21))
+        B = arm.fk(arm.q0 + rng.normal(0.0, 0.3, 21))
+        assert np.array_equal(lie.rotation_error_unchecked(A, B), lie.pose_error_unchecked(A, B)[3:]), k
+    from qpsoft.control.stages.gate import rigid_transform_problem
+    T = arm.fk(arm.q0)
+    assert rigid_transform_problem(T, 1e-6) == ""
+    for k, (r, c, d) in enumerate([(3, 0, 1e-3), (3, 3, -1e-3), (3, 2, 1e-9), (0, 0, 1e-2), (1, 2, -0.5)]):
+        Tp = T.copy()
+        Tp[r, c] += d
+        ref = "bad_last_row" if np.abs(Tp[3] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-6 else None
+        got = rigid_transform_problem(Tp, 1e-6)
+        assert got == ref if ref else got != "bad_last_row", (k, got)
+    R = T[:3, :3].copy()
+    R[:, 0] *= -1.0
+    Tr = T.copy()
+    Tr[:3, :3] = R
+    assert rigid_transform_problem(Tr, 1e-6) == "reflection"

@@ -10,11 +10,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiled import FastFunction
 from ..errors import NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import QPProblem, parse_method, solve_qp
 from ..solvers.daqp_form import BIG, DaqpForm
-from ..solvers.qp import FEAS_TOL
+from . import compiled_allocation
 from .limits import PressurePolytope, RateLimit, build_qp
 from .tasks import LeastSquaresTask, Regularization, task_weights
 
@@ -75,6 +76,8 @@ class ArmAllocator:
         # columns scaled to O(1): the QP's variable is ΔP / (rate·dt), Pa are large numbers
         self.column_scale = np.full(arm.J_a.shape[1], self.max_step)
         self._form: tuple[DaqpForm, np.ndarray, np.ndarray] | None = None  # DAQP form, step bound, identity
+        self._judge: FastFunction | None = None  # the QP's judgement after DAQP, compiled (with the form)
+        self._judge_at: dict[str, slice] = {}
         self._input_map = arm.J_a * self.column_scale  # J_a on the scaled step, formed once
         self._weights = task_weights(rotation_weight)
 
@@ -131,7 +134,7 @@ class ArmAllocator:
     def _daqp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
         """:meth:`_qp` with DAQP on a :class:`DaqpForm` whose constant rows (the rate-limit bounds, then
         the polytope) are formed once: the same QP bit for bit, judged as the QP layer judges it."""
-        form, bound, eye = self._daqp_form()
+        form, _, eye = self._daqp_form()
         WM, wt = task.weighted_matrix(), task.weighted_target()
         H_task = WM.T @ WM
         # + Regularization: ε times the mean of H's diagonal (its trace over n, the same sum and bits)
@@ -140,21 +143,21 @@ class ArmAllocator:
         h = np.maximum(self.h - self.G @ P, 0.0)
         np.minimum(h, BIG, out=form.h)  # DaqpForm.set_h: h ≥ 0 here, so only the upper clip acts
         x, flag, _ = form.solve_raw()
-        # DaqpForm.solve's judgement (exit flag, finite, violation ≤ FEAS_TOL · max(1, ‖x‖∞)) on the
-        # products the activity tests need anyway: G x once (the form's rows are G), |x| once; with the
-        # bounds ∓b, max(−b − x, x − b) is |x| − b exactly
-        if flag < 1 or not np.isfinite(x).all():
+        if flag < 1:
             return None
-        Gx, ax = form.G @ x, np.abs(x)
-        viol = max(0.0, float((Gx - form.h).max()), float((ax - bound).max()))
-        if viol > FEAS_TOL * max(1.0, float(ax.max())):
+        # DaqpForm.solve's judgement (finite, violation ≤ FEAS_TOL · max(1, ‖x‖∞)), the activity tests
+        # and P + S x in one compiled call on G x (the form's rows are G; the product stays numpy's)
+        judge, L = self._judge, self._judge_at
+        assert judge is not None  # built with the form
+        judge.input[L["x"]], judge.input[L["h"]], judge.input[L["P"]] = x, h, P
+        np.matmul(form.G, x, out=judge.input[L["Gx"]])
+        out = judge.evaluate()
+        if out[0] == 0.0:  # not finite, or a violation beyond the QP layer's tolerance
             return None
-        active_box = bool((ax > bound - 1e-7).any())
-        active_poly = bool((Gx >= h - 1e-6 * np.maximum(1.0, h)).any())  # h ≥ 0: |h| is h
         # LeastSquaresTask.achieved_fraction on the matrices formed above (norms as sqrt(x·x), same bits)
         Wx = WM @ x
         achieved = min(math.sqrt(Wx.dot(Wx)) / max(math.sqrt(wt.dot(wt)), 1e-30), 1.0)
-        return AllocationResult(P + x * self.column_scale, achieved, active_box or active_poly, self.method)
+        return AllocationResult(out[2:].copy(), achieved, bool(out[1] != 0.0), self.method)
 
     def _daqp_form(self) -> tuple[DaqpForm, np.ndarray, np.ndarray]:
         """The DAQP form of the scaled step (PressurePolytope rows, RateLimit bounds), its step bound and
@@ -165,6 +168,8 @@ class ArmAllocator:
             n = bound.size
             template = QPProblem(np.eye(n), np.zeros(n), G=G, h=np.zeros(G.shape[0]), lb=-bound, ub=bound)
             self._form = (DaqpForm(template), bound, np.eye(n))
+            self._judge = compiled_allocation.judge_function(n, G.shape[0], bound, self.column_scale)
+            self._judge_at = compiled_allocation.layout(n, G.shape[0])
         return self._form
 
     def _regularization(self, task: LeastSquaresTask) -> Regularization:
