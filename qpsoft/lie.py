@@ -132,8 +132,9 @@ def _wrapped_rotation_vector(w: np.ndarray) -> np.ndarray:
 
 
 def _log_so3_unchecked(R: np.ndarray) -> np.ndarray:
-    a = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin θ · n
-    c = 0.5 * (np.trace(R) - 1.0)  # cos θ
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()  # plain floats, the same operations:
+    a = np.array([0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)])  # sin θ · n
+    c = 0.5 * ((r00 + r11 + r22) - 1.0)  # cos θ (the trace summed in np.trace's order)
     s2 = float(a @ a)
     if c < _NEAR_PI_COS:
         # near π the antisymmetric part vanishes; (R + Rᵀ)/2 − c I = (1 − c) n nᵀ gives the axis
@@ -147,8 +148,7 @@ def _log_so3_unchecked(R: np.ndarray) -> np.ndarray:
         return th * n
     if s2 < _SMALL:
         return a * (1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0)  # asin(s)/s series
-    s = np.sqrt(s2)
-    return a * (np.arctan2(s, c) / s)
+    return a * (np.arctan2(s := np.sqrt(s2), c) / s)
 
 
 def log_so3(R: Any) -> np.ndarray:

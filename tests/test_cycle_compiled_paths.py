@@ -252,3 +252,24 @@ def test_rotation_part_and_rigid_test_keep_their_bits(arm: HPNArm) -> None:
     Tr = T.copy()
     Tr[:3, :3] = R
     assert rigid_transform_problem(Tr, 1e-6) == "reflection"
+
+
+def _numpy_log_so3(R: np.ndarray) -> np.ndarray:
+    """Log(R) with the rotation's entries read as numpy scalars and np.trace (the form before the
+    plain-float reading), for the branch away from π."""
+    a = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    c = 0.5 * (np.trace(R) - 1.0)
+    s2 = float(a @ a)
+    if s2 < 1e-8:
+        return a * (1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0)
+    s = np.sqrt(s2)
+    return a * (np.arctan2(s, c) / s)
+
+
+def test_log_so3_reads_the_rotation_as_floats_with_the_same_bits() -> None:
+    rng = np.random.default_rng(19)
+    for k in range(3000):
+        w = rng.normal(size=3) * 10.0 ** rng.uniform(-9.0, 0.4)
+        R = lie.exp_so3(w) @ lie.exp_so3(rng.normal(size=3) * 1e-3)
+        if 0.5 * (np.trace(R) - 1.0) >= -0.99:  # the near-π branch reads R as an array, as before
+            assert np.array_equal(lie.log_so3(R), _numpy_log_so3(R)), k
