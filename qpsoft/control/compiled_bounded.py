@@ -152,6 +152,7 @@ class CompiledBoundedSteps:
         self.G = np.zeros((m, NQ))  # unit polytope rows of the current limits
         self._norms = np.ones(m)
         self._G_source: np.ndarray | None = None  # the limits' G they were scaled from
+        self._bounds_source: tuple[np.ndarray | None, np.ndarray | None] = (None, None)  # lb, ub clipped last
 
     def set_problem(self, T_target: np.ndarray, free: np.ndarray, settings: tuple[float, float, float],
                     rotation_weight: float, regularization: float, limits: ConfigLimits) -> None:
@@ -162,9 +163,13 @@ class CompiledBoundedSteps:
         self._target[:] = T_target.ravel(order="F")
         self._mask[:] = free
         self._scalars[:] = (*settings, rotation_weight, regularization)
-        for bound, buf in ((limits.lb, self._lb), (limits.ub, self._ub)):  # clipped to ±INF as np.clip does
-            np.maximum(bound, -INF, out=buf)
-            np.minimum(buf, INF, out=buf)
+        shared = limits.lb is self._bounds_source[0] and limits.ub is self._bounds_source[1]
+        if not (shared and not limits.lb.flags.writeable and not limits.ub.flags.writeable):
+            # new bounds (read-only ones, as actuation limits share, are clipped once)
+            for bound, buf in ((limits.lb, self._lb), (limits.ub, self._ub)):  # clipped to ±INF as np.clip does
+                np.maximum(bound, -INF, out=buf)
+                np.minimum(buf, INF, out=buf)
+            self._bounds_source = (limits.lb, limits.ub)
         if limits.G is not self._G_source:
             norms = np.linalg.norm(limits.G, axis=1) if self.m else np.ones(0)
             norms[norms == 0] = 1.0

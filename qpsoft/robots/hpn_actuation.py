@@ -252,9 +252,10 @@ class ReachableLimits:
     names: list[str]
 
     def at(self, q_n: np.ndarray, P: np.ndarray) -> ConfigLimits:
-        """The limits around configuration ``q_n`` (21,) with equivalent inputs ``P`` (12,) [Pa] applied."""
+        """The limits around configuration ``q_n`` (21,) with equivalent inputs ``P`` (12,) [Pa] applied;
+        the bounds and G are the constant (read-only) arrays, shared, only h is new."""
         h = np.concatenate([self.h_P - self.G_P @ P + self.G_q @ q_n, self.ties @ q_n])
-        return ConfigLimits(self.lb.copy(), self.ub.copy(), self.G, h, self.names)
+        return ConfigLimits(self.lb, self.ub, self.G, h, self.names)
 
 
 def reachable_limits(params: HPNParams, torsion: bool, J_a: np.ndarray,
@@ -285,4 +286,5 @@ def reachable_limits(params: HPNParams, torsion: bool, J_a: np.ndarray,
     lb[TORSION_IDX], ub[TORSION_IDX] = -torsion_limit, torsion_limit
     if not torsion:
         lb[TORSION_IDX] = ub[TORSION_IDX] = 0.0
+    lb.flags.writeable = ub.flags.writeable = False  # shared by every ConfigLimits that at() forms
     return ReachableLimits(np.vstack([G, ties]), G, G_P, h_P, ties, lb, ub, names)
