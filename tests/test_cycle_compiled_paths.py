@@ -273,3 +273,26 @@ def test_log_so3_reads_the_rotation_as_floats_with_the_same_bits() -> None:
         R = lie.exp_so3(w) @ lie.exp_so3(rng.normal(size=3) * 1e-3)
         if 0.5 * (np.trace(R) - 1.0) >= -0.99:  # the near-π branch reads R as an array, as before
             assert np.array_equal(lie.log_so3(R), _numpy_log_so3(R)), k
+
+
+def test_actuation_limits_share_read_only_bounds_and_the_ik_reads_them_once(arm: HPNArm) -> None:
+    from qpsoft.control.compiled_bounded import CompiledBoundedSteps
+    rng = np.random.default_rng(20)
+    a = arm.actuation_limits(arm.q0, np.zeros(12))
+    b = arm.actuation_limits(arm.q0 + rng.normal(0.0, 0.05, 21), np.full(12, 1e3))
+    assert a.lb is b.lb and a.ub is b.ub
+    with pytest.raises(ValueError):
+        a.lb[0] = 0.0
+    steps, fresh = CompiledBoundedSteps(arm, a.h.size, 0.5), CompiledBoundedSteps(arm, a.h.size, 0.5)
+    T = arm.fk(arm.q0)
+    settings = (0.5, 1e-3, 1e-2)
+    steps.set_problem(T, arm.torsion_mask, settings, 0.1, 1e-6, a)
+    steps.set_problem(T, arm.torsion_mask, settings, 0.1, 1e-6, b)  # bounds reused, h new
+    fresh.set_problem(T, arm.torsion_mask, settings, 0.1, 1e-6, b)
+    assert np.array_equal(steps.z, fresh.z)
+    model = arm.configuration_limits()
+    on_model = CompiledBoundedSteps(arm, model.h.size, 0.5)
+    on_model.set_problem(T, arm.torsion_mask, settings, 0.1, 1e-6, model)
+    model.lb[5] -= 0.01  # writable bounds are read on every call
+    on_model.set_problem(T, arm.torsion_mask, settings, 0.1, 1e-6, model)
+    assert on_model._lb[5] == model.lb[5]
