@@ -296,3 +296,26 @@ def test_actuation_limits_share_read_only_bounds_and_the_ik_reads_them_once(arm:
     model.lb[5] -= 0.01  # writable bounds are read on every call
     on_model.set_problem(T, arm.torsion_mask, settings, 0.1, 1e-6, model)
     assert on_model._lb[5] == model.lb[5]
+
+
+def test_the_arm_step_jacobian_at_q_n_is_the_bounded_solves_and_fk_jacobians(arm: HPNArm) -> None:
+    from qpsoft.control.iterative import JacobianSource, StepProblem, parse_method, solve_small_steps
+    from qpsoft.control.params import IterativeSettings
+    jac = JacobianSource(arm, "analytic")
+    rng = np.random.default_rng(21)
+    settings = IterativeSettings(0.5, 1e-3, 1e-2, 10, 1e-6)
+    hits = 0
+    for k in range(20):
+        q_n = arm.q0 + rng.normal(0.0, 0.2, 21)
+        limits = arm.actuation_limits(q_n, np.zeros(12))
+        problem = StepProblem(arm.torsion_mask, parse_method("qp:daqp"), limits, 0.1, 1e-6)
+        solve_small_steps(jac, q_n, arm.fk(arm.q0 + rng.normal(0.0, 0.2, 21)), problem, settings)
+        J = jac.jacobian(q_n)
+        hits += any(s.q_init_bytes == q_n.tobytes() for s in jac._bounded.values())
+        ref = jac(q_n)[1]
+        assert np.array_equal(J, ref) and J.flags.c_contiguous == ref.flags.c_contiguous, k
+        other = q_n + 1e-3
+        assert np.array_equal(jac.jacobian(other), jac(other)[1]), k
+    assert hits == 20
+    fd = JacobianSource(arm, "fd")
+    assert np.array_equal(fd.jacobian(arm.q0), fd(arm.q0)[1])

@@ -16,7 +16,7 @@ loop :func:`~qpsoft.control.iterative.iterate_small_steps`; the iterates agree w
 Packed input: q (21) | ξ (6) | DAQP's x (21) | DAQP's flag | judge the step (0/1) | vec(T_target)
 (16) | mask (21) | α | tol_pos [m] | tol_rot [rad] | W_rot [m/rad] | μ | lb (21) | ub (21) | h (m) |
 vec(G) (m·21, column-major); infinite bounds enter as ±1e30. Output: status code | q (21) | ξ (6) |
-H (21·21) | c (21) | upper bounds (21 + m) | lower bounds (21 + m).
+H (21·21) | c (21) | upper bounds (21 + m) | lower bounds (21 + m) | vec(J_c) (6·21) at the new iterate.
 """
 
 from __future__ import annotations
@@ -51,12 +51,13 @@ def layout(m: int) -> dict[str, slice]:
     o["c"] = slice(o["H"].stop, o["H"].stop + NQ)
     o["bu"] = slice(o["c"].stop, o["c"].stop + b)
     o["bl"] = slice(o["bu"].stop, o["bu"].stop + b)
+    o["J"] = slice(o["bl"].stop, o["bl"].stop + 6 * NQ)
     i = {"q": slice(0, NQ), "e": slice(NQ, NQ + 6), "x": slice(NQ + 6, 2 * NQ + 6), "flag": 2 * NQ + 6,
          "judge": 2 * NQ + 7, "fixed": slice(N_HEAD, N_HEAD + N_FIXED),
          "h": slice(N_HEAD + N_FIXED, N_HEAD + N_FIXED + m),
          "G": slice(N_HEAD + N_FIXED + m, N_HEAD + N_FIXED + m + m * NQ)}
     return {**{f"in_{k}": v for k, v in i.items()}, **{f"out_{k}": v for k, v in o.items()},
-            "n_in": N_HEAD + N_FIXED + m + m * NQ, "n_out": o["bl"].stop}
+            "n_in": N_HEAD + N_FIXED + m + m * NQ, "n_out": o["J"].stop}
 
 
 def _qp_bounds(q: ca.SX, free: ca.SX, lb: ca.SX, ub: ca.SX, h: ca.SX, G: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
@@ -103,7 +104,7 @@ def build_bounded_function(arm: HPNArm, m: int, max_joint_step: float) -> ca.Fun
     c = -ca.mtimes(WM.T, W * (alpha * e))
     lo_n, hi_n, h_n = _qp_bounds(q_new, mask, lb, ub, h, G)
     out = ca.vertcat(code, q_new, ca.if_else(stop != RUNNING, e_prev, e), ca.vec(H), c,
-                     ca.vertcat(hi_n, h_n), ca.vertcat(lo_n, -INF * ca.DM.ones(m)))
+                     ca.vertcat(hi_n, h_n), ca.vertcat(lo_n, -INF * ca.DM.ones(m)), ca.vec(J))
     return ca.Function(f"{arm._fk.name()}_bounded{m}", [z], [ca.densify(out)])
 
 
@@ -149,6 +150,8 @@ class CompiledBoundedSteps:
         self._H, self._c = out[L["out_H"]].reshape(NQ, NQ), out[L["out_c"]]
         self._bu, self._bl = out[L["out_bu"]], out[L["out_bl"]]
         self.sense = np.zeros(NQ + m, dtype=np.int32)
+        self.J_init = np.zeros(6 * NQ)  # vec(J_c) at the last solve's q_init
+        self.q_init_bytes = b""  # that q_init's bytes (b"": none)
         self.G = np.zeros((m, NQ))  # unit polytope rows of the current limits
         self._norms = np.ones(m)
         self._G_source: np.ndarray | None = None  # the limits' G they were scaled from
@@ -190,6 +193,10 @@ class CompiledBoundedSteps:
         q[:] = q_init
         z[i_judge] = 0.0
         out = evaluate()
+        # J_c at q_init, kept for the arm step of this cycle (JacobianSource.jacobian)
+        self.J_init[:] = out[self.L["out_J"]]
+        at = out_q.tobytes()
+        self.q_init_bytes = at if at == q[:].tobytes() else b""  # the iterate is q_init, bit for bit
         k = 0
         while True:
             code = out[0]

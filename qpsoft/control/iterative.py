@@ -133,6 +133,16 @@ class JacobianSource:
             return T, J * self.arm.active_mask
         return self.arm.fk(q), self.arm.jacobian_fd(q)
 
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """J_c at q (21,) as :meth:`__call__` gives it; analytic, at the q a bounded solve of this source
+        started from last (the cycle's q_n), the J_c that solve's first compiled call formed there."""
+        if self.kind == "analytic":
+            for steps in self._bounded.values():
+                if steps.q_init_bytes and steps.q_init_bytes == q.tobytes():
+                    # C-ordered as fk_jacobian's copy: the products formed with J follow its layout
+                    return steps.J_init.reshape(6, NQ, order="F").copy() * self.arm.active_mask
+        return self(q)[1]
+
     def bounded_steps(self, m: int) -> compiled_bounded.CompiledBoundedSteps:
         """The compiled bounded (``qp:daqp``) iteration for m polytope rows, built once per source."""
         steps = self._bounded.get(m)

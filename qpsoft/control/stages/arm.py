@@ -107,7 +107,7 @@ class ArmTaskStep:
         if self.limit_step:
             v, status.task_step_limited = limit_task_step(v, self.params.arm_max_step_pos,
                                                           self.params.arm_max_step_rot)
-        J = self.jac(cyc.q_n)[1]
+        J = self.jac.jacobian(cyc.q_n)
         if ref.through_rotor:
             dq = damped_pinv_step(J, v, self.damping, self.weight)  # through J_c incl. the θ_rot column
             dq_arm, J_arm = dq[1:], J[:, 1:]
