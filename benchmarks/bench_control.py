@@ -15,9 +15,11 @@ differences, with the same iteration counts.
                                        [--baseline TREE] [--out control.json]
 
 ``--baseline TREE`` runs the same benchmark with the ``qpsoft`` of another checkout (a ``git worktree``
-of the old commit) in a child process of this run, first, so both sets of figures come from one
-machine at one time; the JSON then carries ``baseline`` (its report) and ``comparison`` (speed-up per
-configuration, both runs' ratios).
+of the old commit) in a child process of this run, so both sets of figures come from one machine at
+one time; with ``--repeat N`` the two alternate N rounds (a baseline child, then every configuration
+here once), each side keeping per configuration its run with the lowest median, so a load that
+drifts during the run weighs on both alike. The JSON then carries ``baseline`` (its merged report)
+and ``comparison`` (speed-up per configuration, both runs' ratios).
 """
 
 from __future__ import annotations
@@ -165,17 +167,44 @@ def same_iterations(a: dict, b: dict) -> float:
     return sum(x == y for x, y in pairs) / len(pairs) if pairs else float("nan")
 
 
+def ratios_of(configs: dict[str, dict]) -> dict[str, float]:
+    """The issue's ratios from the DEFAULT, PAPER and PAPER_ANALYTIC figures (medians and p99 [ms])."""
+    default, paper, analytic = configs[DEFAULT], configs[PAPER], configs[PAPER_ANALYTIC]
+    return {
+        "default_vs_paper_faithful": paper["median_cycle_ms"] / default["median_cycle_ms"],
+        "default_p99_over_median": default["p99_cycle_ms"] / default["median_cycle_ms"],
+        "paper_analytic_vs_fd": paper["median_cycle_ms"] / analytic["median_cycle_ms"],
+    }
+
+
+def targets_met(ratios: dict[str, float]) -> dict[str, bool]:
+    """Whether each ratio meets its target (the p99 ratio from above, the others from below)."""
+    return {k: (v <= TARGETS[k] if k == "default_p99_over_median" else v >= TARGETS[k]) for k, v in ratios.items()}
+
+
+def merge_runs(reports: list[dict[str, Any]]) -> dict[str, Any]:
+    """Reports of repeated runs as one: per configuration the run with the lowest median, and the
+    ratios and targets of those figures (the rest from the first report)."""
+    merged = dict(reports[0])
+    configs: dict[str, dict] = {}
+    for rep in reports:
+        for name, c in rep["configurations"].items():
+            if name not in configs or c["median_cycle_ms"] < configs[name]["median_cycle_ms"]:
+                configs[name] = c
+    merged["configurations"] = configs
+    merged["ratios"] = ratios_of(configs)
+    merged["targets_met"] = targets_met(merged["ratios"])
+    merged["runs"] = len(reports)
+    return merged
+
+
 def build_report(results: dict[str, dict], unit_us: float, profile: list[dict[str, Any]],
                  meta: dict[str, Any]) -> dict[str, Any]:
     """The JSON report: per-configuration medians and p99 (ms and FK + J_c units), the issue's ratios
     with their targets, and the default cycle's largest costs. ``results`` needs the DEFAULT, PAPER
     and PAPER_ANALYTIC entries of :func:`time_config`."""
-    default, paper, analytic = results[DEFAULT], results[PAPER], results[PAPER_ANALYTIC]
-    ratios = {
-        "default_vs_paper_faithful": paper["median_cycle_ms"] / default["median_cycle_ms"],
-        "default_p99_over_median": default["p99_cycle_ms"] / default["median_cycle_ms"],
-        "paper_analytic_vs_fd": paper["median_cycle_ms"] / analytic["median_cycle_ms"],
-    }
+    paper, analytic = results[PAPER], results[PAPER_ANALYTIC]
+    ratios = ratios_of(results)
     to_units = 1e3 / unit_us
     configs = {}
     for name, r in results.items():
@@ -189,8 +218,7 @@ def build_report(results: dict[str, dict], unit_us: float, profile: list[dict[st
         "configurations": configs,
         "ratios": ratios,
         "targets": TARGETS,
-        "targets_met": {k: (v <= TARGETS[k] if k == "default_p99_over_median" else v >= TARGETS[k])
-                        for k, v in ratios.items()},
+        "targets_met": targets_met(ratios),
         "paper_analytic_vs_fd_same_iterations": same_iterations(paper, analytic),
         "profile_default": profile,
     }
@@ -227,7 +255,7 @@ def print_table(report: dict[str, Any]) -> None:
 def time_baseline(tree: str, args: argparse.Namespace) -> dict[str, Any]:
     """The same benchmark run with the ``qpsoft`` of checkout ``tree`` (a ``git worktree`` of the old
     commit) in a child process of this run: its report."""
-    argv = ["--cycles", str(args.cycles), "--seed", str(args.seed), "--repeat", str(args.repeat)]
+    argv = ["--cycles", str(args.cycles), "--seed", str(args.seed), "--repeat", "1"]  # one round
     return run_in_tree(__file__, tree, argv + ["--all"] * args.all + ["--nlp"] * args.nlp)
 
 
@@ -267,15 +295,21 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None, help="write the report as JSON")
     args = ap.parse_args()
 
-    baseline = time_baseline(args.baseline, args) if args.baseline else None
     arm = HPNArm.from_yaml()
     start, T_goal = settle(arm, args.seed)
     print(f"settled at the initial pose: {start['error'][0]:.3f} mm / {start['error'][1]:.3f} deg; "
           f"target {np.round(lie.pose_to_user(T_goal), 1).tolist()}; {args.cycles} cycles each")
     unit_us = fk_jc_unit_us(arm, args.seed)
-    results = {name: min((time_config(arm, cfg, start, T_goal, args.cycles, args.seed) for _ in range(args.repeat)),
-                         key=lambda r: r["median_cycle_ms"])
-               for name, cfg in configurations(args.all, args.nlp).items()}
+    results: dict[str, dict] = {}
+    baselines = []
+    for _ in range(args.repeat):  # rounds: the baseline child, then each configuration here once
+        if args.baseline:
+            baselines.append(time_baseline(args.baseline, args))
+        for name, cfg in configurations(args.all, args.nlp).items():
+            r = time_config(arm, cfg, start, T_goal, args.cycles, args.seed)
+            if name not in results or r["median_cycle_ms"] < results[name]["median_cycle_ms"]:
+                results[name] = r
+    baseline = merge_runs(baselines) if baselines else None
     profiler = cProfile.Profile()
     time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed, profiler)
     meta = {"machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),

@@ -59,3 +59,19 @@ def test_spread_of_no_samples_is_nan(bench) -> None:
     s = bench.spread([])
     assert s["median_ms"] != s["median_ms"] and s["p99_ms"] != s["p99_ms"]
     assert bench.spread([0.001, 0.002, 0.003])["median_ms"] == pytest.approx(2.0)
+
+
+def test_repeated_runs_merge_to_the_lowest_median_per_configuration(bench) -> None:
+    def report(default_ms: float, paper_ms: float) -> dict:
+        results = {bench.DEFAULT: _result(bench, default_ms, 2.0 * default_ms, [[3, 4]]),
+                   bench.PAPER_ANALYTIC: _result(bench, 4.0, 5.0, [[60, 60]]),
+                   bench.PAPER: _result(bench, paper_ms, 260.0, [[60, 60]])}
+        return {**bench.build_report(results, 10.0, [], {"cycles": 1}), "tree": "old"}
+
+    merged = bench.merge_runs([report(0.5, 300.0), report(0.4, 320.0), report(0.6, 200.0)])
+    assert merged["configurations"][bench.DEFAULT]["median_cycle_ms"] == 0.4
+    assert merged["configurations"][bench.PAPER]["median_cycle_ms"] == 200.0
+    assert merged["ratios"]["default_vs_paper_faithful"] == pytest.approx(500.0)
+    assert merged["ratios"]["default_p99_over_median"] == pytest.approx(2.0)
+    assert merged["targets_met"]["default_vs_paper_faithful"] and merged["runs"] == 3
+    assert merged["tree"] == "old"
