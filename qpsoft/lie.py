@@ -1,9 +1,8 @@
 """SO(3) and SE(3) for qpsoft: hat/vee, exp, Log, the pose error of Eq. (5)–(6), user 6-vectors, quaternions.
 
-Two twins of each map: the plain functions take and return numpy arrays; the ``ca_`` functions take
-CasADi ``SX``/``MX`` expressions and are what the symbolic robot models are built from. Both are
-exact and finite at the identity and near π, with finite derivatives at the identity (no
-``acos`` of the trace).
+Two twins of each map: the plain functions take and return numpy arrays; the ``ca_`` functions take CasADi
+``SX``/``MX`` expressions and are what the symbolic robot models are built from. Both are exact and finite
+at the identity and near π, with finite derivatives at the identity (no ``acos`` of the trace).
 """
 
 from __future__ import annotations
@@ -36,11 +35,11 @@ def as_array(x: Any, name: str) -> np.ndarray:
 
 def as_scalar(x: Any, name: str) -> float:
     """Validate a finite real number (a bool is not one); InputError naming ``name`` otherwise."""
+    if type(x) is float and x - x == 0.0:  # a finite Python float passes as it is (no array round trip)
+        return x
     arr = as_array(x, name)
-    if isinstance(x, (bool, np.bool_)) or arr.shape not in ((), (1,)):
-        raise InputError(f"{name} must be a single number, got {x!r}")
-    if not np.isfinite(arr).all():
-        raise InputError(f"{name} must be finite, got {x!r}")
+    if isinstance(x, (bool, np.bool_)) or arr.shape not in ((), (1,)) or not np.isfinite(arr).all():
+        raise InputError(f"{name} must be a single finite number, got {x!r}")
     return float(arr.reshape(()))
 
 
@@ -133,8 +132,9 @@ def _wrapped_rotation_vector(w: np.ndarray) -> np.ndarray:
 
 
 def _log_so3_unchecked(R: np.ndarray) -> np.ndarray:
-    a = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # sin θ · n
-    c = 0.5 * (np.trace(R) - 1.0)  # cos θ
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()  # plain floats, the same operations:
+    a = np.array([0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)])  # sin θ · n
+    c = 0.5 * ((r00 + r11 + r22) - 1.0)  # cos θ (the trace summed in np.trace's order)
     s2 = float(a @ a)
     if c < _NEAR_PI_COS:
         # near π the antisymmetric part vanishes; (R + Rᵀ)/2 − c I = (1 − c) n nᵀ gives the axis
@@ -148,8 +148,7 @@ def _log_so3_unchecked(R: np.ndarray) -> np.ndarray:
         return th * n
     if s2 < _SMALL:
         return a * (1.0 + s2 / 6.0 + 3.0 * s2 * s2 / 40.0)  # asin(s)/s series
-    s = np.sqrt(s2)
-    return a * (np.arctan2(s, c) / s)
+    return a * (np.arctan2(s := np.sqrt(s2), c) / s)
 
 
 def log_so3(R: Any) -> np.ndarray:
@@ -202,13 +201,9 @@ def inverse(T: Any) -> np.ndarray:
 
 
 def pose_error(T_from: Any, T_to: Any) -> np.ndarray:
-    """The decoupled local pose error of Eq. (5)–(6): ``[p; Log(R)]`` with [R p] = T_from⁻¹ T_to.
-
-    Expressed in the ``T_from`` end-effector frame; p in metres, Log(R) in radians.
-    """
-    A = as_transform(T_from, "T_from")
-    B = as_transform(T_to, "T_to")
-    return pose_error_unchecked(A, B)
+    """The decoupled local pose error of Eq. (5)–(6): ``[p; Log(R)]`` with [R p] = T_from⁻¹ T_to, in the
+    ``T_from`` end-effector frame; p in metres, Log(R) in radians."""
+    return pose_error_unchecked(as_transform(T_from, "T_from"), as_transform(T_to, "T_to"))
 
 
 def pose_error_unchecked(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -217,6 +212,11 @@ def pose_error_unchecked(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     R = Ra.T @ B[:3, :3]  # Eq. (5)
     p = Ra.T @ (B[:3, 3] - A[:3, 3])
     return np.concatenate([p, _log_so3_unchecked(R)])  # Eq. (6)
+
+
+def rotation_error_unchecked(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """The rotation part of :func:`pose_error_unchecked` alone, Log(R_Aᵀ R_B) (3,) [rad], the same bits."""
+    return _log_so3_unchecked(A[:3, :3].T @ B[:3, :3])
 
 
 def error_norms(e: Any) -> tuple[float, float]:
@@ -284,7 +284,7 @@ def pose_to_user(T: Any) -> np.ndarray:
 def wrap_angle(a: float) -> float:
     """Wrap a finite angle [rad] to (−π, π]."""
     a = as_scalar(a, "a")
-    return float(np.pi - np.mod(np.pi - a, 2.0 * np.pi))
+    return np.pi - (np.pi - a) % (2.0 * np.pi)  # float % is numpy's floor-mod (fmod, then the divisor's sign)
 
 
 def unwrap_to(angle: float, reference: float) -> float:

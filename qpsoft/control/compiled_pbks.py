@@ -12,7 +12,8 @@ move made in pass k runs at the start of pass k + 1, before that pass's converge
 Packed input (:data:`N_IN`): q_init (21) | vec(T_target) (16) | step mask (21) | α | tol_pos [m] |
 tol_rot [rad] | damping | φ_d [rad] | side (sign of φ_d − φ_n) | φ_n [rad] | unwrap (0/1) |
 projection mask (20) | metric W's diagonal (21; ones: the minimum-norm steps and correction). Packed output (:data:`N_OUT`): q (21) | ξ (6) | iterations | status code
-(:data:`STATUS`) | phase track [rad] | the corrected q_arm (20; meaningful when stopped).
+(:data:`STATUS`) | phase track [rad] | the corrected q_arm (20; meaningful when stopped) | vec(T_arm)
+(16) of the corrected q_arm [m].
 """
 
 from __future__ import annotations
@@ -36,9 +37,12 @@ N_STATE = NQ + 6 + 3  # q | ξ | iterations | status code | phase track
 N_PARAM = 16 + NQ + 8 + NQ_ARM + NQ
 W_AT = 24 + NQ + NQ_ARM  # where W's diagonal starts in the parameters
 N_IN = NQ + N_PARAM
-N_OUT = N_STATE + NQ_ARM
+N_OUT = N_STATE + NQ_ARM + 16
+OUT_Q, OUT_T = slice(N_STATE, N_STATE + NQ_ARM), slice(N_STATE + NQ_ARM, N_OUT)
 
 _CACHE: "weakref.WeakKeyDictionary[HPNArm, dict[int, FastFunction]]" = weakref.WeakKeyDictionary()
+_PHASES: weakref.WeakKeyDictionary[HPNArm, FastFunction] = weakref.WeakKeyDictionary()
+PH_N, PH_G, PH_T = slice(0, 3), slice(3, 6), slice(6, 22)  # the phases function's output parts
 
 
 def _wrap(a: ca.SX) -> ca.SX:
@@ -115,7 +119,8 @@ def build_realtime_function(arm: HPNArm, max_iters: int, max_joint_step: float) 
     q_arm, ref, done = x[1:NQ], x[NQ + 8], ca.if_else(x[NQ + 7] == STOPPED, 0.0, 1.0)
     for _ in range(PROJECTION_ITERS):
         q_arm, ref, done = project(q_arm, ref, done, p)
-    return ca.Function(f"{arm._fk.name()}_pbks{max_iters}", [z], [ca.vertcat(x, q_arm)])
+    T_arm = arm._fk_arm(ca.vertcat(0.0, q_arm))  # the corrected target's pose, for Eq. (11)'s e_k
+    return ca.Function(f"{arm._fk.name()}_pbks{max_iters}", [z], [ca.vertcat(x, q_arm, ca.vec(T_arm))])
 
 
 def realtime_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> FastFunction:
@@ -124,6 +129,27 @@ def realtime_function(arm: HPNArm, max_iters: int, max_joint_step: float) -> Fas
     f = per_arm.get(max_iters)
     if f is None:
         f = per_arm[max_iters] = FastFunction(build_realtime_function(arm, max_iters, max_joint_step))
+    return f
+
+
+def build_phases_function(arm: HPNArm) -> ca.Function:
+    """Alg. 1 step 1's evaluations of one cycle as one SX function: (q_n^arm | q_g^arm) (40,) →
+    Φ(q_n), x_n, y_n | Φ(q_g), x_g, y_g | vec(T_arm(q_g)) (22,), with (x, y) the arm-frame tip
+    position and Φ = atan2(x, y) (Eq. 10): the expressions of the arm's packed kinematics, so the
+    values are those of :meth:`~qpsoft.robots.hpn.HPNArm.evaluate`."""
+    z = ca.SX.sym("z", 2 * NQ_ARM)
+    parts = []
+    for q_arm in (z[:NQ_ARM], z[NQ_ARM:]):
+        T_arm = arm._fk_arm(ca.vertcat(0.0, q_arm))
+        parts.append(ca.vertcat(ca.atan2(T_arm[0, 3], T_arm[1, 3]), T_arm[0, 3], T_arm[1, 3]))
+    return ca.Function(f"{arm._fk.name()}_pbks_phases", [z], [ca.densify(ca.vertcat(*parts, ca.vec(T_arm)))])
+
+
+def phases_function(arm: HPNArm) -> FastFunction:
+    """:func:`build_phases_function` compiled, built once per arm and cached."""
+    f = _PHASES.get(arm)
+    if f is None:
+        f = _PHASES[arm] = FastFunction(build_phases_function(arm))
     return f
 
 
@@ -139,4 +165,15 @@ def pack_input(out: np.ndarray, q_init: np.ndarray, T_target: np.ndarray, mask: 
     out[2 * NQ + 20:2 * NQ + 24] = (phi_d, side, phi_n, 1.0 if unwrap else 0.0)
     out[2 * NQ + 24:NQ + W_AT] = gmask
     out[NQ + W_AT:] = 1.0 if weight is None else weight
+    return out
+
+
+def pack_cycle(out: np.ndarray, q_n_arm: np.ndarray, T_target: np.ndarray, phi_d: float, side: float,
+               phi_n: float, unwrap: bool) -> np.ndarray:
+    """Write the parts of the packed input that change from cycle to cycle into ``out`` (filled
+    once by :func:`pack_input`, with θ_rot = 0): q_init's arm coordinates q_n^arm (20,), vec(T_target)
+    and (φ_d, side, φ_n, unwrap); returns ``out``."""
+    out[1:NQ] = q_n_arm
+    out[NQ:NQ + 16] = T_target.ravel(order="F")
+    out[2 * NQ + 20:2 * NQ + 24] = (phi_d, side, phi_n, 1.0 if unwrap else 0.0)
     return out

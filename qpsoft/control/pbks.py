@@ -29,6 +29,7 @@ paper's principal values so its limitation can be shown.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -41,6 +42,11 @@ from ..solvers import NLPSolver
 from . import compiled_pbks
 from .iterative import MAX_JOINT_STEP, IterativeSettings, JacobianSource, small_step_solve
 from .params import PBKSSettings
+
+
+def _sign(x: float) -> float:
+    """np.sign of one float (±1, 0 for ±0, NaN for NaN), without its array machinery."""
+    return 1.0 if x > 0.0 else -1.0 if x < 0.0 else (0.0 if x == 0.0 else x)
 
 
 def kappa(delta: float, d: float, eps: float, k_min: float) -> float:
@@ -85,6 +91,7 @@ class PBKSResult:
     k_rot: float
     binding: bool  # the phase constraint was imposed on q_d
     status: str
+    T_d_arm: np.ndarray | None = None  # T_arm(q_d) (4×4 [m]) when evaluated on the way (None: not)
 
 
 class PBKS:
@@ -117,7 +124,13 @@ class PBKS:
         self._step_mask = self._free * arm.active_mask  # the small steps' Jacobian columns
         self._projection_mask = np.ones(NQ_ARM)
         self._projection_mask[TORSION_IDX_ARM] = 0.0  # the phase correction leaves torsion alone
-        self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle
+        self._packed = np.zeros(compiled_pbks.N_IN)  # the compiled target's input, reused every cycle:
+        rs = self._realtime_settings  # its constant parts written once, the rest by pack_cycle
+        compiled_pbks.pack_input(self._packed, np.zeros(NQ), np.eye(4), self._step_mask,
+                                 (rs.step_size, rs.tol_pos, rs.tol_rot, rs.damping), 0.0, 0.0, 0.0, unwrap,
+                                 self._projection_mask, self.weight)
+        self._phase_f = compiled_pbks.phases_function(arm).own_buffers()  # step 1's evaluations, one call
+        self._T_d: np.ndarray | None = None  # T_arm of the last step-5 target, when its solve formed it
 
     # ------------------------------------------------------------------ phases
     def measured_phase(self, q_arm: np.ndarray, raw: float | None = None) -> float:
@@ -150,11 +163,10 @@ class PBKS:
         st = self.state
         assert st is not None
         s = self.s
-        ev_n, ev_g = self.arm.evaluate(self.arm.full_q(q_n_arm)), self.arm.evaluate(self.arm.full_q(q_g_arm))
-        phi_n = self.measured_phase(q_n_arm, ev_n.phase)  # step 1
-        phi_g = unwrap_to(ev_g.phase, phi_n) if self.unwrap else ev_g.phase
-        rho_n = float(np.hypot(ev_n.T_arm[0, 3], ev_n.T_arm[1, 3]))
-        rho_g = float(np.hypot(ev_g.T_arm[0, 3], ev_g.T_arm[1, 3]))
+        (raw_n, x_n, y_n), (raw_g, x_g, y_g), T_g = self._phases(q_n_arm, q_g_arm)
+        phi_n = self.measured_phase(q_n_arm, raw_n)  # step 1
+        phi_g = unwrap_to(raw_g, phi_n) if self.unwrap else raw_g
+        rho_n, rho_g = float(np.hypot(x_n, y_n)), float(np.hypot(x_g, y_g))
         k_arm = kappa(phi_n - st.phi_n, phi_g - st.phi_n, s.eps_phi, s.k_min)  # step 3
         k_rot = kappa(theta_n - st.theta_n, theta_g - st.theta_n, s.eps_theta, s.k_min)
         phase_defined = min(rho_n, rho_g) >= s.rho_min
@@ -170,12 +182,30 @@ class PBKS:
         if not phase_defined or abs(phi_g - phi_d) < s.eps_phi:
             q_d, binding, status = q_g_arm.copy(), False, "at_goal_phase" if phase_defined else "phase_undefined"
             phi_d = phi_g if not phase_defined else phi_d
+            T_d: np.ndarray | None = T_g
         else:
-            q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, ev_g.T_arm)
+            self._T_d = None
+            q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, T_g)
                            if self.mode == "realtime" else self._exact_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d))
-            binding = True
+            binding, T_d = True, self._T_d
         self.state = nxt
-        return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status)
+        return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status, T_d)
+
+    def _phases(self, q_n_arm: np.ndarray, q_g_arm: np.ndarray
+                ) -> tuple[tuple[float, float, float], tuple[float, float, float], np.ndarray]:
+        """(Φ, x, y) of q_n^arm and of q_g^arm (20,) (principal Φ [rad], arm-frame tip [m]) and
+        T_arm(q_g) (4×4 [m]) from one compiled call (:func:`~.compiled_pbks.phases_function`)."""
+        for name, q in (("q_n_arm", q_n_arm), ("q_g_arm", q_g_arm)):
+            if np.shape(q) != (NQ_ARM,):
+                raise InputError(f"{name} must have shape ({NQ_ARM},), got {np.shape(q)}")
+        f = self._phase_f
+        buf = f.input
+        buf[:NQ_ARM], buf[NQ_ARM:] = q_n_arm, q_g_arm
+        if not math.isfinite(buf @ buf):  # NaN, inf, or a coordinate too large for a pose
+            raise InputError(f"q_n_arm / q_g_arm contain NaN or inf: {q_n_arm}, {q_g_arm}")
+        out = f.evaluate()
+        raw_n, x_n, y_n, raw_g, x_g, y_g = out[:6].tolist()
+        return (raw_n, x_n, y_n), (raw_g, x_g, y_g), out[compiled_pbks.PH_T].reshape(4, 4, order="F").copy()
 
     def rotor_blocked(self, theta_n: float, theta_ref: float | None = None) -> bool:
         """Whether the rotor cannot follow, judged from its measured angle θ_n [rad] of every cycle
@@ -238,9 +268,9 @@ class PBKS:
             return st.theta_d, st.phi_d  # a blocked rotor: Alg. 1's k_min progress, no deadlock
         share = min(max((st.theta_n - st.theta_0) / span, 0.0) + s.progress_margin, 1.0)
         floor = st.theta_0 + share * span
-        theta_d = floor if (floor - st.theta_d) * np.sign(span) > 0.0 else st.theta_d
+        theta_d = floor if (floor - st.theta_d) * _sign(span) > 0.0 else st.theta_d
         arc = phi_g - st.phi_0
-        side = np.sign(arc)
+        side = _sign(arc)
         allowed = st.phi_0 + share * arc
         if side * (st.phi_n - allowed) > 0.0:
             allowed = st.phi_n  # an arm already past the bound is held where it is, not sent back
@@ -278,9 +308,9 @@ class PBKS:
                          phi_d: float, T_goal: np.ndarray | None = None) -> tuple[np.ndarray, str]:
         """Step 5, real-time reading; ``T_goal``: the arm-frame pose of q_g when already evaluated."""
         T_goal = self.arm.fk_arm(q_g) if T_goal is None else T_goal
-        side = np.sign(phi_d - phi_n)
+        side = _sign(phi_d - phi_n)
         if self.jac.kind == "analytic":
-            return self._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, float(side))
+            return self._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, side)
         return self._realtime_loop(q_n, q_g, T_goal, phi_n, phi_d, side)
 
     def _realtime_loop(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
@@ -303,18 +333,14 @@ class PBKS:
     def _realtime_compiled(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
                            phi_d: float, side: float) -> tuple[np.ndarray, str]:
         """:meth:`_realtime_target` in one compiled call (:mod:`~qpsoft.control.compiled_pbks`)."""
-        s = self._realtime_settings
-        f = compiled_pbks.realtime_function(self.arm, s.max_iters, MAX_JOINT_STEP)
-        self._packed[0] = 0.0
-        self._packed[1:NQ] = q_n
-        compiled_pbks.pack_input(self._packed, self._packed[:NQ], T_goal, self._step_mask,
-                                 (s.step_size, s.tol_pos, s.tol_rot, s.damping), phi_d, side, phi_n, self.unwrap,
-                                 self._projection_mask, self.weight)
-        out = f(self._packed)
+        f = compiled_pbks.realtime_function(self.arm, self._realtime_settings.max_iters, MAX_JOINT_STEP)
+        out = f(compiled_pbks.pack_cycle(self._packed, q_n, T_goal, phi_d, side, phi_n, self.unwrap))
         status = compiled_pbks.STATUS[float(out[NQ + 7])]
         if status != "stopped":
+            self._T_d = T_goal
             return q_g.copy(), f"realtime:{status}"
-        return out[compiled_pbks.N_STATE:].copy(), "realtime:crossed"
+        self._T_d = out[compiled_pbks.OUT_T].reshape(4, 4, order="F").copy()
+        return out[compiled_pbks.OUT_Q].copy(), "realtime:crossed"
 
     def _exact_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
                       phi_d: float) -> tuple[np.ndarray, str]:
