@@ -52,14 +52,19 @@ def _start(items: list[str] | None) -> dict[str, float]:
     return out
 
 
-def _goal_lead(args, out, start: float) -> int:
-    """``--goal-lead``: tune_goal_lead on the tuning seed; with ``--write`` the chosen λ goes into the model file."""
-    res = tune_goal_lead(seed=args.seed, n_trials=args.roll_trials, workers=args.workers,
-                         progress=not args.no_progress, **({"grid": (0.0, 0.5)} if args.quick else {}))
+def _write_record(out, res, start: float) -> None:
+    """The search's settings, choice and history (with its wall time [s]) as ``out/tuning.json``."""
     doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
            "history": [{"candidate": c, "score": s} for c, s in res.history],
            "wall_s": round(time.perf_counter() - start, 1)}
     (out / "tuning.json").write_text(json.dumps(doc, indent=2))
+
+
+def _goal_lead(args, out, start: float) -> int:
+    """``--goal-lead``: tune_goal_lead on the tuning seed; with ``--write`` the chosen λ goes into the model file."""
+    res = tune_goal_lead(seed=args.seed, n_trials=args.roll_trials, workers=args.workers,
+                         progress=not args.no_progress, **({"grid": (0.0, 0.5)} if args.quick else {}))
+    _write_record(out, res, start)
     print(f"chosen: {res.best}  score (plateau, own) {res.best_score}")
     if args.write and not args.quick:
         lam = res.best["pra_goal_lead"]
@@ -85,10 +90,7 @@ def _settled(args, out, start: float) -> int:
         over = {"grid": {k: SETTLED_GRID[k] for k in args.only}}  # in the order given
     res = tune_settled(seed=args.seed, workers=args.workers, progress=not args.no_progress,
                        **{"n_targets": args.settled_targets, **over})
-    doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
-           "history": [{"candidate": c, "score": s} for c, s in res.history],
-           "wall_s": round(time.perf_counter() - start, 1)}
-    (out / "tuning.json").write_text(json.dumps(doc, indent=2))
+    _write_record(out, res, start)
     print(f"chosen: {res.best}  score (misses Fig. 9/8 bar, failures, hunt share, steady mm) {res.best_score}")
     if args.write and not args.quick:
         rows = "; ".join(f"{', '.join(f'{k} {v:g}' for k, v in c.items())}: {s[1]} failures (full {s[4]['full_failures']}), "
@@ -182,10 +184,7 @@ def main(argv: list[str]) -> int:
                        quick.get("regulation_s", args.regulation_s), seed=args.seed, grid=grid,
                        workers=args.workers, progress=not args.no_progress, gains=args.algorithm,
                        start=_start(args.start))
-        doc = {"settings": res.settings, "best": res.best, "best_score": res.best_score,
-               "history": [{"candidate": c, "score": s} for c, s in res.history],
-               "wall_s": round(time.perf_counter() - start, 1)}
-        (out / "tuning.json").write_text(json.dumps(doc, indent=2))
+        _write_record(out, res, start)
         what = "(Table II failures of full, of all presets, normalised sum, Fig. 9 position [mm], Fig. 8 overshoot [mm])" if args.roll else "(failures, time inside 5 mm/2 deg [s], steady [mm])"
         print(f"chosen: {res.best}  score {what} {res.best_score}")
         if args.write and not args.quick:
