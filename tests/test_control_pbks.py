@@ -44,14 +44,18 @@ def alg1(params):
 # default plant) switched off, where the settings have them
 NOMINAL_PRA = {"pra_kp": 0.05e6, "pra_ki": 0.12e6, "pra_kd": 0.0, "pra_friction_ff": 0.0, "pra_handoff": 0.0,
                "pra_slip_threshold": 0.0}
+# and the arm's dead-band, which exists for the default plant's mocap noise and TPU play (the nominal
+# plant has neither; the 0.05 mm bar lies far inside it)
+NOMINAL_ARM = {"arm_deadband_pos": 0.0, "arm_deadband_rot": 0.0}
 
 
 def nominal_params():
     """Packaged settings with the PRA loop for the nominal plant's static PRA (a spring, no rotor
     dynamics or friction): the packaged PRA gains, friction feed-forward and hand-off are chosen
-    for the dynamic vane rotor of the default plant. Arm gains, limits and period are unchanged."""
+    for the dynamic vane rotor of the default plant. Arm gains, limits and period are unchanged;
+    the arm's dead-band is off (:data:`NOMINAL_ARM`)."""
     names = {f.name for f in fields(ControlParams)}
-    return replace(load_control_params(), **{k: v for k, v in NOMINAL_PRA.items() if k in names})
+    return replace(load_control_params(), **{k: v for k, v in {**NOMINAL_PRA, **NOMINAL_ARM}.items() if k in names})
 
 
 def bent_inputs(alpha: float, r: float = 1.2e5, pz: float = 1.5e5) -> np.ndarray:
