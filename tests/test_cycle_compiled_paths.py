@@ -40,6 +40,7 @@ def test_phases_are_those_of_the_packed_kinematics(arm: HPNArm) -> None:
         assert np.array_equal(out[compiled_pbks.PH_T].reshape(4, 4, order="F"), eb.T_arm), k
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered in matmul:RuntimeWarning")  # the huge input's x·x test
 def test_pbks_step_one_rejects_non_finite_and_misshapen_configurations(arm: HPNArm) -> None:
     pbks = PBKS(arm, load_control_params().pbks)
     q = arm.q0[1:].copy()
@@ -212,7 +213,7 @@ def test_allocation_judge_is_the_numpy_judgement_with_its_failures() -> None:
             x[k % n] = (np.nan, np.inf, -np.inf)[k % 3]
         h = np.abs(rng.normal(0.0, 3.0, m)) * (k % 5 > 0)  # mostly violated
         if k % 3:  # feasible rows, one of them active when k is even
-            Gx = G @ np.nan_to_num(x)
+            Gx = G @ np.nan_to_num(x, posinf=0.0, neginf=0.0)
             h = np.abs(Gx) + rng.uniform(0.0, 1.0, m)
             if k % 2 == 0:  # a row active at x
                 j = int(np.argmax(Gx))
