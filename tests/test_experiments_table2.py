@@ -60,6 +60,19 @@ def test_bad_configs_are_rejected():
         Table2Config(plant="hardware")
     with pytest.raises(InputError):
         Table2Config(seed=-3)
+    for bad in (-1, 1.5, True):
+        with pytest.raises(InputError, match="start_seed"):
+            Table2Config(start_seed=bad)
+
+
+def test_another_start_seed_settles_the_same_pose_from_another_noise_draw():
+    """The start state every trial shares is one settle; ``start_seed`` draws another settle of the
+    same robot to the same pose (the protocol's own stays that of ``start_seed`` 0)."""
+    from qpsoft.experiments.table2 import settle_initial_state
+
+    a, b = (settle_initial_state(Table2Config(seed=3, settle_s=25.0, start_seed=k)) for k in (0, 1))
+    assert a.error_mm < 5.0 and b.error_mm < 5.0  # both at the initial pose
+    assert not np.array_equal(a.arm_pressures, b.arm_pressures)  # from different noise: another state
 
 
 @pytest.fixture(scope="module")

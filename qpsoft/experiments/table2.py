@@ -27,7 +27,7 @@ from .. import lie
 from ..control.controller import PRESETS, SolverConfig, get_preset
 from ..control.runner import run_closed_loop
 from ..errors import InputError
-from .cli_args import ExperimentCommand, build_config, given, positive_int, run_options
+from .cli_args import ExperimentCommand, build_config, given, non_negative_int, positive_int, run_options
 from .common import (
     INITIAL_POSE,
     PLANTS,
@@ -66,6 +66,7 @@ class Table2Config(SoftArmProtocol):
     regulation_s: float = 30.0
     return_s: float = 20.0
     theta_range_deg: float = 90.0  # targets' PRA angles within ± this of the stroke centre
+    start_seed: int = 0  # which settle of the start state (0: the protocol's; k: another noise draw of it)
     min_distance_mm: float = 50.0  # targets at least this far from the initial pose
 
     QUICK: ClassVar[dict[str, Any]] = {"n_targets": 2, "regulation_s": 10.0, "return_s": 2.0}
@@ -75,6 +76,8 @@ class Table2Config(SoftArmProtocol):
         for p in self.presets:
             get_preset(p)
         # written so that NaN fails too (every comparison with NaN is False)
+        if isinstance(self.start_seed, bool) or not isinstance(self.start_seed, int) or self.start_seed < 0:
+            raise InputError(f"start_seed must be an integer >= 0, got {self.start_seed!r}")
         if not (self.n_targets >= 1 and 5.0 <= self.regulation_s < math.inf and 0.0 <= self.return_s < math.inf):
             raise InputError(f"n_targets >= 1, regulation_s >= 5 s (the steady-state window) and return_s >= 0 s "
                              f"are required, got {self.n_targets}, {self.regulation_s}, {self.return_s}")
@@ -133,8 +136,10 @@ def sample_targets(cfg: Table2Config) -> TargetSet:
 
 
 def settle_initial_state(cfg: Table2Config) -> InitialState:
-    """Regulate the plant from the vented rest to the initial pose with the full framework."""
-    return settle_at(lie.pose_from_user(INITIAL_POSE), [cfg.seed, 999_999], cfg.settle_s, cfg.plant, cfg.solvers)
+    """Regulate the plant from the vented rest to the initial pose with the full framework (the
+    motion-capture noise of the settle drawn from ``start_seed``; 0: the protocol's own draw)."""
+    seed = [cfg.seed, 999_999] if cfg.start_seed == 0 else [cfg.seed, 999_999, cfg.start_seed]
+    return settle_at(lie.pose_from_user(INITIAL_POSE), seed, cfg.settle_s, cfg.plant, cfg.solvers)
 
 
 def run_trial(task: tuple[Table2Config, InitialState, int, np.ndarray, str]) -> dict[str, Any]:
@@ -259,7 +264,9 @@ def _markdown_doc(result: Table2Result) -> str:
     """table2.md: which algorithm, how many targets the controller's model deems unreachable, the table."""
     n, bad = result.config.n_targets, result.targets.model_unreachable
     return (f"# Table II (ours / paper)\n\nAlgorithm: `{result.config.algorithm}`; plant `{result.config.plant}`, "
-            f"seed {result.config.seed}. Targets from the plant's workspace; {bad} of {n} are unreachable for the "
+            f"seed {result.config.seed}"
+            + (f", start state {result.config.start_seed}" if result.config.start_seed else "")
+            + f". Targets from the plant's workspace; {bad} of {n} are unreachable for the "
             "controller's model (constraint-aware plan), counted, not removed.\n\n" + markdown_table(result) + "\n")
 
 
@@ -329,13 +336,16 @@ def _arguments(p: Any) -> None:
     p.add_argument("--allocation", default=None, help="arm allocation: pinv | qp:<solver> (default qp:daqp)")
     p.add_argument("--regulation-s", type=float, default=None, help="regulation time per target [s] (paper: 30)")
     p.add_argument("--return-s", type=float, default=None, help="return time to the initial pose [s] (paper: 20)")
+    p.add_argument("--start-seed", type=non_negative_int, default=None,
+                   help="another settle of the start state (its noise drawn from this seed; default 0, the protocol's): "
+                        "how much the counts depend on the one settled start every trial shares")
     add_executor_arguments(p)
 
 
 def _configure(args: Any) -> Table2Config:
     solvers = SolverConfig(**given(args, ik="ik", allocation="allocation"))
     cfg = build_config(Table2Config, args, solvers=solvers, **given(args, n_targets="targets", plant="plant",
-                       regulation_s="regulation_s", return_s="return_s"),
+                       regulation_s="regulation_s", return_s="return_s", start_seed="start_seed"),
                        **({"presets": tuple(args.presets)} if args.presets else {}))
     if cfg.algorithm == "qpsoft":
         check_solvers(cfg.solvers)
