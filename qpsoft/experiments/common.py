@@ -8,6 +8,7 @@ configs :class:`AerialProtocol` (control file; the seed defaults to the model fi
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import pickle
 from collections.abc import Callable, Mapping, Sequence
@@ -288,6 +289,14 @@ class TypedErrors:
             raise clean from None
 
 
+def _worker_context() -> Any:
+    """The multiprocessing context of :func:`parallel_map`'s workers: a fork server that has imported
+    the experiments once (so a worker starts without re-importing them)."""
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload([__name__])
+    return ctx
+
+
 def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | None = None,
                  progress: bool = True, desc: str = "trials") -> list[Any]:
     """``[fn(t) for t in tasks]`` in a process pool (``workers``: default all cores, 1 = in process),
@@ -308,7 +317,9 @@ def parallel_map(fn: Callable[[Any], Any], tasks: Sequence[Any], workers: int | 
             out.append(fn(task))
             bar.update(1)
     else:
-        with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
+        # workers from a fork server, not forked from this process: a process that ran a Dask cluster
+        # (Table II) keeps threads whose locks a plain fork copies held, and its children can die
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=_worker_context()) as pool:
             for res in pool.map(TypedErrors(fn), tasks, chunksize=1):
                 out.append(res)
                 bar.update(1)
