@@ -291,7 +291,10 @@ class TypedErrors:
 
 def _worker_context() -> Any:
     """The multiprocessing context of :func:`parallel_map`'s workers: a fork server that has imported
-    the experiments once (so a worker starts without re-importing them)."""
+    the experiments once (so a worker starts without re-importing them); spawn where the platform
+    has no fork server."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload([__name__])
     return ctx
