@@ -120,7 +120,7 @@ def test_deadband_holds_the_arm_toward_a_fixed_goal_and_not_toward_a_moving_one(
     from qpsoft.control.stages.cycle import ArmReference
 
     p = replace(params, arm_deadband_pos=0.001, arm_deadband_rot=np.radians(0.13))
-    cyc, q = a_cycle(arm)
+    cyc, _ = a_cycle(arm)
     e = np.array([0.0006, 0.0, 0.0, 0.0, 0.0, 0.0])  # 0.6 mm: inside the 1 mm band
     P0 = arm.pressures_to_inputs(np.full(16, 1.0e5))
     moved = {}
