@@ -66,8 +66,7 @@ def test_step_five_target_pose_is_fk_of_the_corrected_target(arm: HPNArm) -> Non
         phi_n, phi_g = arm.phase(q_n), arm.phase(q_g)
         phi_d = phi_n + rng.uniform(0.1, 0.9) * lie.wrap_angle(phi_g - phi_n)
         T_goal = arm.fk_arm(q_g)
-        q_d, status = pbks._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, float(np.sign(phi_d - phi_n)))
-        T_d = pbks._T_d
+        q_d, status, T_d = pbks._realtime_compiled_pose(q_n, q_g, T_goal, phi_n, phi_d, float(np.sign(phi_d - phi_n)))
         assert T_d is not None, k
         if status == "realtime:crossed":
             crossed += 1

@@ -130,7 +130,6 @@ class PBKS:
                                  (rs.step_size, rs.tol_pos, rs.tol_rot, rs.damping), 0.0, 0.0, 0.0, unwrap,
                                  self._projection_mask, self.weight)
         self._phase_f = compiled_pbks.phases_function(arm).own_buffers()  # step 1's evaluations, one call
-        self._T_d: np.ndarray | None = None  # T_arm of the last step-5 target, when its solve formed it
 
     # ------------------------------------------------------------------ phases
     def measured_phase(self, q_arm: np.ndarray, raw: float | None = None) -> float:
@@ -184,10 +183,10 @@ class PBKS:
             phi_d = phi_g if not phase_defined else phi_d
             T_d: np.ndarray | None = T_g
         else:
-            self._T_d = None
-            q_d, status = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, T_g)
-                           if self.mode == "realtime" else self._exact_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d))
-            binding, T_d = True, self._T_d
+            q_d, status, T_d = (self._realtime_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d, T_g)
+                                if self.mode == "realtime"
+                                else (*self._exact_target(q_n_arm, q_g_arm, phi_n, phi_g, phi_d), None))
+            binding = True
         self.state = nxt
         return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status, T_d)
 
@@ -305,13 +304,14 @@ class PBKS:
         return q
 
     def _realtime_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
-                         phi_d: float, T_goal: np.ndarray | None = None) -> tuple[np.ndarray, str]:
-        """Step 5, real-time reading; ``T_goal``: the arm-frame pose of q_g when already evaluated."""
+                         phi_d: float, T_goal: np.ndarray | None = None) -> tuple[np.ndarray, str, np.ndarray | None]:
+        """Step 5, real-time reading; ``T_goal``: the arm-frame pose of q_g when already evaluated.
+        Returns (q_d, status, T_arm(q_d) where the compiled solve formed it, else None)."""
         T_goal = self.arm.fk_arm(q_g) if T_goal is None else T_goal
         side = _sign(phi_d - phi_n)
         if self.jac.kind == "analytic":
-            return self._realtime_compiled(q_n, q_g, T_goal, phi_n, phi_d, side)
-        return self._realtime_loop(q_n, q_g, T_goal, phi_n, phi_d, side)
+            return self._realtime_compiled_pose(q_n, q_g, T_goal, phi_n, phi_d, side)
+        return (*self._realtime_loop(q_n, q_g, T_goal, phi_n, phi_d, side), None)
 
     def _realtime_loop(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
                        phi_d: float, side: float) -> tuple[np.ndarray, str]:
@@ -333,14 +333,18 @@ class PBKS:
     def _realtime_compiled(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
                            phi_d: float, side: float) -> tuple[np.ndarray, str]:
         """:meth:`_realtime_target` in one compiled call (:mod:`~qpsoft.control.compiled_pbks`)."""
+        return self._realtime_compiled_pose(q_n, q_g, T_goal, phi_n, phi_d, side)[:2]
+
+    def _realtime_compiled_pose(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
+                                phi_d: float, side: float) -> tuple[np.ndarray, str, np.ndarray]:
+        """:meth:`_realtime_compiled` with T_arm of its q_d (4×4 [m]), which the compiled call forms."""
         f = compiled_pbks.realtime_function(self.arm, self._realtime_settings.max_iters, MAX_JOINT_STEP)
         out = f(compiled_pbks.pack_cycle(self._packed, q_n, T_goal, phi_d, side, phi_n, self.unwrap))
         status = compiled_pbks.STATUS[float(out[NQ + 7])]
         if status != "stopped":
-            self._T_d = T_goal
-            return q_g.copy(), f"realtime:{status}"
-        self._T_d = out[compiled_pbks.OUT_T].reshape(4, 4, order="F").copy()
-        return out[compiled_pbks.OUT_Q].copy(), "realtime:crossed"
+            return q_g.copy(), f"realtime:{status}", T_goal
+        return (out[compiled_pbks.OUT_Q].copy(), "realtime:crossed",
+                out[compiled_pbks.OUT_T].reshape(4, 4, order="F").copy())
 
     def _exact_target(self, q_n: np.ndarray, q_g: np.ndarray, phi_n: float, phi_g: float,
                       phi_d: float) -> tuple[np.ndarray, str]:

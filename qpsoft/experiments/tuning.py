@@ -42,6 +42,7 @@ from .metrics import trial_metrics
 
 TUNING_SEED = 100  # never an evaluation seed: Table II is evaluated on seeds 0 and 1
 EVALUATION_SEEDS = (0, 1)
+HUNT_WINDOW_S = 10.0  # [s] the last part of a regulation whose cycles outside 2 mm / 1° are counted
 # ControlParams field -> (YAML section.key, SI -> file unit factor, candidate values in file units)
 GAINS: dict[str, tuple[str, float]] = {
     "pra_kp": ("pra.kp", 1e-6),  # [Pa/rad] -> [MPa/rad]
@@ -199,16 +200,12 @@ def run_tuning_trial(task: TuningTask) -> dict[str, Any]:
     m = trial_metrics(t, ep, er, task.regulation_s)
     # time from which the trial stays inside 5 mm / 2 deg (the regulation time if it never does)
     outside = np.flatnonzero((ep > 5.0) | (er > 2.0))
-    if not outside.size:
-        t_in = 0.0
-    elif outside[-1] + 1 < t.size:
-        t_in = float(t[outside[-1] + 1])
-    else:
-        t_in = task.regulation_s
+    t_in = 0.0 if not outside.size else float(t[outside[-1] + 1]) if outside[-1] + 1 < t.size else task.regulation_s
+    late = t >= task.regulation_s - HUNT_WINDOW_S  # the settled phase: its share outside 2 mm / 1° (the hunt)
     return {"preset": task.preset, "algorithm": task.algorithm, "target": task.target_index,
             "fail": bool(m.fail_5mm_2deg), "fail_2mm_1deg": bool(m.fail_2mm_1deg), "t_inside_s": t_in,
-            "steady_mm": float(m.steady_mm),
-            "steady_deg": float(m.steady_deg)}
+            "steady_mm": float(m.steady_mm), "steady_deg": float(m.steady_deg),
+            "hunt": float(np.mean((ep[late] > 2.0) | (er[late] > 1.0)))}
 
 
 def score(trials: Sequence[dict[str, Any]]) -> tuple[int, float, float]:

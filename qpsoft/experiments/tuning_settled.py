@@ -38,10 +38,10 @@ import numpy as np
 from .. import lie
 from ..control.params import load_control_params
 from ..errors import InputError
-from .common import INITIAL_POSE, parallel_map, regulate, settle_at, start_from
-from .metrics import trial_metrics
+from .common import INITIAL_POSE, parallel_map, settle_at
 from .tuning import (
     EVALUATION_SEEDS,
+    HUNT_WINDOW_S,
     TRACKING_TARGETS,
     TUNING_SEED,
     TuningResult,
@@ -50,6 +50,7 @@ from .tuning import (
     apply_gains,
     coordinate_search,
     current_gains,
+    run_tuning_trial,
 )
 
 #: the orientation band per mm of position band: the arm-frame noise, ~1.4 mm (0.2 mm of marker noise
@@ -61,7 +62,6 @@ SETTLED_GRID: dict[str, tuple[float, ...]] = {
     "arm_deadband": (0.0, 0.25, 0.5, 1.0, 1.5),  # [mm] position band (orientation: DEADBAND_DEG_PER_MM of it)
 }
 SETTLED_PRESETS = ("full", "no_pbks", "torsion_free")
-HUNT_WINDOW_S = 10.0  # [s] the settled phase whose cycles outside 2 mm / 1° are counted
 
 
 def gains_of(candidate: dict[str, float]) -> dict[str, float]:
@@ -72,18 +72,6 @@ def gains_of(candidate: dict[str, float]) -> dict[str, float]:
         mm = float(candidate["arm_deadband"])
         out.update(arm_deadband_pos=mm, arm_deadband_rot=round(DEADBAND_DEG_PER_MM * mm, 6))
     return out
-
-
-def run_settled_trial(task: TuningTask) -> dict[str, Any]:
-    """One Table II regulation with the candidate's gains: failures, steady state and the hunt share."""
-    plant, ctrl = start_from(task.initial, task.plant, [task.seed, task.target_index], 0.0, task.preset,
-                             params=apply_gains(load_control_params(), task.candidate))
-    t, ep, er, _ = regulate(ctrl, plant, task.T_goal, task.regulation_s)
-    m = trial_metrics(t, ep, er, task.regulation_s)
-    late = t >= task.regulation_s - HUNT_WINDOW_S
-    return {"preset": task.preset, "target": task.target_index, "fail": bool(m.fail_5mm_2deg),
-            "fail_2mm_1deg": bool(m.fail_2mm_1deg), "steady_mm": float(m.steady_mm),
-            "hunt": float(np.mean((ep[late] > 2.0) | (er[late] > 1.0))), "late_max_mm": float(np.max(ep[late]))}
 
 
 def settled_score(trials: Sequence[dict[str, Any]], fig9: tuple[float, float],
@@ -130,7 +118,7 @@ def tune_settled(seed: int = TUNING_SEED, n_targets: int = 30, grid: dict[str, S
         init = settle_at(T0, [seed, 999_999], cfg.settle_s, plant, params=apply_gains(load_control_params(), g))
         tasks = [TuningTask(g, p, "qpsoft", k, T, init, plant, seed, regulation_s)
                  for p in presets for k, T in enumerate(targets)]
-        trials = parallel_map(run_settled_trial, tasks, workers, False)
+        trials = parallel_map(run_tuning_trial, tasks, workers, False)
         runs = parallel_map(_tracking_trial, [("fig9", g, plant, seed, 0, True),
                                               ("fig8", g, plant, seed, 0, "full", True)], workers, False)
         fig9 = (runs[0]["mean_pos_mm"], runs[0]["mean_tilt_deg"])
