@@ -6,10 +6,11 @@ target, one after the other in this run. Per configuration: the median and p99 o
 around ``SoftArmController.step`` and of each stage from ``StepStatus.timings``, also in units of
 this machine's FK + J_c call (absolute times differ between machines; ratios measured in one run
 do not); the plant's own simulation time is not counted. The default cycle is then profiled
-(cProfile) and its three largest costs named. Targets (issue 13): default ≥ 300× faster than the
-paper-faithful configuration (finite differences, small-step pseudoinverse from q0), its p99 ≤ 3×
-its median, and the paper algorithm with analytic Jacobians ≥ 20× faster than with finite
-differences, with the same iteration counts.
+(cProfile) and its three largest costs named, and its QP solves are timed on their own
+(``_qp_floor``: the ratio ceiling they set, JSON ``qp_floor``). Targets (issue 13): default ≥ 300×
+faster than the paper-faithful configuration (finite differences, small-step pseudoinverse from
+q0), its p99 ≤ 3× its median, and the paper algorithm with analytic Jacobians ≥ 20× faster than
+with finite differences, with the same iteration counts.
 
     python benchmarks/bench_control.py [--cycles 100] [--seed 0] [--all] [--nlp] [--repeat 1]
                                        [--baseline TREE] [--out control.json]
@@ -43,6 +44,7 @@ from qpsoft.experiments.common import INITIAL_POSE
 from qpsoft.robots.hpn import NQ, HPNArm
 from qpsoft.sim import make_plant
 
+from _qp_floor import print_floor, qp_floor
 from _timing import per_call_median_us, run_in_tree
 
 STAGES = ("estimation", "global_ik", "sync", "arm", "pra")
@@ -317,7 +319,10 @@ def main() -> None:
             "initial_pose": list(INITIAL_POSE), "target_pose": lie.pose_to_user(T_goal).tolist(),
             "cycles": args.cycles, "repeat": args.repeat}
     report = build_report(results, unit_us, top_costs(profiler, args.cycles), meta)
+    report["qp_floor"] = qp_floor(lambda: time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed),
+                                  args.cycles, results[PAPER]["median_cycle_ms"])
     print_table(report)
+    print_floor(report["qp_floor"], results[DEFAULT]["median_cycle_ms"])
     if baseline is not None:
         report["baseline"] = baseline
         report["comparison"] = compare(report, baseline)

@@ -75,3 +75,32 @@ def test_repeated_runs_merge_to_the_lowest_median_per_configuration(bench) -> No
     assert merged["ratios"]["default_p99_over_median"] == pytest.approx(2.0)
     assert merged["targets_met"]["default_vs_paper_faithful"] and merged["runs"] == 3
     assert merged["tree"] == "old"
+
+
+def test_qp_floor_records_every_daqp_problem_and_sets_the_ceiling(capsys) -> None:
+    import daqp
+    import numpy as np
+
+    floor_mod = load_script("_qp_floor")
+    H, f = np.eye(3), np.array([1.0, -2.0, 0.5])
+    A = np.ones((1, 3))
+
+    def run() -> None:  # two "cycles", three solves, one with a working set written into sense
+        for k in range(3):
+            sense = np.zeros(4, dtype=np.int32)
+            x, _, flag, _ = daqp.solve(H, f * (k + 1), A, np.array([1.0, 1.0, 1.0, 0.5]),
+                                       np.array([-1.0, -1.0, -1.0, -1e30]), sense)
+            assert flag == 1 and np.all(x <= 1.0 + 1e-12)
+
+    solve = daqp.solve
+    floor = floor_mod.qp_floor(run, cycles=2, paper_faithful_ms=10.0, repeat=2)
+    assert daqp.solve is solve  # put back
+    assert floor["solves_per_cycle"] == 1.5
+    assert floor["sizes"] == {"3 variables, 1 rows": 3}
+    assert 0.0 < floor["qp_ms_per_cycle"] < 10.0
+    assert floor["ceiling_vs_paper_faithful"] == pytest.approx(10.0 / floor["qp_ms_per_cycle"])
+    recorded = floor_mod.record_problems(run)
+    assert len(recorded) == 3 and not np.any(recorded[2][5])  # sense as passed, before the solver wrote it
+    np.testing.assert_array_equal(recorded[1][1], 2.0 * f)
+    floor_mod.print_floor(floor, default_ms=1.0)
+    assert "could reach at most" in capsys.readouterr().out
