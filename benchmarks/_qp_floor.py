@@ -5,7 +5,10 @@ and one for the arm's pressure allocation. :func:`qp_floor` records every proble
 ``daqp.solve`` while the default configuration regulates the benchmark's target, then times each
 problem again alone (the fastest of a few calls, so the figure is a floor). With everything but the
 QPs free, the cycle could be no faster than this: ``paper-faithful median / QP time per cycle`` is
-the highest default / paper-faithful ratio the QPs, as solved now, allow.
+the highest default / paper-faithful ratio the QPs, as solved now, allow. The compiled model calls
+of the same cycles (FK, J_c and the matrices of each step, :class:`~qpsoft.compiled.FastFunction`)
+are counted too and priced at the machine's FK + J_c unit, the cheapest of them: QPs plus model
+calls are what a cycle with no Python in it at all would still cost.
 """
 
 from __future__ import annotations
@@ -17,46 +20,76 @@ from typing import Any, Callable
 import daqp
 import numpy as np
 
+from qpsoft.compiled import FastFunction
+from qpsoft.control import SoftArmController
+
 Problem = tuple[np.ndarray, ...]
 
 
-def record_problems(run: Callable[[], Any]) -> list[Problem]:
-    """Every (H, f, A, b_upper, b_lower, sense) that reaches ``daqp.solve`` during ``run()``, as it
-    was passed (copies, before the solver writes its working set into ``sense``)."""
-    solve = daqp.solve
+def record_problems(run: Callable[[], Any], scope: tuple[type, str] = (SoftArmController, "step")
+                    ) -> tuple[list[Problem], int]:
+    """Every (H, f, A, b_upper[, b_lower[, sense]]) that reaches ``daqp.solve`` inside the method
+    ``scope`` (class, name; default ``SoftArmController.step``) during ``run()``, as it was passed
+    (copies, before the solver writes its working set into ``sense``), and the number of compiled
+    calls (:class:`~qpsoft.compiled.FastFunction` evaluations) made there; the plant's are not counted."""
+    owner, name = scope
+    solve, evaluate, call, step = daqp.solve, FastFunction.evaluate, FastFunction.__call__, getattr(owner, name)
     seen: list[Problem] = []
+    calls, inside = [0], [False]
 
-    def spy(H, f, A, bu, bl, sense, *args, **kwargs):  # noqa: ANN001, ANN202 - daqp's own signature
-        seen.append(tuple(np.array(a, copy=True) for a in (H, f, A, bu, bl, sense)))
-        return solve(H, f, A, bu, bl, sense, *args, **kwargs)
+    def spy(*args: Any, **kwargs: Any) -> Any:  # daqp.solve(H, f, A, bu[, bl[, sense]], ...)
+        if inside[0]:
+            seen.append(tuple(np.array(a, copy=True) for a in args[:6]))
+        return solve(*args, **kwargs)
+
+    def counted(method: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
+        def wrapper(self: FastFunction, *args: Any) -> np.ndarray:
+            calls[0] += inside[0]
+            return method(self, *args)
+        return wrapper
+
+    def scoped(self: Any, *args: Any) -> Any:
+        inside[0] = True
+        try:
+            return step(self, *args)
+        finally:
+            inside[0] = False
 
     daqp.solve = spy
+    setattr(owner, name, scoped)
+    FastFunction.evaluate, FastFunction.__call__ = counted(evaluate), counted(call)
     try:
         run()
     finally:
         daqp.solve = solve
-    return seen
+        setattr(owner, name, step)
+        FastFunction.evaluate, FastFunction.__call__ = evaluate, call
+    return seen, calls[0]
 
 
 def solve_time_s(problem: Problem, repeat: int) -> float:
-    """The fastest of ``repeat`` ``daqp.solve`` calls on one recorded problem [s]."""
-    H, f, A, bu, bl, sense = problem
+    """The fastest of ``repeat`` ``daqp.solve`` calls on one recorded problem [s] (a fresh copy of its
+    ``sense``, which the solver overwrites, for each)."""
     best = float("inf")
     for _ in range(repeat):
-        s = sense.copy()
+        args = problem[:5] + tuple(a.copy() for a in problem[5:])
         t0 = time.perf_counter()
-        daqp.solve(H, f, A, bu, bl, s)
+        daqp.solve(*args)
         best = min(best, time.perf_counter() - t0)
     return best
 
 
-def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, repeat: int = 5) -> dict[str, Any]:
+def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, unit_us: float,
+             repeat: int = 5, scope: tuple[type, str] = (SoftArmController, "step")) -> dict[str, Any]:
     """The QP solves of ``run()`` (``cycles`` control cycles): how many per cycle, their sizes
-    (variables, constraint rows besides the variables' bounds), their time per cycle [ms] and the ratio ceiling they set against the
-    paper-faithful median cycle ``paper_faithful_ms``."""
-    problems = record_problems(run)
+    (variables, constraint rows besides the variables' bounds), their time per cycle [ms] and the
+    ratio ceiling they set against the paper-faithful median cycle ``paper_faithful_ms``; then the
+    same with the compiled calls per cycle added at ``unit_us`` [µs] each (both counted inside
+    ``scope``, see :func:`record_problems`)."""
+    problems, calls = record_problems(run, scope)
     times = np.array([solve_time_s(p, repeat) for p in problems]) if problems else np.zeros(0)
     qp_ms = float(times.sum() / cycles * 1e3)
+    model_ms = calls / cycles * unit_us * 1e-3
     sizes = Counter(f"{p[0].shape[0]} variables, {p[2].shape[0]} rows" for p in problems)
     return {
         "solves_per_cycle": len(problems) / cycles,
@@ -64,6 +97,9 @@ def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, repe
         "median_solve_us": float(np.median(times) * 1e6) if times.size else float("nan"),
         "qp_ms_per_cycle": qp_ms,
         "ceiling_vs_paper_faithful": paper_faithful_ms / qp_ms if qp_ms > 0 else float("inf"),
+        "compiled_calls_per_cycle": calls / cycles,
+        "qp_and_model_ms_per_cycle": qp_ms + model_ms,
+        "ceiling_with_model_calls": paper_faithful_ms / (qp_ms + model_ms) if qp_ms + model_ms > 0 else float("inf"),
     }
 
 
@@ -74,4 +110,6 @@ def print_floor(floor: dict[str, Any], default_ms: float) -> None:
           f"{floor['median_solve_us']:.1f} us each, {floor['qp_ms_per_cycle']:.3f} ms per cycle "
           f"({100 * floor['qp_ms_per_cycle'] / default_ms:.0f}% of the default median)")
     print(f"  with everything but these QPs free, default / paper-faithful could reach at most "
-          f"{floor['ceiling_vs_paper_faithful']:.0f}x")
+          f"{floor['ceiling_vs_paper_faithful']:.0f}x; with its {floor['compiled_calls_per_cycle']:.1f} compiled "
+          f"model calls per cycle too (at the FK + J_c unit), {floor['qp_and_model_ms_per_cycle']:.3f} ms: at most "
+          f"{floor['ceiling_with_model_calls']:.0f}x")

@@ -320,7 +320,7 @@ def main() -> None:
             "cycles": args.cycles, "repeat": args.repeat}
     report = build_report(results, unit_us, top_costs(profiler, args.cycles), meta)
     report["qp_floor"] = qp_floor(lambda: time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed),
-                                  args.cycles, results[PAPER]["median_cycle_ms"])
+                                  args.cycles, results[PAPER]["median_cycle_ms"], unit_us)
     print_table(report)
     print_floor(report["qp_floor"], results[DEFAULT]["median_cycle_ms"])
     if baseline is not None:

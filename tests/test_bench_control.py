@@ -85,22 +85,57 @@ def test_qp_floor_records_every_daqp_problem_and_sets_the_ceiling(capsys) -> Non
     H, f = np.eye(3), np.array([1.0, -2.0, 0.5])
     A = np.ones((1, 3))
 
-    def run() -> None:  # two "cycles", three solves, one with a working set written into sense
-        for k in range(3):
+    class Stepper:
+        def step(self, k: int) -> None:
             sense = np.zeros(4, dtype=np.int32)
             x, _, flag, _ = daqp.solve(H, f * (k + 1), A, np.array([1.0, 1.0, 1.0, 0.5]),
                                        np.array([-1.0, -1.0, -1.0, -1e30]), sense)
             assert flag == 1 and np.all(x <= 1.0 + 1e-12)
 
-    solve = daqp.solve
-    floor = floor_mod.qp_floor(run, cycles=2, paper_faithful_ms=10.0, repeat=2)
+    def run() -> None:  # two "cycles", three solves inside the scope, one outside it
+        for k in range(3):
+            Stepper().step(k)
+        daqp.solve(H, f, A, np.array([1.0]))
+
+    solve, scope = daqp.solve, (Stepper, "step")
+    floor = floor_mod.qp_floor(run, cycles=2, paper_faithful_ms=10.0, unit_us=5.0, repeat=2, scope=scope)
     assert daqp.solve is solve  # put back
     assert floor["solves_per_cycle"] == 1.5
     assert floor["sizes"] == {"3 variables, 1 rows": 3}
     assert 0.0 < floor["qp_ms_per_cycle"] < 10.0
     assert floor["ceiling_vs_paper_faithful"] == pytest.approx(10.0 / floor["qp_ms_per_cycle"])
-    recorded = floor_mod.record_problems(run)
-    assert len(recorded) == 3 and not np.any(recorded[2][5])  # sense as passed, before the solver wrote it
+    assert floor["compiled_calls_per_cycle"] == 0.0
+    assert floor["qp_and_model_ms_per_cycle"] == floor["qp_ms_per_cycle"]
+    recorded, calls = floor_mod.record_problems(run, scope)
+    assert calls == 0 and len(recorded) == 3 and not np.any(recorded[2][5])  # sense as passed, before the solver wrote it
     np.testing.assert_array_equal(recorded[1][1], 2.0 * f)
     floor_mod.print_floor(floor, default_ms=1.0)
     assert "could reach at most" in capsys.readouterr().out
+
+
+def test_qp_floor_counts_compiled_calls() -> None:
+    import casadi as ca
+    import numpy as np
+
+    from qpsoft.compiled import FastFunction
+
+    floor_mod = load_script("_qp_floor")
+    x = ca.SX.sym("x", 2)
+    f = FastFunction(ca.Function("twice", [x], [2 * x]), compile=False)
+    evaluate = FastFunction.evaluate
+
+    class Stepper:
+        def step(self) -> None:
+            f(np.ones(2))
+            f.evaluate()
+            f.evaluate()
+
+    def run() -> None:
+        Stepper().step()
+        f.evaluate()  # outside the scope: not counted
+
+    floor = floor_mod.qp_floor(run, cycles=3, paper_faithful_ms=1.0, unit_us=10.0, scope=(Stepper, "step"))
+    assert FastFunction.evaluate is evaluate
+    assert floor["compiled_calls_per_cycle"] == 1.0 and floor["solves_per_cycle"] == 0.0
+    assert floor["qp_and_model_ms_per_cycle"] == pytest.approx(0.01)
+    assert floor["ceiling_with_model_calls"] == pytest.approx(100.0)
