@@ -23,6 +23,8 @@ import numpy as np
 from qpsoft.compiled import FastFunction
 from qpsoft.control import SoftArmController
 
+from _compiled_qp import compiled_solve_times
+
 Problem = tuple[np.ndarray, ...]
 
 
@@ -79,19 +81,39 @@ def solve_time_s(problem: Problem, repeat: int) -> float:
     return best
 
 
+def unconstrained_feasible(problem: Problem, tol: float = 1e-9) -> bool:
+    """Whether the QP's unconstrained minimiser x = −H⁻¹ f satisfies its bounds and rows (then it is
+    the QP's solution and a solver could be skipped)."""
+    H, f, A, bu = problem[:4]
+    bl = problem[4] if len(problem) > 4 else np.full(bu.size, -np.inf)
+    x = np.linalg.solve(H, -f)
+    n, m = H.shape[0], A.shape[0]
+    v = np.concatenate([x, A @ x]) if bu.size == n + m else A @ x
+    return bool(np.all(v <= bu + tol) and np.all(v >= bl - tol))
+
+
 def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, unit_us: float,
-             repeat: int = 5, scope: tuple[type, str] = (SoftArmController, "step")) -> dict[str, Any]:
+             repeat: int = 5, scope: tuple[type, str] = (SoftArmController, "step"),
+             compiled: bool = True) -> dict[str, Any]:
     """The QP solves of ``run()`` (``cycles`` control cycles): how many per cycle, their sizes
     (variables, constraint rows besides the variables' bounds), their time per cycle [ms] and the
     ratio ceiling they set against the paper-faithful median cycle ``paper_faithful_ms``; then the
     same with the compiled calls per cycle added at ``unit_us`` [µs] each (both counted inside
-    ``scope``, see :func:`record_problems`)."""
+    ``scope``, see :func:`record_problems`); with ``compiled``, the same QPs solved in generated C
+    code (:mod:`_compiled_qp`; NaN where that cannot be built) with the model calls added."""
     problems, calls = record_problems(run, scope)
     times = np.array([solve_time_s(p, repeat) for p in problems]) if problems else np.zeros(0)
     qp_ms = float(times.sum() / cycles * 1e3)
     model_ms = calls / cycles * unit_us * 1e-3
     sizes = Counter(f"{p[0].shape[0]} variables, {p[2].shape[0]} rows" for p in problems)
+    in_c = compiled_solve_times(problems, repeat) if compiled else None
+    c_ms = float(in_c.sum() / cycles * 1e3) if in_c is not None else float("nan")
+    free = Counter(f"{p[0].shape[0]} variables, {p[2].shape[0]} rows" for p in problems if unconstrained_feasible(p))
     return {
+        "unconstrained_step_feasible": {k: free.get(k, 0) for k in sizes},
+        "compiled_qp_ms_per_cycle": c_ms,
+        "ceiling_compiled_qp_with_model_calls": paper_faithful_ms / (c_ms + model_ms) if in_c is not None
+        else float("nan"),
         "solves_per_cycle": len(problems) / cycles,
         "sizes": dict(sizes),
         "median_solve_us": float(np.median(times) * 1e6) if times.size else float("nan"),
@@ -105,7 +127,8 @@ def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, unit
 
 def print_floor(floor: dict[str, Any], default_ms: float) -> None:
     """The floor as two lines under the benchmark's table."""
-    sizes = "; ".join(f"{n} of {k}" for k, n in floor["sizes"].items())
+    sizes = "; ".join(f"{n} of {k}, {floor['unconstrained_step_feasible'][k]} of them with a feasible "
+                      f"unconstrained minimiser" for k, n in floor["sizes"].items())
     print(f"default cycle's QP solves alone: {floor['solves_per_cycle']:.2f} per cycle ({sizes}), median "
           f"{floor['median_solve_us']:.1f} us each, {floor['qp_ms_per_cycle']:.3f} ms per cycle "
           f"({100 * floor['qp_ms_per_cycle'] / default_ms:.0f}% of the default median)")
@@ -113,3 +136,6 @@ def print_floor(floor: dict[str, Any], default_ms: float) -> None:
           f"{floor['ceiling_vs_paper_faithful']:.0f}x; with its {floor['compiled_calls_per_cycle']:.1f} compiled "
           f"model calls per cycle too (at the FK + J_c unit), {floor['qp_and_model_ms_per_cycle']:.3f} ms: at most "
           f"{floor['ceiling_with_model_calls']:.0f}x")
+    if floor["compiled_qp_ms_per_cycle"] == floor["compiled_qp_ms_per_cycle"]:
+        print(f"  the same QPs solved inside generated C code: {floor['compiled_qp_ms_per_cycle']:.3f} ms per cycle; "
+              f"with the model calls, at most {floor['ceiling_compiled_qp_with_model_calls']:.0f}x")

@@ -98,10 +98,15 @@ def test_qp_floor_records_every_daqp_problem_and_sets_the_ceiling(capsys) -> Non
         daqp.solve(H, f, A, np.array([1.0]))
 
     solve, scope = daqp.solve, (Stepper, "step")
-    floor = floor_mod.qp_floor(run, cycles=2, paper_faithful_ms=10.0, unit_us=5.0, repeat=2, scope=scope)
+    floor = floor_mod.qp_floor(run, cycles=2, paper_faithful_ms=10.0, unit_us=5.0, repeat=2, scope=scope,
+                               compiled=False)
     assert daqp.solve is solve  # put back
     assert floor["solves_per_cycle"] == 1.5
     assert floor["sizes"] == {"3 variables, 1 rows": 3}
+    # x = -f (H = I): k = 0 gives (-1, 2, -0.5), outside x2 <= 1; the others too
+    assert floor["unconstrained_step_feasible"] == {"3 variables, 1 rows": 0}
+    assert floor_mod.unconstrained_feasible((H, np.array([0.1, 0.1, 0.1]), A, np.array([1.0, 1.0, 1.0, 0.5]),
+                                             np.array([-1.0, -1.0, -1.0, -1e30])))
     assert 0.0 < floor["qp_ms_per_cycle"] < 10.0
     assert floor["ceiling_vs_paper_faithful"] == pytest.approx(10.0 / floor["qp_ms_per_cycle"])
     assert floor["compiled_calls_per_cycle"] == 0.0
@@ -134,8 +139,38 @@ def test_qp_floor_counts_compiled_calls() -> None:
         Stepper().step()
         f.evaluate()  # outside the scope: not counted
 
-    floor = floor_mod.qp_floor(run, cycles=3, paper_faithful_ms=1.0, unit_us=10.0, scope=(Stepper, "step"))
+    floor = floor_mod.qp_floor(run, cycles=3, paper_faithful_ms=1.0, unit_us=10.0, scope=(Stepper, "step"),
+                               compiled=False)
     assert FastFunction.evaluate is evaluate
     assert floor["compiled_calls_per_cycle"] == 1.0 and floor["solves_per_cycle"] == 0.0
     assert floor["qp_and_model_ms_per_cycle"] == pytest.approx(0.01)
     assert floor["ceiling_with_model_calls"] == pytest.approx(100.0)
+
+
+def test_compiled_qp_solves_the_recorded_problems_as_daqp_does() -> None:
+    import shutil
+    import tempfile
+
+    import daqp
+    import numpy as np
+
+    qp_mod = load_script("_compiled_qp")
+    rng = np.random.default_rng(3)
+    problems = []
+    for _ in range(4):
+        M = rng.normal(size=(3, 5))
+        H = M.T @ M + 1e-2 * np.eye(5)
+        f, A = rng.normal(size=5), rng.normal(size=(2, 5))
+        bu, bl = np.r_[np.full(5, 0.3), 0.2, 0.1], np.r_[np.full(5, -0.3), -1e30, -1e30]
+        problems.append((H, f, A, bu, bl, np.zeros(7, dtype=np.int32)))
+    times = qp_mod.compiled_solve_times(problems, repeat=2)
+    if times is None:
+        pytest.skip("no C compiler or no DAQP headers in this CasADi")
+    assert times.shape == (4,) and np.all(times > 0)
+    with tempfile.TemporaryDirectory() as tmp:
+        qp = qp_mod.CompiledQP(5, 2, Path(tmp), shutil.which("cc") or shutil.which("gcc"))
+        for p in problems:
+            qp.load(p)
+            qp.solve_time_s(1)
+            x = daqp.solve(*p[:5], p[5].copy())[0]
+            np.testing.assert_allclose(qp.x, x, atol=1e-9)
