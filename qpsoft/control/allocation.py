@@ -80,10 +80,19 @@ class ArmAllocator:
         self._judge_at: dict[str, slice] = {}
         self._input_map = arm.J_a * self.column_scale  # J_a on the scaled step, formed once
         self._weights = task_weights(rotation_weight)
+        self._weights_col = self._weights[:, None]  # W as a column, for W J_c,arm
+        self._eye = np.eye(self.column_scale.size)
+        self._buffers: dict[str, np.ndarray] = {}  # views of the judgement's input (with the form)
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
         """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
         Eq. (11) and the arm Jacobian J_c,arm (6, 20) it was computed with."""
+        if self.solver == "daqp":  # its arrays formed directly, the task only for the fallback
+            target = J_arm @ (dq_arm * self.actuated)  # J_c,arm Δq_act, as _actuated_task forms it
+            res = self._daqp_step(P, J_arm, target)
+            if res is not None:
+                return res
+            return self._pinv(P, dq_arm, LeastSquaresTask(J_arm, target, self._weights, self._input_map), True)
         fallback = False
         task = self._actuated_task(J_arm, dq_arm)
         if self.solver:
@@ -132,26 +141,35 @@ class ArmAllocator:
         return AllocationResult(P + x * S, task.achieved_fraction(x), active_box or active_poly, self.method)
 
     def _daqp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
-        """:meth:`_qp` with DAQP on a :class:`DaqpForm` whose constant rows (the rate-limit bounds, then
-        the polytope) are formed once: the same QP bit for bit, judged as the QP layer judges it."""
-        form, _, eye = self._daqp_form()
-        WM, wt = task.weighted_matrix(), task.weighted_target()
+        """:meth:`_qp` with DAQP (:meth:`_daqp_step` on the task's Jacobian and target)."""
+        return self._daqp_step(P, task.matrix, task.target)
+
+    def _daqp_step(self, P: np.ndarray, J_arm: np.ndarray, target: np.ndarray) -> AllocationResult | None:
+        """:meth:`_qp` of the actuated task (J_c,arm (6, 20), ``target`` = J_c,arm Δq_act (6,)) with DAQP
+        on a :class:`DaqpForm` whose constant rows (the rate-limit bounds, then the polytope) are formed
+        once: the same QP bit for bit, its arrays formed as ``LeastSquaresTask`` forms them, judged as
+        the QP layer judges it."""
+        if self._form is None:
+            self._daqp_form()
+        form, buf = self._form[0], self._buffers
+        WM = (self._weights_col * J_arm) @ self._input_map  # (W J_c,arm) (J_a S), weighted_matrix()
+        wt = self._weights * target  # W J_c,arm Δq_act, weighted_target()
         H_task = WM.T @ WM
         # + Regularization: ε times the mean of H's diagonal (its trace over n, the same sum and bits)
-        np.add(H_task, self.reg * max(float(H_task.trace()) / H_task.shape[0], 1e-12) * eye, out=form.H)
+        np.multiply(self._eye, self.reg * max(float(H_task.trace()) / H_task.shape[0], 1e-12), out=buf["eps"])
+        np.add(H_task, buf["eps"], out=form.H)
         np.add(-WM.T @ wt, 0.0, out=form.f)
-        h = np.maximum(self.h - self.G @ P, 0.0)
+        h = buf["h"]  # the judge's h, written in place: max(h − G P, 0)
+        np.maximum(np.subtract(self.h, self.G @ P, out=h), 0.0, out=h)
         np.minimum(h, BIG, out=form.h)  # DaqpForm.set_h: h ≥ 0 here, so only the upper clip acts
         x, flag, _ = form.solve_raw()
         if flag < 1:
             return None
         # DaqpForm.solve's judgement (finite, violation ≤ FEAS_TOL · max(1, ‖x‖∞)), the activity tests
         # and P + S x in one compiled call on G x (the form's rows are G; the product stays numpy's)
-        judge, L = self._judge, self._judge_at
-        assert judge is not None  # built with the form
-        judge.input[L["x"]], judge.input[L["h"]], judge.input[L["P"]] = x, h, P
-        np.matmul(form.G, x, out=judge.input[L["Gx"]])
-        out = judge.evaluate()
+        buf["x"][:], buf["P"][:] = x, P
+        np.matmul(form.G, x, out=buf["Gx"])
+        out = self._judge.evaluate()
         if out[0] == 0.0:  # not finite, or a violation beyond the QP layer's tolerance
             return None
         # LeastSquaresTask.achieved_fraction on the matrices formed above (norms as sqrt(x·x), same bits)
@@ -161,7 +179,8 @@ class ArmAllocator:
 
     def _daqp_form(self) -> tuple[DaqpForm, np.ndarray, np.ndarray]:
         """The DAQP form of the scaled step (PressurePolytope rows, RateLimit bounds), its step bound and
-        the identity of its size, built on first use."""
+        the identity of its size, built on first use, with the compiled judgement and the views of
+        its input that :meth:`_daqp` writes (x, G x, h, P) and a scratch for ε I."""
         if self._form is None:
             G = self.G * self.column_scale
             bound = self.max_step / self.column_scale
@@ -170,6 +189,8 @@ class ArmAllocator:
             self._form = (DaqpForm(template), bound, np.eye(n))
             self._judge = compiled_allocation.judge_function(n, G.shape[0], bound, self.column_scale)
             self._judge_at = compiled_allocation.layout(n, G.shape[0])
+            self._buffers = {k: self._judge.input[self._judge_at[k]] for k in ("x", "Gx", "h", "P")}
+            self._buffers["eps"] = np.zeros((n, n))
         return self._form
 
     def _regularization(self, task: LeastSquaresTask) -> Regularization:
@@ -215,5 +236,17 @@ class IncrementalPID:
         e1 = e if self.e1 is None else self.e1
         e2 = e1 if self.e2 is None else self.e2
         u = self.kp * (e - e1) + self.ki * e + self.kd * (e - 2.0 * e1 + e2)
+        self.e2, self.e1 = e1, e
+        return u
+
+    def scalar(self, e: float) -> float:
+        """:meth:`__call__` of one error e [rad] with scalar gains (Eq. 13), in plain floats: the same
+        IEEE operations in the same order as the 0-d arrays, so the same value, without their overhead."""
+        if self.kp.ndim or self.ki.ndim or self.kd.ndim:
+            return float(self(e))
+        e = float(e)
+        e1 = e if self.e1 is None else float(self.e1)
+        e2 = e1 if self.e2 is None else float(self.e2)
+        u = float(self.kp) * (e - e1) + float(self.ki) * e + float(self.kd) * (e - 2.0 * e1 + e2)
         self.e2, self.e1 = e1, e
         return u

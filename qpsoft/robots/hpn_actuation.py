@@ -64,10 +64,13 @@ def actuation_jacobian(slopes: ActuationSlopes) -> np.ndarray:
 
 def check_inputs(P: Any) -> np.ndarray:
     """Validate equivalent inputs P [Pa]: 12 finite entries [Px, Py, Pz]×4, returned flat."""
-    P = np.asarray(P, dtype=float).ravel()
-    if P.shape != (3 * N_SEG,):
-        raise InputError(f"equivalent inputs must have {3 * N_SEG} entries [Px, Py, Pz]×4, got {P.shape}")
-    if not np.all(np.isfinite(P)):
+    if not (type(P) is np.ndarray and P.dtype == np.float64 and P.shape == (3 * N_SEG,)):  # else: convert
+        P = np.asarray(P, dtype=float).ravel()
+        if P.shape != (3 * N_SEG,):
+            raise InputError(f"equivalent inputs must have {3 * N_SEG} entries [Px, Py, Pz]×4, got {P.shape}")
+    # a finite sum of the entries (plain floats: no overflow warning) says every entry is finite; only
+    # where it is not (NaN, inf, or a sum that overflows) is each entry tested
+    if not math.isfinite(sum(P.tolist())) and not np.all(np.isfinite(P)):
         raise InputError("equivalent inputs contain NaN or inf")
     return P
 
@@ -254,7 +257,11 @@ class ReachableLimits:
     def at(self, q_n: np.ndarray, P: np.ndarray) -> ConfigLimits:
         """The limits around configuration ``q_n`` (21,) with equivalent inputs ``P`` (12,) [Pa] applied;
         the bounds and G are the constant (read-only) arrays, shared, only h is new."""
-        h = np.concatenate([self.h_P - self.G_P @ P + self.G_q @ q_n, self.ties @ q_n])
+        k = self.h_P.size
+        h = np.empty(k + self.ties.shape[0])
+        head = np.subtract(self.h_P, self.G_P @ P, out=h[:k])  # h_P − G_P P + G_q q_n, then ties q_n
+        head += self.G_q @ q_n
+        np.matmul(self.ties, q_n, out=h[k:])
         return ConfigLimits(self.lb, self.ub, self.G, h, self.names)
 
 

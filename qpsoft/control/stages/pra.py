@@ -412,7 +412,7 @@ class PRAController:
             # release looks at the move's end θ_g instead: it acts on a breakaway about to pass the goal.
             e_slip = (theta_d if theta_g is None else theta_g) - theta_n if self.in_move else e_rot
             self.p_pra = self.slip.apply(self.p_pra, theta_n, e_slip, status)
-        dP_rot = float(self.pid(e_rot))  # Eq. (13)
+        dP_rot = self.pid.scalar(e_rot)  # Eq. (13)
         pra_cmd = allocate_pra(self.p_pra[0], self.p_pra[1], dP_rot, self.pra)  # Eq. (14)
         self.p_pra = np.array([pra_cmd.p_r, pra_cmd.p_l])
         clipped = pra_cmd.clipped
