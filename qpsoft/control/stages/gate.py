@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -37,6 +37,8 @@ from ... import lie
 from ...params import ModelReader, model_path
 
 LOST = "lost"
+_EYE4 = np.eye(4)
+_EYE4.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -73,9 +75,9 @@ def load_gate_settings(path: str | Path | None = None) -> GateSettings:
     )
 
 
-@dataclass(frozen=True)
-class Frame:
-    """A frame that passed the static checks: time [s], world pose, arm-frame pose (4×4 [m]), θ_rot [rad]."""
+class Frame(NamedTuple):
+    """A frame that passed the static checks: time [s], world pose, arm-frame pose (4×4 [m]), θ_rot [rad]
+    (immutable; a named tuple, which a cycle forms faster than a frozen dataclass)."""
 
     t: float
     T_world_ee: np.ndarray
@@ -93,6 +95,9 @@ def _number(x: Any) -> float:
 
 
 def _pose(x: Any) -> np.ndarray:
+    """A float copy of the pose ``x`` (ValueError when it is not numeric)."""
+    if type(x) is np.ndarray and x.dtype == np.float64:  # the usual case, without the generic checks
+        return x.copy()
     arr = np.asarray(x)
     if arr.dtype.kind not in "iuf":
         raise ValueError(f"pose is not numeric (dtype {arr.dtype})")
@@ -112,13 +117,16 @@ def parse_frame(m: Any, tol: float) -> tuple[str, Frame | None]:
         return LOST, None
     if T.shape != (4, 4):
         return "wrong_shape", None
-    if not (np.isfinite(T).all() and math.isfinite(theta)):
+    rows = T.tolist()
+    # a finite sum of the entries (plain floats) says every entry is finite; else each is tested
+    finite = math.isfinite(sum(rows[0]) + sum(rows[1]) + sum(rows[2]) + sum(rows[3])) or bool(np.isfinite(T).all())
+    if not (finite and math.isfinite(theta)):
         return LOST, None
     try:
         t = _number(t)
     except (TypeError, ValueError):
         return "non_numeric", None
-    reason = rigid_transform_problem(T, tol)
+    reason = _rows_rigid_transform_problem(rows, tol)
     if reason:
         return reason, None
     T_arm = arm_frame_rotation(theta) @ T  # S0 frame after the PRA rotation (Fig. 4b)
@@ -129,7 +137,7 @@ def arm_frame_rotation(theta: float) -> np.ndarray:
     """The 4×4 transform R_z(θ_rot)ᵀ that takes a world pose into S0 (Fig. 4b); the entries of
     ``lie.transform(lie.rot_z(θ).T)`` without its checks."""
     c, s = np.cos(theta), np.sin(theta)
-    A = np.eye(4)
+    A = _EYE4.copy()  # a copy of a constant identity: cheaper than forming np.eye(4) each frame
     A[0, 0], A[0, 1], A[1, 0], A[1, 1] = c, s, -s, c
     return A
 
@@ -155,7 +163,11 @@ def _rows_rotation_problem(rows: list[list[float]], tol: float) -> str:
 
 def rigid_transform_problem(T: np.ndarray, tol: float) -> str:
     """Why a finite 4×4 ``T`` is not a rigid transform within ``tol`` ("" when it is)."""
-    rows = T.tolist()
+    return _rows_rigid_transform_problem(T.tolist(), tol)
+
+
+def _rows_rigid_transform_problem(rows: list[list[float]], tol: float) -> str:
+    """:func:`rigid_transform_problem` on the rows of T as plain floats."""
     x, y, z, w = rows[3]
     if max(abs(x), abs(y), abs(z), abs(w - 1.0)) > tol:  # |T[3] − [0, 0, 0, 1]|, its max
         return "bad_last_row"
@@ -246,7 +258,7 @@ class MeasurementGate:
         if self.safe_state:
             return self._recover(frame)
         reason = time_problem(frame.t, self.newest)
-        self._note_time(m)
+        self._note_stamp(frame.t)  # the frame's t is m.t as _note_time reads it
         if not reason and self.last is not None:
             reason = jump_problem(self.last, frame, self.settings)
         if reason:
@@ -268,6 +280,10 @@ class MeasurementGate:
             t = _number(m.t)
         except (AttributeError, TypeError, ValueError):
             return
+        self._note_stamp(t)
+
+    def _note_stamp(self, t: float) -> None:
+        """Remember the time stamp ``t`` [s] when it is finite and the newest so far."""
         if math.isfinite(t) and (self.newest is None or t > self.newest):
             self.newest = t
 
