@@ -162,10 +162,9 @@ class PBKS:
         st = self.state
         assert st is not None
         s = self.s
-        (raw_n, x_n, y_n), (raw_g, x_g, y_g), T_g = self._phases(q_n_arm, q_g_arm)
+        (raw_n, rho_n), (raw_g, rho_g), T_g = self._phases(q_n_arm, q_g_arm)
         phi_n = self.measured_phase(q_n_arm, raw_n)  # step 1
         phi_g = unwrap_to(raw_g, phi_n) if self.unwrap else raw_g
-        rho_n, rho_g = float(np.hypot(x_n, y_n)), float(np.hypot(x_g, y_g))
         k_arm = kappa(phi_n - st.phi_n, phi_g - st.phi_n, s.eps_phi, s.k_min)  # step 3
         k_rot = kappa(theta_n - st.theta_n, theta_g - st.theta_n, s.eps_theta, s.k_min)
         phase_defined = min(rho_n, rho_g) >= s.rho_min
@@ -191,20 +190,23 @@ class PBKS:
         return PBKSResult(q_d, theta_d, phi_d, phi_g, phi_n, k_arm, k_rot, binding, status, T_d)
 
     def _phases(self, q_n_arm: np.ndarray, q_g_arm: np.ndarray
-                ) -> tuple[tuple[float, float, float], tuple[float, float, float], np.ndarray]:
-        """(Φ, x, y) of q_n^arm and of q_g^arm (20,) (principal Φ [rad], arm-frame tip [m]) and
-        T_arm(q_g) (4×4 [m]) from one compiled call (:func:`~.compiled_pbks.phases_function`)."""
+                ) -> tuple[tuple[float, float], tuple[float, float], np.ndarray]:
+        """(Φ, ρ) of q_n^arm and of q_g^arm (20,) (principal Φ [rad], ρ = hypot(x, y) [m] of the
+        arm-frame tip (x, y)) and T_arm(q_g) (4×4 [m]) from one compiled call
+        (:func:`~.compiled_pbks.phases_function`); both ρ from one ``np.hypot`` (elementwise, the same
+        values as two scalar calls)."""
         for name, q in (("q_n_arm", q_n_arm), ("q_g_arm", q_g_arm)):
-            if np.shape(q) != (NQ_ARM,):
+            if (q.shape if type(q) is np.ndarray else np.shape(q)) != (NQ_ARM,):
                 raise InputError(f"{name} must have shape ({NQ_ARM},), got {np.shape(q)}")
         f = self._phase_f
         buf = f.input
         buf[:NQ_ARM], buf[NQ_ARM:] = q_n_arm, q_g_arm
         if not math.isfinite(buf @ buf):  # NaN, inf, or a coordinate too large for a pose
             raise InputError(f"q_n_arm / q_g_arm contain NaN or inf: {q_n_arm}, {q_g_arm}")
-        out = f.evaluate()
-        raw_n, x_n, y_n, raw_g, x_g, y_g = out[:6].tolist()
-        return (raw_n, x_n, y_n), (raw_g, x_g, y_g), out[compiled_pbks.PH_T].reshape(4, 4, order="F").copy()
+        out = f.evaluate()  # Φ_n, x_n, y_n, Φ_g, x_g, y_g, vec(T_arm(q_g))
+        raw_n, raw_g = out[0:4:3].tolist()
+        rho_n, rho_g = np.hypot(out[1:5:3], out[2:6:3]).tolist()
+        return (raw_n, rho_n), (raw_g, rho_g), out[compiled_pbks.PH_T].reshape(4, 4, order="F").copy()
 
     def rotor_blocked(self, theta_n: float, theta_ref: float | None = None) -> bool:
         """Whether the rotor cannot follow, judged from its measured angle θ_n [rad] of every cycle

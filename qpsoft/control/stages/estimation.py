@@ -61,10 +61,11 @@ class StateEstimator:
             T_n_arm = lie.transform(lie.rot_z(theta_n).T) @ T_n  # S0 frame after PRA rotation (Fig. 4b)
         est = self.estimate(T_n_arm)
         self.q_est = est.q[1:].copy()
+        q_n = est.q.copy()  # [θ_n^rot, q_n^arm]: the estimate's θ_rot (held at 0) replaced by the measured one
+        q_n[0] = theta_n
         status.estimation_iters, status.estimation_converged = est.iterations, est.converged
         # the solve's final ξ is the residual of q_est against the measured arm-frame pose
         status.estimation_residual_mm, status.estimation_residual_deg = est.error_mm_deg
         if not est.converged:
             status.fallbacks.append("estimation_best_effort")
-        q_n = np.concatenate([[theta_n], self.q_est])
         return Cycle(status, T_goal, goal_fresh, T_n, theta_n, T_n_arm, self.q_est, q_n)
