@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..compiled import FastFunction
 from ..errors import InputError
 from ..lie import unwrap_to
 from ..robots.hpn import NQ, NQ_ARM, TORSION_IDX_ARM, HPNArm
@@ -130,6 +131,7 @@ class PBKS:
                                  (rs.step_size, rs.tol_pos, rs.tol_rot, rs.damping), 0.0, 0.0, 0.0, unwrap,
                                  self._projection_mask, self.weight)
         self._phase_f = compiled_pbks.phases_function(arm).own_buffers()  # step 1's evaluations, one call
+        self._realtime_f: FastFunction | None = None  # step 5's compiled target (its own input), on first use
 
     # ------------------------------------------------------------------ phases
     def measured_phase(self, q_arm: np.ndarray, raw: float | None = None) -> float:
@@ -340,8 +342,13 @@ class PBKS:
     def _realtime_compiled_pose(self, q_n: np.ndarray, q_g: np.ndarray, T_goal: np.ndarray, phi_n: float,
                                 phi_d: float, side: float) -> tuple[np.ndarray, str, np.ndarray]:
         """:meth:`_realtime_compiled` with T_arm of its q_d (4×4 [m]), which the compiled call forms."""
-        f = compiled_pbks.realtime_function(self.arm, self._realtime_settings.max_iters, MAX_JOINT_STEP)
-        out = f(compiled_pbks.pack_cycle(self._packed, q_n, T_goal, phi_d, side, phi_n, self.unwrap))
+        f = self._realtime_f
+        if f is None:  # compiled on first use, with an input of its own that holds the constant parts
+            f = self._realtime_f = compiled_pbks.realtime_function(
+                self.arm, self._realtime_settings.max_iters, MAX_JOINT_STEP).own_buffers()
+            f.input[:] = self._packed
+        compiled_pbks.pack_cycle(f.input, q_n, T_goal, phi_d, side, phi_n, self.unwrap)
+        out = f.evaluate()
         status = compiled_pbks.STATUS[float(out[NQ + 7])]
         if status != "stopped":
             return q_g.copy(), f"realtime:{status}", T_goal
