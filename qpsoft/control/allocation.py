@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..compiled import FastFunction
-from ..errors import NoSolutionFound
+from ..errors import InputError, NoSolutionFound
 from ..robots.hpn import HPNArm, PRAParams
 from ..solvers import QPProblem, parse_method, solve_qp
 from ..solvers.daqp_form import BIG, DaqpForm
@@ -243,7 +243,8 @@ class IncrementalPID:
         """:meth:`__call__` of one error e [rad] with scalar gains (Eq. 13), in plain floats: the same
         IEEE operations in the same order as the 0-d arrays, so the same value, without their overhead."""
         if self.kp.ndim or self.ki.ndim or self.kd.ndim:
-            return float(self(e))
+            raise InputError(f"IncrementalPID.scalar needs scalar gains, got shapes "
+                             f"{self.kp.shape}, {self.ki.shape}, {self.kd.shape}")
         e = float(e)
         e1 = e if self.e1 is None else float(self.e1)
         e2 = e1 if self.e2 is None else float(self.e2)
