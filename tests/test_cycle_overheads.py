@@ -124,3 +124,25 @@ def test_uncut_task_step_is_the_step_itself() -> None:
     v = np.array([1e-4, -2e-4, 0.0, -0.0, 1e-3, 0.0])
     out, cut = limit_task_step(v, 1.0, 1.0)
     assert out.tobytes() == (v * 1.0).tobytes() and not cut
+
+
+def test_vector_pid_is_the_numpy_form_bit_for_bit() -> None:
+    rng = np.random.default_rng(27)
+    kp, ki, kd = (rng.uniform(0.0, 2.0, 6) for _ in range(3))
+    pid = IncrementalPID(kp, ki, kd)
+    e1 = e2 = None
+    for k in range(300):
+        if k % 101 == 0:
+            pid.reset()
+            e1 = e2 = None
+        if k == 150:
+            kp = kp * 0.5  # a gain set anew is the one used from then on
+            pid.kp = kp
+        e = rng.normal(size=6) * 10.0 ** rng.uniform(-6, 0)
+        a = e if e1 is None else e1
+        b = a if e2 is None else e2
+        ref = kp * (e - a) + ki * e + kd * (e - 2.0 * a + b)
+        e2, e1 = a, e
+        assert pid(e).tobytes() == ref.tobytes(), k
+    with pytest.raises(ValueError):
+        pid.ki[0] = 1.0  # the gains are read-only copies

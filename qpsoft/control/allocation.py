@@ -221,12 +221,18 @@ def allocate_pra(p_r: float, p_l: float, dP_rot: float, pra: PRAParams) -> PRACo
 
 
 class IncrementalPID:
-    """Incremental (velocity-form) PID, Eq. (11)/(13): u_k = Kp Δe_k + Ki e_k + Kd δ²e_k."""
+    """Incremental (velocity-form) PID, Eq. (11)/(13): u_k = Kp Δe_k + Ki e_k + Kd δ²e_k.
+
+    The gains are read-only copies (a new gain is set by assigning the attribute). With vector gains
+    and errors of one length the step runs as one compiled call
+    (:func:`~.compiled_allocation.pid_function`), elementwise the same operations, so the same u."""
 
     def __init__(self, kp: np.ndarray | float, ki: np.ndarray | float, kd: np.ndarray | float) -> None:
-        self.kp, self.ki, self.kd = np.asarray(kp, float), np.asarray(ki, float), np.asarray(kd, float)
+        self.kp, self.ki, self.kd = _gain(kp), _gain(ki), _gain(kd)
         self.e1: np.ndarray | None = None
         self.e2: np.ndarray | None = None
+        self._compiled: FastFunction | None = None  # the vector form, built on first use
+        self._compiled_gains: tuple[np.ndarray, ...] = ()  # the gain arrays its input holds
 
     def reset(self) -> None:
         self.e1 = self.e2 = None
@@ -235,9 +241,27 @@ class IncrementalPID:
         e = np.asarray(e, dtype=float)
         e1 = e if self.e1 is None else self.e1
         e2 = e1 if self.e2 is None else self.e2
-        u = self.kp * (e - e1) + self.ki * e + self.kd * (e - 2.0 * e1 + e2)
+        f = self._vector_form(e, e1, e2)
+        if f is None:
+            u = self.kp * (e - e1) + self.ki * e + self.kd * (e - 2.0 * e1 + e2)
+        else:
+            n, buf = e.size, f.input
+            buf[:n], buf[n:2 * n], buf[2 * n:3 * n] = e, e1, e2
+            u = f.evaluate().copy()
         self.e2, self.e1 = e1, e
         return u
+
+    def _vector_form(self, e: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> FastFunction | None:
+        """The compiled step when the gains and errors are all vectors (n,), n ≥ 2, else None."""
+        shape = e.shape
+        if not (len(shape) == 1 and shape[0] > 1 and e1.shape == e2.shape == shape
+                and self.kp.shape == self.ki.shape == self.kd.shape == shape):
+            return None
+        held = self._compiled_gains
+        if not held or held[0] is not self.kp or held[1] is not self.ki or held[2] is not self.kd:
+            self._compiled = compiled_allocation.pid_function(self.kp, self.ki, self.kd)
+            self._compiled_gains = (self.kp, self.ki, self.kd)
+        return self._compiled
 
     def scalar(self, e: float) -> float:
         """:meth:`__call__` of one error e [rad] with scalar gains (Eq. 13), in plain floats: the same
@@ -251,3 +275,10 @@ class IncrementalPID:
         u = float(self.kp) * (e - e1) + float(self.ki) * e + float(self.kd) * (e - 2.0 * e1 + e2)
         self.e2, self.e1 = e1, e
         return u
+
+
+def _gain(k: np.ndarray | float) -> np.ndarray:
+    """A PID gain as a read-only float copy (scalar or per axis)."""
+    g = np.array(k, dtype=float)
+    g.flags.writeable = False
+    return g

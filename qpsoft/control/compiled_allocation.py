@@ -57,3 +57,29 @@ def judge_function(n: int, m: int, bound: np.ndarray, scale: np.ndarray) -> Fast
     L = layout(n, m)
     own.input[L["bound"]], own.input[L["S"]] = bound, scale
     return own
+
+
+_PID_CACHE: dict[int, FastFunction] = {}
+
+
+def build_pid_function(n: int) -> ca.Function:
+    """The incremental PID of Eq. (11) on n axes as one SX function of (e | e₁ | e₂ | K_p | K_i | K_d)
+    (6n,): u = K_p (e − e₁) + K_i e + K_d ((e − 2 e₁) + e₂), elementwise, each operation in the order
+    :class:`~qpsoft.control.allocation.IncrementalPID` takes it, so u is the numpy form's bit for bit
+    (elementwise IEEE operations; the generated C is compiled without ``-ffast-math``)."""
+    z = ca.SX.sym("z", 6 * n)
+    e, e1, e2, kp, ki, kd = (z[k * n:(k + 1) * n] for k in range(6))
+    u = kp * (e - e1) + ki * e + kd * (e - 2.0 * e1 + e2)
+    return ca.Function(f"incremental_pid_{n}", [z], [ca.densify(u)])
+
+
+def pid_function(kp: np.ndarray, ki: np.ndarray, kd: np.ndarray) -> FastFunction:
+    """:func:`build_pid_function` compiled (once per size), with buffers of its own and the gains
+    (n,) each written into its input."""
+    n = kp.size
+    f = _PID_CACHE.get(n)
+    if f is None:
+        f = _PID_CACHE[n] = FastFunction(build_pid_function(n))
+    own = f.own_buffers()
+    own.input[3 * n:] = np.concatenate([kp, ki, kd])
+    return own
