@@ -286,23 +286,27 @@ class SoftArmController:
         if verdict.recovered:
             self._reinitialise()
             status.fallbacks.append("safe_state_recovered")
-        st, timings = self.stages, status.timings
-        tic = time.perf_counter()
+        st, clock = self.stages, time.perf_counter
+        t_est = clock()  # the stage boundaries, timed against the period in StepStatus.timings [s]
         cyc = st.estimator.cycle(frame.T_world_ee, frame.theta_rot, self.T_goal, self._goal_fresh, status,
                                  frame.T_arm)
-        tic = _lap(timings, "estimation", tic)
-        goal = None
-        if st.global_ik is not None:
-            goal = st.global_ik.goal(cyc, self.global_ik, st.pra.handoff, st.arm.saturated)
-            tic = _lap(timings, "global_ik", tic)
+        t_ik = clock()
+        goal = None if st.global_ik is None else st.global_ik.goal(cyc, self.global_ik, st.pra.handoff,
+                                                                     st.arm.saturated)
+        t_sync = clock() if goal is not None else t_ik
         ref = st.sync.reference(cyc, goal)
         self._goal_fresh = False
-        tic = _lap(timings, "sync", tic)
+        t_arm = clock()
         held = st.pra.handoff is not None and st.pra.handoff.arm_bends  # the PRA held: the arm bends the roll
         theta_d = st.sync.rotor_reference(cyc, st.arm.step(cyc, ref, held))
-        tic = _lap(timings, "arm", tic)
+        t_pra = clock()
         theta_d = st.pra.step(theta_d, cyc.theta_n, status, None if goal is None else goal.theta)
-        _lap(timings, "pra", tic)
+        t_end = clock()
+        timings = status.timings
+        timings["estimation"] = t_ik - t_est
+        if goal is not None:
+            timings["global_ik"] = t_sync - t_ik
+        timings["sync"], timings["arm"], timings["pra"] = t_arm - t_sync, t_pra - t_arm, t_end - t_pra
         self.last = {"theta_d": theta_d, "e_arm": ref.e, "q_n": cyc.q_n}
         return self._hold(status)
 
@@ -314,9 +318,3 @@ def _time_stamp(m: Any) -> float:
     except (AttributeError, TypeError, ValueError):
         return float("nan")
 
-
-def _lap(timings: dict[str, float], stage: str, tic: float) -> float:
-    """Record the time since ``tic`` [s] under ``stage``; returns the new start."""
-    toc = time.perf_counter()
-    timings[stage] = toc - tic
-    return toc

@@ -283,7 +283,8 @@ class HPNArm:
             if f is None:  # compiled on first use: the same values in one call instead of a dozen numpy ones
                 f = self._pressures = FastFunction(actuation.build_pressures_function(self.params.p_min,
                                                                                       self.params.p_max))
-            f.input[:-1], f.input[-1] = P, tol
+            z = f.input
+            z[:-1], z[-1] = P, tol
             out = f.evaluate()
             if out[-1] > 0.0 and not (strict and out[-2] > 0.0):  # finite, and inside the polytope or not strict
                 return out[:4 * N_SEG].copy()

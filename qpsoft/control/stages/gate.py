@@ -151,7 +151,7 @@ def rotation_problem(R: np.ndarray, tol: float) -> str:
 
 def _rows_rotation_problem(rows: list[list[float]], tol: float) -> str:
     """:func:`rotation_problem` on the rows of R (their first three entries) as plain floats."""
-    (a, b, c), (d, e, f), (g, h, i) = (r[:3] for r in rows[:3])
+    (a, b, c), (d, e, f), (g, h, i) = rows[0][:3], rows[1][:3], rows[2][:3]
     dev = max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0), abs(c * c + f * f + i * i - 1.0),
               abs(a * b + d * e + g * h), abs(a * c + d * f + g * i), abs(b * c + e * f + h * i))
     if not dev <= tol:
