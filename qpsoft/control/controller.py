@@ -287,7 +287,7 @@ class SoftArmController:
             self._reinitialise()
             status.fallbacks.append("safe_state_recovered")
         st, clock = self.stages, time.perf_counter
-        t_est = clock()  # the stage boundaries, timed against the period in StepStatus.timings [s]
+        t_est = clock()  # the stage boundaries [s], for StepStatus.timings
         cyc = st.estimator.cycle(frame.T_world_ee, frame.theta_rot, self.T_goal, self._goal_fresh, status,
                                  frame.T_arm)
         t_ik = clock()
