@@ -104,15 +104,14 @@ class ArmTaskStep:
         """The goal moves on (time-indexed reference): feed the reference's increment forward."""
         self.moving_goal = True
 
-    def _feedforward(self, cyc: Cycle, e: np.ndarray) -> np.ndarray | None:
+    def _feedforward(self, cyc: Cycle, e: np.ndarray) -> np.ndarray:
         """ξ_ff (6,): ``rate_ff`` times the arm reference's motion since the last cycle, in the frame of
         e (T_d = T_n Exp(e), Eq. 5–6), so a reference that moves at a steady rate is followed without
         the PI loop's ramp lag; zero unless the goal moves. The last cycle's reference is kept as
-        (T_n^arm, e) and its pose T_d formed only when a moving goal needs it. ``None`` for a zero
-        feed-forward (the step adds 0 then, as it would add zeros)."""
+        (T_n^arm, e) and its pose T_d formed only when a moving goal needs it."""
         prev, self.T_d_prev = self.T_d_prev, (cyc.T_n_arm.copy(), e.copy())
         if not (self.moving_goal and self.rate_ff > 0.0 and prev is not None):
-            return None
+            return np.zeros(6)
         return self.rate_ff * (e - lie.pose_error_unchecked(cyc.T_n_arm, reference_pose(*prev)))
 
     def step(self, cyc: Cycle, ref: ArmReference, actuated_only: bool = False) -> float:
@@ -124,8 +123,7 @@ class ArmTaskStep:
         status = cyc.status
         banded = (self.band[0] > 0.0 or self.band[1] > 0.0) and not self.moving_goal  # a moving goal never settles
         e_pid = deadband(ref.e, *self.band) if banded else ref.e
-        ff = self._feedforward(cyc, ref.e) if not ref.through_rotor else None
-        v = self.pid(e_pid) + (0.0 if ff is None else ff)  # + 0: the sum with a zero feed-forward (−0 → +0)
+        v = self.pid(e_pid) + (self._feedforward(cyc, ref.e) if not ref.through_rotor else 0.0)
         if self.limit_step:
             v, status.task_step_limited = limit_task_step(v, self.params.arm_max_step_pos,
                                                           self.params.arm_max_step_rot)
