@@ -107,7 +107,7 @@ def _pose(x: Any) -> np.ndarray:
 def parse_frame(m: Any, tol: float) -> tuple[str, Frame | None]:
     """Checks 1–2 and dropouts: ``("", frame)``, ``(LOST, None)`` or ``(reason, None)``."""
     try:
-        valid = m.valid if hasattr(m, "valid") else True
+        valid = getattr(m, "valid", True)  # a frame without the field counts as valid
         if isinstance(valid, np.ndarray):
             raise ValueError("valid is an array")
         T, theta, t = _pose(m.T_world_ee), _number(m.theta_rot), m.t
