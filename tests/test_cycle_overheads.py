@@ -1,5 +1,6 @@
 """The leaner forms of the System S cycle's small steps give the values, types and errors of the
-forms they replace, bit for bit: the PRA's Eq. (13) PID in plain floats, the equivalent-input check,
+forms they replace, bit for bit: the PRA's Eq. (13) PID in plain floats and the arm's Eq. (11) PID as
+one compiled call, the equivalent-input check,
 the reachable limits' right-hand side, the gate's finiteness test on the pose's rows, the arm
 allocation's DAQP arrays formed without the task object, PBKS step 1's ρ and the task-step cap."""
 
