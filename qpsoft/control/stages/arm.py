@@ -20,7 +20,8 @@ def limit_task_step(v: np.ndarray, max_pos: float, max_rot: float) -> tuple[np.n
     p, r = v[:3], v[3:]
     np_, nr = math.sqrt(p.dot(p)), math.sqrt(r.dot(r))  # np.linalg.norm's sqrt(x·x), same bits
     s = min(1.0, max_pos / np_ if np_ > 0 else 1.0, max_rot / nr if nr > 0 else 1.0)
-    return v * s, s < 1.0
+    cut = s < 1.0
+    return (v * s if cut else v), cut  # v · 1 is v, bit for bit
 
 
 def deadband(e: np.ndarray, band_pos: float, band_rot: float) -> np.ndarray:
@@ -31,7 +32,7 @@ def deadband(e: np.ndarray, band_pos: float, band_rot: float) -> np.ndarray:
     np_, nr = math.sqrt(p.dot(p)), math.sqrt(r.dot(r))
     sp = max(0.0, 1.0 - band_pos / np_) if np_ > 0 else 0.0
     sr = max(0.0, 1.0 - band_rot / nr) if nr > 0 else 0.0
-    return np.concatenate([p * sp, r * sr])
+    return e * np.array((sp, sp, sp, sr, sr, sr))  # [p sp; r sr], each entry scaled as its part is
 
 
 def reference_pose(T_n_arm: np.ndarray, e: np.ndarray) -> np.ndarray:
