@@ -257,7 +257,7 @@ def print_table(report: dict[str, Any]) -> None:
 def time_baseline(tree: str, args: argparse.Namespace) -> dict[str, Any]:
     """The same benchmark run with the ``qpsoft`` of checkout ``tree`` (a ``git worktree`` of the old
     commit) in a child process of this run: its report."""
-    argv = ["--cycles", str(args.cycles), "--seed", str(args.seed), "--repeat", "1"]  # one round
+    argv = ["--cycles", str(args.cycles), "--seed", str(args.seed), "--repeat", "1", "--no-floor"]  # one round
     return run_in_tree(__file__, tree, argv + ["--all"] * args.all + ["--nlp"] * args.nlp)
 
 
@@ -295,6 +295,8 @@ def main() -> None:
                     help="time each configuration this many times and keep the run with the lowest median")
     ap.add_argument("--baseline", help="a checkout of the old code to time in the same run (child process)")
     ap.add_argument("--out", type=Path, default=None, help="write the report as JSON")
+    ap.add_argument("--no-floor", action="store_true",
+                    help="skip the QP floor (the baseline child skips it: an old tree may lack what it patches)")
     args = ap.parse_args()
 
     arm = HPNArm.from_yaml()
@@ -319,10 +321,12 @@ def main() -> None:
             "initial_pose": list(INITIAL_POSE), "target_pose": lie.pose_to_user(T_goal).tolist(),
             "cycles": args.cycles, "repeat": args.repeat}
     report = build_report(results, unit_us, top_costs(profiler, args.cycles), meta)
-    report["qp_floor"] = qp_floor(lambda: time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed),
-                                  args.cycles, results[PAPER]["median_cycle_ms"], unit_us)
+    if not args.no_floor:
+        report["qp_floor"] = qp_floor(lambda: time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed),
+                                      args.cycles, results[PAPER]["median_cycle_ms"], unit_us)
     print_table(report)
-    print_floor(report["qp_floor"], results[DEFAULT]["median_cycle_ms"])
+    if not args.no_floor:
+        print_floor(report["qp_floor"], results[DEFAULT]["median_cycle_ms"])
     if baseline is not None:
         report["baseline"] = baseline
         report["comparison"] = compare(report, baseline)
