@@ -25,6 +25,7 @@ from .. import lie
 from ..errors import InputError
 from ..interface import Controller, Plant
 from .controller import SoftArmController
+from .iterative import residual_norms
 
 MIN_PERIOD_S = 1e-4  # [s] 10 kHz: faster than any loop of either system; below it a run never ends
 MAX_CYCLES = 10_000_000  # ~11.6 days at 10 Hz, ~14 h at 200 Hz: beyond any experiment or soak
@@ -216,11 +217,12 @@ def run_closed_loop(controller: SoftArmController, plant: Any, T_goal: np.ndarra
     def record(c: Cycle) -> None:
         m, cmd = c.measurement, c.command
         tr = plant.truth()
-        ep, er = lie.error_norms(lie.pose_error_unchecked(tr.T_world_ee, T_goal))
+        # lie.error_norms's values without its per-call checks (a float 6-vector from pose_error)
+        ep, er = residual_norms(lie.pose_error_unchecked(tr.T_world_ee, T_goal))
         if cmd.status.measurement_lost or cmd.status.measurement_rejected:
             mp = mr = float("nan")
         else:
-            mp, mr = lie.error_norms(lie.pose_error_unchecked(np.asarray(m.T_world_ee), T_goal))
+            mp, mr = residual_norms(lie.pose_error_unchecked(np.asarray(m.T_world_ee), T_goal))
         for key, val in (("t", tr.t), ("ep", ep), ("er", er), ("mp", mp), ("mr", mr), ("th", tr.theta_rot),
                          ("thd", controller.last.get("theta_d", np.nan)), ("pa", cmd.arm_pressures),
                          ("pp", cmd.pra_pressures), ("fl", cmd.status.flags()), ("ik", cmd.status.ik_status),
