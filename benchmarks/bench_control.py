@@ -16,11 +16,13 @@ with finite differences, with the same iteration counts.
                                        [--baseline TREE] [--out control.json]
 
 ``--baseline TREE`` runs the same benchmark with the ``qpsoft`` of another checkout (a ``git worktree``
-of the old commit) in a child process of this run, so both sets of figures come from one machine at
-one time; with ``--repeat N`` the two alternate N rounds (a baseline child, then every configuration
-here once), each side keeping per configuration its run with the lowest median, so a load that
-drifts during the run weighs on both alike. The JSON then carries ``baseline`` (its merged report)
-and ``comparison`` (speed-up per configuration, both runs' ratios).
+of the old commit) and with this checkout's, each in a child process of this run, so both sets of
+figures come from one machine at one time and from processes alike (the same code timed in a child
+and in this long-lived process differed by up to a quarter); with ``--repeat N`` there are N rounds
+of the two children, in alternating order, each side keeping per configuration its run with the
+lowest median, so a load that drifts during the run weighs on both alike. The JSON then carries
+``baseline`` (its merged report) and ``comparison`` (speed-up per configuration, both runs' ratios);
+the profile and the QP floor come from this process.
 """
 
 from __future__ import annotations
@@ -255,8 +257,8 @@ def print_table(report: dict[str, Any]) -> None:
 
 
 def time_baseline(tree: str, args: argparse.Namespace) -> dict[str, Any]:
-    """The same benchmark run with the ``qpsoft`` of checkout ``tree`` (a ``git worktree`` of the old
-    commit) in a child process of this run: its report."""
+    """One round of the same benchmark with the ``qpsoft`` of checkout ``tree`` (a ``git worktree`` of
+    the old commit, or this one) in a child process of this run: its report."""
     argv = ["--cycles", str(args.cycles), "--seed", str(args.seed), "--repeat", "1", "--no-floor"]  # one round
     return run_in_tree(__file__, tree, argv + ["--all"] * args.all + ["--nlp"] * args.nlp)
 
@@ -285,6 +287,32 @@ def print_comparison(report: dict[str, Any]) -> None:
         print(f"{k:28s} baseline {report['baseline']['ratios'][k]:8.2f}   this {report['ratios'][k]:8.2f}")
 
 
+def time_here(arm: HPNArm, start: dict, T_goal: np.ndarray, args: argparse.Namespace) -> dict[str, dict]:
+    """Each configuration timed ``args.repeat`` times in this process: per configuration the run
+    with the lowest median."""
+    results: dict[str, dict] = {}
+    for _ in range(args.repeat):
+        for name, cfg in configurations(args.all, args.nlp).items():
+            r = time_config(arm, cfg, start, T_goal, args.cycles, args.seed)
+            if name not in results or r["median_cycle_ms"] < results[name]["median_cycle_ms"]:
+                results[name] = r
+    return results
+
+
+def time_both_trees(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``args.repeat`` rounds of two child processes, this checkout's and the baseline's, in
+    alternating order, so both trees are timed in the same conditions (a child process against this
+    long-lived one differed by up to a quarter on the same code): (this tree's merged report, the
+    baseline's)."""
+    this_tree = str(Path(__file__).resolve().parents[1])
+    here, old = [], []
+    for k in range(args.repeat):
+        pair = [(here, this_tree), (old, args.baseline)]
+        for runs, tree in (pair if k % 2 else pair[::-1]):
+            runs.append(time_baseline(tree, args))
+    return merge_runs(here), merge_runs(old)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=100, help="control cycles timed per configuration")
@@ -293,10 +321,11 @@ def main() -> None:
     ap.add_argument("--nlp", action="store_true", help="also time the nlp:ipopt IK configuration")
     ap.add_argument("--repeat", type=int, default=1,
                     help="time each configuration this many times and keep the run with the lowest median")
-    ap.add_argument("--baseline", help="a checkout of the old code to time in the same run (child process)")
+    ap.add_argument("--baseline", help="a checkout of the old code to time in the same run; both trees are "
+                                       "then timed in child processes, round by round")
     ap.add_argument("--out", type=Path, default=None, help="write the report as JSON")
     ap.add_argument("--no-floor", action="store_true",
-                    help="skip the QP floor (the baseline child skips it: an old tree may lack what it patches)")
+                    help="skip the QP floor (the child processes skip it: an old tree may lack what it patches)")
     args = ap.parse_args()
 
     arm = HPNArm.from_yaml()
@@ -304,29 +333,25 @@ def main() -> None:
     print(f"settled at the initial pose: {start['error'][0]:.3f} mm / {start['error'][1]:.3f} deg; "
           f"target {np.round(lie.pose_to_user(T_goal), 1).tolist()}; {args.cycles} cycles each")
     unit_us = fk_jc_unit_us(arm, args.seed)
-    results: dict[str, dict] = {}
-    baselines = []
-    for _ in range(args.repeat):  # rounds: the baseline child, then each configuration here once
-        if args.baseline:
-            baselines.append(time_baseline(args.baseline, args))
-        for name, cfg in configurations(args.all, args.nlp).items():
-            r = time_config(arm, cfg, start, T_goal, args.cycles, args.seed)
-            if name not in results or r["median_cycle_ms"] < results[name]["median_cycle_ms"]:
-                results[name] = r
-    baseline = merge_runs(baselines) if baselines else None
     profiler = cProfile.Profile()
     time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed, profiler)
     meta = {"machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
                         "compiled": arm.backend},
             "initial_pose": list(INITIAL_POSE), "target_pose": lie.pose_to_user(T_goal).tolist(),
             "cycles": args.cycles, "repeat": args.repeat}
-    report = build_report(results, unit_us, top_costs(profiler, args.cycles), meta)
+    baseline = None
+    if args.baseline:
+        report, baseline = time_both_trees(args)
+        report.update(meta, profile_default=top_costs(profiler, args.cycles))
+    else:
+        report = build_report(time_here(arm, start, T_goal, args), unit_us, top_costs(profiler, args.cycles), meta)
+    configs = report["configurations"]
     if not args.no_floor:
         report["qp_floor"] = qp_floor(lambda: time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed),
-                                      args.cycles, results[PAPER]["median_cycle_ms"], unit_us)
+                                      args.cycles, configs[PAPER]["median_cycle_ms"], report["unit"]["fk_jc_us"])
     print_table(report)
     if not args.no_floor:
-        print_floor(report["qp_floor"], results[DEFAULT]["median_cycle_ms"])
+        print_floor(report["qp_floor"], configs[DEFAULT]["median_cycle_ms"])
     if baseline is not None:
         report["baseline"] = baseline
         report["comparison"] = compare(report, baseline)
@@ -335,7 +360,6 @@ def main() -> None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(report, indent=2))
         print(f"wrote {args.out}")
-
 
 if __name__ == "__main__":
     main()
