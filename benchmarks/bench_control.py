@@ -21,8 +21,10 @@ figures come from one machine at one time and from processes alike (the same cod
 and in this long-lived process differed by up to a quarter); with ``--repeat N`` there are N rounds
 of the two children, in alternating order, each side keeping per configuration its run with the
 lowest median, so a load that drifts during the run weighs on both alike. The JSON then carries
-``baseline`` (its merged report) and ``comparison`` (speed-up per configuration, both runs' ratios);
-the profile and the QP floor come from this process.
+``baseline`` (its merged report) and ``comparison`` (speed-up per configuration, both runs' ratios,
+and under ``paired`` the same round by round: the median over rounds of each round's speed-up and
+ratios, the steadier figures where the machine's speed drifts); the profile and the QP floor come
+from this process.
 """
 
 from __future__ import annotations
@@ -299,18 +301,45 @@ def time_here(arm: HPNArm, start: dict, T_goal: np.ndarray, args: argparse.Names
     return results
 
 
-def time_both_trees(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, Any]]:
+def paired(here: list[dict[str, Any]], old: list[dict[str, Any]]) -> dict[str, Any]:
+    """Round-by-round figures of the two trees (the rounds' reports in order): per configuration the
+    median over rounds of the baseline's median over this tree's (> 1: faster now) and the rounds in
+    which this tree was faster; per tree the median over rounds of each ratio of the issue. Two
+    children of one round ran back to back, so a machine whose speed drifts weighs on both alike."""
+    out: dict[str, Any] = {"rounds": len(here), "speedup": {}}
+    for name in here[0]["configurations"]:
+        r = [o["configurations"][name]["median_cycle_ms"] / h["configurations"][name]["median_cycle_ms"]
+             for h, o in zip(here, old) if name in o["configurations"]]
+        if r:
+            out["speedup"][name] = {"median": float(np.median(r)), "faster_rounds": sum(x > 1.0 for x in r)}
+    for side, runs in (("this", here), ("baseline", old)):
+        out[f"ratios_{side}"] = {k: float(np.median([rep["ratios"][k] for rep in runs])) for k in TARGETS}
+    return out
+
+
+def print_paired(p: dict[str, Any]) -> None:
+    """The round-by-round figures of :func:`paired`."""
+    print(f"\nround by round ({p['rounds']} rounds; median over rounds of baseline / this, "
+          f"rounds this tree was faster):")
+    for name, v in p["speedup"].items():
+        print(f"  {name:42s} {v['median']:6.2f}x  {v['faster_rounds']}/{p['rounds']}")
+    for k in TARGETS:
+        print(f"  {k:28s} median over rounds: baseline {p['ratios_baseline'][k]:8.2f}   this {p['ratios_this'][k]:8.2f}")
+
+
+def time_both_trees(args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
     """``args.repeat`` rounds of two child processes, this checkout's and the baseline's, in
     alternating order, so both trees are timed in the same conditions (a child process against this
     long-lived one differed by up to a quarter on the same code): (this tree's merged report, the
-    baseline's)."""
+    baseline's, and the round-by-round figures of :func:`paired`)."""
     this_tree = str(Path(__file__).resolve().parents[1])
-    here, old = [], []
+    here: list[dict[str, Any]] = []
+    old: list[dict[str, Any]] = []
     for k in range(args.repeat):
         pair = [(here, this_tree), (old, args.baseline)]
         for runs, tree in (pair if k % 2 else pair[::-1]):
             runs.append(time_baseline(tree, args))
-    return merge_runs(here), merge_runs(old)
+    return merge_runs(here), merge_runs(old), paired(here, old)
 
 
 def main() -> None:
@@ -341,7 +370,7 @@ def main() -> None:
             "cycles": args.cycles, "repeat": args.repeat}
     baseline = None
     if args.baseline:
-        report, baseline = time_both_trees(args)
+        report, baseline, rounds = time_both_trees(args)
         report.update(meta, profile_default=top_costs(profiler, args.cycles))
     else:
         report = build_report(time_here(arm, start, T_goal, args), unit_us, top_costs(profiler, args.cycles), meta)
@@ -354,8 +383,9 @@ def main() -> None:
         print_floor(report["qp_floor"], configs[DEFAULT]["median_cycle_ms"])
     if baseline is not None:
         report["baseline"] = baseline
-        report["comparison"] = compare(report, baseline)
+        report["comparison"] = {**compare(report, baseline), "paired": rounds}
         print_comparison(report)
+        print_paired(rounds)
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(report, indent=2))

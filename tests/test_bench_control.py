@@ -174,3 +174,22 @@ def test_compiled_qp_solves_the_recorded_problems_as_daqp_does() -> None:
             qp.solve_time_s(1)
             x = daqp.solve(*p[:5], p[5].copy())[0]
             np.testing.assert_allclose(qp.x, x, atol=1e-9)
+
+
+def test_paired_rounds_take_the_median_of_each_rounds_speedup(bench, capsys) -> None:
+    def report(default_ms: float, paper_ms: float) -> dict:
+        results = {bench.DEFAULT: _result(bench, default_ms, 2.0 * default_ms, [[3, 4]]),
+                   bench.PAPER_ANALYTIC: _result(bench, 4.0, 5.0, [[60, 60]]),
+                   bench.PAPER: _result(bench, paper_ms, 260.0, [[60, 60]])}
+        return bench.build_report(results, 10.0, [], {"cycles": 1})
+
+    here = [report(0.5, 300.0), report(0.4, 200.0), report(1.0, 300.0)]
+    old = [report(1.0, 300.0), report(0.2, 200.0), report(1.5, 300.0)]
+    p = bench.paired(here, old)
+    assert p["rounds"] == 3
+    assert p["speedup"][bench.DEFAULT] == {"median": pytest.approx(1.5), "faster_rounds": 2}
+    assert p["speedup"][bench.PAPER]["median"] == pytest.approx(1.0) and p["speedup"][bench.PAPER]["faster_rounds"] == 0
+    assert p["ratios_this"]["default_vs_paper_faithful"] == pytest.approx(500.0)  # of 600, 500, 300
+    assert p["ratios_baseline"]["default_vs_paper_faithful"] == pytest.approx(300.0)  # of 300, 1000, 200
+    bench.print_paired(p)
+    assert "2/3" in capsys.readouterr().out
