@@ -12,7 +12,6 @@ back outside a unit-norm row). A benchmark-only measurement: the controller does
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import tempfile
 import time
@@ -20,6 +19,8 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
+from qpsoft.compiled import CFLAGS, _compiler  # the package's own compile settings and compiler search
 
 INF = 1e30
 OPTIONS = {"error_on_fail": False, "daqp": {"primal_tol": 1e-9}}
@@ -41,7 +42,7 @@ class CompiledQP:
         cg.generate(str(folder) + os.sep)
         root = Path(ca.__file__).parent
         so = folder / f"{name}.so"
-        subprocess.run([cc, "-O2", "-fPIC", "-shared", str(folder / f"{name}.c"), "-o", str(so),
+        subprocess.run([cc, *CFLAGS, str(folder / f"{name}.c"), "-o", str(so),
                         f"-I{root / 'include'}", str(root / "libdaqpstat.a"), "-lm"],
                        check=True, capture_output=True, timeout=600)
         self.function = ca.external(name, str(so))
@@ -81,7 +82,7 @@ class CompiledQP:
 def compiled_solve_times(problems: list[tuple[np.ndarray, ...]], repeat: int) -> np.ndarray | None:
     """Each recorded problem's fastest compiled solve [s], or ``None`` where there is no C compiler
     or this CasADi lacks DAQP's headers or library."""
-    cc = next((c for c in (os.environ.get("CC"), "cc", "gcc", "clang") if c and shutil.which(c)), None)
+    cc = _compiler()
     root = Path(ca.__file__).parent
     if cc is None or not (root / "libdaqpstat.a").is_file() or not (root / "include" / "daqp" / "api.h").is_file():
         return None

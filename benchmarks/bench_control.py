@@ -361,7 +361,6 @@ def main() -> None:
     start, T_goal = settle(arm, args.seed)
     print(f"settled at the initial pose: {start['error'][0]:.3f} mm / {start['error'][1]:.3f} deg; "
           f"target {np.round(lie.pose_to_user(T_goal), 1).tolist()}; {args.cycles} cycles each")
-    unit_us = fk_jc_unit_us(arm, args.seed)
     profiler = cProfile.Profile()
     time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed, profiler)
     meta = {"machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
@@ -373,7 +372,8 @@ def main() -> None:
         report, baseline, rounds = time_both_trees(args)
         report.update(meta, profile_default=top_costs(profiler, args.cycles))
     else:
-        report = build_report(time_here(arm, start, T_goal, args), unit_us, top_costs(profiler, args.cycles), meta)
+        report = build_report(time_here(arm, start, T_goal, args), fk_jc_unit_us(arm, args.seed),
+                              top_costs(profiler, args.cycles), meta)
     configs = report["configurations"]
     if not args.no_floor:
         report["qp_floor"] = qp_floor(lambda: time_config(arm, SolverConfig(), start, T_goal, args.cycles, args.seed),

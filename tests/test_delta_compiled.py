@@ -12,7 +12,6 @@ import pytest
 from qpsoft.errors import ChainUnreachableError, InputError, SingularConfigurationError, UnreachableError
 from qpsoft.robots import delta_fk_compiled as fkc
 from qpsoft.robots.delta import Delta
-from qpsoft.robots.delta_geometry import inv3
 from qpsoft.robots.delta_ik_compiled import CHAINS_OK, LIMITS_OK, N_OUT, build_ik_function
 
 
@@ -106,12 +105,7 @@ def test_virtual_machine_gives_the_same_bits(delta: Delta) -> None:
 # ---------------------------------------------------------------------- FK + Jacobian (delta_fk_compiled)
 def _float_fk_jacobian_dot(delta: Delta, q: tuple, qd: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The float kernel alone: FK, A, B, A⁻¹, J and J̇."""
-    p = delta._fk(q)
-    A, B = delta._AB(p, q)
-    Ai, _ = inv3(A, 2.0 * delta.l_D)
-    J = np.array([[-Ai[r][c] * B[c] for c in range(3)] for r in range(3)])
-    elbows = [delta._elbow(i, q[i]) for i in range(3)]
-    tangents = [delta._elbow_tangent(i, q[i]) for i in range(3)]
+    p, J, Ai, elbows, tangents = delta._float_terms(q)
     return np.array(p), J, delta._jacobian_dot(p, qd, Ai, J, elbows, tangents)
 
 

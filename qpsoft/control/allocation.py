@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -81,31 +82,25 @@ class ArmAllocator:
         self._input_map = arm.J_a * self.column_scale  # J_a on the scaled step, formed once
         self._weights = task_weights(rotation_weight)
         self._weights_col = self._weights[:, None]  # W as a column, for W J_c,arm
-        self._eye = np.eye(self.column_scale.size)
         self._buffers: dict[str, np.ndarray] = {}  # views of the judgement's input (with the form)
 
     def allocate(self, P: np.ndarray, dq_arm: np.ndarray, J_arm: np.ndarray) -> AllocationResult:
         """New inputs from the current ones P (12,) [Pa], the configuration step Δq_arm (20,) of
         Eq. (11) and the arm Jacobian J_c,arm (6, 20) it was computed with."""
-        if self.solver == "daqp":  # its arrays formed directly, the task only for the fallback
-            target = J_arm @ (dq_arm * self.actuated)  # J_c,arm Δq_act, as _actuated_task forms it
-            res = self._daqp_step(P, J_arm, target)
-            if res is not None:
-                return res
-            return self._pinv(P, dq_arm, LeastSquaresTask(J_arm, target, self._weights, self._input_map), True)
-        fallback = False
-        task = self._actuated_task(J_arm, dq_arm)
         if self.solver:
-            res = self._qp(P, task)
+            res = self._qp(P, J_arm, dq_arm)
             if res is not None:
                 return res
-            fallback = True
-        return self._pinv(P, dq_arm, task, fallback)
+        return self._pinv(P, dq_arm, self._actuated_task(J_arm, dq_arm), bool(self.solver))
+
+    def _actuated_target(self, J_arm: np.ndarray, dq_arm: np.ndarray) -> np.ndarray:
+        """The task step the actuated part of Δq makes, J_c,arm Δq_act (6,)."""
+        return J_arm @ (dq_arm * self.actuated)
 
     def _actuated_task(self, J_arm: np.ndarray, dq_arm: np.ndarray) -> LeastSquaresTask:
-        """The task step the actuated part of Δq makes, J_c,arm Δq_act, as a task in the scaled ΔP."""
+        """J_c,arm Δq_act as a task in the scaled ΔP."""
         # pose_task with its weights W = diag(1, 1, 1, w, w, w) formed once
-        return LeastSquaresTask(J_arm, J_arm @ (dq_arm * self.actuated), self._weights, self._input_map)
+        return LeastSquaresTask(J_arm, self._actuated_target(J_arm, dq_arm), self._weights, self._input_map)
 
     def _pinv(self, P: np.ndarray, dq_arm: np.ndarray, task: LeastSquaresTask, fallback: bool) -> AllocationResult:
         # Eq. (12). No metric needed: each J_a column drives one segment's d1 and d2 together (P_z) or one
@@ -125,9 +120,11 @@ class ArmAllocator:
         return AllocationResult(applied, task.achieved_fraction(x), cut or task.miss(x) > STEP_MISS_TOL,
                                 "pinv", fallback)
 
-    def _qp(self, P: np.ndarray, task: LeastSquaresTask) -> AllocationResult | None:
+    def _qp(self, P: np.ndarray, J_arm: np.ndarray, dq_arm: np.ndarray) -> AllocationResult | None:
+        """The bounded step (None when the solver fails); DAQP takes the task's arrays directly."""
         if self.solver == "daqp":
-            return self._daqp(P, task)
+            return self._daqp_step(P, J_arm, self._actuated_target(J_arm, dq_arm))
+        task = self._actuated_task(J_arm, dq_arm)
         S = self.column_scale
         qp = build_qp(S.size, [task, self._regularization(task)],
                       [PressurePolytope(self.G, self.h, P, S), RateLimit(self.max_step, S)])
@@ -149,14 +146,13 @@ class ArmAllocator:
         on a :class:`DaqpForm` whose constant rows (the rate-limit bounds, then the polytope) are formed
         once: the same QP bit for bit, its arrays formed as ``LeastSquaresTask`` forms them, judged as
         the QP layer judges it."""
-        if self._form is None:
-            self._daqp_form()
-        form, buf = self._form[0], self._buffers
+        form, _, eye = self._daqp_form()
+        buf = self._buffers
         WM = (self._weights_col * J_arm) @ self._input_map  # (W J_c,arm) (J_a S), weighted_matrix()
         wt = self._weights * target  # W J_c,arm Δq_act, weighted_target()
         H_task = WM.T @ WM
         # + Regularization: ε times the mean of H's diagonal (its trace over n, the same sum and bits)
-        np.multiply(self._eye, self.reg * max(float(H_task.trace()) / H_task.shape[0], 1e-12), out=buf["eps"])
+        np.multiply(eye, self.reg * max(float(H_task.trace()) / H_task.shape[0], 1e-12), out=buf["eps"])
         np.add(H_task, buf["eps"], out=form.H)
         np.add(-WM.T @ wt, 0.0, out=form.f)
         h = buf["h"]  # the judge's h, written in place: max(h − G P, 0)
@@ -243,7 +239,7 @@ class IncrementalPID:
         e2 = e1 if self.e2 is None else self.e2
         f = self._vector_form(e, e1, e2)
         if f is None:
-            u = self.kp * (e - e1) + self.ki * e + self.kd * (e - 2.0 * e1 + e2)
+            u = pid_increment(self.kp, self.ki, self.kd, e, e1, e2)
         else:
             n, buf = e.size, f.input
             buf[:n], buf[n:2 * n], buf[2 * n:3 * n] = e, e1, e2
@@ -272,9 +268,16 @@ class IncrementalPID:
         e = float(e)
         e1 = e if self.e1 is None else float(self.e1)
         e2 = e1 if self.e2 is None else float(self.e2)
-        u = float(self.kp) * (e - e1) + float(self.ki) * e + float(self.kd) * (e - 2.0 * e1 + e2)
+        u = pid_increment(float(self.kp), float(self.ki), float(self.kd), e, e1, e2)
         self.e2, self.e1 = e1, e
         return u
+
+
+def pid_increment(kp: Any, ki: Any, kd: Any, e: Any, e1: Any, e2: Any) -> Any:
+    """Eq. (11)/(13): u_k = K_p (e − e₁) + K_i e + K_d ((e − 2 e₁) + e₂), on floats, arrays or CasADi
+    symbols alike (the compiled vector form is built from this expression, so each takes the same
+    operations in the same order)."""
+    return kp * (e - e1) + ki * e + kd * (e - 2.0 * e1 + e2)
 
 
 def _gain(k: np.ndarray | float) -> np.ndarray:

@@ -67,9 +67,11 @@ def build_pid_function(n: int) -> ca.Function:
     (6n,): u = K_p (e − e₁) + K_i e + K_d ((e − 2 e₁) + e₂), elementwise, each operation in the order
     :class:`~qpsoft.control.allocation.IncrementalPID` takes it, so u is the numpy form's bit for bit
     (elementwise IEEE operations; the generated C is compiled without ``-ffast-math``)."""
+    from .allocation import pid_increment  # the one expression of Eq. (11) (allocation imports this module)
+
     z = ca.SX.sym("z", 6 * n)
     e, e1, e2, kp, ki, kd = (z[k * n:(k + 1) * n] for k in range(6))
-    u = kp * (e - e1) + ki * e + kd * (e - 2.0 * e1 + e2)
+    u = pid_increment(kp, ki, kd, e, e1, e2)
     return ca.Function(f"incremental_pid_{n}", [z], [ca.densify(u)])
 
 

@@ -227,13 +227,19 @@ class Delta:
                 out[fkc.TANGENTS]
             Ai, elbows, tangents = [a[0:3], a[3:6], a[6:9]], [c[0:3], c[3:6], c[6:9]], [t[0:3], t[3:6], t[6:9]]
         else:  # the float kernel, which raises where the loop cannot close or A is singular
-            p = self._fk(q)
-            A, Bd = self._AB(p, q)
-            Ai, _ = inv3(A, 2.0 * self.l_D)
-            J = np.array([[-Ai[r][c] * Bd[c] for c in range(3)] for r in range(3)])
-            elbows = [self._elbow(i, q[i]) for i in range(3)]
-            tangents = [self._elbow_tangent(i, q[i]) for i in range(3)]
+            p, J, Ai, elbows, tangents = self._float_terms(q)
         return np.array(p), J, self._jacobian_dot(p, qd, Ai, J, elbows, tangents)
+
+    def _float_terms(self, q: tuple) -> tuple[tuple, np.ndarray, list, list, list]:
+        """The float kernel's FK p, J, A⁻¹ and each chain's elbow and elbow tangent at q (the terms
+        :meth:`_jacobian_dot` takes); raises where the loop cannot close or A is singular."""
+        p = self._fk(q)
+        A, Bd = self._AB(p, q)
+        Ai, _ = inv3(A, 2.0 * self.l_D)
+        J = np.array([[-Ai[r][c] * Bd[c] for c in range(3)] for r in range(3)])
+        elbows = [self._elbow(i, q[i]) for i in range(3)]
+        tangents = [self._elbow_tangent(i, q[i]) for i in range(3)]
+        return p, J, Ai, elbows, tangents
 
     def prepare_compiled(self) -> None:
         """Build (or load from the cache) the compiled IK and FK + Jacobian of this geometry now, so
