@@ -193,3 +193,53 @@ def test_paired_rounds_take_the_median_of_each_rounds_speedup(bench, capsys) -> 
     assert p["ratios_baseline"]["default_vs_paper_faithful"] == pytest.approx(300.0)  # of 300, 1000, 200
     bench.print_paired(p)
     assert "2/3" in capsys.readouterr().out
+
+
+def _daqp_form_problems(n_problems: int = 6) -> list[tuple]:
+    """Small QPs in the recorded DAQP form: H = MᵀM + μI, a fixed coordinate, an absent bound, rows."""
+    import numpy as np
+
+    rng = np.random.default_rng(11)
+    problems = []
+    for _ in range(n_problems):
+        M = rng.normal(size=(3, 6))
+        H = M.T @ M + 1e-3 * np.eye(6)
+        f, A = rng.normal(size=6), rng.normal(size=(3, 6))
+        bu = np.r_[0.0, np.full(4, 0.4), 1e30, 0.3, 0.2, 0.25]
+        bl = np.r_[0.0, np.full(4, -0.4), -1e30, -1e30, -1e30, -1e30]
+        problems.append((H, f, A, bu, bl, np.zeros(9, dtype=np.int32)))
+    return problems
+
+
+def test_every_installed_qp_solver_meets_the_recorded_problems_as_daqp_does() -> None:
+    import importlib.util
+
+    import numpy as np
+
+    mod = load_script("bench_qp_solvers")
+    for problem in _daqp_form_problems():
+        p = mod.unpack(problem)
+        assert p["x_l"][0] == p["x_u"][0] == 0.0 and p["x_u"][5] == np.inf and np.all(p["r_l"] == -np.inf)
+        x_ref = mod.prepare("daqp", problem, 1e-6)()
+        assert mod.violation(p, x_ref) <= 1e-9
+        for solver in ("quadprog", "proxqp", "piqp"):  # the dense solvers (OSQP: see the next test)
+            if importlib.util.find_spec(mod.MODULES[solver]) is None:
+                continue
+            x = mod.prepare(solver, problem, 1e-6)()
+            assert mod.agrees(p, x, x_ref, 1e-6), solver
+        assert not mod.agrees(p, x_ref + 1.0, x_ref, 1e-6)  # infeasible and worse: no agreement
+
+
+def test_solver_comparison_reports_times_agreement_and_missing_solvers(monkeypatch, capsys) -> None:
+    mod = load_script("bench_qp_solvers")
+    monkeypatch.setitem(mod.MODULES, "piqp", "no_such_module_here")
+    problems = _daqp_form_problems(3)
+    report = {"cycles": 3, "problems": 3, "repeat": 2, "tol": 1e-6,
+              "solvers": mod.compare_solvers(problems, 3, ("daqp", "osqp", "piqp"), 2, 1e-6)}
+    daqp_row = report["solvers"]["daqp"]
+    assert daqp_row["agree_with_daqp"] == daqp_row["solved"] == 3 and daqp_row["per_cycle_ms"] > 0.0
+    assert report["solvers"]["piqp"] == {"installed": False}
+    assert report["solvers"]["osqp"]["problems"] == 3
+    mod.print_solvers(report)
+    out = capsys.readouterr().out
+    assert "piqp      not installed" in out and "fastest per cycle" in out
