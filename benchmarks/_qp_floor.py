@@ -7,8 +7,10 @@ problem again alone (the fastest of a few calls, so the figure is a floor). With
 QPs free, the cycle could be no faster than this: ``paper-faithful median / QP time per cycle`` is
 the highest default / paper-faithful ratio the QPs, as solved now, allow. The compiled model calls
 of the same cycles (FK, J_c and the matrices of each step, :class:`~qpsoft.compiled.FastFunction`)
-are counted too and priced at the machine's FK + J_c unit, the cheapest of them: QPs plus model
-calls are what a cycle with no Python in it at all would still cost.
+are counted too and priced at the machine's FK + J_c unit, the cheapest of them, and again at their
+own generated code's time (each function evaluated alone at its last input, a trivial compiled
+call's overhead taken off): QPs plus model calls are what a cycle with no Python in it at all
+would still cost.
 """
 
 from __future__ import annotations
@@ -17,10 +19,11 @@ import time
 from collections import Counter
 from typing import Any, Callable
 
+import casadi as ca
 import daqp
 import numpy as np
 
-from qpsoft.compiled import FastFunction
+from qpsoft.compiled import BACKEND_COMPILED, FastFunction
 from qpsoft.control import SoftArmController
 
 from _compiled_qp import compiled_solve_times
@@ -28,12 +31,13 @@ from _compiled_qp import compiled_solve_times
 Problem = tuple[np.ndarray, ...]
 
 
-def record_problems(run: Callable[[], Any], scope: tuple[type, str] = (SoftArmController, "step")
-                    ) -> tuple[list[Problem], int]:
+def record_problems(run: Callable[[], Any], scope: tuple[type, str] = (SoftArmController, "step"),
+                    functions: Counter | None = None) -> tuple[list[Problem], int]:
     """Every (H, f, A, b_upper[, b_lower[, sense]]) that reaches ``daqp.solve`` inside the method
     ``scope`` (class, name; default ``SoftArmController.step``) during ``run()``, as it was passed
     (copies, before the solver writes its working set into ``sense``), and the number of compiled
-    calls (:class:`~qpsoft.compiled.FastFunction` evaluations) made there; the plant's are not counted."""
+    calls (:class:`~qpsoft.compiled.FastFunction` evaluations) made there; the plant's are not counted.
+    ``functions``, when given, counts those calls per function object."""
     owner, name = scope
     solve, evaluate, call, step = daqp.solve, FastFunction.evaluate, FastFunction.__call__, getattr(owner, name)
     seen: list[Problem] = []
@@ -47,6 +51,8 @@ def record_problems(run: Callable[[], Any], scope: tuple[type, str] = (SoftArmCo
     def counted(method: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
         def wrapper(self: FastFunction, *args: Any) -> np.ndarray:
             calls[0] += inside[0]
+            if inside[0] and functions is not None:
+                functions[self] += 1
             return method(self, *args)
         return wrapper
 
@@ -81,6 +87,31 @@ def solve_time_s(problem: Problem, repeat: int) -> float:
     return best
 
 
+def evaluate_time_us(f: FastFunction, repeat: int = 2000) -> float:
+    """Median time [µs] of ``f.evaluate()`` at the input its buffer holds (over 5 batches)."""
+    samples = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            f.evaluate()
+        samples.append((time.perf_counter() - t0) / repeat)
+    return float(np.median(samples) * 1e6)
+
+
+def generated_code_ms(functions: Counter, cycles: int, repeat: int = 2000) -> float:
+    """The recorded compiled calls' own time per cycle [ms]: each function's evaluation at its last
+    input, less that of a trivial compiled function (the call's overhead from Python), times its
+    calls, summed and divided by ``cycles`` (NaN when the functions are not compiled)."""
+    if not functions:
+        return 0.0
+    if any(f.backend != BACKEND_COMPILED for f in functions):
+        return float("nan")
+    x = ca.SX.sym("x", 1)
+    overhead = evaluate_time_us(FastFunction(ca.Function("floor_trivial_call", [x], [2.0 * x])), repeat)
+    total = sum(n * max(evaluate_time_us(f, repeat) - overhead, 0.0) for f, n in functions.items())
+    return total / cycles * 1e-3
+
+
 def unconstrained_feasible(problem: Problem, tol: float = 1e-9) -> bool:
     """Whether the QP's unconstrained minimiser x = −H⁻¹ f satisfies its bounds and rows (then it is
     the QP's solution and a solver could be skipped)."""
@@ -101,7 +132,9 @@ def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, unit
     same with the compiled calls per cycle added at ``unit_us`` [µs] each (both counted inside
     ``scope``, see :func:`record_problems`); with ``compiled``, the same QPs solved in generated C
     code (:mod:`_compiled_qp`; NaN where that cannot be built) with the model calls added."""
-    problems, calls = record_problems(run, scope)
+    functions: Counter = Counter()
+    problems, calls = record_problems(run, scope, functions)
+    model_c_ms = generated_code_ms(functions, cycles) if compiled else float("nan")
     times = np.array([solve_time_s(p, repeat) for p in problems]) if problems else np.zeros(0)
     qp_ms = float(times.sum() / cycles * 1e3)
     model_ms = calls / cycles * unit_us * 1e-3
@@ -122,6 +155,11 @@ def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, unit
         "compiled_calls_per_cycle": calls / cycles,
         "qp_and_model_ms_per_cycle": qp_ms + model_ms,
         "ceiling_with_model_calls": paper_faithful_ms / (qp_ms + model_ms) if qp_ms + model_ms > 0 else float("inf"),
+        # the model calls' own generated code, without the call from Python: what a cycle written
+        # wholly in generated code would still spend on them
+        "model_calls_c_ms_per_cycle": model_c_ms,
+        "ceiling_qp_and_model_c": paper_faithful_ms / (qp_ms + model_c_ms) if qp_ms + model_c_ms > 0
+        else float("inf"),
     }
 
 
@@ -136,6 +174,10 @@ def print_floor(floor: dict[str, Any], default_ms: float) -> None:
           f"{floor['ceiling_vs_paper_faithful']:.0f}x; with its {floor['compiled_calls_per_cycle']:.1f} compiled "
           f"model calls per cycle too (at the FK + J_c unit), {floor['qp_and_model_ms_per_cycle']:.3f} ms: at most "
           f"{floor['ceiling_with_model_calls']:.0f}x")
+    if floor["model_calls_c_ms_per_cycle"] == floor["model_calls_c_ms_per_cycle"]:
+        print(f"  the model calls' own generated code (a trivial compiled call's overhead taken off): "
+              f"{floor['model_calls_c_ms_per_cycle']:.3f} ms per cycle; with the QPs, at most "
+              f"{floor['ceiling_qp_and_model_c']:.0f}x")
     if floor["compiled_qp_ms_per_cycle"] == floor["compiled_qp_ms_per_cycle"]:
         print(f"  the same QPs solved inside generated C code: {floor['compiled_qp_ms_per_cycle']:.3f} ms per cycle; "
               f"with the model calls, at most {floor['ceiling_compiled_qp_with_model_calls']:.0f}x")

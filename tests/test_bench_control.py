@@ -243,3 +243,24 @@ def test_solver_comparison_reports_times_agreement_and_missing_solvers(monkeypat
     mod.print_solvers(report)
     out = capsys.readouterr().out
     assert "piqp      not installed" in out and "fastest per cycle" in out
+
+
+def test_qp_floor_prices_the_compiled_calls_at_their_own_generated_code() -> None:
+    import casadi as ca
+    import numpy as np
+
+    from qpsoft.compiled import BACKEND_COMPILED, FastFunction
+
+    floor_mod = load_script("_qp_floor")
+    x = ca.SX.sym("x", 21)
+    heavy = FastFunction(ca.Function("floor_test_heavy", [x], [ca.densify(ca.jacobian(ca.sin(ca.mtimes(x, x.T)), x))]))
+    if heavy.backend != BACKEND_COMPILED:
+        pytest.skip("no C compiler: the functions run on CasADi's virtual machine")
+    heavy(np.linspace(0.0, 1.0, 21))
+    counts = floor_mod.Counter({heavy: 4})
+    one = floor_mod.generated_code_ms(counts, cycles=1, repeat=50)
+    two = floor_mod.generated_code_ms(floor_mod.Counter({heavy: 4}), cycles=2, repeat=50)
+    assert one > 0.0 and two == pytest.approx(one / 2, rel=0.5)  # per cycle: halved by twice the cycles
+    assert floor_mod.generated_code_ms(floor_mod.Counter(), cycles=1) == 0.0
+    vm = FastFunction(ca.Function("floor_test_vm", [x], [2 * x]), compile=False)
+    assert np.isnan(floor_mod.generated_code_ms(floor_mod.Counter({vm: 1}), cycles=1))
