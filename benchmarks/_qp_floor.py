@@ -8,8 +8,8 @@ QPs free, the cycle could be no faster than this: ``paper-faithful median / QP t
 the highest default / paper-faithful ratio the QPs, as solved now, allow. The compiled model calls
 of the same cycles (FK, J_c and the matrices of each step, :class:`~qpsoft.compiled.FastFunction`)
 are counted too and priced at the machine's FK + J_c unit, the cheapest of them, and again at their
-own generated code's time (each function evaluated alone at its last input, a trivial compiled
-call's overhead taken off): QPs plus model calls are what a cycle with no Python in it at all
+own generated code's time (each call evaluated again alone at its recorded input, a trivial
+compiled call's overhead taken off): QPs plus model calls are what a cycle with no Python in it at all
 would still cost.
 """
 
@@ -32,12 +32,12 @@ Problem = tuple[np.ndarray, ...]
 
 
 def record_problems(run: Callable[[], Any], scope: tuple[type, str] = (SoftArmController, "step"),
-                    functions: Counter | None = None) -> tuple[list[Problem], int]:
+                    inputs: list[tuple[FastFunction, np.ndarray]] | None = None) -> tuple[list[Problem], int]:
     """Every (H, f, A, b_upper[, b_lower[, sense]]) that reaches ``daqp.solve`` inside the method
     ``scope`` (class, name; default ``SoftArmController.step``) during ``run()``, as it was passed
     (copies, before the solver writes its working set into ``sense``), and the number of compiled
     calls (:class:`~qpsoft.compiled.FastFunction` evaluations) made there; the plant's are not counted.
-    ``functions``, when given, counts those calls per function object."""
+    ``inputs``, when given, receives each of those calls as (function, a copy of its input)."""
     owner, name = scope
     solve, evaluate, call, step = daqp.solve, FastFunction.evaluate, FastFunction.__call__, getattr(owner, name)
     seen: list[Problem] = []
@@ -51,8 +51,8 @@ def record_problems(run: Callable[[], Any], scope: tuple[type, str] = (SoftArmCo
     def counted(method: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
         def wrapper(self: FastFunction, *args: Any) -> np.ndarray:
             calls[0] += inside[0]
-            if inside[0] and functions is not None:
-                functions[self] += 1
+            if inside[0] and inputs is not None:  # __call__(x) or evaluate() of the input buffer
+                inputs.append((self, np.array(args[0] if args else self.input, dtype=float, copy=True)))
             return method(self, *args)
         return wrapper
 
@@ -87,29 +87,31 @@ def solve_time_s(problem: Problem, repeat: int) -> float:
     return best
 
 
-def evaluate_time_us(f: FastFunction, repeat: int = 2000) -> float:
-    """Median time [µs] of ``f.evaluate()`` at the input its buffer holds (over 5 batches)."""
-    samples = []
-    for _ in range(5):
+def evaluate_time_s(f: FastFunction, x: np.ndarray, repeat: int) -> float:
+    """The fastest of ``repeat`` evaluations of ``f`` at ``x`` [s]."""
+    f.input[:] = x
+    best = float("inf")
+    for _ in range(repeat):
         t0 = time.perf_counter()
-        for _ in range(repeat):
-            f.evaluate()
-        samples.append((time.perf_counter() - t0) / repeat)
-    return float(np.median(samples) * 1e6)
+        f.evaluate()
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
-def generated_code_ms(functions: Counter, cycles: int, repeat: int = 2000) -> float:
-    """The recorded compiled calls' own time per cycle [ms]: each function's evaluation at its last
-    input, less that of a trivial compiled function (the call's overhead from Python), times its
-    calls, summed and divided by ``cycles`` (NaN when the functions are not compiled)."""
-    if not functions:
+def generated_code_ms(inputs: list[tuple[FastFunction, np.ndarray]], cycles: int, repeat: int = 5) -> float:
+    """The recorded compiled calls' own time per cycle [ms]: each call evaluated again alone at its
+    recorded input (the fastest of ``repeat``), less a trivial compiled function's evaluation (the
+    call's overhead from Python and the clock's), summed and divided by ``cycles``; NaN when the
+    functions are not compiled."""
+    if not inputs:
         return 0.0
-    if any(f.backend != BACKEND_COMPILED for f in functions):
+    if any(f.backend != BACKEND_COMPILED for f, _ in inputs):
         return float("nan")
     x = ca.SX.sym("x", 1)
-    overhead = evaluate_time_us(FastFunction(ca.Function("floor_trivial_call", [x], [2.0 * x])), repeat)
-    total = sum(n * max(evaluate_time_us(f, repeat) - overhead, 0.0) for f, n in functions.items())
-    return total / cycles * 1e-3
+    trivial = FastFunction(ca.Function("floor_trivial_call", [x], [2.0 * x]))
+    overhead = min(evaluate_time_s(trivial, np.ones(1), 200) for _ in range(5))
+    total = sum(max(evaluate_time_s(f, z, repeat) - overhead, 0.0) for f, z in inputs)
+    return total / cycles * 1e3
 
 
 def unconstrained_feasible(problem: Problem, tol: float = 1e-9) -> bool:
@@ -132,9 +134,9 @@ def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, unit
     same with the compiled calls per cycle added at ``unit_us`` [µs] each (both counted inside
     ``scope``, see :func:`record_problems`); with ``compiled``, the same QPs solved in generated C
     code (:mod:`_compiled_qp`; NaN where that cannot be built) with the model calls added."""
-    functions: Counter = Counter()
-    problems, calls = record_problems(run, scope, functions)
-    model_c_ms = generated_code_ms(functions, cycles) if compiled else float("nan")
+    inputs: list[tuple[FastFunction, np.ndarray]] = []
+    problems, calls = record_problems(run, scope, inputs)
+    model_c_ms = generated_code_ms(inputs, cycles, repeat) if compiled else float("nan")
     times = np.array([solve_time_s(p, repeat) for p in problems]) if problems else np.zeros(0)
     qp_ms = float(times.sum() / cycles * 1e3)
     model_ms = calls / cycles * unit_us * 1e-3

@@ -256,11 +256,20 @@ def test_qp_floor_prices_the_compiled_calls_at_their_own_generated_code() -> Non
     heavy = FastFunction(ca.Function("floor_test_heavy", [x], [ca.densify(ca.jacobian(ca.sin(ca.mtimes(x, x.T)), x))]))
     if heavy.backend != BACKEND_COMPILED:
         pytest.skip("no C compiler: the functions run on CasADi's virtual machine")
-    heavy(np.linspace(0.0, 1.0, 21))
-    counts = floor_mod.Counter({heavy: 4})
-    one = floor_mod.generated_code_ms(counts, cycles=1, repeat=50)
-    two = floor_mod.generated_code_ms(floor_mod.Counter({heavy: 4}), cycles=2, repeat=50)
-    assert one > 0.0 and two == pytest.approx(one / 2, rel=0.5)  # per cycle: halved by twice the cycles
-    assert floor_mod.generated_code_ms(floor_mod.Counter(), cycles=1) == 0.0
+
+    class Stepper:
+        def step(self) -> None:
+            heavy(np.linspace(0.0, 1.0, 21))
+            heavy.input[:] = 2.0
+            heavy.evaluate()
+
+    inputs: list = []
+    problems, calls = floor_mod.record_problems(lambda: Stepper().step(), (Stepper, "step"), inputs)
+    assert calls == 2 and len(inputs) == 2 and not problems
+    np.testing.assert_array_equal(inputs[0][1], np.linspace(0.0, 1.0, 21))  # what each call read
+    np.testing.assert_array_equal(inputs[1][1], np.full(21, 2.0))
+    one = floor_mod.generated_code_ms(inputs * 2, cycles=1, repeat=20)
+    assert one > 0.0
+    assert floor_mod.generated_code_ms([], cycles=1) == 0.0
     vm = FastFunction(ca.Function("floor_test_vm", [x], [2 * x]), compile=False)
-    assert np.isnan(floor_mod.generated_code_ms(floor_mod.Counter({vm: 1}), cycles=1))
+    assert np.isnan(floor_mod.generated_code_ms([(vm, np.zeros(21))], cycles=1))
