@@ -14,13 +14,14 @@ from __future__ import annotations
 import os
 import subprocess
 import tempfile
-import time
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from qpsoft.compiled import CFLAGS, _compiler  # the package's own compile settings and compiler search
+
+from _timing import fastest_call_s
 
 INF = 1e30
 OPTIONS = {"error_on_fail": False, "daqp": {"primal_tol": 1e-9}}
@@ -71,12 +72,7 @@ class CompiledQP:
 
     def solve_time_s(self, repeat: int) -> float:
         """The fastest of ``repeat`` evaluations at the loaded problem [s]."""
-        best = float("inf")
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            self._eval()
-            best = min(best, time.perf_counter() - t0)
-        return best
+        return fastest_call_s(self._eval, repeat)
 
 
 def compiled_solve_times(problems: list[tuple[np.ndarray, ...]], repeat: int) -> np.ndarray | None:

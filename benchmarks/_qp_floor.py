@@ -15,7 +15,6 @@ would still cost.
 
 from __future__ import annotations
 
-import time
 from collections import Counter
 from typing import Any, Callable
 
@@ -27,8 +26,10 @@ from qpsoft.compiled import BACKEND_COMPILED, FastFunction
 from qpsoft.control import SoftArmController
 
 from _compiled_qp import compiled_solve_times
+from _timing import fastest_call_s
 
 Problem = tuple[np.ndarray, ...]
+INF = 1e29  # DAQP's absent bounds are ±1e30 (or ±inf)
 
 
 def record_problems(run: Callable[[], Any], scope: tuple[type, str] = (SoftArmController, "step"),
@@ -78,24 +79,13 @@ def record_problems(run: Callable[[], Any], scope: tuple[type, str] = (SoftArmCo
 def solve_time_s(problem: Problem, repeat: int) -> float:
     """The fastest of ``repeat`` ``daqp.solve`` calls on one recorded problem [s] (a fresh copy of its
     ``sense``, which the solver overwrites, for each)."""
-    best = float("inf")
-    for _ in range(repeat):
-        args = problem[:5] + tuple(a.copy() for a in problem[5:])
-        t0 = time.perf_counter()
-        daqp.solve(*args)
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return fastest_call_s(daqp.solve, repeat, lambda: problem[:5] + tuple(a.copy() for a in problem[5:]))
 
 
 def evaluate_time_s(f: FastFunction, x: np.ndarray, repeat: int) -> float:
     """The fastest of ``repeat`` evaluations of ``f`` at ``x`` [s]."""
     f.input[:] = x
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        f.evaluate()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return fastest_call_s(f.evaluate, repeat)
 
 
 def generated_code_ms(inputs: list[tuple[FastFunction, np.ndarray]], cycles: int, repeat: int = 5) -> float:
@@ -109,20 +99,40 @@ def generated_code_ms(inputs: list[tuple[FastFunction, np.ndarray]], cycles: int
         return float("nan")
     x = ca.SX.sym("x", 1)
     trivial = FastFunction(ca.Function("floor_trivial_call", [x], [2.0 * x]))
-    overhead = min(evaluate_time_s(trivial, np.ones(1), 200) for _ in range(5))
+    overhead = evaluate_time_s(trivial, np.ones(1), 1000)
     total = sum(max(evaluate_time_s(f, z, repeat) - overhead, 0.0) for f, z in inputs)
     return total / cycles * 1e3
+
+
+def unpack(problem: Problem) -> dict[str, np.ndarray]:
+    """A recorded DAQP problem (H, f, A, b_upper, b_lower[, sense]) as min ½xᵀHx + fᵀx s.t.
+    x_l ≤ x ≤ x_u, r_l ≤ A x ≤ r_u (the first n bounds of DAQP's are the variables')."""
+    H, f, A, bu = problem[:4]
+    bl = problem[4] if len(problem) > 4 else np.full(bu.size, -np.inf)
+    n = H.shape[0]
+    if bu.size == A.shape[0]:  # no simple bounds
+        x_l, x_u, r_l, r_u = np.full(n, -np.inf), np.full(n, np.inf), bl, bu
+    else:
+        x_l, x_u, r_l, r_u = bl[:n], bu[:n], bl[n:], bu[n:]
+    clean = [np.where(v >= INF, np.inf, np.where(v <= -INF, -np.inf, v)).astype(float) for v in (x_l, x_u, r_l, r_u)]
+    return {"H": np.asarray(H, float), "f": np.asarray(f, float), "A": np.asarray(A, float),
+            "x_l": clean[0], "x_u": clean[1], "r_l": clean[2], "r_u": clean[3]}
+
+
+def violation(p: dict[str, np.ndarray], x: np.ndarray) -> float:
+    """Largest violation of the bounds and rows at x (inf for a non-finite x)."""
+    if x is None or not np.all(np.isfinite(x)):
+        return float("inf")
+    Ax = p["A"] @ x
+    parts = [p["x_l"] - x, x - p["x_u"], p["r_l"] - Ax, Ax - p["r_u"], np.zeros(1)]
+    return float(max(np.max(v[np.isfinite(v)], initial=0.0) for v in parts))
 
 
 def unconstrained_feasible(problem: Problem, tol: float = 1e-9) -> bool:
     """Whether the QP's unconstrained minimiser x = −H⁻¹ f satisfies its bounds and rows (then it is
     the QP's solution and a solver could be skipped)."""
-    H, f, A, bu = problem[:4]
-    bl = problem[4] if len(problem) > 4 else np.full(bu.size, -np.inf)
-    x = np.linalg.solve(H, -f)
-    n, m = H.shape[0], A.shape[0]
-    v = np.concatenate([x, A @ x]) if bu.size == n + m else A @ x
-    return bool(np.all(v <= bu + tol) and np.all(v >= bl - tol))
+    p = unpack(problem)
+    return violation(p, np.linalg.solve(p["H"], -p["f"])) <= tol
 
 
 def qp_floor(run: Callable[[], Any], cycles: int, paper_faithful_ms: float, unit_us: float,

@@ -14,6 +14,18 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 
+def fastest_call_s(fn: Callable[..., Any], repeat: int, make_args: Callable[[], tuple] = tuple) -> float:
+    """The fastest of ``repeat`` calls ``fn(*make_args())`` [s]; the arguments are made before each
+    call, outside the clock (for a solver that overwrites one of them)."""
+    best = float("inf")
+    for _ in range(repeat):
+        args = make_args()
+        t0 = time.perf_counter()
+        fn(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def per_call_median_us(fn: Callable[[Any], Any], args: Sequence[Any], repeat: int, inner: int = 10) -> float:
     """Median over ``repeat`` rounds of the mean time [µs] of ``inner`` calls of ``fn``, cycling over
     ``args`` (after a warm-up on the first 20)."""

@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import time
 from pathlib import Path
 from typing import Any, Callable
 
@@ -35,36 +34,12 @@ import numpy as np
 from qpsoft.control.controller import SolverConfig
 from qpsoft.robots.hpn import HPNArm
 
-from _qp_floor import Problem, record_problems
+from _qp_floor import Problem, record_problems, unpack, violation
+from _timing import fastest_call_s
 from bench_control import settle, time_config
 
-INF = 1e29  # DAQP's absent bounds are ±1e30 (or ±inf)
 SOLVERS = ("daqp", "quadprog", "proxqp", "piqp", "osqp")
 MODULES = {"daqp": "daqp", "quadprog": "quadprog", "proxqp": "proxsuite", "piqp": "piqp", "osqp": "osqp"}
-
-
-def unpack(problem: Problem) -> dict[str, np.ndarray]:
-    """A recorded DAQP problem (H, f, A, b_upper, b_lower[, sense]) as min ½xᵀHx + fᵀx s.t.
-    x_l ≤ x ≤ x_u, r_l ≤ A x ≤ r_u (the first n bounds of DAQP's are the variables')."""
-    H, f, A, bu = problem[:4]
-    bl = problem[4] if len(problem) > 4 else np.full(bu.size, -np.inf)
-    n = H.shape[0]
-    if bu.size == A.shape[0]:  # no simple bounds
-        x_l, x_u, r_l, r_u = np.full(n, -np.inf), np.full(n, np.inf), bl, bu
-    else:
-        x_l, x_u, r_l, r_u = bl[:n], bu[:n], bl[n:], bu[n:]
-    clean = [np.where(v >= INF, np.inf, np.where(v <= -INF, -np.inf, v)).astype(float) for v in (x_l, x_u, r_l, r_u)]
-    return {"H": np.asarray(H, float), "f": np.asarray(f, float), "A": np.asarray(A, float),
-            "x_l": clean[0], "x_u": clean[1], "r_l": clean[2], "r_u": clean[3]}
-
-
-def violation(p: dict[str, np.ndarray], x: np.ndarray) -> float:
-    """Largest violation of the bounds and rows at x (inf for a non-finite x)."""
-    if x is None or not np.all(np.isfinite(x)):
-        return float("inf")
-    Ax = p["A"] @ x
-    parts = [p["x_l"] - x, x - p["x_u"], p["r_l"] - Ax, Ax - p["r_u"], np.zeros(1)]
-    return float(max(np.max(v[np.isfinite(v)], initial=0.0) for v in parts))
 
 
 def objective(p: dict[str, np.ndarray], x: np.ndarray) -> float:
@@ -169,16 +144,12 @@ def prepare(solver: str, problem: Problem, tol: float) -> Callable[[], np.ndarra
 
 
 def fastest(call: Callable[[], np.ndarray], repeat: int) -> tuple[float, np.ndarray | None]:
-    """The fastest of ``repeat`` calls [s] and the last solution (None when the solver raised)."""
-    best, x = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        try:
-            x = call()
-        except Exception:  # a solver's own failure (infeasible, numerical) is counted, not fatal
-            return float("nan"), None
-        best = min(best, time.perf_counter() - t0)
-    return best, x
+    """The fastest of ``repeat`` calls [s] and the solution (NaN and None when the solver raised)."""
+    try:
+        x = call()
+    except Exception:  # a solver's own failure (infeasible, numerical) is counted, not fatal
+        return float("nan"), None
+    return fastest_call_s(call, repeat), x
 
 
 def kind_of(problem: Problem) -> str:
